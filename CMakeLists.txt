@@ -1,0 +1,71 @@
+cmake_minimum_required(VERSION 3.16)
+project(canopy_mcl)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+add_compile_options(-Wall -Wextra)
+
+find_package(catkin REQUIRED COMPONENTS
+  roscpp nodelet pluginlib std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs
+  tf2 tf2_ros tf2_geometry_msgs cv_bridge image_transport message_generation)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(Eigen3 REQUIRED)
+# catkin has found the Python3 interpreter, which puts pybind11 in FindPython mode: it then
+# needs the Development component too. Same interpreter as catkin's (Debian's /usr/bin/python3).
+set(Python3_EXECUTABLE ${PYTHON_EXECUTABLE})
+find_package(Python3 REQUIRED COMPONENTS Interpreter Development)
+find_package(pybind11 REQUIRED)
+
+catkin_python_setup()
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES canopy_mcl_core
+  CATKIN_DEPENDS roscpp nodelet std_msgs sensor_msgs nav_msgs geometry_msgs message_runtime
+  DEPENDS OpenCV)
+
+# ---- Core library: no ROS ----------------------------------------------------------------
+add_library(canopy_mcl_core
+  src/core/canopy_extractor.cpp)
+target_include_directories(canopy_mcl_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(canopy_mcl_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen)
+set_target_properties(canopy_mcl_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# ---- Python bindings: canopy_mcl._core -----------------------------------------------------
+pybind11_add_module(_core src/bindings/core_module.cpp)
+target_link_libraries(_core PRIVATE canopy_mcl_core)
+set_target_properties(_core PROPERTIES
+  LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
+
+# ---- Nodelets: the ROS layer ---------------------------------------------------------------
+add_library(canopy_mcl_nodelets
+  src/nodelets/canopy_mask_nodelet.cpp)
+target_include_directories(canopy_mcl_nodelets PRIVATE ${catkin_INCLUDE_DIRS})
+target_link_libraries(canopy_mcl_nodelets canopy_mcl_core ${catkin_LIBRARIES})
+
+# ---- Executables ---------------------------------------------------------------------------
+catkin_install_python(PROGRAMS scripts/synthesize_orchard
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+# ---- Install -------------------------------------------------------------------------------
+install(TARGETS canopy_mcl_core canopy_mcl_nodelets
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION})
+install(TARGETS _core LIBRARY DESTINATION ${CATKIN_PACKAGE_PYTHON_DESTINATION})
+install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
+# ---- Tests ---------------------------------------------------------------------------------
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  catkin_add_gtest(test_canopy_extractor test/gtest/test_canopy_extractor.cpp)
+  target_link_libraries(test_canopy_extractor canopy_mcl_core gtest_main)
+
+  add_rostest(test/rostest/canopy_mask.test)
+endif()

@@ -1,0 +1,93 @@
+# canopy_mcl: the two commands of the README (make demo, make test), plus make bench.
+#
+# Everything installs from Debian's archive, builds out of source into build/ and writes demo
+# output into output/ (both git-ignored). Re-running is quick: packages are checked, not
+# reinstalled, and the build is incremental.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eo pipefail -c
+.DEFAULT_GOAL := help
+
+# Debian's Python and ROS tools, whatever python3 comes first on the caller's PATH.
+export PATH := /usr/bin:/bin:/usr/sbin:/sbin:$(PATH)
+PYTHON := /usr/bin/python3
+
+ROOT := $(abspath .)
+BUILD := $(ROOT)/build
+DEVEL := $(BUILD)/devel
+RESULTS := $(BUILD)/test_results/canopy_mcl
+OUTPUT := $(ROOT)/output
+JOBS ?= $(shell nproc)
+export ROS_HOME := $(BUILD)/ros_home
+
+# Debian 12 packages the project needs (also declared, as rosdep keys, in package.xml).
+DEBIAN_PACKAGES := \
+  build-essential cmake pkg-config python3-dev \
+  catkin python3-catkin-pkg ros-environment ros-base-dev ros-message-generation ros-message-runtime \
+  libroscpp-dev libnodeletlib-dev libnodelet-dev libnodeletlib-tools pluginlib-dev \
+  ros-std-msgs ros-std-srvs libstd-srvs-dev ros-sensor-msgs ros-nav-msgs ros-geometry-msgs \
+  libtf2-ros-dev libtf2-geometry-msgs-dev libcv-bridge-dev python3-cv-bridge libimage-transport-dev \
+  librostest-dev python3-rostest python3-rosunit python3-rospy python3-rosbag python3-roslaunch \
+  rosbash rosout \
+  libmrpt-dev libopencv-dev python3-opencv libeigen3-dev pybind11-dev \
+  libgtest-dev libgmock-dev googletest libbenchmark-dev \
+  python3-numpy python3-yaml python3-matplotlib python3-pandas python3-dask python3-distributed \
+  python3-tqdm python3-pytest
+
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+ENV := source $(DEVEL)/setup.bash &&
+DEPS_STAMP := $(BUILD)/.deps-installed
+
+.PHONY: help deps build demo test bench clean
+
+help:
+	@echo "make demo   install what is missing, build, synthesize the default orchard into output/demo"
+	@echo "make test   install, build, run every test (gtest, rostest, pytest); ends 'N passed, N failed'"
+	@echo "make bench  benchmarks (synthesis speed)"
+	@echo "make clean  remove build/ and output/"
+
+# ---- Dependencies: install only what is missing ---------------------------------------------
+$(DEPS_STAMP): Makefile
+	@missing=""; for p in $(DEBIAN_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' "$$p" 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing Debian packages:$$missing"; \
+	  $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get update -qq; \
+	  $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing >/dev/null; \
+	fi
+	@mkdir -p $(BUILD) && touch $@
+
+deps: $(DEPS_STAMP)
+
+# ---- Build (catkin package, built on its own with CMake; devel space in build/devel) -------
+$(BUILD)/Makefile: $(DEPS_STAMP) CMakeLists.txt package.xml setup.py
+	cmake -S $(ROOT) -B $(BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DPYTHON_EXECUTABLE=$(PYTHON) -DCATKIN_DEVEL_PREFIX=$(DEVEL) -DCATKIN_ENABLE_TESTING=ON \
+	  -DCMAKE_INSTALL_PREFIX=$(BUILD)/install > $(BUILD)/configure.log || { cat $(BUILD)/configure.log; exit 1; }
+
+build: $(BUILD)/Makefile
+	@cmake --build $(BUILD) -j$(JOBS) -- --no-print-directory -s
+
+# ---- The main job on the project's own default data -----------------------------------------
+demo: build
+	@$(ENV) rosrun canopy_mcl synthesize_orchard --out $(OUTPUT)/demo/orchard --seed 1 --snapshots 4
+
+# ---- Every test; the last line counts them all ----------------------------------------------
+test: build
+	@cmake --build $(BUILD) -j$(JOBS) --target tests -- --no-print-directory -s \
+	  || { echo "the tests did not build"; echo "0 passed, 1 failed"; exit 1; }
+	@rm -rf $(BUILD)/test_results && mkdir -p $(RESULTS)
+	@echo "== gtest and rostest =="
+	@$(ENV) cmake --build $(BUILD) --target run_tests -- -s -j1 2>&1 | tee $(BUILD)/run_tests.log \
+	  | grep -E '^\[ *(OK|FAILED|PASSED|SKIPPED) *\]|^\[ROSTEST\]|^\[Testcase|FAILURE|ERROR' || true
+	@echo "(full log: $(BUILD)/run_tests.log)"
+	@echo "== pytest =="
+	@$(ENV) $(PYTHON) -m pytest -q -p no:cacheprovider --junitxml=$(RESULTS)/pytest.xml test/python || true
+	@$(PYTHON) test/summarize_results.py $(RESULTS)
+
+bench: build
+	@$(ENV) $(PYTHON) bench/bench_synthesis.py
+
+clean:
+	rm -rf $(BUILD) $(OUTPUT)

@@ -1,0 +1,80 @@
+// Canopy extraction (paper Algorithm 1): what the map and the scans rely on.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "canopy_mcl/canopy_extractor.h"
+
+using namespace canopy_mcl;
+
+namespace {
+
+const cv::Scalar kSoilBgr(70, 95, 135);    // hue ~11 (OpenCV): outside the paper's band
+const cv::Scalar kLeafBgr(40, 120, 70);    // hue ~50: inside it
+
+cv::Mat soil(int w = 400, int h = 300) { return cv::Mat(h, w, CV_8UC3, kSoilBgr); }
+
+}  // namespace
+
+TEST(CanopyExtractor, KeepsCanopiesAboveTheAreaThresholdAndDropsWeeds) {
+  cv::Mat img = soil();
+  cv::circle(img, {100, 150}, 60, kLeafBgr, cv::FILLED);  // 0.9 m radius at 0.015 m/px
+  cv::circle(img, {300, 150}, 50, kLeafBgr, cv::FILLED);
+  cv::circle(img, {200, 40}, 5, kLeafBgr, cv::FILLED);    // a weed
+  CanopyExtractorParams p;
+  p.min_canopy_area_m2 = 0.5;
+  const CanopyExtraction r = extractCanopies(img, 0.015, p);
+  ASSERT_EQ(r.canopies.size(), 2u);
+  EXPECT_EQ(r.mask.at<uint8_t>(40, 200), 0) << "the weed must be filtered out";
+  EXPECT_EQ(r.mask.at<uint8_t>(150, 100), 255);
+  EXPECT_EQ(r.mask.at<uint8_t>(150, 300), 255);
+  EXPECT_EQ(r.mask.at<uint8_t>(150, 200), 0);
+  for (const Canopy& c : r.canopies) {
+    const bool left = c.centroid_px.x < 200;
+    const double radius_px = left ? 60 : 50;
+    EXPECT_NEAR(c.centroid_px.x, left ? 100 : 300, 0.5);
+    EXPECT_NEAR(c.centroid_px.y, 150, 0.5);
+    const double expected_m2 = M_PI * radius_px * radius_px * 0.015 * 0.015;
+    EXPECT_NEAR(c.area_m2, expected_m2, 0.03 * expected_m2);
+  }
+}
+
+TEST(CanopyExtractor, FillsHolesInsideACanopy) {
+  cv::Mat img = soil();
+  cv::circle(img, {200, 150}, 80, kLeafBgr, cv::FILLED);
+  cv::circle(img, {200, 150}, 15, kSoilBgr, cv::FILLED);  // a gap in the foliage
+  const CanopyExtraction r = extractCanopies(img, 0.02, CanopyExtractorParams{{}, 1.0});
+  ASSERT_EQ(r.canopies.size(), 1u);
+  EXPECT_EQ(r.mask.at<uint8_t>(150, 200), 255);
+}
+
+TEST(CanopyExtractor, AreaThresholdIsInSquareMetresSoItHoldsAtEveryAltitude) {
+  // The same 6 m^2 canopy seen at two scales is kept at both; a 4 m^2 one at neither.
+  for (double res : {0.026, 0.0157}) {
+    cv::Mat img = soil(800, 600);
+    const double big_px = std::sqrt(6.0 / M_PI) / res, small_px = std::sqrt(4.0 / M_PI) / res;
+    cv::circle(img, {200, 300}, static_cast<int>(std::lround(big_px)), kLeafBgr, cv::FILLED);
+    cv::circle(img, {600, 300}, static_cast<int>(std::lround(small_px)), kLeafBgr, cv::FILLED);
+    const CanopyExtraction r = extractCanopies(img, res);  // paper default, 5.41 m^2
+    ASSERT_EQ(r.canopies.size(), 1u) << "at " << res << " m/px";
+    EXPECT_LT(r.canopies[0].centroid_px.x, 400);
+  }
+}
+
+TEST(CanopyExtractor, PaperDefaultsMatchTheReference) {
+  const CanopyExtractorParams p;
+  EXPECT_EQ(p.band.lower, cv::Scalar(25, 13, 0));
+  EXPECT_EQ(p.band.upper, cv::Scalar(105, 255, 255));
+  EXPECT_NEAR(p.min_canopy_area_m2, 8000 * 0.026 * 0.026, 1e-9);
+}
+
+TEST(CanopyExtractor, RejectsBadInputWithAClearError) {
+  EXPECT_THROW(extractCanopies(cv::Mat(), 0.026), std::invalid_argument);
+  EXPECT_THROW(extractCanopies(cv::Mat(10, 10, CV_8UC1, cv::Scalar(0)), 0.026),
+               std::invalid_argument);
+  EXPECT_THROW(extractCanopies(soil(), 0.0), std::invalid_argument);
+  EXPECT_THROW(extractCanopies(soil(), -1.0), std::invalid_argument);
+}
