@@ -180,3 +180,23 @@ def test_bad_requests_are_rejected_with_a_message(tmp_path):
         make_conditions(0, seed=1)
     with pytest.raises(ValueError, match="image format"):
         write_dataset(DatasetRequest(out_dir=str(tmp_path), image_format="tiff"))
+
+
+def _solidities(mask, min_area_px):
+    contours, _ = cv2.findContours((mask > 0).astype(np.uint8), cv2.RETR_EXTERNAL,
+                                   cv2.CHAIN_APPROX_NONE)
+    return [cv2.contourArea(c) / cv2.contourArea(cv2.convexHull(c)) for c in contours
+            if cv2.contourArea(c) >= min_area_px]
+
+
+def test_crowns_are_as_irregular_as_a_real_orchards(real_data, tmp_path):
+    # Solidity (area / convex hull area) of the crowns in a real canopy map, against ours
+    # rendered at that map's pixel size (about 0.05 m/px, see shared/data/README.md).
+    real = cv2.imread(os.path.join(real_data, "cearlab_maps", "map_canopies.pgm"), -1)
+    real_solidity = np.median(_solidities(real, 1500))
+    gt = write_dataset(DatasetRequest(out_dir=str(tmp_path), seed=1, snapshots=1, resolution=0.05),
+                       progress=lambda s: None)
+    ours = cv2.imread(str(tmp_path / gt["snapshots"][0]["canopy_mask"]), 0)
+    our_solidity = np.median(_solidities(ours, 1500))
+    print(f"median crown solidity: real {real_solidity:.3f}, synthetic {our_solidity:.3f}")
+    assert abs(our_solidity - real_solidity) < 0.04

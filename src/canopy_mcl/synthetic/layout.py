@@ -26,8 +26,8 @@ class OrchardSpec:
     tree_spacing: float = 5.9         # m between trees in a line
     headland: float = 12.0            # m of open ground around the block
     row_angle_deg: Optional[float] = None  # row direction from east; None: drawn from the seed
-    missing_rate: float = 0.04        # fraction of planting positions without a mature tree
-    replant_rate: float = 0.4         # fraction of the missing positions holding a young replant
+    missing_rate: float = 0.05        # fraction of planting positions without a mature tree
+    replant_rate: float = 0.4         # fraction of those holding a young replant
     canopy_radius: float = 2.3        # m, mean radius of a mature canopy
     canopy_radius_std: float = 0.25   # m
     planting_jitter: float = 0.12     # m, std of a trunk around its nominal grid position
@@ -63,6 +63,8 @@ class Tree:
     hue_offset: float        # per-tree colour variation (OpenCV hue units)
     vigour: float            # per-tree brightness factor
     young: bool = False
+    # Branch tips and gaps: narrow radial bumps (angle rad, half-width rad, relative height).
+    bumps: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
     @property
     def label(self) -> str:
@@ -120,6 +122,9 @@ def canopy_outline(tree: Tree, n: int = OUTLINE_VERTICES, growth: float = 1.0,
     k = np.arange(2, HARMONICS + 1)[:, None]
     amps = tree.harmonics if rustle is None else tree.harmonics + rustle
     rel = 1.0 + (amps[:, None] * np.cos(k * theta[None, :] + tree.phases[:, None])).sum(axis=0)
+    for angle, width, height in tree.bumps:
+        d = np.angle(np.exp(1j * (theta - angle)))  # wrapped angular distance
+        rel += height * np.exp(-0.5 * (d / width) ** 2)
     r = tree.radius * growth * np.clip(rel, 0.35, None)
     return np.stack([tree.x + shift[0] + r * np.cos(theta),
                      tree.y + shift[1] + r * np.sin(theta)], axis=1)
@@ -151,13 +156,21 @@ def make_orchard(spec: OrchardSpec, seed: int) -> Orchard:
     orchard = Orchard(spec=spec, seed=seed, row_angle=angle, extent=(width, height),
                       centre=(width / 2.0, height / 2.0))
 
+    # Which positions are empty or replanted: an exact count, drawn on its own stream so that it
+    # does not depend on the shape draws.
+    positions = spec.rows * spec.trees_per_row
+    pick = np.random.default_rng(np.random.SeedSequence([seed, 0x1155]))
+    gaps = pick.permutation(positions)[:int(round(spec.missing_rate * positions))]
+    replants = set(gaps[:int(round(spec.replant_rate * len(gaps)))].tolist())
+    gaps = set(gaps.tolist())
+
     sigma = harmonic_sigma()
     along, _ = orchard.row_axes()
     for row in range(spec.rows):
         for index in range(spec.trees_per_row):
             p = orchard.nominal_position(row, index) + rng.normal(0, spec.planting_jitter, 2)
-            missing = rng.random() < spec.missing_rate
-            young = missing and rng.random() < spec.replant_rate
+            flat = row * spec.trees_per_row + index
+            missing, young = flat in gaps, flat in replants
             harm = rng.normal(0.0, 1.0, sigma.size) * sigma
             phases = rng.uniform(0, 2 * np.pi, sigma.size)
             # Pruning and hedging elongate crowns along the row: bias the k=2 term that way.
@@ -168,6 +181,11 @@ def make_orchard(spec: OrchardSpec, seed: int) -> Orchard:
             height_m = float(rng.normal(4.2, 0.4))
             hue_offset = float(rng.normal(0.0, 1.5))
             vigour = float(rng.normal(1.0, 0.06))
+            n_bumps = rng.integers(2, 8)
+            bumps = np.column_stack([rng.uniform(0, 2 * np.pi, n_bumps),
+                                     rng.uniform(0.05, 0.16, n_bumps),
+                                     rng.choice([-1.0, 1.0, 1.0], n_bumps)
+                                     * rng.uniform(0.08, 0.28, n_bumps)])
             if missing and not young:
                 orchard.missing.append((row, index))
                 continue
@@ -179,7 +197,7 @@ def make_orchard(spec: OrchardSpec, seed: int) -> Orchard:
                                       radius=radius, height=height_m,
                                       crown_base=0.28 * height_m, harmonics=harm,
                                       phases=phases, hue_offset=hue_offset, vigour=vigour,
-                                      young=young))
+                                      young=young, bumps=bumps))
 
     # Sparse weeds on bare soil: far below the paper's area threshold, so the extraction's
     # area filter has real outliers to remove.
