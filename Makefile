@@ -80,7 +80,7 @@ test: build
 	@rm -rf $(BUILD)/test_results && mkdir -p $(RESULTS)
 	@echo "== gtest and rostest =="
 	@$(ENV) cmake --build $(BUILD) --target run_tests -- -s -j1 2>&1 | tee $(BUILD)/run_tests.log \
-	  | grep -E '^\[ *(OK|FAILED|PASSED|SKIPPED) *\]|^\[ROSTEST\]|^\[Testcase|FAILURE|ERROR' || true
+	  | grep -E '^\[ *(OK|FAILED|PASSED|SKIPPED) *\]|^\[Testcase| \* (ERRORS|FAILURES):' || true
 	@echo "(full log: $(BUILD)/run_tests.log)"
 	@echo "== pytest =="
 	@$(ENV) $(PYTHON) -m pytest -q -p no:cacheprovider --junitxml=$(RESULTS)/pytest.xml test/python || true
