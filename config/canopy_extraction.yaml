@@ -5,10 +5,14 @@
 # 0.0157 for the low-altitude video. Required; set it for your camera and altitude.
 resolution: 0.026
 
+# "auto" (default): adapts to the image (green band if it separates the canopies, else dark
+# regions by Otsu on luminance; area threshold from the median canopy). "paper": as published.
+mode: auto
+
 # Green band in OpenCV HSV units (H 0-180, S and V 0-255): H 50-210 deg, S 5-100 %, V 0-100 %.
 hsv_lower: [25, 13, 0]
 hsv_upper: [105, 255, 255]
 
-# Contours with an area at or below this (m^2) are dropped: weeds, noise. The paper's 8000 px
+# Paper mode: contours with an area at or below this (m^2) are dropped: weeds, noise. 8000 px
 # at 0.026 m/px. Given in m^2 so that one value serves every altitude.
 min_canopy_area: 5.408

@@ -18,11 +18,13 @@ cv::Scalar toScalar(const std::vector<double>& v, const char* name) {
   return {v[0], v[1], v[2]};
 }
 
-py::tuple extract(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image,
-                  double metres_per_pixel, const std::vector<double>& hsv_lower,
-                  const std::vector<double>& hsv_upper, double min_canopy_area_m2) {
+py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image,
+                 double metres_per_pixel, const std::string& mode,
+                 const std::vector<double>& hsv_lower, const std::vector<double>& hsv_upper,
+                 double min_canopy_area_m2) {
   const cv::Mat bgr = matView(image, "extract_canopies");
   CanopyExtractorParams p;
+  p.mode = parseExtractionMode(mode);
   p.band.lower = toScalar(hsv_lower, "hsv_lower");
   p.band.upper = toScalar(hsv_upper, "hsv_upper");
   p.min_canopy_area_m2 = min_canopy_area_m2;
@@ -45,7 +47,13 @@ py::tuple extract(const py::array_t<uint8_t, py::array::c_style | py::array::for
     d["centroid_px"] = py::make_tuple(c.centroid_px.x, c.centroid_px.y);
     canopies.append(d);
   }
-  return py::make_tuple(toArray(result.mask), canopies);
+  py::dict out;
+  out["mask"] = toArray(result.mask);
+  out["canopies"] = canopies;
+  out["used_luminance"] = result.used_luminance;
+  out["luminance_threshold"] = result.luminance_threshold;
+  out["min_area_used_m2"] = result.min_area_used_m2;
+  return out;
 }
 
 }  // namespace
@@ -55,11 +63,14 @@ PYBIND11_MODULE(_core, m) {
   const CanopyExtractorParams defaults;
   m.attr("PAPER_MIN_AREA_M2") = kPaperMinAreaM2;
   m.def("extract_canopies", &extract, py::arg("image"), py::arg("metres_per_pixel"),
+        py::arg("mode") = std::string(toString(defaults.mode)),
         py::arg("hsv_lower") = std::vector<double>{defaults.band.lower[0], defaults.band.lower[1],
                                                    defaults.band.lower[2]},
         py::arg("hsv_upper") = std::vector<double>{defaults.band.upper[0], defaults.band.upper[1],
                                                    defaults.band.upper[2]},
         py::arg("min_canopy_area_m2") = defaults.min_canopy_area_m2,
-        "Paper Algorithm 1 on a BGR uint8 image: returns (mask, canopies), mask uint8 255 = "
-        "canopy, canopies a list of dicts with contour (N x 2 px), area_m2, centroid_px.");
+        "Canopy extraction (paper Algorithm 1 or the adaptive 'auto' mode) on a BGR uint8 image. "
+        "Returns a dict: mask (uint8, 255 = canopy), canopies (list of dicts: contour N x 2 px, "
+        "area_m2, centroid_px), used_luminance, luminance_threshold, min_area_used_m2. "
+        "min_canopy_area_m2 applies to paper mode.");
 }

@@ -3,9 +3,10 @@
 // Subscribes  image        (sensor_msgs/Image, bgr8/rgb8/bgra8/rgba8)
 // Publishes   canopy_mask  (sensor_msgs/Image, mono8, 255 = canopy, same header as the image)
 // Parameters  ~resolution       metres per pixel of the incoming images (required, > 0)
+//             ~mode             "auto" (default, adapts to the image) or "paper" (fixed band)
 //             ~hsv_lower        [H, S, V] OpenCV units, default the paper's [25, 13, 0]
 //             ~hsv_upper        [H, S, V], default [105, 255, 255]
-//             ~min_canopy_area  m^2, default the paper's 8000 px at 0.026 m/px (5.41 m^2)
+//             ~min_canopy_area  m^2, paper mode; default the paper's 8000 px at 0.026 m/px
 // Useful on its own to tune the extraction on a live stream or a bag.
 #include <cv_bridge/cv_bridge.h>
 #include <image_transport/image_transport.h>
@@ -15,6 +16,7 @@
 #include <sensor_msgs/image_encodings.h>
 
 #include <memory>
+#include <string>
 
 #include "canopy_mcl/canopy_extractor.h"
 #include "ros_params.h"
@@ -30,6 +32,13 @@ class CanopyMaskNodelet : public nodelet::Nodelet {
                     "be published until it is set and the nodelet reloaded.", resolution_);
       return;
     }
+    std::string mode = toString(params_.mode);
+    pnh.param("mode", mode, mode);
+    try {
+      params_.mode = parseExtractionMode(mode);
+    } catch (const std::invalid_argument& e) {
+      NODELET_ERROR("~mode: %s; using '%s'", e.what(), toString(params_.mode));
+    }
     params_.band.lower = readHsv(pnh, "hsv_lower", params_.band.lower);
     params_.band.upper = readHsv(pnh, "hsv_upper", params_.band.upper);
     pnh.param("min_canopy_area", params_.min_canopy_area_m2, params_.min_canopy_area_m2);
@@ -37,8 +46,7 @@ class CanopyMaskNodelet : public nodelet::Nodelet {
     it_ = std::make_unique<image_transport::ImageTransport>(getNodeHandle());
     pub_ = it_->advertise("canopy_mask", 1);
     sub_ = it_->subscribe("image", 1, &CanopyMaskNodelet::onImage, this);
-    NODELET_INFO("canopy mask: %.4f m/px, min canopy area %.2f m^2", resolution_,
-                 params_.min_canopy_area_m2);
+    NODELET_INFO("canopy mask: %s mode, %.4f m/px", toString(params_.mode), resolution_);
   }
 
   void onImage(const sensor_msgs::ImageConstPtr& msg) {

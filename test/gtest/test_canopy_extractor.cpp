@@ -17,6 +17,13 @@ const cv::Scalar kLeafBgr(40, 120, 70);    // hue ~50: inside it
 
 cv::Mat soil(int w = 400, int h = 300) { return cv::Mat(h, w, CV_8UC3, kSoilBgr); }
 
+CanopyExtractorParams paper(double min_area_m2 = kPaperMinAreaM2) {
+  CanopyExtractorParams p;
+  p.mode = ExtractionMode::kPaper;
+  p.min_canopy_area_m2 = min_area_m2;
+  return p;
+}
+
 }  // namespace
 
 TEST(CanopyExtractor, KeepsCanopiesAboveTheAreaThresholdAndDropsWeeds) {
@@ -24,9 +31,7 @@ TEST(CanopyExtractor, KeepsCanopiesAboveTheAreaThresholdAndDropsWeeds) {
   cv::circle(img, {100, 150}, 60, kLeafBgr, cv::FILLED);  // 0.9 m radius at 0.015 m/px
   cv::circle(img, {300, 150}, 50, kLeafBgr, cv::FILLED);
   cv::circle(img, {200, 40}, 5, kLeafBgr, cv::FILLED);    // a weed
-  CanopyExtractorParams p;
-  p.min_canopy_area_m2 = 0.5;
-  const CanopyExtraction r = extractCanopies(img, 0.015, p);
+  const CanopyExtraction r = extractCanopies(img, 0.015, paper(0.5));
   ASSERT_EQ(r.canopies.size(), 2u);
   EXPECT_EQ(r.mask.at<uint8_t>(40, 200), 0) << "the weed must be filtered out";
   EXPECT_EQ(r.mask.at<uint8_t>(150, 100), 255);
@@ -46,7 +51,7 @@ TEST(CanopyExtractor, FillsHolesInsideACanopy) {
   cv::Mat img = soil();
   cv::circle(img, {200, 150}, 80, kLeafBgr, cv::FILLED);
   cv::circle(img, {200, 150}, 15, kSoilBgr, cv::FILLED);  // a gap in the foliage
-  const CanopyExtraction r = extractCanopies(img, 0.02, CanopyExtractorParams{{}, 1.0});
+  const CanopyExtraction r = extractCanopies(img, 0.02, paper(1.0));
   ASSERT_EQ(r.canopies.size(), 1u);
   EXPECT_EQ(r.mask.at<uint8_t>(150, 200), 255);
 }
@@ -58,14 +63,14 @@ TEST(CanopyExtractor, AreaThresholdIsInSquareMetresSoItHoldsAtEveryAltitude) {
     const double big_px = std::sqrt(6.0 / M_PI) / res, small_px = std::sqrt(4.0 / M_PI) / res;
     cv::circle(img, {200, 300}, static_cast<int>(std::lround(big_px)), kLeafBgr, cv::FILLED);
     cv::circle(img, {600, 300}, static_cast<int>(std::lround(small_px)), kLeafBgr, cv::FILLED);
-    const CanopyExtraction r = extractCanopies(img, res);  // paper default, 5.41 m^2
+    const CanopyExtraction r = extractCanopies(img, res, paper());  // 5.41 m^2
     ASSERT_EQ(r.canopies.size(), 1u) << "at " << res << " m/px";
     EXPECT_LT(r.canopies[0].centroid_px.x, 400);
   }
 }
 
 TEST(CanopyExtractor, PaperDefaultsMatchTheReference) {
-  const CanopyExtractorParams p;
+  const CanopyExtractorParams p = paper();
   EXPECT_EQ(p.band.lower, cv::Scalar(25, 13, 0));
   EXPECT_EQ(p.band.upper, cv::Scalar(105, 255, 255));
   EXPECT_NEAR(p.min_canopy_area_m2, 8000 * 0.026 * 0.026, 1e-9);
@@ -77,4 +82,51 @@ TEST(CanopyExtractor, RejectsBadInputWithAClearError) {
                std::invalid_argument);
   EXPECT_THROW(extractCanopies(soil(), 0.0), std::invalid_argument);
   EXPECT_THROW(extractCanopies(soil(), -1.0), std::invalid_argument);
+  EXPECT_THROW(extractCanopies(soil(), std::nan("")), std::invalid_argument);
+  CanopyExtractorParams nan_area;
+  nan_area.min_canopy_area_m2 = std::nan("");
+  EXPECT_THROW(extractCanopies(soil(), 0.026, nan_area), std::invalid_argument);
+  CanopyExtractorParams nan_band;
+  nan_band.band.upper[0] = std::nan("");
+  EXPECT_THROW(extractCanopies(soil(), 0.026, nan_band), std::invalid_argument);
+  EXPECT_THROW(parseExtractionMode("otsu"), std::invalid_argument);
+}
+
+TEST(CanopyExtractor, AnImageWithoutCanopiesGivesAnEmptyResult) {
+  for (ExtractionMode mode : {ExtractionMode::kPaper, ExtractionMode::kAuto}) {
+    CanopyExtractorParams p;
+    p.mode = mode;
+    const CanopyExtraction r = extractCanopies(soil(), 0.026, p);
+    EXPECT_TRUE(r.canopies.empty()) << toString(mode);
+    EXPECT_EQ(cv::countNonZero(r.mask), 0);
+  }
+}
+
+// Auto mode on green ground: the band joins grass and trees, luminance separates them.
+TEST(CanopyExtractor, AutoModeSeparatesDarkCanopiesFromGreenGrass) {
+  const cv::Scalar grass(60, 150, 110);   // bright, green (inside the paper's band)
+  const cv::Scalar crown(30, 80, 45);     // dark green
+  cv::Mat img(300, 400, CV_8UC3, grass);
+  cv::circle(img, {100, 150}, 50, crown, cv::FILLED);
+  cv::circle(img, {280, 150}, 60, crown, cv::FILLED);
+  cv::rectangle(img, {0, 0}, {399, 20}, cv::Scalar(255, 255, 255), cv::FILLED);  // no-data
+  const CanopyExtraction paper_result = extractCanopies(img, 0.05, paper());
+  ASSERT_EQ(paper_result.canopies.size(), 1u) << "the fixed band sees one big region";
+  const CanopyExtraction r = extractCanopies(img, 0.05);  // auto
+  EXPECT_TRUE(r.used_luminance);
+  ASSERT_EQ(r.canopies.size(), 2u);
+  EXPECT_EQ(r.mask.at<uint8_t>(150, 100), 255);
+  EXPECT_EQ(r.mask.at<uint8_t>(150, 190), 0);
+  EXPECT_EQ(r.mask.at<uint8_t>(10, 200), 0) << "no-data white is not canopy";
+}
+
+TEST(CanopyExtractor, AutoModeKeepsThePaperBandWhenItSeparatesCanopies) {
+  cv::Mat img = soil();
+  cv::circle(img, {100, 150}, 60, kLeafBgr, cv::FILLED);
+  cv::circle(img, {300, 150}, 50, kLeafBgr, cv::FILLED);
+  cv::circle(img, {200, 40}, 4, kLeafBgr, cv::FILLED);  // a weed: far below the median area
+  const CanopyExtraction r = extractCanopies(img, 0.015);
+  EXPECT_FALSE(r.used_luminance);
+  EXPECT_EQ(r.canopies.size(), 2u);
+  EXPECT_GT(r.min_area_used_m2, 0.0);
 }

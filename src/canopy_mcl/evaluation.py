@@ -1,0 +1,82 @@
+"""Scoring perception against ground truth: tree detection (precision, recall, F1) and masks."""
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class DetectionScore:
+    true_positives: int
+    detections: int
+    truths: int
+
+    @property
+    def precision(self) -> float:
+        return self.true_positives / self.detections if self.detections else 0.0
+
+    @property
+    def recall(self) -> float:
+        return self.true_positives / self.truths if self.truths else 0.0
+
+    @property
+    def f1(self) -> float:
+        p, r = self.precision, self.recall
+        return 2 * p * r / (p + r) if p + r else 0.0
+
+    def __str__(self):
+        return (f"P {self.precision:.3f} R {self.recall:.3f} F1 {self.f1:.3f} "
+                f"({self.true_positives} of {self.detections} detections match {self.truths} trees)")
+
+
+def match_detections(detected, truth, max_distance) -> DetectionScore:
+    """Greedy matching: each detection takes the nearest not yet matched truth within
+    max_distance (same unit as the points); detections are taken in the order given."""
+    detected = np.asarray(detected, float).reshape(-1, 2)
+    truth = np.asarray(truth, float).reshape(-1, 2)
+    matched = np.zeros(len(truth), bool)
+    tp = 0
+    for d in detected:
+        if not len(truth):
+            break
+        dist = np.linalg.norm(truth - d, axis=1)
+        dist[matched] = np.inf
+        j = int(np.argmin(dist))
+        if dist[j] <= max_distance:
+            matched[j] = True
+            tp += 1
+    return DetectionScore(tp, len(detected), len(truth))
+
+
+def mask_iou(a, b) -> float:
+    a, b = np.asarray(a) > 0, np.asarray(b) > 0
+    union = np.count_nonzero(a | b)
+    return np.count_nonzero(a & b) / union if union else 1.0
+
+
+def polygon_centroid(points) -> np.ndarray:
+    """Area centroid of a simple polygon (N x 2)."""
+    p = np.asarray(points, float)
+    x, y = p[:, 0], p[:, 1]
+    x1, y1 = np.roll(x, -1), np.roll(y, -1)
+    cross = x * y1 - x1 * y
+    area = cross.sum() / 2.0
+    if abs(area) < 1e-12:
+        return p.mean(axis=0)
+    return np.array([((x + x1) * cross).sum(), ((y + y1) * cross).sum()]) / (6.0 * area)
+
+
+def label_studio_polygons(path, width, height):
+    """Polygons (pixels, N x 2 each) of a Label Studio export whose points are in percent."""
+    with open(path) as f:
+        tasks = json.load(f)
+    polygons = []
+    for task in tasks if isinstance(tasks, list) else [tasks]:
+        for annotation in task.get("annotations", []):
+            for result in annotation.get("result", []):
+                points = result.get("value", {}).get("points")
+                if points:
+                    polygons.append(np.asarray(points, float) * [width / 100.0, height / 100.0])
+    if not polygons:
+        raise ValueError(f"{path}: no polygon annotations found")
+    return polygons

@@ -1,0 +1,59 @@
+"""Canopy extraction on real orchard imagery (../shared/data/real; skipped when absent)."""
+import os
+
+import cv2
+import numpy as np
+import pytest
+
+from canopy_mcl import _core
+from canopy_mcl.evaluation import (label_studio_polygons, mask_iou, match_detections,
+                                   polygon_centroid)
+
+GEOSAM_RESOLUTION = 0.233  # m/px, shared/data/README.md
+
+
+def geosam_score(real_data, mode):
+    img = cv2.imread(os.path.join(real_data, "geosam2_google_small_orchard.tif"))
+    h, w = img.shape[:2]
+    polygons = label_studio_polygons(
+        os.path.join(real_data, "geosam2_google_small_orchard_ground_truth.json"), w, h)
+    truth = np.array([polygon_centroid(p) for p in polygons])
+    # only the inner trees are annotated: score inside the annotated crowns' bounding box
+    lo, hi = np.vstack(polygons).min(axis=0), np.vstack(polygons).max(axis=0)
+    result = _core.extract_canopies(img, GEOSAM_RESOLUTION, mode=mode)
+    found = np.array([c["centroid_px"] for c in result["canopies"]]).reshape(-1, 2)
+    inside = found[np.all((found >= lo) & (found <= hi), axis=1)]
+    return match_detections(inside * GEOSAM_RESOLUTION, truth * GEOSAM_RESOLUTION, 1.5)
+
+
+def test_auto_mode_detects_the_trees_of_a_grassed_orchard(real_data, record_property):
+    auto = geosam_score(real_data, "auto")
+    paper = geosam_score(real_data, "paper")
+    print(f"geosam2 small orchard, tree detection: auto {auto}; paper {paper}")
+    for name, s in (("auto", auto), ("paper", paper)):
+        record_property(f"geosam_{name}_precision", round(s.precision, 3))
+        record_property(f"geosam_{name}_recall", round(s.recall, 3))
+        record_property(f"geosam_{name}_f1", round(s.f1, 3))
+    assert auto.f1 >= 0.9, str(auto)
+    # the paper's fixed band joins grass and trees into one region here
+    assert paper.f1 < 0.2, str(paper)
+
+
+@pytest.mark.parametrize("cover", ["soil", "grass"])
+def test_auto_mode_is_at_least_as_good_as_the_paper_on_synthetic_orchards(cover, default_orchard,
+                                                                          grass_orchard,
+                                                                          record_property):
+    folder, gt = default_orchard if cover == "soil" else grass_orchard
+    scores = {"paper": [], "auto": []}
+    for snap in gt["snapshots"]:
+        img = cv2.imread(os.path.join(folder, snap["image"]))
+        truth = cv2.imread(os.path.join(folder, snap["canopy_mask"]), cv2.IMREAD_GRAYSCALE)
+        for mode in scores:
+            mask = _core.extract_canopies(img, gt["resolution"], mode=mode)["mask"]
+            scores[mode].append(mask_iou(mask, truth))
+    print(f"synthetic {cover}: IoU paper {np.round(scores['paper'], 3)}, auto {np.round(scores['auto'], 3)}")
+    record_property(f"synthetic_{cover}_iou", {m: [round(x, 3) for x in v] for m, v in scores.items()})
+    if cover == "soil":
+        assert min(scores["auto"]) >= 0.9 and min(scores["paper"]) >= 0.9
+    else:
+        assert np.mean(scores["auto"]) > np.mean(scores["paper"]) + 0.05
