@@ -29,7 +29,8 @@ catkin_package(
 
 # ---- Core library: no ROS ----------------------------------------------------------------
 add_library(canopy_mcl_core
-  src/core/canopy_extractor.cpp)
+  src/core/canopy_extractor.cpp
+  src/core/virtual_scanner.cpp)
 target_include_directories(canopy_mcl_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(canopy_mcl_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen)
@@ -66,6 +67,8 @@ if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   catkin_add_gtest(test_canopy_extractor test/gtest/test_canopy_extractor.cpp)
   target_link_libraries(test_canopy_extractor canopy_mcl_core gtest_main)
+  catkin_add_gtest(test_virtual_scanner test/gtest/test_virtual_scanner.cpp)
+  target_link_libraries(test_virtual_scanner canopy_mcl_core gtest_main)
 
   add_rostest(test/rostest/canopy_mask.test)
 endif()

@@ -1,0 +1,55 @@
+// Virtual canopy laser scan (paper Algorithm 2): rays from the vehicle's pixel across a canopy
+// mask, as a sensor_msgs/LaserScan-compatible range array.
+//
+// Beams are evenly spread over the full circle and symmetric about the vehicle's forward axis
+// (angle_min = -angle_max), because mrpt::ros1bridge assumes that layout (reference section 2).
+// Angles are counter-clockwise in the map's y-up frame: beam angle a walks the image along
+// (cos a, -sin a), so a scan cast on the map image at a map pose lines up with the map.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <vector>
+
+namespace canopy_mcl {
+
+struct VirtualScanParams {
+  int beams = 360;
+  double range_min = 3 * 0.026;    // m; the paper: 3 px at 0.026 m/px
+  double range_max = 250 * 0.026;  // m; the paper: 250 px at 0.026 m/px
+  int coarse_samples = 50;         // radii sampled from range_min to range_max (paper: 50)
+  double fine_step_px = 0.25;      // refinement step between the last free coarse sample and
+                                   // the hit, pixels (keeps ranges within a pixel)
+};
+
+struct VirtualScan {
+  float angle_min = 0, angle_max = 0, angle_increment = 0;  // rad
+  float range_min = 0, range_max = 0;                       // m
+  // Per beam: metres to the first canopy pixel; +inf when nothing within range_max; NaN when
+  // the ray leaves the image first, or for every beam when the origin is inside a canopy.
+  std::vector<float> ranges;
+  int valid_beams = 0;             // finite ranges
+  bool origin_in_canopy = false;   // the vehicle is hidden under a canopy: all NaN
+};
+
+class VirtualScanner {
+ public:
+  // Throws std::invalid_argument on beams < 1, non-finite or inconsistent ranges.
+  explicit VirtualScanner(const VirtualScanParams& params = {});
+
+  // mask: CV_8UC1, non-zero = canopy. origin_px: the vehicle's pixel (x right, y down; pixel
+  // centres at integer coordinates). Throws std::invalid_argument on an empty or non-8-bit mask,
+  // a non-positive scale or an origin outside the image.
+  VirtualScan scan(const cv::Mat& mask, cv::Point2d origin_px, double metres_per_pixel) const;
+
+  const VirtualScanParams& params() const { return params_; }
+  // Beam i's angle (rad, counter-clockwise, y-up).
+  double angle(int i) const { return angle_min_ + i * increment_; }
+
+ private:
+  VirtualScanParams params_;
+  double angle_min_, increment_;
+  std::vector<double> cos_, sin_;
+};
+
+}  // namespace canopy_mcl

@@ -1,0 +1,100 @@
+#include "canopy_mcl/virtual_scanner.h"
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace canopy_mcl {
+
+VirtualScanner::VirtualScanner(const VirtualScanParams& p) : params_(p) {
+  if (p.beams < 1) throw std::invalid_argument("VirtualScanner: beams must be >= 1, got " +
+                                               std::to_string(p.beams));
+  if (!std::isfinite(p.range_min) || !std::isfinite(p.range_max) || p.range_min < 0 ||
+      !(p.range_max > p.range_min))
+    throw std::invalid_argument("VirtualScanner: need 0 <= range_min < range_max, finite; got " +
+                                std::to_string(p.range_min) + ", " + std::to_string(p.range_max));
+  if (p.coarse_samples < 2)
+    throw std::invalid_argument("VirtualScanner: coarse_samples must be >= 2");
+  if (!std::isfinite(p.fine_step_px) || !(p.fine_step_px > 0))
+    throw std::invalid_argument("VirtualScanner: fine_step_px must be positive");
+  increment_ = 2.0 * M_PI / p.beams;
+  angle_min_ = -M_PI + increment_ / 2.0;  // symmetric: angle_max = -angle_min
+  cos_.resize(p.beams);
+  sin_.resize(p.beams);
+  for (int i = 0; i < p.beams; ++i) {
+    cos_[i] = std::cos(angle(i));
+    sin_[i] = -std::sin(angle(i));  // image rows grow downwards
+  }
+}
+
+VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double mpp) const {
+  if (mask.empty() || mask.type() != CV_8UC1)
+    throw std::invalid_argument("VirtualScanner::scan: expected a non-empty 8-bit mask (CV_8UC1)");
+  if (!std::isfinite(mpp) || !(mpp > 0))
+    throw std::invalid_argument("VirtualScanner::scan: metres per pixel must be positive, got " +
+                                std::to_string(mpp));
+  const int w = mask.cols, h = mask.rows;
+  if (!std::isfinite(origin.x) || !std::isfinite(origin.y) || origin.x < -0.5 ||
+      origin.y < -0.5 || origin.x >= w - 0.5 || origin.y >= h - 0.5)
+    throw std::invalid_argument("VirtualScanner::scan: origin (" + std::to_string(origin.x) +
+                                ", " + std::to_string(origin.y) + ") is outside the " +
+                                std::to_string(w) + " x " + std::to_string(h) + " image");
+
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  VirtualScan out;
+  out.angle_increment = static_cast<float>(increment_);
+  out.angle_min = static_cast<float>(angle_min_);
+  out.angle_max = static_cast<float>(-angle_min_);
+  out.range_min = static_cast<float>(params_.range_min);
+  out.range_max = static_cast<float>(params_.range_max);
+  out.ranges.assign(params_.beams, nan);
+
+  auto at = [&](double x, double y, bool& inside) -> bool {
+    const int u = static_cast<int>(std::lround(x)), v = static_cast<int>(std::lround(y));
+    inside = u >= 0 && v >= 0 && u < w && v < h;
+    return inside && mask.ptr<uint8_t>(v)[u] != 0;
+  };
+  bool inside;
+  if (at(origin.x, origin.y, inside)) {
+    out.origin_in_canopy = true;
+    return out;
+  }
+
+  const double r0 = params_.range_min / mpp, r1 = params_.range_max / mpp;
+  const int n = params_.coarse_samples;
+  const double step = (r1 - r0) / (n - 1);
+  for (int b = 0; b < params_.beams; ++b) {
+    const double c = cos_[b], s = sin_[b];
+    double prev = -1;  // last coarse radius that was free
+    float range = inf;
+    for (int k = 0; k < n; ++k) {
+      const double r = r0 + k * step;
+      const bool hit = at(origin.x + r * c, origin.y + r * s, inside);
+      if (!inside) {
+        range = nan;
+        break;
+      }
+      if (hit) {
+        // Refine between the last free coarse radius and this hit: the first canopy pixel.
+        double first = r;
+        const double lo = prev < 0 ? r0 : prev;
+        for (double q = lo + params_.fine_step_px; q < r; q += params_.fine_step_px) {
+          if (at(origin.x + q * c, origin.y + q * s, inside)) {
+            first = q;
+            break;
+          }
+        }
+        range = static_cast<float>(first * mpp);
+        break;
+      }
+      prev = r;
+    }
+    out.ranges[b] = range;
+    if (std::isfinite(range)) ++out.valid_beams;
+  }
+  return out;
+}
+
+}  // namespace canopy_mcl
