@@ -13,6 +13,7 @@ find_package(catkin REQUIRED COMPONENTS
   tf2 tf2_ros tf2_geometry_msgs cv_bridge image_transport message_generation)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Eigen3 REQUIRED)
+find_package(yaml-cpp REQUIRED)
 # catkin has found the Python3 interpreter, which puts pybind11 in FindPython mode: it then
 # needs the Development component too. Same interpreter as catkin's (Debian's /usr/bin/python3).
 set(Python3_EXECUTABLE ${PYTHON_EXECUTABLE})
@@ -30,10 +31,11 @@ catkin_package(
 # ---- Core library: no ROS ----------------------------------------------------------------
 add_library(canopy_mcl_core
   src/core/canopy_extractor.cpp
-  src/core/virtual_scanner.cpp)
+  src/core/virtual_scanner.cpp
+  src/core/canopy_map.cpp)
 target_include_directories(canopy_mcl_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(canopy_mcl_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen)
+target_link_libraries(canopy_mcl_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen PRIVATE yaml-cpp)
 set_target_properties(canopy_mcl_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # ---- Python bindings: canopy_mcl._core -----------------------------------------------------
@@ -69,6 +71,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_canopy_extractor canopy_mcl_core gtest_main)
   catkin_add_gtest(test_virtual_scanner test/gtest/test_virtual_scanner.cpp)
   target_link_libraries(test_virtual_scanner canopy_mcl_core gtest_main)
+  catkin_add_gtest(test_canopy_map test/gtest/test_canopy_map.cpp)
+  target_link_libraries(test_canopy_map canopy_mcl_core gtest_main)
 
   add_rostest(test/rostest/canopy_mask.test)
 endif()

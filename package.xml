@@ -30,6 +30,7 @@
   <depend>image_transport</depend>
   <depend>libopencv-dev</depend>
   <depend>eigen</depend>
+  <depend>yaml-cpp</depend>
   <depend>mrpt2</depend>
   <build_depend>message_generation</build_depend>
   <build_depend>pybind11-dev</build_depend>

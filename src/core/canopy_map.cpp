@@ -1,0 +1,112 @@
+#include "canopy_mcl/canopy_map.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <stdexcept>
+
+namespace canopy_mcl {
+
+CanopyMap buildCanopyMap(const cv::Mat& mask, double mpp, int outline_px) {
+  if (mask.empty() || mask.type() != CV_8UC1)
+    throw std::invalid_argument("buildCanopyMap: expected a non-empty 8-bit mask (CV_8UC1)");
+  if (!std::isfinite(mpp) || !(mpp > 0))
+    throw std::invalid_argument("buildCanopyMap: metres per pixel must be positive, got " +
+                                std::to_string(mpp));
+  if (outline_px < 1) throw std::invalid_argument("buildCanopyMap: outline_px must be >= 1");
+  const int canopy_px = cv::countNonZero(mask);
+  if (canopy_px == 0)
+    throw std::invalid_argument("buildCanopyMap: the mask holds no canopy: nothing to localize "
+                                "against (check the extraction mode, resolution and thresholds)");
+  if (canopy_px == static_cast<int>(mask.total()))
+    throw std::invalid_argument("buildCanopyMap: the mask is canopy everywhere: no free space "
+                                "for the robot (check the extraction mode and thresholds)");
+
+  CanopyMap map;
+  map.resolution = mpp;
+  map.image = cv::Mat(mask.size(), CV_8UC1, cv::Scalar(kMapFree));
+  map.image.setTo(kMapInterior, mask);
+  std::vector<std::vector<cv::Point>> contours;
+  cv::Mat work = mask.clone();
+  cv::findContours(work, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  cv::drawContours(map.image, contours, -1, cv::Scalar(kMapOutline), outline_px);
+  map.canopies = static_cast<int>(contours.size());
+  return map;
+}
+
+std::vector<int8_t> toOccupancyData(const CanopyMap& map) {
+  std::vector<int8_t> data(map.image.total());
+  size_t k = 0;
+  for (int row = map.image.rows - 1; row >= 0; --row) {
+    const uint8_t* p = map.image.ptr<uint8_t>(row);
+    for (int col = 0; col < map.image.cols; ++col)
+      data[k++] = p[col] == kMapOutline ? 100 : p[col] == kMapFree ? 0 : -1;
+  }
+  return data;
+}
+
+void writeMapServerFiles(const CanopyMap& map, const std::string& prefix) {
+  const std::string pgm = prefix + ".pgm", yaml = prefix + ".yaml";
+  if (!cv::imwrite(pgm, map.image))
+    throw std::runtime_error("cannot write " + pgm);
+  const auto slash = pgm.find_last_of('/');
+  const std::string image_name = slash == std::string::npos ? pgm : pgm.substr(slash + 1);
+  std::ofstream out(yaml);
+  out.precision(10);
+  out << "image: " << image_name << "\n"
+      << "resolution: " << map.resolution << "\n"
+      << "origin: [" << map.origin_x << ", " << map.origin_y << ", " << map.origin_yaw << "]\n"
+      << "negate: 1\noccupied_thresh: 0.9\nfree_thresh: 0.1\n";
+  if (!out) throw std::runtime_error("cannot write " + yaml);
+}
+
+CanopyMap loadMapServerFiles(const std::string& yaml_path) {
+  YAML::Node doc;
+  try {
+    doc = YAML::LoadFile(yaml_path);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("cannot read map YAML " + yaml_path + ": " + e.what());
+  }
+  auto need = [&](const char* key) {
+    if (!doc[key]) throw std::runtime_error(yaml_path + ": missing key '" + key + "'");
+    return doc[key];
+  };
+  CanopyMap map;
+  std::string image;
+  try {
+    image = need("image").as<std::string>();
+    map.resolution = need("resolution").as<double>();
+    const auto origin = need("origin").as<std::vector<double>>();
+    if (origin.size() != 3) throw std::runtime_error(yaml_path + ": origin must be [x, y, yaw]");
+    map.origin_x = origin[0], map.origin_y = origin[1], map.origin_yaw = origin[2];
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(yaml_path + ": " + e.what());
+  }
+  if (!(map.resolution > 0) || !std::isfinite(map.resolution))
+    throw std::runtime_error(yaml_path + ": resolution must be positive");
+  const int negate = doc["negate"] ? doc["negate"].as<int>() : 0;
+  const double occ = doc["occupied_thresh"] ? doc["occupied_thresh"].as<double>() : 0.65;
+  const double free = doc["free_thresh"] ? doc["free_thresh"].as<double>() : 0.196;
+  if (image.empty() || image[0] != '/') {
+    const auto slash = yaml_path.find_last_of('/');
+    if (slash != std::string::npos) image = yaml_path.substr(0, slash + 1) + image;
+  }
+  const cv::Mat raw = cv::imread(image, cv::IMREAD_GRAYSCALE);
+  if (raw.empty()) throw std::runtime_error(yaml_path + ": cannot read map image " + image);
+  // map_server trinary: p = occupancy probability from the pixel, as map_server computes it.
+  map.image = cv::Mat(raw.size(), CV_8UC1);
+  for (int r = 0; r < raw.rows; ++r) {
+    const uint8_t* in = raw.ptr<uint8_t>(r);
+    uint8_t* o = map.image.ptr<uint8_t>(r);
+    for (int c = 0; c < raw.cols; ++c) {
+      const double p = negate ? in[c] / 255.0 : (255 - in[c]) / 255.0;
+      o[c] = p > occ ? kMapOutline : p < free ? kMapFree : kMapInterior;
+    }
+  }
+  return map;
+}
+
+}  // namespace canopy_mcl

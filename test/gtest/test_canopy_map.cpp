@@ -1,0 +1,101 @@
+// Canopy map: the paper's encoding, map_server's files and the OccupancyGrid order.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cstdio>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+
+#include "canopy_mcl/canopy_map.h"
+
+using namespace canopy_mcl;
+
+namespace {
+cv::Mat twoCanopies() {
+  cv::Mat m = cv::Mat::zeros(100, 160, CV_8UC1);
+  cv::circle(m, {40, 30}, 20, 255, cv::FILLED);   // upper left
+  cv::circle(m, {120, 60}, 25, 255, cv::FILLED);
+  return m;
+}
+std::string tmpPrefix(const char* name) { return std::string("/tmp/canopy_mcl_test_") + name; }
+}  // namespace
+
+TEST(CanopyMap, OutlineIsOccupiedInteriorUnknownBackgroundFree) {
+  const CanopyMap map = buildCanopyMap(twoCanopies(), 0.05);
+  EXPECT_EQ(map.canopies, 2);
+  EXPECT_EQ(map.image.at<uint8_t>(30, 40), kMapInterior);
+  EXPECT_EQ(map.image.at<uint8_t>(30, 60), kMapOutline) << "right edge of the first disc";
+  EXPECT_EQ(map.image.at<uint8_t>(30, 61), kMapOutline) << "3 px thick";
+  EXPECT_EQ(map.image.at<uint8_t>(5, 150), kMapFree);
+  // nothing but the three values
+  cv::Mat other = (map.image != kMapFree) & (map.image != kMapInterior) & (map.image != kMapOutline);
+  EXPECT_EQ(cv::countNonZero(other), 0);
+}
+
+TEST(CanopyMap, OccupancyDataStartsAtTheBottomRowAsMapServerDoes) {
+  const CanopyMap map = buildCanopyMap(twoCanopies(), 0.05);
+  const auto data = toOccupancyData(map);
+  ASSERT_EQ(data.size(), 160u * 100u);
+  // cell (col 40, image row 30) is at grid row 100 - 1 - 30 = 69 of a y-up grid
+  EXPECT_EQ(data[69 * 160 + 40], -1);
+  EXPECT_EQ(data[69 * 160 + 60], 100);
+  EXPECT_EQ(data[0], 0);
+}
+
+TEST(CanopyMap, MapServerFilesRoundTrip) {
+  CanopyMap map = buildCanopyMap(twoCanopies(), 0.026);
+  const std::string prefix = tmpPrefix("roundtrip");
+  writeMapServerFiles(map, prefix);
+  const CanopyMap back = loadMapServerFiles(prefix + ".yaml");
+  EXPECT_DOUBLE_EQ(back.resolution, 0.026);
+  EXPECT_EQ(cv::countNonZero(back.image != map.image), 0);
+  std::ifstream yaml(prefix + ".yaml");
+  const std::string text((std::istreambuf_iterator<char>(yaml)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("negate: 1"), std::string::npos);
+  EXPECT_NE(text.find("image: canopy_mcl_test_roundtrip.pgm"), std::string::npos);
+  std::remove((prefix + ".yaml").c_str());
+  std::remove((prefix + ".pgm").c_str());
+}
+
+TEST(CanopyMap, LoadsAMapServerMapWithoutNegate) {
+  // map_saver style: white free (254), black occupied (0), grey unknown (205)
+  cv::Mat img(10, 10, CV_8UC1, cv::Scalar(254));
+  img.at<uint8_t>(2, 2) = 0;
+  img.at<uint8_t>(3, 3) = 205;
+  const std::string prefix = tmpPrefix("saver");
+  cv::imwrite(prefix + ".pgm", img);
+  std::ofstream(prefix + ".yaml") << "image: " << prefix << ".pgm\nresolution: 0.1\n"
+                                  << "origin: [1.0, 2.0, 0.0]\nnegate: 0\n"
+                                  << "occupied_thresh: 0.65\nfree_thresh: 0.196\n";
+  const CanopyMap map = loadMapServerFiles(prefix + ".yaml");
+  EXPECT_EQ(map.image.at<uint8_t>(2, 2), kMapOutline);
+  EXPECT_EQ(map.image.at<uint8_t>(3, 3), kMapInterior);
+  EXPECT_EQ(map.image.at<uint8_t>(0, 0), kMapFree);
+  EXPECT_DOUBLE_EQ(map.origin_x, 1.0);
+  std::remove((prefix + ".yaml").c_str());
+  std::remove((prefix + ".pgm").c_str());
+}
+
+TEST(CanopyMap, RejectsUselessMapsAndBadFiles) {
+  EXPECT_THROW(buildCanopyMap(cv::Mat::zeros(50, 50, CV_8UC1), 0.05), std::invalid_argument);
+  EXPECT_THROW(buildCanopyMap(cv::Mat(50, 50, CV_8UC1, cv::Scalar(255)), 0.05),
+               std::invalid_argument);
+  EXPECT_THROW(buildCanopyMap(twoCanopies(), 0.0), std::invalid_argument);
+  EXPECT_THROW(buildCanopyMap(twoCanopies(), std::nan("")), std::invalid_argument);
+  EXPECT_THROW(buildCanopyMap(cv::Mat(), 0.05), std::invalid_argument);
+  EXPECT_THROW(loadMapServerFiles("/nonexistent/map.yaml"), std::runtime_error);
+  const std::string prefix = tmpPrefix("bad");
+  std::ofstream(prefix + ".yaml") << "image: missing.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n";
+  EXPECT_THROW(loadMapServerFiles(prefix + ".yaml"), std::runtime_error);
+  std::ofstream(prefix + ".yaml") << "image: missing.pgm\norigin: [0, 0, 0]\n";
+  try {
+    loadMapServerFiles(prefix + ".yaml");
+    FAIL() << "a YAML without resolution must be rejected";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("resolution"), std::string::npos) << e.what();
+  }
+  std::remove((prefix + ".yaml").c_str());
+}
