@@ -51,7 +51,8 @@ target_include_directories(canopy_mcl_nodelets PRIVATE ${catkin_INCLUDE_DIRS})
 target_link_libraries(canopy_mcl_nodelets canopy_mcl_core ${catkin_LIBRARIES})
 
 # ---- Executables ---------------------------------------------------------------------------
-catkin_install_python(PROGRAMS scripts/synthesize_orchard
+catkin_install_python(PROGRAMS scripts/synthesize_orchard scripts/extract_canopies scripts/build_canopy_map
+  scripts/run_demo
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # ---- Install -------------------------------------------------------------------------------

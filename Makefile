@@ -71,7 +71,7 @@ build: $(BUILD)/Makefile
 
 # ---- The main job on the project's own default data -----------------------------------------
 demo: build
-	@$(ENV) rosrun canopy_mcl synthesize_orchard --out $(OUTPUT)/demo/orchard --seed 1 --snapshots 4
+	@$(ENV) rosrun canopy_mcl run_demo --out $(OUTPUT)/demo
 
 # ---- Every test; the last line counts them all ----------------------------------------------
 test: build

@@ -2,6 +2,8 @@
 #include <pybind11/stl.h>
 
 #include "canopy_mcl/canopy_extractor.h"
+#include "canopy_mcl/canopy_map.h"
+#include "canopy_mcl/virtual_scanner.h"
 #include "ndarray_mat.h"
 
 namespace py = pybind11;
@@ -56,6 +58,45 @@ py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forc
   return out;
 }
 
+py::dict scan(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& mask,
+              double origin_x, double origin_y, double metres_per_pixel, int beams,
+              double range_min, double range_max) {
+  const cv::Mat m = matView(mask, "virtual_scan");
+  if (m.channels() != 1) throw std::invalid_argument("virtual_scan: mask must be (H, W) uint8");
+  VirtualScanParams p;
+  p.beams = beams;
+  p.range_min = range_min;
+  p.range_max = range_max;
+  VirtualScan s;
+  {
+    py::gil_scoped_release release;
+    s = VirtualScanner(p).scan(m, {origin_x, origin_y}, metres_per_pixel);
+  }
+  py::dict out;
+  out["ranges"] = py::array_t<float>(static_cast<py::ssize_t>(s.ranges.size()), s.ranges.data());
+  out["angle_min"] = s.angle_min;
+  out["angle_max"] = s.angle_max;
+  out["angle_increment"] = s.angle_increment;
+  out["range_min"] = s.range_min;
+  out["range_max"] = s.range_max;
+  out["valid_beams"] = s.valid_beams;
+  out["origin_in_canopy"] = s.origin_in_canopy;
+  return out;
+}
+
+py::dict buildMap(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& mask,
+                  double metres_per_pixel, const std::string& prefix) {
+  const cv::Mat m = matView(mask, "build_canopy_map");
+  if (m.channels() != 1) throw std::invalid_argument("build_canopy_map: mask must be (H, W) uint8");
+  const CanopyMap map = buildCanopyMap(m, metres_per_pixel);
+  if (!prefix.empty()) writeMapServerFiles(map, prefix);
+  py::dict out;
+  out["image"] = toArray(map.image);
+  out["resolution"] = map.resolution;
+  out["canopies"] = map.canopies;
+  return out;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_core, m) {
@@ -73,4 +114,24 @@ PYBIND11_MODULE(_core, m) {
         "Returns a dict: mask (uint8, 255 = canopy), canopies (list of dicts: contour N x 2 px, "
         "area_m2, centroid_px), used_luminance, luminance_threshold, min_area_used_m2. "
         "min_canopy_area_m2 applies to paper mode.");
+  const VirtualScanParams scan_defaults;
+  m.def("virtual_scan", &scan, py::arg("mask"), py::arg("origin_x"), py::arg("origin_y"),
+        py::arg("metres_per_pixel"), py::arg("beams") = scan_defaults.beams,
+        py::arg("range_min") = scan_defaults.range_min,
+        py::arg("range_max") = scan_defaults.range_max,
+        "Paper Algorithm 2: virtual canopy scan from origin (pixels, x right, y down) over a "
+        "uint8 mask. Returns a dict with LaserScan fields: ranges (float32, m; inf no hit, NaN "
+        "left the image or origin under a canopy), angle_min/max/increment, range_min/max, "
+        "valid_beams, origin_in_canopy.");
+  m.def("build_canopy_map", &buildMap, py::arg("mask"), py::arg("metres_per_pixel"),
+        py::arg("prefix") = std::string(),
+        "Canopy map (paper encoding) from a uint8 mask; writes PREFIX.pgm + PREFIX.yaml when "
+        "prefix is given. Returns a dict: image, resolution, canopies.");
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const std::runtime_error& e) {
+      PyErr_SetString(PyExc_OSError, e.what());
+    }
+  });
 }

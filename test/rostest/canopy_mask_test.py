@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """rostest: CanopyMaskNodelet turns a synthetic orchard snapshot into its canopy mask."""
 import tempfile
 import unittest

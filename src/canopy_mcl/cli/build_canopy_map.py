@@ -1,0 +1,50 @@
+"""build_canopy_map: a map_server map (PREFIX.yaml + PREFIX.pgm) of a top-view orchard image."""
+import argparse
+import sys
+
+import cv2
+import numpy as np
+
+from canopy_mcl import _core
+from canopy_mcl.cli.common import ToolError, read_bgr, run, write_image
+
+
+def parser():
+    p = argparse.ArgumentParser(
+        prog="build_canopy_map",
+        description="Build the canopy map of a top-view orchard image: canopy outlines occupied "
+                    "(3 px), interiors unknown, background free, as map_server YAML + PGM. The "
+                    "map frame is y-up with its origin at the image's bottom-left corner.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("image", help="top-view image (any format OpenCV reads)")
+    p.add_argument("--resolution", type=float, required=True, help="metres per pixel")
+    p.add_argument("--out", required=True, help="output prefix: writes PREFIX.yaml and PREFIX.pgm")
+    p.add_argument("--mode", choices=("auto", "paper"), default="auto", help="canopy extraction mode")
+    p.add_argument("--no-preview", action="store_true",
+                   help="do not write PREFIX_preview.png (the map's outlines over the image)")
+    return p
+
+
+def preview(img, map_image):
+    out = img.copy()
+    out[map_image == 255] = (0, 0, 255)
+    return out
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
+    if not (args.resolution > 0) or not np.isfinite(args.resolution):
+        raise ToolError(f"--resolution must be a positive number of metres per pixel, got {args.resolution}")
+    img = read_bgr(args.image)
+    result = _core.extract_canopies(img, args.resolution, mode=args.mode)
+    built = _core.build_canopy_map(result["mask"], args.resolution, args.out)
+    print(f"{built['canopies']} canopies, {img.shape[1]} x {img.shape[0]} px at "
+          f"{args.resolution} m/px -> {args.out}.yaml, {args.out}.pgm")
+    if not args.no_preview:
+        write_image(f"{args.out}_preview.png", preview(img, built["image"]))
+        print(f"preview: {args.out}_preview.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run("build_canopy_map", main))
