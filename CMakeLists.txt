@@ -32,7 +32,9 @@ catkin_package(
 add_library(canopy_mcl_core
   src/core/canopy_extractor.cpp
   src/core/virtual_scanner.cpp
-  src/core/canopy_map.cpp)
+  src/core/canopy_map.cpp
+  src/core/scale_calibration.cpp
+  src/core/vehicle_detector.cpp)
 target_include_directories(canopy_mcl_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(canopy_mcl_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen PRIVATE yaml-cpp)
@@ -74,6 +76,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_virtual_scanner canopy_mcl_core gtest_main)
   catkin_add_gtest(test_canopy_map test/gtest/test_canopy_map.cpp)
   target_link_libraries(test_canopy_map canopy_mcl_core gtest_main)
+  catkin_add_gtest(test_vehicle_and_scale test/gtest/test_vehicle_and_scale.cpp)
+  target_link_libraries(test_vehicle_and_scale canopy_mcl_core gtest_main)
 
   add_rostest(test/rostest/canopy_mask.test)
 endif()

@@ -3,6 +3,8 @@
 
 #include "canopy_mcl/canopy_extractor.h"
 #include "canopy_mcl/canopy_map.h"
+#include "canopy_mcl/scale_calibration.h"
+#include "canopy_mcl/vehicle_detector.h"
 #include "canopy_mcl/virtual_scanner.h"
 #include "ndarray_mat.h"
 
@@ -97,6 +99,25 @@ py::dict buildMap(const py::array_t<uint8_t, py::array::c_style | py::array::for
   return out;
 }
 
+py::dict scale(const std::vector<std::pair<double, double>>& centroids, double row_spacing,
+               double tree_spacing) {
+  std::vector<cv::Point2d> c;
+  for (const auto& p : centroids) c.emplace_back(p.first, p.second);
+  const ScaleEstimate e = estimateScale(c, row_spacing, tree_spacing);
+  py::dict out;
+  out["metres_per_pixel"] = e.metres_per_pixel;
+  out["tree_spacing_px"] = e.tree_spacing_px;
+  out["row_spacing_px"] = e.row_spacing_px;
+  out["row_direction"] = e.row_direction;
+  return out;
+}
+
+py::object vehicle(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image) {
+  const auto v = detectVehicle(matView(image, "detect_vehicle"));
+  if (!v) return py::none();
+  return py::make_tuple(v->pixel.x, v->pixel.y);
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_core, m) {
@@ -127,6 +148,12 @@ PYBIND11_MODULE(_core, m) {
         py::arg("prefix") = std::string(),
         "Canopy map (paper encoding) from a uint8 mask; writes PREFIX.pgm + PREFIX.yaml when "
         "prefix is given. Returns a dict: image, resolution, canopies.");
+  m.def("estimate_scale", &scale, py::arg("centroids"), py::arg("row_spacing"),
+        py::arg("tree_spacing"),
+        "Metres per pixel from canopy centroids [(x, y) px] and the orchard's measured row and "
+        "tree spacing (m): the mean of the two ratios, as the paper. Returns a dict.");
+  m.def("detect_vehicle", &vehicle, py::arg("image"),
+        "The UGV's purple marker in a BGR image: (x, y) pixel of the largest blob, or None.");
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);

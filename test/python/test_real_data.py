@@ -57,3 +57,20 @@ def test_auto_mode_is_at_least_as_good_as_the_paper_on_synthetic_orchards(cover,
         assert min(scores["auto"]) >= 0.9 and min(scores["paper"]) >= 0.9
     else:
         assert np.mean(scores["auto"]) > np.mean(scores["paper"]) + 0.05
+
+
+def test_scale_calibration_on_a_real_canopy_map(real_data):
+    # The CearLab map's YAML says 0.0125 m/px, a placeholder; the orchard's spacing (7.1 m rows,
+    # 5.9 m trees) implies "roughly 0.05 m/px" (shared/data/README.md). Measured by hand on the
+    # map: tree lines about 122 px apart, trees about 96 px apart in a line -> 0.058-0.061.
+    from canopy_mcl.calibration import calibrate_scale
+    pgm = cv2.imread(os.path.join(real_data, "cearlab_maps", "map_canopies.pgm"), cv2.IMREAD_GRAYSCALE)
+    green = np.zeros(pgm.shape + (3,), np.uint8)
+    green[:] = (70, 95, 135)          # soil
+    green[pgm > 0] = (40, 120, 70)    # canopy
+    est = calibrate_scale(green, 7.1, 5.9, guess=0.05, mode="paper")
+    print(f"cearlab map: {est['metres_per_pixel']:.4f} m/px (rows {est['row_spacing_px']:.0f} px, "
+          f"trees {est['tree_spacing_px']:.0f} px apart)")
+    assert 0.054 < est["metres_per_pixel"] < 0.066
+    assert abs(7.1 / est["row_spacing_px"] - 5.9 / est["tree_spacing_px"]) < 0.008, \
+        "both ratios agree when rows and trees were told apart correctly"

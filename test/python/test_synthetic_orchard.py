@@ -200,3 +200,26 @@ def test_crowns_are_as_irregular_as_a_real_orchards(real_data, tmp_path):
     our_solidity = np.median(_solidities(ours, 1500))
     print(f"median crown solidity: real {real_solidity:.3f}, synthetic {our_solidity:.3f}")
     assert abs(our_solidity - real_solidity) < 0.04
+
+
+def test_scale_calibration_recovers_the_synthetic_resolution(default_orchard):
+    from canopy_mcl.calibration import calibrate_scale
+    folder, gt = default_orchard
+    img = cv2.imread(os.path.join(folder, gt["snapshots"][0]["image"]))
+    est = calibrate_scale(img, gt["orchard"]["row_spacing"], gt["orchard"]["tree_spacing"],
+                          guess=0.05)
+    assert est["metres_per_pixel"] == pytest.approx(gt["resolution"], rel=0.03)
+
+
+def test_vehicle_detection_finds_the_synthetic_ugv(tmp_path):
+    spec = OrchardSpec(rows=2, trees_per_row=3, headland=3.0, row_angle_deg=0.0, missing_rate=0.0)
+    orchard = make_orchard(spec, seed=4)
+    x, y = orchard.nominal_position(0.5, 1.0)
+    gt = write_dataset(DatasetRequest(out_dir=str(tmp_path), seed=4, snapshots=2, resolution=0.02,
+                                      spec=spec, vehicle=Vehicle(float(x), float(y), 0.3)),
+                       progress=lambda s: None)
+    for snap in gt["snapshots"]:
+        found = _core.detect_vehicle(cv2.imread(str(tmp_path / snap["image"])))
+        assert found is not None, snap["name"]
+        u, v = snap["vehicle"]["pixel"]
+        assert np.hypot(found[0] + 0.5 - u, found[1] + 0.5 - v) < 2.0  # pixel centres

@@ -1,0 +1,51 @@
+// Vehicle detection and scale calibration.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+#include "canopy_mcl/scale_calibration.h"
+#include "canopy_mcl/vehicle_detector.h"
+
+using namespace canopy_mcl;
+
+TEST(VehicleDetector, FindsTheLargestPurpleBlob) {
+  cv::Mat img(300, 400, CV_8UC3, cv::Scalar(70, 95, 135));
+  const cv::Scalar purple(217, 101, 43);  // H 220 deg, S 80 %, V 85 %
+  cv::rectangle(img, {200, 100}, {219, 115}, purple, cv::FILLED);  // marker
+  cv::rectangle(img, {50, 50}, {52, 52}, purple, cv::FILLED);       // small speck
+  const auto v = detectVehicle(img);
+  ASSERT_TRUE(v.has_value());
+  EXPECT_NEAR(v->pixel.x, 209.5, 0.6);
+  EXPECT_NEAR(v->pixel.y, 107.5, 0.6);
+}
+
+TEST(VehicleDetector, NotVisibleWithoutAMarker) {
+  const cv::Mat img(300, 400, CV_8UC3, cv::Scalar(40, 120, 70));
+  EXPECT_FALSE(detectVehicle(img).has_value());
+  EXPECT_THROW(detectVehicle(cv::Mat()), std::invalid_argument);
+  EXPECT_THROW(detectVehicle(cv::Mat(5, 5, CV_8UC1)), std::invalid_argument);
+}
+
+TEST(ScaleCalibration, RecoversMetresPerPixelFromARotatedGridOfTrees) {
+  // 6 rows x 9 trees, 7.1 m x 5.9 m, at 0.05 m/px, rotated by 20 deg, with planting jitter.
+  const double mpp = 0.05, angle = 20 * M_PI / 180;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> jitter(0.0, 0.1 / mpp);
+  std::vector<cv::Point2d> c;
+  for (int r = 0; r < 6; ++r)
+    for (int t = 0; t < 9; ++t) {
+      if (r == 2 && t == 4) continue;  // a missing tree
+      const double u = t * 5.9 / mpp, v = r * 7.1 / mpp;
+      c.push_back({500 + u * std::cos(angle) - v * std::sin(angle) + jitter(rng),
+                   300 + u * std::sin(angle) + v * std::cos(angle) + jitter(rng)});
+    }
+  const ScaleEstimate e = estimateScale(c, 7.1, 5.9);
+  EXPECT_NEAR(e.metres_per_pixel, mpp, 0.01 * mpp);
+  EXPECT_NEAR(e.row_direction, angle, 0.03);
+  EXPECT_THROW(estimateScale({{0, 0}, {1, 1}}, 7.1, 5.9), std::invalid_argument);
+  EXPECT_THROW(estimateScale(c, 0.0, 5.9), std::invalid_argument);
+}
