@@ -83,7 +83,7 @@ test: build
 	  | grep -E '^\[ *(OK|FAILED|PASSED|SKIPPED) *\]|^\[Testcase| \* (ERRORS|FAILURES):' || true
 	@echo "(full log: $(BUILD)/run_tests.log)"
 	@echo "== pytest =="
-	@$(ENV) $(PYTHON) -m pytest -q -p no:cacheprovider -o junit_family=xunit1 --junitxml=$(RESULTS)/pytest.xml test/python || true
+	@$(ENV) CANOPY_MCL_TEST_OUTPUT=$(BUILD)/test_output $(PYTHON) -m pytest -q -p no:cacheprovider -o junit_family=xunit1 --junitxml=$(RESULTS)/pytest.xml test/python || true
 	@$(PYTHON) test/summarize_results.py $(RESULTS)
 
 bench: build

@@ -49,6 +49,10 @@ struct CanopyExtractorParams {
   double joined_image_fraction = 0.2;  // ... and more than this fraction of the image
   double noise_area_m2 = 0.5;          // candidates below this are noise (not in the median)
   double min_area_fraction = 0.1;      // canopies must exceed this fraction of the median area
+  // Both modes: split touching crowns (watershed on the distance to the background, one seed
+  // per crown of about the median canopy's size). Off by default: the paper maps merged crowns
+  // as one contour; on for counting trees in dense groves.
+  bool separate_touching = false;
 };
 
 struct Canopy {

@@ -25,13 +25,14 @@ cv::Scalar toScalar(const std::vector<double>& v, const char* name) {
 py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image,
                  double metres_per_pixel, const std::string& mode,
                  const std::vector<double>& hsv_lower, const std::vector<double>& hsv_upper,
-                 double min_canopy_area_m2) {
+                 double min_canopy_area_m2, bool separate_touching) {
   const cv::Mat bgr = matView(image, "extract_canopies");
   CanopyExtractorParams p;
   p.mode = parseExtractionMode(mode);
   p.band.lower = toScalar(hsv_lower, "hsv_lower");
   p.band.upper = toScalar(hsv_upper, "hsv_upper");
   p.min_canopy_area_m2 = min_canopy_area_m2;
+  p.separate_touching = separate_touching;
   CanopyExtraction result;
   {
     py::gil_scoped_release release;
@@ -131,10 +132,11 @@ PYBIND11_MODULE(_core, m) {
         py::arg("hsv_upper") = std::vector<double>{defaults.band.upper[0], defaults.band.upper[1],
                                                    defaults.band.upper[2]},
         py::arg("min_canopy_area_m2") = defaults.min_canopy_area_m2,
+        py::arg("separate_touching") = defaults.separate_touching,
         "Canopy extraction (paper Algorithm 1 or the adaptive 'auto' mode) on a BGR uint8 image. "
         "Returns a dict: mask (uint8, 255 = canopy), canopies (list of dicts: contour N x 2 px, "
         "area_m2, centroid_px), used_luminance, luminance_threshold, min_area_used_m2. "
-        "min_canopy_area_m2 applies to paper mode.");
+        "min_canopy_area_m2 applies to paper mode; separate_touching splits touching crowns.");
   const VirtualScanParams scan_defaults;
   m.def("virtual_scan", &scan, py::arg("mask"), py::arg("origin_x"), py::arg("origin_y"),
         py::arg("metres_per_pixel"), py::arg("beams") = scan_defaults.beams,

@@ -25,3 +25,10 @@ def draw_scan(image, scan, origin_px, metres_per_pixel, mask=None):
             cv2.circle(out, end, 2, (0, 255, 255), -1, cv2.LINE_AA)
     cv2.circle(out, (int(round(ox)), int(round(oy))), 6, (217, 101, 43), -1, cv2.LINE_AA)
     return out
+
+
+def draw_map_preview(image, map_image):
+    """A canopy map's occupied outlines (red) over the image it was built from."""
+    out = image.copy()
+    out[map_image == 255] = (0, 0, 255)
+    return out

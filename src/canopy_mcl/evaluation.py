@@ -80,3 +80,37 @@ def label_studio_polygons(path, width, height):
     if not polygons:
         raise ValueError(f"{path}: no polygon annotations found")
     return polygons
+
+
+def lattice_tree_count(image, metres_per_pixel, search_radius_m=15.0):
+    """Trees of a regularly planted parcel counted without segmenting anything.
+
+    The planting lattice shows as peaks in the autocorrelation of the image's luminance: the two
+    strongest non-collinear peaks within search_radius_m are the lattice vectors, their cross
+    product the ground area per tree, and the parcel (pixels that are not no-data white or black)
+    divided by it the number of planting positions. Gaps in the planting make it an upper bound.
+    Returns (count, cell_area_m2, (v1, v2) in metres).
+    """
+    import cv2
+    gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY).astype(np.float64)
+    valid = (image.min(axis=2) < 250) & (image.max(axis=2) > 5)
+    gray[~valid] = gray[valid].mean()
+    gray -= gray.mean()
+    spectrum = np.fft.fft2(gray)
+    ac = np.fft.fftshift(np.real(np.fft.ifft2(spectrum * np.conj(spectrum))))
+    cy, cx = np.array(ac.shape) // 2
+    ac /= ac[cy, cx]
+    r = int(search_radius_m / metres_per_pixel)
+    win = ac[cy - r:cy + r + 1, cx - r:cx + r + 1].astype(np.float32)
+    local_max = win >= cv2.dilate(win, np.ones((7, 7), np.uint8))
+    ys, xs = np.nonzero(local_max)
+    peaks = [(win[y, x], np.array([x - r, y - r], float)) for y, x in zip(ys, xs)
+             if (x - r, y - r) != (0, 0) and np.hypot(x - r, y - r) > 3]
+    peaks.sort(key=lambda p: -p[0])
+    v1 = peaks[0][1]
+    v2 = next(v for _, v in peaks[1:]
+              if abs(v1[0] * v[1] - v1[1] * v[0]) > 0.5 * np.linalg.norm(v1) * np.linalg.norm(v))
+    cell_px = abs(v1[0] * v2[1] - v1[1] * v2[0])
+    cell_m2 = cell_px * metres_per_pixel ** 2
+    count = valid.sum() / cell_px
+    return count, cell_m2, (v1 * metres_per_pixel, v2 * metres_per_pixel)

@@ -123,6 +123,42 @@ cv::Mat noDataMask(const cv::Mat& bgr) {
   return out;
 }
 
+// Splits touching crowns in `mask` (in place). Seeds: the maxima of the distance to the
+// background that are at least 0.4 typical radii deep and one typical radius apart (maxima
+// closer than half a radius are one seed). Every canopy pixel then belongs to its nearest seed
+// (a Voronoi split inside the canopies, which cuts touching crowns across their neck), and the
+// borders between two seeds' pixels become background, 2 px wide so that 8-connected contours
+// do not leak across.
+void separateTouching(cv::Mat& mask, double typical_radius_px) {
+  if (typical_radius_px < 2) return;
+  cv::Mat dist, dilated;
+  cv::distanceTransform(mask, dist, cv::DIST_L2, 5);
+  const int k = 2 * static_cast<int>(std::lround(0.8 * typical_radius_px)) + 1;
+  cv::dilate(dist, dilated, cv::getStructuringElement(cv::MORPH_ELLIPSE, {k, k}));
+  cv::Mat peaks = (dist >= dilated - 1e-3f) & (dist > 0.4 * typical_radius_px);
+  const int m = 2 * static_cast<int>(std::lround(0.25 * typical_radius_px)) + 1;
+  cv::dilate(peaks, peaks, cv::getStructuringElement(cv::MORPH_ELLIPSE, {m, m}));
+  peaks &= mask;
+  cv::Mat not_seed, seed_dist, nearest;
+  cv::bitwise_not(peaks, not_seed);
+  cv::distanceTransform(not_seed, seed_dist, nearest, cv::DIST_L2, cv::DIST_MASK_5,
+                        cv::DIST_LABEL_CCOMP);
+  cv::Mat cut = cv::Mat::zeros(mask.size(), CV_8UC1);
+  for (int y = 0; y + 1 < mask.rows; ++y) {
+    const uint8_t* m0 = mask.ptr<uint8_t>(y);
+    const uint8_t* m1 = mask.ptr<uint8_t>(y + 1);
+    const int* l0 = nearest.ptr<int>(y);
+    const int* l1 = nearest.ptr<int>(y + 1);
+    uint8_t* c = cut.ptr<uint8_t>(y);
+    for (int x = 0; x + 1 < mask.cols; ++x) {
+      if (!m0[x]) continue;
+      if ((m0[x + 1] && l0[x + 1] != l0[x]) || (m1[x] && l1[x] != l0[x])) c[x] = 255;
+    }
+  }
+  cv::dilate(cut, cut, cv::getStructuringElement(cv::MORPH_RECT, {2, 2}));
+  mask.setTo(0, cut);
+}
+
 }  // namespace
 
 CanopyExtraction extractCanopies(const cv::Mat& bgr, double metres_per_pixel,
@@ -173,6 +209,26 @@ CanopyExtraction extractCanopies(const cv::Mat& bgr, double metres_per_pixel,
     }
   }
   out.min_area_used_m2 = min_area_px * px_area;
+
+  if (params.separate_touching) {
+    // Typical crown: the median of the canopies kept so far.
+    std::vector<double> kept_areas;
+    for (double a : areas)
+      if (a > min_area_px) kept_areas.push_back(a);
+    if (!kept_areas.empty()) {
+      std::nth_element(kept_areas.begin(), kept_areas.begin() + kept_areas.size() / 2,
+                       kept_areas.end());
+      cv::Mat filled = cv::Mat::zeros(bgr.size(), CV_8UC1);
+      for (size_t i = 0; i < contours.size(); ++i)
+        if (areas[i] > min_area_px)
+          cv::drawContours(filled, contours, static_cast<int>(i), cv::Scalar(255), cv::FILLED);
+      separateTouching(filled, std::sqrt(kept_areas[kept_areas.size() / 2] / M_PI));
+      contours.clear();
+      cv::findContours(filled, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+      areas.resize(contours.size());
+      for (size_t i = 0; i < contours.size(); ++i) areas[i] = cv::contourArea(contours[i]);
+    }
+  }
 
   out.mask = cv::Mat::zeros(bgr.size(), CV_8UC1);
   std::vector<std::vector<cv::Point>> kept;

@@ -130,3 +130,17 @@ TEST(CanopyExtractor, AutoModeKeepsThePaperBandWhenItSeparatesCanopies) {
   EXPECT_EQ(r.canopies.size(), 2u);
   EXPECT_GT(r.min_area_used_m2, 0.0);
 }
+
+TEST(CanopyExtractor, SeparatesTouchingCrownsOnRequest) {
+  cv::Mat img = soil(500, 300);
+  cv::circle(img, {150, 150}, 50, kLeafBgr, cv::FILLED);
+  cv::circle(img, {235, 150}, 50, kLeafBgr, cv::FILLED);  // overlaps the first one
+  cv::circle(img, {400, 150}, 50, kLeafBgr, cv::FILLED);  // alone: the typical crown
+  CanopyExtractorParams p = paper(1.0);
+  EXPECT_EQ(extractCanopies(img, 0.02, p).canopies.size(), 2u);
+  p.separate_touching = true;
+  const CanopyExtraction r = extractCanopies(img, 0.02, p);
+  ASSERT_EQ(r.canopies.size(), 3u);
+  for (const Canopy& c : r.canopies) EXPECT_NEAR(c.area_m2, M_PI * 50 * 50 * 0.0004, 0.25);
+  EXPECT_EQ(r.mask.at<uint8_t>(150, 192), 0) << "cut across the neck";
+}

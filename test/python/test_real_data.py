@@ -74,3 +74,23 @@ def test_scale_calibration_on_a_real_canopy_map(real_data):
     assert 0.054 < est["metres_per_pixel"] < 0.066
     assert abs(7.1 / est["row_spacing_px"] - 5.9 / est["tree_spacing_px"]) < 0.008, \
         "both ratios agree when rows and trees were told apart correctly"
+
+
+def test_olive_grove_map_counts_its_trees(real_data, tmp_path):
+    # A dense olive grove where many crowns touch: with separate_touching each crown is a canopy.
+    # The count to match is made by other means: the planting lattice from the image's
+    # autocorrelation (no segmentation), parcel area / area per tree.
+    from canopy_mcl.evaluation import lattice_tree_count
+    from canopy_mcl.drawing import draw_map_preview
+    img = cv2.imread(os.path.join(real_data, "olive_puglia_229.tif"))
+    lattice, cell_m2, (v1, v2) = lattice_tree_count(img, 0.20)
+    merged = _core.extract_canopies(img, 0.20)
+    split = _core.extract_canopies(img, 0.20, separate_touching=True)
+    built = _core.build_canopy_map(split["mask"], 0.20, str(tmp_path / "olive"))
+    picture = os.path.join(os.environ.get("CANOPY_MCL_TEST_OUTPUT", str(tmp_path)), "olive_puglia_229_map.png")
+    os.makedirs(os.path.dirname(picture), exist_ok=True)
+    cv2.imwrite(picture, draw_map_preview(img, built["image"]))
+    print(f"olive grove: {built['canopies']} canopies in the map ({len(merged['canopies'])} without "
+          f"separating touching crowns); lattice count {lattice:.0f} (cell {cell_m2:.1f} m^2, "
+          f"vectors {np.round(v1, 2)} m, {np.round(v2, 2)} m); picture {picture}")
+    assert abs(built["canopies"] - lattice) <= 0.1 * lattice

@@ -7,6 +7,7 @@ import numpy as np
 
 from canopy_mcl import _core
 from canopy_mcl.cli.common import ToolError, read_bgr, run, write_image
+from canopy_mcl.drawing import draw_map_preview
 
 
 def parser():
@@ -20,15 +21,11 @@ def parser():
     p.add_argument("--resolution", type=float, required=True, help="metres per pixel")
     p.add_argument("--out", required=True, help="output prefix: writes PREFIX.yaml and PREFIX.pgm")
     p.add_argument("--mode", choices=("auto", "paper"), default="auto", help="canopy extraction mode")
+    p.add_argument("--separate-crowns", action="store_true",
+                   help="split touching crowns (dense groves): one canopy per crown")
     p.add_argument("--no-preview", action="store_true",
                    help="do not write PREFIX_preview.png (the map's outlines over the image)")
     return p
-
-
-def preview(img, map_image):
-    out = img.copy()
-    out[map_image == 255] = (0, 0, 255)
-    return out
 
 
 def main(argv=None):
@@ -36,12 +33,13 @@ def main(argv=None):
     if not (args.resolution > 0) or not np.isfinite(args.resolution):
         raise ToolError(f"--resolution must be a positive number of metres per pixel, got {args.resolution}")
     img = read_bgr(args.image)
-    result = _core.extract_canopies(img, args.resolution, mode=args.mode)
+    result = _core.extract_canopies(img, args.resolution, mode=args.mode,
+                                    separate_touching=args.separate_crowns)
     built = _core.build_canopy_map(result["mask"], args.resolution, args.out)
     print(f"{built['canopies']} canopies, {img.shape[1]} x {img.shape[0]} px at "
           f"{args.resolution} m/px -> {args.out}.yaml, {args.out}.pgm")
     if not args.no_preview:
-        write_image(f"{args.out}_preview.png", preview(img, built["image"]))
+        write_image(f"{args.out}_preview.png", draw_map_preview(img, built["image"]))
         print(f"preview: {args.out}_preview.png")
     return 0
 

@@ -22,6 +22,8 @@ def parser():
     p.add_argument("--mode", choices=("auto", "paper"), default="auto",
                    help="auto adapts to the image (grass, shadows, exposure); paper is the "
                         "published fixed HSV band")
+    p.add_argument("--separate-crowns", action="store_true",
+                   help="split touching crowns (dense groves): one canopy per crown")
     return p
 
 
@@ -31,7 +33,8 @@ def main(argv=None):
     if resolution is None:
         resolution = PAPER_RESOLUTION
         print(f"extract_canopies: no --resolution given, assuming {resolution} m/px", file=sys.stderr)
-    result = _core.extract_canopies(read_bgr(args.image), resolution, mode=args.mode)
+    result = _core.extract_canopies(read_bgr(args.image), resolution, mode=args.mode,
+                                    separate_touching=args.separate_crowns)
     write_image(args.out, result["mask"])
     how = (f"dark regions below luminance {result['luminance_threshold']:.0f} (the green band "
            "joined everything)" if result["used_luminance"] else "green band")
