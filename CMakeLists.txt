@@ -22,6 +22,9 @@ find_package(pybind11 REQUIRED)
 
 catkin_python_setup()
 
+add_message_files(FILES Canopy.msg CanopyArray.msg)
+generate_messages(DEPENDENCIES std_msgs geometry_msgs)
+
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES canopy_mcl_core
@@ -48,9 +51,12 @@ set_target_properties(_core PROPERTIES
 
 # ---- Nodelets: the ROS layer ---------------------------------------------------------------
 add_library(canopy_mcl_nodelets
-  src/nodelets/canopy_mask_nodelet.cpp)
+  src/nodelets/canopy_map_nodelet.cpp
+  src/nodelets/canopy_mask_nodelet.cpp
+  src/nodelets/virtual_scan_nodelet.cpp)
 target_include_directories(canopy_mcl_nodelets PRIVATE ${catkin_INCLUDE_DIRS})
 target_link_libraries(canopy_mcl_nodelets canopy_mcl_core ${catkin_LIBRARIES})
+add_dependencies(canopy_mcl_nodelets ${PROJECT_NAME}_generate_messages_cpp)
 
 # ---- Executables ---------------------------------------------------------------------------
 catkin_install_python(PROGRAMS scripts/synthesize_orchard scripts/extract_canopies scripts/build_canopy_map
@@ -80,4 +86,5 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_vehicle_and_scale canopy_mcl_core gtest_main)
 
   add_rostest(test/rostest/canopy_mask.test)
+  add_rostest(test/rostest/perception.test)
 endif()

@@ -55,7 +55,7 @@ struct CanopyExtractorParams {
   bool separate_touching = false;
 };
 
-struct Canopy {
+struct DetectedCanopy {
   std::vector<cv::Point> contour;  // image pixels
   double area_m2 = 0.0;
   cv::Point2d centroid_px;         // image pixels (x right, y down)
@@ -63,7 +63,7 @@ struct Canopy {
 
 struct CanopyExtraction {
   cv::Mat mask;                    // CV_8UC1, 255 = canopy, holes filled
-  std::vector<Canopy> canopies;
+  std::vector<DetectedCanopy> canopies;
   // What auto mode decided (for logs and diagnosis); paper mode leaves the defaults.
   bool used_luminance = false;     // the band joined everything; luminance split used instead
   double luminance_threshold = -1; // Otsu's threshold when used

@@ -42,6 +42,9 @@ class VirtualScanner {
   // a non-positive scale or an origin outside the image.
   VirtualScan scan(const cv::Mat& mask, cv::Point2d origin_px, double metres_per_pixel) const;
 
+  // The scan of a vehicle that is not visible (hidden, not detected): every beam NaN.
+  VirtualScan invalidScan() const;
+
   const VirtualScanParams& params() const { return params_; }
   // Beam i's angle (rad, counter-clockwise, y-up).
   double angle(int i) const { return angle_min_ + i * increment_; }

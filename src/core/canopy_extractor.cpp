@@ -235,7 +235,7 @@ CanopyExtraction extractCanopies(const cv::Mat& bgr, double metres_per_pixel,
   for (size_t i = 0; i < contours.size(); ++i) {
     if (areas[i] <= min_area_px) continue;
     const cv::Moments m = cv::moments(contours[i]);
-    Canopy canopy;
+    DetectedCanopy canopy;
     canopy.area_m2 = areas[i] * px_area;
     canopy.centroid_px = {m.m10 / m.m00, m.m01 / m.m00};
     canopy.contour = contours[i];

@@ -28,6 +28,17 @@ VirtualScanner::VirtualScanner(const VirtualScanParams& p) : params_(p) {
   }
 }
 
+VirtualScan VirtualScanner::invalidScan() const {
+  VirtualScan out;
+  out.angle_increment = static_cast<float>(increment_);
+  out.angle_min = static_cast<float>(angle_min_);
+  out.angle_max = static_cast<float>(-angle_min_);
+  out.range_min = static_cast<float>(params_.range_min);
+  out.range_max = static_cast<float>(params_.range_max);
+  out.ranges.assign(params_.beams, std::numeric_limits<float>::quiet_NaN());
+  return out;
+}
+
 VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double mpp) const {
   if (mask.empty() || mask.type() != CV_8UC1)
     throw std::invalid_argument("VirtualScanner::scan: expected a non-empty 8-bit mask (CV_8UC1)");
@@ -43,13 +54,7 @@ VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double
 
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const float inf = std::numeric_limits<float>::infinity();
-  VirtualScan out;
-  out.angle_increment = static_cast<float>(increment_);
-  out.angle_min = static_cast<float>(angle_min_);
-  out.angle_max = static_cast<float>(-angle_min_);
-  out.range_min = static_cast<float>(params_.range_min);
-  out.range_max = static_cast<float>(params_.range_max);
-  out.ranges.assign(params_.beams, nan);
+  VirtualScan out = invalidScan();
 
   auto at = [&](double x, double y, bool& inside) -> bool {
     const int u = static_cast<int>(std::lround(x)), v = static_cast<int>(std::lround(y));

@@ -19,6 +19,7 @@
 #include <string>
 
 #include "canopy_mcl/canopy_extractor.h"
+#include "ros_conversions.h"
 #include "ros_params.h"
 
 namespace canopy_mcl {
@@ -32,16 +33,7 @@ class CanopyMaskNodelet : public nodelet::Nodelet {
                     "be published until it is set and the nodelet reloaded.", resolution_);
       return;
     }
-    std::string mode = toString(params_.mode);
-    pnh.param("mode", mode, mode);
-    try {
-      params_.mode = parseExtractionMode(mode);
-    } catch (const std::invalid_argument& e) {
-      NODELET_ERROR("~mode: %s; using '%s'", e.what(), toString(params_.mode));
-    }
-    params_.band.lower = readHsv(pnh, "hsv_lower", params_.band.lower);
-    params_.band.upper = readHsv(pnh, "hsv_upper", params_.band.upper);
-    pnh.param("min_canopy_area", params_.min_canopy_area_m2, params_.min_canopy_area_m2);
+    params_ = readExtractorParams(pnh);
 
     it_ = std::make_unique<image_transport::ImageTransport>(getNodeHandle());
     pub_ = it_->advertise("canopy_mask", 1);
@@ -52,30 +44,17 @@ class CanopyMaskNodelet : public nodelet::Nodelet {
   void onImage(const sensor_msgs::ImageConstPtr& msg) {
     if (pub_.getNumSubscribers() == 0) return;
     cv::Mat bgr;
-    if (!toBgr(*msg, bgr)) return;
+    std::string error;
+    if (!imageToBgr(*msg, bgr, error)) {
+      NODELET_ERROR_THROTTLE(5.0, "%s; image dropped", error.c_str());
+      return;
+    }
     try {
       const CanopyExtraction result = extractCanopies(bgr, resolution_, params_);
       pub_.publish(cv_bridge::CvImage(msg->header, sensor_msgs::image_encodings::MONO8, result.mask)
                        .toImageMsg());
     } catch (const std::exception& e) {
       NODELET_ERROR_THROTTLE(5.0, "canopy extraction failed: %s", e.what());
-    }
-  }
-
-  bool toBgr(const sensor_msgs::Image& msg, cv::Mat& out) {
-    namespace enc = sensor_msgs::image_encodings;
-    if (msg.encoding != enc::BGR8 && msg.encoding != enc::RGB8 && msg.encoding != enc::BGRA8 &&
-        msg.encoding != enc::RGBA8) {
-      NODELET_ERROR_THROTTLE(5.0, "unsupported image encoding '%s' (expected bgr8, rgb8, bgra8 "
-                             "or rgba8); image dropped", msg.encoding.c_str());
-      return false;
-    }
-    try {
-      out = cv_bridge::toCvCopy(msg, enc::BGR8)->image;
-      return true;
-    } catch (const cv_bridge::Exception& e) {
-      NODELET_ERROR_THROTTLE(5.0, "image conversion failed: %s; image dropped", e.what());
-      return false;
     }
   }
 

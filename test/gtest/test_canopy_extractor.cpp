@@ -37,7 +37,7 @@ TEST(CanopyExtractor, KeepsCanopiesAboveTheAreaThresholdAndDropsWeeds) {
   EXPECT_EQ(r.mask.at<uint8_t>(150, 100), 255);
   EXPECT_EQ(r.mask.at<uint8_t>(150, 300), 255);
   EXPECT_EQ(r.mask.at<uint8_t>(150, 200), 0);
-  for (const Canopy& c : r.canopies) {
+  for (const DetectedCanopy& c : r.canopies) {
     const bool left = c.centroid_px.x < 200;
     const double radius_px = left ? 60 : 50;
     EXPECT_NEAR(c.centroid_px.x, left ? 100 : 300, 0.5);
@@ -141,6 +141,6 @@ TEST(CanopyExtractor, SeparatesTouchingCrownsOnRequest) {
   p.separate_touching = true;
   const CanopyExtraction r = extractCanopies(img, 0.02, p);
   ASSERT_EQ(r.canopies.size(), 3u);
-  for (const Canopy& c : r.canopies) EXPECT_NEAR(c.area_m2, M_PI * 50 * 50 * 0.0004, 0.25);
+  for (const DetectedCanopy& c : r.canopies) EXPECT_NEAR(c.area_m2, M_PI * 50 * 50 * 0.0004, 0.25);
   EXPECT_EQ(r.mask.at<uint8_t>(150, 192), 0) << "cut across the neck";
 }

@@ -1,0 +1,29 @@
+# Perception parameters: canopy_mcl/VirtualScanNodelet (the low-altitude stream) and, for the
+# extraction keys, canopy_mcl/CanopyMapNodelet (the map image). Defaults: the paper's values
+# (reference section 1) where the paper had one.
+
+# Metres per pixel of the images. Required. The paper: 0.026 for its 80 m snapshots (map),
+# 0.0157 for its 20 m video (stream).
+resolution: 0.0157
+
+# Canopy extraction. "auto" (default): the green band if it separates the canopies, else dark
+# regions by Otsu on luminance (green ground), area threshold from the median canopy.
+# "paper": the fixed HSV band and area threshold, as published.
+mode: auto
+hsv_lower: [25, 13, 0]       # OpenCV HSV (H 0-180, S and V 0-255)
+hsv_upper: [105, 255, 255]
+min_canopy_area: 5.408       # m^2, paper mode (8000 px at 0.026 m/px)
+separate_touching: false     # split touching crowns (one canopy per crown)
+
+# Virtual scan (paper Algorithm 2): 360 beams, 3-250 px at 0.026 m/px.
+beams: 360
+range_min: 0.078             # m
+range_max: 6.5               # m
+frame_id: base_link          # frame of the published scan (REP 105)
+
+# Scan origin: "detect" the vehicle's marker in each frame (unless a vehicle_pixel message with
+# the frame's stamp arrives), or the image "centre" (simulated streams centred on the vehicle).
+origin: detect
+vehicle_hsv_lower: [105, 153, 153]   # the paper's purple marker: H 210-230 deg, S, V 60-100 %
+vehicle_hsv_upper: [115, 255, 255]
+vehicle_pixel_tolerance: 0.05        # s between an image and the vehicle_pixel used for it

@@ -1,0 +1,36 @@
+<launch>
+  <!-- Perception in one nodelet manager: the canopy map (latched map + static_map, from a
+       top-view image or a map_server YAML) and the virtual canopy scan of an image stream.
+         roslaunch canopy_mcl perception.launch map_image:=snapshot_00.jpg map_resolution:=0.026 \
+                   image:=/uav/image stream_resolution:=0.0157
+       or with a map YAML:  map_yaml:=canopy_map.yaml -->
+  <arg name="map_yaml" default="" doc="map_server YAML; leave empty to build the map from map_image"/>
+  <arg name="map_image" default="" doc="top-view image to build the map from"/>
+  <arg name="map_resolution" default="0.026" doc="metres per pixel of map_image"/>
+  <arg name="image" default="image" doc="low-altitude sensor_msgs/Image stream"/>
+  <arg name="stream_resolution" default="0.0157" doc="metres per pixel of the stream"/>
+  <arg name="params" default="$(find canopy_mcl)/config/perception.yaml"/>
+  <arg name="origin" default="detect" doc="detect (the vehicle's marker) or centre"/>
+  <arg name="manager" default="canopy_mcl_manager"/>
+  <arg name="start_manager" default="true"/>
+
+  <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)"
+        args="manager" output="screen"/>
+
+  <node pkg="nodelet" type="nodelet" name="canopy_map"
+        args="load canopy_mcl/CanopyMapNodelet $(arg manager)" output="screen">
+    <rosparam command="load" file="$(arg params)"/>
+    <param name="map_yaml" value="$(arg map_yaml)"/>
+    <param name="image" value="$(arg map_image)"/>
+    <param name="resolution" value="$(arg map_resolution)"/>
+    <param name="frame_id" value="map"/>
+  </node>
+
+  <node pkg="nodelet" type="nodelet" name="virtual_scan"
+        args="load canopy_mcl/VirtualScanNodelet $(arg manager)" output="screen">
+    <rosparam command="load" file="$(arg params)"/>
+    <param name="resolution" value="$(arg stream_resolution)"/>
+    <param name="origin" value="$(arg origin)"/>
+    <remap from="image" to="$(arg image)"/>
+  </node>
+</launch>
