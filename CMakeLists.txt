@@ -73,6 +73,13 @@ install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_
 install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
+# ---- Benchmarks (make bench) -------------------------------------------------------------
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_executable(bench_perception EXCLUDE_FROM_ALL bench/bench_perception.cpp)
+  target_link_libraries(bench_perception canopy_mcl_core benchmark::benchmark)
+endif()
+
 # ---- Tests ---------------------------------------------------------------------------------
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)

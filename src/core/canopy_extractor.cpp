@@ -77,25 +77,31 @@ int oddPixels(double metres, double metres_per_pixel) {
   return px <= 1 ? 1 : (px | 1);
 }
 
+// Opening with a square: separable, so much faster than a disc on large images, and the same
+// to within a pixel at these sizes.
 void openInPlace(cv::Mat& mask, int diameter_px) {
   if (diameter_px <= 1) return;
   cv::morphologyEx(mask, mask, cv::MORPH_OPEN,
-                   cv::getStructuringElement(cv::MORPH_ELLIPSE, {diameter_px, diameter_px}));
+                   cv::getStructuringElement(cv::MORPH_RECT, {diameter_px, diameter_px}));
 }
 
-// True when the band's largest 8-connected region holds most of its pixels and a good part of
-// the image: the band has joined canopies and green ground into one region.
-bool joinsEverything(const cv::Mat& band, const CanopyExtractorParams& p) {
-  cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(band, labels, stats, centroids, 8, CV_32S);
+std::vector<std::vector<cv::Point>> outerContours(const cv::Mat& mask, std::vector<double>& areas) {
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+  areas.resize(contours.size());
+  for (size_t i = 0; i < contours.size(); ++i) areas[i] = cv::contourArea(contours[i]);
+  return contours;
+}
+
+// True when the largest region holds most of the band's area and a good part of the image:
+// the band has joined canopies and green ground into one region. Decided on the outer contours
+// (areas include holes), which the band case needs anyway.
+bool joinsEverything(const std::vector<double>& areas, size_t image_px,
+                     const CanopyExtractorParams& p) {
   double total = 0, largest = 0;
-  for (int i = 1; i < n; ++i) {
-    const double a = stats.at<int>(i, cv::CC_STAT_AREA);
-    total += a;
-    largest = std::max(largest, a);
-  }
+  for (double a : areas) total += a, largest = std::max(largest, a);
   return total > 0 && largest > p.joined_fraction * total &&
-         largest > p.joined_image_fraction * static_cast<double>(band.total());
+         largest > p.joined_image_fraction * static_cast<double>(image_px);
 }
 
 // No-data areas: white or black regions that touch the border and are large (outside a parcel,
@@ -172,10 +178,13 @@ CanopyExtraction extractCanopies(const cv::Mat& bgr, double metres_per_pixel,
 
   const double px_area = metres_per_pixel * metres_per_pixel;
   double min_area_px = params.min_canopy_area_m2 / px_area;
+  std::vector<double> areas;
+  std::vector<std::vector<cv::Point>> contours;
   if (params.mode == ExtractionMode::kAuto) {
     const int open_px = oddPixels(params.opening_m, metres_per_pixel);
     openInPlace(candidates, open_px);
-    if (joinsEverything(candidates, params)) {
+    contours = outerContours(candidates, areas);
+    if (joinsEverything(areas, bgr.total(), params)) {
       cv::Mat gray, valid;
       cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
       cv::bitwise_not(noDataMask(bgr), valid);
@@ -186,16 +195,14 @@ CanopyExtraction extractCanopies(const cv::Mat& bgr, double metres_per_pixel,
       cv::threshold(gray, candidates, out.luminance_threshold, 255, cv::THRESH_BINARY_INV);
       candidates &= valid;
       openInPlace(candidates, open_px);
+      contours = outerContours(candidates, areas);
     }
+  } else {
+    // The original filled every contour above the threshold (RETR_LIST), holes included; a
+    // hole lies inside its outer contour, so filling the outer contours alone gives the same
+    // mask and one contour per canopy.
+    contours = outerContours(candidates, areas);
   }
-
-  std::vector<std::vector<cv::Point>> contours;
-  // The original filled every contour above the threshold (RETR_LIST), holes included; a hole
-  // lies inside its outer contour, so filling the outer contours alone gives the same mask and
-  // one contour per canopy.
-  cv::findContours(candidates, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
-  std::vector<double> areas(contours.size());
-  for (size_t i = 0; i < contours.size(); ++i) areas[i] = cv::contourArea(contours[i]);
 
   if (params.mode == ExtractionMode::kAuto) {
     std::vector<double> real;
@@ -223,10 +230,7 @@ CanopyExtraction extractCanopies(const cv::Mat& bgr, double metres_per_pixel,
         if (areas[i] > min_area_px)
           cv::drawContours(filled, contours, static_cast<int>(i), cv::Scalar(255), cv::FILLED);
       separateTouching(filled, std::sqrt(kept_areas[kept_areas.size() / 2] / M_PI));
-      contours.clear();
-      cv::findContours(filled, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
-      areas.resize(contours.size());
-      for (size_t i = 0; i < contours.size(); ++i) areas[i] = cv::contourArea(contours[i]);
+      contours = outerContours(filled, areas);
     }
   }
 

@@ -56,10 +56,11 @@ VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double
   const float inf = std::numeric_limits<float>::infinity();
   VirtualScan out = invalidScan();
 
+  // Nearest pixel, with the bounds checked on the coordinates (pixel centres at integers).
+  const double x_hi = w - 0.5, y_hi = h - 0.5;
   auto at = [&](double x, double y, bool& inside) -> bool {
-    const int u = static_cast<int>(std::lround(x)), v = static_cast<int>(std::lround(y));
-    inside = u >= 0 && v >= 0 && u < w && v < h;
-    return inside && mask.ptr<uint8_t>(v)[u] != 0;
+    inside = x >= -0.5 && y >= -0.5 && x < x_hi && y < y_hi;
+    return inside && mask.ptr<uint8_t>(static_cast<int>(y + 0.5))[static_cast<int>(x + 0.5)] != 0;
   };
   bool inside;
   if (at(origin.x, origin.y, inside)) {
@@ -70,6 +71,7 @@ VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double
   const double r0 = params_.range_min / mpp, r1 = params_.range_max / mpp;
   const int n = params_.coarse_samples;
   const double step = (r1 - r0) / (n - 1);
+  const double fine = params_.fine_step_px;
   for (int b = 0; b < params_.beams; ++b) {
     const double c = cos_[b], s = sin_[b];
     double prev = -1;  // last coarse radius that was free
@@ -82,16 +84,24 @@ VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double
         break;
       }
       if (hit) {
-        // Refine between the last free coarse radius and this hit: the first canopy pixel.
-        double first = r;
-        const double lo = prev < 0 ? r0 : prev;
-        for (double q = lo + params_.fine_step_px; q < r; q += params_.fine_step_px) {
-          if (at(origin.x + q * c, origin.y + q * s, inside)) {
-            first = q;
-            break;
+        // The first canopy pixel between the last free coarse radius and this hit: walk in
+        // 1 px steps, then halve the last interval down to the fine step.
+        double lo = prev < 0 ? r0 : prev, hi = r;
+        if (prev >= 0) {
+          for (double q = lo + 1.0; q < hi; q += 1.0) {
+            if (at(origin.x + q * c, origin.y + q * s, inside)) {
+              hi = q;
+              break;
+            }
+            lo = q;
+          }
+          while (hi - lo > fine) {
+            const double mid = 0.5 * (lo + hi);
+            if (at(origin.x + mid * c, origin.y + mid * s, inside)) hi = mid;
+            else lo = mid;
           }
         }
-        range = static_cast<float>(first * mpp);
+        range = static_cast<float>(hi * mpp);
         break;
       }
       prev = r;
