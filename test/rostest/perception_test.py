@@ -134,6 +134,13 @@ class PerceptionNodeletsTest(unittest.TestCase):
         self.assertIsNone(self.exchange(grey, "mono8", timeout=2.0))
         self.assertIsNotNone(self.exchange(self.tracking))
 
+    def test_bad_parameters_are_logged_and_the_manager_keeps_running(self):
+        load("bad_scan", "canopy_mcl/VirtualScanNodelet", {"resolution": -1.0, "beams": 0},
+             remaps=[("/image", "/bad/image"), ("/scan", "/bad/scan")])
+        load("bad_map", "canopy_mcl/CanopyMapNodelet", {"map_yaml": "/nonexistent/map.yaml"},
+             remaps=[("/map", "/bad/map")])
+        self.assertIsNotNone(self.exchange(self.tracking), "the good nodelets still work")
+
     def test_debug_image_and_canopies_are_published_to_subscribers(self):
         debug = Collector("debug_image", Image)
         canopies = Collector("canopies", CanopyArray)
