@@ -14,6 +14,7 @@ find_package(catkin REQUIRED COMPONENTS
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
+find_package(MRPT 2.5 REQUIRED COMPONENTS slam maps obs bayes poses)
 # catkin has found the Python3 interpreter, which puts pybind11 in FindPython mode: it then
 # needs the Development component too. Same interpreter as catkin's (Debian's /usr/bin/python3).
 set(Python3_EXECUTABLE ${PYTHON_EXECUTABLE})
@@ -36,11 +37,14 @@ add_library(canopy_mcl_core
   src/core/canopy_extractor.cpp
   src/core/virtual_scanner.cpp
   src/core/canopy_map.cpp
+  src/core/likelihood_field.cpp
+  src/core/motion_model.cpp
   src/core/scale_calibration.cpp
   src/core/vehicle_detector.cpp)
 target_include_directories(canopy_mcl_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(canopy_mcl_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen PRIVATE yaml-cpp)
+target_link_libraries(canopy_mcl_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen
+  mrpt::slam mrpt::maps mrpt::obs mrpt::bayes mrpt::poses PRIVATE yaml-cpp)
 set_target_properties(canopy_mcl_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # ---- Python bindings: canopy_mcl._core -----------------------------------------------------
@@ -91,6 +95,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_canopy_map canopy_mcl_core gtest_main)
   catkin_add_gtest(test_vehicle_and_scale test/gtest/test_vehicle_and_scale.cpp)
   target_link_libraries(test_vehicle_and_scale canopy_mcl_core gtest_main)
+  catkin_add_gtest(test_motion_and_likelihood test/gtest/test_motion_and_likelihood.cpp)
+  target_link_libraries(test_motion_and_likelihood canopy_mcl_core gtest_main)
 
   add_rostest(test/rostest/canopy_mask.test)
   add_rostest(test/rostest/perception.test)

@@ -1,0 +1,61 @@
+// amcl's likelihood-field measurement model on a canopy map, with the Gaussian term of every
+// cell precomputed as a float, so that a beam costs one lookup.
+//
+// The field is built from the map's occupied cells (canopy outlines). The weight of a scan at a
+// pose is amcl's: 1 + sum over the used beams of p^3, p = z_hit * exp(-d^2 / 2 sigma_hit^2) +
+// z_rand / range_max, d the distance from the beam's end point to the nearest outline (capped at
+// laser_likelihood_max_dist). Invalid beams (NaN, inf, >= range_max) are skipped.
+#pragma once
+
+#include <mrpt/math/TPose2D.h>
+
+#include <vector>
+
+#include "canopy_mcl/canopy_map.h"
+
+namespace canopy_mcl {
+
+struct LikelihoodFieldParams {
+  double z_hit = 0.95;       // laser_z_hit
+  double z_rand = 0.05;      // laser_z_rand
+  double sigma_hit = 0.2;    // laser_sigma_hit, m
+  double max_dist = 2.0;     // laser_likelihood_max_dist, m
+  int max_beams = 30;        // laser_max_beams: beams used per scan, evenly spread
+};
+
+void validate(const LikelihoodFieldParams& p);
+
+// The beams of one scan that the model uses, in the sensor frame.
+struct ScanBeams {
+  std::vector<float> cos, sin, range;
+  int total = 0;             // beams in the scan
+  double range_max = 0;      // the scan's range_max (for z_rand)
+  int size() const { return static_cast<int>(range.size()); }
+};
+
+// amcl's beam selection: every (N-1)/(max_beams-1)-th beam of the N, keeping the valid ones.
+ScanBeams selectBeams(const std::vector<float>& ranges, float angle_min, float angle_increment,
+                      float range_max, int max_beams);
+
+class LikelihoodField {
+ public:
+  LikelihoodField(const CanopyMap& map, const LikelihoodFieldParams& params = {});
+
+  // amcl's (unnormalized) weight of the beams seen from `pose` (map frame).
+  double weight(const mrpt::math::TPose2D& pose, const ScanBeams& beams) const;
+
+  // Distance (m) from a map point to the nearest outline, capped at max_dist.
+  double distance(double x, double y) const;
+
+  const LikelihoodFieldParams& params() const { return params_; }
+
+ private:
+  LikelihoodFieldParams params_;
+  int width_ = 0, height_ = 0;
+  double resolution_ = 0, origin_x_ = 0, origin_y_ = 0;
+  std::vector<float> hit_;   // z_hit * exp(-d^2 / 2 sigma^2), rows from the bottom (y up)
+  std::vector<float> dist_;  // d, same layout
+  float hit_outside_ = 0;    // the value beyond the map (d = max_dist)
+};
+
+}  // namespace canopy_mcl

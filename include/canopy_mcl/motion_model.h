@@ -1,0 +1,45 @@
+// Odometry motion model: ROS amcl's omnidirectional model with the "omni-corrected" semantics
+// (standard deviations are square roots of the alpha-weighted sums). Written here because
+// MRPT 2.5.8's mmThrun collapses the particle filter (reference section 2).
+#pragma once
+
+#include <mrpt/math/TPose2D.h>
+
+#include <random>
+
+namespace canopy_mcl {
+
+struct OmniMotionParams {
+  // amcl odom_alpha1..5. Defaults: the paper's (0.05, 0.05, 0.10, 0.05, 0.03).
+  double alpha1 = 0.05;  // rotation noise from rotation (and translation/strafe from rotation)
+  double alpha2 = 0.05;  // rotation noise from translation
+  double alpha3 = 0.10;  // translation noise from translation
+  double alpha4 = 0.05;  // rotation noise from rotation
+  double alpha5 = 0.03;  // strafe noise from translation
+};
+
+// Throws std::invalid_argument on a negative or non-finite alpha.
+void validate(const OmniMotionParams& p);
+
+// Smallest signed difference a - b, in (-pi, pi].
+double angleDiff(double a, double b);
+
+class OmniMotionModel {
+ public:
+  explicit OmniMotionModel(const OmniMotionParams& params = {});
+
+  // The increment between two odometry poses (odom frame), once per update.
+  void setIncrement(const mrpt::math::TPose2D& odom_before, const mrpt::math::TPose2D& odom_now);
+
+  // Moves one particle by the increment with sampled noise.
+  void sample(mrpt::math::TPose2D& particle, std::mt19937_64& rng) const;
+
+  const OmniMotionParams& params() const { return params_; }
+
+ private:
+  OmniMotionParams params_;
+  double trans_ = 0, rot_ = 0, bearing_ = 0;  // increment: length, rotation, heading offset
+  double trans_sd_ = 0, rot_sd_ = 0, strafe_sd_ = 0;
+};
+
+}  // namespace canopy_mcl

@@ -1,0 +1,101 @@
+#include "canopy_mcl/likelihood_field.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace canopy_mcl {
+
+void validate(const LikelihoodFieldParams& p) {
+  auto positive = [](double v, const char* name) {
+    if (!std::isfinite(v) || !(v > 0))
+      throw std::invalid_argument(std::string(name) + " must be positive, got " + std::to_string(v));
+  };
+  positive(p.sigma_hit, "laser_sigma_hit");
+  positive(p.max_dist, "laser_likelihood_max_dist");
+  if (!std::isfinite(p.z_hit) || !std::isfinite(p.z_rand) || p.z_hit < 0 || p.z_rand < 0 ||
+      p.z_hit + p.z_rand <= 0)
+    throw std::invalid_argument("laser_z_hit and laser_z_rand must be non-negative, not both 0");
+  if (p.max_beams < 2)
+    throw std::invalid_argument("laser_max_beams must be >= 2, got " + std::to_string(p.max_beams));
+}
+
+ScanBeams selectBeams(const std::vector<float>& ranges, float angle_min, float angle_increment,
+                      float range_max, int max_beams) {
+  ScanBeams out;
+  out.total = static_cast<int>(ranges.size());
+  out.range_max = range_max;
+  if (ranges.empty()) return out;
+  const int n = out.total;
+  const double step = max_beams > 1 && n > 1 ? static_cast<double>(n - 1) / (max_beams - 1) : 1.0;
+  const double stride = std::max(1.0, step);
+  for (double k = 0; k < n; k += stride) {
+    const int i = static_cast<int>(k);
+    const float r = ranges[i];
+    if (!std::isfinite(r) || r >= range_max || r <= 0) continue;
+    const double a = angle_min + i * angle_increment;
+    out.cos.push_back(static_cast<float>(std::cos(a)));
+    out.sin.push_back(static_cast<float>(std::sin(a)));
+    out.range.push_back(r);
+  }
+  return out;
+}
+
+LikelihoodField::LikelihoodField(const CanopyMap& map, const LikelihoodFieldParams& params)
+    : params_(params) {
+  validate(params_);
+  if (map.image.empty() || !(map.resolution > 0))
+    throw std::invalid_argument("LikelihoodField: empty map or non-positive resolution");
+  width_ = map.width();
+  height_ = map.height();
+  resolution_ = map.resolution;
+  origin_x_ = map.origin_x;
+  origin_y_ = map.origin_y;
+  cv::Mat not_outline = map.image != kMapOutline, dist_px;
+  if (cv::countNonZero(not_outline) == static_cast<int>(not_outline.total()))
+    throw std::invalid_argument("LikelihoodField: the map has no occupied cell (no canopy outline)");
+  cv::distanceTransform(not_outline, dist_px, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  const double k = 1.0 / (2 * params_.sigma_hit * params_.sigma_hit);
+  hit_.resize(static_cast<size_t>(width_) * height_);
+  dist_.resize(hit_.size());
+  for (int row = 0; row < height_; ++row) {
+    const float* d = dist_px.ptr<float>(height_ - 1 - row);  // y up
+    for (int col = 0; col < width_; ++col) {
+      const double m = std::min<double>(d[col] * resolution_, params_.max_dist);
+      dist_[row * width_ + col] = static_cast<float>(m);
+      hit_[row * width_ + col] = static_cast<float>(params_.z_hit * std::exp(-m * m * k));
+    }
+  }
+  hit_outside_ = static_cast<float>(params_.z_hit * std::exp(-params_.max_dist * params_.max_dist * k));
+}
+
+double LikelihoodField::distance(double x, double y) const {
+  const int col = static_cast<int>(std::floor((x - origin_x_) / resolution_));
+  const int row = static_cast<int>(std::floor((y - origin_y_) / resolution_));
+  if (col < 0 || row < 0 || col >= width_ || row >= height_) return params_.max_dist;
+  return dist_[row * width_ + col];
+}
+
+double LikelihoodField::weight(const mrpt::math::TPose2D& pose, const ScanBeams& beams) const {
+  const double c = std::cos(pose.phi), s = std::sin(pose.phi);
+  const double inv_res = 1.0 / resolution_;
+  const float rand = static_cast<float>(params_.z_rand / beams.range_max);
+  double p = 1.0;
+  for (int i = 0; i < beams.size(); ++i) {
+    // beam direction in the map frame: rotate the sensor-frame direction by the pose's heading
+    const double bx = c * beams.cos[i] - s * beams.sin[i];
+    const double by = s * beams.cos[i] + c * beams.sin[i];
+    const double x = pose.x + beams.range[i] * bx, y = pose.y + beams.range[i] * by;
+    const double fc = (x - origin_x_) * inv_res, fr = (y - origin_y_) * inv_res;
+    float pz = hit_outside_;
+    if (fc >= 0 && fr >= 0 && fc < width_ && fr < height_)
+      pz = hit_[static_cast<int>(fr) * width_ + static_cast<int>(fc)];
+    pz += rand;
+    p += static_cast<double>(pz) * pz * pz;
+  }
+  return p;
+}
+
+}  // namespace canopy_mcl

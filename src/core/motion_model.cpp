@@ -1,0 +1,52 @@
+#include "canopy_mcl/motion_model.h"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace canopy_mcl {
+
+void validate(const OmniMotionParams& p) {
+  const double a[] = {p.alpha1, p.alpha2, p.alpha3, p.alpha4, p.alpha5};
+  for (int i = 0; i < 5; ++i)
+    if (!std::isfinite(a[i]) || a[i] < 0)
+      throw std::invalid_argument("odom_alpha" + std::to_string(i + 1) +
+                                  " must be a non-negative number, got " + std::to_string(a[i]));
+}
+
+double angleDiff(double a, double b) {
+  double d = std::remainder(a - b, 2 * M_PI);
+  if (d <= -M_PI) d += 2 * M_PI;
+  return d;
+}
+
+OmniMotionModel::OmniMotionModel(const OmniMotionParams& params) : params_(params) {
+  validate(params_);
+}
+
+void OmniMotionModel::setIncrement(const mrpt::math::TPose2D& before,
+                                   const mrpt::math::TPose2D& now) {
+  const double dx = now.x - before.x, dy = now.y - before.y;
+  trans_ = std::hypot(dx, dy);
+  rot_ = angleDiff(now.phi, before.phi);
+  // Direction of travel relative to the odometry heading; each particle adds its own heading.
+  bearing_ = trans_ > 0 ? angleDiff(std::atan2(dy, dx), before.phi) : 0.0;
+  const auto& a = params_;
+  trans_sd_ = std::sqrt(a.alpha3 * trans_ * trans_ + a.alpha1 * rot_ * rot_);
+  rot_sd_ = std::sqrt(a.alpha4 * rot_ * rot_ + a.alpha2 * trans_ * trans_);
+  strafe_sd_ = std::sqrt(a.alpha1 * rot_ * rot_ + a.alpha5 * trans_ * trans_);
+}
+
+void OmniMotionModel::sample(mrpt::math::TPose2D& p, std::mt19937_64& rng) const {
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const double heading = bearing_ + p.phi;
+  const double c = std::cos(heading), s = std::sin(heading);
+  const double trans = trans_ + trans_sd_ * n01(rng);
+  const double rot = rot_ + rot_sd_ * n01(rng);
+  const double strafe = strafe_sd_ * n01(rng);
+  p.x += trans * c + strafe * s;
+  p.y += trans * s - strafe * c;
+  p.phi = angleDiff(p.phi + rot, 0.0);
+}
+
+}  // namespace canopy_mcl

@@ -1,0 +1,110 @@
+// Motion model (amcl omni-corrected) and amcl-style likelihood field.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include "canopy_mcl/likelihood_field.h"
+#include "canopy_mcl/motion_model.h"
+
+using namespace canopy_mcl;
+using mrpt::math::TPose2D;
+
+TEST(OmniMotionModel, WithoutNoiseEveryParticleMovesByTheIncrementInItsOwnFrame) {
+  OmniMotionParams zero{0, 0, 0, 0, 0};
+  OmniMotionModel m(zero);
+  m.setIncrement({1, 1, 0}, {2, 1, 0.1});  // 1 m forward in odom, +0.1 rad
+  std::mt19937_64 rng(1);
+  TPose2D a{0, 0, 0}, b{5, 5, M_PI / 2};
+  m.sample(a, rng);
+  m.sample(b, rng);
+  EXPECT_NEAR(a.x, 1, 1e-12);
+  EXPECT_NEAR(a.y, 0, 1e-12);
+  EXPECT_NEAR(a.phi, 0.1, 1e-12);
+  EXPECT_NEAR(b.x, 5, 1e-12);  // facing +y: forward is +y
+  EXPECT_NEAR(b.y, 6, 1e-12);
+  EXPECT_NEAR(b.phi, M_PI / 2 + 0.1, 1e-12);
+}
+
+TEST(OmniMotionModel, NoiseSpreadMatchesTheAlphas) {
+  OmniMotionParams p;  // paper's alphas
+  OmniMotionModel m(p);
+  m.setIncrement({0, 0, 0}, {0.5, 0, 0});  // 0.5 m straight
+  std::mt19937_64 rng(2);
+  double sx = 0, sxx = 0, sy = 0, syy = 0, sp = 0, spp = 0;
+  const int n = 200000;
+  for (int i = 0; i < n; ++i) {
+    TPose2D q{0, 0, 0};
+    m.sample(q, rng);
+    sx += q.x, sxx += q.x * q.x, sy += q.y, syy += q.y * q.y, sp += q.phi, spp += q.phi * q.phi;
+  }
+  auto sd = [&](double s, double ss) { return std::sqrt(ss / n - (s / n) * (s / n)); };
+  EXPECT_NEAR(sx / n, 0.5, 0.002);
+  EXPECT_NEAR(sd(sx, sxx), std::sqrt(p.alpha3) * 0.5, 0.003);  // translation
+  EXPECT_NEAR(sd(sy, syy), std::sqrt(p.alpha5) * 0.5, 0.003);  // strafe
+  EXPECT_NEAR(sd(sp, spp), std::sqrt(p.alpha2) * 0.5, 0.003);  // rotation from translation
+}
+
+TEST(OmniMotionModel, RejectsBadAlphas) {
+  OmniMotionParams p;
+  p.alpha3 = -0.1;
+  EXPECT_THROW(OmniMotionModel{p}, std::invalid_argument);
+  p.alpha3 = NAN;
+  EXPECT_THROW(OmniMotionModel{p}, std::invalid_argument);
+  EXPECT_NEAR(angleDiff(M_PI - 0.1, -M_PI + 0.1), -0.2, 1e-12);
+}
+
+namespace {
+// 20 m x 10 m map at 0.05 m/px with one round canopy of radius 1 m centred at (10, 5).
+CanopyMap discMap() {
+  cv::Mat mask = cv::Mat::zeros(200, 400, CV_8UC1);
+  cv::circle(mask, {200, 100}, 20, 255, cv::FILLED);
+  return buildCanopyMap(mask, 0.05);
+}
+}  // namespace
+
+TEST(LikelihoodField, DistanceIsToTheNearestOutline) {
+  const LikelihoodField f(discMap());
+  EXPECT_NEAR(f.distance(10.0, 5.0 + 2.0), 1.0, 0.08);   // 1 m outside a 1 m radius disc
+  // the centre: 1 m minus the 3 px outline band drawn inside the contour
+  EXPECT_NEAR(f.distance(10.0, 5.0), 0.85, 0.1);
+  EXPECT_NEAR(f.distance(1.0, 1.0), 2.0, 1e-6);          // capped at max_dist
+  EXPECT_NEAR(f.distance(-5.0, 1.0), 2.0, 1e-6);         // outside the map
+}
+
+TEST(LikelihoodField, TheTruePoseOutweighsAShiftedOne) {
+  const LikelihoodField f(discMap());
+  // A scan from (7, 5) facing +x sees the disc's near side at 2 m.
+  std::vector<float> ranges(360, INFINITY);
+  const double inc = 2 * M_PI / 360, amin = -M_PI + inc / 2;
+  for (int i = 0; i < 360; ++i) {
+    const double a = amin + i * inc, dx = std::cos(a), dy = std::sin(a);
+    const double fx = 7 - 10, fy = 0, b = fx * dx + fy * dy, c = fx * fx - 1.0;
+    if (b * b - c >= 0 && -b - std::sqrt(b * b - c) > 0) ranges[i] = -b - std::sqrt(b * b - c);
+  }
+  const ScanBeams beams = selectBeams(ranges, amin, inc, 6.5f, 360);
+  EXPECT_GT(beams.size(), 5);
+  const double at_truth = f.weight({7, 5, 0}, beams);
+  EXPECT_GT(at_truth, f.weight({7.5, 5, 0}, beams));
+  EXPECT_GT(at_truth, f.weight({7, 5.5, 0}, beams));
+  EXPECT_GT(at_truth, f.weight({7, 5, 0.3}, beams));
+  EXPECT_NEAR(at_truth, 1.0 + beams.size() * std::pow(0.95 + 0.05 / 6.5, 3), 0.25 * beams.size());
+}
+
+TEST(LikelihoodField, SelectBeamsSkipsInvalidAndKeepsAtMostMaxBeams) {
+  std::vector<float> r(360, 3.0f);
+  r[0] = NAN;
+  r[1] = INFINITY;
+  r[2] = 6.5f;  // at range_max: no return
+  const ScanBeams b = selectBeams(r, -3.1f, 0.0175f, 6.5f, 30);
+  EXPECT_LE(b.size(), 30);
+  EXPECT_GE(b.size(), 28);
+  const ScanBeams none = selectBeams(std::vector<float>(360, NAN), -3.1f, 0.0175f, 6.5f, 30);
+  EXPECT_EQ(none.size(), 0);
+  EXPECT_THROW(LikelihoodField(buildCanopyMap(cv::Mat(10, 10, CV_8UC1, cv::Scalar(0)), 0.1)),
+               std::invalid_argument);
+}
