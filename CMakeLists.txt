@@ -38,6 +38,7 @@ add_library(canopy_mcl_core
   src/core/virtual_scanner.cpp
   src/core/canopy_map.cpp
   src/core/likelihood_field.cpp
+  src/core/localizer.cpp
   src/core/motion_model.cpp
   src/core/scale_calibration.cpp
   src/core/vehicle_detector.cpp)
@@ -95,6 +96,11 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_canopy_map canopy_mcl_core gtest_main)
   catkin_add_gtest(test_vehicle_and_scale test/gtest/test_vehicle_and_scale.cpp)
   target_link_libraries(test_vehicle_and_scale canopy_mcl_core gtest_main)
+  catkin_add_gtest(test_localizer test/gtest/test_localizer.cpp)
+  target_link_libraries(test_localizer canopy_mcl_core gtest_main)
+  # real data lives beside the project, never in it (shared/data/README.md)
+  target_compile_definitions(test_localizer PRIVATE
+    CANOPY_MCL_SHARED_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
   catkin_add_gtest(test_motion_and_likelihood test/gtest/test_motion_and_likelihood.cpp)
   target_link_libraries(test_motion_and_likelihood canopy_mcl_core gtest_main)
 

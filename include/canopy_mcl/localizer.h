@@ -1,0 +1,133 @@
+// Monte Carlo localization on a canopy map: MRPT's particle filter (CMonteCarloLocalization2D
+// with CParticleFilter, KLD adaptive sample size) driven the way ROS amcl drives its own.
+//
+// Per update: amcl's omni-corrected motion model moves the particles (ours: MRPT 2.5.8's mmThrun
+// is broken), then MRPT's filter weights them with the selected laser model and, every
+// resample_interval updates, resamples with KLD sampling (pfStandardProposal, multinomial, with a
+// zero-noise action so that MRPT adds nothing to our motion). amcl's recovery (random particles
+// while the weights' fast average falls below the slow one) is added before each resampling,
+// with two changes that make it work with KLD and a global start (see recovery_start_std and
+// localizer.cpp): the averages are of the expected likelihood (not divided by the particle
+// count) and are not reset after an injection, so injection goes on while the likelihood stays
+// low (amcl's reset stopped it after the first, tiny injection: a kidnapped robot stayed lost).
+// Global localization draws particles uniformly over free cells with a bounded heading (the
+// paper's change to amcl: +-0.087 rad).
+//
+// MRPT's filter draws from MRPT's global random generator: one Localizer per process (or
+// thread-confined use) for reproducible runs; `seed` seeds both generators.
+#pragma once
+
+#include <Eigen/Core>
+#include <mrpt/math/TPose2D.h>
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "canopy_mcl/canopy_map.h"
+#include "canopy_mcl/likelihood_field.h"
+#include "canopy_mcl/motion_model.h"
+
+namespace canopy_mcl {
+
+enum class LaserModel {
+  kLikelihoodField,      // amcl's likelihood_field: 1 + sum of p^3 (precomputed float field)
+  kMrptLikelihoodField,  // MRPT's lmLikelihoodField_Thrun: product of beam likelihoods
+};
+
+struct LocalizerParams {
+  int min_particles = 1000;          // min_particles
+  int max_particles = 20000;         // max_particles
+  double kld_err = 0.01;             // kld_err
+  double kld_z = 0.99;               // kld_z (upper standard normal quantile 1 - delta)
+  double kld_bin_xy = 0.5;           // m (amcl's fixed kd-tree bin)
+  double kld_bin_phi = 10 * M_PI / 180;  // rad
+  double update_min_d = 0.2;         // update_min_d, m
+  double update_min_a = M_PI / 6;    // update_min_a, rad
+  int resample_interval = 2;         // resample_interval
+  double recovery_alpha_slow = 0.001;  // recovery_alpha_slow (0 disables recovery)
+  double recovery_alpha_fast = 0.1;    // recovery_alpha_fast
+  // The averages start once the particles' position std falls below this (m), i.e. when the
+  // filter has first settled: started during the global search, the slow average would stay
+  // pinned to the search's low likelihood for ~1/alpha_slow updates and a kidnapping would go
+  // unnoticed (amcl's behaviour). After an injection they restart at once, as amcl's.
+  double recovery_start_std = 1.0;
+  double initial_heading_min = -0.087;  // rad: global/recovery particles' heading range
+  double initial_heading_max = 0.087;   // (the paper's change; +-pi is amcl's)
+  LaserModel laser_model = LaserModel::kLikelihoodField;  // laser_model_type
+  LikelihoodFieldParams laser;       // laser_z_hit, laser_z_rand, laser_sigma_hit, ...
+  OmniMotionParams odom;             // odom_alpha1..5 (odom_model_type omni-corrected)
+  uint64_t seed = 1;
+};
+
+// Throws std::invalid_argument naming the first bad field.
+void validate(const LocalizerParams& p);
+
+struct Scan {
+  std::vector<float> ranges;         // m; NaN/inf/>= range_max are no return
+  float angle_min = 0, angle_increment = 0, range_max = 0;
+};
+
+struct PoseEstimate {
+  mrpt::math::TPose2D mean;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // x, y, yaw
+  int particles = 0;
+  double effective_sample_size = 0;  // particles' ESS (count, not fraction)
+};
+
+struct UpdateReport {
+  bool updated = false;      // motion (and, unless skipped, measurement) applied
+  bool resampled = false;
+  bool scan_skipped = false; // every beam invalid (vehicle hidden): motion update only
+  int valid_beams = 0;       // beams the laser model used
+  int random_particles = 0;  // recovery particles added before this update's resampling
+  double w_slow = 0, w_fast = 0;  // recovery's running likelihood averages after the update
+  double seconds = 0;        // time spent in the update
+};
+
+class Localizer {
+ public:
+  // Throws std::invalid_argument on bad parameters or a map without free cells or outlines.
+  Localizer(const CanopyMap& map, const LocalizerParams& params = {});
+  ~Localizer();
+  Localizer(const Localizer&) = delete;
+  Localizer& operator=(const Localizer&) = delete;
+
+  // Kidnapped-robot start: particles uniform over free cells, heading in the configured range.
+  void globalLocalization();
+  // Particles drawn around a pose (initialpose). Throws std::invalid_argument for a pose outside
+  // the map or a covariance that is not finite and positive semi-definite; the state is kept.
+  void setPose(const mrpt::math::TPose2D& mean, const Eigen::Matrix3d& covariance);
+
+  // One odometry pose (odom frame) and the scan taken there. The filter updates when the
+  // odometry moved more than update_min_d / update_min_a since the last update (or `force`,
+  // amcl's request_nomotion_update). Throws std::invalid_argument on NaN/inf odometry or an
+  // empty scan, keeping the state.
+  UpdateReport update(const mrpt::math::TPose2D& odom, const Scan& scan, bool force = false);
+
+  PoseEstimate estimate() const;
+  std::vector<mrpt::math::TPose2D> particles() const;
+  int skippedScans() const { return skipped_scans_; }
+  int updates() const { return updates_; }
+  const LocalizerParams& params() const { return params_; }
+
+ private:
+  struct Filter;
+  int addRecoveryParticles();
+  mrpt::math::TPose2D randomFreePose();
+
+  LocalizerParams params_;
+  std::unique_ptr<Filter> filter_;
+  std::unique_ptr<LikelihoodField> field_;
+  OmniMotionModel motion_;
+  std::vector<int> free_cells_;      // row-major (y up) indices of free cells
+  CanopyMap map_info_;               // size, resolution, origin (image dropped)
+  bool have_odom_ = false;
+  mrpt::math::TPose2D last_odom_;
+  int updates_ = 0, skipped_scans_ = 0;
+  double w_slow_ = 0, w_fast_ = 0;
+  bool averaging_ = false;        // recovery averages running
+  std::mt19937_64 rng_;
+};
+
+}  // namespace canopy_mcl

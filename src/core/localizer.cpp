@@ -1,0 +1,342 @@
+#include "canopy_mcl/localizer.h"
+
+#include <Eigen/Cholesky>
+#include <mrpt/bayes/CParticleFilter.h>
+#include <mrpt/maps/COccupancyGridMap2D.h>
+#include <mrpt/obs/CActionCollection.h>
+#include <mrpt/obs/CActionRobotMovement2D.h>
+#include <mrpt/obs/CObservation2DRangeScan.h>
+#include <mrpt/obs/CSensoryFrame.h>
+#include <mrpt/poses/CPose2D.h>
+#include <mrpt/poses/CPose3D.h>
+#include <mrpt/random.h>
+#include <mrpt/slam/CMonteCarloLocalization2D.h>
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace canopy_mcl {
+
+using mrpt::math::TPose2D;
+
+void validate(const LocalizerParams& p) {
+  auto fail = [](const std::string& what) { throw std::invalid_argument(what); };
+  if (p.min_particles < 1) fail("min_particles must be >= 1");
+  if (p.max_particles < p.min_particles) fail("max_particles must be >= min_particles");
+  if (!(p.kld_err > 0) || !std::isfinite(p.kld_err)) fail("kld_err must be positive");
+  if (!(p.kld_z > 0 && p.kld_z < 1)) fail("kld_z must be in (0, 1)");
+  if (!(p.kld_bin_xy > 0) || !(p.kld_bin_phi > 0)) fail("KLD bin sizes must be positive");
+  if (!(p.update_min_d >= 0) || !(p.update_min_a >= 0) || !std::isfinite(p.update_min_d) ||
+      !std::isfinite(p.update_min_a))
+    fail("update_min_d and update_min_a must be non-negative numbers");
+  if (p.resample_interval < 1) fail("resample_interval must be >= 1");
+  if (!(p.recovery_alpha_slow >= 0 && p.recovery_alpha_fast >= 0) ||
+      (p.recovery_alpha_slow > 0 && !(p.recovery_alpha_fast > p.recovery_alpha_slow)))
+    fail("recovery alphas must be >= 0 with recovery_alpha_fast > recovery_alpha_slow");
+  if (!(p.recovery_start_std > 0)) fail("recovery_start_std must be positive");
+  if (!std::isfinite(p.initial_heading_min) || !std::isfinite(p.initial_heading_max) ||
+      p.initial_heading_min > p.initial_heading_max)
+    fail("initial_heading_min must not exceed initial_heading_max");
+  validate(p.laser);
+  validate(p.odom);
+}
+
+// MRPT's filter with the measurement model swapped for ours (the override is honoured by every
+// algorithm MRPT implements for this class).
+struct Localizer::Filter : public mrpt::slam::CMonteCarloLocalization2D {
+  const LikelihoodField* field = nullptr;
+  const ScanBeams* beams = nullptr;
+  bool use_mrpt_model = false;
+  mutable std::vector<double> likelihood;  // per particle of the evaluated set (for recovery)
+  mrpt::maps::COccupancyGridMap2D::Ptr grid;
+  mrpt::bayes::CParticleFilter pf;
+  mrpt::obs::CActionCollection zero_action;
+
+  Filter() : mrpt::slam::CMonteCarloLocalization2D(1) {}
+
+  double PF_SLAM_computeObservationLikelihoodForParticle(
+      const mrpt::bayes::CParticleFilter::TParticleFilterOptions& o, size_t i,
+      const mrpt::obs::CSensoryFrame& sf, const mrpt::poses::CPose3D& x) const override {
+    if (use_mrpt_model) {
+      const double log_l =
+          mrpt::slam::CMonteCarloLocalization2D::PF_SLAM_computeObservationLikelihoodForParticle(o, i, sf, x);
+      // scale-free per-beam likelihood for the recovery averages
+      if (i < likelihood.size()) likelihood[i] = std::exp(log_l / std::max(1, beams->size()));
+      return log_l;
+    }
+    const double p = field->weight(TPose2D(x.x(), x.y(), x.yaw()), *beams);
+    if (i < likelihood.size()) likelihood[i] = p;
+    return std::log(p);
+  }
+};
+
+namespace {
+
+mrpt::maps::COccupancyGridMap2D::Ptr toGrid(const CanopyMap& map) {
+  auto grid = mrpt::maps::COccupancyGridMap2D::Create();
+  const double w = map.width() * map.resolution, h = map.height() * map.resolution;
+  grid->setSize(map.origin_x, map.origin_x + w, map.origin_y, map.origin_y + h,
+                map.resolution, 1.0f);
+  const int nx = std::min<int>(grid->getSizeX(), map.width());
+  const int ny = std::min<int>(grid->getSizeY(), map.height());
+  for (int row = 0; row < ny; ++row) {
+    const uint8_t* p = map.image.ptr<uint8_t>(map.height() - 1 - row);
+    for (int col = 0; col < nx; ++col)
+      if (p[col] != kMapFree) grid->setCell(col, row, p[col] == kMapOutline ? 0.0f : 0.5f);
+  }
+  return grid;
+}
+
+}  // namespace
+
+Localizer::Localizer(const CanopyMap& map, const LocalizerParams& params)
+    : params_(params), motion_((validate(params), params.odom)), rng_(params.seed) {
+  field_ = std::make_unique<LikelihoodField>(map, params_.laser);  // throws without outlines
+  for (int row = 0; row < map.height(); ++row) {
+    const uint8_t* p = map.image.ptr<uint8_t>(map.height() - 1 - row);
+    for (int col = 0; col < map.width(); ++col)
+      if (p[col] == kMapFree) free_cells_.push_back(row * map.width() + col);
+  }
+  if (free_cells_.empty())
+    throw std::invalid_argument("Localizer: the map has no free cell: nowhere for the robot");
+  map_info_.resolution = map.resolution;
+  map_info_.origin_x = map.origin_x;
+  map_info_.origin_y = map.origin_y;
+  map_info_.image = cv::Mat(map.height(), map.width(), CV_8UC1, cv::Scalar(0));  // size only
+
+  mrpt::random::getRandomGenerator().randomize(static_cast<uint32_t>(params_.seed));
+  filter_ = std::make_unique<Filter>();
+  Filter& f = *filter_;
+  f.grid = toGrid(map);
+  f.field = field_.get();
+  f.use_mrpt_model = params_.laser_model == LaserModel::kMrptLikelihoodField;
+  f.options.metricMap = f.grid;
+  auto& lo = f.grid->likelihoodOptions;
+  lo.likelihoodMethod = mrpt::maps::COccupancyGridMap2D::lmLikelihoodField_Thrun;
+  lo.LF_stdHit = static_cast<float>(params_.laser.sigma_hit);
+  lo.LF_zHit = static_cast<float>(params_.laser.z_hit);
+  lo.LF_zRandom = static_cast<float>(params_.laser.z_rand);
+  lo.LF_maxCorrsDistance = static_cast<float>(params_.laser.max_dist);
+  auto& kld = f.options.KLD_params;
+  kld.KLD_binSize_XY = params_.kld_bin_xy;
+  kld.KLD_binSize_PHI = params_.kld_bin_phi;
+  kld.KLD_epsilon = params_.kld_err;
+  kld.KLD_delta = 1.0 - params_.kld_z;
+  kld.KLD_minSampleSize = params_.min_particles;
+  kld.KLD_maxSampleSize = params_.max_particles;
+  f.pf.m_options.PF_algorithm = mrpt::bayes::CParticleFilter::pfStandardProposal;
+  f.pf.m_options.adaptiveSampleSize = true;
+  f.pf.m_options.resamplingMethod = mrpt::bayes::CParticleFilter::prMultinomial;
+  // A zero increment with zero noise: MRPT resamples (KLD) and adds nothing to our motion.
+  mrpt::obs::CActionRobotMovement2D::TMotionModelOptions none;
+  none.modelSelection = mrpt::obs::CActionRobotMovement2D::mmGaussian;
+  none.gaussianModel = {0, 0, 0, 0, 0, 0};
+  mrpt::obs::CActionRobotMovement2D zero;
+  zero.computeFromOdometry(mrpt::poses::CPose2D(0, 0, 0), none);
+  f.zero_action.insert(zero);
+  globalLocalization();
+}
+
+Localizer::~Localizer() = default;
+
+void Localizer::globalLocalization() {
+  filter_->resetUniformFreeSpace(filter_->grid.get(), 0.7, params_.max_particles, -1e10, 1e10,
+                                 -1e10, 1e10, params_.initial_heading_min,
+                                 params_.initial_heading_max);
+  w_slow_ = w_fast_ = 0;
+  averaging_ = false;
+  updates_ = 0;
+}
+
+void Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& cov) {
+  const double x0 = map_info_.origin_x, y0 = map_info_.origin_y;
+  const double x1 = x0 + map_info_.width() * map_info_.resolution;
+  const double y1 = y0 + map_info_.height() * map_info_.resolution;
+  if (!std::isfinite(mean.x) || !std::isfinite(mean.y) || !std::isfinite(mean.phi) ||
+      mean.x < x0 || mean.x >= x1 || mean.y < y0 || mean.y >= y1)
+    throw std::invalid_argument("initial pose (" + std::to_string(mean.x) + ", " +
+                                std::to_string(mean.y) + ") is outside the map");
+  if (!cov.allFinite() || (cov - cov.transpose()).norm() > 1e-9 * (1 + cov.norm()))
+    throw std::invalid_argument("initial pose covariance must be finite and symmetric");
+  Eigen::LDLT<Eigen::Matrix3d> ldlt(cov);
+  if (ldlt.info() != Eigen::Success || (ldlt.vectorD().array() < -1e-12).any())
+    throw std::invalid_argument("initial pose covariance must be positive semi-definite");
+  const Eigen::Matrix3d l = ldlt.transpositionsP().transpose() * Eigen::Matrix3d(ldlt.matrixL()) *
+                            ldlt.vectorD().cwiseMax(0.0).cwiseSqrt().asDiagonal();
+  std::normal_distribution<double> n01(0, 1);
+  auto& ps = filter_->m_particles;
+  ps.resize(params_.max_particles);
+  for (auto& p : ps) {
+    const Eigen::Vector3d z(n01(rng_), n01(rng_), n01(rng_));
+    const Eigen::Vector3d d = l * z;
+    p.d = TPose2D(mean.x + d.x(), mean.y + d.y(), angleDiff(mean.phi + d.z(), 0.0));
+    p.log_w = 0;
+  }
+  w_slow_ = w_fast_ = 0;
+  averaging_ = false;
+}
+
+TPose2D Localizer::randomFreePose() {
+  std::uniform_int_distribution<size_t> cell(0, free_cells_.size() - 1);
+  std::uniform_real_distribution<double> u01(0, 1);
+  std::uniform_real_distribution<double> heading(params_.initial_heading_min, params_.initial_heading_max);
+  const int k = free_cells_[cell(rng_)], w = map_info_.width();
+  const double res = map_info_.resolution;
+  return TPose2D(map_info_.origin_x + (k % w + u01(rng_)) * res,
+                 map_info_.origin_y + (k / w + u01(rng_)) * res, heading(rng_));
+}
+
+// amcl's recovery, expressed for MRPT's KLD draw: random particles whose share of the total
+// weight is w_diff = 1 - w_fast / w_slow, so the next resampling picks them with that probability.
+int Localizer::addRecoveryParticles() {
+  if (params_.recovery_alpha_slow <= 0 || w_slow_ <= 0) return 0;
+  const double w_diff = std::max(0.0, 1.0 - w_fast_ / w_slow_);
+  if (w_diff <= 0) return 0;
+  auto& ps = filter_->m_particles;
+  double max_log = -INFINITY;
+  for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
+  double total = 0;
+  for (const auto& p : ps) total += std::exp(p.log_w - max_log);
+  const size_t n = ps.size();
+  const size_t m = std::max<size_t>(1, static_cast<size_t>(std::ceil(w_diff * n)));
+  if (w_diff >= 1.0) ps.clear();
+  const double share = w_diff >= 1.0 ? 0.0 : std::log(w_diff * total / ((1.0 - w_diff) * m)) + max_log;
+  for (size_t i = 0; i < m; ++i) {
+    ps.emplace_back();
+    ps.back().d = randomFreePose();
+    ps.back().log_w = share;
+  }
+  return static_cast<int>(m);
+}
+
+UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!std::isfinite(odom.x) || !std::isfinite(odom.y) || !std::isfinite(odom.phi))
+    throw std::invalid_argument("odometry pose is not finite (NaN or inf): update ignored");
+  if (scan.ranges.empty() || !std::isfinite(scan.angle_min) || !std::isfinite(scan.angle_increment) ||
+      !(scan.range_max > 0))
+    throw std::invalid_argument("scan is empty or its angles or range_max are not valid: update ignored");
+  UpdateReport report;
+  const bool first = !have_odom_;
+  if (!first) {
+    const double dx = odom.x - last_odom_.x, dy = odom.y - last_odom_.y;
+    const double da = angleDiff(odom.phi, last_odom_.phi);
+    const bool moved = std::abs(dx) > params_.update_min_d || std::abs(dy) > params_.update_min_d ||
+                       std::abs(da) > params_.update_min_a;
+    if (!moved && !force) return report;
+    motion_.setIncrement(last_odom_, odom);
+    for (auto& p : filter_->m_particles) motion_.sample(p.d, rng_);
+  }
+  have_odom_ = true;
+  last_odom_ = odom;
+  report.updated = true;
+
+  const ScanBeams beams = selectBeams(scan.ranges, scan.angle_min, scan.angle_increment,
+                                      scan.range_max, params_.laser.max_beams);
+  report.valid_beams = beams.size();
+  if (beams.size() == 0) {  // hidden vehicle: motion only
+    report.scan_skipped = true;
+    ++skipped_scans_;
+    report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return report;
+  }
+
+  Filter& f = *filter_;
+  mrpt::obs::CSensoryFrame sf;
+  auto obs = mrpt::obs::CObservation2DRangeScan::Create();  // new per scan: MRPT caches points
+  if (f.use_mrpt_model) {
+    const size_t n = scan.ranges.size();
+    obs->resizeScan(n);
+    for (size_t i = 0; i < n; ++i) {
+      const float r = scan.ranges[i];
+      const bool ok = std::isfinite(r) && r > 0 && r < scan.range_max;
+      obs->setScanRange(i, ok ? r : scan.range_max);
+      obs->setScanRangeValidity(i, ok);
+    }
+    obs->aperture = static_cast<float>(scan.angle_increment * (n - 1));
+    obs->rightToLeft = true;
+    obs->maxRange = scan.range_max;
+    obs->sensorPose = mrpt::poses::CPose3D(0, 0, 0, scan.angle_min + 0.5 * obs->aperture, 0, 0);
+    f.grid->likelihoodOptions.LF_maxRange = scan.range_max;
+    f.grid->likelihoodOptions.LF_decimation =
+        std::max(1, static_cast<int>(std::lround(static_cast<double>(n) / params_.laser.max_beams)));
+  }
+  sf.insert(obs);
+  f.beams = &beams;
+
+  const bool resample = ++updates_ % params_.resample_interval == 0;
+  std::vector<double> prior;  // normalized linear weights before a weight-only update
+  if (resample) {
+    report.random_particles = addRecoveryParticles();
+  } else {
+    double max_log = -INFINITY, total = 0;
+    for (const auto& p : f.m_particles) max_log = std::max(max_log, p.log_w);
+    prior.reserve(f.m_particles.size());
+    for (const auto& p : f.m_particles) prior.push_back(std::exp(p.log_w - max_log)), total += prior.back();
+    for (double& w : prior) w /= total;
+  }
+  f.likelihood.assign(std::max<size_t>(params_.max_particles, f.m_particles.size()) + 1, 0.0);
+  f.pf.executeOn(f, resample ? &f.zero_action : nullptr, &sf, nullptr);
+  report.resampled = resample;
+
+  // Running averages of the measurement likelihood, as amcl's, but of sum(w_prior * p) without
+  // amcl's division by the particle count: KLD changes the count from update to update (20000
+  // at the start, about 1000 once converged), which would make the averages jump.
+  const size_t n = f.m_particles.size();
+  double w_avg = 0;
+  for (size_t i = 0; i < n; ++i) w_avg += (resample ? 1.0 / n : prior[i]) * f.likelihood[i];
+  if (!averaging_) {
+    const PoseEstimate e = estimate();
+    averaging_ = std::sqrt(e.covariance(0, 0) + e.covariance(1, 1)) < params_.recovery_start_std;
+  }
+  if (averaging_) {
+    if (w_slow_ == 0) w_slow_ = w_avg;
+    else w_slow_ += params_.recovery_alpha_slow * (w_avg - w_slow_);
+    if (w_fast_ == 0) w_fast_ = w_avg;
+    else w_fast_ += params_.recovery_alpha_fast * (w_avg - w_fast_);
+  }
+
+  report.w_slow = w_slow_;
+  report.w_fast = w_fast_;
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return report;
+}
+
+PoseEstimate Localizer::estimate() const {
+  const auto& ps = filter_->m_particles;
+  PoseEstimate e;
+  e.particles = static_cast<int>(ps.size());
+  if (ps.empty()) return e;
+  double max_log = -INFINITY;
+  for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
+  std::vector<double> w(ps.size());
+  double total = 0;
+  for (size_t i = 0; i < ps.size(); ++i) total += (w[i] = std::exp(ps[i].log_w - max_log));
+  double mx = 0, my = 0, sc = 0, ss = 0, sum_sq = 0;
+  for (size_t i = 0; i < ps.size(); ++i) {
+    w[i] /= total;
+    mx += w[i] * ps[i].d.x;
+    my += w[i] * ps[i].d.y;
+    sc += w[i] * std::cos(ps[i].d.phi);
+    ss += w[i] * std::sin(ps[i].d.phi);
+    sum_sq += w[i] * w[i];
+  }
+  e.mean = TPose2D(mx, my, std::atan2(ss, sc));
+  for (size_t i = 0; i < ps.size(); ++i) {
+    const Eigen::Vector3d d(ps[i].d.x - mx, ps[i].d.y - my, angleDiff(ps[i].d.phi, e.mean.phi));
+    e.covariance += w[i] * d * d.transpose();
+  }
+  e.effective_sample_size = 1.0 / sum_sq;
+  return e;
+}
+
+std::vector<TPose2D> Localizer::particles() const {
+  std::vector<TPose2D> out;
+  out.reserve(filter_->m_particles.size());
+  for (const auto& p : filter_->m_particles) out.push_back(p.d);
+  return out;
+}
+
+}  // namespace canopy_mcl

@@ -1,0 +1,224 @@
+// Localizer: global localization and tracking on canopy maps, and its bad-input handling.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "canopy_mcl/canopy_map.h"
+#include "canopy_mcl/localizer.h"
+#include "canopy_mcl/virtual_scanner.h"
+
+using namespace canopy_mcl;
+using mrpt::math::TPose2D;
+
+namespace {
+
+const char* kRealMap = CANOPY_MCL_SHARED_DATA "/real/cearlab_maps/map_canopies.yaml";
+
+bool exists(const std::string& path) { return std::ifstream(path).good(); }
+
+// A scan cast on the map's canopies (interior or outline) at a map pose.
+Scan castScan(const cv::Mat& canopy_mask, const CanopyMap& map, const VirtualScanner& scanner,
+              const TPose2D& pose) {
+  const double u = (pose.x - map.origin_x) / map.resolution - 0.5;
+  const double v = map.height() - (pose.y - map.origin_y) / map.resolution - 0.5;
+  const VirtualScan s = scanner.scan(canopy_mask, {u, v}, map.resolution);
+  return Scan{s.ranges, s.angle_min, s.angle_increment, s.range_max};
+}
+
+// The x (m) of the aisle nearest the map's middle: the column with the least canopy.
+double aisleX(const cv::Mat& canopy_mask, const CanopyMap& map) {
+  cv::Mat cols;
+  cv::reduce(canopy_mask, cols, 0, cv::REDUCE_SUM, CV_64F);
+  int best = -1;
+  for (int c = map.width() / 4; c < 3 * map.width() / 4; ++c)
+    if (best < 0 || cols.at<double>(c) < cols.at<double>(best)) best = c;
+  return map.origin_x + (best + 0.5) * map.resolution;
+}
+
+struct DriveResult {
+  bool converged = false;
+  double settling_s = -1, mean_error_after = 0, final_error = 0;
+};
+
+// Drive along x = aisle from 15 % to 85 % of the map's height at 1 m/s, odometry = truth,
+// one pose per 30 Hz step, global initialisation.
+DriveResult drive(const CanopyMap& map, const cv::Mat& mask, const LocalizerParams& params) {
+  Localizer loc(map, params);
+  const VirtualScanner scanner;
+  const double x = aisleX(mask, map), h = map.height() * map.resolution;
+  DriveResult run;
+  double sum = 0;
+  int n = 0;
+  const double dt = 1.0 / 30, speed = 1.0;
+  for (double y = 0.15 * h, t = 0; y < 0.85 * h; y += speed * dt, t += dt) {
+    const TPose2D truth(x, y, 0.0);
+    const UpdateReport r = loc.update(truth, castScan(mask, map, scanner, truth));
+    if (!r.updated) continue;
+    const PoseEstimate e = loc.estimate();
+    const double err = std::hypot(e.mean.x - truth.x, e.mean.y - truth.y);
+    if (!run.converged && err < 1.0) run.converged = true, run.settling_s = t;
+    if (run.converged) sum += err, ++n;
+    run.final_error = err;
+  }
+  run.mean_error_after = n ? sum / n : INFINITY;
+  return run;
+}
+
+}  // namespace
+
+TEST(Localizer, ConvergesFromGlobalInitialisationOnTheRealCanopyMap) {
+  if (!exists(kRealMap)) GTEST_SKIP() << "real map not found at " << kRealMap << " (only in CI and on developer machines)";
+  CanopyMap map = loadMapServerFiles(kRealMap);
+  map.resolution = 0.05;  // the YAML's 0.0125 is a placeholder (shared/data/README.md)
+  const cv::Mat mask = map.image != kMapFree;
+  int converged = 0;
+  double worst_after = 0;
+  for (int seed = 1; seed <= 10; ++seed) {
+    LocalizerParams p;
+    p.seed = seed;
+    const DriveResult r = drive(map, mask, p);
+    std::printf("seed %2d: converged %d after %5.1f s, mean error after settling %.3f m, final %.3f m\n",
+                seed, r.converged, r.settling_s, r.mean_error_after, r.final_error);
+    converged += r.converged;
+    if (r.converged) worst_after = std::max(worst_after, r.mean_error_after);
+  }
+  EXPECT_EQ(converged, 10);
+  EXPECT_LE(worst_after, 0.15);
+}
+
+namespace {
+// A small synthetic canopy map: 3 rows of irregular crowns (radius 1.6-2.4 m, random lobes), at
+// 0.05 m/px, so that the tests need no data file.
+CanopyMap syntheticMap(cv::Mat& mask_out) {
+  const double res = 0.05;
+  cv::Mat mask = cv::Mat::zeros(static_cast<int>(24 / res), static_cast<int>(40 / res), CV_8UC1);
+  cv::RNG rng(5);
+  for (int row = 0; row < 3; ++row)
+    for (int i = 0; i < 6; ++i) {
+      const double cx = 5 + i * 5.9, cy = 5 + row * 7.1, r = rng.uniform(1.6, 2.4);
+      std::vector<cv::Point> poly;
+      const double a2 = rng.uniform(0.0, 0.25), p2 = rng.uniform(0.0, 6.3);
+      const double a3 = rng.uniform(0.0, 0.2), p3 = rng.uniform(0.0, 6.3);
+      for (int k = 0; k < 90; ++k) {
+        const double t = k * 2 * M_PI / 90;
+        const double rr = r * (1 + a2 * std::cos(2 * t + p2) + a3 * std::cos(3 * t + p3));
+        poly.emplace_back(static_cast<int>((cx + rr * std::cos(t)) / res),
+                          static_cast<int>(mask.rows - (cy + rr * std::sin(t)) / res));
+      }
+      cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{poly}, 255);
+    }
+  mask_out = mask;
+  return buildCanopyMap(mask, res);
+}
+}  // namespace
+
+TEST(Localizer, AKidnappedRobotRelocalizes) {
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  LocalizerParams p;
+  p.seed = 3;
+  Localizer loc(map, p);
+  const VirtualScanner scanner;
+  const double dt = 1.0 / 30;
+  // Drive east along the aisle y = 8.55 for 30 s, back and forth between x = 4 and 34.
+  auto truth_at = [](double t, double y) {
+    const double s = std::fmod(t, 60.0), x = s < 30 ? 4 + s : 34 - (s - 30);
+    return TPose2D(x, y, 0.0);
+  };
+  double t = 0, kidnap_t = 40, relocalized_t = -1;
+  TPose2D odom(0, 0, 0), prev_truth = truth_at(0, 8.55);
+  for (; t < 110; t += dt) {
+    // at 40 s the robot is carried to the other aisle (y = 15.65) without odometry noticing
+    const TPose2D truth = truth_at(t, t < kidnap_t ? 8.55 : 15.65);
+    const TPose2D step_truth = truth_at(t, 8.55);
+    odom.x += step_truth.x - prev_truth.x;
+    prev_truth = step_truth;
+    const UpdateReport r = loc.update(odom, castScan(mask, map, scanner, truth));
+    if (!r.updated) continue;
+    const PoseEstimate e = loc.estimate();
+    const double err = std::hypot(e.mean.x - truth.x, e.mean.y - truth.y);
+    if (t > 30 && t < kidnap_t) EXPECT_LT(err, 1.0) << "localized before the kidnapping, t " << t;
+    if (t > kidnap_t && relocalized_t < 0 && err < 1.0 && t > kidnap_t + 1) relocalized_t = t;
+    if (getenv("CANOPY_MCL_DEBUG") && t > 35)
+      std::printf("t %5.1f err %6.2f N %5d slow %.3f fast %.3f random %d\n", t, err, e.particles,
+                  r.w_slow, r.w_fast, r.random_particles);
+  }
+  ASSERT_GT(relocalized_t, 0) << "never re-localized";
+  std::printf("re-localized %.1f s after the kidnapping\n", relocalized_t - kidnap_t);
+  EXPECT_LE(relocalized_t - kidnap_t, 30.0);
+}
+
+TEST(Localizer, AHiddenVehicleGetsTheMotionUpdateOnly) {
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  Localizer loc(map, {});
+  Scan hidden{std::vector<float>(360, NAN), static_cast<float>(-M_PI + M_PI / 360),
+              static_cast<float>(2 * M_PI / 360), 6.5f};
+  EXPECT_TRUE(loc.update({0, 0, 0}, hidden).scan_skipped);
+  const UpdateReport r = loc.update({0.5, 0, 0}, hidden);
+  EXPECT_TRUE(r.updated);
+  EXPECT_TRUE(r.scan_skipped);
+  EXPECT_FALSE(r.resampled);
+  EXPECT_EQ(loc.skippedScans(), 2);
+}
+
+TEST(Localizer, BadInputIsRejectedAndTheStateKept) {
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  Localizer loc(map, {});
+  loc.setPose({10, 8.55, 0}, Eigen::Matrix3d::Identity() * 0.01);
+  const PoseEstimate before = loc.estimate();
+  const VirtualScanner scanner;
+  const Scan scan = castScan(mask, map, scanner, {10, 8.55, 0});
+  EXPECT_THROW(loc.update({NAN, 0, 0}, scan), std::invalid_argument);
+  EXPECT_THROW(loc.update({0, INFINITY, 0}, scan), std::invalid_argument);
+  EXPECT_THROW(loc.update({0, 0, 0}, Scan{}), std::invalid_argument);
+  EXPECT_THROW(loc.setPose({-5, 3, 0}, Eigen::Matrix3d::Identity()), std::invalid_argument);
+  EXPECT_THROW(loc.setPose({5, 3, 0}, Eigen::Matrix3d::Identity() * NAN), std::invalid_argument);
+  Eigen::Matrix3d negative = Eigen::Matrix3d::Identity();
+  negative(0, 0) = -1;
+  EXPECT_THROW(loc.setPose({5, 3, 0}, negative), std::invalid_argument);
+  const PoseEstimate after = loc.estimate();
+  EXPECT_DOUBLE_EQ(before.mean.x, after.mean.x);
+  EXPECT_EQ(before.particles, after.particles);
+  // NaN and inf beams are skipped, not fatal
+  Scan noisy = scan;
+  noisy.ranges[3] = NAN;
+  noisy.ranges[4] = -INFINITY;
+  EXPECT_NO_THROW(loc.update({0, 0, 0}, noisy));
+  // a map without free space, or without canopies, cannot be localized on
+  EXPECT_THROW(Localizer(buildCanopyMap(cv::Mat(50, 50, CV_8UC1, cv::Scalar(255)) - [] {
+                            cv::Mat m = cv::Mat::zeros(50, 50, CV_8UC1);
+                            m.at<uint8_t>(0, 0) = 255;
+                            return m;
+                          }(), 0.1)),
+               std::invalid_argument);
+  LocalizerParams bad;
+  bad.max_particles = 10;  // below min_particles
+  EXPECT_THROW(Localizer(map, bad), std::invalid_argument);
+  bad = {};
+  bad.odom.alpha1 = -1;
+  EXPECT_THROW(Localizer(map, bad), std::invalid_argument);
+}
+
+TEST(Localizer, GlobalInitialisationHonoursTheHeadingRange) {
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  LocalizerParams p;
+  Localizer narrow(map, p);
+  for (const TPose2D& q : narrow.particles()) ASSERT_LE(std::abs(q.phi), 0.087 + 1e-9);
+  p.initial_heading_min = -M_PI;
+  p.initial_heading_max = M_PI;
+  Localizer wide(map, p);
+  int beyond = 0;
+  for (const TPose2D& q : wide.particles()) beyond += std::abs(q.phi) > 1.0;
+  EXPECT_GT(beyond, static_cast<int>(wide.particles().size()) / 3);
+  EXPECT_EQ(static_cast<int>(narrow.particles().size()), p.max_particles);
+}
