@@ -7,8 +7,9 @@
 // zero-noise action so that MRPT adds nothing to our motion). amcl's recovery (random particles
 // while the weights' fast average falls below the slow one) is added before each resampling,
 // with two changes that make it work with KLD and a global start (see recovery_start_std and
-// localizer.cpp): the averages are of the expected likelihood (not divided by the particle
-// count) and are not reset after an injection, so injection goes on while the likelihood stays
+// localizer.cpp): the averages are of the expected per-beam likelihood (not divided by the
+// particle count, and independent of how many beams see a canopy) and are not reset after an
+// injection, so injection goes on while the likelihood stays
 // low (amcl's reset stopped it after the first, tiny injection: a kidnapped robot stayed lost).
 // Global localization draws particles uniformly over free cells with a bounded heading (the
 // paper's change to amcl: +-0.087 rad).

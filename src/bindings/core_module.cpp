@@ -1,8 +1,10 @@
 // canopy_mcl._core: the C++ core for the Python package (offline tools, tests, experiments).
+#include <pybind11/eigen.h>
 #include <pybind11/stl.h>
 
 #include "canopy_mcl/canopy_extractor.h"
 #include "canopy_mcl/canopy_map.h"
+#include "canopy_mcl/localizer.h"
 #include "canopy_mcl/scale_calibration.h"
 #include "canopy_mcl/vehicle_detector.h"
 #include "canopy_mcl/virtual_scanner.h"
@@ -119,6 +121,112 @@ py::object vehicle(const py::array_t<uint8_t, py::array::c_style | py::array::fo
   return py::make_tuple(v->pixel.x, v->pixel.y);
 }
 
+// LocalizerParams from a dict of amcl-named keys; unknown keys are an error (typos must not be
+// silently ignored).
+LocalizerParams localizerParams(const py::dict& d) {
+  LocalizerParams p;
+  for (const auto& item : d) {
+    const std::string k = py::str(item.first);
+    const py::handle v = item.second;
+    if (k == "min_particles") p.min_particles = v.cast<int>();
+    else if (k == "max_particles") p.max_particles = v.cast<int>();
+    else if (k == "kld_err") p.kld_err = v.cast<double>();
+    else if (k == "kld_z") p.kld_z = v.cast<double>();
+    else if (k == "kld_bin_xy") p.kld_bin_xy = v.cast<double>();
+    else if (k == "kld_bin_phi") p.kld_bin_phi = v.cast<double>();
+    else if (k == "update_min_d") p.update_min_d = v.cast<double>();
+    else if (k == "update_min_a") p.update_min_a = v.cast<double>();
+    else if (k == "resample_interval") p.resample_interval = v.cast<int>();
+    else if (k == "recovery_alpha_slow") p.recovery_alpha_slow = v.cast<double>();
+    else if (k == "recovery_alpha_fast") p.recovery_alpha_fast = v.cast<double>();
+    else if (k == "recovery_start_std") p.recovery_start_std = v.cast<double>();
+    else if (k == "initial_heading_min") p.initial_heading_min = v.cast<double>();
+    else if (k == "initial_heading_max") p.initial_heading_max = v.cast<double>();
+    else if (k == "laser_model_type") {
+      const std::string m = v.cast<std::string>();
+      if (m == "likelihood_field") p.laser_model = LaserModel::kLikelihoodField;
+      else if (m == "mrpt_likelihood_field") p.laser_model = LaserModel::kMrptLikelihoodField;
+      else throw std::invalid_argument("laser_model_type must be 'likelihood_field' or "
+                                       "'mrpt_likelihood_field', got '" + m + "'");
+    }
+    else if (k == "laser_max_beams") p.laser.max_beams = v.cast<int>();
+    else if (k == "laser_z_hit") p.laser.z_hit = v.cast<double>();
+    else if (k == "laser_z_rand") p.laser.z_rand = v.cast<double>();
+    else if (k == "laser_sigma_hit") p.laser.sigma_hit = v.cast<double>();
+    else if (k == "laser_likelihood_max_dist") p.laser.max_dist = v.cast<double>();
+    else if (k == "odom_alpha1") p.odom.alpha1 = v.cast<double>();
+    else if (k == "odom_alpha2") p.odom.alpha2 = v.cast<double>();
+    else if (k == "odom_alpha3") p.odom.alpha3 = v.cast<double>();
+    else if (k == "odom_alpha4") p.odom.alpha4 = v.cast<double>();
+    else if (k == "odom_alpha5") p.odom.alpha5 = v.cast<double>();
+    else if (k == "seed") p.seed = v.cast<uint64_t>();
+    else throw std::invalid_argument("unknown localizer parameter '" + k + "'");
+  }
+  return p;
+}
+
+class PyLocalizer {
+ public:
+  PyLocalizer(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& map_image,
+              double resolution, const py::dict& params) {
+    CanopyMap map;
+    map.image = matView(map_image, "Localizer").clone();
+    if (map.image.channels() != 1)
+      throw std::invalid_argument("Localizer: the map image must be (H, W) uint8 (0, 128, 255)");
+    map.resolution = resolution;
+    if (!(resolution > 0)) throw std::invalid_argument("Localizer: resolution must be positive");
+    loc_ = std::make_unique<Localizer>(map, localizerParams(params));
+  }
+  void global() { loc_->globalLocalization(); }
+  void setPose(double x, double y, double yaw, const Eigen::Matrix3d& cov) {
+    loc_->setPose({x, y, yaw}, cov);
+  }
+  py::dict update(const std::tuple<double, double, double>& odom,
+                  const py::array_t<float, py::array::c_style | py::array::forcecast>& ranges,
+                  float angle_min, float angle_increment, float range_max, bool force) {
+    Scan s;
+    s.ranges.assign(ranges.data(), ranges.data() + ranges.size());
+    s.angle_min = angle_min;
+    s.angle_increment = angle_increment;
+    s.range_max = range_max;
+    UpdateReport r;
+    {
+      py::gil_scoped_release release;
+      r = loc_->update({std::get<0>(odom), std::get<1>(odom), std::get<2>(odom)}, s, force);
+    }
+    py::dict d;
+    d["updated"] = r.updated;
+    d["resampled"] = r.resampled;
+    d["scan_skipped"] = r.scan_skipped;
+    d["valid_beams"] = r.valid_beams;
+    d["random_particles"] = r.random_particles;
+    d["seconds"] = r.seconds;
+    return d;
+  }
+  py::dict estimate() const {
+    const PoseEstimate e = loc_->estimate();
+    py::dict d;
+    d["x"] = e.mean.x;
+    d["y"] = e.mean.y;
+    d["yaw"] = e.mean.phi;
+    d["covariance"] = e.covariance;
+    d["particles"] = e.particles;
+    d["effective_sample_size"] = e.effective_sample_size;
+    return d;
+  }
+  py::array_t<double> particles() const {
+    const auto ps = loc_->particles();
+    py::array_t<double> out({static_cast<py::ssize_t>(ps.size()), py::ssize_t{3}});
+    auto r = out.mutable_unchecked<2>();
+    for (size_t i = 0; i < ps.size(); ++i) r(i, 0) = ps[i].x, r(i, 1) = ps[i].y, r(i, 2) = ps[i].phi;
+    return out;
+  }
+  int skipped() const { return loc_->skippedScans(); }
+
+ private:
+  std::unique_ptr<Localizer> loc_;
+};
+
 }  // namespace
 
 PYBIND11_MODULE(_core, m) {
@@ -156,6 +264,22 @@ PYBIND11_MODULE(_core, m) {
         "tree spacing (m): the mean of the two ratios, as the paper. Returns a dict.");
   m.def("detect_vehicle", &vehicle, py::arg("image"),
         "The UGV's purple marker in a BGR image: (x, y) pixel of the largest blob, or None.");
+  py::class_<PyLocalizer>(m, "Localizer",
+                          "Monte Carlo localization on a canopy map (the C++ core's Localizer). "
+                          "params: amcl-named keys (min_particles, kld_err, laser_model_type, "
+                          "odom_alpha1, ...), see config/localization.yaml.")
+      .def(py::init<const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>&,
+                    double, const py::dict&>(),
+           py::arg("map_image"), py::arg("resolution"), py::arg("params") = py::dict())
+      .def("global_localization", &PyLocalizer::global)
+      .def("set_pose", &PyLocalizer::setPose, py::arg("x"), py::arg("y"), py::arg("yaw"),
+           py::arg("covariance"))
+      .def("update", &PyLocalizer::update, py::arg("odom"), py::arg("ranges"),
+           py::arg("angle_min"), py::arg("angle_increment"), py::arg("range_max"),
+           py::arg("force") = false)
+      .def("estimate", &PyLocalizer::estimate)
+      .def("particles", &PyLocalizer::particles)
+      .def_property_readonly("skipped_scans", &PyLocalizer::skipped);
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);

@@ -67,7 +67,9 @@ struct Localizer::Filter : public mrpt::slam::CMonteCarloLocalization2D {
       return log_l;
     }
     const double p = field->weight(TPose2D(x.x(), x.y(), x.yaw()), *beams);
-    if (i < likelihood.size()) likelihood[i] = p;
+    // Recovery compares fit quality, so it records the mean per-beam term: a robot that sees few
+    // canopies (a headland) fits as well as one that sees many, while a kidnapped one fits badly.
+    if (i < likelihood.size()) likelihood[i] = (p - 1.0) / std::max(1, beams->size());
     return std::log(p);
   }
 };

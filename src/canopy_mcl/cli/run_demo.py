@@ -17,6 +17,77 @@ from canopy_mcl.drawing import draw_scan
 from canopy_mcl.synthetic import DatasetRequest, write_dataset
 
 
+def aisle_path(gt, speed=1.0, rate=30.0):
+    """Poses along the aisle between the two middle rows, headland to headland, heading 0 (the
+    paper's robot never turns), one per 1/rate s at `speed` m/s."""
+    rows = gt["orchard"]["rows"]
+    lower = {t["index"]: t for t in gt["trees"] if t["row"] == rows // 2 - 1}
+    upper = {t["index"]: t for t in gt["trees"] if t["row"] == rows // 2}
+    mids = np.array([((lower[i]["x"] + upper[i]["x"]) / 2, (lower[i]["y"] + upper[i]["y"]) / 2)
+                     for i in sorted(lower) if i in upper])
+    direction = (mids[-1] - mids[0]) / np.linalg.norm(mids[-1] - mids[0])
+    start = mids[0] - direction * gt["orchard"]["tree_spacing"]
+    end = mids[-1] + direction * gt["orchard"]["tree_spacing"]
+    n = int(np.linalg.norm(end - start) / speed * rate)
+    xy = start + np.outer(np.arange(n) * speed / rate, direction)
+    return np.column_stack([xy, np.zeros(n)])
+
+
+def localization_demo(gt, orchard_dir, map_image, res, out):
+    from canopy_mcl.simulation import run, settling_time
+    # The tracking snapshot, brought into the map snapshot's pixel frame with the ground-truth
+    # transform (automatic registration comes with the experiment tools).
+    snap1 = gt["snapshots"][1]
+    img1 = cv2.imread(os.path.join(orchard_dir, snap1["image"]))
+    w, h = gt["snapshots"][0]["size_px"]
+    aligned = cv2.warpAffine(img1, np.array(snap1["to_first"]), (w, h), flags=cv2.INTER_LINEAR)
+    scan_mask = _core.extract_canopies(aligned, res)["mask"]
+    poses = aisle_path(gt)
+    t0 = time.perf_counter()
+    lines = []
+
+    def report(step):
+        if step.estimate is not None and round(step.t * 30) % 60 == 0:
+            err = np.hypot(step.estimate[0] - step.truth[0], step.estimate[1] - step.truth[1])
+            lines.append(f"  t {step.t:5.1f} s  error {err:6.2f} m  particles {step.particles:5d}")
+            print(lines[-1])
+
+    result = run(map_image, scan_mask, res, poses, progress=report)
+    t, err = result.errors()
+    settle = settling_time(t, err)
+    valid = np.mean([s.scan_valid for s in result.steps])
+    plot = os.path.join(out, "localization_error.png")
+    _plot_error(t, err, settle, plot)
+    duration = t[-1]
+    print(f"{duration:.0f} s of driving localized in {time.perf_counter() - t0:.1f} s "
+          f"({duration / (time.perf_counter() - t0):.0f}x real time); valid scans {valid:.0%}")
+    if settle is None:
+        print(f"did NOT converge (final error {err[-1]:.2f} m) -> {plot}")
+    else:
+        after = err[t >= settle]
+        print(f"settling time {settle:.1f} s, mean error after settling {np.nanmean(after):.3f} m, "
+              f"final error {err[-1]:.3f} m -> {plot}")
+
+
+def _plot_error(t, err, settle, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(8, 3.5), dpi=110)
+    ax.plot(t, err, lw=1.2, label="position error")
+    ax.axhline(1.0, color="grey", ls="--", lw=1, label="1 m band")
+    if settle is not None:
+        ax.axvline(settle, color="green", ls=":", lw=1, label=f"settling {settle:.1f} s")
+    ax.set_yscale("log")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("error (m)")
+    ax.set_title("canopy MCL on the synthetic orchard, global start")
+    ax.legend(loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="run_demo", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -25,7 +96,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     out = os.path.abspath(args.out)
 
-    print("== 1/3 synthetic orchard ==")
+    print("== 1/4 synthetic orchard ==")
     orchard_dir = os.path.join(out, "orchard")
     t0 = time.perf_counter()
     gt = write_dataset(DatasetRequest(out_dir=orchard_dir, seed=args.seed, snapshots=4))
@@ -34,7 +105,7 @@ def main(argv=None):
           f"({len(gt['snapshots'])} snapshots, {gt['orchard']['trees']} trees, "
           f"ground_truth.yaml, overview.png)")
 
-    print("== 2/3 canopy map of the map image (snapshot_00) ==")
+    print("== 2/4 canopy map of the map image (snapshot_00) ==")
     snap0 = gt["snapshots"][0]
     img0 = cv2.imread(os.path.join(orchard_dir, snap0["image"]))
     extraction = _core.extract_canopies(img0, res)
@@ -47,7 +118,7 @@ def main(argv=None):
     print(f"{built['canopies']} canopies (IoU {iou:.3f} with the ground-truth mask) -> "
           f"{prefix}.yaml, {prefix}.pgm")
 
-    print("== 3/3 one virtual canopy scan on the tracking image (snapshot_01) ==")
+    print("== 3/4 one virtual canopy scan on the tracking image (snapshot_01) ==")
     snap1 = gt["snapshots"][1]
     img1 = cv2.imread(os.path.join(orchard_dir, snap1["image"]))
     mask1 = _core.extract_canopies(img1, res)["mask"]
@@ -72,6 +143,8 @@ def main(argv=None):
     finite = np.isfinite(scan["ranges"])
     print(f"scan at world ({x:.2f}, {y:.2f}) m: {scan['valid_beams']} of {len(scan['ranges'])} "
           f"beams hit a canopy, nearest {np.min(scan['ranges'][finite]):.2f} m -> {scan_png}")
+    print("== 4/4 localization: map from snapshot_00, scans from snapshot_01, global start ==")
+    localization_demo(gt, orchard_dir, built["image"], res, out)
     print(f"\ndemo done: {out}")
     return 0
 
