@@ -83,6 +83,8 @@ find_package(benchmark QUIET)
 if(benchmark_FOUND)
   add_executable(bench_perception EXCLUDE_FROM_ALL bench/bench_perception.cpp)
   target_link_libraries(bench_perception canopy_mcl_core benchmark::benchmark)
+  add_executable(bench_localizer EXCLUDE_FROM_ALL bench/bench_localizer.cpp)
+  target_link_libraries(bench_localizer canopy_mcl_core benchmark::benchmark)
 endif()
 
 # ---- Tests ---------------------------------------------------------------------------------

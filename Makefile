@@ -88,12 +88,15 @@ test: build
 	@$(PYTHON) test/summarize_results.py $(RESULTS)
 
 bench: build
-	@cmake --build $(BUILD) -j$(JOBS) --target bench_perception -- --no-print-directory -s
+	@cmake --build $(BUILD) -j$(JOBS) --target bench_perception bench_localizer -- --no-print-directory -s
 	@mkdir -p $(BUILD)/bench
 	@$(ENV) $(PYTHON) bench/make_bench_input.py $(BUILD)/bench/orchard_4000x3000.png
 	@echo "== perception (single thread; medians of 5 repetitions) =="
 	@$(BUILD)/devel/lib/canopy_mcl/bench_perception --image $(BUILD)/bench/orchard_4000x3000.png \
 	  --benchmark_repetitions=5 --benchmark_report_aggregates_only=true 2>&1 | grep -v "_mean\|_stddev\|_cv"
+	@echo "== localization: one filter update (single thread; medians of 5 repetitions) =="
+	@$(BUILD)/devel/lib/canopy_mcl/bench_localizer --image $(BUILD)/bench/orchard_4000x3000.png \
+	  --benchmark_repetitions=5 --benchmark_report_aggregates_only=true 2>&1 | grep "_median"
 	@echo "== synthesis =="
 	@$(ENV) $(PYTHON) bench/bench_synthesis.py
 

@@ -28,6 +28,7 @@ void validate(const LikelihoodFieldParams& p);
 // The beams of one scan that the model uses, in the sensor frame.
 struct ScanBeams {
   std::vector<float> cos, sin, range;
+  std::vector<float> end_x, end_y;  // beam end points in the sensor frame (range * cos, sin)
   int total = 0;             // beams in the scan
   double range_max = 0;      // the scan's range_max (for z_rand)
   int size() const { return static_cast<int>(range.size()); }

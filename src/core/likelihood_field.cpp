@@ -39,6 +39,8 @@ ScanBeams selectBeams(const std::vector<float>& ranges, float angle_min, float a
     out.cos.push_back(static_cast<float>(std::cos(a)));
     out.sin.push_back(static_cast<float>(std::sin(a)));
     out.range.push_back(r);
+    out.end_x.push_back(static_cast<float>(r * std::cos(a)));
+    out.end_y.push_back(static_cast<float>(r * std::sin(a)));
   }
   return out;
 }
@@ -79,23 +81,27 @@ double LikelihoodField::distance(double x, double y) const {
 }
 
 double LikelihoodField::weight(const mrpt::math::TPose2D& pose, const ScanBeams& beams) const {
-  const double c = std::cos(pose.phi), s = std::sin(pose.phi);
-  const double inv_res = 1.0 / resolution_;
+  // In cell units, relative to the map's origin: cell = floor(origin-relative end point / res).
+  const float inv_res = static_cast<float>(1.0 / resolution_);
+  const float c = static_cast<float>(std::cos(pose.phi)) * inv_res;
+  const float s = static_cast<float>(std::sin(pose.phi)) * inv_res;
+  const float px = static_cast<float>((pose.x - origin_x_) / resolution_);
+  const float py = static_cast<float>((pose.y - origin_y_) / resolution_);
+  const float w = static_cast<float>(width_), h = static_cast<float>(height_);
   const float rand = static_cast<float>(params_.z_rand / beams.range_max);
-  double p = 1.0;
-  for (int i = 0; i < beams.size(); ++i) {
-    // beam direction in the map frame: rotate the sensor-frame direction by the pose's heading
-    const double bx = c * beams.cos[i] - s * beams.sin[i];
-    const double by = s * beams.cos[i] + c * beams.sin[i];
-    const double x = pose.x + beams.range[i] * bx, y = pose.y + beams.range[i] * by;
-    const double fc = (x - origin_x_) * inv_res, fr = (y - origin_y_) * inv_res;
+  const float* ex = beams.end_x.data();
+  const float* ey = beams.end_y.data();
+  float sum = 0;
+  for (int i = 0, n = beams.size(); i < n; ++i) {
+    const float fc = px + c * ex[i] - s * ey[i];
+    const float fr = py + s * ex[i] + c * ey[i];
     float pz = hit_outside_;
-    if (fc >= 0 && fr >= 0 && fc < width_ && fr < height_)
+    if (fc >= 0 && fr >= 0 && fc < w && fr < h)
       pz = hit_[static_cast<int>(fr) * width_ + static_cast<int>(fc)];
     pz += rand;
-    p += static_cast<double>(pz) * pz * pz;
+    sum += pz * pz * pz;
   }
-  return p;
+  return 1.0 + sum;
 }
 
 }  // namespace canopy_mcl

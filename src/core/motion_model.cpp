@@ -46,7 +46,9 @@ void OmniMotionModel::sample(mrpt::math::TPose2D& p, std::mt19937_64& rng) const
   const double strafe = strafe_sd_ * n01(rng);
   p.x += trans * c + strafe * s;
   p.y += trans * s - strafe * c;
-  p.phi = angleDiff(p.phi + rot, 0.0);
+  p.phi += rot;  // rot is small: one wrap step suffices
+  if (p.phi > M_PI) p.phi -= 2 * M_PI;
+  else if (p.phi <= -M_PI) p.phi += 2 * M_PI;
 }
 
 }  // namespace canopy_mcl

@@ -1,0 +1,98 @@
+// Filter update benchmarks (Google Benchmark), single thread: one Localizer::update (motion,
+// measurement and, when due, KLD resampling) at a fixed particle count, on the canopy map of the
+// benchmark image (bench/make_bench_input.py), tracking a robot in an aisle.
+//
+//   bench_localizer --image IMAGE.png [--resolution 0.026] [benchmark flags]
+//
+// Arguments: particles, laser model (0 amcl-style field, 1 MRPT lmLikelihoodField_Thrun),
+// resampling (0 never: weight update only, 1 every update). The baseline in the same run is
+// MRPT's likelihood at the same settings; amcl resamples every 2nd update (resample_interval),
+// so the filter's average cost is the mean of the two resampling variants.
+#include <benchmark/benchmark.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <cstring>
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "canopy_mcl/canopy_extractor.h"
+#include "canopy_mcl/canopy_map.h"
+#include "canopy_mcl/localizer.h"
+#include "canopy_mcl/virtual_scanner.h"
+
+using namespace canopy_mcl;
+
+namespace {
+CanopyMap g_map;
+cv::Mat g_mask;
+double g_resolution = 0.026;
+mrpt::math::TPose2D g_start;
+
+// A free pixel near the map's centre, clear of canopies by 1.5 m around.
+mrpt::math::TPose2D freeStart() {
+  const int r = static_cast<int>(1.5 / g_resolution);
+  for (int dy = 0; dy < g_mask.rows / 2; dy += 5)
+    for (int dx = 0; dx < g_mask.cols / 2; dx += 5) {
+      const int u = g_mask.cols / 2 + dx, v = g_mask.rows / 2 + dy;
+      if (cv::countNonZero(g_mask(cv::Rect(u - r, v - r, 2 * r, 2 * r))) == 0)
+        return {(u + 0.5) * g_resolution, (g_mask.rows - v - 0.5) * g_resolution, 0.0};
+    }
+  return {g_mask.cols * g_resolution / 2, g_mask.rows * g_resolution / 2, 0};
+}
+}  // namespace
+
+static void BM_FilterUpdate(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  LocalizerParams p;
+  p.min_particles = p.max_particles = n;
+  p.laser.max_beams = 60;
+  p.laser_model = state.range(1) == 0 ? LaserModel::kLikelihoodField : LaserModel::kMrptLikelihoodField;
+  p.resample_interval = state.range(2) == 0 ? 1 << 30 : 1;
+  p.recovery_alpha_slow = 0;  // no random particles: a fixed count
+  Localizer loc(g_map, p);
+  loc.setPose(g_start, Eigen::Vector3d(0.01, 0.01, 0.001).asDiagonal());
+  const VirtualScanner scanner;
+  const double u = g_start.x / g_resolution - 0.5, v = g_map.height() - g_start.y / g_resolution - 0.5;
+  const VirtualScan s = scanner.scan(g_mask, {u, v}, g_resolution);
+  const Scan scan{s.ranges, s.angle_min, s.angle_increment, s.range_max};
+  loc.update(g_start, scan, true);
+  double dx = 0;
+  for (auto _ : state) {
+    dx = dx > 0 ? 0 : 0.01;  // back and forth by 1 cm: the map stays the same
+    UpdateReport r = loc.update({g_start.x + dx, g_start.y, 0}, scan, true);
+    benchmark::DoNotOptimize(r);
+  }
+  state.SetLabel(std::string(state.range(1) == 0 ? "amcl field" : "MRPT field") +
+                 (state.range(2) ? ", KLD resampling" : ", weight only") + ", " +
+                 std::to_string(loc.estimate().particles) + " particles");
+}
+BENCHMARK(BM_FilterUpdate)
+    ->Args({5000, 0, 0})->Args({5000, 1, 0})->Args({5000, 0, 1})->Args({5000, 1, 1})
+    ->Args({1000, 0, 0})->Args({1000, 0, 1})->Args({20000, 0, 0})->Args({20000, 0, 1})
+    ->Unit(benchmark::kMillisecond);
+
+int main(int argc, char** argv) {
+  std::string image;
+  std::vector<char*> rest = {argv[0]};
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--image") && i + 1 < argc) image = argv[++i];
+    else if (!std::strcmp(argv[i], "--resolution") && i + 1 < argc) g_resolution = std::stod(argv[++i]);
+    else rest.push_back(argv[i]);
+  }
+  const cv::Mat img = cv::imread(image, cv::IMREAD_COLOR);
+  if (img.empty()) {
+    std::cerr << "usage: bench_localizer --image IMAGE [--resolution M_PER_PX] [benchmark flags]\n";
+    return 2;
+  }
+  cv::setNumThreads(1);
+  g_mask = extractCanopies(img, g_resolution).mask;
+  g_map = buildCanopyMap(g_mask, g_resolution);
+  g_start = freeStart();
+  int n = static_cast<int>(rest.size());
+  benchmark::Initialize(&n, rest.data());
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
