@@ -23,7 +23,7 @@ find_package(pybind11 REQUIRED)
 
 catkin_python_setup()
 
-add_message_files(FILES Canopy.msg CanopyArray.msg)
+add_message_files(FILES Canopy.msg CanopyArray.msg FilterStats.msg)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
 catkin_package(
@@ -58,6 +58,7 @@ set_target_properties(_core PROPERTIES
 add_library(canopy_mcl_nodelets
   src/nodelets/canopy_map_nodelet.cpp
   src/nodelets/canopy_mask_nodelet.cpp
+  src/nodelets/localization_nodelet.cpp
   src/nodelets/virtual_scan_nodelet.cpp)
 target_include_directories(canopy_mcl_nodelets PRIVATE ${catkin_INCLUDE_DIRS})
 target_link_libraries(canopy_mcl_nodelets canopy_mcl_core ${catkin_LIBRARIES})
@@ -108,4 +109,5 @@ if(CATKIN_ENABLE_TESTING)
 
   add_rostest(test/rostest/canopy_mask.test)
   add_rostest(test/rostest/perception.test)
+  add_rostest(test/rostest/localization.test)
 endif()

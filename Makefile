@@ -29,7 +29,7 @@ DEBIAN_PACKAGES := \
   libtf2-ros-dev libtf2-geometry-msgs-dev libcv-bridge-dev python3-cv-bridge libimage-transport-dev \
   librostest-dev python3-rostest python3-rosunit python3-rospy python3-rosbag python3-roslaunch \
   rosbash rosout python3-std-msgs python3-std-srvs python3-sensor-msgs python3-nav-msgs \
-  python3-geometry-msgs python3-nodelet \
+  python3-geometry-msgs python3-nodelet python3-tf2-msgs python3-rosgraph-msgs \
   libmrpt-dev libopencv-dev python3-opencv libeigen3-dev pybind11-dev libyaml-cpp-dev \
   libgtest-dev libgmock-dev googletest libbenchmark-dev \
   python3-numpy python3-yaml python3-matplotlib python3-pandas python3-dask python3-distributed \

@@ -11,4 +11,8 @@
          base_class_type="nodelet::Nodelet">
     <description>Low-altitude image stream in, virtual canopy LaserScan out (paper Algorithm 2).</description>
   </class>
+  <class name="canopy_mcl/LocalizationNodelet" type="canopy_mcl::LocalizationNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>Monte Carlo localization on the canopy map, with ROS amcl's interface.</description>
+  </class>
 </library>

@@ -106,6 +106,14 @@ class Localizer {
   // empty scan, keeping the state.
   UpdateReport update(const mrpt::math::TPose2D& odom, const Scan& scan, bool force = false);
 
+  // Forget the odometry reference (a bag looped, odometry restarted): the next update only sets
+  // it. The particles are kept.
+  void resetOdometry() { have_odom_ = false; }
+
+  // As amcl: the mean and covariance of the heaviest cluster of particles (adjacent KLD bins),
+  // so that stray recovery particles or a second hypothesis do not drag the estimate between;
+  // unlike amcl, only once that cluster holds most of the weight (before, the whole set's).
+  // particles and effective_sample_size are of the whole set.
   PoseEstimate estimate() const;
   std::vector<mrpt::math::TPose2D> particles() const;
   int skippedScans() const { return skipped_scans_; }
@@ -115,6 +123,8 @@ class Localizer {
  private:
   struct Filter;
   int addRecoveryParticles();
+  // Weighted mean and covariance of the given particles (all when `members` is null).
+  PoseEstimate moments(const std::vector<size_t>* members) const;
   mrpt::math::TPose2D randomFreePose();
 
   LocalizerParams params_;

@@ -12,7 +12,9 @@
 #include <mrpt/random.h>
 #include <mrpt/slam/CMonteCarloLocalization2D.h>
 
+#include <array>
 #include <chrono>
+#include <unordered_map>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -290,7 +292,7 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   double w_avg = 0;
   for (size_t i = 0; i < n; ++i) w_avg += (resample ? 1.0 / n : prior[i]) * f.likelihood[i];
   if (!averaging_) {
-    const PoseEstimate e = estimate();
+    const PoseEstimate e = moments(nullptr);  // the whole set's spread, not the best cluster's
     averaging_ = std::sqrt(e.covariance(0, 0) + e.covariance(1, 1)) < params_.recovery_start_std;
   }
   if (averaging_) {
@@ -306,32 +308,104 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   return report;
 }
 
-PoseEstimate Localizer::estimate() const {
+PoseEstimate Localizer::moments(const std::vector<size_t>* members) const {
   const auto& ps = filter_->m_particles;
   PoseEstimate e;
   e.particles = static_cast<int>(ps.size());
   if (ps.empty()) return e;
   double max_log = -INFINITY;
   for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
-  std::vector<double> w(ps.size());
-  double total = 0;
-  for (size_t i = 0; i < ps.size(); ++i) total += (w[i] = std::exp(ps[i].log_w - max_log));
-  double mx = 0, my = 0, sc = 0, ss = 0, sum_sq = 0;
-  for (size_t i = 0; i < ps.size(); ++i) {
-    w[i] /= total;
-    mx += w[i] * ps[i].d.x;
-    my += w[i] * ps[i].d.y;
-    sc += w[i] * std::cos(ps[i].d.phi);
-    ss += w[i] * std::sin(ps[i].d.phi);
-    sum_sq += w[i] * w[i];
+  const size_t n = members ? members->size() : ps.size();
+  auto at = [&](size_t k) { return members ? (*members)[k] : k; };
+  std::vector<double> w(n);
+  double total = 0, all = 0, all_sq = 0;
+  for (const auto& p : ps) {
+    const double v = std::exp(p.log_w - max_log);
+    all += v;
+    all_sq += v * v;
+  }
+  for (size_t k = 0; k < n; ++k) total += (w[k] = std::exp(ps[at(k)].log_w - max_log));
+  double mx = 0, my = 0, sc = 0, ss = 0;
+  for (size_t k = 0; k < n; ++k) {
+    const auto& d = ps[at(k)].d;
+    w[k] /= total;
+    mx += w[k] * d.x, my += w[k] * d.y;
+    sc += w[k] * std::cos(d.phi), ss += w[k] * std::sin(d.phi);
   }
   e.mean = TPose2D(mx, my, std::atan2(ss, sc));
-  for (size_t i = 0; i < ps.size(); ++i) {
-    const Eigen::Vector3d d(ps[i].d.x - mx, ps[i].d.y - my, angleDiff(ps[i].d.phi, e.mean.phi));
-    e.covariance += w[i] * d * d.transpose();
+  for (size_t k = 0; k < n; ++k) {
+    const auto& d = ps[at(k)].d;
+    const Eigen::Vector3d v(d.x - mx, d.y - my, angleDiff(d.phi, e.mean.phi));
+    e.covariance += w[k] * v * v.transpose();
   }
-  e.effective_sample_size = 1.0 / sum_sq;
+  e.effective_sample_size = all * all / all_sq;
   return e;
+}
+
+PoseEstimate Localizer::estimate() const {
+  const auto& ps = filter_->m_particles;
+  if (ps.empty()) return moments(nullptr);
+  // Particles into KLD bins; clusters are 26-connected groups of occupied bins.
+  struct Bin {
+    double weight = 0;
+    std::vector<size_t> members;
+    int cluster = -1;
+  };
+  auto key = [&](int ix, int iy, int ip) {
+    return (static_cast<int64_t>(ix) << 42) ^ (static_cast<int64_t>(iy) << 21) ^ static_cast<int64_t>(ip & 0x1FFFFF);
+  };
+  std::unordered_map<int64_t, Bin> bins;
+  std::unordered_map<int64_t, std::array<int, 3>> coords;
+  double max_log = -INFINITY;
+  for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
+  for (size_t i = 0; i < ps.size(); ++i) {
+    const int ix = static_cast<int>(std::floor(ps[i].d.x / params_.kld_bin_xy));
+    const int iy = static_cast<int>(std::floor(ps[i].d.y / params_.kld_bin_xy));
+    const int ip = static_cast<int>(std::floor(ps[i].d.phi / params_.kld_bin_phi));
+    const int64_t k = key(ix, iy, ip);
+    Bin& b = bins[k];
+    b.weight += std::exp(ps[i].log_w - max_log);
+    b.members.push_back(i);
+    coords[k] = {ix, iy, ip};
+  }
+  const int phi_bins = static_cast<int>(std::ceil(2 * M_PI / params_.kld_bin_phi));
+  int clusters = 0;
+  std::vector<double> cluster_weight;
+  for (auto& [k, b] : bins) {
+    if (b.cluster >= 0) continue;
+    b.cluster = clusters;
+    cluster_weight.push_back(0);
+    std::vector<int64_t> stack{k};
+    while (!stack.empty()) {
+      const int64_t cur = stack.back();
+      stack.pop_back();
+      cluster_weight[clusters] += bins[cur].weight;
+      const auto [cx, cy, cp] = coords[cur];
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dp = -1; dp <= 1; ++dp) {
+            int np = cp + dp;  // headings wrap around
+            if (np < -phi_bins / 2 - 1) np += phi_bins;
+            else if (np > phi_bins / 2) np -= phi_bins;
+            const auto it = bins.find(key(cx + dx, cy + dy, np));
+            if (it == bins.end() || it->second.cluster >= 0) continue;
+            it->second.cluster = clusters;
+            stack.push_back(it->first);
+          }
+    }
+    ++clusters;
+  }
+  const int best = static_cast<int>(std::max_element(cluster_weight.begin(), cluster_weight.end()) -
+                                    cluster_weight.begin());
+  double total = 0;
+  for (double w : cluster_weight) total += w;
+  // While no hypothesis holds most of the weight (a global search), the whole set's moments
+  // say so honestly; a lucky small cluster would look converged and flip away again.
+  if (cluster_weight[best] < 0.5 * total) return moments(nullptr);
+  std::vector<size_t> members;
+  for (const auto& [k, b] : bins)
+    if (b.cluster == best) members.insert(members.end(), b.members.begin(), b.members.end());
+  return moments(&members);
 }
 
 std::vector<TPose2D> Localizer::particles() const {

@@ -1,0 +1,57 @@
+# canopy_mcl/LocalizationNodelet. Names as ROS amcl's where the meaning is the same; values:
+# the paper's amcl.launch (reference section 1).
+
+# Particles and KLD sampling (bins: 0.5 m x 0.5 m x 10 deg, as amcl's kd-tree)
+min_particles: 1000
+max_particles: 20000
+kld_err: 0.01
+kld_z: 0.99
+
+# Filter update after this much motion; resample every resample_interval updates
+update_min_d: 0.2              # m
+update_min_a: 0.5236           # rad (pi/6)
+resample_interval: 2
+
+# Recovery (random particles while the fast likelihood average is below the slow one); 0 disables
+recovery_alpha_slow: 0.001
+recovery_alpha_fast: 0.1
+recovery_start_std: 1.0        # m: the averages start once the filter has settled (not in amcl)
+
+# Heading of global-localization and recovery particles. The paper narrowed amcl's +-pi to
+# +-5 deg (+-0.087 rad); set -3.1416 / 3.1416 to estimate the heading too.
+initial_heading_min: -0.087
+initial_heading_max: 0.087
+
+# Laser model: likelihood_field (amcl's: 1 + sum p^3, the default, converges better here, see
+# README) or mrpt_likelihood_field (MRPT's lmLikelihoodField_Thrun: product of beam likelihoods)
+laser_model_type: likelihood_field
+laser_max_beams: 30
+laser_z_hit: 0.95
+laser_z_rand: 0.05
+laser_sigma_hit: 0.2           # m
+laser_likelihood_max_dist: 2.0 # m
+
+# Odometry: amcl's omnidirectional model, omni-corrected semantics (the only one offered)
+odom_model_type: omni-corrected
+odom_alpha1: 0.05
+odom_alpha2: 0.05
+odom_alpha3: 0.10
+odom_alpha4: 0.05
+odom_alpha5: 0.03
+
+# Frames (REP 105) and tf
+global_frame_id: map
+odom_frame_id: odom
+base_frame_id: base_link
+transform_tolerance: 0.1       # s: the map -> odom transform is stamped this far ahead
+tf_broadcast: true
+
+# Odometry source: tf odom_frame_id -> base_frame_id (default), or nav_msgs/Odometry on "odom"
+use_odom_topic: false
+
+# Beams per scan; 0 takes the first scan's count (scans with another count are rejected)
+expected_beams: 0
+
+# Start: global localization (the kidnapped robot), unless initial_pose_x/y/a (and
+# initial_cov_xx/yy/aa) are given.
+seed: 1

@@ -1,0 +1,39 @@
+<launch>
+  <!-- The whole pipeline in one nodelet manager: the canopy map (from a top-view image or a
+       map_server YAML), the virtual scan of the low-altitude stream, and the localization.
+         roslaunch canopy_mcl localization.launch map_image:=MAP.jpg map_resolution:=0.026 \
+                   image:=/uav/image stream_resolution:=0.0157
+       then play a flight:  rosbag play FLIGHT.bag  (image stream + odometry tf) -->
+  <arg name="map_yaml" default="" doc="map_server YAML; leave empty to build the map from map_image"/>
+  <arg name="map_image" default="" doc="top-view image to build the map from"/>
+  <arg name="map_resolution" default="0.026" doc="metres per pixel of map_image"/>
+  <arg name="image" default="image" doc="low-altitude sensor_msgs/Image stream"/>
+  <arg name="stream_resolution" default="0.0157" doc="metres per pixel of the stream"/>
+  <arg name="origin" default="detect" doc="scan origin: detect (the vehicle's marker) or centre"/>
+  <arg name="perception_params" default="$(find canopy_mcl)/config/perception.yaml"/>
+  <arg name="localization_params" default="$(find canopy_mcl)/config/localization.yaml"/>
+  <arg name="use_sim_time" default="false"/>
+  <arg name="rviz" default="false"/>
+  <arg name="manager" default="canopy_mcl_manager"/>
+
+  <param name="/use_sim_time" value="$(arg use_sim_time)"/>
+
+  <include file="$(find canopy_mcl)/launch/perception.launch">
+    <arg name="map_yaml" value="$(arg map_yaml)"/>
+    <arg name="map_image" value="$(arg map_image)"/>
+    <arg name="map_resolution" value="$(arg map_resolution)"/>
+    <arg name="image" value="$(arg image)"/>
+    <arg name="stream_resolution" value="$(arg stream_resolution)"/>
+    <arg name="origin" value="$(arg origin)"/>
+    <arg name="params" value="$(arg perception_params)"/>
+    <arg name="manager" value="$(arg manager)"/>
+  </include>
+
+  <node pkg="nodelet" type="nodelet" name="localization"
+        args="load canopy_mcl/LocalizationNodelet $(arg manager)" output="screen">
+    <rosparam command="load" file="$(arg localization_params)"/>
+  </node>
+
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
+        args="-d $(find canopy_mcl)/config/localization.rviz"/>
+</launch>

@@ -1,0 +1,11 @@
+# One localization filter update, for diagnosis and benchmarks (canopy_mcl/LocalizationNodelet,
+# topic ~filter_stats).
+Header header
+uint32 particles                 # after the update
+float64 effective_sample_size    # of the particle weights (a count)
+uint32 valid_beams               # beams the laser model used
+bool scan_skipped                # every beam invalid (vehicle hidden): motion update only
+uint32 skipped_scans             # such updates since the start
+bool resampled
+uint32 random_particles          # recovery particles added before this update
+float64 update_time              # s spent in the filter

@@ -1,0 +1,370 @@
+// canopy_mcl/LocalizationNodelet: Monte Carlo localization on the canopy map, with ROS amcl's
+// interface where the meaning is the same (topics, services, parameter names, tf).
+//
+// Subscribes  scan (sensor_msgs/LaserScan), initialpose (PoseWithCovarianceStamped), map
+//             (nav_msgs/OccupancyGrid, latched); odometry from tf odom_frame_id -> base_frame_id
+//             or, with ~use_odom_topic, nav_msgs/Odometry on odom
+// Publishes   amcl_pose (PoseWithCovarianceStamped, on filter updates), particlecloud
+//             (PoseArray), tf global_frame_id -> odom_frame_id, ~filter_stats (FilterStats)
+// Services    global_localization, request_nomotion_update (std_srvs/Empty)
+// Parameters  see config/localization.yaml (amcl's names and the paper's values).
+#include <canopy_mcl/FilterStats.h>
+#include <geometry_msgs/PoseArray.h>
+#include <geometry_msgs/PoseWithCovarianceStamped.h>
+#include <nav_msgs/OccupancyGrid.h>
+#include <nav_msgs/Odometry.h>
+#include <nodelet/nodelet.h>
+#include <pluginlib/class_list_macros.hpp>
+#include <ros/ros.h>
+#include <sensor_msgs/LaserScan.h>
+#include <std_srvs/Empty.h>
+#include <tf2/LinearMath/Quaternion.h>
+#include <tf2/LinearMath/Transform.h>
+#include <tf2/utils.h>
+#include <tf2_geometry_msgs/tf2_geometry_msgs.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_broadcaster.h>
+#include <tf2_ros/transform_listener.h>
+
+#include <cmath>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "canopy_mcl/localizer.h"
+
+namespace canopy_mcl {
+
+class LocalizationNodelet : public nodelet::Nodelet {
+ private:
+  void onInit() override {
+    ros::NodeHandle& nh = getNodeHandle();
+    ros::NodeHandle& pnh = getPrivateNodeHandle();
+    readParams(pnh);
+    tf_buffer_ = std::make_unique<tf2_ros::Buffer>(ros::Duration(30.0));
+    tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, nh);
+    pose_pub_ = nh.advertise<geometry_msgs::PoseWithCovarianceStamped>("amcl_pose", 2, true);
+    cloud_pub_ = nh.advertise<geometry_msgs::PoseArray>("particlecloud", 2, true);
+    stats_pub_ = pnh.advertise<canopy_mcl::FilterStats>("filter_stats", 10);
+    map_sub_ = nh.subscribe("map", 1, &LocalizationNodelet::onMap, this);
+    scan_sub_ = nh.subscribe("scan", 10, &LocalizationNodelet::onScan, this);
+    pose_sub_ = nh.subscribe("initialpose", 2, &LocalizationNodelet::onInitialPose, this);
+    if (use_odom_topic_) odom_sub_ = nh.subscribe("odom", 50, &LocalizationNodelet::onOdom, this);
+    global_srv_ = nh.advertiseService("global_localization", &LocalizationNodelet::onGlobal, this);
+    nomotion_srv_ = nh.advertiseService("request_nomotion_update", &LocalizationNodelet::onNoMotion, this);
+  }
+
+  void readParams(ros::NodeHandle& pnh) {
+    LocalizerParams& p = params_;
+    pnh.param("min_particles", p.min_particles, p.min_particles);
+    pnh.param("max_particles", p.max_particles, p.max_particles);
+    pnh.param("kld_err", p.kld_err, p.kld_err);
+    pnh.param("kld_z", p.kld_z, p.kld_z);
+    pnh.param("update_min_d", p.update_min_d, p.update_min_d);
+    pnh.param("update_min_a", p.update_min_a, p.update_min_a);
+    pnh.param("resample_interval", p.resample_interval, p.resample_interval);
+    pnh.param("recovery_alpha_slow", p.recovery_alpha_slow, p.recovery_alpha_slow);
+    pnh.param("recovery_alpha_fast", p.recovery_alpha_fast, p.recovery_alpha_fast);
+    pnh.param("recovery_start_std", p.recovery_start_std, p.recovery_start_std);
+    pnh.param("initial_heading_min", p.initial_heading_min, p.initial_heading_min);
+    pnh.param("initial_heading_max", p.initial_heading_max, p.initial_heading_max);
+    std::string model = "likelihood_field";
+    pnh.param("laser_model_type", model, model);
+    if (model == "mrpt_likelihood_field") p.laser_model = LaserModel::kMrptLikelihoodField;
+    else if (model != "likelihood_field")
+      NODELET_ERROR("~laser_model_type '%s' is not supported (likelihood_field, "
+                    "mrpt_likelihood_field); using likelihood_field", model.c_str());
+    pnh.param("laser_max_beams", p.laser.max_beams, p.laser.max_beams);
+    pnh.param("laser_z_hit", p.laser.z_hit, p.laser.z_hit);
+    pnh.param("laser_z_rand", p.laser.z_rand, p.laser.z_rand);
+    pnh.param("laser_sigma_hit", p.laser.sigma_hit, p.laser.sigma_hit);
+    pnh.param("laser_likelihood_max_dist", p.laser.max_dist, p.laser.max_dist);
+    std::string odom_model = "omni-corrected";
+    pnh.param("odom_model_type", odom_model, odom_model);
+    if (odom_model != "omni-corrected")
+      NODELET_ERROR("~odom_model_type '%s' is not supported; using omni-corrected", odom_model.c_str());
+    pnh.param("odom_alpha1", p.odom.alpha1, p.odom.alpha1);
+    pnh.param("odom_alpha2", p.odom.alpha2, p.odom.alpha2);
+    pnh.param("odom_alpha3", p.odom.alpha3, p.odom.alpha3);
+    pnh.param("odom_alpha4", p.odom.alpha4, p.odom.alpha4);
+    pnh.param("odom_alpha5", p.odom.alpha5, p.odom.alpha5);
+    int seed = 1;
+    pnh.param("seed", seed, seed);
+    p.seed = static_cast<uint64_t>(seed);
+    try {
+      validate(p);
+    } catch (const std::invalid_argument& e) {
+      NODELET_ERROR("bad localization parameter: %s; using the defaults", e.what());
+      p = LocalizerParams{};
+    }
+    pnh.param<std::string>("global_frame_id", global_frame_, "map");
+    pnh.param<std::string>("odom_frame_id", odom_frame_, "odom");
+    pnh.param<std::string>("base_frame_id", base_frame_, "base_link");
+    double tolerance = 0.1;
+    pnh.param("transform_tolerance", tolerance, tolerance);
+    transform_tolerance_ = ros::Duration(tolerance);
+    pnh.param("use_odom_topic", use_odom_topic_, false);
+    pnh.param("tf_broadcast", tf_broadcast_, true);
+    pnh.param("expected_beams", expected_beams_, 0);  // 0: take the first scan's count
+    if (pnh.hasParam("initial_pose_x")) {
+      double x = 0, y = 0, a = 0, cxx = 0.25, cyy = 0.25, caa = 0.0076;
+      pnh.getParam("initial_pose_x", x);
+      pnh.param("initial_pose_y", y, y);
+      pnh.param("initial_pose_a", a, a);
+      pnh.param("initial_cov_xx", cxx, cxx);
+      pnh.param("initial_cov_yy", cyy, cyy);
+      pnh.param("initial_cov_aa", caa, caa);
+      initial_pose_ = std::make_tuple(mrpt::math::TPose2D(x, y, a), Eigen::Vector3d(cxx, cyy, caa));
+    }
+  }
+
+  static CanopyMap toCanopyMap(const nav_msgs::OccupancyGrid& grid) {
+    CanopyMap map;
+    map.resolution = grid.info.resolution;
+    map.origin_x = grid.info.origin.position.x;
+    map.origin_y = grid.info.origin.position.y;
+    map.origin_yaw = tf2::getYaw(grid.info.origin.orientation);
+    const int w = grid.info.width, h = grid.info.height;
+    map.image = cv::Mat(h, w, CV_8UC1);
+    for (int row = 0; row < h; ++row) {
+      uint8_t* out = map.image.ptr<uint8_t>(h - 1 - row);
+      for (int col = 0; col < w; ++col) {
+        const int8_t v = grid.data[row * w + col];
+        out[col] = v < 0 ? kMapInterior : v >= 65 ? kMapOutline : v <= 19 ? kMapFree : kMapInterior;
+      }
+    }
+    return map;
+  }
+
+  void onMap(const nav_msgs::OccupancyGridConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (msg->info.width == 0 || msg->info.height == 0 ||
+        msg->data.size() != static_cast<size_t>(msg->info.width) * msg->info.height ||
+        !(msg->info.resolution > 0)) {
+      NODELET_ERROR("map rejected: empty, or data size does not match width x height");
+      return;
+    }
+    if (std::abs(tf2::getYaw(msg->info.origin.orientation)) > 1e-6)
+      NODELET_WARN("map origin has a yaw: ignored, as map_server ignores it");
+    try {
+      localizer_ = std::make_unique<Localizer>(toCanopyMap(*msg), params_);
+    } catch (const std::exception& e) {
+      NODELET_ERROR("cannot localize on this map: %s; waiting for another map", e.what());
+      localizer_.reset();
+      return;
+    }
+    if (initial_pose_) {
+      const auto& [pose, var] = *initial_pose_;
+      try {
+        localizer_->setPose(pose, var.asDiagonal());
+      } catch (const std::invalid_argument& e) {
+        NODELET_ERROR("~initial_pose: %s; starting with global localization", e.what());
+      }
+    }
+    last_stamp_ = ros::Time(0);
+    NODELET_INFO("localizing on a %u x %u map at %.4f m (%d particles, %s)", msg->info.width,
+                 msg->info.height, msg->info.resolution, localizer_->estimate().particles,
+                 initial_pose_ ? "initial pose" : "global localization");
+    publishCloud(ros::Time::now());
+  }
+
+  void onOdom(const nav_msgs::OdometryConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(odom_mutex_);
+    last_odom_msg_ = msg;
+  }
+
+  std::optional<mrpt::math::TPose2D> odometryAt(const ros::Time& stamp) {
+    if (use_odom_topic_) {
+      std::lock_guard<std::mutex> lock(odom_mutex_);
+      if (!last_odom_msg_) {
+        NODELET_WARN_THROTTLE(5.0, "no nav_msgs/Odometry received on odom yet; scan ignored");
+        return std::nullopt;
+      }
+      const auto& p = last_odom_msg_->pose.pose;
+      return mrpt::math::TPose2D(p.position.x, p.position.y, tf2::getYaw(p.orientation));
+    }
+    try {
+      const auto t = tf_buffer_->lookupTransform(odom_frame_, base_frame_, stamp, ros::Duration(0.2));
+      return mrpt::math::TPose2D(t.transform.translation.x, t.transform.translation.y,
+                                 tf2::getYaw(t.transform.rotation));
+    } catch (const tf2::TransformException& e) {
+      NODELET_WARN_THROTTLE(5.0, "no odometry %s -> %s at the scan's time (%s); scan ignored",
+                            odom_frame_.c_str(), base_frame_.c_str(), e.what());
+      return std::nullopt;
+    }
+  }
+
+  void onScan(const sensor_msgs::LaserScanConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!localizer_) {
+      NODELET_WARN_THROTTLE(5.0, "no usable map yet; scan ignored");
+      return;
+    }
+    if (!last_stamp_.isZero() && msg->header.stamp < last_stamp_) {
+      // A bag looped or the clock was reset: odometry restarts, the filter keeps its particles.
+      NODELET_WARN("time went backwards (%.3f -> %.3f): odometry reference reset",
+                   last_stamp_.toSec(), msg->header.stamp.toSec());
+      tf_buffer_->clear();
+      localizer_->resetOdometry();
+    }
+    last_stamp_ = msg->header.stamp;
+    if (expected_beams_ == 0) expected_beams_ = static_cast<int>(msg->ranges.size());
+    if (static_cast<int>(msg->ranges.size()) != expected_beams_) {
+      NODELET_ERROR_THROTTLE(5.0, "scan with %zu beams, expected %d; scan ignored",
+                             msg->ranges.size(), expected_beams_);
+      return;
+    }
+    const auto odom = odometryAt(msg->header.stamp);
+    if (!odom) return;
+    Scan scan{msg->ranges, msg->angle_min, msg->angle_increment, msg->range_max};
+    UpdateReport r;
+    try {
+      r = localizer_->update(*odom, scan, force_update_);
+    } catch (const std::invalid_argument& e) {
+      NODELET_ERROR_THROTTLE(5.0, "update ignored: %s", e.what());
+      return;
+    }
+    force_update_ = false;
+    if (r.updated) {
+      publishPose(msg->header.stamp, *odom);
+      publishCloud(msg->header.stamp);
+      publishStats(msg->header.stamp, r);
+    } else if (tf_broadcast_ && have_map_to_odom_) {
+      sendMapToOdom(msg->header.stamp);
+    }
+  }
+
+  void publishPose(const ros::Time& stamp, const mrpt::math::TPose2D& odom) {
+    const PoseEstimate e = localizer_->estimate();
+    geometry_msgs::PoseWithCovarianceStamped out;
+    out.header.stamp = stamp;
+    out.header.frame_id = global_frame_;
+    out.pose.pose.position.x = e.mean.x;
+    out.pose.pose.position.y = e.mean.y;
+    tf2::Quaternion q;
+    q.setRPY(0, 0, e.mean.phi);
+    out.pose.pose.orientation = tf2::toMsg(q);
+    const int idx[3] = {0, 1, 5};  // x, y, yaw in the 6x6 covariance
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) out.pose.covariance[idx[i] * 6 + idx[j]] = e.covariance(i, j);
+    pose_pub_.publish(out);
+    // map -> odom = (map -> base) * (odom -> base)^-1
+    tf2::Transform map_base, odom_base;
+    map_base.setOrigin({e.mean.x, e.mean.y, 0});
+    map_base.setRotation(q);
+    tf2::Quaternion qo;
+    qo.setRPY(0, 0, odom.phi);
+    odom_base.setOrigin({odom.x, odom.y, 0});
+    odom_base.setRotation(qo);
+    map_to_odom_ = map_base * odom_base.inverse();
+    have_map_to_odom_ = true;
+    if (tf_broadcast_) sendMapToOdom(stamp);
+  }
+
+  void sendMapToOdom(const ros::Time& stamp) {
+    geometry_msgs::TransformStamped t;
+    t.header.stamp = stamp + transform_tolerance_;  // as amcl: valid a little into the future
+    t.header.frame_id = global_frame_;
+    t.child_frame_id = odom_frame_;
+    t.transform = tf2::toMsg(map_to_odom_);
+    tf_broadcaster_.sendTransform(t);
+  }
+
+  void publishCloud(const ros::Time& stamp) {
+    if (cloud_pub_.getNumSubscribers() == 0 && !cloud_pub_.isLatched()) return;
+    geometry_msgs::PoseArray cloud;
+    cloud.header.stamp = stamp;
+    cloud.header.frame_id = global_frame_;
+    for (const auto& p : localizer_->particles()) {
+      geometry_msgs::Pose pose;
+      pose.position.x = p.x;
+      pose.position.y = p.y;
+      tf2::Quaternion q;
+      q.setRPY(0, 0, p.phi);
+      pose.orientation = tf2::toMsg(q);
+      cloud.poses.push_back(pose);
+    }
+    cloud_pub_.publish(cloud);
+  }
+
+  void publishStats(const ros::Time& stamp, const UpdateReport& r) {
+    canopy_mcl::FilterStats s;
+    s.header.stamp = stamp;
+    s.header.frame_id = global_frame_;
+    const PoseEstimate e = localizer_->estimate();
+    s.particles = e.particles;
+    s.effective_sample_size = e.effective_sample_size;
+    s.valid_beams = r.valid_beams;
+    s.scan_skipped = r.scan_skipped;
+    s.skipped_scans = localizer_->skippedScans();
+    s.resampled = r.resampled;
+    s.random_particles = r.random_particles;
+    s.update_time = r.seconds;
+    stats_pub_.publish(s);
+  }
+
+  void onInitialPose(const geometry_msgs::PoseWithCovarianceStampedConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!localizer_) {
+      NODELET_WARN("initialpose ignored: no map yet");
+      return;
+    }
+    if (!msg->header.frame_id.empty() && msg->header.frame_id != global_frame_) {
+      NODELET_WARN("initialpose in frame '%s', expected '%s'; ignored",
+                   msg->header.frame_id.c_str(), global_frame_.c_str());
+      return;
+    }
+    const auto& p = msg->pose.pose;
+    Eigen::Matrix3d cov;
+    const int idx[3] = {0, 1, 5};
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) cov(i, j) = msg->pose.covariance[idx[i] * 6 + idx[j]];
+    try {
+      localizer_->setPose({p.position.x, p.position.y, tf2::getYaw(p.orientation)}, cov);
+      NODELET_INFO("initial pose set to (%.2f, %.2f, %.2f)", p.position.x, p.position.y,
+                   tf2::getYaw(p.orientation));
+      publishCloud(msg->header.stamp);
+    } catch (const std::invalid_argument& e) {
+      NODELET_WARN("initialpose ignored: %s", e.what());
+    }
+  }
+
+  bool onGlobal(std_srvs::Empty::Request&, std_srvs::Empty::Response&) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!localizer_) return false;
+    localizer_->globalLocalization();
+    NODELET_INFO("global localization: particles spread over the free space");
+    publishCloud(ros::Time::now());
+    return true;
+  }
+
+  bool onNoMotion(std_srvs::Empty::Request&, std_srvs::Empty::Response&) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    force_update_ = true;
+    return true;
+  }
+
+  LocalizerParams params_;
+  std::unique_ptr<Localizer> localizer_;
+  std::optional<std::tuple<mrpt::math::TPose2D, Eigen::Vector3d>> initial_pose_;
+  std::string global_frame_, odom_frame_, base_frame_;
+  ros::Duration transform_tolerance_;
+  bool use_odom_topic_ = false, tf_broadcast_ = true, force_update_ = false;
+  bool have_map_to_odom_ = false;
+  int expected_beams_ = 0;
+  ros::Time last_stamp_;
+  tf2::Transform map_to_odom_;
+  std::mutex mutex_, odom_mutex_;
+  nav_msgs::OdometryConstPtr last_odom_msg_;
+  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  tf2_ros::TransformBroadcaster tf_broadcaster_;
+  ros::Publisher pose_pub_, cloud_pub_, stats_pub_;
+  ros::Subscriber map_sub_, scan_sub_, pose_sub_, odom_sub_;
+  ros::ServiceServer global_srv_, nomotion_srv_;
+};
+
+}  // namespace canopy_mcl
+
+PLUGINLIB_EXPORT_CLASS(canopy_mcl::LocalizationNodelet, nodelet::Nodelet)

@@ -1,0 +1,198 @@
+#!/usr/bin/python3
+"""rostest: map + virtual scans + localization on a synthetic orchard, global start, kidnapping."""
+import math
+import os
+import tempfile
+import time
+import unittest
+
+import cv2
+import numpy as np
+import rospy
+import rostest
+from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped
+from nodelet.srv import NodeletLoad
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Image, LaserScan
+from std_srvs.srv import Empty
+from tf2_msgs.msg import TFMessage
+
+from canopy_mcl.msg import FilterStats
+from canopy_mcl.synthetic import DatasetRequest, OrchardSpec, write_dataset
+
+RES = 0.026
+RATE = 10.0            # stream frames per simulated second
+CROP = 541             # px: 2 x 250 px scan radius plus a margin, odd so the centre is a pixel
+KIDNAP_AT = 45.0       # s
+RELOCALIZE_WITHIN = 30.0
+
+
+def aisle(gt, lower_row):
+    lo = {t["index"]: t for t in gt["trees"] if t["row"] == lower_row}
+    up = {t["index"]: t for t in gt["trees"] if t["row"] == lower_row + 1}
+    mids = np.array([((lo[i]["x"] + up[i]["x"]) / 2, (lo[i]["y"] + up[i]["y"]) / 2)
+                     for i in sorted(lo) if i in up])
+    return mids[0], (mids[-1] - mids[0]) / np.linalg.norm(mids[-1] - mids[0]), np.linalg.norm(mids[-1] - mids[0])
+
+
+class LocalizationPipelineTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("localization_test")
+        cls.tmp = tempfile.TemporaryDirectory()
+        spec = OrchardSpec(rows=4, trees_per_row=9, missing_rate=0.05)
+        cls.gt = gt = write_dataset(DatasetRequest(out_dir=cls.tmp.name, seed=21, snapshots=2, spec=spec),
+                                    progress=lambda s: None)
+        snap0, snap1 = gt["snapshots"]
+        w, h = snap0["size_px"]
+        cls.height = h
+        tracking = cv2.imread(os.path.join(cls.tmp.name, snap1["image"]))
+        cls.aligned = cv2.warpAffine(tracking, np.array(snap1["to_first"]), (w, h))
+        cls.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10)
+        cls.tf_pub = rospy.Publisher("/tf", TFMessage, queue_size=100)
+        cls.image_pub = rospy.Publisher("camera/image", Image, queue_size=5)
+        cls.poses, cls.stats = [], []
+        rospy.Subscriber("amcl_pose", PoseWithCovarianceStamped, cls.poses.append)
+        rospy.Subscriber("localization/filter_stats", FilterStats, cls.stats.append)
+        cls.now = 1.0
+        cls.tick()
+        rospy.wait_for_service("/canopy_mcl_manager/load_nodelet", 30)
+        for key, value in {"image": os.path.join(cls.tmp.name, snap0["image"]), "resolution": RES}.items():
+            rospy.set_param(f"/test_map/{key}", value)
+        ok = rospy.ServiceProxy("/canopy_mcl_manager/load_nodelet", NodeletLoad)(
+            name="/test_map", type="canopy_mcl/CanopyMapNodelet", remap_source_args=[],
+            remap_target_args=[], my_argv=[], bond_id="")
+        assert ok.success
+        deadline = time.time() + 30
+        while cls.image_pub.get_num_connections() == 0 and time.time() < deadline:
+            time.sleep(0.1)
+        time.sleep(2.0)  # the localizer receives the latched map
+        cls.truth = {}
+        cls.drive()
+
+    @classmethod
+    def tick(cls):
+        cls.clock_pub.publish(Clock(clock=rospy.Time.from_sec(cls.now)))
+
+    @classmethod
+    def publish_step(cls, odom_xy, true_xy):
+        stamp = rospy.Time.from_sec(cls.now)
+        cls.tick()
+        t = TransformStamped()
+        t.header.stamp = stamp
+        t.header.frame_id = "odom"
+        t.child_frame_id = "base_link"
+        t.transform.translation.x, t.transform.translation.y = odom_xy
+        t.transform.rotation.w = 1.0
+        cls.tf_pub.publish(TFMessage(transforms=[t]))
+        u = true_xy[0] / RES - 0.5
+        v = cls.height - true_xy[1] / RES - 0.5
+        u0, v0 = int(round(u - (CROP - 1) / 2)), int(round(v - (CROP - 1) / 2))
+        crop = np.full((CROP, CROP, 3), 255, np.uint8)  # beyond the image: no-data white
+        H, W = cls.aligned.shape[:2]
+        x0, y0, x1, y1 = max(u0, 0), max(v0, 0), min(u0 + CROP, W), min(v0 + CROP, H)
+        crop[y0 - v0:y1 - v0, x0 - u0:x1 - u0] = cls.aligned[y0:y1, x0:x1]
+        msg = Image(height=CROP, width=CROP, encoding="bgr8", step=CROP * 3, data=crop.tobytes())
+        msg.header.stamp = stamp
+        msg.header.frame_id = "uav_camera"
+        time.sleep(0.005)  # let tf arrive before the image
+        cls.image_pub.publish(msg)
+        cls.truth[round(cls.now, 3)] = tuple(true_xy)
+        time.sleep(0.03)
+
+    @classmethod
+    def drive(cls):
+        rows = cls.gt["orchard"]["rows"]
+        start_a, dir_a, length = aisle(cls.gt, rows // 2 - 1)
+        start_b, _, _ = aisle(cls.gt, rows // 2)  # the next aisle, 7.1 m away
+        speed = 1.0
+        t0 = cls.now
+        s = 0.0
+        while cls.now - t0 < KIDNAP_AT + 35.0:
+            elapsed = cls.now - t0
+            s_along = s % (2 * length)
+            along = s_along if s_along < length else 2 * length - s_along
+            base = start_a if elapsed < KIDNAP_AT else start_b
+            true_xy = base + dir_a * along
+            # the wheels know nothing of the kidnapping: odometry continues along aisle A
+            cls.publish_step(start_a + dir_a * along, true_xy)
+            s += speed / RATE
+            cls.now += 1.0 / RATE
+        cls.kidnap_time = t0 + KIDNAP_AT
+        time.sleep(1.0)
+
+    def errors(self):
+        out = []
+        for p in self.poses:
+            key = round(p.header.stamp.to_sec(), 3)
+            if key in self.truth:
+                x, y = self.truth[key]
+                out.append((key, math.hypot(p.pose.pose.position.x - x, p.pose.pose.position.y - y)))
+        return out
+
+    def test_1_converges_from_global_localization(self):
+        errs = [e for t, e in self.errors() if t < self.kidnap_time]
+        self.assertGreater(len(errs), 20, "too few amcl_pose messages before the kidnapping")
+        first_in = next((i for i, e in enumerate(errs) if e < 1.0), None)
+        self.assertIsNotNone(first_in, f"never within 1 m before the kidnapping; last {errs[-5:]}")
+        self.assertLess(errs[-1], 0.5, f"error just before the kidnapping {errs[-1]:.2f} m")
+
+    def test_2_relocalizes_after_kidnapping(self):
+        after = [(t, e) for t, e in self.errors() if t > self.kidnap_time + 0.5]
+        back = next((t for t, e in after if e < 1.0), None)
+        self.assertIsNotNone(back, f"never re-localized; errors {[round(e, 2) for _, e in after[-5:]]}")
+        print(f"re-localized {back - self.kidnap_time:.1f} s after the kidnapping")
+        print("errors after:", [(round(t - self.kidnap_time, 1), round(e, 2)) for t, e in after][::4])
+        self.assertLessEqual(back - self.kidnap_time, RELOCALIZE_WITHIN)
+        self.assertLess(after[-1][1], 0.5, f"final error {after[-1][1]:.2f} m")
+
+    def test_3_filter_stats_are_published(self):
+        self.assertGreater(len(self.stats), 20)
+        s = self.stats[-1]
+        self.assertGreater(s.particles, 0)
+        self.assertGreater(s.effective_sample_size, 0)
+        self.assertGreater(s.valid_beams, 0)
+        self.assertGreater(s.update_time, 0)
+
+    def test_4_bad_input_is_survived(self):
+        cls = type(self)  # the clock lives on the class (the helpers are classmethods)
+        scan_pub = rospy.Publisher("scan", LaserScan, queue_size=2)
+        time.sleep(0.5)
+        n = len(self.poses)
+        # a scan with another beam count, and one whose odometry tf is missing (no tf at that time)
+        cls.now += 100.0
+        self.tick()
+        bad = LaserScan(angle_min=-3.1, angle_max=3.1, angle_increment=0.062, range_min=0.1,
+                        range_max=6.5, ranges=[1.0] * 100)
+        bad.header.stamp = rospy.Time.from_sec(cls.now)
+        scan_pub.publish(bad)
+        good = LaserScan(angle_min=-3.1329, angle_max=3.1329, angle_increment=2 * math.pi / 360,
+                         range_min=0.078, range_max=6.5, ranges=[float("nan")] * 360)
+        good.header.stamp = rospy.Time.from_sec(cls.now)
+        scan_pub.publish(good)
+        # an initial pose outside the map
+        init_pub = rospy.Publisher("initialpose", PoseWithCovarianceStamped, queue_size=2)
+        time.sleep(0.5)
+        far = PoseWithCovarianceStamped()
+        far.header.frame_id = "map"
+        far.pose.pose.position.x = -500.0
+        far.pose.pose.orientation.w = 1.0
+        init_pub.publish(far)
+        time.sleep(1.0)
+        self.assertEqual(len(self.poses), n, "no update from bad input")
+        # time going backwards (a bag loop: 181 s -> 120 s), then normal driving: still updates
+        cls.now -= 61.0
+        rows = self.gt["orchard"]["rows"]
+        start, direction, _ = aisle(self.gt, rows // 2)
+        for k in range(40):
+            xy = start + direction * (k * 0.1)
+            self.publish_step(xy, xy)
+            cls.now += 1.0 / RATE
+        time.sleep(1.0)
+        self.assertGreater(len(self.poses), n, "the filter stopped after bad input")
+        rospy.ServiceProxy("global_localization", Empty)()
+        rospy.ServiceProxy("request_nomotion_update", Empty)()
+
+
+if __name__ == "__main__":
+    rostest.rosrun("canopy_mcl", "localization_pipeline", LocalizationPipelineTest)
