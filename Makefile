@@ -97,6 +97,8 @@ bench: build
 	@echo "== localization: one filter update (single thread; medians of 5 repetitions) =="
 	@$(BUILD)/devel/lib/canopy_mcl/bench_localizer --image $(BUILD)/bench/orchard_4000x3000.png \
 	  --benchmark_repetitions=5 --benchmark_report_aggregates_only=true 2>&1 | grep "_median"
+	@echo "== laser models on the synthetic orchard (about 4 minutes) =="
+	@$(ENV) $(PYTHON) bench/compare_laser_models.py
 	@echo "== synthesis =="
 	@$(ENV) $(PYTHON) bench/bench_synthesis.py
 
