@@ -40,7 +40,7 @@ struct LocalizerParams {
   int min_particles = 1000;          // min_particles
   int max_particles = 20000;         // max_particles
   double kld_err = 0.01;             // kld_err
-  double kld_z = 0.99;               // kld_z (upper standard normal quantile 1 - delta)
+  double kld_z = 0.99;               // kld_z: upper standard normal quantile, as amcl uses it
   double kld_bin_xy = 0.5;           // m (amcl's fixed kd-tree bin)
   double kld_bin_phi = 10 * M_PI / 180;  // rad
   double update_min_d = 0.2;         // update_min_d, m

@@ -28,7 +28,7 @@ void validate(const LocalizerParams& p) {
   if (p.min_particles < 1) fail("min_particles must be >= 1");
   if (p.max_particles < p.min_particles) fail("max_particles must be >= min_particles");
   if (!(p.kld_err > 0) || !std::isfinite(p.kld_err)) fail("kld_err must be positive");
-  if (!(p.kld_z > 0 && p.kld_z < 1)) fail("kld_z must be in (0, 1)");
+  if (!(p.kld_z > 0) || !std::isfinite(p.kld_z)) fail("kld_z must be a positive number");
   if (!(p.kld_bin_xy > 0) || !(p.kld_bin_phi > 0)) fail("KLD bin sizes must be positive");
   if (!(p.update_min_d >= 0) || !(p.update_min_a >= 0) || !std::isfinite(p.update_min_d) ||
       !std::isfinite(p.update_min_a))
@@ -127,7 +127,9 @@ Localizer::Localizer(const CanopyMap& map, const LocalizerParams& params)
   kld.KLD_binSize_XY = params_.kld_bin_xy;
   kld.KLD_binSize_PHI = params_.kld_bin_phi;
   kld.KLD_epsilon = params_.kld_err;
-  kld.KLD_delta = 1.0 - params_.kld_z;
+  // amcl uses kld_z as the standard normal quantile z itself (0.99 -> z = 0.99); MRPT takes the
+  // tail probability delta of chi2inv(1 - delta): the same z is delta = 1 - Phi(kld_z).
+  kld.KLD_delta = 0.5 * std::erfc(params_.kld_z / std::sqrt(2.0));
   kld.KLD_minSampleSize = params_.min_particles;
   kld.KLD_maxSampleSize = params_.max_particles;
   f.pf.m_options.PF_algorithm = mrpt::bayes::CParticleFilter::pfStandardProposal;
