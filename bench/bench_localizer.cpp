@@ -17,6 +17,7 @@
 #include <memory>
 #include <string>
 
+#include "bench_input.h"
 #include "canopy_mcl/canopy_extractor.h"
 #include "canopy_mcl/canopy_map.h"
 #include "canopy_mcl/localizer.h"
@@ -74,24 +75,14 @@ BENCHMARK(BM_FilterUpdate)
     ->Unit(benchmark::kMillisecond);
 
 int main(int argc, char** argv) {
-  std::string image;
-  std::vector<char*> rest = {argv[0]};
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--image") && i + 1 < argc) image = argv[++i];
-    else if (!std::strcmp(argv[i], "--resolution") && i + 1 < argc) g_resolution = std::stod(argv[++i]);
-    else rest.push_back(argv[i]);
-  }
-  const cv::Mat img = cv::imread(image, cv::IMREAD_COLOR);
-  if (img.empty()) {
-    std::cerr << "usage: bench_localizer --image IMAGE [--resolution M_PER_PX] [benchmark flags]\n";
-    return 2;
-  }
-  cv::setNumThreads(1);
-  g_mask = extractCanopies(img, g_resolution).mask;
+  bench::Input in;
+  if (!bench::parseInput(argc, argv, "bench_localizer", in)) return 2;
+  g_resolution = in.resolution;
+  g_mask = extractCanopies(in.image, g_resolution).mask;
   g_map = buildCanopyMap(g_mask, g_resolution);
   g_start = freeStart();
-  int n = static_cast<int>(rest.size());
-  benchmark::Initialize(&n, rest.data());
+  int n = static_cast<int>(in.benchmark_args.size());
+  benchmark::Initialize(&n, in.benchmark_args.data());
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

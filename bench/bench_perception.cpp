@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_input.h"
 #include "canopy_mcl/canopy_extractor.h"
 #include "canopy_mcl/canopy_map.h"
 #include "canopy_mcl/virtual_scanner.h"
@@ -90,31 +91,13 @@ static void BM_BuildCanopyMap(benchmark::State& state) {
 BENCHMARK(BM_BuildCanopyMap)->Unit(benchmark::kMillisecond);
 
 int main(int argc, char** argv) {
-  std::string image;
-  std::vector<char*> rest = {argv[0]};
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--image") && i + 1 < argc) image = argv[++i];
-    else if (!std::strcmp(argv[i], "--resolution") && i + 1 < argc) g_resolution = std::stod(argv[++i]);
-    else rest.push_back(argv[i]);
-  }
-  if (image.empty()) {
-    std::cerr << "usage: bench_perception --image IMAGE [--resolution M_PER_PX] [benchmark flags]\n";
-    return 2;
-  }
-  g_image = cv::imread(image, cv::IMREAD_COLOR);
-  if (g_image.empty()) {
-    std::cerr << "bench_perception: cannot read " << image << "\n";
-    return 2;
-  }
-  cv::setNumThreads(1);  // single thread, as the targets are stated
-  std::ifstream load("/proc/loadavg");
-  std::string loadavg;
-  std::getline(load, loadavg);
-  std::cout << "image " << g_image.cols << " x " << g_image.rows << " at " << g_resolution
-            << " m/px; OpenCV threads 1; load average " << loadavg << "\n";
+  bench::Input in;
+  if (!bench::parseInput(argc, argv, "bench_perception", in)) return 2;
+  g_image = in.image;
+  g_resolution = in.resolution;
   prepare();
-  int n = static_cast<int>(rest.size());
-  benchmark::Initialize(&n, rest.data());
+  int n = static_cast<int>(in.benchmark_args.size());
+  benchmark::Initialize(&n, in.benchmark_args.data());
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;
