@@ -5,9 +5,9 @@
 //   bench_localizer --image IMAGE.png [--resolution 0.026] [benchmark flags]
 //
 // Arguments: particles, laser model (0 amcl-style field, 1 MRPT lmLikelihoodField_Thrun),
-// resampling (0 never: weight update only, 1 every update). The baseline in the same run is
-// MRPT's likelihood at the same settings; amcl resamples every 2nd update (resample_interval),
-// so the filter's average cost is the mean of the two resampling variants.
+// resampling (0 never: weight update only, 1 every update with our KLD resampler, 2 every update
+// with MRPT's KLD step). Baselines in the same run: MRPT's likelihood and MRPT's KLD step at the
+// same settings. amcl resamples every 2nd update (resample_interval).
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -51,6 +51,7 @@ static void BM_FilterUpdate(benchmark::State& state) {
   p.laser.max_beams = 60;
   p.laser_model = state.range(1) == 0 ? LaserModel::kLikelihoodField : LaserModel::kMrptLikelihoodField;
   p.resample_interval = state.range(2) == 0 ? 1 << 30 : 1;
+  p.resampler = state.range(2) == 2 ? KldResampler::kMrpt : KldResampler::kAmcl;
   p.recovery_alpha_slow = 0;  // no random particles: a fixed count
   Localizer loc(g_map, p);
   loc.setPose(g_start, Eigen::Vector3d(0.01, 0.01, 0.001).asDiagonal());
@@ -66,11 +67,13 @@ static void BM_FilterUpdate(benchmark::State& state) {
     benchmark::DoNotOptimize(r);
   }
   state.SetLabel(std::string(state.range(1) == 0 ? "amcl field" : "MRPT field") +
-                 (state.range(2) ? ", KLD resampling" : ", weight only") + ", " +
+                 (state.range(2) == 0 ? ", weight only"
+                                      : state.range(2) == 1 ? ", KLD resampling (ours)"
+                                                            : ", KLD resampling (MRPT's)") + ", " +
                  std::to_string(loc.estimate().particles) + " particles");
 }
 BENCHMARK(BM_FilterUpdate)
-    ->Args({5000, 0, 0})->Args({5000, 1, 0})->Args({5000, 0, 1})->Args({5000, 1, 1})
+    ->Args({5000, 0, 0})->Args({5000, 1, 0})->Args({5000, 0, 1})->Args({5000, 0, 2})
     ->Args({1000, 0, 0})->Args({1000, 0, 1})->Args({20000, 0, 0})->Args({20000, 0, 1})
     ->Unit(benchmark::kMillisecond);
 

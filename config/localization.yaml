@@ -16,6 +16,10 @@ resample_interval: 2
 recovery_alpha_slow: 0.001
 recovery_alpha_fast: 0.1
 recovery_start_std: 1.0        # m: the averages start once the filter has settled (not in amcl)
+recovery_min_drop: 0.2         # random particles once the fast average is 20 % below the slow (not in amcl)
+
+# KLD resampling: amcl (ours, amcl's order and draw; default) or mrpt (MRPT's KLD step, slower)
+kld_resampler: amcl
 
 # Heading of global-localization and recovery particles. The paper narrowed amcl's +-pi to
 # +-5 deg (+-0.087 rad); set -3.1416 / 3.1416 to estimate the heading too.

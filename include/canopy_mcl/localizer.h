@@ -31,6 +31,12 @@
 
 namespace canopy_mcl {
 
+enum class KldResampler {
+  kAmcl,   // ours: amcl's order (weight, then resample) and draw, recovery mixed into the draw
+  kMrpt,   // MRPT's pfStandardProposal KLD step (resample, then weight); about 2.5 ms slower at
+           // 5000 particles (make bench), kept as the reference
+};
+
 enum class LaserModel {
   kLikelihoodField,      // amcl's likelihood_field: 1 + sum of p^3 (precomputed float field)
   kMrptLikelihoodField,  // MRPT's lmLikelihoodField_Thrun: product of beam likelihoods
@@ -53,9 +59,15 @@ struct LocalizerParams {
   // pinned to the search's low likelihood for ~1/alpha_slow updates and a kidnapping would go
   // unnoticed (amcl's behaviour). After an injection they restart at once, as amcl's.
   double recovery_start_std = 1.0;
+  // Random particles only once the fast average has dropped more than this fraction below the
+  // slow one: w_diff = max(0, 1 - w_fast / ((1 - drop) w_slow)). A place whose canopies fit a
+  // little worse than the last one (another aisle) is not a lost robot; without it a
+  // re-localized robot kept drawing random particles and lost itself again (not in amcl).
+  double recovery_min_drop = 0.2;
   double initial_heading_min = -0.087;  // rad: global/recovery particles' heading range
   double initial_heading_max = 0.087;   // (the paper's change; +-pi is amcl's)
   LaserModel laser_model = LaserModel::kLikelihoodField;  // laser_model_type
+  KldResampler resampler = KldResampler::kAmcl;           // kld_resampler
   LikelihoodFieldParams laser;       // laser_z_hit, laser_z_rand, laser_sigma_hit, ...
   OmniMotionParams odom;             // odom_alpha1..5 (odom_model_type omni-corrected)
   uint64_t seed = 1;
@@ -123,6 +135,7 @@ class Localizer {
  private:
   struct Filter;
   int addRecoveryParticles();
+  int resampleKld();
   // Weighted mean and covariance of the given particles (all when `members` is null).
   PoseEstimate moments(const std::vector<size_t>* members) const;
   mrpt::math::TPose2D randomFreePose();

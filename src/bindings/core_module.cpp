@@ -140,6 +140,7 @@ LocalizerParams localizerParams(const py::dict& d) {
     else if (k == "recovery_alpha_slow") p.recovery_alpha_slow = v.cast<double>();
     else if (k == "recovery_alpha_fast") p.recovery_alpha_fast = v.cast<double>();
     else if (k == "recovery_start_std") p.recovery_start_std = v.cast<double>();
+    else if (k == "recovery_min_drop") p.recovery_min_drop = v.cast<double>();
     else if (k == "initial_heading_min") p.initial_heading_min = v.cast<double>();
     else if (k == "initial_heading_max") p.initial_heading_max = v.cast<double>();
     else if (k == "laser_model_type") {
@@ -148,6 +149,12 @@ LocalizerParams localizerParams(const py::dict& d) {
       else if (m == "mrpt_likelihood_field") p.laser_model = LaserModel::kMrptLikelihoodField;
       else throw std::invalid_argument("laser_model_type must be 'likelihood_field' or "
                                        "'mrpt_likelihood_field', got '" + m + "'");
+    }
+    else if (k == "kld_resampler") {
+      const std::string r = v.cast<std::string>();
+      if (r == "amcl") p.resampler = KldResampler::kAmcl;
+      else if (r == "mrpt") p.resampler = KldResampler::kMrpt;
+      else throw std::invalid_argument("kld_resampler must be 'amcl' or 'mrpt', got '" + r + "'");
     }
     else if (k == "laser_max_beams") p.laser.max_beams = v.cast<int>();
     else if (k == "laser_z_hit") p.laser.z_hit = v.cast<double>();

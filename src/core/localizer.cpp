@@ -14,7 +14,10 @@
 
 #include <array>
 #include <chrono>
+#include <algorithm>
+#include <type_traits>
 #include <unordered_map>
+#include <unordered_set>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -38,6 +41,7 @@ void validate(const LocalizerParams& p) {
       (p.recovery_alpha_slow > 0 && !(p.recovery_alpha_fast > p.recovery_alpha_slow)))
     fail("recovery alphas must be >= 0 with recovery_alpha_fast > recovery_alpha_slow");
   if (!(p.recovery_start_std > 0)) fail("recovery_start_std must be positive");
+  if (!(p.recovery_min_drop >= 0 && p.recovery_min_drop < 1)) fail("recovery_min_drop must be in [0, 1)");
   if (!std::isfinite(p.initial_heading_min) || !std::isfinite(p.initial_heading_max) ||
       p.initial_heading_min > p.initial_heading_max)
     fail("initial_heading_min must not exceed initial_heading_max");
@@ -198,7 +202,8 @@ TPose2D Localizer::randomFreePose() {
 // weight is w_diff = 1 - w_fast / w_slow, so the next resampling picks them with that probability.
 int Localizer::addRecoveryParticles() {
   if (params_.recovery_alpha_slow <= 0 || w_slow_ <= 0) return 0;
-  const double w_diff = std::max(0.0, 1.0 - w_fast_ / w_slow_);
+  const double w_diff =
+      std::max(0.0, 1.0 - w_fast_ / ((1.0 - params_.recovery_min_drop) * w_slow_));
   if (w_diff <= 0) return 0;
   auto& ps = filter_->m_particles;
   double max_log = -INFINITY;
@@ -215,6 +220,57 @@ int Localizer::addRecoveryParticles() {
     ps.back().log_w = share;
   }
   return static_cast<int>(m);
+}
+
+// KLD resampling as amcl's pf_update_resample: multinomial draws from the weights, each replaced
+// by a random free-space particle with probability w_diff = 1 - w_fast / w_slow, until the
+// count reaches the KLD bound for the bins (x, y, heading) the draws occupy.
+int Localizer::resampleKld() {
+  auto& ps = filter_->m_particles;
+  const size_t n = ps.size();
+  if (n == 0) return 0;
+  double max_log = -INFINITY;
+  for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
+  std::vector<double> cdf(n);
+  double acc = 0;
+  for (size_t i = 0; i < n; ++i) cdf[i] = (acc += std::exp(ps[i].log_w - max_log));
+  const double w_diff = params_.recovery_alpha_slow > 0 && w_slow_ > 0
+                            ? std::max(0.0, 1.0 - w_fast_ / ((1.0 - params_.recovery_min_drop) * w_slow_))
+                            : 0.0;
+  auto limit = [&](size_t k) -> size_t {  // amcl's pf_resample_limit
+    if (k <= 1) return params_.max_particles;
+    const double b = 2.0 / (9.0 * (k - 1));
+    const double x = 1.0 - b + std::sqrt(b) * params_.kld_z;
+    const double m = std::ceil((k - 1) / (2.0 * params_.kld_err) * x * x * x);
+    return static_cast<size_t>(std::min<double>(m, params_.max_particles));
+  };
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  std::remove_reference_t<decltype(ps)> out;
+  std::unordered_set<int64_t> bins;
+  bins.reserve(std::min<size_t>(2 * params_.max_particles, 2 * n + 64));
+  size_t bound = params_.max_particles;
+  int random = 0;
+  const size_t min_n = params_.min_particles, max_n = params_.max_particles;
+  while (out.size() < max_n) {
+    out.emplace_back();
+    auto& p = out.back();
+    if (w_diff > 0 && u01(rng_) < w_diff) {
+      p.d = randomFreePose();
+      ++random;
+    } else {
+      const size_t i = std::lower_bound(cdf.begin(), cdf.end(), u01(rng_) * acc) - cdf.begin();
+      p.d = ps[std::min(i, n - 1)].d;
+    }
+    p.log_w = 0;
+    const int64_t ix = static_cast<int64_t>(std::floor(p.d.x / params_.kld_bin_xy));
+    const int64_t iy = static_cast<int64_t>(std::floor(p.d.y / params_.kld_bin_xy));
+    const int64_t ip = static_cast<int64_t>(std::floor(p.d.phi / params_.kld_bin_phi));
+    if (bins.insert((ix << 42) ^ ((iy & 0x1FFFFF) << 21) ^ (ip & 0x1FFFFF)).second)
+      bound = limit(bins.size());
+    if (out.size() >= std::max(bound, min_n)) break;
+  }
+  ps.swap(out);
+  return random;
 }
 
 UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force) {
@@ -273,8 +329,9 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   f.beams = &beams;
 
   const bool resample = ++updates_ % params_.resample_interval == 0;
-  std::vector<double> prior;  // normalized linear weights before a weight-only update
-  if (resample) {
+  const bool mrpt_kld = resample && params_.resampler == KldResampler::kMrpt;
+  std::vector<double> prior;  // normalized linear weights before the measurement
+  if (mrpt_kld) {
     report.random_particles = addRecoveryParticles();
   } else {
     double max_log = -INFINITY, total = 0;
@@ -284,15 +341,16 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
     for (double& w : prior) w /= total;
   }
   f.likelihood.assign(std::max<size_t>(params_.max_particles, f.m_particles.size()) + 1, 0.0);
-  f.pf.executeOn(f, resample ? &f.zero_action : nullptr, &sf, nullptr);
-  report.resampled = resample;
+  // MRPT's KLD step resamples from the previous weights, then weights; otherwise MRPT weights
+  // only and we resample afterwards (amcl's order).
+  f.pf.executeOn(f, mrpt_kld ? &f.zero_action : nullptr, &sf, nullptr);
 
   // Running averages of the measurement likelihood, as amcl's, but of sum(w_prior * p) without
   // amcl's division by the particle count: KLD changes the count from update to update (20000
   // at the start, about 1000 once converged), which would make the averages jump.
   const size_t n = f.m_particles.size();
   double w_avg = 0;
-  for (size_t i = 0; i < n; ++i) w_avg += (resample ? 1.0 / n : prior[i]) * f.likelihood[i];
+  for (size_t i = 0; i < n; ++i) w_avg += (mrpt_kld ? 1.0 / n : prior[i]) * f.likelihood[i];
   if (!averaging_) {
     const PoseEstimate e = moments(nullptr);  // the whole set's spread, not the best cluster's
     averaging_ = std::sqrt(e.covariance(0, 0) + e.covariance(1, 1)) < params_.recovery_start_std;
@@ -303,6 +361,8 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
     if (w_fast_ == 0) w_fast_ = w_avg;
     else w_fast_ += params_.recovery_alpha_fast * (w_avg - w_fast_);
   }
+  if (resample && !mrpt_kld) report.random_particles = resampleKld();
+  report.resampled = resample;
 
   report.w_slow = w_slow_;
   report.w_fast = w_fast_;

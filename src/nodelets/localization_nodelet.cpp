@@ -67,6 +67,12 @@ class LocalizationNodelet : public nodelet::Nodelet {
     pnh.param("recovery_alpha_slow", p.recovery_alpha_slow, p.recovery_alpha_slow);
     pnh.param("recovery_alpha_fast", p.recovery_alpha_fast, p.recovery_alpha_fast);
     pnh.param("recovery_start_std", p.recovery_start_std, p.recovery_start_std);
+    pnh.param("recovery_min_drop", p.recovery_min_drop, p.recovery_min_drop);
+    std::string resampler = "amcl";
+    pnh.param("kld_resampler", resampler, resampler);
+    if (resampler == "mrpt") p.resampler = KldResampler::kMrpt;
+    else if (resampler != "amcl")
+      NODELET_ERROR("~kld_resampler '%s' is not supported (amcl, mrpt); using amcl", resampler.c_str());
     pnh.param("initial_heading_min", p.initial_heading_min, p.initial_heading_min);
     pnh.param("initial_heading_max", p.initial_heading_max, p.initial_heading_max);
     std::string model = "likelihood_field";

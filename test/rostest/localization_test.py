@@ -143,6 +143,8 @@ class LocalizationPipelineTest(unittest.TestCase):
         self.assertIsNotNone(back, f"never re-localized; errors {[round(e, 2) for _, e in after[-5:]]}")
         print(f"re-localized {back - self.kidnap_time:.1f} s after the kidnapping")
         print("errors after:", [(round(t - self.kidnap_time, 1), round(e, 2)) for t, e in after][::4])
+        print("stats after:", [(round(s.header.stamp.to_sec() - self.kidnap_time, 1), s.particles, s.random_particles)
+                               for s in self.stats if s.header.stamp.to_sec() > self.kidnap_time][::4])
         self.assertLessEqual(back - self.kidnap_time, RELOCALIZE_WITHIN)
         self.assertLess(after[-1][1], 0.5, f"final error {after[-1][1]:.2f} m")
 
