@@ -142,14 +142,18 @@ def test_finer_resolution_renders_the_same_orchard(tmp_path):
     assert canopy_m2[0] == pytest.approx(canopy_m2[1], rel=0.02)
 
 
-def test_vehicle_marker_is_drawn_where_the_ground_truth_says(tmp_path):
+def _orchard_with_vehicle(folder, snapshots):
+    """A 2 x 3-tree orchard with the UGV in the middle of the aisle between the two rows."""
     spec = OrchardSpec(rows=2, trees_per_row=3, headland=3.0, row_angle_deg=0.0, missing_rate=0.0)
-    orchard = make_orchard(spec, seed=4)
-    # middle of the aisle between the two rows
-    x, y = orchard.nominal_position(0.5, 1.0)
-    gt = write_dataset(DatasetRequest(out_dir=str(tmp_path), seed=4, snapshots=1, resolution=0.02,
-                                      spec=spec, vehicle=Vehicle(float(x), float(y), 0.3)),
-                       progress=lambda s: None)
+    x, y = make_orchard(spec, seed=4).nominal_position(0.5, 1.0)
+    return write_dataset(DatasetRequest(out_dir=str(folder), seed=4, snapshots=snapshots,
+                                        resolution=0.02, spec=spec,
+                                        vehicle=Vehicle(float(x), float(y), 0.3)),
+                         progress=lambda s: None)
+
+
+def test_vehicle_marker_is_drawn_where_the_ground_truth_says(tmp_path):
+    gt = _orchard_with_vehicle(tmp_path, snapshots=1)
     snap = gt["snapshots"][0]
     assert snap["vehicle"]["visible_fraction"] == pytest.approx(1.0)
     img = cv2.imread(str(tmp_path / snap["image"]))
@@ -212,12 +216,7 @@ def test_scale_calibration_recovers_the_synthetic_resolution(default_orchard):
 
 
 def test_vehicle_detection_finds_the_synthetic_ugv(tmp_path):
-    spec = OrchardSpec(rows=2, trees_per_row=3, headland=3.0, row_angle_deg=0.0, missing_rate=0.0)
-    orchard = make_orchard(spec, seed=4)
-    x, y = orchard.nominal_position(0.5, 1.0)
-    gt = write_dataset(DatasetRequest(out_dir=str(tmp_path), seed=4, snapshots=2, resolution=0.02,
-                                      spec=spec, vehicle=Vehicle(float(x), float(y), 0.3)),
-                       progress=lambda s: None)
+    gt = _orchard_with_vehicle(tmp_path, snapshots=2)
     for snap in gt["snapshots"]:
         found = _core.detect_vehicle(cv2.imread(str(tmp_path / snap["image"])))
         assert found is not None, snap["name"]
