@@ -79,10 +79,11 @@ TEST(VirtualScanner, EveryBeamMatchesTheAnalyticDistanceWithinOnePixel) {
     const double exit_y = dy > 0 ? (449.5 - origin.y) / dy : (-0.5 - origin.y) / dy;
     const double exit = std::min(exit_x, exit_y);
     if (expected.t > 250.0 || expected.t > exit) {
-      if (exit < 249.0 && exit < expected.t - 1.0)
+      if (exit < 249.0 && exit < expected.t - 1.0) {
         EXPECT_TRUE(std::isnan(s.ranges[i])) << "beam " << i << " leaves the image";
-      else if (exit > 251.0 && expected.t > 251.0)
+      } else if (exit > 251.0 && expected.t > 251.0) {
         EXPECT_TRUE(std::isinf(s.ranges[i])) << "beam " << i << " hits nothing";
+      }
       continue;
     }
     ++hits;
