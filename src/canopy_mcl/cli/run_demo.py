@@ -35,12 +35,21 @@ def aisle_path(gt, speed=1.0, rate=30.0):
 
 def localization_demo(gt, orchard_dir, map_image, res, out):
     from canopy_mcl.simulation import run, settling_time
-    # The tracking snapshot, brought into the map snapshot's pixel frame with the ground-truth
-    # transform (automatic registration comes with the experiment tools).
+    # The tracking snapshot, registered to the map snapshot automatically (features + RANSAC),
+    # checked against the ground-truth transform.
+    from canopy_mcl.registration import register
     snap1 = gt["snapshots"][1]
+    img0 = cv2.imread(os.path.join(orchard_dir, gt["snapshots"][0]["image"]))
     img1 = cv2.imread(os.path.join(orchard_dir, snap1["image"]))
+    reg = register(img0, img1)
+    trunks = np.array(snap1["trunks_px"])
+    truth = np.array(snap1["to_first"])
+    off = np.linalg.norm(trunks @ reg.transform[:, :2].T + reg.transform[:, 2]
+                         - (trunks @ truth[:, :2].T + truth[:, 2]), axis=1)
+    print(f"registration of snapshot_01 to snapshot_00: {reg.inliers} inliers, residual "
+          f"{reg.residual_px:.2f} px; trunks within {off.max():.2f} px of the ground truth")
     w, h = gt["snapshots"][0]["size_px"]
-    aligned = cv2.warpAffine(img1, np.array(snap1["to_first"]), (w, h), flags=cv2.INTER_LINEAR)
+    aligned = cv2.warpAffine(img1, reg.transform, (w, h), flags=cv2.INTER_LINEAR)
     scan_mask = _core.extract_canopies(aligned, res)["mask"]
     poses = aisle_path(gt)
     t0 = time.perf_counter()
@@ -143,7 +152,7 @@ def main(argv=None):
     finite = np.isfinite(scan["ranges"])
     print(f"scan at world ({x:.2f}, {y:.2f}) m: {scan['valid_beams']} of {len(scan['ranges'])} "
           f"beams hit a canopy, nearest {np.min(scan['ranges'][finite]):.2f} m -> {scan_png}")
-    print("== 4/4 localization: map from snapshot_00, scans from snapshot_01, global start ==")
+    print("== 4/4 localization: map from snapshot_00, scans from snapshot_01 (registered), global start ==")
     localization_demo(gt, orchard_dir, built["image"], res, out)
     print(f"\ndemo done: {out}")
     return 0

@@ -1,0 +1,33 @@
+"""Registration of a tracking snapshot to the map snapshot (automatic; the original did it by hand)."""
+import os
+
+import cv2
+import numpy as np
+import pytest
+
+from canopy_mcl.registration import RegistrationError, register
+
+
+def test_snapshots_register_to_the_first_within_a_pixel(default_orchard):
+    folder, gt = default_orchard
+    first = cv2.imread(os.path.join(folder, gt["snapshots"][0]["image"]))
+    for snap in gt["snapshots"][1:]:
+        reg = register(first, cv2.imread(os.path.join(folder, snap["image"])))
+        trunks = np.array(snap["trunks_px"])
+        truth = np.array(snap["to_first"])
+        err = np.linalg.norm(trunks @ reg.transform[:, :2].T + reg.transform[:, 2]
+                             - (trunks @ truth[:, :2].T + truth[:, 2]), axis=1)
+        print(f"{snap['name']} ({snap['season']}): {reg.inliers} inliers, residual "
+              f"{reg.residual_px:.2f} px, trunks off by {err.mean():.2f} px on average")
+        assert err.max() < 1.0, snap["name"]
+
+
+def test_unrelated_images_do_not_register(default_orchard, tmp_path):
+    folder, gt = default_orchard
+    first = cv2.imread(os.path.join(folder, gt["snapshots"][0]["image"]))
+    rng = np.random.default_rng(0)
+    noise = cv2.GaussianBlur(rng.integers(0, 255, (1500, 1500, 3), dtype=np.uint8), (0, 0), 2)
+    with pytest.raises(RegistrationError, match="register|matches|features"):
+        register(first, noise)
+    with pytest.raises(RegistrationError, match="features"):
+        register(first, np.full((500, 500, 3), 128, np.uint8))
