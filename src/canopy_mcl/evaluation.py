@@ -114,3 +114,11 @@ def lattice_tree_count(image, metres_per_pixel, search_radius_m=15.0):
     cell_m2 = cell_px * metres_per_pixel ** 2
     count = valid.sum() / cell_px
     return count, cell_m2, (v1 * metres_per_pixel, v2 * metres_per_pixel)
+
+
+def transform_offsets(estimated, truth, points):
+    """Distances between points mapped by two 2x3 affine transforms (e.g. a registration and its
+    ground truth), one per point."""
+    p = np.asarray(points, float).reshape(-1, 2)
+    a, b = np.asarray(estimated, float), np.asarray(truth, float)
+    return np.linalg.norm(p @ a[:, :2].T + a[:, 2] - (p @ b[:, :2].T + b[:, 2]), axis=1)

@@ -5,6 +5,7 @@ import cv2
 import numpy as np
 import pytest
 
+from canopy_mcl.evaluation import transform_offsets
 from canopy_mcl.registration import RegistrationError, register
 
 
@@ -13,10 +14,7 @@ def test_snapshots_register_to_the_first_within_a_pixel(default_orchard):
     first = cv2.imread(os.path.join(folder, gt["snapshots"][0]["image"]))
     for snap in gt["snapshots"][1:]:
         reg = register(first, cv2.imread(os.path.join(folder, snap["image"])))
-        trunks = np.array(snap["trunks_px"])
-        truth = np.array(snap["to_first"])
-        err = np.linalg.norm(trunks @ reg.transform[:, :2].T + reg.transform[:, 2]
-                             - (trunks @ truth[:, :2].T + truth[:, 2]), axis=1)
+        err = transform_offsets(reg.transform, snap["to_first"], snap["trunks_px"])
         print(f"{snap['name']} ({snap['season']}): {reg.inliers} inliers, residual "
               f"{reg.residual_px:.2f} px, trunks off by {err.mean():.2f} px on average")
         assert err.max() < 1.0, snap["name"]

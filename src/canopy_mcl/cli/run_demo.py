@@ -37,15 +37,13 @@ def localization_demo(gt, orchard_dir, map_image, res, out):
     from canopy_mcl.simulation import run, settling_time
     # The tracking snapshot, registered to the map snapshot automatically (features + RANSAC),
     # checked against the ground-truth transform.
+    from canopy_mcl.evaluation import transform_offsets
     from canopy_mcl.registration import register
     snap1 = gt["snapshots"][1]
     img0 = cv2.imread(os.path.join(orchard_dir, gt["snapshots"][0]["image"]))
     img1 = cv2.imread(os.path.join(orchard_dir, snap1["image"]))
     reg = register(img0, img1)
-    trunks = np.array(snap1["trunks_px"])
-    truth = np.array(snap1["to_first"])
-    off = np.linalg.norm(trunks @ reg.transform[:, :2].T + reg.transform[:, 2]
-                         - (trunks @ truth[:, :2].T + truth[:, 2]), axis=1)
+    off = transform_offsets(reg.transform, snap1["to_first"], snap1["trunks_px"])
     print(f"registration of snapshot_01 to snapshot_00: {reg.inliers} inliers, residual "
           f"{reg.residual_px:.2f} px; trunks within {off.max():.2f} px of the ground truth")
     w, h = gt["snapshots"][0]["size_px"]
