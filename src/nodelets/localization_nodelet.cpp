@@ -154,10 +154,12 @@ class LocalizationNodelet : public nodelet::Nodelet {
     if (std::abs(tf2::getYaw(msg->info.origin.orientation)) > 1e-6)
       NODELET_WARN("map origin has a yaw: ignored, as map_server ignores it");
     try {
-      localizer_ = std::make_unique<Localizer>(toCanopyMap(*msg), params_);
+      // Built aside first: a rejected map must not cost the filter it replaces.
+      auto next = std::make_unique<Localizer>(toCanopyMap(*msg), params_);
+      localizer_ = std::move(next);
     } catch (const std::exception& e) {
-      NODELET_ERROR("cannot localize on this map: %s; waiting for another map", e.what());
-      localizer_.reset();
+      NODELET_ERROR("cannot localize on this map: %s; %s", e.what(),
+                    localizer_ ? "keeping the previous map and filter" : "waiting for another map");
       return;
     }
     if (initial_pose_) {

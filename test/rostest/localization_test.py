@@ -11,6 +11,7 @@ import numpy as np
 import rospy
 import rostest
 from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped
+from nav_msgs.msg import OccupancyGrid
 from nodelet.srv import NodeletLoad
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, LaserScan
@@ -180,6 +181,26 @@ class LocalizationPipelineTest(unittest.TestCase):
         far.pose.pose.position.x = -500.0
         far.pose.pose.orientation.w = 1.0
         init_pub.publish(far)
+        # odometry with NaN through tf (tf2 refuses it: the scan finds no odometry), and a map
+        # without a single free cell (rejected: the filter keeps the map it has)
+        cls.now += 1.0
+        self.tick()
+        t = TransformStamped()
+        t.header.stamp = rospy.Time.from_sec(cls.now)
+        t.header.frame_id, t.child_frame_id = "odom", "base_link"
+        t.transform.translation.x = float("nan")
+        t.transform.rotation.w = 1.0
+        cls.tf_pub.publish(TFMessage(transforms=[t]))
+        good.header.stamp = t.header.stamp
+        good.ranges = [1.0] * 360
+        scan_pub.publish(good)
+        map_pub = rospy.Publisher("map", OccupancyGrid, queue_size=1, latch=True)
+        time.sleep(0.5)
+        full = OccupancyGrid()
+        full.info.width, full.info.height, full.info.resolution = 50, 40, 0.1
+        full.info.origin.orientation.w = 1.0
+        full.data = [100] * (50 * 40)
+        map_pub.publish(full)
         time.sleep(1.0)
         self.assertEqual(len(self.poses), n, "no update from bad input")
         # time going backwards (a bag loop: 181 s -> 120 s), then normal driving: still updates
