@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "canopy_mcl/canopy_map.h"
+#include "canopy_mcl/kld_sampling.h"
 #include "canopy_mcl/likelihood_field.h"
 #include "canopy_mcl/motion_model.h"
 
@@ -151,6 +152,12 @@ class Localizer {
   int updates_ = 0, skipped_scans_ = 0;
   double w_slow_ = 0, w_fast_ = 0;
   bool averaging_ = false;        // recovery averages running
+  struct ResampleScratch {  // kept between resamplings: no allocation per update
+    std::vector<double> weights;
+    AliasSampler sampler;
+    KldBins bins;
+    std::vector<mrpt::math::TPose2D> drawn;
+  } resample_;
   std::mt19937_64 rng_;
 };
 

@@ -31,8 +31,9 @@ class OmniMotionModel {
   // The increment between two odometry poses (odom frame), once per update.
   void setIncrement(const mrpt::math::TPose2D& odom_before, const mrpt::math::TPose2D& odom_now);
 
-  // Moves one particle by the increment with sampled noise.
-  void sample(mrpt::math::TPose2D& particle, std::mt19937_64& rng) const;
+  // Moves one particle by the increment with sampled noise. Not const: the normal distribution
+  // keeps the second value of each pair it draws (a third fewer draws per particle).
+  void sample(mrpt::math::TPose2D& particle, std::mt19937_64& rng);
 
   const OmniMotionParams& params() const { return params_; }
 
@@ -40,6 +41,7 @@ class OmniMotionModel {
   OmniMotionParams params_;
   double trans_ = 0, rot_ = 0, bearing_ = 0;  // increment: length, rotation, heading offset
   double trans_sd_ = 0, rot_sd_ = 0, strafe_sd_ = 0;
+  std::normal_distribution<double> n01_{0.0, 1.0};
 };
 
 }  // namespace canopy_mcl

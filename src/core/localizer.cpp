@@ -17,7 +17,6 @@
 #include <algorithm>
 #include <type_traits>
 #include <unordered_map>
-#include <unordered_set>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -231,45 +230,36 @@ int Localizer::resampleKld() {
   if (n == 0) return 0;
   double max_log = -INFINITY;
   for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
-  std::vector<double> cdf(n);
-  double acc = 0;
-  for (size_t i = 0; i < n; ++i) cdf[i] = (acc += std::exp(ps[i].log_w - max_log));
+  std::vector<double>& w = resample_.weights;
+  w.resize(n);
+  for (size_t i = 0; i < n; ++i) w[i] = std::exp(ps[i].log_w - max_log);
+  resample_.sampler.build(w);
   const double w_diff = params_.recovery_alpha_slow > 0 && w_slow_ > 0
                             ? std::max(0.0, 1.0 - w_fast_ / ((1.0 - params_.recovery_min_drop) * w_slow_))
                             : 0.0;
-  auto limit = [&](size_t k) -> size_t {  // amcl's pf_resample_limit
-    if (k <= 1) return params_.max_particles;
-    const double b = 2.0 / (9.0 * (k - 1));
-    const double x = 1.0 - b + std::sqrt(b) * params_.kld_z;
-    const double m = std::ceil((k - 1) / (2.0 * params_.kld_err) * x * x * x);
-    return static_cast<size_t>(std::min<double>(m, params_.max_particles));
-  };
   std::uniform_real_distribution<double> u01(0.0, 1.0);
-  std::remove_reference_t<decltype(ps)> out;
-  std::unordered_set<int64_t> bins;
-  bins.reserve(std::min<size_t>(2 * params_.max_particles, 2 * n + 64));
-  size_t bound = params_.max_particles;
-  int random = 0;
   const size_t min_n = params_.min_particles, max_n = params_.max_particles;
-  while (out.size() < max_n) {
-    out.emplace_back();
-    auto& p = out.back();
+  KldBins& bins = resample_.bins;
+  bins.reset(max_n);
+  std::vector<TPose2D>& drawn = resample_.drawn;
+  drawn.clear();
+  size_t bound = max_n;
+  int random = 0;
+  while (drawn.size() < max_n) {
     if (w_diff > 0 && u01(rng_) < w_diff) {
-      p.d = randomFreePose();
+      drawn.push_back(randomFreePose());
       ++random;
     } else {
-      const size_t i = std::lower_bound(cdf.begin(), cdf.end(), u01(rng_) * acc) - cdf.begin();
-      p.d = ps[std::min(i, n - 1)].d;
+      drawn.push_back(ps[resample_.sampler.draw(rng_)].d);
     }
-    p.log_w = 0;
-    const int64_t ix = static_cast<int64_t>(std::floor(p.d.x / params_.kld_bin_xy));
-    const int64_t iy = static_cast<int64_t>(std::floor(p.d.y / params_.kld_bin_xy));
-    const int64_t ip = static_cast<int64_t>(std::floor(p.d.phi / params_.kld_bin_phi));
-    if (bins.insert((ix << 42) ^ ((iy & 0x1FFFFF) << 21) ^ (ip & 0x1FFFFF)).second)
-      bound = limit(bins.size());
-    if (out.size() >= std::max(bound, min_n)) break;
+    const TPose2D& d = drawn.back();
+    if (bins.insert(d.x, d.y, d.phi, params_.kld_bin_xy, params_.kld_bin_phi))
+      bound = kldParticleBound(bins.size(), params_.kld_err, params_.kld_z, max_n);
+    if (drawn.size() >= std::max(bound, min_n)) break;
   }
-  ps.swap(out);
+  // Into the particle deque in place: its blocks are reused when the count stays about the same.
+  ps.resize(drawn.size());
+  for (size_t i = 0; i < drawn.size(); ++i) ps[i].d = drawn[i], ps[i].log_w = 0;
   return random;
 }
 

@@ -37,8 +37,8 @@ void OmniMotionModel::setIncrement(const mrpt::math::TPose2D& before,
   strafe_sd_ = std::sqrt(a.alpha1 * rot_ * rot_ + a.alpha5 * trans_ * trans_);
 }
 
-void OmniMotionModel::sample(mrpt::math::TPose2D& p, std::mt19937_64& rng) const {
-  std::normal_distribution<double> n01(0.0, 1.0);
+void OmniMotionModel::sample(mrpt::math::TPose2D& p, std::mt19937_64& rng) {
+  auto& n01 = n01_;
   const double heading = bearing_ + p.phi;
   const double c = std::cos(heading), s = std::sin(heading);
   const double trans = trans_ + trans_sd_ * n01(rng);

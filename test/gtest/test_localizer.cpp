@@ -144,7 +144,9 @@ TEST(Localizer, AKidnappedRobotRelocalizes) {
     if (!r.updated) continue;
     const PoseEstimate e = loc.estimate();
     const double err = std::hypot(e.mean.x - truth.x, e.mean.y - truth.y);
-    if (t > 30 && t < kidnap_t) EXPECT_LT(err, 1.0) << "localized before the kidnapping, t " << t;
+    if (t > 30 && t < kidnap_t) {
+      EXPECT_LT(err, 1.0) << "localized before the kidnapping, t " << t;
+    }
     if (t > kidnap_t && relocalized_t < 0 && err < 1.0 && t > kidnap_t + 1) relocalized_t = t;
     if (getenv("CANOPY_MCL_DEBUG") && t > 35)
       std::printf("t %5.1f err %6.2f N %5d slow %.3f fast %.3f random %d\n", t, err, e.particles,
