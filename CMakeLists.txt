@@ -40,6 +40,7 @@ add_library(canopy_mcl_core
   src/core/likelihood_field.cpp
   src/core/localizer.cpp
   src/core/kld_sampling.cpp
+  src/core/path_planner.cpp
   src/core/motion_model.cpp
   src/core/scale_calibration.cpp
   src/core/vehicle_detector.cpp)
@@ -104,6 +105,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_localizer canopy_mcl_core gtest_main)
   catkin_add_gtest(test_kld_sampling test/gtest/test_kld_sampling.cpp)
   target_link_libraries(test_kld_sampling canopy_mcl_core gtest_main)
+  catkin_add_gtest(test_path_planner test/gtest/test_path_planner.cpp)
+  target_link_libraries(test_path_planner canopy_mcl_core gtest_main)
   # real data lives beside the project, never in it (shared/data/README.md)
   target_compile_definitions(test_localizer PRIVATE
     CANOPY_MCL_SHARED_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")

@@ -5,6 +5,7 @@
 #include "canopy_mcl/canopy_extractor.h"
 #include "canopy_mcl/canopy_map.h"
 #include "canopy_mcl/localizer.h"
+#include "canopy_mcl/path_planner.h"
 #include "canopy_mcl/scale_calibration.h"
 #include "canopy_mcl/vehicle_detector.h"
 #include "canopy_mcl/virtual_scanner.h"
@@ -234,10 +235,39 @@ class PyLocalizer {
   std::unique_ptr<Localizer> loc_;
 };
 
+py::array_t<float> cost(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& mask,
+                        double metres_per_pixel, double clearance_m, double near_cost,
+                        double canopy_cost, double max_depth_m) {
+  const TraversalCostParams p{clearance_m, near_cost, canopy_cost, max_depth_m};
+  cv::Mat c;
+  {
+    const cv::Mat m = matView(mask, "traversal_cost");
+    py::gil_scoped_release release;
+    c = traversalCost(m, metres_per_pixel, p);
+  }
+  return py::array_t<float>({c.rows, c.cols}, c.ptr<float>(0));
+}
+
+py::array_t<int32_t> path(const py::array_t<float, py::array::c_style | py::array::forcecast>& cost,
+                          std::pair<int, int> start, std::pair<int, int> goal) {
+  const auto info = cost.request();
+  if (info.ndim != 2) throw std::invalid_argument("plan_path: the cost map must be a 2-D float32 array");
+  const cv::Mat c(static_cast<int>(info.shape[0]), static_cast<int>(info.shape[1]), CV_32F, info.ptr);
+  std::vector<cv::Point> pts;
+  {
+    py::gil_scoped_release release;
+    pts = planPath(c, {start.first, start.second}, {goal.first, goal.second});
+  }
+  py::array_t<int32_t> out({static_cast<py::ssize_t>(pts.size()), py::ssize_t{2}});
+  auto r = out.mutable_unchecked<2>();
+  for (size_t i = 0; i < pts.size(); ++i) r(i, 0) = pts[i].x, r(i, 1) = pts[i].y;
+  return out;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_core, m) {
-  m.doc() = "canopy_mcl C++ core (canopy extraction; more to come)";
+  m.doc() = "canopy_mcl C++ core: perception, virtual scans, planning, localization";
   const CanopyExtractorParams defaults;
   m.attr("PAPER_MIN_AREA_M2") = kPaperMinAreaM2;
   m.def("extract_canopies", &extract, py::arg("image"), py::arg("metres_per_pixel"),
@@ -271,6 +301,17 @@ PYBIND11_MODULE(_core, m) {
         "tree spacing (m): the mean of the two ratios, as the paper. Returns a dict.");
   m.def("detect_vehicle", &vehicle, py::arg("image"),
         "The UGV's purple marker in a BGR image: (x, y) pixel of the largest blob, or None.");
+  const TraversalCostParams cost_defaults;
+  m.def("traversal_cost", &cost, py::arg("mask"), py::arg("metres_per_pixel"),
+        py::arg("clearance_m") = cost_defaults.clearance_m, py::arg("near_cost") = cost_defaults.near_cost,
+        py::arg("canopy_cost") = cost_defaults.canopy_cost, py::arg("max_depth_m") = cost_defaults.max_depth_m,
+        "Per-pixel traversal cost (float32, >= 1, inf impassable) from a uint8 canopy mask: 1 in "
+        "the open, rising to 1 + near_cost within clearance_m of a canopy, canopy_cost under a "
+        "canopy, impassable deeper than max_depth_m inside one.");
+  m.def("plan_path", &path, py::arg("cost"), py::arg("start"), py::arg("goal"),
+        "8-connected A* on a traversal cost map between pixels start and goal ((x, y), "
+        "inclusive). Returns an (N, 2) int32 array of (x, y). ValueError for an end outside the "
+        "image or impassable, RuntimeError when the goal cannot be reached.");
   py::class_<PyLocalizer>(m, "Localizer",
                           "Monte Carlo localization on a canopy map (the C++ core's Localizer). "
                           "params: amcl-named keys (min_particles, kld_err, laser_model_type, "
