@@ -41,6 +41,7 @@ add_library(canopy_mcl_core
   src/core/localizer.cpp
   src/core/kld_sampling.cpp
   src/core/path_planner.cpp
+  src/core/simulated_run.cpp
   src/core/motion_model.cpp
   src/core/scale_calibration.cpp
   src/core/vehicle_detector.cpp)

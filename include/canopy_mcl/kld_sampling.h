@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <random>
+#include <utility>
 #include <vector>
 
 namespace canopy_mcl {
@@ -28,17 +29,35 @@ class AliasSampler {
   std::vector<std::uint32_t> small_, large_;  // scratch, kept to avoid allocations
 };
 
-// The set of occupied KLD histogram bins (x, y, heading), cleared in O(1) between resamplings.
+// The occupied KLD histogram bins (x, y, heading), each numbered in order of first occupation:
+// an open-addressing hash table, cleared in O(1) between uses (resampling and clustering run it
+// over up to max_particles poses per update).
 class KldBins {
  public:
-  // Starts a new histogram able to hold up to `capacity` bins without slowing down.
+  struct Bin {
+    std::int64_t x, y, phi;
+  };
+  static Bin binOf(double x, double y, double phi, double bin_xy, double bin_phi);
+
+  KldBins() { reset(32); }
+
+  // Starts a new histogram able to hold `capacity` bins without growing.
   void reset(std::size_t capacity);
-  // Adds the bin of a pose; true when the bin was not occupied yet.
-  bool insert(double x, double y, double phi, double bin_xy, double bin_phi);
+  // The bin's number (0, 1, ...) and whether it was new.
+  std::pair<int, bool> insert(const Bin& b);
+  bool insert(double x, double y, double phi, double bin_xy, double bin_phi) {
+    return insert(binOf(x, y, phi, bin_xy, bin_phi)).second;
+  }
+  // The bin's number, or -1 when not occupied.
+  int find(const Bin& b) const;
   std::size_t size() const { return count_; }
 
  private:
+  static std::uint64_t key(const Bin& b);
+  std::size_t slot(std::uint64_t key) const { return (key * 0x9E3779B97F4A7C15ull) >> shift_; }
+  void grow();
   std::vector<std::uint64_t> keys_;
+  std::vector<std::int32_t> ids_;
   std::vector<std::uint32_t> stamp_;  // a slot is used when its stamp is the current one
   std::uint32_t current_ = 0;
   std::size_t count_ = 0;

@@ -109,6 +109,9 @@ class Localizer {
 
   // Kidnapped-robot start: particles uniform over free cells, heading in the configured range.
   void globalLocalization();
+  // A new run on the same map, as if constructed with this seed (global localization, no
+  // odometry reference), without rebuilding the likelihood field and free-cell list.
+  void restart(uint64_t seed);
   // Particles drawn around a pose (initialpose). Throws std::invalid_argument for a pose outside
   // the map or a covariance that is not finite and positive semi-definite; the state is kept.
   void setPose(const mrpt::math::TPose2D& mean, const Eigen::Matrix3d& covariance);
@@ -118,6 +121,9 @@ class Localizer {
   // amcl's request_nomotion_update). Throws std::invalid_argument on NaN/inf odometry or an
   // empty scan, keeping the state.
   UpdateReport update(const mrpt::math::TPose2D& odom, const Scan& scan, bool force = false);
+  // Whether update() at this odometry would update the filter (amcl's update policy), so that
+  // callers can skip producing a scan that would be ignored.
+  bool wouldUpdate(const mrpt::math::TPose2D& odom) const;
 
   // Forget the odometry reference (a bag looped, odometry restarted): the next update only sets
   // it. The particles are kept.
@@ -158,6 +164,7 @@ class Localizer {
     KldBins bins;
     std::vector<mrpt::math::TPose2D> drawn;
   } resample_;
+  mutable KldBins estimate_bins_;  // estimate()'s clustering, kept to avoid allocations
   std::mt19937_64 rng_;
 };
 

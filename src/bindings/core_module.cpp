@@ -1,5 +1,7 @@
 // canopy_mcl._core: the C++ core for the Python package (offline tools, tests, experiments).
 #include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <limits>
 #include <pybind11/stl.h>
 
 #include "canopy_mcl/canopy_extractor.h"
@@ -7,6 +9,7 @@
 #include "canopy_mcl/localizer.h"
 #include "canopy_mcl/path_planner.h"
 #include "canopy_mcl/scale_calibration.h"
+#include "canopy_mcl/simulated_run.h"
 #include "canopy_mcl/vehicle_detector.h"
 #include "canopy_mcl/virtual_scanner.h"
 #include "ndarray_mat.h"
@@ -186,6 +189,7 @@ class PyLocalizer {
     loc_ = std::make_unique<Localizer>(map, localizerParams(params));
   }
   void global() { loc_->globalLocalization(); }
+  void restart(uint64_t seed) { loc_->restart(seed); }
   void setPose(double x, double y, double yaw, const Eigen::Matrix3d& cov) {
     loc_->setPose({x, y, yaw}, cov);
   }
@@ -230,6 +234,54 @@ class PyLocalizer {
     return out;
   }
   int skipped() const { return loc_->skippedScans(); }
+
+  py::dict simulate(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& scan_mask,
+                    const py::array_t<double, py::array::c_style | py::array::forcecast>& truth,
+                    const py::array_t<double, py::array::c_style | py::array::forcecast>& odometry,
+                    double metres_per_pixel, double scan_sigma, uint64_t noise_seed) {
+    auto poses = [](const py::array_t<double, py::array::c_style | py::array::forcecast>& a, const char* what) {
+      if (a.ndim() != 2 || a.shape(1) != 3)
+        throw std::invalid_argument(std::string("simulate: ") + what + " must be an (N, 3) array of x, y, yaw");
+      std::vector<mrpt::math::TPose2D> out(a.shape(0));
+      auto r = a.unchecked<2>();
+      for (py::ssize_t i = 0; i < a.shape(0); ++i) out[i] = {r(i, 0), r(i, 1), r(i, 2)};
+      return out;
+    };
+    SimulatedRunInput in{poses(truth, "truth"), poses(odometry, "odometry"), metres_per_pixel, scan_sigma, noise_seed};
+    const cv::Mat mask = matView(scan_mask, "simulate");
+    std::vector<SimulatedStep> steps;
+    {
+      py::gil_scoped_release release;
+      steps = simulateRun(*loc_, mask, in);
+    }
+    const auto n = static_cast<py::ssize_t>(steps.size());
+    py::array_t<bool> updated(n), valid(n), have(n);
+    py::array_t<int32_t> particles(n);
+    py::array_t<double> est({n, py::ssize_t{3}}), cov({n, py::ssize_t{3}, py::ssize_t{3}});
+    auto u = updated.mutable_unchecked<1>(), va = valid.mutable_unchecked<1>(), h = have.mutable_unchecked<1>();
+    auto pa = particles.mutable_unchecked<1>();
+    auto e = est.mutable_unchecked<2>();
+    auto c = cov.mutable_unchecked<3>();
+    for (py::ssize_t i = 0; i < n; ++i) {
+      const SimulatedStep& s = steps[i];
+      u(i) = s.updated, va(i) = s.scan_valid, h(i) = s.have_estimate;
+      pa(i) = s.estimate.particles;
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      e(i, 0) = s.have_estimate ? s.estimate.mean.x : nan;
+      e(i, 1) = s.have_estimate ? s.estimate.mean.y : nan;
+      e(i, 2) = s.have_estimate ? s.estimate.mean.phi : nan;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) c(i, a, b) = s.have_estimate ? s.estimate.covariance(a, b) : nan;
+    }
+    py::dict d;
+    d["updated"] = updated;
+    d["scan_valid"] = valid;
+    d["have_estimate"] = have;
+    d["estimate"] = est;
+    d["covariance"] = cov;
+    d["particles"] = particles;
+    return d;
+  }
 
  private:
   std::unique_ptr<Localizer> loc_;
@@ -320,6 +372,16 @@ PYBIND11_MODULE(_core, m) {
                     double, const py::dict&>(),
            py::arg("map_image"), py::arg("resolution"), py::arg("params") = py::dict())
       .def("global_localization", &PyLocalizer::global)
+      .def("simulate", &PyLocalizer::simulate, py::arg("scan_mask"), py::arg("truth"), py::arg("odometry"),
+           py::arg("metres_per_pixel"), py::arg("scan_sigma") = 0.0, py::arg("noise_seed") = 1,
+           "One offline run from the current state: per step of truth (N, 3 world poses), the "
+           "scan cast on scan_mask where the filter updates, with odometry (N, 3) and Gaussian "
+           "range noise. Returns a dict of per-step arrays: updated, scan_valid, have_estimate, "
+           "estimate (N, 3; NaN before the first update, then held), covariance (N, 3, 3), "
+           "particles.")
+      .def("restart", &PyLocalizer::restart, py::arg("seed"),
+           "A new run on the same map, as if constructed with this seed (global localization, "
+           "no odometry reference), without rebuilding the likelihood field.")
       .def("set_pose", &PyLocalizer::setPose, py::arg("x"), py::arg("y"), py::arg("yaw"),
            py::arg("covariance"))
       .def("update", &PyLocalizer::update, py::arg("odom"), py::arg("ranges"),

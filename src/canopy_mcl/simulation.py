@@ -1,9 +1,9 @@
 """Offline localization runs: a path, scans cast on a tracking mask, the C++ core's filter.
 
-The per-step work (scans, filter) is the C++ core; this module only loops and records.
+The per-step loop (scan, noise, filter) is the C++ core's simulateRun; this module sets it up
+and holds the per-step results as arrays.
 """
-from dataclasses import dataclass, field
-from typing import Callable, List, Optional
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -21,64 +21,54 @@ PAPER_LOCALIZATION = {  # reference section 1, the paper's amcl.launch values
 
 
 @dataclass
-class Step:
-    t: float
-    truth: tuple
-    estimate: Optional[tuple]      # (x, y, yaw) after the last filter update, None before it
-    covariance: Optional[np.ndarray]
-    particles: int
-    scan_valid: bool
-    updated: bool
-
-
-@dataclass
 class RunResult:
-    steps: List[Step] = field(default_factory=list)
+    times: np.ndarray         # (N,) s from the start
+    truth: np.ndarray         # (N, 3) world poses
+    estimates: np.ndarray     # (N, 3) after the last filter update; NaN before the first
+    covariances: np.ndarray   # (N, 3, 3) x, y, yaw; NaN before the first update
+    particles: np.ndarray     # (N,)
+    scan_valid: np.ndarray    # (N,) the vehicle was visible (not under a canopy)
+    updated: np.ndarray       # (N,) the filter updated at this step
 
     def errors(self):
         """Position error per step (NaN before the first estimate), and the times."""
-        t = np.array([s.t for s in self.steps])
-        e = np.array([np.hypot(s.estimate[0] - s.truth[0], s.estimate[1] - s.truth[1])
-                      if s.estimate is not None else np.nan for s in self.steps])
-        return t, e
+        return self.times, np.hypot(*(self.estimates[:, :2] - self.truth[:, :2]).T)
 
 
-def world_to_pixel(x, y, resolution, height_px):
-    """Map frame (y up, origin bottom-left) -> pixel coordinates with centres at integers."""
-    return x / resolution - 0.5, height_px - y / resolution - 0.5
+def localizer(map_image, resolution, params=None, seed=1, cache=None):
+    """A Localizer on the map with PAPER_LOCALIZATION overridden by `params`, started with `seed`.
+    With `cache` (a dict), one is built per map and parameter set, then restarted: building
+    the likelihood field costs more than a short run."""
+    p = dict(PAPER_LOCALIZATION)
+    p.update(params or {})
+    if cache is None:
+        p["seed"] = seed
+        return _core.Localizer(map_image, resolution, p)
+    key = (id(map_image), resolution, tuple(sorted(p.items())))
+    if key not in cache:
+        cache.clear()   # one at a time: each holds a float field of the map's size
+        cache[key] = (map_image, _core.Localizer(map_image, resolution, p))
+    loc = cache[key][1]
+    loc.restart(seed)
+    return loc
 
 
 def run(map_image, scan_mask, resolution, poses, rate=30.0, params=None, seed=1,
-        odometry=None, progress: Callable[[Step], None] = None) -> RunResult:
+        odometry=None, scan_sigma=0.0, cache=None) -> RunResult:
     """Localize along `poses` ((N, 3) world x, y, yaw at `rate` Hz) with global initialisation.
 
-    map_image: the canopy map (paper encoding); scan_mask: canopy mask in the same pixel frame
-    (the tracking image, registered to the map) on which each step's scan is cast; odometry:
-    (N, 3) odometry poses (default: the true poses, i.e. odometry without noise).
+    map_image: the map (paper encoding); scan_mask: mask in the same pixel frame (the tracking
+    image, registered to the map) on which each step's scan is cast; odometry: (N, 3) odometry
+    poses (default: the true poses, i.e. odometry without noise); scan_sigma: Gaussian range
+    noise (m), seeded by `seed`; cache: see localizer().
     """
-    p = dict(PAPER_LOCALIZATION)
-    p.update(params or {})
-    p["seed"] = seed
-    loc = _core.Localizer(map_image, resolution, p)
-    height = scan_mask.shape[0]
-    odometry = poses if odometry is None else odometry
-    result = RunResult()
-    estimate = cov = None
-    for k, (pose, odom) in enumerate(zip(poses, odometry)):
-        u, v = world_to_pixel(pose[0], pose[1], resolution, height)
-        scan = _core.virtual_scan(scan_mask, u, v, resolution)
-        report = loc.update(tuple(odom), scan["ranges"], scan["angle_min"],
-                            scan["angle_increment"], scan["range_max"])
-        if report["updated"] or k == 0:
-            e = loc.estimate()
-            estimate, cov, particles = (e["x"], e["y"], e["yaw"]), e["covariance"], e["particles"]
-        step = Step(t=k / rate, truth=tuple(pose), estimate=estimate if k or report["updated"] else None,
-                    covariance=cov, particles=particles,
-                    scan_valid=bool(np.any(~np.isnan(scan["ranges"]))), updated=report["updated"])
-        result.steps.append(step)
-        if progress:
-            progress(step)
-    return result
+    poses = np.asarray(poses, float)
+    odometry = poses if odometry is None else np.asarray(odometry, float)
+    loc = localizer(map_image, resolution, params, seed, cache)
+    r = loc.simulate(scan_mask, poses, odometry, resolution, scan_sigma, seed)
+    return RunResult(times=np.arange(len(poses)) / rate, truth=poses, estimates=r["estimate"],
+                     covariances=r["covariance"], particles=r["particles"],
+                     scan_valid=r["scan_valid"], updated=r["updated"])
 
 
 def settling_time(t, error, band=1.0):

@@ -37,12 +37,23 @@ void AliasSampler::build(const std::vector<double>& weights) {
   for (std::uint32_t i : small_) prob_[i] = 1.0, alias_[i] = i;
 }
 
+KldBins::Bin KldBins::binOf(double x, double y, double phi, double bin_xy, double bin_phi) {
+  return {static_cast<std::int64_t>(std::floor(x / bin_xy)), static_cast<std::int64_t>(std::floor(y / bin_xy)),
+          static_cast<std::int64_t>(std::floor(phi / bin_phi))};
+}
+
+std::uint64_t KldBins::key(const Bin& b) {
+  return (static_cast<std::uint64_t>(b.x) << 42) ^ (static_cast<std::uint64_t>(b.y & 0x1FFFFF) << 21) ^
+         static_cast<std::uint64_t>(b.phi & 0x1FFFFF);
+}
+
 void KldBins::reset(std::size_t capacity) {
   std::size_t slots = 64;
   int bits = 6;
   while (slots < 2 * capacity) slots <<= 1, ++bits;
   if (keys_.size() != slots) {
     keys_.assign(slots, 0);
+    ids_.assign(slots, 0);
     stamp_.assign(slots, 0);
     current_ = 0;
     shift_ = 64 - bits;
@@ -54,40 +65,44 @@ void KldBins::reset(std::size_t capacity) {
   count_ = 0;
 }
 
-bool KldBins::insert(double x, double y, double phi, double bin_xy, double bin_phi) {
-  const auto ix = static_cast<std::int64_t>(std::floor(x / bin_xy));
-  const auto iy = static_cast<std::int64_t>(std::floor(y / bin_xy));
-  const auto ip = static_cast<std::int64_t>(std::floor(phi / bin_phi));
-  const std::uint64_t key = (static_cast<std::uint64_t>(ix) << 42) ^
-                            (static_cast<std::uint64_t>(iy & 0x1FFFFF) << 21) ^
-                            static_cast<std::uint64_t>(ip & 0x1FFFFF);
+int KldBins::find(const Bin& b) const {
+  const std::uint64_t k = key(b);
   const std::size_t mask = keys_.size() - 1;
-  std::size_t i = (key * 0x9E3779B97F4A7C15ull) >> shift_;
-  while (stamp_[i] == current_) {
-    if (keys_[i] == key) return false;
-    i = (i + 1) & mask;
-  }
-  if (2 * (count_ + 1) > keys_.size()) {  // more bins than reserved: grow, keeping the entries
-    std::vector<std::uint64_t> old;
-    for (std::size_t j = 0; j < keys_.size(); ++j)
-      if (stamp_[j] == current_) old.push_back(keys_[j]);
-    keys_.assign(keys_.size() * 2, 0);
-    stamp_.assign(keys_.size(), 0);
-    --shift_;
-    current_ = 1;
-    const std::size_t m = keys_.size() - 1;
-    for (std::uint64_t k : old) {
-      std::size_t j = (k * 0x9E3779B97F4A7C15ull) >> shift_;
-      while (stamp_[j] == current_) j = (j + 1) & m;
-      keys_[j] = k, stamp_[j] = current_;
-    }
-    i = (key * 0x9E3779B97F4A7C15ull) >> shift_;
-    while (stamp_[i] == current_) i = (i + 1) & m;
-  }
-  keys_[i] = key;
+  for (std::size_t i = slot(k); stamp_[i] == current_; i = (i + 1) & mask)
+    if (keys_[i] == k) return ids_[i];
+  return -1;
+}
+
+std::pair<int, bool> KldBins::insert(const Bin& b) {
+  if (2 * (count_ + 1) > keys_.size()) grow();
+  const std::uint64_t k = key(b);
+  const std::size_t mask = keys_.size() - 1;
+  std::size_t i = slot(k);
+  for (; stamp_[i] == current_; i = (i + 1) & mask)
+    if (keys_[i] == k) return {ids_[i], false};
+  keys_[i] = k;
+  ids_[i] = static_cast<std::int32_t>(count_);
   stamp_[i] = current_;
-  ++count_;
-  return true;
+  return {static_cast<int>(count_++), true};
+}
+
+void KldBins::grow() {  // more bins than reserved: double, keeping the entries and numbers
+  std::vector<std::pair<std::uint64_t, std::int32_t>> old;
+  for (std::size_t j = 0; j < keys_.size(); ++j)
+    if (stamp_[j] == current_) old.emplace_back(keys_[j], ids_[j]);
+  const std::size_t slots = std::max<std::size_t>(64, keys_.size() * 2);
+  keys_.assign(slots, 0);
+  ids_.assign(slots, 0);
+  stamp_.assign(slots, 0);
+  shift_ = 64;
+  for (std::size_t s = slots; s > 1; s >>= 1) --shift_;
+  current_ = 1;
+  const std::size_t mask = slots - 1;
+  for (const auto& [k, id] : old) {
+    std::size_t j = slot(k);
+    while (stamp_[j] == current_) j = (j + 1) & mask;
+    keys_[j] = k, ids_[j] = id, stamp_[j] = current_;
+  }
 }
 
 std::size_t kldParticleBound(std::size_t k, double err, double z, std::size_t max_particles) {

@@ -83,8 +83,9 @@ double LikelihoodField::distance(double x, double y) const {
 double LikelihoodField::weight(const mrpt::math::TPose2D& pose, const ScanBeams& beams) const {
   // In cell units, relative to the map's origin: cell = floor(origin-relative end point / res).
   const float inv_res = static_cast<float>(1.0 / resolution_);
-  const float c = static_cast<float>(std::cos(pose.phi)) * inv_res;
-  const float s = static_cast<float>(std::sin(pose.phi)) * inv_res;
+  float c, s;  // float is enough here (the beam ends are floats) and twice as fast as double
+  ::sincosf(static_cast<float>(pose.phi), &s, &c);
+  c *= inv_res, s *= inv_res;
   const float px = static_cast<float>((pose.x - origin_x_) / resolution_);
   const float py = static_cast<float>((pose.y - origin_y_) / resolution_);
   const float w = static_cast<float>(width_), h = static_cast<float>(height_);

@@ -15,7 +15,13 @@ void validate(const OmniMotionParams& p) {
 }
 
 double angleDiff(double a, double b) {
-  double d = std::remainder(a - b, 2 * M_PI);
+  double d = a - b;
+  if (std::abs(d) <= 3 * M_PI) {  // the usual case (angles already wrapped): no division
+    if (d > M_PI) d -= 2 * M_PI;
+    else if (d <= -M_PI) d += 2 * M_PI;
+    return d;
+  }
+  d = std::remainder(d, 2 * M_PI);
   if (d <= -M_PI) d += 2 * M_PI;
   return d;
 }

@@ -1,0 +1,38 @@
+// One offline localization run (the paper's experiments): a vehicle along known poses, its
+// virtual scan cast on a (tracking) mask at each step, the filter fed with odometry and scans.
+// The loop is here, not in Python, because it runs 30 times per simulated second.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <vector>
+
+#include "canopy_mcl/localizer.h"
+#include "canopy_mcl/virtual_scanner.h"
+
+namespace canopy_mcl {
+
+struct SimulatedRunInput {
+  std::vector<mrpt::math::TPose2D> truth;     // world poses, one per step
+  std::vector<mrpt::math::TPose2D> odometry;  // odometry poses (odom frame), one per step
+  double metres_per_pixel = 0;                // of the scan mask; world (0, 0) is its bottom-left
+  double scan_sigma = 0;                      // m, Gaussian noise on every finite range
+  uint64_t noise_seed = 1;
+};
+
+struct SimulatedStep {
+  bool updated = false;        // the filter updated at this step
+  bool scan_valid = false;     // the vehicle is visible (its pixel not under a canopy)
+  bool have_estimate = false;  // false before the first update
+  PoseEstimate estimate;       // after the last update (held between updates)
+};
+
+// Runs the localizer from its current state. A scan is cast only where the filter updates (the
+// others would be ignored); validity is known at every step from the mask. Throws
+// std::invalid_argument on inputs of different lengths or a pose outside the mask.
+std::vector<SimulatedStep> simulateRun(Localizer& localizer, const cv::Mat& scan_mask,
+                                       const SimulatedRunInput& input,
+                                       const VirtualScanner& scanner = VirtualScanner());
+
+}  // namespace canopy_mcl

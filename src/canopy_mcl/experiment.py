@@ -1,0 +1,185 @@
+"""One experiment of the paper's protocol (section III): an image pair, a trajectory, both
+instances (canopies, trunks), N seeded repetitions, the metrics. Offline, as fast as the machine
+allows; the per-step work (scans, filter) is the C++ core.
+
+A Scene is what is derived once from the image pair (registration, masks, maps, trunk images,
+orchard geometry, traversal cost); repetitions and trajectories reuse it.
+"""
+import json
+import os
+import shutil
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+
+import cv2
+import numpy as np
+
+from canopy_mcl import _core, metrics, sensor_noise
+from canopy_mcl.frames import pixel_to_world
+from canopy_mcl.orchard_geometry import OrchardGeometry, find_rows
+from canopy_mcl.registration import register
+from canopy_mcl.simulation import RunResult, run
+from canopy_mcl.trunks import PLOT_A_RADIUS, trunk_masks
+
+INSTANCES = ("canopies", "trunks")
+
+
+class ExperimentError(ValueError):
+    """An experiment cannot run: the message names the input and the problem."""
+
+
+@dataclass
+class Scene:
+    resolution: float
+    shape: tuple
+    geometry: OrchardGeometry
+    cost: np.ndarray                 # traversal cost of the map image (for planning)
+    maps: dict                       # instance -> map image (paper encoding)
+    scan_masks: dict                 # instance -> mask the scans are cast on (tracking, aligned)
+    registration: dict = field(default_factory=dict)
+    preview: np.ndarray = None       # the map image, at most 1600 px wide (for pictures)
+    preview_scale: float = 1.0       # preview px per map px
+    localizers: dict = field(default_factory=dict, repr=False)  # simulation.localizer's cache
+
+
+def _centroids(extraction):
+    return np.array([c["centroid_px"] for c in extraction["canopies"]], float).reshape(-1, 2)
+
+
+def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_radius=PLOT_A_RADIUS,
+                  seed=1) -> Scene:
+    """registration: 'auto' (features + RANSAC, canopy_mcl.registration) or 'none' (the
+    tracking image is already aligned to the map image, same size)."""
+    if not resolution > 0:
+        raise ExperimentError(f"resolution must be > 0 m/px, got {resolution}")
+    h, w = map_bgr.shape[:2]
+    if registration == "auto":
+        reg = register(map_bgr, tracking_bgr)   # RegistrationError names inliers and residual
+        aligned = cv2.warpAffine(tracking_bgr, reg.transform, (w, h), flags=cv2.INTER_LINEAR)
+        reg_info = {"method": "auto", "inliers": int(reg.inliers), "residual_px": float(reg.residual_px),
+                    "transform": np.asarray(reg.transform).tolist()}
+    elif registration == "none":
+        if tracking_bgr.shape[:2] != (h, w):
+            raise ExperimentError(f"registration 'none' needs images of the same size: map {w}x{h}, "
+                                  f"tracking {tracking_bgr.shape[1]}x{tracking_bgr.shape[0]}")
+        aligned, reg_info = tracking_bgr, {"method": "none"}
+    else:
+        raise ExperimentError(f"registration must be 'auto' or 'none', got '{registration}'")
+    map_ex = _core.extract_canopies(map_bgr, resolution)
+    trk_ex = _core.extract_canopies(aligned, resolution)
+    map_c, trk_c = _centroids(map_ex), _centroids(trk_ex)
+    try:
+        geometry = find_rows(pixel_to_world(map_c, resolution, h))
+    except ValueError as e:
+        raise ExperimentError(f"map image: {e}") from None
+    trunk_map_mask, trunk_trk_mask = trunk_masks(map_c, trk_c, (h, w), resolution, trunk_radius, seed)
+    maps = {"canopies": _core.build_canopy_map(map_ex["mask"], resolution)["image"],
+            "trunks": _core.build_canopy_map(trunk_map_mask, resolution)["image"]}
+    scale = min(1.0, 1600.0 / w)
+    preview = cv2.resize(map_bgr, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+    return Scene(resolution=resolution, shape=(h, w), geometry=geometry, preview=preview, preview_scale=scale,
+                 cost=_core.traversal_cost(map_ex["mask"], resolution), maps=maps,
+                 scan_masks={"canopies": trk_ex["mask"], "trunks": trunk_trk_mask},
+                 registration=reg_info)
+
+
+@dataclass
+class RepetitionResult:
+    instance: str
+    repetition: int
+    seed: int
+    run: RunResult
+    seconds: float                   # wall time
+
+    def as_metrics_input(self):
+        _, err = self.run.errors()
+        return metrics.Repetition(times=self.run.times, errors=err,
+                                  covariances=self.run.covariances[:, :2, :2],
+                                  scan_valid=self.run.scan_valid)
+
+    def write_csv(self, path):
+        """Per step: time, truth, estimate, covariance, particles, scan valid, error."""
+        r = self.run
+        _, err = r.errors()
+        c = r.covariances
+        cols = {"t": r.times, "true_x": r.truth[:, 0], "true_y": r.truth[:, 1],
+                "est_x": r.estimates[:, 0], "est_y": r.estimates[:, 1], "est_yaw": r.estimates[:, 2],
+                "cov_xx": c[:, 0, 0], "cov_xy": c[:, 0, 1], "cov_yy": c[:, 1, 1], "cov_yawyaw": c[:, 2, 2],
+                "particles": r.particles, "scan_valid": r.scan_valid.astype(int),
+                "updated": r.updated.astype(int), "error": err}
+        import pandas as pd
+        pd.DataFrame(cols).to_csv(path, index=False, float_format="%.6g", na_rep="")
+
+
+def run_repetition(scene: Scene, instance, trajectory, noise: sensor_noise.NoiseModel, seed,
+                   params=None) -> RepetitionResult:
+    """One seeded repetition: global initialisation, the whole trajectory. The seed drives the
+    filter and the noise alike."""
+    if instance not in INSTANCES:
+        raise ExperimentError(f"unknown instance '{instance}' (known: {', '.join(INSTANCES)})")
+    odom = sensor_noise.odometry(trajectory.poses, noise, np.random.default_rng(seed))
+    t0 = time.perf_counter()
+    result = run(scene.maps[instance], scene.scan_masks[instance], scene.resolution, trajectory.poses,
+                 rate=trajectory.rate, params=params, seed=seed, odometry=odom,
+                 scan_sigma=noise.scan_sigma, cache=scene.localizers)
+    return RepetitionResult(instance=instance, repetition=0, seed=seed, run=result,
+                            seconds=time.perf_counter() - t0)
+
+
+def _atomic_json(path, data):
+    tmp = f"{path}.part"
+    with open(tmp, "w") as f:
+        json.dump(data, f, indent=2, default=float)
+    os.replace(tmp, path)
+
+
+def run_experiment(scene: Scene, trajectory, out_dir, instances=INSTANCES, repetitions=10,
+                   noise=sensor_noise.NoiseModel(), seed=1, params=None, overwrite=False,
+                   inputs=None, progress=print):
+    """All repetitions of both instances; results into out_dir, which appears only once complete
+    (built in a sibling temporary folder, then renamed). Returns {instance: Metrics}."""
+    out_dir = os.path.abspath(out_dir)
+    if os.path.exists(out_dir) and os.listdir(out_dir) and not overwrite:
+        raise ExperimentError(f"{out_dir} already holds results (use --overwrite to replace them)")
+    parent = os.path.dirname(out_dir)
+    os.makedirs(parent, exist_ok=True)
+    work = tempfile.mkdtemp(prefix=f".{os.path.basename(out_dir)}.", dir=parent)
+    try:
+        trajectory.write_csv(os.path.join(work, "trajectory.csv"))
+        results, all_metrics = {}, {}
+        for instance in instances:
+            os.makedirs(os.path.join(work, instance))
+            reps = []
+            for k in range(repetitions):
+                r = run_repetition(scene, instance, trajectory, noise, seed + k, params)
+                r.repetition = k
+                r.write_csv(os.path.join(work, instance, f"repetition_{k:02d}.csv"))
+                m = metrics.compute([r.as_metrics_input()])
+                if progress:
+                    settle = f"in band after {m.settling_time:5.1f} s" if m.settling_time is not None \
+                        else "never in band       "
+                    progress(f"  {instance:8s} {k + 1:2d}/{repetitions}: {settle}, in-band rate "
+                             f"{m.in_band_rate:.2f}, final error {m.final_error:.2f} m "
+                             f"({r.seconds:.1f} s, {trajectory.duration / r.seconds:.0f}x real time)")
+                reps.append(r)
+            results[instance] = reps
+            all_metrics[instance] = metrics.compute([r.as_metrics_input() for r in reps])
+            _atomic_json(os.path.join(work, instance, "metrics.json"), all_metrics[instance].as_dict())
+        from canopy_mcl.plots import plot_errors, plot_trajectory
+        plot_trajectory(scene, trajectory, os.path.join(work, "trajectory.png"))
+        plot_errors(results, os.path.join(work, "error.png"), title=trajectory.name)
+        _atomic_json(os.path.join(work, "experiment.json"), {
+            "inputs": inputs or {}, "trajectory": {"name": trajectory.name, "duration_s": trajectory.duration,
+                                                   "length_m": trajectory.length, "rate_hz": trajectory.rate,
+                                                   "waypoints": trajectory.waypoints},
+            "noise": asdict(noise), "seed": seed, "repetitions": repetitions,
+            "registration": scene.registration, "params": params or {}})
+        _atomic_json(os.path.join(work, "metrics.json"), {k: v.as_dict() for k, v in all_metrics.items()})
+        if os.path.exists(out_dir):
+            shutil.rmtree(out_dir)
+        os.replace(work, out_dir)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+    return all_metrics

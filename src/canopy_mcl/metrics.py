@@ -1,0 +1,76 @@
+"""The paper's metrics (section III.C), exactly as the original computed them (reference
+section 1), over the repetitions of one experiment, plus the final and post-settling errors.
+
+Per repetition the inputs are per-step arrays at the stream's rate: error (m; NaN before the
+first estimate, the estimate held between filter updates), the (x, y) covariance block, and
+whether the scan was valid.
+"""
+from dataclasses import asdict, dataclass
+from typing import List, Optional
+
+import numpy as np
+
+BAND = 1.0   # m, the paper's error band
+
+
+@dataclass
+class Repetition:
+    times: np.ndarray           # (N,) s from the trajectory's start
+    errors: np.ndarray          # (N,) m, NaN before the first estimate
+    covariances: np.ndarray     # (N, 2, 2) m^2, NaN before the first estimate
+    scan_valid: np.ndarray      # (N,) bool
+
+
+@dataclass
+class Metrics:
+    repetitions: int
+    convergence_rate: float             # converged repetitions / repetitions
+    settling_time: Optional[float]      # s, mean first time in band over converged repetitions
+    in_band_rate: float                 # mean fraction of time in band
+    uncertainty: float                  # mean over repetitions of the time-mean Frobenius norm
+    variance: float                     # m, time-mean of the across-repetition std of the error
+    valid_scan_rate: float              # fraction of steps with a valid scan
+    final_error: float                  # m, mean over repetitions of the last step's error
+    error_after_settling: Optional[float]  # m, mean over converged repetitions of the mean error
+                                           # from the settling time on
+    band: float = BAND
+
+    def as_dict(self):
+        return asdict(self)
+
+
+def first_in_band(times, errors, band=BAND):
+    inside = np.nonzero(errors < band)[0]   # NaN compares False: no estimate is out of band
+    return float(times[inside[0]]) if len(inside) else None
+
+
+def compute(reps: List[Repetition], band=BAND) -> Metrics:
+    if not reps:
+        raise ValueError("metrics of no repetitions")
+    settle, in_band, unc, final, after = [], [], [], [], []
+    for r in reps:
+        t0 = first_in_band(r.times, r.errors, band)
+        in_band.append(float(np.mean(r.errors < band)))
+        norms = np.sqrt(np.nansum(r.covariances ** 2, axis=(1, 2)))
+        have = ~np.isnan(r.covariances[:, 0, 0])
+        unc.append(float(norms[have].mean()) if have.any() else np.nan)
+        final.append(float(r.errors[-1]))
+        if t0 is not None:
+            settle.append(t0)
+            after.append(float(np.nanmean(r.errors[r.times >= t0])))
+    n = min(len(r.errors) for r in reps)   # repetitions share the trajectory: same length
+    stack = np.vstack([r.errors[:n] for r in reps])
+    with np.errstate(invalid="ignore"):
+        spread = np.nanstd(stack, axis=0) if len(reps) > 1 else np.zeros(n)
+    valid = np.concatenate([r.scan_valid for r in reps])
+    return Metrics(
+        repetitions=len(reps),
+        convergence_rate=len(settle) / len(reps),
+        settling_time=float(np.mean(settle)) if settle else None,
+        in_band_rate=float(np.mean(in_band)),
+        uncertainty=float(np.nanmean(unc)) if not np.all(np.isnan(unc)) else float("nan"),
+        variance=float(np.nanmean(spread)) if np.any(~np.isnan(spread)) else float("nan"),
+        valid_scan_rate=float(np.mean(valid)),
+        final_error=float(np.nanmean(final)) if not np.all(np.isnan(final)) else float("nan"),
+        error_after_settling=float(np.mean(after)) if after else None,
+        band=band)

@@ -1,0 +1,197 @@
+"""The paper's virtual trajectories (Figure 3) for any orchard: named lattice waypoints, segments
+planned with 8-connected A* on the map's traversal cost (the C++ core), one pose per 1/rate s.
+
+The vehicle never turns (heading 0), as in the original experiments; odometry is the increment
+between consecutive poses.
+"""
+import csv
+import math
+import os
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from canopy_mcl import _core
+from canopy_mcl.frames import pixel_to_world, world_to_pixel
+from canopy_mcl.orchard_geometry import OrchardGeometry, column_label
+
+TRAJECTORIES = ("narrow_passage", "wide_passage", "s_patrol", "fork_patrol", "series_of_tasks")
+DEFAULT_SPEED = 1.0   # m/s (the original: 1 px or 1.41 px per 30 Hz frame, 0.8-1.1 m/s)
+DEFAULT_RATE = 30.0   # Hz, the low-altitude video's frame rate
+
+
+class TrajectoryError(ValueError):
+    """A trajectory cannot be built or read: the message names the waypoint, file or row."""
+
+
+@dataclass
+class Trajectory:
+    name: str
+    poses: np.ndarray                 # (N, 3) x, y, yaw (world metres, rad)
+    rate: float = DEFAULT_RATE
+    waypoints: list = field(default_factory=list)  # (label, x, y)
+
+    @property
+    def times(self):
+        return np.arange(len(self.poses)) / self.rate
+
+    @property
+    def duration(self):
+        return (len(self.poses) - 1) / self.rate
+
+    @property
+    def length(self):
+        return float(np.sum(np.hypot(*np.diff(self.poses[:, :2], axis=0).T)))
+
+    def write_csv(self, path):
+        """t, x, y, yaw per step (header row), written atomically."""
+        tmp = f"{path}.part"
+        with open(tmp, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["t", "x", "y", "yaw"])
+            for t, (x, y, yaw) in zip(self.times, self.poses):
+                w.writerow([f"{t:.6f}", f"{x:.4f}", f"{y:.4f}", f"{yaw:.6f}"])
+        os.replace(tmp, path)
+
+
+def read_csv(path, name=None) -> Trajectory:
+    """A trajectory CSV (t, x, y, yaw; header row; constant time step). TrajectoryError names
+    the file and line of the first bad row."""
+    if not os.path.isfile(path):
+        raise TrajectoryError(f"{path}: no such trajectory file")
+    rows = []
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader, None)
+        if header is None or [h.strip() for h in header] != ["t", "x", "y", "yaw"]:
+            raise TrajectoryError(f"{path}:1: expected the header 't,x,y,yaw', got {header}")
+        for line, row in enumerate(reader, start=2):
+            if not row:
+                continue
+            try:
+                values = [float(v) for v in row]
+            except ValueError:
+                raise TrajectoryError(f"{path}:{line}: not a number in {row}") from None
+            if len(values) != 4 or not all(math.isfinite(v) for v in values):
+                raise TrajectoryError(f"{path}:{line}: expected 4 finite numbers t,x,y,yaw, got {row}")
+            if rows and values[0] <= rows[-1][0]:
+                raise TrajectoryError(f"{path}:{line}: time {values[0]} does not increase "
+                                      f"(previous {rows[-1][0]})")
+            rows.append(values)
+    if len(rows) < 2:
+        raise TrajectoryError(f"{path}: fewer than 2 poses")
+    a = np.array(rows)
+    dt = np.diff(a[:, 0])
+    if np.ptp(dt) > 1e-3 * dt.mean():
+        raise TrajectoryError(f"{path}: the time step varies ({dt.min():.4f}-{dt.max():.4f} s); "
+                              "one pose per frame at a constant rate is expected")
+    return Trajectory(name=name or os.path.splitext(os.path.basename(path))[0], poses=a[:, 1:],
+                      rate=1.0 / dt.mean())
+
+
+def parse_label(label, geometry: OrchardGeometry):
+    """'3-4/B' -> (3.5, 2.0); rows 0..R+1, columns letters, 'start', 'end', or 'B-C'."""
+    m = re.fullmatch(r"\s*(\d+)(?:-(\d+))?\s*/\s*([A-Za-z]+)(?:-([A-Za-z]+))?\s*", label)
+    if not m:
+        raise TrajectoryError(f"waypoint '{label}': expected ROW[-ROW]/COLUMN[-COLUMN], e.g. 3-4/B")
+
+    def col(s):
+        s = s.upper()
+        if s == "START":
+            return 0
+        if s == "END":
+            return geometry.columns + 1
+        v = 0
+        for ch in s:
+            v = v * 26 + ord(ch) - 64
+        return v
+
+    r0 = int(m.group(1))
+    r1 = int(m.group(2)) if m.group(2) else r0
+    c0 = col(m.group(3))
+    c1 = col(m.group(4)) if m.group(4) else c0
+    if abs(r1 - r0) > 1 or abs(c1 - c0) > 1:
+        raise TrajectoryError(f"waypoint '{label}': 'A-B' names neighbours only")
+    row, column = (r0 + r1) / 2, (c0 + c1) / 2
+    if not (0 <= row <= geometry.rows + 1 and 0 <= column <= geometry.columns + 1):
+        raise TrajectoryError(f"waypoint '{label}' is outside the orchard ({geometry.rows} rows, "
+                              f"columns A-{column_label(geometry.columns - 1)}, plus headlands)")
+    return row, column
+
+
+def lattice_waypoints(name, geometry: OrchardGeometry, seed=1):
+    """The lattice positions (row, column) of a named trajectory (see the README for pictures)."""
+    R, C = geometry.rows, geometry.columns
+    aisle = R // 2 + 0.5                 # the middle aisle
+    along = list(range(0, C + 2))        # headland, every column, headland
+    if name == "wide_passage":           # along the middle aisle, headland to headland
+        return [(aisle, c) for c in along]
+    if name == "narrow_passage":         # across the rows through the gaps of the middle columns
+        gap = C // 2 + 0.5
+        return [(r / 2, gap) for r in range(0, 2 * R + 3)]
+    aisles = [a for a in (aisle - 1, aisle, aisle + 1) if 1 < a < R]
+    if name == "s_patrol":               # three aisles, alternately up and down
+        out = []
+        for k, a in enumerate(aisles):
+            out += [(a, c) for c in (along if k % 2 == 0 else along[::-1])]
+        return out
+    if name == "fork_patrol":            # from the headland into three aisles to mid-row and back
+        out = []
+        for a in aisles:
+            tine = [(a, c) for c in range(0, C // 2 + 2)]
+            out += tine + tine[-2::-1]
+        return out
+    if name == "series_of_tasks":        # six task points in the aisles, seeded, and back
+        rng = np.random.default_rng(seed)
+        tasks = [(float(rng.integers(1, R)) + 0.5, float(rng.integers(1, C + 1))) for _ in range(6)]
+        return [(aisle, 0)] + tasks + [(aisle, 0)]
+    raise TrajectoryError(f"unknown trajectory '{name}' (known: {', '.join(TRAJECTORIES)})")
+
+
+def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED, rate=DEFAULT_RATE,
+         seed=1, waypoints=None, snap_m=1.0) -> Trajectory:
+    """Plan a named trajectory (or one through `waypoints`, a list of labels) on a traversal cost
+    map (canopy_mcl._core.traversal_cost of the map's canopy mask). A waypoint on an impassable
+    pixel moves to the nearest passable one within snap_m; farther, TrajectoryError."""
+    if not (speed > 0 and rate > 0):
+        raise TrajectoryError(f"speed and rate must be > 0 (got {speed} m/s, {rate} Hz)")
+    lattice = ([parse_label(w, geometry) for w in waypoints] if waypoints
+               else lattice_waypoints(name, geometry, seed))
+    h, w = cost.shape
+    passable = np.isfinite(cost)
+    pixels, named = [], []
+    for row, col in lattice:
+        label = geometry.label(row, col)
+        u, v = np.round(world_to_pixel(geometry.point(row, col), resolution, h)).astype(int)
+        if not (0 <= u < w and 0 <= v < h):
+            raise TrajectoryError(f"waypoint {label} lies outside the image (pixel {u}, {v}); "
+                                  "the image needs a headland around the block")
+        if not passable[v, u]:
+            r = max(1, int(round(snap_m / resolution)))
+            y0, x0 = max(v - r, 0), max(u - r, 0)
+            ys, xs = np.nonzero(passable[y0:v + r + 1, x0:u + r + 1])
+            if not len(xs):
+                raise TrajectoryError(f"waypoint {label} is inside a canopy, with no passable "
+                                      f"ground within {snap_m} m")
+            k = np.argmin((xs + x0 - u) ** 2 + (ys + y0 - v) ** 2)
+            u, v = int(xs[k] + x0), int(ys[k] + y0)
+        pixels.append((u, v))
+        named.append(label)
+    path = [np.array([pixels[0]])]
+    for a, b, la, lb in zip(pixels, pixels[1:], named, named[1:]):
+        if a == b:
+            continue
+        try:
+            path.append(_core.plan_path(cost, a, b)[1:])
+        except RuntimeError:
+            raise TrajectoryError(f"no passable way from {la} to {lb}: canopies close it off") from None
+    xy = pixel_to_world(np.vstack(path), resolution, h)
+    # One pose per 1/rate s at `speed`, by arc length along the planned pixels.
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    samples = np.arange(0.0, s[-1] + 1e-9, speed / rate)
+    poses = np.column_stack([np.interp(samples, s, xy[:, 0]), np.interp(samples, s, xy[:, 1]),
+                             np.zeros(len(samples))])
+    world_wp = pixel_to_world(pixels, resolution, h)
+    return Trajectory(name=name, poses=poses, rate=rate,
+                      waypoints=[(lab, float(x), float(y)) for lab, (x, y) in zip(named, world_wp)])

@@ -1,0 +1,51 @@
+#include "canopy_mcl/simulated_run.h"
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+namespace canopy_mcl {
+
+std::vector<SimulatedStep> simulateRun(Localizer& localizer, const cv::Mat& mask,
+                                       const SimulatedRunInput& in, const VirtualScanner& scanner) {
+  if (in.truth.size() != in.odometry.size())
+    throw std::invalid_argument("simulateRun: " + std::to_string(in.truth.size()) + " poses but " +
+                                std::to_string(in.odometry.size()) + " odometry poses");
+  if (mask.empty() || mask.type() != CV_8UC1 || !(in.metres_per_pixel > 0) || !(in.scan_sigma >= 0))
+    throw std::invalid_argument("simulateRun: needs an 8-bit mask, a positive scale and scan_sigma >= 0");
+  std::mt19937_64 rng(in.noise_seed);
+  std::normal_distribution<float> noise(0.0f, static_cast<float>(in.scan_sigma));
+  const float range_min = static_cast<float>(scanner.params().range_min);
+  std::vector<SimulatedStep> steps(in.truth.size());
+  bool have = false;
+  PoseEstimate last;
+  for (size_t k = 0; k < in.truth.size(); ++k) {
+    const auto& p = in.truth[k];
+    const cv::Point2d px(p.x / in.metres_per_pixel - 0.5, mask.rows - p.y / in.metres_per_pixel - 0.5);
+    const int u = static_cast<int>(std::lround(px.x)), v = static_cast<int>(std::lround(px.y));
+    if (u < 0 || v < 0 || u >= mask.cols || v >= mask.rows)
+      throw std::invalid_argument("simulateRun: step " + std::to_string(k) + " at (" + std::to_string(p.x) +
+                                  ", " + std::to_string(p.y) + ") m is outside the scan image");
+    SimulatedStep& s = steps[k];
+    s.scan_valid = mask.at<uint8_t>(v, u) == 0;
+    if (localizer.wouldUpdate(in.odometry[k])) {
+      VirtualScan scan = scanner.scan(mask, px, in.metres_per_pixel);
+      if (in.scan_sigma > 0)
+        for (float& r : scan.ranges)
+          if (std::isfinite(r)) r = std::max(range_min, r + noise(rng));
+      const UpdateReport r = localizer.update(
+          in.odometry[k], Scan{std::move(scan.ranges), scan.angle_min, scan.angle_increment, scan.range_max});
+      if (r.updated) {
+        s.updated = true;
+        last = localizer.estimate();
+        have = true;
+      }
+    }
+    s.have_estimate = have;
+    if (have) s.estimate = last;
+  }
+  return steps;
+}
+
+}  // namespace canopy_mcl
