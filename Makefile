@@ -101,6 +101,8 @@ bench: build
 	@$(ENV) $(PYTHON) bench/compare_laser_models.py
 	@echo "== synthesis =="
 	@$(ENV) $(PYTHON) bench/bench_synthesis.py
+	@echo "== offline experiment runner =="
+	@$(ENV) $(PYTHON) bench/bench_experiment.py
 
 clean:
 	rm -rf $(BUILD) $(OUTPUT)

@@ -5,6 +5,7 @@ Per repetition the inputs are per-step arrays at the stream's rate: error (m; Na
 first estimate, the estimate held between filter updates), the (x, y) covariance block, and
 whether the scan was valid.
 """
+import warnings
 from dataclasses import asdict, dataclass
 from typing import List, Optional
 
@@ -60,7 +61,8 @@ def compute(reps: List[Repetition], band=BAND) -> Metrics:
             after.append(float(np.nanmean(r.errors[r.times >= t0])))
     n = min(len(r.errors) for r in reps)   # repetitions share the trajectory: same length
     stack = np.vstack([r.errors[:n] for r in reps])
-    with np.errstate(invalid="ignore"):
+    with warnings.catch_warnings():   # steps before any estimate: all NaN, no spread
+        warnings.simplefilter("ignore", RuntimeWarning)
         spread = np.nanstd(stack, axis=0) if len(reps) > 1 else np.zeros(n)
     valid = np.concatenate([r.scan_valid for r in reps])
     return Metrics(

@@ -94,6 +94,10 @@ def find_rows(centroids, min_trees_per_row=3) -> OrchardGeometry:
     spacing = float(np.median(np.sqrt(d2[np.arange(len(pts)), nn])))
     ang = 2 * np.arctan2(vec[:, 1], vec[:, 0])
     theta = 0.5 * np.arctan2(np.sin(ang).sum(), np.cos(ang).sum())
+    agreement = np.hypot(np.sin(ang).mean(), np.cos(ang).mean())   # 1: all neighbours in line
+    if agreement < 0.5:
+        raise GeometryError(f"no row direction: the canopies' nearest neighbours agree on one "
+                            f"direction only {agreement:.2f} of the way (at least 0.5 in rows)")
     direction = np.array([np.cos(theta), np.sin(theta)])
     normal = np.array([-direction[1], direction[0]])
     # Rows: clusters of the across-row offsets split at gaps wider than half a tree spacing.

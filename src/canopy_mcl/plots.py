@@ -1,5 +1,7 @@
 """Pictures of experiments: the trajectory on the map image (paper Figure 3) and the pose error
 of each repetition with the mean +- std over repetitions (paper Figure 5)."""
+import warnings
+
 import numpy as np
 
 from canopy_mcl.frames import world_to_pixel
@@ -45,11 +47,9 @@ def plot_errors(results, path, title="", band=1.0):
         stack = np.vstack([c.errors[:n] for c in curves])
         for c in curves:
             ax.plot(c.times, c.errors, lw=0.6, alpha=0.5)
-        with np.errstate(invalid="ignore"):
-            import warnings
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                mean, std = np.nanmean(stack, 0), np.nanstd(stack, 0)
+        with warnings.catch_warnings():   # steps before any estimate: all NaN
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mean, std = np.nanmean(stack, 0), np.nanstd(stack, 0)
         ax.plot(t, mean, color="black", lw=1.4, label="mean")
         ax.fill_between(t, np.maximum(mean - std, 1e-3), mean + std, color="black", alpha=0.15,
                         label="+- std")

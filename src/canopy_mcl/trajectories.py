@@ -149,8 +149,20 @@ def lattice_waypoints(name, geometry: OrchardGeometry, seed=1):
     raise TrajectoryError(f"unknown trajectory '{name}' (known: {', '.join(TRAJECTORIES)})")
 
 
+def _smooth(xy, window):
+    """Moving average over `window` points; the ends stay where they are."""
+    if window < 2 or len(xy) <= window:
+        return xy
+    kernel = np.ones(window) / window
+    pad = window // 2
+    padded = np.vstack([np.repeat(xy[:1], pad, 0), xy, np.repeat(xy[-1:], window - 1 - pad, 0)])
+    out = np.column_stack([np.convolve(padded[:, i], kernel, mode="valid") for i in range(2)])
+    out[0], out[-1] = xy[0], xy[-1]
+    return out
+
+
 def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED, rate=DEFAULT_RATE,
-         seed=1, waypoints=None, snap_m=1.0) -> Trajectory:
+         seed=1, waypoints=None, snap_m=1.0, smooth_m=0.3) -> Trajectory:
     """Plan a named trajectory (or one through `waypoints`, a list of labels) on a traversal cost
     map (canopy_mcl._core.traversal_cost of the map's canopy mask). A waypoint on an impassable
     pixel moves to the nearest passable one within snap_m; farther, TrajectoryError."""
@@ -186,7 +198,7 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
             path.append(_core.plan_path(cost, a, b)[1:])
         except RuntimeError:
             raise TrajectoryError(f"no passable way from {la} to {lb}: canopies close it off") from None
-    xy = pixel_to_world(np.vstack(path), resolution, h)
+    xy = _smooth(pixel_to_world(np.vstack(path), resolution, h), max(1, int(round(smooth_m / resolution))))
     # One pose per 1/rate s at `speed`, by arc length along the planned pixels.
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
     samples = np.arange(0.0, s[-1] + 1e-9, speed / rate)

@@ -1,0 +1,155 @@
+"""The experiment's building blocks: orchard geometry, trajectories, trunks, noise, metrics."""
+import os
+
+import cv2
+import numpy as np
+import pytest
+
+from canopy_mcl import _core, metrics, sensor_noise
+from canopy_mcl.frames import pixel_to_world, world_to_pixel
+from canopy_mcl.orchard_geometry import GeometryError, find_rows
+from canopy_mcl.trajectories import TRAJECTORIES, TrajectoryError, plan, read_csv
+from canopy_mcl.trunks import draw_trunks, trunk_masks
+
+
+@pytest.fixture(scope="module")
+def map_scene(default_orchard):
+    folder, gt = default_orchard
+    img = cv2.imread(os.path.join(folder, gt["snapshots"][0]["image"]))
+    res = gt["resolution"]
+    ex = _core.extract_canopies(img, res)
+    centroids = pixel_to_world([c["centroid_px"] for c in ex["canopies"]], res, img.shape[0])
+    return gt, ex, find_rows(centroids), _core.traversal_cost(ex["mask"], res), res
+
+
+def test_rows_and_tree_labels_are_found_from_the_canopies(map_scene):
+    gt, _, g, _, _ = map_scene
+    o = gt["orchard"]
+    assert (g.rows, g.columns) == (o["rows"], o["trees_per_row"])
+    assert abs(np.degrees(np.arctan2(g.direction[1], g.direction[0])) - o["row_angle_deg"]) < 0.5
+    assert g.row_spacing == pytest.approx(o["row_spacing"], rel=0.03)
+    assert g.tree_spacing == pytest.approx(o["tree_spacing"], rel=0.03)
+    truth = {t["label"]: (t["x"], t["y"]) for t in gt["trees"]}
+    near = [np.hypot(t["x"] - truth[t["label"]][0], t["y"] - truth[t["label"]][1]) < 1.0
+            for t in g.trees if t["label"] in truth]
+    # touching crowns merge into one canopy whose centroid lies between two trees: the rest match
+    assert len(near) == len(g.trees) and np.mean(near) > 0.85
+    assert g.label(3.5, 2) == "3-4/B" and g.label(3, 2.5) == "3/B-C"
+    assert g.label(0, 0) == "0/start" and g.label(4.5, g.columns + 1) == "4-5/end"
+    lower, upper = truth["3/B"], truth["4/B"]
+    assert np.hypot(*(g.point(3.5, 2) - np.add(lower, upper) / 2)) < 0.5
+
+
+def test_scattered_points_are_not_an_orchard():
+    rng = np.random.default_rng(1)
+    with pytest.raises(GeometryError, match="row"):
+        find_rows(rng.uniform(0, 100, (40, 2)))
+    with pytest.raises(GeometryError, match="too few"):
+        find_rows([[0, 0], [1, 1]])
+
+
+@pytest.mark.parametrize("name", TRAJECTORIES)
+def test_each_trajectory_is_planned_at_the_speed_and_around_the_trunks(map_scene, name):
+    gt, ex, g, cost, res = map_scene
+    t = plan(name, g, cost, res, speed=1.0, rate=30.0)
+    steps = np.hypot(*np.diff(t.poses[:, :2], axis=0).T)
+    # one pose per frame at 1 m/s along the path (a chord across a corner of the 8-connected
+    # path is a little shorter)
+    assert steps.max() <= 1.0 / 30 + 1e-6 and np.mean(np.abs(steps - 1.0 / 30) < 0.002) > 0.95
+    assert np.all(t.poses[:, 2] == 0)                           # the vehicle never turns
+    px = np.round(world_to_pixel(t.poses[:, :2], res, cost.shape[0])).astype(int)
+    assert np.all(np.isfinite(cost[px[:, 1], px[:, 0]]))        # never through a trunk
+    under = np.mean(ex["mask"][px[:, 1], px[:, 0]] > 0)
+    assert under < (0.3 if name == "narrow_passage" else 0.05)
+    assert t.waypoints[0][0].split("/")[0] in ("0", f"{g.rows // 2}-{g.rows // 2 + 1}", "3-4")
+
+
+def test_the_wide_passage_keeps_to_the_middle_aisle(map_scene):
+    gt, _, g, cost, res = map_scene
+    t = plan("wide_passage", g, cost, res)
+    across = t.poses[:, :2] @ g.normal
+    middle = (g.row_offsets[g.rows // 2 - 1] + g.row_offsets[g.rows // 2]) / 2
+    assert np.max(np.abs(across - middle)) < 1.0
+    assert t.length > (g.columns + 1) * g.tree_spacing * 0.95
+
+
+def test_waypoints_name_the_problem(map_scene):
+    gt, _, g, cost, res = map_scene
+    with pytest.raises(TrajectoryError, match="3/B is inside a canopy"):
+        plan("custom", g, cost, res, waypoints=["3-4/A", "3/B"])
+    with pytest.raises(TrajectoryError, match="outside the orchard"):
+        plan("custom", g, cost, res, waypoints=["3-4/A", "30-31/B"])
+    with pytest.raises(TrajectoryError, match="expected ROW"):
+        plan("custom", g, cost, res, waypoints=["aisle three"])
+    with pytest.raises(TrajectoryError, match="unknown trajectory"):
+        plan("zigzag", g, cost, res)
+
+
+def test_trajectory_csv_round_trip_and_bad_rows(map_scene, tmp_path):
+    gt, _, g, cost, res = map_scene
+    t = plan("wide_passage", g, cost, res)
+    path = tmp_path / "wide.csv"
+    t.write_csv(path)
+    back = read_csv(path)
+    np.testing.assert_allclose(back.poses, t.poses, atol=1e-4)
+    assert back.rate == pytest.approx(30.0)
+    bad = {"t,x,y,yaw\n0,1,2,0\n0.0333,1,2,0\n0.0667,nan,2,0\n": ":4: expected 4 finite numbers",
+           "t,x,y,yaw\n0,1,2,0\n0.0333,one,2,0\n": ":3: not a number",
+           "t,x,y,yaw\n0,1,2,0\n0,1,2,0\n": "does not increase",
+           "x,y\n1,2\n": "header",
+           "t,x,y,yaw\n0,1,2,0\n0.1,1,2,0\n0.15,1,2,0\n": "time step varies"}
+    for text, message in bad.items():
+        path.write_text(text)
+        with pytest.raises(TrajectoryError, match=message):
+            read_csv(path)
+    with pytest.raises(TrajectoryError, match="no such"):
+        read_csv(tmp_path / "missing.csv")
+
+
+def test_trunks_share_their_draw_between_map_and_tracking():
+    res = 0.026
+    map_c = np.array([[100.0, 100.0], [300.0, 100.0], [500.0, 120.0]])
+    trk_c = map_c[[2, 0]] + [[3.0, -2.0], [1.0, 1.0]]   # other order, a few px off, one tree missing
+    m, t = trunk_masks(map_c, trk_c, (300, 700), res, (0.13, 0.02), seed=4)
+    area = lambda mask, c: int(np.count_nonzero(mask[int(c[1]) - 15:int(c[1]) + 16, int(c[0]) - 15:int(c[0]) + 16]))
+    assert area(m, map_c[2]) == area(t, trk_c[0]) and area(m, map_c[0]) == area(t, trk_c[1])
+    assert area(t, map_c[1]) == 0
+    r_px = 0.13 / res
+    assert 0.5 * np.pi * r_px ** 2 < area(m, map_c[0]) < 2 * np.pi * r_px ** 2
+    d = draw_trunks(map_c, 500, res, (0.13, 0.02), seed=1)
+    axes = np.array([a.axes_px for a in d])
+    assert axes.min() >= 5 - 1 and axes.max() <= 5 + 1      # mean 5 px +- 2 std (1.5 px -> 1)
+    assert len({a.angle_deg for a in d}) == 500
+
+
+def test_odometry_noise_is_the_drift_plus_the_slippage_per_step():
+    poses = np.column_stack([np.arange(3001) / 30.0, np.zeros(3001), np.zeros(3001)])
+    noise = sensor_noise.NoiseModel(odom_sigma_x=0.01, odom_mu_x=0.002)
+    odom = sensor_noise.odometry(poses, noise, np.random.default_rng(1))
+    inc = np.diff(odom[:, 0]) - 1 / 30.0
+    assert inc.mean() == pytest.approx(0.002, abs=0.0005) and inc.std() == pytest.approx(0.01, rel=0.05)
+    assert np.all(np.diff(odom[:, 1]) == 0)
+    clean = sensor_noise.odometry(poses, sensor_noise.NoiseModel(), np.random.default_rng(1))
+    np.testing.assert_allclose(clean, poses - poses[0], atol=1e-9)
+    with pytest.raises(ValueError, match="odom_sigma_x"):
+        sensor_noise.NoiseModel(odom_sigma_x=-1)
+
+
+def test_metrics_as_the_paper_computed_them():
+    t = np.arange(6) / 1.0
+    nan = np.nan
+    cov = lambda v: np.array([np.full((2, 2), nan) if np.isnan(x) else np.diag([x, x]) for x in v])
+    a = metrics.Repetition(t, np.array([nan, 5.0, 0.5, 2.0, 0.4, 0.3]), cov([nan, 2, 1, 1, 1, 1]),
+                           np.array([1, 1, 0, 1, 1, 1], bool))
+    b = metrics.Repetition(t, np.array([nan, nan, 4.0, 3.0, 2.0, 1.5]), cov([nan, nan, 3, 3, 3, 3]),
+                           np.ones(6, bool))
+    m = metrics.compute([a, b])
+    assert m.convergence_rate == 0.5
+    assert m.settling_time == 2.0                       # first entry, not "stays inside"
+    assert m.in_band_rate == pytest.approx((3 / 6 + 0) / 2)
+    assert m.uncertainty == pytest.approx((np.mean([2, 1, 1, 1, 1]) + 3) * np.sqrt(2) / 2)
+    spread = [np.std([5.0]), np.std([0.5, 4.0]), np.std([2.0, 3.0]), np.std([0.4, 2.0]), np.std([0.3, 1.5])]
+    assert m.variance == pytest.approx(np.mean(spread))
+    assert m.valid_scan_rate == pytest.approx(11 / 12)
+    assert m.final_error == pytest.approx((0.3 + 1.5) / 2)
+    assert m.error_after_settling == pytest.approx(np.mean([0.5, 2.0, 0.4, 0.3]))

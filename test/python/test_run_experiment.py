@@ -1,0 +1,80 @@
+"""run_experiment, offline: what it writes, that canopies localize, how bad input fails."""
+import json
+import os
+import subprocess
+
+import cv2
+import numpy as np
+import pandas as pd
+
+SCRIPTS = os.path.join(os.path.dirname(__file__), "..", "..", "scripts")
+
+
+def run_experiment(*args):
+    return subprocess.run(["/usr/bin/python3", os.path.join(SCRIPTS, "run_experiment"), *map(str, args)],
+                          capture_output=True, text=True, timeout=600)
+
+
+def images(default_orchard):
+    folder, gt = default_orchard
+    return [os.path.join(folder, s["image"]) for s in gt["snapshots"]], gt["resolution"]
+
+
+def test_an_experiment_writes_its_results_and_canopies_localize(default_orchard, tmp_path):
+    (map_img, trk, *_), res = images(default_orchard)
+    out = tmp_path / "wide"
+    p = run_experiment("--map-image", map_img, "--tracking-image", trk, "--resolution", res,
+                       "--trajectory", "wide_passage", "--repetitions", 2, "--odom-sigma-x", 0.01,
+                       "--out", out)
+    assert p.returncode == 0, p.stderr
+    assert "| convergence rate |" in p.stdout and "registered with" in p.stdout
+    m = json.loads((out / "metrics.json").read_text())
+    assert set(m) == {"canopies", "trunks"}
+    c = m["canopies"]
+    assert c["repetitions"] == 2 and c["convergence_rate"] == 1.0
+    assert c["in_band_rate"] > 0.8 and c["error_after_settling"] < 0.3
+    assert c["valid_scan_rate"] > 0.95
+    rep = pd.read_csv(out / "canopies" / "repetition_00.csv")
+    traj = pd.read_csv(out / "trajectory.csv")
+    assert len(rep) == len(traj) and {"t", "true_x", "est_x", "cov_xx", "particles", "scan_valid", "error"} <= set(rep)
+    assert rep["particles"].iloc[-1] < rep["particles"].max()     # KLD shrank the set once converged
+    for png in ("trajectory.png", "error.png"):
+        assert cv2.imread(str(out / png)) is not None
+    assert not [f for f in os.listdir(tmp_path) if f.startswith(".")]   # no leftovers
+    # the same seeds give the same run
+    again = run_experiment("--map-image", map_img, "--tracking-image", trk, "--resolution", res,
+                           "--trajectory", "wide_passage", "--repetitions", 2, "--odom-sigma-x", 0.01,
+                           "--instance", "canopies", "--out", tmp_path / "again")
+    assert again.returncode == 0, again.stderr
+    np.testing.assert_array_equal(pd.read_csv(tmp_path / "again" / "canopies" / "repetition_01.csv"),
+                                  pd.read_csv(out / "canopies" / "repetition_01.csv"))
+
+
+def test_bad_input_fails_with_a_message_and_leaves_nothing_behind(default_orchard, tmp_path):
+    (map_img, trk, *_), res = images(default_orchard)
+    noise = tmp_path / "noise.png"
+    rng = np.random.default_rng(0)
+    cv2.imwrite(str(noise), cv2.GaussianBlur(rng.integers(0, 255, (1200, 1200, 3), dtype=np.uint8), (0, 0), 2))
+    bad_csv = tmp_path / "bad.csv"
+    bad_csv.write_text("t,x,y,yaw\n0,10,10,0\n0.0333,ten,10,0\n")
+    params = tmp_path / "params.yaml"
+    params.write_text("max_particle: 500\n")
+    common = ["--resolution", res, "--repetitions", 1]
+    cases = [
+        (["--map-image", tmp_path / "missing.png", "--tracking-image", trk, "--trajectory", "wide_passage"], "no such file"),
+        (["--map-image", map_img, "--tracking-image", noise, "--trajectory", "wide_passage"], "residual|matches|features"),
+        (["--map-image", map_img, "--tracking-image", trk, "--trajectory-csv", bad_csv], "bad.csv:3: not a number"),
+        (["--map-image", map_img, "--tracking-image", trk, "--waypoints", "3-4/A,3/B"], "3/B is inside a canopy"),
+        (["--map-image", map_img, "--tracking-image", trk, "--trajectory", "wide_passage", "--params", params],
+         "max_particle"),
+        (["--map-image", map_img, "--tracking-image", trk, "--trajectory", "wide_passage", "--scan-noise", -1],
+         "scan_sigma"),
+    ]
+    for k, (args, message) in enumerate(cases):
+        out = tmp_path / f"out{k}"
+        p = run_experiment(*args, *common, "--out", out)
+        assert p.returncode != 0, args
+        assert "run_experiment: error:" in p.stderr, p.stderr
+        assert __import__("re").search(message, p.stderr), (message, p.stderr)
+        assert not out.exists(), f"half-written results left in {out}"
+    assert not [f for f in os.listdir(tmp_path) if f.startswith(".out")]
