@@ -224,3 +224,36 @@ TEST(Localizer, GlobalInitialisationHonoursTheHeadingRange) {
   EXPECT_GT(beyond, static_cast<int>(wide.particles().size()) / 3);
   EXPECT_EQ(static_cast<int>(narrow.particles().size()), p.max_particles);
 }
+
+TEST(Localizer, GlobalInitialisationIsUniformOverTheFreeCells) {
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  LocalizerParams p;
+  Localizer loc(map, p);
+  // Every particle on a free cell; the free area of each 4 m x 4 m block holds its share.
+  const int bx = 10, by = 6;
+  std::vector<double> count(bx * by, 0), free_cells(bx * by, 0);
+  for (int v = 0; v < map.height(); ++v)
+    for (int u = 0; u < map.width(); ++u)
+      if (map.image.at<uint8_t>(v, u) == kMapFree)
+        ++free_cells[(map.height() - 1 - v) * by / map.height() * bx + u * bx / map.width()];
+  double total_free = 0;
+  for (double f : free_cells) total_free += f;
+  const auto ps = loc.particles();
+  for (const TPose2D& q : ps) {
+    const int u = static_cast<int>(q.x / map.resolution), row = static_cast<int>(q.y / map.resolution);
+    ASSERT_EQ(map.image.at<uint8_t>(map.height() - 1 - row, u), kMapFree) << "particle off the free space";
+    ++count[row * by / map.height() * bx + u * bx / map.width()];
+  }
+  for (int b = 0; b < bx * by; ++b) {
+    const double expected = ps.size() * free_cells[b] / total_free;
+    EXPECT_NEAR(count[b], expected, 5 * std::sqrt(expected) + 1) << "block " << b;
+  }
+  // restart() with a seed draws the same set as a new Localizer with that seed
+  p.seed = 9;
+  Localizer fresh(map, p);
+  loc.restart(9);
+  const auto a = loc.particles(), b = fresh.particles();
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) ASSERT_EQ(a[i].x, b[i].x);
+}

@@ -51,23 +51,19 @@ def localization_demo(gt, orchard_dir, map_image, res, out):
     scan_mask = _core.extract_canopies(aligned, res)["mask"]
     poses = aisle_path(gt)
     t0 = time.perf_counter()
-    lines = []
-
-    def report(step):
-        if step.estimate is not None and round(step.t * 30) % 60 == 0:
-            err = np.hypot(step.estimate[0] - step.truth[0], step.estimate[1] - step.truth[1])
-            lines.append(f"  t {step.t:5.1f} s  error {err:6.2f} m  particles {step.particles:5d}")
-            print(lines[-1])
-
-    result = run(map_image, scan_mask, res, poses, progress=report)
+    result = run(map_image, scan_mask, res, poses)
+    elapsed = time.perf_counter() - t0
     t, err = result.errors()
+    for k in range(0, len(t), 60):   # every 2 s
+        if not np.isnan(err[k]):
+            print(f"  t {t[k]:5.1f} s  error {err[k]:6.2f} m  particles {result.particles[k]:5d}")
     settle = settling_time(t, err)
-    valid = np.mean([s.scan_valid for s in result.steps])
+    valid = np.mean(result.scan_valid)
     plot = os.path.join(out, "localization_error.png")
     _plot_error(t, err, settle, plot)
     duration = t[-1]
-    print(f"{duration:.0f} s of driving localized in {time.perf_counter() - t0:.1f} s "
-          f"({duration / (time.perf_counter() - t0):.0f}x real time); valid scans {valid:.0%}")
+    print(f"{duration:.0f} s of driving localized in {elapsed:.1f} s "
+          f"({duration / elapsed:.0f}x real time); valid scans {valid:.0%}")
     if settle is None:
         print(f"did NOT converge (final error {err[-1]:.2f} m) -> {plot}")
     else:
