@@ -106,6 +106,14 @@ py::dict buildMap(const py::array_t<uint8_t, py::array::c_style | py::array::for
   return out;
 }
 
+py::array_t<int8_t> occupancy(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& map_image) {
+  CanopyMap map;
+  map.image = matView(map_image, "occupancy_data");
+  if (map.image.channels() != 1) throw std::invalid_argument("occupancy_data: the map image must be (H, W) uint8");
+  const std::vector<int8_t> data = toOccupancyData(map);
+  return py::array_t<int8_t>(static_cast<py::ssize_t>(data.size()), data.data());
+}
+
 py::dict scale(const std::vector<std::pair<double, double>>& centroids, double row_spacing,
                double tree_spacing) {
   std::vector<cv::Point2d> c;
@@ -347,6 +355,9 @@ PYBIND11_MODULE(_core, m) {
         py::arg("prefix") = std::string(),
         "Canopy map (paper encoding) from a uint8 mask; writes PREFIX.pgm + PREFIX.yaml when "
         "prefix is given. Returns a dict: image, resolution, canopies.");
+  m.def("occupancy_data", &occupancy, py::arg("map_image"),
+        "nav_msgs/OccupancyGrid data (int8, row 0 at the bottom: 0 free, 100 outline, -1 interior) "
+        "of a canopy map image, as the CanopyMapNodelet publishes it.");
   m.def("estimate_scale", &scale, py::arg("centroids"), py::arg("row_spacing"),
         py::arg("tree_spacing"),
         "Metres per pixel from canopy centroids [(x, y) px] and the orchard's measured row and "

@@ -137,38 +137,56 @@ def _atomic_json(path, data):
 def run_experiment(scene: Scene, trajectory, out_dir, instances=INSTANCES, repetitions=10,
                    noise=sensor_noise.NoiseModel(), seed=1, params=None, overwrite=False,
                    inputs=None, progress=print):
-    """All repetitions of both instances; results into out_dir, which appears only once complete
-    (built in a sibling temporary folder, then renamed). Returns {instance: Metrics}."""
+    """All repetitions of both instances, offline; results written by write_experiment.
+    Returns {instance: Metrics}."""
+    _check_out(out_dir, overwrite)
+    results = {}
+    for instance in instances:
+        reps = []
+        for k in range(repetitions):
+            r = run_repetition(scene, instance, trajectory, noise, seed + k, params)
+            r.repetition = k
+            if progress:
+                m = metrics.compute([r.as_metrics_input()])
+                settle = f"in band after {m.settling_time:5.1f} s" if m.settling_time is not None \
+                    else "never in band       "
+                progress(f"  {instance:8s} {k + 1:2d}/{repetitions}: {settle}, in-band rate "
+                         f"{m.in_band_rate:.2f}, final error {m.final_error:.2f} m "
+                         f"({r.seconds:.1f} s, {trajectory.duration / r.seconds:.0f}x real time)")
+            reps.append(r)
+        results[instance] = reps
+    return write_experiment(scene, trajectory, out_dir, results, noise, seed, params, overwrite, inputs)
+
+
+def _check_out(out_dir, overwrite):
     out_dir = os.path.abspath(out_dir)
     if os.path.exists(out_dir) and os.listdir(out_dir) and not overwrite:
         raise ExperimentError(f"{out_dir} already holds results (use --overwrite to replace them)")
+
+
+def write_experiment(scene: Scene, trajectory, out_dir, results, noise, seed, params=None,
+                     overwrite=False, inputs=None):
+    """The results of an experiment ({instance: [RepetitionResult]}, from the offline runner or
+    the live ROS player) into out_dir, which appears only once complete (built in a sibling
+    temporary folder, then renamed). Returns {instance: Metrics}."""
+    out_dir = os.path.abspath(out_dir)
+    _check_out(out_dir, overwrite)
     parent = os.path.dirname(out_dir)
     os.makedirs(parent, exist_ok=True)
     work = tempfile.mkdtemp(prefix=f".{os.path.basename(out_dir)}.", dir=parent)
     try:
         trajectory.write_csv(os.path.join(work, "trajectory.csv"))
-        results, all_metrics = {}, {}
-        for instance in instances:
+        all_metrics = {}
+        for instance, reps in results.items():
             os.makedirs(os.path.join(work, instance))
-            reps = []
-            for k in range(repetitions):
-                r = run_repetition(scene, instance, trajectory, noise, seed + k, params)
-                r.repetition = k
-                r.write_csv(os.path.join(work, instance, f"repetition_{k:02d}.csv"))
-                m = metrics.compute([r.as_metrics_input()])
-                if progress:
-                    settle = f"in band after {m.settling_time:5.1f} s" if m.settling_time is not None \
-                        else "never in band       "
-                    progress(f"  {instance:8s} {k + 1:2d}/{repetitions}: {settle}, in-band rate "
-                             f"{m.in_band_rate:.2f}, final error {m.final_error:.2f} m "
-                             f"({r.seconds:.1f} s, {trajectory.duration / r.seconds:.0f}x real time)")
-                reps.append(r)
-            results[instance] = reps
+            for r in reps:
+                r.write_csv(os.path.join(work, instance, f"repetition_{r.repetition:02d}.csv"))
             all_metrics[instance] = metrics.compute([r.as_metrics_input() for r in reps])
             _atomic_json(os.path.join(work, instance, "metrics.json"), all_metrics[instance].as_dict())
         from canopy_mcl.plots import plot_errors, plot_trajectory
         plot_trajectory(scene, trajectory, os.path.join(work, "trajectory.png"))
         plot_errors(results, os.path.join(work, "error.png"), title=trajectory.name)
+        repetitions = max((len(r) for r in results.values()), default=0)
         _atomic_json(os.path.join(work, "experiment.json"), {
             "inputs": inputs or {}, "trajectory": {"name": trajectory.name, "duration_s": trajectory.duration,
                                                    "length_m": trajectory.length, "rate_hz": trajectory.rate,
