@@ -16,7 +16,7 @@ class TrunkDraw:
     angle_deg: float
 
 
-def draw_trunks(centroids_px, count, resolution, radius=PLOT_A_RADIUS, seed=1):
+def draw_trunks(count, resolution, radius=PLOT_A_RADIUS, seed=1):
     """`count` random trunk shapes: each semi-axis is the mean radius in px plus a uniform integer
     deviation within +-(2 std in px), orientation uniform in [0, 360)."""
     rng = np.random.default_rng(seed)
@@ -43,7 +43,7 @@ def trunk_masks(map_centroids_px, tracking_centroids_px, shape, resolution, radi
     match_m of a map trunk takes that trunk's draw (the same tree); others get their own."""
     map_c = np.asarray(map_centroids_px, float).reshape(-1, 2)
     trk_c = np.asarray(tracking_centroids_px, float).reshape(-1, 2)
-    draws = draw_trunks(map_c, len(map_c) + len(trk_c), resolution, radius, seed)
+    draws = draw_trunks(len(map_c) + len(trk_c), resolution, radius, seed)
     map_draws, spare = draws[:len(map_c)], draws[len(map_c):]
     trk_draws = []
     for k, c in enumerate(trk_c):

@@ -116,7 +116,7 @@ def test_trunks_share_their_draw_between_map_and_tracking():
     assert area(t, map_c[1]) == 0
     r_px = 0.13 / res
     assert 0.5 * np.pi * r_px ** 2 < area(m, map_c[0]) < 2 * np.pi * r_px ** 2
-    d = draw_trunks(map_c, 500, res, (0.13, 0.02), seed=1)
+    d = draw_trunks(500, res, (0.13, 0.02), seed=1)
     axes = np.array([a.axes_px for a in d])
     assert axes.min() >= 5 - 1 and axes.max() <= 5 + 1      # mean 5 px +- 2 std (1.5 px -> 1)
     assert len({a.angle_deg for a in d}) == 500
