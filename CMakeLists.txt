@@ -10,7 +10,7 @@ add_compile_options(-Wall -Wextra)
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp nodelet pluginlib std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs
-  tf2 tf2_ros tf2_geometry_msgs cv_bridge image_transport message_generation)
+  tf2 tf2_ros tf2_geometry_msgs message_filters cv_bridge image_transport message_generation)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
@@ -24,6 +24,7 @@ find_package(pybind11 REQUIRED)
 catkin_python_setup()
 
 add_message_files(FILES Canopy.msg CanopyArray.msg FilterStats.msg)
+add_service_files(FILES Restart.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
 catkin_package(

@@ -9,7 +9,7 @@ kld_z: 0.99
 
 # Filter update after this much motion; resample every resample_interval updates
 update_min_d: 0.2              # m
-update_min_a: 0.5236           # rad (pi/6)
+update_min_a: 0.5235987756     # rad (pi/6)
 resample_interval: 2
 
 # Recovery (random particles while the fast likelihood average is below the slow one); 0 disables
@@ -55,6 +55,11 @@ use_odom_topic: false
 
 # Beams per scan; 0 takes the first scan's count (scans with another count are rejected)
 expected_beams: 0
+
+# Scans queued while the filter is busy (amcl: 100); each also waits there for the odometry at
+# its time. Streams played many times faster than real time may need more: lost scans are
+# counted (FilterStats lost_scans) and warned about.
+scan_queue_size: 100
 
 # Start: global localization (the kidnapped robot), unless initial_pose_x/y/a (and
 # initial_cov_xx/yy/aa) are given.

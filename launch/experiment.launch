@@ -12,6 +12,7 @@
   <arg name="seed" default="1"/>
   <arg name="rate_factor" default="10"/>
   <arg name="registration" default="auto"/>
+  <arg name="instances" default="canopies,trunks" doc="the instances to play (both run regardless)"/>
   <arg name="out"/>
   <arg name="params" default="$(find canopy_mcl)/config/localization.yaml"/>
 
@@ -44,6 +45,7 @@
     <param name="seed" value="$(arg seed)"/>
     <param name="rate_factor" value="$(arg rate_factor)"/>
     <param name="registration" value="$(arg registration)"/>
+    <param name="instances" value="$(arg instances)"/>
     <param name="out" value="$(arg out)"/>
   </node>
 </launch>

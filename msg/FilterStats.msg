@@ -6,6 +6,7 @@ float64 effective_sample_size    # of the particle weights (a count)
 uint32 valid_beams               # beams the laser model used
 bool scan_skipped                # every beam invalid (vehicle hidden): motion update only
 uint32 skipped_scans             # such updates since the start
+uint32 lost_scans                # scans that never reached the filter (gaps in header.seq)
 bool resampled
 uint32 random_particles          # recovery particles added before this update
 float64 update_time              # s spent in the filter

@@ -6,10 +6,13 @@
 //             or, with ~use_odom_topic, nav_msgs/Odometry on odom
 // Publishes   amcl_pose (PoseWithCovarianceStamped, on filter updates), particlecloud
 //             (PoseArray), tf global_frame_id -> odom_frame_id, ~filter_stats (FilterStats)
-// Services    global_localization, request_nomotion_update (std_srvs/Empty)
+// Services    global_localization, request_nomotion_update (std_srvs/Empty), ~restart
+//             (canopy_mcl/Restart: a fresh filter with a given seed, for seeded experiments)
 // Parameters  see config/localization.yaml (amcl's names and the paper's values).
 #include <canopy_mcl/FilterStats.h>
+#include <canopy_mcl/Restart.h>
 #include <geometry_msgs/PoseArray.h>
+#include <message_filters/subscriber.h>
 #include <geometry_msgs/PoseWithCovarianceStamped.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <nav_msgs/Odometry.h>
@@ -23,6 +26,7 @@
 #include <tf2/utils.h>
 #include <tf2_geometry_msgs/tf2_geometry_msgs.h>
 #include <tf2_ros/buffer.h>
+#include <tf2_ros/message_filter.h>
 #include <tf2_ros/transform_broadcaster.h>
 #include <tf2_ros/transform_listener.h>
 
@@ -44,15 +48,33 @@ class LocalizationNodelet : public nodelet::Nodelet {
     readParams(pnh);
     tf_buffer_ = std::make_unique<tf2_ros::Buffer>(ros::Duration(30.0));
     tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, nh);
-    pose_pub_ = nh.advertise<geometry_msgs::PoseWithCovarianceStamped>("amcl_pose", 2, true);
+    pose_pub_ = nh.advertise<geometry_msgs::PoseWithCovarianceStamped>("amcl_pose", 10, true);
     cloud_pub_ = nh.advertise<geometry_msgs::PoseArray>("particlecloud", 2, true);
     stats_pub_ = pnh.advertise<canopy_mcl::FilterStats>("filter_stats", 10);
     map_sub_ = nh.subscribe("map", 1, &LocalizationNodelet::onMap, this);
-    scan_sub_ = nh.subscribe("scan", 10, &LocalizationNodelet::onScan, this);
+    // amcl queues 100 scans; a stream played faster than real time may need more (~scan_queue_size).
+    if (use_odom_topic_) {
+      scan_sub_ = nh.subscribe("scan", scan_queue_size_, &LocalizationNodelet::onScan, this);
+    } else {
+      // As amcl: a scan waits until the odometry at its time has arrived (tf and scans travel on
+      // separate connections; a stream played fast often brings the scan first).
+      scan_filter_sub_ = std::make_unique<message_filters::Subscriber<sensor_msgs::LaserScan>>(
+          nh, "scan", scan_queue_size_);
+      scan_filter_ = std::make_unique<tf2_ros::MessageFilter<sensor_msgs::LaserScan>>(
+          *scan_filter_sub_, *tf_buffer_, odom_frame_, scan_queue_size_, nh);
+      scan_filter_->registerCallback(&LocalizationNodelet::onScan, this);
+      scan_filter_->registerFailureCallback(
+          [this](const sensor_msgs::LaserScanConstPtr& msg, tf2_ros::filter_failure_reasons::FilterFailureReason) {
+            NODELET_WARN_THROTTLE(5.0, "scan at %.3f dropped: no odometry %s -> %s for its time "
+                                  "(the transform never came, or came too late)",
+                                  msg->header.stamp.toSec(), odom_frame_.c_str(), msg->header.frame_id.c_str());
+          });
+    }
     pose_sub_ = nh.subscribe("initialpose", 2, &LocalizationNodelet::onInitialPose, this);
     if (use_odom_topic_) odom_sub_ = nh.subscribe("odom", 50, &LocalizationNodelet::onOdom, this);
     global_srv_ = nh.advertiseService("global_localization", &LocalizationNodelet::onGlobal, this);
     nomotion_srv_ = nh.advertiseService("request_nomotion_update", &LocalizationNodelet::onNoMotion, this);
+    restart_srv_ = pnh.advertiseService("restart", &LocalizationNodelet::onRestart, this);
   }
 
   void readParams(ros::NodeHandle& pnh) {
@@ -113,6 +135,11 @@ class LocalizationNodelet : public nodelet::Nodelet {
     pnh.param("use_odom_topic", use_odom_topic_, false);
     pnh.param("tf_broadcast", tf_broadcast_, true);
     pnh.param("expected_beams", expected_beams_, 0);  // 0: take the first scan's count
+    pnh.param("scan_queue_size", scan_queue_size_, 100);
+    if (scan_queue_size_ < 1) {
+      NODELET_ERROR("~scan_queue_size must be >= 1, got %d; using 100", scan_queue_size_);
+      scan_queue_size_ = 100;
+    }
     if (pnh.hasParam("initial_pose_x")) {
       double x = 0, y = 0, a = 0, cxx = 0.25, cyy = 0.25, caa = 0.0076;
       pnh.getParam("initial_pose_x", x);
@@ -217,6 +244,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
       localizer_->resetOdometry();
     }
     last_stamp_ = msg->header.stamp;
+    countLostScans(msg->header.seq);
     if (expected_beams_ == 0) expected_beams_ = static_cast<int>(msg->ranges.size());
     if (static_cast<int>(msg->ranges.size()) != expected_beams_) {
       NODELET_ERROR_THROTTLE(5.0, "scan with %zu beams, expected %d; scan ignored",
@@ -296,6 +324,17 @@ class LocalizationNodelet : public nodelet::Nodelet {
     cloud_pub_.publish(cloud);
   }
 
+  // Publishers that number their messages (rospy, rosbag play of them) leave gaps in header.seq
+  // where scans were lost, usually to a full subscriber queue when the stream outruns the filter.
+  void countLostScans(uint32_t seq) {
+    if (last_seq_ != 0 && seq > last_seq_ + 1) {
+      lost_scans_ += seq - last_seq_ - 1;
+      NODELET_WARN_THROTTLE(5.0, "%u scans lost so far (gaps in header.seq): the stream outruns the "
+                            "filter; raise ~scan_queue_size or slow the stream", lost_scans_);
+    }
+    last_seq_ = seq;
+  }
+
   void publishStats(const ros::Time& stamp, const UpdateReport& r) {
     canopy_mcl::FilterStats s;
     s.header.stamp = stamp;
@@ -306,6 +345,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     s.valid_beams = r.valid_beams;
     s.scan_skipped = r.scan_skipped;
     s.skipped_scans = localizer_->skippedScans();
+    s.lost_scans = lost_scans_;
     s.resampled = r.resampled;
     s.random_particles = r.random_particles;
     s.update_time = r.seconds;
@@ -347,6 +387,17 @@ class LocalizationNodelet : public nodelet::Nodelet {
     return true;
   }
 
+  bool onRestart(canopy_mcl::Restart::Request& req, canopy_mcl::Restart::Response&) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!localizer_) return false;
+    localizer_->restart(req.seed);
+    force_update_ = false;  // the next scan is the new filter's odometry reference
+    NODELET_INFO("restarted with seed %llu: particles spread over the free space",
+                 static_cast<unsigned long long>(req.seed));
+    publishCloud(ros::Time::now());
+    return true;
+  }
+
   bool onNoMotion(std_srvs::Empty::Request&, std_srvs::Empty::Response&) {
     std::lock_guard<std::mutex> lock(mutex_);
     force_update_ = true;
@@ -360,17 +411,22 @@ class LocalizationNodelet : public nodelet::Nodelet {
   ros::Duration transform_tolerance_;
   bool use_odom_topic_ = false, tf_broadcast_ = true, force_update_ = false;
   bool have_map_to_odom_ = false;
+  int scan_queue_size_ = 100;
   int expected_beams_ = 0;
   ros::Time last_stamp_;
+  uint32_t last_seq_ = 0, lost_scans_ = 0;
   tf2::Transform map_to_odom_;
   std::mutex mutex_, odom_mutex_;
   nav_msgs::OdometryConstPtr last_odom_msg_;
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  // Declared after the buffer: the filter goes first.
+  std::unique_ptr<message_filters::Subscriber<sensor_msgs::LaserScan>> scan_filter_sub_;
+  std::unique_ptr<tf2_ros::MessageFilter<sensor_msgs::LaserScan>> scan_filter_;
   tf2_ros::TransformBroadcaster tf_broadcaster_;
   ros::Publisher pose_pub_, cloud_pub_, stats_pub_;
   ros::Subscriber map_sub_, scan_sub_, pose_sub_, odom_sub_;
-  ros::ServiceServer global_srv_, nomotion_srv_;
+  ros::ServiceServer global_srv_, nomotion_srv_, restart_srv_;
 };
 
 }  // namespace canopy_mcl

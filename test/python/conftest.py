@@ -35,3 +35,36 @@ def real_data():
         pytest.skip(f"real orchard data not found at {REAL_DATA} (only present in CI and on "
                     "developer machines; see shared/data/README.md)")
     return REAL_DATA
+
+
+def _free_port():
+    import socket
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def roscore(tmp_path_factory):
+    """A roscore of the test's own (a free port, its own ROS_HOME); yields the environment the
+    test's ROS processes (roslaunch, rosbag) run with."""
+    import subprocess
+    import time
+    port = _free_port()
+    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}",
+               ROS_HOME=str(tmp_path_factory.mktemp("ros_home")))
+    core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 30
+    while subprocess.run(["rosparam", "get", "/run_id"], env=env, capture_output=True).returncode != 0:
+        if time.time() > deadline or core.poll() is not None:
+            core.kill()
+            pytest.fail("roscore did not start within 30 s")
+        time.sleep(0.3)
+    yield env
+    import signal
+    os.killpg(core.pid, signal.SIGINT)
+    try:
+        core.wait(15)
+    except subprocess.TimeoutExpired:
+        os.killpg(core.pid, signal.SIGKILL)

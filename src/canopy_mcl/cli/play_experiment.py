@@ -6,7 +6,9 @@ time: `/clock`, tf odom -> base_link (the odometry, with its noise), `/ground_tr
 (geometry_msgs/PoseStamped), per instance its map (latched `NS/map`) and its virtual scans
 (`NS/scan`, cast on the registered tracking image by the C++ core). It records each instance's
 `NS/amcl_pose` and writes the same results as run_experiment (per-repetition CSVs,
-metrics.json, pictures) into `~out`.
+metrics.json, pictures) into `~out`. Each repetition restarts the filters with the offline
+runner's seed (service `NS/localization/restart`) and replays its odometry, so the two paths run
+the same experiment (test/python/test_live_experiment.py states how closely they agree).
 
 Private parameters: map_image, tracking_image, resolution, trajectory (default wide_passage),
 repetitions (3), seed (1), rate_factor (10), instances ("canopies,trunks"), registration
@@ -19,68 +21,46 @@ import time
 
 import numpy as np
 import rospy
-from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, TransformStamped
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
-from std_msgs.msg import Header
-from std_srvs.srv import Empty
 from tf2_msgs.msg import TFMessage
 
-from canopy_mcl import _core, sensor_noise
+from canopy_mcl import _core, metrics, ros_messages, sensor_noise
 from canopy_mcl.cli.common import read_bgr
+from canopy_mcl.cli.run_experiment import format_table
 from canopy_mcl.experiment import INSTANCES, RepetitionResult, prepare_scene, write_experiment
+from canopy_mcl.flight import run_from_poses
 from canopy_mcl.frames import world_to_pixel
-from canopy_mcl.simulation import RunResult
+from canopy_mcl.srv import Restart
 from canopy_mcl.trajectories import plan
 
 
 class Recorder:
-    """Each instance's amcl_pose messages: (stamp, x, y, yaw, covariance 3x3)."""
+    """Each instance's amcl_pose messages, as ros_messages.pose_record tuples."""
 
     def __init__(self, instances):
         self.lock = threading.Lock()
         self.poses = {ns: [] for ns in instances}
-        self.subs = [rospy.Subscriber(f"{ns}/amcl_pose", PoseWithCovarianceStamped, self._cb, ns, queue_size=100)
+        self.last_arrival = time.perf_counter()
+        self.subs = [rospy.Subscriber(f"{ns}/amcl_pose", PoseWithCovarianceStamped, self._cb, ns, queue_size=1000)
                      for ns in instances]
 
     def _cb(self, msg, ns):
-        p = msg.pose.pose
-        yaw = 2 * np.arctan2(p.orientation.z, p.orientation.w)
-        c = np.array(msg.pose.covariance).reshape(6, 6)[np.ix_([0, 1, 5], [0, 1, 5])]
         with self.lock:
-            self.poses[ns].append((msg.header.stamp.to_sec(), p.position.x, p.position.y, yaw, c))
+            self.poses[ns].append(ros_messages.pose_record(msg))
+            self.last_arrival = time.perf_counter()
+
+    def settle(self, quiet=0.5, limit=10.0):
+        """Wait until no pose has arrived for `quiet` s (the localizers have caught up)."""
+        deadline = time.perf_counter() + limit
+        while time.perf_counter() < deadline and time.perf_counter() - self.last_arrival < quiet:
+            time.sleep(0.05)
 
     def take(self, ns, t_start, t_end):
         with self.lock:
             return [r for r in self.poses[ns] if t_start - 1e-6 <= r[0] <= t_end + 1e-6]
-
-
-def forward_fill(records, times, truth, scan_valid):
-    """Per-step arrays from the poses published at some steps: the estimate held between them."""
-    n = len(times)
-    est = np.full((n, 3), np.nan)
-    cov = np.full((n, 3, 3), np.nan)
-    updated = np.zeros(n, bool)
-    for r in records:
-        i = int(np.searchsorted(times, r[0] - 1e-6))
-        if i < n:
-            est[i], cov[i], updated[i] = r[1:4], r[4], True
-    for i in range(1, n):
-        if not updated[i] and not np.isnan(est[i - 1, 0]):
-            est[i], cov[i] = est[i - 1], cov[i - 1]
-    return RunResult(times=times - times[0], truth=truth, estimates=est, covariances=cov,
-                     particles=np.zeros(n, np.int32), scan_valid=scan_valid, updated=updated)
-
-
-def occupancy_grid(map_image, resolution, frame):
-    h, w = map_image.shape
-    msg = OccupancyGrid()
-    msg.header.frame_id = frame
-    msg.info.resolution, msg.info.width, msg.info.height = resolution, w, h
-    msg.info.origin.orientation.w = 1.0
-    msg.data = _core.occupancy_data(map_image).tolist()
-    return msg
 
 
 def main():
@@ -110,30 +90,39 @@ def main():
     tf_pub = rospy.Publisher("/tf", TFMessage, queue_size=100)
     truth_pub = rospy.Publisher("ground_truth", PoseStamped, queue_size=100)
     map_pubs = {ns: rospy.Publisher(f"{ns}/map", OccupancyGrid, queue_size=1, latch=True) for ns in instances}
-    scan_pubs = {ns: rospy.Publisher(f"{ns}/scan", LaserScan, queue_size=100) for ns in instances}
+    scan_pubs = {ns: rospy.Publisher(f"{ns}/scan", LaserScan, queue_size=1000) for ns in instances}
     recorder = Recorder(instances)
     now = 1.0
     clock_pub.publish(Clock(clock=rospy.Time.from_sec(now)))
     for ns in instances:
-        map_pubs[ns].publish(occupancy_grid(scene.maps[ns], res, f"{ns}/map"))
-    global_loc = {}
+        map_pubs[ns].publish(ros_messages.occupancy_grid(scene.maps[ns], res, f"{ns}/map"))
+    restart = {}
     for ns in instances:
-        rospy.wait_for_service(f"{ns}/global_localization", timeout=60)
-        global_loc[ns] = rospy.ServiceProxy(f"{ns}/global_localization", Empty)
+        name = f"{ns}/localization/restart"
+        try:
+            rospy.wait_for_service(name, timeout=60)
+        except rospy.ROSException:
+            rospy.logfatal(f"play_experiment: no service {name} after 60 s: is {ns}/localization running?")
+            return 1
+        restart[ns] = rospy.ServiceProxy(name, Restart)
     deadline = time.time() + 30
     while time.time() < deadline and any(p.get_num_connections() == 0 for p in scan_pubs.values()):
         time.sleep(0.1)
     time.sleep(1.0)   # the latched maps reach the localizers
 
     height = scene.shape[0]
-    odom_end = np.zeros(3)
     results = {ns: [] for ns in instances}
     dt = 1.0 / trajectory.rate
     for rep in range(repetitions):
+        # The offline runner's repetition: the same odometry draw, a filter restarted with the
+        # same seed (the scan noise is drawn here, not by the core: same law, other values).
         rng = np.random.default_rng(seed + rep)
-        odom = sensor_noise.odometry(trajectory.poses, noise, rng) + odom_end  # continuous odometry
+        odom = sensor_noise.odometry(trajectory.poses, noise, rng)
+        recorder.settle()
         for ns in instances:
-            global_loc[ns]()
+            if not restart[ns](seed=seed + rep):
+                rospy.logfatal(f"play_experiment: {ns}/localization/restart failed (no map yet?)")
+                return 1
         t_start = now + dt
         times, valid = [], {ns: [] for ns in instances}
         wall0 = time.perf_counter()
@@ -143,33 +132,21 @@ def main():
             now += dt
             stamp = rospy.Time.from_sec(now)
             clock_pub.publish(Clock(clock=stamp))
-            t = TransformStamped()
-            t.header.stamp, t.header.frame_id, t.child_frame_id = stamp, "odom", "base_link"
-            t.transform.translation.x, t.transform.translation.y = od[0], od[1]
-            t.transform.rotation.z, t.transform.rotation.w = np.sin(od[2] / 2), np.cos(od[2] / 2)
-            tf_pub.publish(TFMessage(transforms=[t]))
-            gt = PoseStamped()
-            gt.header.stamp, gt.header.frame_id = stamp, "map"
-            gt.pose.position.x, gt.pose.position.y = pose[0], pose[1]
-            gt.pose.orientation.w = 1.0
-            truth_pub.publish(gt)
+            tf_pub.publish(ros_messages.odometry_tf(stamp, od))
+            truth_pub.publish(ros_messages.ground_truth(stamp, pose))
             u, v = world_to_pixel(pose[:2], res, height)
             for ns in instances:
-                s = _core.virtual_scan(scene.scan_masks[ns], u, v, res)
-                ranges = sensor_noise.noisy_ranges(s["ranges"], noise.scan_sigma, rng, s["range_min"])
-                valid[ns].append(not s["origin_in_canopy"])
-                scan_pubs[ns].publish(LaserScan(
-                    header=Header(stamp=stamp, frame_id="base_link"),
-                    angle_min=s["angle_min"], angle_max=s["angle_max"], angle_increment=s["angle_increment"],
-                    range_min=s["range_min"], range_max=s["range_max"], ranges=ranges.tolist()))
+                scan = _core.virtual_scan(scene.scan_masks[ns], u, v, res)
+                ranges = sensor_noise.noisy_ranges(scan["ranges"], noise.scan_sigma, rng, scan["range_min"])
+                valid[ns].append(not scan["origin_in_canopy"])
+                scan_pubs[ns].publish(ros_messages.laser_scan(stamp, scan, ranges))
             times.append(now)
             lag = (now - t_start) / rate_factor - (time.perf_counter() - wall0)
             if lag > 0:
                 time.sleep(lag)
-        odom_end = odom[-1]
-        time.sleep(1.0)   # the last updates arrive
+        recorder.settle()   # the last updates arrive
         for ns in instances:
-            run = forward_fill(recorder.take(ns, t_start, now), np.array(times), trajectory.poses,
+            run = run_from_poses(recorder.take(ns, t_start, now), np.array(times), trajectory.poses,
                                np.array(valid[ns]))
             results[ns].append(RepetitionResult(instance=ns, repetition=rep, seed=seed + rep, run=run,
                                                 seconds=time.perf_counter() - wall0))
@@ -177,8 +154,6 @@ def main():
     write_experiment(scene, trajectory, g("out"), results, noise, seed, None, overwrite=True,
                      inputs={"map_image": g("map_image"), "tracking_image": g("tracking_image"),
                              "resolution": res, "path": "live ROS", "rate_factor": rate_factor})
-    from canopy_mcl.cli.run_experiment import format_table
-    from canopy_mcl import metrics
     print(format_table({ns: metrics.compute([r.as_metrics_input() for r in reps]) for ns, reps in results.items()}))
     print(f"results in {os.path.abspath(g('out'))}")
     return 0

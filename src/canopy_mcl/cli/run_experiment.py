@@ -8,44 +8,23 @@ only once every repetition has finished.
 """
 import argparse
 import os
-import time
 
 import yaml
 
-from canopy_mcl.cli.common import ToolError, read_bgr
-from canopy_mcl.experiment import INSTANCES, prepare_scene, run_experiment
-from canopy_mcl.sensor_noise import NoiseModel
-from canopy_mcl.trajectories import DEFAULT_RATE, DEFAULT_SPEED, TRAJECTORIES, plan, read_csv
-from canopy_mcl.trunks import PLOT_A_RADIUS
+from canopy_mcl.cli.common import ToolError
+from canopy_mcl.cli.experiment_args import (add_noise_args, add_scene_args, add_trajectory_args, noise_from,
+                                            scene_from, scene_inputs, trajectory_from)
+from canopy_mcl.experiment import INSTANCES, run_experiment
 
 
 def parser():
     p = argparse.ArgumentParser(prog="run_experiment", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--map-image", required=True, help="the high-altitude image the map is built from")
-    p.add_argument("--tracking-image", required=True,
-                   help="another image of the same orchard; the scans are cast on it")
-    p.add_argument("--resolution", type=float, required=True, help="metres per pixel of both images")
-    t = p.add_mutually_exclusive_group(required=True)
-    t.add_argument("--trajectory", choices=TRAJECTORIES, help="one of the paper's trajectories")
-    t.add_argument("--trajectory-csv", metavar="FILE", help="your own: t,x,y,yaw per step (map metres)")
-    t.add_argument("--waypoints", metavar="LIST",
-                   help="your own, planned through comma-separated labels, e.g. '4-5/start,4-5/F,3-4/F'")
+    add_scene_args(p)
+    add_trajectory_args(p)
     p.add_argument("--instance", choices=INSTANCES + ("both",), default="both")
     p.add_argument("--repetitions", type=int, default=10)
-    p.add_argument("--seed", type=int, default=1, help="repetition k uses seed + k")
-    p.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="m/s (planned trajectories)")
-    p.add_argument("--rate", type=float, default=DEFAULT_RATE, help="stream frames per second")
-    n = p.add_argument_group("noise, per step (paper section III)")
-    n.add_argument("--scan-noise", type=float, default=0.0, metavar="SIGMA", help="m on every range")
-    n.add_argument("--odom-sigma-x", type=float, default=0.0, help="m, slippage")
-    n.add_argument("--odom-sigma-y", type=float, default=0.0, help="m, slippage")
-    n.add_argument("--odom-mu-x", type=float, default=0.0, help="m, drift")
-    n.add_argument("--odom-mu-y", type=float, default=0.0, help="m, drift")
-    p.add_argument("--registration", choices=("auto", "none"), default="auto",
-                   help="'none' when the tracking image is already aligned to the map image")
-    p.add_argument("--trunk-radius", type=float, nargs=2, default=PLOT_A_RADIUS, metavar=("MEAN", "STD"),
-                   help="m, the trunk reference's radius (paper plot A)")
+    add_noise_args(p)
     p.add_argument("--params", metavar="YAML",
                    help="localization parameters overriding the paper's (amcl names, as config/localization.yaml)")
     p.add_argument("--out", required=True, help="output folder (must not hold results, see --overwrite)")
@@ -72,32 +51,14 @@ def main(argv=None):
     out = os.path.abspath(args.out)
     if os.path.exists(out) and os.listdir(out) and not args.overwrite:
         raise ToolError(f"{out} already holds results (use --overwrite to replace them)")
-    noise = NoiseModel(args.scan_noise, args.odom_sigma_x, args.odom_sigma_y, args.odom_mu_x, args.odom_mu_y)
+    noise = noise_from(args)
     params = _params(args.params)
-    map_bgr, tracking_bgr = read_bgr(args.map_image), read_bgr(args.tracking_image)
-    t0 = time.perf_counter()
-    scene = prepare_scene(map_bgr, tracking_bgr, args.resolution, args.registration,
-                          tuple(args.trunk_radius), args.seed)
-    reg = scene.registration
-    reg_text = (f"registered with {reg['inliers']} inliers, residual {reg['residual_px']:.2f} px"
-                if reg["method"] == "auto" else "taken as aligned")
-    g = scene.geometry
-    print(f"scene: tracking image {reg_text}; {g.rows} rows x {g.columns} columns, tree spacing "
-          f"{g.tree_spacing:.2f} m, row spacing {g.row_spacing:.2f} m ({time.perf_counter() - t0:.1f} s)")
-    if args.trajectory_csv:
-        trajectory = read_csv(args.trajectory_csv)
-    else:
-        waypoints = [w for w in args.waypoints.split(",") if w.strip()] if args.waypoints else None
-        trajectory = plan(args.trajectory or "waypoints", g, scene.cost, args.resolution, args.speed,
-                          args.rate, args.seed, waypoints)
-    print(f"trajectory {trajectory.name}: {trajectory.length:.0f} m, {trajectory.duration:.0f} s at "
-          f"{trajectory.rate:g} Hz; noise: {noise.describe()}")
+    scene = scene_from(args)
+    trajectory = trajectory_from(args, scene)
+    print(f"noise: {noise.describe()}")
     instances = INSTANCES if args.instance == "both" else (args.instance,)
     results = run_experiment(scene, trajectory, out, instances, args.repetitions, noise, args.seed,
-                             params, args.overwrite, inputs={
-                                 "map_image": os.path.abspath(args.map_image),
-                                 "tracking_image": os.path.abspath(args.tracking_image),
-                                 "resolution": args.resolution, "trunk_radius": list(args.trunk_radius)})
+                             params, args.overwrite, inputs=scene_inputs(args))
     print(format_table(results))
     print(f"results in {out}: metrics.json, <instance>/repetition_NN.csv; pictures "
           f"{os.path.join(out, 'trajectory.png')}, {os.path.join(out, 'error.png')}")

@@ -1,0 +1,78 @@
+"""Command-line options shared by the experiment tools (run_experiment, record_flight): the
+image pair, the trajectory, the noise, and the Scene and Trajectory they describe."""
+import os
+import time
+
+from canopy_mcl.cli.common import read_bgr
+from canopy_mcl.experiment import prepare_scene
+from canopy_mcl.sensor_noise import NoiseModel
+from canopy_mcl.trajectories import DEFAULT_RATE, DEFAULT_SPEED, TRAJECTORIES, plan, read_csv
+from canopy_mcl.trunks import PLOT_A_RADIUS
+
+
+def add_scene_args(p):
+    p.add_argument("--map-image", required=True, help="the high-altitude image the map is built from")
+    p.add_argument("--tracking-image", required=True,
+                   help="another image of the same orchard; the scans are cast on it")
+    p.add_argument("--resolution", type=float, required=True, help="metres per pixel of both images")
+    p.add_argument("--registration", choices=("auto", "none"), default="auto",
+                   help="'none' when the tracking image is already aligned to the map image")
+    p.add_argument("--trunk-radius", type=float, nargs=2, default=PLOT_A_RADIUS, metavar=("MEAN", "STD"),
+                   help="m, the trunk reference's radius (paper plot A)")
+    p.add_argument("--seed", type=int, default=1, help="drives the trunk draw, the planner, the noise "
+                   "and the filter (repetition k uses seed + k)")
+
+
+def add_trajectory_args(p):
+    t = p.add_mutually_exclusive_group(required=True)
+    t.add_argument("--trajectory", choices=TRAJECTORIES, help="one of the paper's trajectories")
+    t.add_argument("--trajectory-csv", metavar="FILE", help="your own: t,x,y,yaw per step (map metres)")
+    t.add_argument("--waypoints", metavar="LIST",
+                   help="your own, planned through comma-separated labels, e.g. '4-5/start,4-5/F,3-4/F'")
+    p.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="m/s (planned trajectories)")
+    p.add_argument("--rate", type=float, default=DEFAULT_RATE, help="steps (odometry, scans) per second")
+
+
+def add_noise_args(p):
+    n = p.add_argument_group("noise, per step (paper section III)")
+    n.add_argument("--scan-noise", type=float, default=0.0, metavar="SIGMA", help="m on every range")
+    n.add_argument("--odom-sigma-x", type=float, default=0.0, help="m, slippage")
+    n.add_argument("--odom-sigma-y", type=float, default=0.0, help="m, slippage")
+    n.add_argument("--odom-mu-x", type=float, default=0.0, help="m, drift")
+    n.add_argument("--odom-mu-y", type=float, default=0.0, help="m, drift")
+
+
+def noise_from(args):
+    return NoiseModel(args.scan_noise, args.odom_sigma_x, args.odom_sigma_y, args.odom_mu_x, args.odom_mu_y)
+
+
+def scene_from(args, log=print):
+    """The Scene of the image pair (registration, masks, maps, geometry), with a one-line report."""
+    t0 = time.perf_counter()
+    scene = prepare_scene(read_bgr(args.map_image), read_bgr(args.tracking_image), args.resolution,
+                          args.registration, tuple(args.trunk_radius), args.seed)
+    reg, g = scene.registration, scene.geometry
+    reg_text = (f"registered with {reg['inliers']} inliers, residual {reg['residual_px']:.2f} px"
+                if reg["method"] == "auto" else "taken as aligned")
+    log(f"scene: tracking image {reg_text}; {g.rows} rows x {g.columns} columns, tree spacing "
+        f"{g.tree_spacing:.2f} m, row spacing {g.row_spacing:.2f} m ({time.perf_counter() - t0:.1f} s)")
+    return scene
+
+
+def trajectory_from(args, scene, log=print):
+    if args.trajectory_csv:
+        trajectory = read_csv(args.trajectory_csv)
+    else:
+        waypoints = [w for w in args.waypoints.split(",") if w.strip()] if args.waypoints else None
+        trajectory = plan(args.trajectory or "waypoints", scene.geometry, scene.cost, args.resolution,
+                          args.speed, args.rate, args.seed, waypoints)
+    log(f"trajectory {trajectory.name}: {trajectory.length:.0f} m, {trajectory.duration:.0f} s at "
+        f"{trajectory.rate:g} Hz")
+    return trajectory
+
+
+def scene_inputs(args):
+    """What experiment.json records about the inputs."""
+    return {"map_image": os.path.abspath(args.map_image), "tracking_image": os.path.abspath(args.tracking_image),
+            "resolution": args.resolution, "registration": args.registration,
+            "trunk_radius": list(args.trunk_radius)}

@@ -1,0 +1,72 @@
+"""ROS messages of the experiment tools (play_experiment, record_flight, bag_metrics): odometry
+tf, ground truth, virtual scans, maps and image frames out; amcl_pose records back in.
+Only these tools import rospy's message modules; the rest of the package stays ROS-free."""
+import numpy as np
+from geometry_msgs.msg import PoseStamped, TransformStamped
+from nav_msgs.msg import OccupancyGrid
+from sensor_msgs.msg import Image, LaserScan
+from std_msgs.msg import Header
+from tf2_msgs.msg import TFMessage
+
+from canopy_mcl import _core
+
+
+def _yaw_quaternion(q, yaw):
+    q.z, q.w = np.sin(yaw / 2), np.cos(yaw / 2)
+
+
+def odometry_tf(stamp, pose, odom_frame="odom", base_frame="base_link"):
+    """TFMessage odom -> base_link at `pose` (x, y, yaw)."""
+    t = TransformStamped()
+    t.header.stamp, t.header.frame_id, t.child_frame_id = stamp, odom_frame, base_frame
+    t.transform.translation.x, t.transform.translation.y = float(pose[0]), float(pose[1])
+    _yaw_quaternion(t.transform.rotation, float(pose[2]))
+    return TFMessage(transforms=[t])
+
+
+def ground_truth(stamp, pose, frame="map"):
+    msg = PoseStamped(header=Header(stamp=stamp, frame_id=frame))
+    msg.pose.position.x, msg.pose.position.y = float(pose[0]), float(pose[1])
+    _yaw_quaternion(msg.pose.orientation, float(pose[2]))
+    return msg
+
+
+def laser_scan(stamp, scan, ranges, frame="base_link"):
+    """LaserScan from a _core.virtual_scan result, with `ranges` (the scan's, noisy or not)."""
+    return LaserScan(header=Header(stamp=stamp, frame_id=frame), angle_min=scan["angle_min"],
+                     angle_max=scan["angle_max"], angle_increment=scan["angle_increment"],
+                     range_min=scan["range_min"], range_max=scan["range_max"],
+                     ranges=np.asarray(ranges, np.float32).tolist())
+
+
+def occupancy_grid(map_image, resolution, frame, stamp=None):
+    """The map image (paper encoding) as map_server would publish it: origin at the bottom-left."""
+    h, w = map_image.shape
+    msg = OccupancyGrid()
+    msg.header.frame_id = frame
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.info.resolution, msg.info.width, msg.info.height = resolution, w, h
+    msg.info.origin.orientation.w = 1.0
+    msg.data = _core.occupancy_data(map_image).tolist()
+    return msg
+
+
+def bgr_image(stamp, image, frame):
+    h, w = image.shape[:2]
+    return Image(header=Header(stamp=stamp, frame_id=frame), height=h, width=w, encoding="bgr8",
+                 step=w * 3, data=np.ascontiguousarray(image).tobytes())
+
+
+def pose_record(msg):
+    """geometry_msgs/PoseWithCovarianceStamped -> (t, x, y, yaw, 3x3 covariance of x, y, yaw)."""
+    p = msg.pose.pose
+    yaw = 2 * np.arctan2(p.orientation.z, p.orientation.w)
+    c = np.array(msg.pose.covariance).reshape(6, 6)[np.ix_([0, 1, 5], [0, 1, 5])]
+    return (msg.header.stamp.to_sec(), p.position.x, p.position.y, yaw, c)
+
+
+def pose_stamped_xyyaw(msg):
+    p = msg.pose
+    return (msg.header.stamp.to_sec(), p.position.x, p.position.y,
+            2 * np.arctan2(p.orientation.z, p.orientation.w))
