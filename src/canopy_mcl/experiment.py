@@ -38,6 +38,7 @@ class Scene:
     maps: dict                       # instance -> map image (paper encoding)
     scan_masks: dict                 # instance -> mask the scans are cast on (tracking, aligned)
     registration: dict = field(default_factory=dict)
+    tracking_aligned: np.ndarray = None  # the tracking image (BGR) in the map's pixel frame
     preview: np.ndarray = None       # the map image, at most 1600 px wide (for pictures)
     preview_scale: float = 1.0       # preview px per map px
     localizers: dict = field(default_factory=dict, repr=False)  # simulation.localizer's cache
@@ -81,7 +82,7 @@ def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_
     return Scene(resolution=resolution, shape=(h, w), geometry=geometry, preview=preview, preview_scale=scale,
                  cost=_core.traversal_cost(map_ex["mask"], resolution), maps=maps,
                  scan_masks={"canopies": trk_ex["mask"], "trunks": trunk_trk_mask},
-                 registration=reg_info)
+                 registration=reg_info, tracking_aligned=aligned)
 
 
 @dataclass
@@ -169,23 +170,10 @@ def write_experiment(scene: Scene, trajectory, out_dir, results, noise, seed, pa
     """The results of an experiment ({instance: [RepetitionResult]}, from the offline runner or
     the live ROS player) into out_dir, which appears only once complete (built in a sibling
     temporary folder, then renamed). Returns {instance: Metrics}."""
-    out_dir = os.path.abspath(out_dir)
-    _check_out(out_dir, overwrite)
-    parent = os.path.dirname(out_dir)
-    os.makedirs(parent, exist_ok=True)
-    work = tempfile.mkdtemp(prefix=f".{os.path.basename(out_dir)}.", dir=parent)
-    try:
+    def extra(work):
+        from canopy_mcl.plots import plot_trajectory
         trajectory.write_csv(os.path.join(work, "trajectory.csv"))
-        all_metrics = {}
-        for instance, reps in results.items():
-            os.makedirs(os.path.join(work, instance))
-            for r in reps:
-                r.write_csv(os.path.join(work, instance, f"repetition_{r.repetition:02d}.csv"))
-            all_metrics[instance] = metrics.compute([r.as_metrics_input() for r in reps])
-            _atomic_json(os.path.join(work, instance, "metrics.json"), all_metrics[instance].as_dict())
-        from canopy_mcl.plots import plot_errors, plot_trajectory
         plot_trajectory(scene, trajectory, os.path.join(work, "trajectory.png"))
-        plot_errors(results, os.path.join(work, "error.png"), title=trajectory.name)
         repetitions = max((len(r) for r in results.values()), default=0)
         _atomic_json(os.path.join(work, "experiment.json"), {
             "inputs": inputs or {}, "trajectory": {"name": trajectory.name, "duration_s": trajectory.duration,
@@ -193,6 +181,30 @@ def write_experiment(scene: Scene, trajectory, out_dir, results, noise, seed, pa
                                                    "waypoints": trajectory.waypoints},
             "noise": asdict(noise), "seed": seed, "repetitions": repetitions,
             "registration": scene.registration, "params": params or {}})
+    return write_results(out_dir, results, trajectory.name, overwrite, extra)
+
+
+def write_results(out_dir, results, title="", overwrite=False, extra=None):
+    """Per-repetition CSVs, metrics.json (per instance and together) and error.png into out_dir,
+    atomically: built in a sibling temporary folder (`extra(folder)` adds more), then renamed.
+    Returns {instance: Metrics}."""
+    out_dir = os.path.abspath(out_dir)
+    _check_out(out_dir, overwrite)
+    parent = os.path.dirname(out_dir)
+    os.makedirs(parent, exist_ok=True)
+    work = tempfile.mkdtemp(prefix=f".{os.path.basename(out_dir)}.", dir=parent)
+    try:
+        all_metrics = {}
+        for instance, reps in results.items():
+            os.makedirs(os.path.join(work, instance))
+            for r in reps:
+                r.write_csv(os.path.join(work, instance, f"repetition_{r.repetition:02d}.csv"))
+            all_metrics[instance] = metrics.compute([r.as_metrics_input() for r in reps])
+            _atomic_json(os.path.join(work, instance, "metrics.json"), all_metrics[instance].as_dict())
+        from canopy_mcl.plots import plot_errors
+        plot_errors(results, os.path.join(work, "error.png"), title=title)
+        if extra:
+            extra(work)
         _atomic_json(os.path.join(work, "metrics.json"), {k: v.as_dict() for k, v in all_metrics.items()})
         if os.path.exists(out_dir):
             shutil.rmtree(out_dir)

@@ -1,0 +1,86 @@
+"""bag_metrics: the experiment's metrics from a bag recorded while a flight was localized.
+
+The bag needs the localizer's poses (geometry_msgs/PoseWithCovarianceStamped, amcl_pose) and
+the ground truth (geometry_msgs/PoseStamped, as record_flight writes it); with the filter's
+statistics (canopy_mcl/FilterStats) it also has the valid-scan rate, over filter updates.
+Each pose is matched to the ground truth with the same stamp and held until the next one, as the
+offline runner does. Writes what run_experiment writes for one repetition (repetition_00.csv,
+metrics.json, error.png) and prints the table.
+"""
+import argparse
+import os
+
+import numpy as np
+import rosbag
+
+from canopy_mcl import ros_messages
+from canopy_mcl.cli.common import ToolError
+from canopy_mcl.cli.run_experiment import format_table
+from canopy_mcl.experiment import RepetitionResult, write_results
+from canopy_mcl.flight import run_from_poses
+
+
+def parser():
+    p = argparse.ArgumentParser(prog="bag_metrics", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("bag", help="bag recorded during playback")
+    p.add_argument("--pose-topic", default="/amcl_pose")
+    p.add_argument("--truth-topic", default="/ground_truth")
+    p.add_argument("--stats-topic", default="/localization/filter_stats")
+    p.add_argument("--instance", default="canopies", help="the name the results are filed under")
+    p.add_argument("--out", required=True, help="output folder (must not hold results, see --overwrite)")
+    p.add_argument("--overwrite", action="store_true")
+    return p
+
+
+def read_bag(path, pose_topic, truth_topic, stats_topic):
+    if not os.path.isfile(path):
+        raise ToolError(f"{path}: no such bag")
+    try:
+        bag = rosbag.Bag(path)
+    except (rosbag.ROSBagException, OSError) as e:
+        raise ToolError(f"{path}: not a readable bag ({e})") from None
+    with bag:
+        topics = bag.get_type_and_topic_info().topics
+        for topic in (pose_topic, truth_topic):
+            if topic not in topics:
+                raise ToolError(f"{path}: no messages on {topic} (topics in the bag: {', '.join(sorted(topics)) or 'none'})")
+        truth, poses, skipped = [], [], []
+        for topic, msg, _ in bag.read_messages(topics=[pose_topic, truth_topic, stats_topic]):
+            if topic == truth_topic:
+                truth.append(ros_messages.pose_stamped_xyyaw(msg))
+            elif topic == pose_topic:
+                poses.append(ros_messages.pose_record(msg))
+            else:
+                skipped.append((msg.header.stamp.to_sec(), msg.scan_skipped))
+    return np.array(sorted(truth)), sorted(poses, key=lambda r: r[0]), sorted(skipped), stats_topic in topics
+
+
+def scan_validity(times, skipped):
+    """Per step: the last filter update's scan was usable (held from update to update)."""
+    valid = np.ones(len(times), bool)
+    for t, was_skipped in skipped:
+        i = int(np.searchsorted(times, t - 1e-6))
+        valid[i:] = not was_skipped
+    return valid
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
+    truth, poses, skipped, have_stats = read_bag(args.bag, args.pose_topic, args.truth_topic, args.stats_topic)
+    times = truth[:, 0]
+    run = run_from_poses(poses, times, truth[:, 1:], scan_validity(times, skipped))
+    matched = int(run.updated.sum())
+    if matched == 0:
+        raise ToolError(f"{args.bag}: none of the {len(poses)} poses on {args.pose_topic} has the stamp of a "
+                        f"message on {args.truth_topic}: not the same flight, or the clock was not the bag's "
+                        f"(play it with --clock, the nodes with use_sim_time)")
+    print(f"{args.bag}: {len(times)} ground-truth poses over {times[-1] - times[0]:.0f} s, {len(poses)} "
+          f"localizer poses ({matched} matched)" + ("" if have_stats else
+          f"; no {args.stats_topic}: valid-scan rate unknown, taken as 1"))
+    result = RepetitionResult(instance=args.instance, repetition=0, seed=0, run=run, seconds=0.0)
+    m = write_results(args.out, {args.instance: [result]}, os.path.basename(args.bag), args.overwrite)
+    print(format_table(m))
+    out = os.path.abspath(args.out)
+    print(f"results in {out}: metrics.json, {args.instance}/repetition_00.csv; picture {os.path.join(out, 'error.png')}")
+    return 0

@@ -1,0 +1,92 @@
+"""record_flight: a simulated flight into a rosbag, for localization.launch + rosbag play.
+
+The robot drives a trajectory (one of the paper's, your own CSV or waypoints) over the orchard
+of an image pair; the bag holds what a real flight's bag would: the low-altitude image stream
+(the registered tracking image, cropped around the vehicle: it is the centre pixel), the
+odometry as tf odom -> base_link (with the noise asked for), and the ground truth
+(geometry_msgs/PoseStamped in map). Replay it into the pipeline:
+
+  roslaunch canopy_mcl localization.launch map_image:=MAP map_resolution:=R image:=/uav/image \\
+            stream_resolution:=R origin:=centre use_sim_time:=true
+  rosbag record -O result.bag /amcl_pose /ground_truth /localization/filter_stats
+  rosbag play --clock FLIGHT.bag
+  rosrun canopy_mcl bag_metrics result.bag --out DIR
+
+The bag appears only once complete (written as FLIGHT.bag.part, then renamed).
+"""
+import argparse
+import os
+
+import numpy as np
+import rosbag
+import rospy
+
+from canopy_mcl import ros_messages, sensor_noise
+from canopy_mcl.cli.common import ToolError
+from canopy_mcl.cli.experiment_args import (add_noise_args, add_scene_args, add_trajectory_args, noise_from,
+                                            scene_from, trajectory_from)
+from canopy_mcl.flight import crop_around
+from canopy_mcl.frames import world_to_pixel
+
+
+def parser():
+    p = argparse.ArgumentParser(prog="record_flight", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_scene_args(p)
+    add_trajectory_args(p)
+    add_noise_args(p)
+    p.add_argument("--frame-rate", type=float, default=10.0,
+                   help="image frames per second (odometry and ground truth come at --rate)")
+    p.add_argument("--crop", type=int, default=0, metavar="PX",
+                   help="frame size in pixels (odd); default: the scan's reach (6.5 m) on each side")
+    p.add_argument("--image-topic", default="/uav/image")
+    p.add_argument("--start-time", type=float, default=1.0, help="s, the first stamp")
+    p.add_argument("--out", required=True, help="the bag to write (FLIGHT.bag)")
+    p.add_argument("--overwrite", action="store_true")
+    return p
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
+    out = os.path.abspath(args.out)
+    if os.path.exists(out) and not args.overwrite:
+        raise ToolError(f"{out} exists (use --overwrite to replace it)")
+    if not args.frame_rate > 0:
+        raise ToolError(f"--frame-rate must be > 0, got {args.frame_rate}")
+    noise = noise_from(args)
+    if noise.scan_sigma:
+        raise ToolError("--scan-noise does not apply to an image stream (the scans are made when it is played)")
+    scene = scene_from(args)
+    trajectory = trajectory_from(args, scene)
+    crop = args.crop or 2 * int(np.ceil(6.5 / args.resolution)) + 1
+    if crop % 2 != 1 or crop < 3:
+        raise ToolError(f"--crop must be odd and >= 3 (the vehicle is the centre pixel), got {crop}")
+    every = max(1, int(round(trajectory.rate / args.frame_rate)))
+    odom = sensor_noise.odometry(trajectory.poses, noise, np.random.default_rng(args.seed))
+    height = scene.shape[0]
+    tmp = out + ".part"
+    os.makedirs(os.path.dirname(out), exist_ok=True)
+    frames = 0
+    try:
+        with rosbag.Bag(tmp, "w", compression=rosbag.Compression.LZ4) as bag:
+            for k, (pose, od) in enumerate(zip(trajectory.poses, odom)):
+                stamp = rospy.Time.from_sec(args.start_time + k / trajectory.rate)
+                bag.write("/tf", ros_messages.odometry_tf(stamp, od), stamp)
+                bag.write("/ground_truth", ros_messages.ground_truth(stamp, pose), stamp)
+                if k % every == 0:
+                    u, v = world_to_pixel(pose[:2], args.resolution, height)
+                    frame = crop_around(scene.tracking_aligned, u, v, crop)
+                    bag.write(args.image_topic, ros_messages.bgr_image(stamp, frame, "uav_camera"), stamp)
+                    frames += 1
+                if k % int(10 * trajectory.rate) == 0:
+                    print(f"  {k / trajectory.rate:5.0f} / {trajectory.duration:.0f} s", flush=True)
+        os.replace(tmp, out)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+    print(f"flight: {trajectory.duration:.0f} s, {frames} frames of {crop} x {crop} px at "
+          f"{trajectory.rate / every:g} Hz on {args.image_topic}, odometry tf and /ground_truth at "
+          f"{trajectory.rate:g} Hz; noise: {noise.describe()}")
+    print(f"bag: {out} ({os.path.getsize(out) / 1e6:.0f} MB)")
+    return 0
