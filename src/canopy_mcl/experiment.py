@@ -97,7 +97,7 @@ class RepetitionResult:
         _, err = self.run.errors()
         return metrics.Repetition(times=self.run.times, errors=err,
                                   covariances=self.run.covariances[:, :2, :2],
-                                  scan_valid=self.run.scan_valid)
+                                  scan_valid=self.run.scan_valid, updated=np.asarray(self.run.updated, bool))
 
     def write_csv(self, path):
         """Per step: time, truth, estimate, covariance, particles, scan valid, error."""

@@ -20,6 +20,7 @@ class Repetition:
     errors: np.ndarray          # (N,) m, NaN before the first estimate
     covariances: np.ndarray     # (N, 2, 2) m^2, NaN before the first estimate
     scan_valid: np.ndarray      # (N,) bool
+    updated: Optional[np.ndarray] = None  # (N,) bool: the filter updated at this step
 
 
 @dataclass
@@ -34,6 +35,9 @@ class Metrics:
     final_error: float                  # m, mean over repetitions of the last step's error
     error_after_settling: Optional[float]  # m, mean over converged repetitions of the mean error
                                            # from the settling time on
+    error_at_updates: Optional[float] = None  # m, the same at the update steps only: the
+                                           # filter's own accuracy, without the drift of the
+                                           # held estimate between updates (0.2 m apart)
     band: float = BAND
 
     def as_dict(self):
@@ -48,7 +52,7 @@ def first_in_band(times, errors, band=BAND):
 def compute(reps: List[Repetition], band=BAND) -> Metrics:
     if not reps:
         raise ValueError("metrics of no repetitions")
-    settle, in_band, unc, final, after = [], [], [], [], []
+    settle, in_band, unc, final, after, at_updates = [], [], [], [], [], []
     for r in reps:
         t0 = first_in_band(r.times, r.errors, band)
         in_band.append(float(np.mean(r.errors < band)))
@@ -59,6 +63,8 @@ def compute(reps: List[Repetition], band=BAND) -> Metrics:
         if t0 is not None:
             settle.append(t0)
             after.append(float(np.nanmean(r.errors[r.times >= t0])))
+            if r.updated is not None and np.any(r.updated & (r.times >= t0)):
+                at_updates.append(float(np.nanmean(r.errors[r.updated & (r.times >= t0)])))
     n = min(len(r.errors) for r in reps)   # repetitions share the trajectory: same length
     stack = np.vstack([r.errors[:n] for r in reps])
     with warnings.catch_warnings():   # steps before any estimate: all NaN, no spread
@@ -75,4 +81,5 @@ def compute(reps: List[Repetition], band=BAND) -> Metrics:
         valid_scan_rate=float(np.mean(valid)),
         final_error=float(np.nanmean(final)) if not np.all(np.isnan(final)) else float("nan"),
         error_after_settling=float(np.mean(after)) if after else None,
+        error_at_updates=float(np.mean(at_updates)) if at_updates else None,
         band=band)

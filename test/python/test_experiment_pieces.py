@@ -153,3 +153,6 @@ def test_metrics_as_the_paper_computed_them():
     assert m.valid_scan_rate == pytest.approx(11 / 12)
     assert m.final_error == pytest.approx((0.3 + 1.5) / 2)
     assert m.error_after_settling == pytest.approx(np.mean([0.5, 2.0, 0.4, 0.3]))
+    assert m.error_at_updates is None                   # no update steps given
+    a.updated = np.array([1, 0, 1, 0, 0, 1], bool)      # the held estimate between: not counted
+    assert metrics.compute([a, b]).error_at_updates == pytest.approx(np.mean([0.5, 0.3]))

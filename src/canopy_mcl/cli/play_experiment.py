@@ -150,7 +150,13 @@ def main():
                                np.array(valid[ns]))
             results[ns].append(RepetitionResult(instance=ns, repetition=rep, seed=seed + rep, run=run,
                                                 seconds=time.perf_counter() - wall0))
-        rospy.loginfo(f"play_experiment: repetition {rep + 1}/{repetitions} played")
+        summary = []
+        for ns in instances:
+            m = metrics.compute([results[ns][-1].as_metrics_input()])
+            summary.append(f"{ns} " + (f"in band after {m.settling_time:.1f} s, in-band rate {m.in_band_rate:.2f}"
+                                       if m.settling_time is not None else "never in band")
+                           + f", final error {m.final_error:.2f} m")
+        rospy.loginfo(f"play_experiment: repetition {rep + 1}/{repetitions}: " + "; ".join(summary))
     write_experiment(scene, trajectory, g("out"), results, noise, seed, None, overwrite=True,
                      inputs={"map_image": g("map_image"), "tracking_image": g("tracking_image"),
                              "resolution": res, "path": "live ROS", "rate_factor": rate_factor})

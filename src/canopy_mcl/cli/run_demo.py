@@ -1,13 +1,19 @@
 """run_demo: the project's main job on its own default data (what `make demo` runs).
 
 Synthesizes the default orchard, builds the canopy map of the first snapshot (the map image),
-and casts one virtual canopy scan on the second snapshot (the tracking image) at an aisle point,
-drawn as a picture.
+casts one virtual canopy scan on the second snapshot (the tracking image) at an aisle point,
+drawn as a picture, localizes along an aisle offline, and runs one experiment (both instances,
+the wide passage, 3 repetitions) through the live ROS path: experiment.launch on a roscore of
+its own (a free port, so that a roscore already running is left alone).
 """
 import argparse
+import json
 import os
+import socket
+import subprocess
 import sys
 import time
+from types import SimpleNamespace
 
 import cv2
 import numpy as np
@@ -91,6 +97,38 @@ def _plot_error(t, err, settle, path):
     plt.close(fig)
 
 
+def live_experiment(orchard_dir, gt, out, repetitions=3, rate_factor=10):
+    from canopy_mcl.cli.run_experiment import format_table
+    images = [os.path.join(orchard_dir, s["image"]) for s in gt["snapshots"][:2]]
+    results = os.path.join(out, "experiment_live")
+    log_path = os.path.join(out, "experiment_live.log")
+    with socket.socket() as sock:
+        sock.bind(("localhost", 0))
+        port = sock.getsockname()[1]
+    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
+    cmd = ["roslaunch", "-p", str(port), "canopy_mcl", "experiment.launch", f"map_image:={images[0]}",
+           f"tracking_image:={images[1]}", f"resolution:={gt['resolution']}", "trajectory:=wide_passage",
+           f"repetitions:={repetitions}", f"rate_factor:={rate_factor}", f"out:={results}"]
+    print("$ " + " ".join(cmd))
+    t0 = time.perf_counter()
+    with open(log_path, "w") as log:
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for line in proc.stdout:   # the player's progress on the console, everything in the log
+            log.write(line)
+            if "play_experiment:" in line:
+                print("  " + line.split("play_experiment:", 1)[1].strip(), flush=True)
+        proc.wait()
+    metrics_path = os.path.join(results, "metrics.json")
+    if not os.path.exists(metrics_path) or os.path.getmtime(metrics_path) < time.time() - (time.perf_counter() - t0):
+        raise RuntimeError(f"the live experiment wrote no results (roslaunch exit {proc.returncode}); see {log_path}")
+    with open(metrics_path) as f:
+        m = json.load(f)
+    print(format_table({ns: SimpleNamespace(**v) for ns, v in m.items()}))
+    print(f"live ROS path, {time.perf_counter() - t0:.0f} s: results in {results} "
+          f"(pictures {os.path.join(results, 'error.png')}, {os.path.join(results, 'trajectory.png')}); "
+          f"roslaunch log {log_path}")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="run_demo", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -99,7 +137,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     out = os.path.abspath(args.out)
 
-    print("== 1/4 synthetic orchard ==")
+    print("== 1/5 synthetic orchard ==")
     orchard_dir = os.path.join(out, "orchard")
     t0 = time.perf_counter()
     gt = write_dataset(DatasetRequest(out_dir=orchard_dir, seed=args.seed, snapshots=4))
@@ -108,7 +146,7 @@ def main(argv=None):
           f"({len(gt['snapshots'])} snapshots, {gt['orchard']['trees']} trees, "
           f"ground_truth.yaml, overview.png)")
 
-    print("== 2/4 canopy map of the map image (snapshot_00) ==")
+    print("== 2/5 canopy map of the map image (snapshot_00) ==")
     snap0 = gt["snapshots"][0]
     img0 = cv2.imread(os.path.join(orchard_dir, snap0["image"]))
     extraction = _core.extract_canopies(img0, res)
@@ -121,7 +159,7 @@ def main(argv=None):
     print(f"{built['canopies']} canopies (IoU {iou:.3f} with the ground-truth mask) -> "
           f"{prefix}.yaml, {prefix}.pgm")
 
-    print("== 3/4 one virtual canopy scan on the tracking image (snapshot_01) ==")
+    print("== 3/5 one virtual canopy scan on the tracking image (snapshot_01) ==")
     snap1 = gt["snapshots"][1]
     img1 = cv2.imread(os.path.join(orchard_dir, snap1["image"]))
     mask1 = _core.extract_canopies(img1, res)["mask"]
@@ -146,8 +184,11 @@ def main(argv=None):
     finite = np.isfinite(scan["ranges"])
     print(f"scan at world ({x:.2f}, {y:.2f}) m: {scan['valid_beams']} of {len(scan['ranges'])} "
           f"beams hit a canopy, nearest {np.min(scan['ranges'][finite]):.2f} m -> {scan_png}")
-    print("== 4/4 localization: map from snapshot_00, scans from snapshot_01 (registered), global start ==")
+    print("== 4/5 localization: map from snapshot_00, scans from snapshot_01 (registered), global start ==")
     localization_demo(gt, orchard_dir, built["image"], res, out)
+    print("== 5/5 one experiment through the live ROS path: both instances, wide passage, "
+          "3 repetitions at 10x real time ==")
+    live_experiment(orchard_dir, gt, out)
     print(f"\ndemo done: {out}")
     return 0
 

@@ -71,6 +71,7 @@ def format_table(results):
             ("settling time (s)", "settling_time", "{:.1f}"), ("uncertainty (m^2)", "uncertainty", "{:.3f}"),
             ("variance (m)", "variance", "{:.3f}"), ("valid-scan rate", "valid_scan_rate", "{:.2f}"),
             ("error after settling (m)", "error_after_settling", "{:.3f}"),
+            ("  at filter updates (m)", "error_at_updates", "{:.3f}"),
             ("final error (m)", "final_error", "{:.3f}")]
     names = list(results)
     lines = ["| metric | " + " | ".join(names) + " |", "| --- |" + " --- |" * len(names)]
