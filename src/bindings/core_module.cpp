@@ -375,6 +375,8 @@ PYBIND11_MODULE(_core, m) {
         "8-connected A* on a traversal cost map between pixels start and goal ((x, y), "
         "inclusive). Returns an (N, 2) int32 array of (x, y). ValueError for an end outside the "
         "image or impassable, RuntimeError when the goal cannot be reached.");
+  m.def("check_localizer_params", [](const py::dict& d) { validate(localizerParams(d)); }, py::arg("params"),
+        "Raises ValueError naming the first unknown name or bad value of a Localizer parameter dict.");
   py::class_<PyLocalizer>(m, "Localizer",
                           "Monte Carlo localization on a canopy map (the C++ core's Localizer). "
                           "params: amcl-named keys (min_particles, kld_err, laser_model_type, "

@@ -1,0 +1,243 @@
+"""Campaign configuration (run_campaign CONFIG.yaml): what to sweep, checked before anything runs.
+
+A campaign is image pairs x trajectories x noise settings x instances x repetitions. Pairs come
+from synthetic orchards the campaign generates (`orchards`, then `{orchard, map, tracking}`
+snapshot indices) or from your own images (`{name, map_image, tracking_image, resolution}`).
+Every key is checked: an unknown one, a missing file or a bad value is refused with the key's
+path (`pairs[2].tracking`) before any run starts.
+"""
+import dataclasses
+import os
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional
+
+import yaml
+
+from canopy_mcl.experiment import INSTANCES
+from canopy_mcl.sensor_noise import NoiseModel
+from canopy_mcl.synthetic.layout import OrchardSpec
+from canopy_mcl.trajectories import TRAJECTORIES
+
+
+class CampaignError(ValueError):
+    """A campaign config that cannot run: the message names the key or the file."""
+
+
+@dataclass
+class Orchard:
+    name: str
+    seed: int = 1
+    snapshots: int = 4
+    spec: Dict = field(default_factory=dict)     # OrchardSpec fields
+
+
+@dataclass
+class Pair:
+    name: str
+    orchard: Optional[str] = None                # synthetic: orchard name and snapshot indices
+    map: int = 0
+    tracking: int = 1
+    map_image: Optional[str] = None              # or your own images
+    tracking_image: Optional[str] = None
+    resolution: Optional[float] = None
+
+
+@dataclass
+class Noise:
+    name: str
+    model: NoiseModel
+
+
+@dataclass
+class Campaign:
+    name: str
+    orchards: List[Orchard]
+    pairs: List[Pair]
+    trajectories: List[str]
+    noise: List[Noise]
+    instances: List[str] = field(default_factory=lambda: list(INSTANCES))
+    repetitions: int = 10
+    seed: int = 1
+    time_limit: float = 600.0                    # s per run
+    params: Dict = field(default_factory=dict)   # localization parameters over the paper's
+    base_dir: str = "."                          # relative image paths are from the config's folder
+
+
+TOP_KEYS = {"name", "orchards", "pairs", "trajectories", "noise", "instances", "repetitions", "seed",
+            "time_limit", "params"}
+ORCHARD_KEYS = {"name", "seed", "snapshots", "spec"}
+PAIR_KEYS = {"name", "orchard", "map", "tracking", "map_image", "tracking_image", "resolution"}
+NOISE_KEYS = {"name"} | {f.name for f in dataclasses.fields(NoiseModel)}
+SPEC_KEYS = {f.name for f in dataclasses.fields(OrchardSpec)}
+
+
+def _mapping(value, where):
+    if not isinstance(value, dict):
+        raise CampaignError(f"{where}: expected a mapping, got {type(value).__name__}")
+    return value
+
+
+def _list(value, where, nonempty=True):
+    if not isinstance(value, list) or (nonempty and not value):
+        raise CampaignError(f"{where}: expected a non-empty list")
+    return value
+
+
+def _keys(d, allowed, where, required=()):
+    unknown = sorted(set(d) - allowed)
+    if unknown:
+        raise CampaignError(f"{where}: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(unknown)} "
+                            f"(known: {', '.join(sorted(allowed))})")
+    for key in required:
+        if key not in d:
+            raise CampaignError(f"{where}: '{key}' is required")
+
+
+def _number(d, key, where, kind=float, minimum=None, default=None):
+    value = d.get(key, default)
+    try:
+        value = kind(value)
+    except (TypeError, ValueError):
+        raise CampaignError(f"{where}.{key}: expected a number, got {value!r}") from None
+    if minimum is not None and value < minimum:
+        raise CampaignError(f"{where}.{key}: must be >= {minimum}, got {value}")
+    return value
+
+
+def _unique(names, where):
+    seen = set()
+    for i, n in enumerate(names):
+        if n in seen:
+            raise CampaignError(f"{where}[{i}].name: '{n}' is used twice")
+        seen.add(n)
+
+
+def parse(data, base_dir=".") -> Campaign:
+    d = _mapping(data, "config")
+    _keys(d, TOP_KEYS, "config", required=("pairs", "trajectories"))
+    orchards = []
+    for i, o in enumerate(_list(d.get("orchards", []), "orchards", nonempty=False)):
+        where = f"orchards[{i}]"
+        _keys(_mapping(o, where), ORCHARD_KEYS, where, required=("name",))
+        spec = _mapping(o.get("spec", {}), f"{where}.spec")
+        _keys(spec, SPEC_KEYS, f"{where}.spec")
+        try:
+            OrchardSpec(**spec)
+        except (TypeError, ValueError) as e:
+            raise CampaignError(f"{where}.spec: {e}") from None
+        orchards.append(Orchard(str(o["name"]), _number(o, "seed", where, int, default=1),
+                                _number(o, "snapshots", where, int, 2, default=4), dict(spec)))
+    _unique([o.name for o in orchards], "orchards")
+    by_name = {o.name: o for o in orchards}
+    pairs = []
+    for i, p in enumerate(_list(d["pairs"], "pairs")):
+        where = f"pairs[{i}]"
+        _keys(_mapping(p, where), PAIR_KEYS, where)
+        if "orchard" in p:
+            if "map_image" in p or "tracking_image" in p:
+                raise CampaignError(f"{where}: give either 'orchard' (synthetic) or 'map_image' + "
+                                    "'tracking_image', not both")
+            o = by_name.get(p["orchard"])
+            if o is None:
+                raise CampaignError(f"{where}.orchard: no orchard named '{p['orchard']}' "
+                                    f"(orchards: {', '.join(by_name) or 'none'})")
+            m, t = _number(p, "map", where, int, 0, 0), _number(p, "tracking", where, int, 0, 1)
+            for key, k in (("map", m), ("tracking", t)):
+                if k >= o.snapshots:
+                    raise CampaignError(f"{where}.{key}: snapshot {k}, but orchard '{o.name}' has "
+                                        f"{o.snapshots} (0-{o.snapshots - 1})")
+            pairs.append(Pair(str(p.get("name", f"{o.name}_{m}-{t}")), orchard=o.name, map=m, tracking=t))
+        else:
+            _keys(p, PAIR_KEYS, where, required=("map_image", "tracking_image", "resolution"))
+            images = {}
+            for key in ("map_image", "tracking_image"):
+                path = os.path.join(base_dir, os.path.expanduser(str(p[key])))
+                if not os.path.isfile(path):
+                    raise CampaignError(f"{where}.{key}: {path}: no such file")
+                images[key] = os.path.abspath(path)
+            res = _number(p, "resolution", where)
+            if not res > 0:
+                raise CampaignError(f"{where}.resolution: must be > 0 m/px, got {res}")
+            name = p.get("name", os.path.splitext(os.path.basename(images["tracking_image"]))[0])
+            pairs.append(Pair(str(name), resolution=res, **images))
+    _unique([p.name for p in pairs], "pairs")
+    trajectories = [str(t) for t in _list(d["trajectories"], "trajectories")]
+    for i, t in enumerate(trajectories):
+        if t not in TRAJECTORIES:
+            raise CampaignError(f"trajectories[{i}]: unknown trajectory '{t}' (known: {', '.join(TRAJECTORIES)})")
+    noise = []
+    for i, n in enumerate(_list(d.get("noise", [{"name": "none"}]), "noise")):
+        where = f"noise[{i}]"
+        _keys(_mapping(n, where), NOISE_KEYS, where, required=("name",))
+        values = {k: _number(n, k, where) for k in n if k != "name"}
+        try:
+            noise.append(Noise(str(n["name"]), NoiseModel(**values)))
+        except ValueError as e:
+            raise CampaignError(f"{where}: {e}") from None
+    _unique([n.name for n in noise], "noise")
+    instances = [str(s) for s in _list(d.get("instances", list(INSTANCES)), "instances")]
+    for i, s in enumerate(instances):
+        if s not in INSTANCES:
+            raise CampaignError(f"instances[{i}]: unknown instance '{s}' (known: {', '.join(INSTANCES)})")
+    params = _mapping(d.get("params", {}), "params")
+    if params:
+        _check_params(params)
+    return Campaign(name=str(d.get("name", "campaign")), orchards=orchards, pairs=pairs,
+                    trajectories=trajectories, noise=noise, instances=instances,
+                    repetitions=_number(d, "repetitions", "config", int, 1, 10),
+                    seed=_number(d, "seed", "config", int, default=1),
+                    time_limit=_number(d, "time_limit", "config", float, 1.0, 600.0),
+                    params=dict(params), base_dir=os.path.abspath(base_dir))
+
+
+def _check_params(params):
+    """Localization parameter names and values, as the core checks them."""
+    from canopy_mcl import _core
+    from canopy_mcl.simulation import PAPER_LOCALIZATION
+    for key, value in params.items():   # one at a time: a value of the wrong type is named
+        try:
+            _core.check_localizer_params({**PAPER_LOCALIZATION, key: value})
+        except ValueError as e:
+            raise CampaignError(f"params.{key}: {e}") from None
+        except (TypeError, RuntimeError, OSError):   # pybind11 could not convert the value
+            raise CampaignError(f"params.{key}: {value!r} is not a value of the right type") from None
+    try:
+        _core.check_localizer_params({**PAPER_LOCALIZATION, **params})
+    except ValueError as e:    # values that only clash together (min above max)
+        raise CampaignError(f"params: {e}") from None
+
+
+def load(path) -> Campaign:
+    if not os.path.isfile(path):
+        raise CampaignError(f"{path}: no such campaign config")
+    with open(path) as f:
+        try:
+            data = yaml.safe_load(f)
+        except yaml.YAMLError as e:
+            raise CampaignError(f"{path}: not valid YAML ({e})") from None
+    try:
+        return parse(data, os.path.dirname(os.path.abspath(path)))
+    except CampaignError as e:
+        raise CampaignError(f"{path}: {e}") from None
+
+
+@dataclass(frozen=True)
+class Run:
+    """One repetition of one experiment: the unit a campaign runs, records and resumes."""
+    pair: str
+    trajectory: str
+    noise: str
+    instance: str
+    repetition: int
+    seed: int
+
+    @property
+    def id(self):
+        return f"{self.pair}/{self.trajectory}/{self.noise}/{self.instance}/{self.repetition:02d}"
+
+
+def runs(c: Campaign) -> List[Run]:
+    """Every run, pair by pair (runs of a pair share its scene), repetition k with seed + k."""
+    return [Run(p.name, t, n.name, s, k, c.seed + k)
+            for p in c.pairs for t in c.trajectories for n in c.noise for s in c.instances
+            for k in range(c.repetitions)]

@@ -1,0 +1,62 @@
+"""Campaign configs are checked before anything runs: each mistake named by its key or file."""
+import os
+
+import pytest
+import yaml
+
+from canopy_mcl.campaign_config import CampaignError, load, parse, runs
+
+CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
+
+
+def minimal(**over):
+    d = {"orchards": [{"name": "a", "snapshots": 3}],
+         "pairs": [{"orchard": "a", "map": 0, "tracking": 1}],
+         "trajectories": ["wide_passage"], "repetitions": 2}
+    d.update(over)
+    return d
+
+
+def test_the_default_campaign_has_the_size_of_table_6():
+    c = load(os.path.join(CONFIG, "campaign_table6.yaml"))
+    assert len(c.pairs) * len(c.trajectories) == 40
+    all_runs = runs(c)
+    assert len(all_runs) == 800 and len({r.id for r in all_runs}) == 800
+    assert {r.instance for r in all_runs} == {"canopies", "trunks"}
+    assert sorted({r.seed for r in all_runs}) == list(range(1, 11))
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(trajectory=["wide_passage"]), "config: unknown key trajectory"),
+    (dict(pairs=[{"orchard": "a", "map": 0, "trackng": 1}]), "pairs[0]: unknown key trackng"),
+    (dict(pairs=[{"orchard": "b"}]), "pairs[0].orchard: no orchard named 'b'"),
+    (dict(pairs=[{"orchard": "a", "tracking": 3}]), "pairs[0].tracking: snapshot 3, but orchard 'a' has 3"),
+    (dict(pairs=[{"map_image": "missing.jpg", "tracking_image": "x.jpg", "resolution": 0.026}]),
+     "pairs[0].map_image: "),
+    (dict(orchards=[{"name": "a", "spec": {"rowz": 3}}]), "orchards[0].spec: unknown key rowz"),
+    (dict(trajectories=["zigzag"]), "trajectories[0]: unknown trajectory 'zigzag'"),
+    (dict(noise=[{"name": "n", "scan_sigma": -1}]), "noise[0]"),
+    (dict(noise=[{"name": "n", "odom_sigma": 0.1}]), "noise[0]: unknown key odom_sigma"),
+    (dict(instances=["lidar"]), "instances[0]: unknown instance 'lidar'"),
+    (dict(repetitions=0), "config.repetitions: must be >= 1"),
+    (dict(params={"max_partcles": 10}), "params.max_partcles: unknown localizer parameter"),
+    (dict(params={"laser_z_hit": "high"}), "params.laser_z_hit: 'high' is not a value"),
+])
+def test_mistakes_are_named(change, message):
+    with pytest.raises(CampaignError) as e:
+        parse(minimal(**change))
+    assert message in str(e.value)
+
+
+def test_a_missing_image_is_named_with_its_path(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(minimal(orchards=[], pairs=[
+        {"map_image": "maps/a.jpg", "tracking_image": "maps/b.jpg", "resolution": 0.026}])))
+    with pytest.raises(CampaignError) as e:
+        load(str(path))
+    assert str(tmp_path / "maps" / "a.jpg") in str(e.value) and "no such file" in str(e.value)
+    with pytest.raises(CampaignError, match="no such campaign config"):
+        load(str(tmp_path / "none.yaml"))
+    (tmp_path / "bad.yaml").write_text("pairs: [\n")
+    with pytest.raises(CampaignError, match="not valid YAML"):
+        load(str(tmp_path / "bad.yaml"))
