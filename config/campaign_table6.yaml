@@ -1,7 +1,7 @@
 # The structure of the paper's Table 6 on synthetic orchards: two plots, four snapshot pairs each
 # (the map snapshot against a later one), the five trajectories, both instances, 10 repetitions:
 # 8 pairs x 5 trajectories = 40 experiments, x 10 repetitions x 2 instances = 800 runs.
-#   rosrun canopy_mcl run_campaign $(rospack find canopy_mcl)/config/campaign_table6.yaml --out DIR
+# Read and checked by canopy_mcl.campaign_config (the run_campaign tool that runs it is being built).
 name: table6_synthetic
 orchards:                      # generated into DIR/orchards/NAME (synthesize_orchard)
   - name: plot_a
