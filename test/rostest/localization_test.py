@@ -18,6 +18,7 @@ from sensor_msgs.msg import Image, LaserScan
 from std_srvs.srv import Empty
 from tf2_msgs.msg import TFMessage
 
+from canopy_mcl.flight import crop_around
 from canopy_mcl.msg import FilterStats
 from canopy_mcl.synthetic import DatasetRequest, OrchardSpec, write_dataset
 
@@ -88,11 +89,7 @@ class LocalizationPipelineTest(unittest.TestCase):
         cls.tf_pub.publish(TFMessage(transforms=[t]))
         u = true_xy[0] / RES - 0.5
         v = cls.height - true_xy[1] / RES - 0.5
-        u0, v0 = int(round(u - (CROP - 1) / 2)), int(round(v - (CROP - 1) / 2))
-        crop = np.full((CROP, CROP, 3), 255, np.uint8)  # beyond the image: no-data white
-        H, W = cls.aligned.shape[:2]
-        x0, y0, x1, y1 = max(u0, 0), max(v0, 0), min(u0 + CROP, W), min(v0 + CROP, H)
-        crop[y0 - v0:y1 - v0, x0 - u0:x1 - u0] = cls.aligned[y0:y1, x0:x1]
+        crop = crop_around(cls.aligned, u, v, CROP)  # beyond the image: no-data white
         msg = Image(height=CROP, width=CROP, encoding="bgr8", step=CROP * 3, data=crop.tobytes())
         msg.header.stamp = stamp
         msg.header.frame_id = "uav_camera"
