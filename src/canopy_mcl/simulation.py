@@ -35,6 +35,9 @@ class RunResult:
         return self.times, np.hypot(*(self.estimates[:, :2] - self.truth[:, :2]).T)
 
 
+CACHED_LOCALIZERS = 2   # per cache: one per instance of a scene
+
+
 def localizer(map_image, resolution, params=None, seed=1, cache=None):
     """A Localizer on the map with PAPER_LOCALIZATION overridden by `params`, started with `seed`.
     With `cache` (a dict), one is built per map and parameter set, then restarted: building
@@ -46,7 +49,8 @@ def localizer(map_image, resolution, params=None, seed=1, cache=None):
         return _core.Localizer(map_image, resolution, p)
     key = (id(map_image), resolution, tuple(sorted(p.items())))
     if key not in cache:
-        cache.clear()   # one at a time: each holds a float field of the map's size
+        while len(cache) >= CACHED_LOCALIZERS:   # each holds a float field of the map's size
+            cache.pop(next(iter(cache)))
         cache[key] = (map_image, _core.Localizer(map_image, resolution, p))
     loc = cache[key][1]
     loc.restart(seed)

@@ -1,0 +1,299 @@
+"""A campaign: every run of a campaign config (campaign_config), in parallel on Dask, resumable.
+
+Layout of the output folder:
+  campaign.yaml                    the config, as given (a re-run must give the same)
+  orchards/NAME/                   the synthetic orchards (synthesize_orchard's layout)
+  runs/PAIR/TRAJECTORY/NOISE/INSTANCE/NN.csv   per step, as run_experiment's repetition_NN.csv
+  runs/.../NN.json                 the run's summary; written last: its presence marks the run done
+  failed/ID.json                   a run that failed (error, traceback or time limit); retried
+                                   by the next invocation
+Each run executes in a forked child of its worker: a crash (even in C++) or a run over the time
+limit costs that run only; the child inherits the worker's cached scene and localizers.
+"""
+import json
+import os
+import shutil
+import signal
+import tempfile
+import time
+import traceback
+from dataclasses import asdict, dataclass
+
+from canopy_mcl.campaign_config import Campaign, Pair, Run, runs
+
+FAILED_DIR = "failed"
+RUNS_DIR = "runs"
+
+
+def run_path(out_dir, run: Run, ext):
+    return os.path.join(out_dir, RUNS_DIR, run.pair, run.trajectory, run.noise, run.instance,
+                        f"{run.repetition:02d}.{ext}")
+
+
+def failure_path(out_dir, run: Run):
+    return os.path.join(out_dir, FAILED_DIR, run.id.replace("/", "__") + ".json")
+
+
+def is_done(out_dir, run: Run):
+    return os.path.exists(run_path(out_dir, run, "json"))
+
+
+def _atomic_write(path, write):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    tmp = f"{path}.part{os.getpid()}"
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def _write_json(path, data):
+    def write(tmp):
+        with open(tmp, "w") as f:
+            json.dump(data, f, indent=1, default=float)
+    _atomic_write(path, write)
+
+
+# ---- Inputs: synthetic orchards and image pairs ----------------------------------------------
+
+def prepare_orchards(c: Campaign, out_dir, progress=print):
+    """Synthesize the campaign's orchards that are not there yet (each appears complete or not
+    at all). Returns {pair name: (map image path, tracking image path, resolution)}."""
+    from canopy_mcl.synthetic import DatasetRequest, OrchardSpec, write_dataset
+    import yaml
+    truth = {}
+    for o in c.orchards:
+        folder = os.path.join(out_dir, "orchards", o.name)
+        if not os.path.exists(os.path.join(folder, "ground_truth.yaml")):
+            t0 = time.perf_counter()
+            os.makedirs(os.path.dirname(folder), exist_ok=True)
+            work = tempfile.mkdtemp(prefix=f".{o.name}.", dir=os.path.dirname(folder))
+            try:
+                write_dataset(DatasetRequest(out_dir=work, seed=o.seed, snapshots=o.snapshots,
+                                             spec=OrchardSpec(**o.spec)), progress=lambda _: None)
+                if os.path.exists(folder):
+                    shutil.rmtree(folder)
+                os.replace(work, folder)
+            except BaseException:
+                shutil.rmtree(work, ignore_errors=True)
+                raise
+            progress(f"orchard {o.name}: {o.snapshots} snapshots synthesized in {time.perf_counter() - t0:.0f} s "
+                     f"-> {folder}")
+        with open(os.path.join(folder, "ground_truth.yaml")) as f:
+            truth[o.name] = (folder, yaml.safe_load(f))
+    pairs = {}
+    for p in c.pairs:
+        if p.orchard:
+            folder, gt = truth[p.orchard]
+            snaps = gt["snapshots"]
+            pairs[p.name] = (os.path.join(folder, snaps[p.map]["image"]),
+                             os.path.join(folder, snaps[p.tracking]["image"]), float(gt["resolution"]))
+        else:
+            pairs[p.name] = (p.map_image, p.tracking_image, p.resolution)
+    return pairs
+
+
+# ---- One run, in a worker ---------------------------------------------------------------------
+
+_SCENES = {}        # per worker process: pair name -> (Scene, {trajectory name: Trajectory})
+_CACHED_SCENES = 2
+
+
+@dataclass(frozen=True)
+class RunContext:
+    """What a worker needs besides the Run: plain data, cheap to ship to a remote worker."""
+    out_dir: str
+    images: tuple            # map image, tracking image, resolution
+    noise: dict              # NoiseModel fields
+    params: dict
+    scene_seed: int
+    time_limit: float
+
+
+def _scene(run: Run, ctx: RunContext):
+    from canopy_mcl.cli.common import read_bgr
+    from canopy_mcl.experiment import prepare_scene
+    if run.pair not in _SCENES:
+        while len(_SCENES) >= _CACHED_SCENES:
+            _SCENES.pop(next(iter(_SCENES)))
+        map_image, tracking_image, res = ctx.images
+        _SCENES[run.pair] = (prepare_scene(read_bgr(map_image), read_bgr(tracking_image), res,
+                                           seed=ctx.scene_seed), {})
+    return _SCENES[run.pair]
+
+
+def _trajectory(run: Run, ctx: RunContext, scene, trajectories):
+    from canopy_mcl.trajectories import plan
+    if run.trajectory not in trajectories:
+        trajectories[run.trajectory] = plan(run.trajectory, scene.geometry, scene.cost, ctx.images[2],
+                                            seed=ctx.scene_seed)
+    return trajectories[run.trajectory]
+
+
+def _execute(run: Run, ctx: RunContext, scene, trajectory):
+    """The run itself (in the forked child): one repetition, its files written atomically."""
+    from canopy_mcl import metrics
+    from canopy_mcl.experiment import run_repetition
+    from canopy_mcl.sensor_noise import NoiseModel
+    r = run_repetition(scene, run.instance, trajectory, NoiseModel(**ctx.noise), run.seed, ctx.params)
+    r.repetition = run.repetition
+    _atomic_write(run_path(ctx.out_dir, run, "csv"), r.write_csv)
+    m = metrics.compute([r.as_metrics_input()])
+    _write_json(run_path(ctx.out_dir, run, "json"), {
+        "id": run.id, "seed": run.seed, "seconds": r.seconds, "duration_s": trajectory.duration,
+        "steps": len(trajectory.poses), "metrics": m.as_dict()})
+
+
+def _child(run, ctx, scene, trajectory):
+    try:
+        _execute(run, ctx, scene, trajectory)
+    except BaseException as e:   # recorded for the campaign's failure list; the worker goes on
+        _write_json(failure_path(ctx.out_dir, run), {"id": run.id, "error": f"{type(e).__name__}: {e}",
+                                                       "traceback": traceback.format_exc()})
+        os._exit(1)
+    os._exit(0)
+
+
+def _wait(pid, limit):
+    """The child's exit code (negative: the signal that killed it), or None once it has run
+    over `limit` seconds (it is then killed)."""
+    deadline = time.monotonic() + limit
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            return os.waitstatus_to_exitcode(status)
+        if time.monotonic() > deadline:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            return None
+        time.sleep(0.02)
+
+
+def execute_run(run: Run, ctx: RunContext):
+    """Run `run` with its time limit; returns (run id, status, message): status 'done' or
+    'failed'. Never raises: a failure is recorded in failed/ and reported."""
+    t0 = time.perf_counter()
+    failure = failure_path(ctx.out_dir, run)
+    if os.path.exists(failure):
+        os.remove(failure)
+    try:
+        scene, trajectories = _scene(run, ctx)
+        trajectory = _trajectory(run, ctx, scene, trajectories)
+        from canopy_mcl.simulation import localizer
+        localizer(scene.maps[run.instance], scene.resolution, ctx.params, run.seed, scene.localizers)  # built once here
+    except Exception as e:
+        _write_json(failure, {"id": run.id, "error": f"preparing the scene or trajectory: {type(e).__name__}: {e}",
+                              "traceback": traceback.format_exc()})
+        return run.id, "failed", f"{type(e).__name__}: {e}"
+    # os.fork, not multiprocessing: Dask's worker processes are daemons, which may not have any.
+    pid = os.fork()
+    if pid == 0:
+        _child(run, ctx, scene, trajectory)   # never returns
+    exitcode = _wait(pid, ctx.time_limit)
+    if exitcode is None:
+        message = f"over the time limit of {ctx.time_limit:g} s: killed"
+        _write_json(failure, {"id": run.id, "error": message})
+        return run.id, "failed", message
+    if exitcode == 0 and is_done(ctx.out_dir, run):
+        return run.id, "done", f"{time.perf_counter() - t0:.1f} s"
+    if not os.path.exists(failure):   # killed by a signal (a crash): nothing written by the child
+        message = (f"the run crashed (signal {-exitcode})" if exitcode < 0 else
+                   f"the run died (exit status {exitcode})")
+        _write_json(failure, {"id": run.id, "error": message})
+        return run.id, "failed", message
+    with open(failure) as f:
+        return run.id, "failed", json.load(f)["error"]
+
+
+# ---- The campaign ------------------------------------------------------------------------------
+
+@dataclass
+class CampaignReport:
+    total: int
+    skipped: int                 # finished by an earlier invocation
+    done: int
+    failed: list                 # (run id, message)
+    seconds: float
+
+
+def contexts(c: Campaign, out_dir, pair_images):
+    noise = {n.name: n.model for n in c.noise}
+    return {(p.name, n): RunContext(os.path.abspath(out_dir), tuple(pair_images[p.name]), asdict(noise[n]),
+                                    dict(c.params), c.seed, c.time_limit)
+            for p in c.pairs for n in noise}
+
+
+def run_campaign(c: Campaign, out_dir, client, progress=True, log=print) -> CampaignReport:
+    """Every run of `c` not finished yet, on the Dask `client`; results into out_dir."""
+    from distributed import as_completed
+    t0 = time.perf_counter()
+    pair_images = prepare_orchards(c, out_dir, log)
+    ctxs = contexts(c, out_dir, pair_images)
+    everything = runs(c)
+    todo = [r for r in everything if not is_done(out_dir, r)]
+    log(f"campaign {c.name}: {len(everything)} runs, {len(everything) - len(todo)} already done, "
+        f"{len(todo)} to run on {_describe(client)}")
+    futures = [client.submit(execute_run, r, ctxs[(r.pair, r.noise)], key=f"run-{r.id}", pure=False,
+                             priority=-i) for i, r in enumerate(todo)]
+    done, failed = 0, []
+    bar = _bar(len(todo), progress)
+    try:
+        for future in as_completed(futures):
+            run_id, status, message = future.result()
+            if status == "done":
+                done += 1
+            else:
+                failed.append((run_id, message))
+                if bar is not None:
+                    bar.write(f"failed: {run_id}: {message}")
+            if bar is not None:
+                bar.set_postfix_str(f"{len(failed)} failed", refresh=False)
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    return CampaignReport(total=len(everything), skipped=len(everything) - len(todo), done=done,
+                          failed=sorted(failed), seconds=time.perf_counter() - t0)
+
+
+def _bar(total, progress):
+    if not progress or total == 0:
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, unit="run", smoothing=0.05, dynamic_ncols=True, mininterval=1.0)
+
+
+def _describe(client):
+    try:
+        workers = client.scheduler_info()["workers"]
+        threads = sum(w.get("nthreads", 1) for w in workers.values())
+        return f"{len(workers)} Dask worker(s), {threads} thread(s) at {client.scheduler.address}"
+    except Exception:   # an unusual scheduler: say what we can
+        return f"Dask at {client.scheduler.address}"
+
+
+def local_client(workers=None):
+    """A LocalCluster: one single-threaded worker process per core (the filter is single threaded)."""
+    from distributed import Client, LocalCluster
+    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=40)
+    return Client(cluster)
+
+
+def finished_results(c: Campaign, out_dir):
+    """{run id: summary dict} of every finished run of the campaign."""
+    out = {}
+    for r in runs(c):
+        path = run_path(out_dir, r, "json")
+        if os.path.exists(path):
+            with open(path) as f:
+                out[r.id] = json.load(f)
+    return out
+
+
+def runs_per_minute(report: CampaignReport):
+    ran = report.done + len(report.failed)
+    return 60.0 * ran / report.seconds if report.seconds > 0 else float("nan")
+
