@@ -113,6 +113,23 @@ class RepetitionResult:
         pd.DataFrame(cols).to_csv(path, index=False, float_format="%.6g", na_rep="")
 
 
+def read_repetition_csv(path, instance, repetition, seed=0) -> RepetitionResult:
+    """A RepetitionResult back from its CSV (RepetitionResult.write_csv); the yaw covariance
+    terms it does not keep come back as zeros."""
+    import pandas as pd
+    d = pd.read_csv(path)
+    n = len(d)
+    cov = np.zeros((n, 3, 3))
+    cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 0] = d.cov_xx, d.cov_xy, d.cov_xy
+    cov[:, 1, 1], cov[:, 2, 2] = d.cov_yy, d.cov_yawyaw
+    cov[np.isnan(d.cov_xx.values)] = np.nan
+    run = RunResult(times=d.t.values, truth=np.column_stack([d.true_x, d.true_y, np.zeros(n)]),
+                    estimates=d[["est_x", "est_y", "est_yaw"]].values, covariances=cov,
+                    particles=d.particles.values, scan_valid=d.scan_valid.values.astype(bool),
+                    updated=d.updated.values.astype(bool))
+    return RepetitionResult(instance=instance, repetition=repetition, seed=seed, run=run, seconds=0.0)
+
+
 def run_repetition(scene: Scene, instance, trajectory, noise: sensor_noise.NoiseModel, seed,
                    params=None) -> RepetitionResult:
     """One seeded repetition: global initialisation, the whole trajectory. The seed drives the
