@@ -184,9 +184,9 @@ def execute_run(run: Run, ctx: RunContext):
         from canopy_mcl.simulation import localizer
         localizer(scene.maps[run.instance], scene.resolution, ctx.params, run.seed, scene.localizers)  # built once here
     except Exception as e:
-        _write_json(failure, {"id": run.id, "error": f"preparing the scene or trajectory: {type(e).__name__}: {e}",
-                              "traceback": traceback.format_exc()})
-        return run.id, "failed", f"{type(e).__name__}: {e}"
+        message = f"preparing the scene or trajectory: {type(e).__name__}: {e}"
+        _write_json(failure, {"id": run.id, "error": message, "traceback": traceback.format_exc()})
+        return run.id, "failed", message
     # os.fork, not multiprocessing: Dask's worker processes are daemons, which may not have any.
     pid = os.fork()
     if pid == 0:

@@ -207,7 +207,9 @@ def _check_params(params):
         raise CampaignError(f"params: {e}") from None
 
 
-def load(path) -> Campaign:
+def load(path, base_dir=None) -> Campaign:
+    """The campaign of the YAML at `path`; relative image paths are from base_dir (default:
+    the YAML's folder)."""
     if not os.path.isfile(path):
         raise CampaignError(f"{path}: no such campaign config")
     with open(path) as f:
@@ -216,7 +218,7 @@ def load(path) -> Campaign:
         except yaml.YAMLError as e:
             raise CampaignError(f"{path}: not valid YAML ({e})") from None
     try:
-        return parse(data, os.path.dirname(os.path.abspath(path)))
+        return parse(data, base_dir or os.path.dirname(os.path.abspath(path)))
     except CampaignError as e:
         raise CampaignError(f"{path}: {e}") from None
 

@@ -6,6 +6,7 @@ experiments.csv (the same, one row per experiment and instance) and figures/PAIR
 (each repetition's pose error and the mean +- std). Prints the tables.
 """
 import argparse
+import json
 import os
 
 from canopy_mcl.campaign_config import CampaignError, load
@@ -27,8 +28,13 @@ def main(argv=None):
     config = os.path.join(args.campaign_dir, "campaign.yaml")
     if not os.path.isfile(config):
         raise ToolError(f"{args.campaign_dir}: not a campaign folder (no campaign.yaml; run run_campaign first)")
+    base_dir = None
+    info = os.path.join(args.campaign_dir, "campaign.json")
+    if os.path.isfile(info):   # relative image paths start at the original config's folder
+        with open(info) as f:
+            base_dir = json.load(f).get("base_dir")
     try:
-        c = load(config)
+        c = load(config, base_dir)
     except CampaignError as e:
         raise ToolError(str(e)) from None
     out = os.path.abspath(args.out or os.path.join(args.campaign_dir, "report"))

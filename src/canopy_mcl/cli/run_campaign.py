@@ -10,6 +10,7 @@ the campaign goes on; the failed runs are listed at the end (exit status 1).
 Then: rosrun canopy_mcl report DIR.
 """
 import argparse
+import json
 import os
 import shutil
 
@@ -43,7 +44,7 @@ def main(argv=None):
         if args.scheduler:
             from distributed import Client
             try:
-                client = Client(args.scheduler, timeout=30)
+                client = Client(args.scheduler, timeout=10)
             except (OSError, TimeoutError) as e:
                 raise ToolError(f"--scheduler {args.scheduler}: cannot connect ({e})") from None
         else:
@@ -80,5 +81,9 @@ def _claim(out, config_path):
                 raise ToolError(f"{out} holds a campaign of another config ({kept}); give another --out, "
                                 "or remove it to start over")
         return
+    with open(os.path.join(out, "campaign.json.part"), "w") as f:   # where its relative paths start
+        json.dump({"config": os.path.abspath(config_path),
+                   "base_dir": os.path.dirname(os.path.abspath(config_path))}, f, indent=1)
+    os.replace(os.path.join(out, "campaign.json.part"), os.path.join(out, "campaign.json"))
     shutil.copyfile(config_path, kept + ".part")
     os.replace(kept + ".part", kept)

@@ -1,0 +1,124 @@
+"""run_campaign and report on small campaigns: a local Dask cluster, resuming after the
+campaign is killed mid-way, failed runs recorded and retried, the tables and figures."""
+import json
+import os
+import signal
+import subprocess
+import time
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+from canopy_mcl.campaign import run_path
+from canopy_mcl.campaign_config import load, runs
+from canopy_mcl.experiment import read_repetition_csv
+from canopy_mcl import metrics
+
+SCRIPTS = os.path.join(os.path.dirname(__file__), "..", "..", "scripts")
+SMALL_ORCHARD = {"name": "a", "seed": 3, "snapshots": 2, "spec": {"rows": 4, "trees_per_row": 6}}
+
+
+def config(tmp_path, name="c.yaml", **over):
+    d = {"name": "small", "orchards": [SMALL_ORCHARD], "pairs": [{"orchard": "a", "map": 0, "tracking": 1}],
+         "trajectories": ["wide_passage"], "repetitions": 2, "time_limit": 300}
+    d.update(over)
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(d))
+    return path
+
+
+def tool(name, *args, timeout=900):
+    return subprocess.run(["/usr/bin/python3", os.path.join(SCRIPTS, name), *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_a_campaign_on_a_local_dask_cluster_and_its_report(tmp_path):
+    cfg, out = config(tmp_path), tmp_path / "out"
+    p = tool("run_campaign", cfg, "--out", out, "--workers", 2)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "2 Dask worker(s)" in p.stdout and "4 runs done, 0 failed, 0 done before, of 4" in p.stdout
+    assert "runs per minute" in p.stdout
+    c = load(str(cfg))
+    for r in runs(c):
+        summary = json.loads(open(run_path(str(out), r, "json")).read())
+        # the per-step CSV gives back the metrics the run recorded (report computes from it)
+        back = metrics.compute([read_repetition_csv(run_path(str(out), r, "csv"), r.instance, 0).as_metrics_input()])
+        for key in ("in_band_rate", "settling_time", "uncertainty", "error_at_updates"):
+            assert back.as_dict()[key] == pytest.approx(summary["metrics"][key], rel=1e-4, abs=1e-6), key
+    assert json.loads(open(run_path(str(out), runs(c)[0], "json")).read())["metrics"]["convergence_rate"] == 1.0
+    again = tool("run_campaign", cfg, "--out", out, "--workers", 1)   # nothing left to do
+    assert again.returncode == 0 and "0 runs done, 0 failed, 4 done before" in again.stdout
+
+    rep = tool("report", out)
+    assert rep.returncode == 0, rep.stderr
+    assert "| a_0-1 / wide_passage | 1.00 |" in rep.stdout and "convergence rate trunks" in rep.stdout
+    assert (out / "report" / "tables.md").exists() and (out / "report" / "experiments.csv").exists()
+    assert cv2.imread(str(out / "report" / "figures" / "a_0-1__wide_passage__none.png")) is not None
+    other = config(tmp_path, "other.yaml", repetitions=3)
+    refused = tool("run_campaign", other, "--out", out)
+    assert refused.returncode == 2 and "holds a campaign of another config" in refused.stderr
+
+
+def test_a_killed_campaign_resumes_and_loses_only_the_runs_in_flight(tmp_path):
+    cfg, out = config(tmp_path, repetitions=6, instances=["canopies"]), tmp_path / "out"
+    proc = subprocess.Popen(["/usr/bin/python3", os.path.join(SCRIPTS, "run_campaign"), str(cfg), "--out", str(out),
+                             "--workers", "1", "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    c = load(str(cfg))
+    deadline = time.time() + 300
+    while sum(os.path.exists(run_path(str(out), r, "json")) for r in runs(c)) < 2:
+        assert time.time() < deadline and proc.poll() is None, proc.stdout.read().decode()[-2000:]
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)   # the whole campaign, workers and all, mid-way
+    proc.wait()
+    time.sleep(1.0)
+    finished = {r.id: os.path.getmtime(run_path(str(out), r, "json")) for r in runs(c)
+                if os.path.exists(run_path(str(out), r, "json"))}
+    assert 2 <= len(finished) < 6
+    p = tool("run_campaign", cfg, "--out", out, "--workers", 1, "--no-progress")
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert f"{len(finished)} already done, {6 - len(finished)} to run" in p.stdout
+    for r in runs(c):
+        assert os.path.exists(run_path(str(out), r, "json")) and os.path.exists(run_path(str(out), r, "csv"))
+    for run_id, mtime in finished.items():   # the finished ones were not run again
+        r = next(r for r in runs(c) if r.id == run_id)
+        assert os.path.getmtime(run_path(str(out), r, "json")) == mtime
+    assert not [f for _, _, files in os.walk(out / "runs") for f in files if ".part" in f]
+
+
+def test_failed_runs_are_recorded_listed_and_retried(tmp_path):
+    noise = tmp_path / "noise.png"
+    rng = np.random.default_rng(0)
+    cv2.imwrite(str(noise), cv2.GaussianBlur(rng.integers(0, 255, (900, 900, 3), dtype=np.uint8), (0, 0), 2))
+    cfg = config(tmp_path, pairs=[{"orchard": "a", "map": 0, "tracking": 1},
+                                  {"name": "unregistrable", "map_image": "noise.png", "tracking_image": "noise.png",
+                                   "resolution": 0.026}],
+                 trajectories=["s_patrol"], repetitions=1, time_limit=1)
+    out = tmp_path / "out"
+    p = tool("run_campaign", cfg, "--out", out, "--workers", 2, "--no-progress")
+    assert p.returncode == 1, p.stdout + p.stderr
+    # the pair that cannot be prepared: both runs fail with the reason; the trunks run of the good
+    # pair outlasts the 1 s limit and is killed; the campaign still finishes the rest
+    assert "failed: unregistrable/s_patrol/none/canopies/00: preparing the scene" in p.stdout
+    assert "failed: a_0-1/s_patrol/none/trunks/00: over the time limit of 1 s: killed" in p.stdout
+    failed_files = sorted(os.listdir(out / "failed"))
+    assert len(failed_files) >= 3
+    again = tool("run_campaign", cfg, "--out", out, "--workers", 1, "--no-progress")
+    assert again.returncode == 1
+    done_before = 4 - len(failed_files)
+    assert f"{done_before} already done, {len(failed_files)} to run" in again.stdout   # only the failed ones
+    rep = tool("report", out, "--no-figures")
+    assert rep.returncode == 0 and "run(s) failed" in rep.stdout
+
+
+def test_bad_configs_and_schedulers_are_refused_before_anything_runs(tmp_path):
+    bad = config(tmp_path, trajectories=["zigzag"])
+    p = tool("run_campaign", bad, "--out", tmp_path / "out")
+    assert p.returncode == 2 and "trajectories[0]: unknown trajectory 'zigzag'" in p.stderr
+    assert not (tmp_path / "out").exists()
+    p = tool("run_campaign", config(tmp_path), "--out", tmp_path / "out2", "--scheduler", "tcp://127.0.0.1:9")
+    assert p.returncode == 2 and "cannot connect" in p.stderr
+    p = tool("report", tmp_path)
+    assert p.returncode == 2 and "not a campaign folder" in p.stderr
