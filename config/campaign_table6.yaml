@@ -1,16 +1,17 @@
 # The structure of the paper's Table 6 on synthetic orchards: two plots, four snapshot pairs each
 # (the map snapshot against a later one), the five trajectories, both instances, 10 repetitions:
 # 8 pairs x 5 trajectories = 40 experiments, x 10 repetitions x 2 instances = 800 runs.
-# Read and checked by canopy_mcl.campaign_config (the run_campaign tool that runs it is being built).
+#   rosrun canopy_mcl run_campaign $(rospack find canopy_mcl)/config/campaign_table6.yaml --out DIR
+#   rosrun canopy_mcl report DIR
 name: table6_synthetic
 orchards:                      # generated into DIR/orchards/NAME (synthesize_orchard)
   - name: plot_a
     seed: 1
     snapshots: 5
-  - name: plot_b               # a second plot: other seed, closer rows and trees, more gaps
+  - name: plot_b               # a second plot: other seed, smaller crowns, more gaps
     seed: 2
     snapshots: 5
-    spec: {rows: 8, trees_per_row: 12, row_spacing: 6.5, tree_spacing: 5.5, missing_rate: 0.08}
+    spec: {canopy_radius: 2.0, missing_rate: 0.08}
 pairs:                         # snapshot 0 is the map; the others are later flights
   - {orchard: plot_a, map: 0, tracking: 1}
   - {orchard: plot_a, map: 0, tracking: 2}

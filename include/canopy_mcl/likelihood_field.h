@@ -9,6 +9,7 @@
 
 #include <mrpt/math/TPose2D.h>
 
+#include <cstdint>
 #include <vector>
 
 #include "canopy_mcl/canopy_map.h"
@@ -54,9 +55,14 @@ class LikelihoodField {
   LikelihoodFieldParams params_;
   int width_ = 0, height_ = 0;
   double resolution_ = 0, origin_x_ = 0, origin_y_ = 0;
-  std::vector<float> hit_;   // z_hit * exp(-d^2 / 2 sigma^2), rows from the bottom (y up)
-  std::vector<float> dist_;  // d, same layout
-  float hit_outside_ = 0;    // the value beyond the map (d = max_dist)
+  // Per cell, rows from the bottom (y up): the distance to the nearest outline in steps of
+  // max_dist / 255 (7.8 mm at the paper's 2 m, well below a map cell), one byte a cell: a
+  // 4000 x 3500 map's field is 14 MB, which stays in the CPU's cache where floats (56 MB) did
+  // not; with 20000 particles spread over the map that made the weight update 3x slower.
+  std::vector<uint8_t> dist_q_;
+  float hit_of_q_[256] = {};  // z_hit * exp(-d^2 / 2 sigma^2) of each step
+  double step_ = 0;           // m per step
+  static constexpr uint8_t kOutside = 255;  // beyond the map: d = max_dist
 };
 
 }  // namespace canopy_mcl

@@ -19,7 +19,7 @@ import time
 import traceback
 from dataclasses import asdict, dataclass
 
-from canopy_mcl.campaign_config import Campaign, Pair, Run, runs
+from canopy_mcl.campaign_config import Campaign, CampaignError, Run, runs
 
 FAILED_DIR = "failed"
 RUNS_DIR = "runs"
@@ -54,6 +54,26 @@ def _write_json(path, data):
         with open(tmp, "w") as f:
             json.dump(data, f, indent=1, default=float)
     _atomic_write(path, write)
+
+
+def claim_folder(out, config_path):
+    """out/campaign.yaml: the config of the campaign in `out`; another config is refused."""
+    os.makedirs(out, exist_ok=True)
+    kept = os.path.join(out, "campaign.yaml")
+    with open(config_path) as f:
+        text = f.read()
+    if os.path.exists(kept):
+        with open(kept) as f:
+            if f.read() != text:
+                raise CampaignError(f"{out} holds a campaign of another config ({kept}); give another "
+                                    "--out, or remove it to start over")
+        return
+    with open(os.path.join(out, "campaign.json.part"), "w") as f:   # where its relative paths start
+        json.dump({"config": os.path.abspath(config_path),
+                   "base_dir": os.path.dirname(os.path.abspath(config_path))}, f, indent=1)
+    os.replace(os.path.join(out, "campaign.json.part"), os.path.join(out, "campaign.json"))
+    shutil.copyfile(config_path, kept + ".part")
+    os.replace(kept + ".part", kept)
 
 
 # ---- Inputs: synthetic orchards and image pairs ----------------------------------------------

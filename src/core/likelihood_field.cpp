@@ -60,24 +60,26 @@ LikelihoodField::LikelihoodField(const CanopyMap& map, const LikelihoodFieldPara
     throw std::invalid_argument("LikelihoodField: the map has no occupied cell (no canopy outline)");
   cv::distanceTransform(not_outline, dist_px, cv::DIST_L2, cv::DIST_MASK_PRECISE);
   const double k = 1.0 / (2 * params_.sigma_hit * params_.sigma_hit);
-  hit_.resize(static_cast<size_t>(width_) * height_);
-  dist_.resize(hit_.size());
+  step_ = params_.max_dist / 255.0;
+  for (int q = 0; q < 256; ++q) {
+    const double m = q * step_;
+    hit_of_q_[q] = static_cast<float>(params_.z_hit * std::exp(-m * m * k));
+  }
+  dist_q_.resize(static_cast<size_t>(width_) * height_);
+  const double per_step = resolution_ / step_;
   for (int row = 0; row < height_; ++row) {
     const float* d = dist_px.ptr<float>(height_ - 1 - row);  // y up
-    for (int col = 0; col < width_; ++col) {
-      const double m = std::min<double>(d[col] * resolution_, params_.max_dist);
-      dist_[row * width_ + col] = static_cast<float>(m);
-      hit_[row * width_ + col] = static_cast<float>(params_.z_hit * std::exp(-m * m * k));
-    }
+    uint8_t* out = &dist_q_[static_cast<size_t>(row) * width_];
+    for (int col = 0; col < width_; ++col)
+      out[col] = static_cast<uint8_t>(std::min(255.0, std::round(d[col] * per_step)));
   }
-  hit_outside_ = static_cast<float>(params_.z_hit * std::exp(-params_.max_dist * params_.max_dist * k));
 }
 
 double LikelihoodField::distance(double x, double y) const {
   const int col = static_cast<int>(std::floor((x - origin_x_) / resolution_));
   const int row = static_cast<int>(std::floor((y - origin_y_) / resolution_));
   if (col < 0 || row < 0 || col >= width_ || row >= height_) return params_.max_dist;
-  return dist_[row * width_ + col];
+  return dist_q_[static_cast<size_t>(row) * width_ + col] * step_;
 }
 
 double LikelihoodField::weight(const mrpt::math::TPose2D& pose, const ScanBeams& beams) const {
@@ -96,10 +98,10 @@ double LikelihoodField::weight(const mrpt::math::TPose2D& pose, const ScanBeams&
   for (int i = 0, n = beams.size(); i < n; ++i) {
     const float fc = px + c * ex[i] - s * ey[i];
     const float fr = py + s * ex[i] + c * ey[i];
-    float pz = hit_outside_;
+    uint8_t q = kOutside;
     if (fc >= 0 && fr >= 0 && fc < w && fr < h)
-      pz = hit_[static_cast<int>(fr) * width_ + static_cast<int>(fc)];
-    pz += rand;
+      q = dist_q_[static_cast<size_t>(static_cast<int>(fr)) * width_ + static_cast<int>(fc)];
+    const float pz = hit_of_q_[q] + rand;
     sum += pz * pz * pz;
   }
   return 1.0 + sum;

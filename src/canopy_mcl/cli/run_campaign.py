@@ -10,9 +10,7 @@ the campaign goes on; the failed runs are listed at the end (exit status 1).
 Then: rosrun canopy_mcl report DIR.
 """
 import argparse
-import json
 import os
-import shutil
 
 from canopy_mcl import campaign
 from canopy_mcl.campaign_config import CampaignError, load
@@ -38,7 +36,7 @@ def main(argv=None):
     except CampaignError as e:
         raise ToolError(str(e)) from None
     out = os.path.abspath(args.out)
-    _claim(out, args.config)
+    campaign.claim_folder(out, args.config)
     client = None
     try:
         if args.scheduler:
@@ -67,23 +65,3 @@ def main(argv=None):
               f"details in {os.path.join(out, campaign.FAILED_DIR)}")
     print(f"results in {out}; tables and figures: rosrun canopy_mcl report {out}")
     return 1 if report.failed else 0
-
-
-def _claim(out, config_path):
-    """out/campaign.yaml: the config of the campaign in `out`; another config is refused."""
-    os.makedirs(out, exist_ok=True)
-    kept = os.path.join(out, "campaign.yaml")
-    with open(config_path) as f:
-        text = f.read()
-    if os.path.exists(kept):
-        with open(kept) as f:
-            if f.read() != text:
-                raise ToolError(f"{out} holds a campaign of another config ({kept}); give another --out, "
-                                "or remove it to start over")
-        return
-    with open(os.path.join(out, "campaign.json.part"), "w") as f:   # where its relative paths start
-        json.dump({"config": os.path.abspath(config_path),
-                   "base_dir": os.path.dirname(os.path.abspath(config_path))}, f, indent=1)
-    os.replace(os.path.join(out, "campaign.json.part"), os.path.join(out, "campaign.json"))
-    shutil.copyfile(config_path, kept + ".part")
-    os.replace(kept + ".part", kept)

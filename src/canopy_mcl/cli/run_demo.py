@@ -4,7 +4,8 @@ Synthesizes the default orchard, builds the canopy map of the first snapshot (th
 casts one virtual canopy scan on the second snapshot (the tracking image) at an aisle point,
 drawn as a picture, localizes along an aisle offline, and runs one experiment (both instances,
 the wide passage, 3 repetitions) through the live ROS path: experiment.launch on a roscore of
-its own (a free port, so that a roscore already running is left alone).
+its own (a free port, so that a roscore already running is left alone), and ends with a small
+campaign (config/campaign_demo.yaml) on a local Dask cluster and its report.
 """
 import argparse
 import json
@@ -129,6 +130,42 @@ def live_experiment(orchard_dir, gt, out, repetitions=3, rate_factor=10):
           f"roslaunch log {log_path}")
 
 
+def package_file(*parts):
+    try:
+        import rospkg
+        root = rospkg.RosPack().get_path("canopy_mcl")
+    except Exception:   # not on a ROS package path: the source tree
+        root = os.path.join(os.path.dirname(__file__), "..", "..", "..")
+    return os.path.join(root, *parts)
+
+
+def small_campaign(out):
+    from canopy_mcl import campaign
+    from canopy_mcl.campaign_config import load
+    from canopy_mcl.report import write_report
+    config = package_file("config", "campaign_demo.yaml")
+    folder = os.path.join(out, "campaign")
+    print(f"$ rosrun canopy_mcl run_campaign {config} --out {folder}")
+    c = load(config)
+    campaign.claim_folder(folder, config)
+    client = campaign.local_client()
+    try:
+        report = campaign.run_campaign(c, folder, client)
+    finally:
+        cluster = client.cluster
+        client.close()
+        cluster.close()
+    print(f"{report.done} runs done, {len(report.failed)} failed, {report.skipped} done before, of "
+          f"{report.total}; {report.seconds:.0f} s")
+    for run_id, message in report.failed:
+        print(f"  failed: {run_id}: {message}")
+    print(f"$ rosrun canopy_mcl report {folder}")
+    text, _ = write_report(c, folder)
+    print(text)
+    print(f"tables: {os.path.join(folder, 'report', 'tables.md')}, {os.path.join(folder, 'report', 'experiments.csv')}; "
+          f"figures (as paper Figure 5): {os.path.join(folder, 'report', 'figures')}")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="run_demo", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -137,7 +174,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     out = os.path.abspath(args.out)
 
-    print("== 1/5 synthetic orchard ==")
+    print("== 1/6 synthetic orchard ==")
     orchard_dir = os.path.join(out, "orchard")
     t0 = time.perf_counter()
     gt = write_dataset(DatasetRequest(out_dir=orchard_dir, seed=args.seed, snapshots=4))
@@ -146,7 +183,7 @@ def main(argv=None):
           f"({len(gt['snapshots'])} snapshots, {gt['orchard']['trees']} trees, "
           f"ground_truth.yaml, overview.png)")
 
-    print("== 2/5 canopy map of the map image (snapshot_00) ==")
+    print("== 2/6 canopy map of the map image (snapshot_00) ==")
     snap0 = gt["snapshots"][0]
     img0 = cv2.imread(os.path.join(orchard_dir, snap0["image"]))
     extraction = _core.extract_canopies(img0, res)
@@ -159,7 +196,7 @@ def main(argv=None):
     print(f"{built['canopies']} canopies (IoU {iou:.3f} with the ground-truth mask) -> "
           f"{prefix}.yaml, {prefix}.pgm")
 
-    print("== 3/5 one virtual canopy scan on the tracking image (snapshot_01) ==")
+    print("== 3/6 one virtual canopy scan on the tracking image (snapshot_01) ==")
     snap1 = gt["snapshots"][1]
     img1 = cv2.imread(os.path.join(orchard_dir, snap1["image"]))
     mask1 = _core.extract_canopies(img1, res)["mask"]
@@ -184,11 +221,14 @@ def main(argv=None):
     finite = np.isfinite(scan["ranges"])
     print(f"scan at world ({x:.2f}, {y:.2f}) m: {scan['valid_beams']} of {len(scan['ranges'])} "
           f"beams hit a canopy, nearest {np.min(scan['ranges'][finite]):.2f} m -> {scan_png}")
-    print("== 4/5 localization: map from snapshot_00, scans from snapshot_01 (registered), global start ==")
+    print("== 4/6 localization: map from snapshot_00, scans from snapshot_01 (registered), global start ==")
     localization_demo(gt, orchard_dir, built["image"], res, out)
-    print("== 5/5 one experiment through the live ROS path: both instances, wide passage, "
+    print("== 5/6 one experiment through the live ROS path: both instances, wide passage, "
           "3 repetitions at 10x real time ==")
     live_experiment(orchard_dir, gt, out)
+    print("== 6/6 a small campaign (config/campaign_demo.yaml: both instances, 3 trajectories, "
+          "2 repetitions) on a local Dask cluster, and its tables ==")
+    small_campaign(out)
     print(f"\ndemo done: {out}")
     return 0
 
