@@ -44,7 +44,7 @@ DEPS_STAMP := $(BUILD)/.deps-installed
 help:
 	@echo "make demo   install what is missing, build, synthesize the default orchard into output/demo"
 	@echo "make test   install, build, run every test (gtest, rostest, pytest); ends 'N passed, N failed'"
-	@echo "make bench  benchmarks (synthesis speed)"
+	@echo "make bench  benchmarks (perception, filter, laser models, synthesis, experiment runner, campaign)"
 	@echo "make clean  remove build/ and output/"
 
 # ---- Dependencies: install only what is missing ---------------------------------------------
@@ -103,6 +103,8 @@ bench: build
 	@$(ENV) $(PYTHON) bench/bench_synthesis.py
 	@echo "== offline experiment runner =="
 	@$(ENV) $(PYTHON) bench/bench_experiment.py
+	@echo "== campaign: 1/20 of the default (Table 6-sized) campaign on a local Dask cluster (about 3 minutes) =="
+	@$(ENV) $(PYTHON) bench/bench_campaign.py
 
 clean:
 	rm -rf $(BUILD) $(OUTPUT)
