@@ -33,8 +33,14 @@ from canopy_mcl.cli.run_experiment import format_table
 from canopy_mcl.experiment import INSTANCES, RepetitionResult, prepare_scene, write_experiment
 from canopy_mcl.flight import run_from_poses
 from canopy_mcl.frames import world_to_pixel
+from canopy_mcl.msg import FilterStats
 from canopy_mcl.srv import Restart
 from canopy_mcl.trajectories import plan
+
+
+# Scans the player may run ahead of the filters (2 s of stream; the filters queue 100): faster
+# than the filters can go, the rate factor becomes an upper bound and no scan is dropped.
+WINDOW = 60
 
 
 class Recorder:
@@ -43,9 +49,26 @@ class Recorder:
     def __init__(self, instances):
         self.lock = threading.Lock()
         self.poses = {ns: [] for ns in instances}
+        self.updated_to = {ns: 0.0 for ns in instances}   # stamp of each filter's latest update
         self.last_arrival = time.perf_counter()
         self.subs = [rospy.Subscriber(f"{ns}/amcl_pose", PoseWithCovarianceStamped, self._cb, ns, queue_size=1000)
                      for ns in instances]
+        self.subs += [rospy.Subscriber(f"{ns}/localization/filter_stats", FilterStats, self._stats, ns, queue_size=100)
+                      for ns in instances]
+
+    def _stats(self, msg, ns):
+        with self.lock:
+            self.updated_to[ns] = max(self.updated_to[ns], msg.header.stamp.to_sec())
+
+    def wait_for_filters(self, stamp, limit=0.5):
+        """Flow control: wait until every filter has updated on a scan at or after `stamp`
+        (at most `limit` s of wall time: a robot standing still gives no updates)."""
+        deadline = time.perf_counter() + limit
+        while time.perf_counter() < deadline and not rospy.is_shutdown():
+            with self.lock:
+                if min(self.updated_to.values()) >= stamp - 1e-6:
+                    return
+            time.sleep(0.001)
 
     def _cb(self, msg, ns):
         with self.lock:
@@ -129,6 +152,8 @@ def main():
         for k, (pose, od) in enumerate(zip(trajectory.poses, odom)):
             if rospy.is_shutdown():
                 return 1
+            if k >= WINDOW:   # never more than WINDOW scans ahead of the filters: none is lost
+                recorder.wait_for_filters(times[k - WINDOW])
             now += dt
             stamp = rospy.Time.from_sec(now)
             clock_pub.publish(Clock(clock=stamp))
