@@ -14,11 +14,11 @@ import json
 import os
 import shutil
 import signal
-import tempfile
 import time
 import traceback
 from dataclasses import asdict, dataclass
 
+from canopy_mcl import atomic
 from canopy_mcl.campaign_config import Campaign, CampaignError, Run, runs
 
 FAILED_DIR = "failed"
@@ -38,24 +38,6 @@ def is_done(out_dir, run: Run):
     return os.path.exists(run_path(out_dir, run, "json"))
 
 
-def _atomic_write(path, write):
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    tmp = f"{path}.part{os.getpid()}"
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-
-
-def _write_json(path, data):
-    def write(tmp):
-        with open(tmp, "w") as f:
-            json.dump(data, f, indent=1, default=float)
-    _atomic_write(path, write)
-
-
 def claim_folder(out, config_path):
     """out/campaign.yaml: the config of the campaign in `out`; another config is refused."""
     os.makedirs(out, exist_ok=True)
@@ -68,12 +50,9 @@ def claim_folder(out, config_path):
                 raise CampaignError(f"{out} holds a campaign of another config ({kept}); give another "
                                     "--out, or remove it to start over")
         return
-    with open(os.path.join(out, "campaign.json.part"), "w") as f:   # where its relative paths start
-        json.dump({"config": os.path.abspath(config_path),
-                   "base_dir": os.path.dirname(os.path.abspath(config_path))}, f, indent=1)
-    os.replace(os.path.join(out, "campaign.json.part"), os.path.join(out, "campaign.json"))
-    shutil.copyfile(config_path, kept + ".part")
-    os.replace(kept + ".part", kept)
+    atomic.write_json(os.path.join(out, "campaign.json"), {   # where its relative paths start
+        "config": os.path.abspath(config_path), "base_dir": os.path.dirname(os.path.abspath(config_path))})
+    atomic.write(kept, lambda tmp: shutil.copyfile(config_path, tmp))
 
 
 # ---- Inputs: synthetic orchards and image pairs ----------------------------------------------
@@ -88,17 +67,9 @@ def prepare_orchards(c: Campaign, out_dir, progress=print):
         folder = os.path.join(out_dir, "orchards", o.name)
         if not os.path.exists(os.path.join(folder, "ground_truth.yaml")):
             t0 = time.perf_counter()
-            os.makedirs(os.path.dirname(folder), exist_ok=True)
-            work = tempfile.mkdtemp(prefix=f".{o.name}.", dir=os.path.dirname(folder))
-            try:
+            with atomic.folder(folder) as work:
                 write_dataset(DatasetRequest(out_dir=work, seed=o.seed, snapshots=o.snapshots,
                                              spec=OrchardSpec(**o.spec)), progress=lambda _: None)
-                if os.path.exists(folder):
-                    shutil.rmtree(folder)
-                os.replace(work, folder)
-            except BaseException:
-                shutil.rmtree(work, ignore_errors=True)
-                raise
             progress(f"orchard {o.name}: {o.snapshots} snapshots synthesized in {time.perf_counter() - t0:.0f} s "
                      f"-> {folder}")
         with open(os.path.join(folder, "ground_truth.yaml")) as f:
@@ -159,9 +130,9 @@ def _execute(run: Run, ctx: RunContext, scene, trajectory):
     from canopy_mcl.sensor_noise import NoiseModel
     r = run_repetition(scene, run.instance, trajectory, NoiseModel(**ctx.noise), run.seed, ctx.params)
     r.repetition = run.repetition
-    _atomic_write(run_path(ctx.out_dir, run, "csv"), r.write_csv)
+    atomic.write(run_path(ctx.out_dir, run, "csv"), r.write_csv)
     m = metrics.compute([r.as_metrics_input()])
-    _write_json(run_path(ctx.out_dir, run, "json"), {
+    atomic.write_json(run_path(ctx.out_dir, run, "json"), {
         "id": run.id, "seed": run.seed, "seconds": r.seconds, "duration_s": trajectory.duration,
         "steps": len(trajectory.poses), "metrics": m.as_dict()})
 
@@ -170,7 +141,7 @@ def _child(run, ctx, scene, trajectory):
     try:
         _execute(run, ctx, scene, trajectory)
     except BaseException as e:   # recorded for the campaign's failure list; the worker goes on
-        _write_json(failure_path(ctx.out_dir, run), {"id": run.id, "error": f"{type(e).__name__}: {e}",
+        atomic.write_json(failure_path(ctx.out_dir, run), {"id": run.id, "error": f"{type(e).__name__}: {e}",
                                                        "traceback": traceback.format_exc()})
         os._exit(1)
     os._exit(0)
@@ -205,7 +176,7 @@ def execute_run(run: Run, ctx: RunContext):
         localizer(scene.maps[run.instance], scene.resolution, ctx.params, run.seed, scene.localizers)  # built once here
     except Exception as e:
         message = f"preparing the scene or trajectory: {type(e).__name__}: {e}"
-        _write_json(failure, {"id": run.id, "error": message, "traceback": traceback.format_exc()})
+        atomic.write_json(failure, {"id": run.id, "error": message, "traceback": traceback.format_exc()})
         return run.id, "failed", message
     # os.fork, not multiprocessing: Dask's worker processes are daemons, which may not have any.
     pid = os.fork()
@@ -214,14 +185,14 @@ def execute_run(run: Run, ctx: RunContext):
     exitcode = _wait(pid, ctx.time_limit)
     if exitcode is None:
         message = f"over the time limit of {ctx.time_limit:g} s: killed"
-        _write_json(failure, {"id": run.id, "error": message})
+        atomic.write_json(failure, {"id": run.id, "error": message})
         return run.id, "failed", message
     if exitcode == 0 and is_done(ctx.out_dir, run):
         return run.id, "done", f"{time.perf_counter() - t0:.1f} s"
     if not os.path.exists(failure):   # killed by a signal (a crash): nothing written by the child
         message = (f"the run crashed (signal {-exitcode})" if exitcode < 0 else
                    f"the run died (exit status {exitcode})")
-        _write_json(failure, {"id": run.id, "error": message})
+        atomic.write_json(failure, {"id": run.id, "error": message})
         return run.id, "failed", message
     with open(failure) as f:
         return run.id, "failed", json.load(f)["error"]

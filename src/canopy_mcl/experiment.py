@@ -5,17 +5,14 @@ allows; the per-step work (scans, filter) is the C++ core.
 A Scene is what is derived once from the image pair (registration, masks, maps, trunk images,
 orchard geometry, traversal cost); repetitions and trajectories reuse it.
 """
-import json
 import os
-import shutil
-import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 
 import cv2
 import numpy as np
 
-from canopy_mcl import _core, metrics, sensor_noise
+from canopy_mcl import _core, atomic, metrics, sensor_noise
 from canopy_mcl.frames import pixel_to_world
 from canopy_mcl.orchard_geometry import OrchardGeometry, find_rows
 from canopy_mcl.registration import register
@@ -145,12 +142,6 @@ def run_repetition(scene: Scene, instance, trajectory, noise: sensor_noise.Noise
                             seconds=time.perf_counter() - t0)
 
 
-def _atomic_json(path, data):
-    tmp = f"{path}.part"
-    with open(tmp, "w") as f:
-        json.dump(data, f, indent=2, default=float)
-    os.replace(tmp, path)
-
 
 def run_experiment(scene: Scene, trajectory, out_dir, instances=INSTANCES, repetitions=10,
                    noise=sensor_noise.NoiseModel(), seed=1, params=None, overwrite=False,
@@ -192,7 +183,7 @@ def write_experiment(scene: Scene, trajectory, out_dir, results, noise, seed, pa
         trajectory.write_csv(os.path.join(work, "trajectory.csv"))
         plot_trajectory(scene, trajectory, os.path.join(work, "trajectory.png"))
         repetitions = max((len(r) for r in results.values()), default=0)
-        _atomic_json(os.path.join(work, "experiment.json"), {
+        atomic.write_json(os.path.join(work, "experiment.json"), {
             "inputs": inputs or {}, "trajectory": {"name": trajectory.name, "duration_s": trajectory.duration,
                                                    "length_m": trajectory.length, "rate_hz": trajectory.rate,
                                                    "waypoints": trajectory.waypoints},
@@ -207,26 +198,17 @@ def write_results(out_dir, results, title="", overwrite=False, extra=None):
     Returns {instance: Metrics}."""
     out_dir = os.path.abspath(out_dir)
     _check_out(out_dir, overwrite)
-    parent = os.path.dirname(out_dir)
-    os.makedirs(parent, exist_ok=True)
-    work = tempfile.mkdtemp(prefix=f".{os.path.basename(out_dir)}.", dir=parent)
-    try:
+    with atomic.folder(out_dir) as work:
         all_metrics = {}
         for instance, reps in results.items():
             os.makedirs(os.path.join(work, instance))
             for r in reps:
                 r.write_csv(os.path.join(work, instance, f"repetition_{r.repetition:02d}.csv"))
             all_metrics[instance] = metrics.compute([r.as_metrics_input() for r in reps])
-            _atomic_json(os.path.join(work, instance, "metrics.json"), all_metrics[instance].as_dict())
+            atomic.write_json(os.path.join(work, instance, "metrics.json"), all_metrics[instance].as_dict())
         from canopy_mcl.plots import plot_errors
         plot_errors(results, os.path.join(work, "error.png"), title=title)
         if extra:
             extra(work)
-        _atomic_json(os.path.join(work, "metrics.json"), {k: v.as_dict() for k, v in all_metrics.items()})
-        if os.path.exists(out_dir):
-            shutil.rmtree(out_dir)
-        os.replace(work, out_dir)
-    except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
-        raise
+        atomic.write_json(os.path.join(work, "metrics.json"), {k: v.as_dict() for k, v in all_metrics.items()})
     return all_metrics
