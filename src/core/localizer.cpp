@@ -382,14 +382,14 @@ PoseEstimate Localizer::moments(const std::vector<size_t>* members) const {
   for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
   const size_t n = members ? members->size() : ps.size();
   auto at = [&](size_t k) { return members ? (*members)[k] : k; };
-  std::vector<double> v(ps.size()), w(n);  // one exp per particle: a third of this function's time
+  std::vector<double> w(n);
   double total = 0, all = 0, all_sq = 0;
-  for (size_t i = 0; i < ps.size(); ++i) {
-    v[i] = std::exp(ps[i].log_w - max_log);
-    all += v[i];
-    all_sq += v[i] * v[i];
+  for (const auto& p : ps) {
+    const double v = std::exp(p.log_w - max_log);
+    all += v;
+    all_sq += v * v;
   }
-  for (size_t k = 0; k < n; ++k) total += (w[k] = v[at(k)]);
+  for (size_t k = 0; k < n; ++k) total += (w[k] = std::exp(ps[at(k)].log_w - max_log));
   double mx = 0, my = 0, sc = 0, ss = 0;
   for (size_t k = 0; k < n; ++k) {
     const auto& d = ps[at(k)].d;
