@@ -41,6 +41,7 @@ add_library(canopy_mcl_core
   src/core/likelihood_field.cpp
   src/core/localizer.cpp
   src/core/kld_sampling.cpp
+  src/core/particle_clusters.cpp
   src/core/path_planner.cpp
   src/core/simulated_run.cpp
   src/core/motion_model.cpp
@@ -107,6 +108,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_localizer canopy_mcl_core gtest_main)
   catkin_add_gtest(test_kld_sampling test/gtest/test_kld_sampling.cpp)
   target_link_libraries(test_kld_sampling canopy_mcl_core gtest_main)
+  catkin_add_gtest(test_particle_clusters test/gtest/test_particle_clusters.cpp)
+  target_link_libraries(test_particle_clusters canopy_mcl_core gtest_main)
   catkin_add_gtest(test_path_planner test/gtest/test_path_planner.cpp)
   target_link_libraries(test_path_planner canopy_mcl_core gtest_main)
   # real data lives beside the project, never in it (shared/data/README.md)

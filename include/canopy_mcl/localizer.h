@@ -29,6 +29,7 @@
 #include "canopy_mcl/kld_sampling.h"
 #include "canopy_mcl/likelihood_field.h"
 #include "canopy_mcl/motion_model.h"
+#include "canopy_mcl/particle_clusters.h"
 
 namespace canopy_mcl {
 
@@ -143,8 +144,11 @@ class Localizer {
   struct Filter;
   int addRecoveryParticles();
   int resampleKld();
-  // Weighted mean and covariance of the given particles (all when `members` is null).
-  PoseEstimate moments(const std::vector<size_t>* members) const;
+  // The particles' weights, linear and scaled so that the largest is 1.
+  void linearWeights(std::vector<double>& w) const;
+  // Weighted mean and covariance of the given particles (all when `members` is null); `w` as
+  // linearWeights.
+  PoseEstimate moments(const std::vector<double>& w, const std::vector<size_t>* members) const;
   mrpt::math::TPose2D randomFreePose();
 
   LocalizerParams params_;
@@ -164,7 +168,14 @@ class Localizer {
     KldBins bins;
     std::vector<mrpt::math::TPose2D> drawn;
   } resample_;
-  mutable KldBins estimate_bins_;  // estimate()'s clustering, kept to avoid allocations
+  struct EstimateScratch {  // estimate()'s, kept to avoid allocations
+    explicit EstimateScratch(const LocalizerParams& p) : clusterer(p.kld_bin_xy, p.kld_bin_phi) {}
+    ParticleClusterer clusterer;
+    std::vector<mrpt::math::TPose2D> poses;
+    std::vector<double> weights;
+    std::vector<size_t> members;
+  };
+  mutable std::unique_ptr<EstimateScratch> estimate_;
   std::mt19937_64 rng_;
 };
 

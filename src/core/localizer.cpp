@@ -355,7 +355,9 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   double w_avg = 0;
   for (size_t i = 0; i < n; ++i) w_avg += (mrpt_kld ? 1.0 / n : prior[i]) * f.likelihood[i];
   if (!averaging_) {
-    const PoseEstimate e = moments(nullptr);  // the whole set's spread, not the best cluster's
+    std::vector<double> w;
+    linearWeights(w);
+    const PoseEstimate e = moments(w, nullptr);  // the whole set's spread, not the best cluster's
     averaging_ = std::sqrt(e.covariance(0, 0) + e.covariance(1, 1)) < params_.recovery_start_std;
   }
   if (averaging_) {
@@ -373,35 +375,36 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   return report;
 }
 
-PoseEstimate Localizer::moments(const std::vector<size_t>* members) const {
+void Localizer::linearWeights(std::vector<double>& w) const {
+  const auto& ps = filter_->m_particles;
+  double max_log = -INFINITY;
+  for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
+  w.resize(ps.size());
+  for (size_t i = 0; i < ps.size(); ++i) w[i] = std::exp(ps[i].log_w - max_log);
+}
+
+PoseEstimate Localizer::moments(const std::vector<double>& w, const std::vector<size_t>* members) const {
   const auto& ps = filter_->m_particles;
   PoseEstimate e;
   e.particles = static_cast<int>(ps.size());
   if (ps.empty()) return e;
-  double max_log = -INFINITY;
-  for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
   const size_t n = members ? members->size() : ps.size();
   auto at = [&](size_t k) { return members ? (*members)[k] : k; };
-  std::vector<double> w(n);
   double total = 0, all = 0, all_sq = 0;
-  for (const auto& p : ps) {
-    const double v = std::exp(p.log_w - max_log);
-    all += v;
-    all_sq += v * v;
-  }
-  for (size_t k = 0; k < n; ++k) total += (w[k] = std::exp(ps[at(k)].log_w - max_log));
+  for (double v : w) all += v, all_sq += v * v;
+  for (size_t k = 0; k < n; ++k) total += w[at(k)];
   double mx = 0, my = 0, sc = 0, ss = 0;
   for (size_t k = 0; k < n; ++k) {
     const auto& d = ps[at(k)].d;
-    w[k] /= total;
-    mx += w[k] * d.x, my += w[k] * d.y;
-    sc += w[k] * std::cos(d.phi), ss += w[k] * std::sin(d.phi);
+    const double wk = w[at(k)] / total;
+    mx += wk * d.x, my += wk * d.y;
+    sc += wk * std::cos(d.phi), ss += wk * std::sin(d.phi);
   }
   e.mean = TPose2D(mx, my, std::atan2(ss, sc));
   for (size_t k = 0; k < n; ++k) {
     const auto& d = ps[at(k)].d;
     const Eigen::Vector3d v(d.x - mx, d.y - my, angleDiff(d.phi, e.mean.phi));
-    e.covariance += w[k] * v * v.transpose();
+    e.covariance += (w[at(k)] / total) * v * v.transpose();
   }
   e.effective_sample_size = all * all / all_sq;
   return e;
@@ -409,64 +412,23 @@ PoseEstimate Localizer::moments(const std::vector<size_t>* members) const {
 
 PoseEstimate Localizer::estimate() const {
   const auto& ps = filter_->m_particles;
-  if (ps.empty()) return moments(nullptr);
-  // Particles into KLD bins; clusters are 26-connected groups of occupied bins (union-find over
-  // the 13 neighbours "ahead" of each bin, which covers every adjacent pair once).
-  KldBins& bins = estimate_bins_;
-  bins.reset(ps.size());
-  std::vector<int> bin_of(ps.size());
-  std::vector<KldBins::Bin> coord;
-  std::vector<double> bin_weight;
-  double max_log = -INFINITY;
-  for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
-  for (size_t i = 0; i < ps.size(); ++i) {
-    const KldBins::Bin b = KldBins::binOf(ps[i].d.x, ps[i].d.y, ps[i].d.phi, params_.kld_bin_xy, params_.kld_bin_phi);
-    const auto [id, fresh] = bins.insert(b);
-    if (fresh) coord.push_back(b), bin_weight.push_back(0);
-    bin_of[i] = id;
-    bin_weight[id] += std::exp(ps[i].log_w - max_log);
-  }
-  const int n_bins = static_cast<int>(coord.size());
-  std::vector<int> parent(n_bins);
-  for (int b = 0; b < n_bins; ++b) parent[b] = b;
-  auto root = [&](int b) {
-    while (parent[b] != b) b = parent[b] = parent[parent[b]];
-    return b;
-  };
-  const int64_t phi_bins = static_cast<int64_t>(std::ceil(2 * M_PI / params_.kld_bin_phi));
-  const int64_t phi_lo = static_cast<int64_t>(std::floor(-M_PI / params_.kld_bin_phi));
-  for (int b = 0; b < n_bins; ++b) {
-    const KldBins::Bin c = coord[b];
-    for (int dx = -1; dx <= 1; ++dx)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dp = -1; dp <= 1; ++dp) {
-          if (dx * 9 + dy * 3 + dp <= 0) continue;  // the other half, and the bin itself
-          int64_t np = c.phi + dp;                   // headings wrap around
-          if (np < phi_lo) np += phi_bins;
-          else if (np >= phi_lo + phi_bins) np -= phi_bins;
-          const int nb = bins.find({c.x + dx, c.y + dy, np});
-          if (nb >= 0) parent[root(nb)] = root(b);
-        }
-  }
-  std::vector<int> cluster_of(n_bins, -1);
-  std::vector<double> cluster_weight;
-  for (int b = 0; b < n_bins; ++b) {
-    const int r = root(b);
-    if (cluster_of[r] < 0) cluster_of[r] = static_cast<int>(cluster_weight.size()), cluster_weight.push_back(0);
-    cluster_of[b] = cluster_of[r];
-    cluster_weight[cluster_of[b]] += bin_weight[b];
-  }
-  const int best = static_cast<int>(std::max_element(cluster_weight.begin(), cluster_weight.end()) -
-                                    cluster_weight.begin());
+  if (!estimate_) estimate_ = std::make_unique<EstimateScratch>(params_);
+  EstimateScratch& s = *estimate_;
+  linearWeights(s.weights);
+  if (ps.empty()) return moments(s.weights, nullptr);
+  s.poses.resize(ps.size());
+  for (size_t i = 0; i < ps.size(); ++i) s.poses[i] = ps[i].d;
+  const ParticleClusters& c = s.clusterer.cluster(s.poses, s.weights);
+  const int best = static_cast<int>(std::max_element(c.weight.begin(), c.weight.end()) - c.weight.begin());
   double total = 0;
-  for (double w : cluster_weight) total += w;
+  for (double w : c.weight) total += w;
   // While no hypothesis holds most of the weight (a global search), the whole set's moments
   // say so honestly; a lucky small cluster would look converged and flip away again.
-  if (cluster_weight[best] < 0.5 * total) return moments(nullptr);
-  std::vector<size_t> members;
+  if (c.weight[best] < 0.5 * total) return moments(s.weights, nullptr);
+  s.members.clear();
   for (size_t i = 0; i < ps.size(); ++i)
-    if (cluster_of[bin_of[i]] == best) members.push_back(i);
-  return moments(&members);
+    if (c.of_particle[i] == best) s.members.push_back(i);
+  return moments(s.weights, &s.members);
 }
 
 std::vector<TPose2D> Localizer::particles() const {
