@@ -7,6 +7,8 @@
 
 #include <random>
 
+#include "canopy_mcl/ziggurat.h"
+
 namespace canopy_mcl {
 
 struct OmniMotionParams {
@@ -31,8 +33,7 @@ class OmniMotionModel {
   // The increment between two odometry poses (odom frame), once per update.
   void setIncrement(const mrpt::math::TPose2D& odom_before, const mrpt::math::TPose2D& odom_now);
 
-  // Moves one particle by the increment with sampled noise. Not const: the normal distribution
-  // keeps the second value of each pair it draws (a third fewer draws per particle).
+  // Moves one particle by the increment with sampled noise (three standard normal draws).
   void sample(mrpt::math::TPose2D& particle, std::mt19937_64& rng);
 
   const OmniMotionParams& params() const { return params_; }
@@ -41,7 +42,7 @@ class OmniMotionModel {
   OmniMotionParams params_;
   double trans_ = 0, rot_ = 0, bearing_ = 0;  // increment: length, rotation, heading offset
   double trans_sd_ = 0, rot_sd_ = 0, strafe_sd_ = 0;
-  std::normal_distribution<double> n01_{0.0, 1.0};
+  StandardNormal n01_;  // the ziggurat: three draws per particle and update
 };
 
 }  // namespace canopy_mcl

@@ -10,6 +10,7 @@
 
 #include "canopy_mcl/likelihood_field.h"
 #include "canopy_mcl/motion_model.h"
+#include "canopy_mcl/ziggurat.h"
 
 using namespace canopy_mcl;
 using mrpt::math::TPose2D;
@@ -47,6 +48,24 @@ TEST(OmniMotionModel, NoiseSpreadMatchesTheAlphas) {
   EXPECT_NEAR(sd(sx, sxx), std::sqrt(p.alpha3) * 0.5, 0.003);  // translation
   EXPECT_NEAR(sd(sy, syy), std::sqrt(p.alpha5) * 0.5, 0.003);  // strafe
   EXPECT_NEAR(sd(sp, spp), std::sqrt(p.alpha2) * 0.5, 0.003);  // rotation from translation
+}
+
+TEST(StandardNormal, DrawsTheStandardNormalDistributionTailsIncluded) {
+  std::mt19937_64 rng(3);
+  const StandardNormal normal;
+  const int n = 4000000;
+  double sum = 0, sq = 0, fourth = 0;
+  int beyond2 = 0, beyond_r = 0;  // r = 3.4426: the ziggurat's tail starts there
+  for (int i = 0; i < n; ++i) {
+    const double x = normal(rng);
+    sum += x, sq += x * x, fourth += x * x * x * x;
+    beyond2 += std::abs(x) > 2, beyond_r += std::abs(x) > 3.442619855899;
+  }
+  EXPECT_NEAR(sum / n, 0.0, 0.002);
+  EXPECT_NEAR(sq / n, 1.0, 0.003);
+  EXPECT_NEAR(fourth / n, 3.0, 0.02);
+  EXPECT_NEAR(beyond2 / double(n), 0.04550, 0.0006);     // 2 (1 - Phi(2)); ~6 sigma of the count
+  EXPECT_NEAR(beyond_r / double(n), 5.763e-4, 0.8e-4);   // ~6 sigma of the count
 }
 
 TEST(OmniMotionModel, RejectsBadAlphas) {
