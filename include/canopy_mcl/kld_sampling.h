@@ -10,6 +10,13 @@
 
 namespace canopy_mcl {
 
+// floor() as an integer, inline: std::floor is a libm call on baseline x86-64 (no SSE4.1), and
+// binning runs it three times per particle and update.
+inline std::int64_t floorToInt(double v) {
+  const auto t = static_cast<std::int64_t>(v);
+  return t - (static_cast<double>(t) > v);
+}
+
 // Multinomial draws in O(1) each (Walker/Vose alias method) instead of a binary search over the
 // cumulative weights: resampling draws up to max_particles times per update.
 class AliasSampler {

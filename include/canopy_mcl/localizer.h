@@ -144,6 +144,8 @@ class Localizer {
   struct Filter;
   int addRecoveryParticles();
   int resampleKld();
+  // The whole set's position standard deviation, sqrt(var x + var y), m.
+  double positionSpread() const;
   // The particles' weights, linear and scaled so that the largest is 1.
   void linearWeights(std::vector<double>& w) const;
   // Weighted mean and covariance of the given particles (all when `members` is null); `w` as

@@ -38,8 +38,7 @@ void AliasSampler::build(const std::vector<double>& weights) {
 }
 
 KldBins::Bin KldBins::binOf(double x, double y, double phi, double bin_xy, double bin_phi) {
-  return {static_cast<std::int64_t>(std::floor(x / bin_xy)), static_cast<std::int64_t>(std::floor(y / bin_xy)),
-          static_cast<std::int64_t>(std::floor(phi / bin_phi))};
+  return {floorToInt(x / bin_xy), floorToInt(y / bin_xy), floorToInt(phi / bin_phi)};
 }
 
 std::uint64_t KldBins::key(const Bin& b) {

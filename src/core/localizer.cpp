@@ -198,13 +198,18 @@ void Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& cov) {
 }
 
 TPose2D Localizer::randomFreePose() {
-  std::uniform_int_distribution<size_t> cell(0, free_cells_.size() - 1);
-  std::uniform_real_distribution<double> u01(0, 1);
-  std::uniform_real_distribution<double> heading(params_.initial_heading_min, params_.initial_heading_max);
-  const int k = free_cells_[cell(rng_)], w = map_info_.width();
+  // Two 64-bit draws: the cell from the first by a multiply-shift (uniform to 1e-12 for any map,
+  // without the division of std::uniform_int_distribution), the position in the cell and the
+  // heading from 21-bit fields of the second. A lost filter draws ~20000 of these per resampling.
+  const uint64_t a = rng_(), b = rng_();
+  const size_t i = static_cast<size_t>((static_cast<unsigned __int128>(a) * free_cells_.size()) >> 64);
+  constexpr double kUnit = 1.0 / (1 << 21);
+  const double fx = ((b & 0x1FFFFF) + 0.5) * kUnit, fy = (((b >> 21) & 0x1FFFFF) + 0.5) * kUnit;
+  const double fh = (((b >> 42) & 0x1FFFFF) + 0.5) * kUnit;
+  const int k = free_cells_[i], w = map_info_.width();
   const double res = map_info_.resolution;
-  return TPose2D(map_info_.origin_x + (k % w + u01(rng_)) * res,
-                 map_info_.origin_y + (k / w + u01(rng_)) * res, heading(rng_));
+  return TPose2D(map_info_.origin_x + (k % w + fx) * res, map_info_.origin_y + (k / w + fy) * res,
+                 params_.initial_heading_min + fh * (params_.initial_heading_max - params_.initial_heading_min));
 }
 
 // amcl's recovery, expressed for MRPT's KLD draw: random particles whose share of the total
@@ -355,10 +360,7 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   double w_avg = 0;
   for (size_t i = 0; i < n; ++i) w_avg += (mrpt_kld ? 1.0 / n : prior[i]) * f.likelihood[i];
   if (!averaging_) {
-    std::vector<double> w;
-    linearWeights(w);
-    const PoseEstimate e = moments(w, nullptr);  // the whole set's spread, not the best cluster's
-    averaging_ = std::sqrt(e.covariance(0, 0) + e.covariance(1, 1)) < params_.recovery_start_std;
+    averaging_ = positionSpread() < params_.recovery_start_std;  // the whole set's, not a cluster's
   }
   if (averaging_) {
     if (w_slow_ == 0) w_slow_ = w_avg;
@@ -381,6 +383,20 @@ void Localizer::linearWeights(std::vector<double>& w) const {
   for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
   w.resize(ps.size());
   for (size_t i = 0; i < ps.size(); ++i) w[i] = std::exp(ps[i].log_w - max_log);
+}
+
+double Localizer::positionSpread() const {
+  const auto& ps = filter_->m_particles;
+  double max_log = -INFINITY;
+  for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
+  double total = 0, mx = 0, my = 0, mxx = 0, myy = 0;
+  for (const auto& p : ps) {
+    const double w = std::exp(p.log_w - max_log);
+    total += w, mx += w * p.d.x, my += w * p.d.y, mxx += w * p.d.x * p.d.x, myy += w * p.d.y * p.d.y;
+  }
+  if (!(total > 0)) return INFINITY;
+  mx /= total, my /= total;
+  return std::sqrt(std::max(0.0, mxx / total - mx * mx + myy / total - my * my));
 }
 
 PoseEstimate Localizer::moments(const std::vector<double>& w, const std::vector<size_t>* members) const {

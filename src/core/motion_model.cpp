@@ -45,8 +45,10 @@ void OmniMotionModel::setIncrement(const mrpt::math::TPose2D& before,
 
 void OmniMotionModel::sample(mrpt::math::TPose2D& p, std::mt19937_64& rng) {
   auto& n01 = n01_;
-  const double heading = bearing_ + p.phi;
-  const double c = std::cos(heading), s = std::sin(heading);
+  // float sine and cosine: twice as fast, and their 1e-7 error moves a 0.2 m step by 20 nm
+  float sf, cf;
+  ::sincosf(static_cast<float>(bearing_ + p.phi), &sf, &cf);
+  const double c = cf, s = sf;
   const double trans = trans_ + trans_sd_ * n01(rng);
   const double rot = rot_ + rot_sd_ * n01(rng);
   const double strafe = strafe_sd_ * n01(rng);

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "canopy_mcl/kld_sampling.h"
+
 namespace canopy_mcl {
 
 ParticleClusterer::ParticleClusterer(double bin_xy, double bin_phi)
@@ -58,9 +60,9 @@ const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math:
     const auto& p = poses[i];
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.phi))
       throw std::invalid_argument("ParticleClusterer: a particle pose is not finite");
-    bx_[i] = static_cast<std::int64_t>(std::floor(p.x / bin_xy_));
-    by_[i] = static_cast<std::int64_t>(std::floor(p.y / bin_xy_));
-    std::int64_t b = static_cast<std::int64_t>(std::floor(p.phi / bin_phi_)) - phi_lo_;
+    bx_[i] = floorToInt(p.x / bin_xy_);
+    by_[i] = floorToInt(p.y / bin_xy_);
+    std::int64_t b = floorToInt(p.phi / bin_phi_) - phi_lo_;
     b %= phi_bins_;
     bp_[i] = b < 0 ? b + phi_bins_ : b;
     x0 = std::min(x0, bx_[i]), x1 = std::max(x1, bx_[i]);

@@ -23,11 +23,12 @@ TEST(OmniMotionModel, WithoutNoiseEveryParticleMovesByTheIncrementInItsOwnFrame)
   TPose2D a{0, 0, 0}, b{5, 5, M_PI / 2};
   m.sample(a, rng);
   m.sample(b, rng);
-  EXPECT_NEAR(a.x, 1, 1e-12);
-  EXPECT_NEAR(a.y, 0, 1e-12);
+  const double tol = 1e-6;  // m: the step's direction comes from float sine and cosine (1e-7)
+  EXPECT_NEAR(a.x, 1, tol);
+  EXPECT_NEAR(a.y, 0, tol);
   EXPECT_NEAR(a.phi, 0.1, 1e-12);
-  EXPECT_NEAR(b.x, 5, 1e-12);  // facing +y: forward is +y
-  EXPECT_NEAR(b.y, 6, 1e-12);
+  EXPECT_NEAR(b.x, 5, tol);  // facing +y: forward is +y
+  EXPECT_NEAR(b.y, 6, tol);
   EXPECT_NEAR(b.phi, M_PI / 2 + 0.1, 1e-12);
 }
 
