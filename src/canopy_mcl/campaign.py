@@ -3,6 +3,9 @@
 Layout of the output folder:
   campaign.yaml                    the config, as given (a re-run must give the same)
   orchards/NAME/                   the synthetic orchards (synthesize_orchard's layout)
+  scenes/PAIR/                     each pair prepared once for every worker: the maps and scan
+                                   masks of both instances (scene.npz) and the planned
+                                   trajectories (trajectories.pkl)
   runs/PAIR/TRAJECTORY/NOISE/INSTANCE/NN.csv   per step, as run_experiment's repetition_NN.csv
   runs/.../NN.json                 the run's summary; written last: its presence marks the run done
   failed/ID.json                   a run that failed (error, traceback or time limit); retried
@@ -23,6 +26,7 @@ from canopy_mcl.campaign_config import Campaign, CampaignError, Run, runs
 
 FAILED_DIR = "failed"
 RUNS_DIR = "runs"
+SCENES_DIR = "scenes"
 
 
 def run_path(out_dir, run: Run, ext):
@@ -103,24 +107,58 @@ class RunContext:
     time_limit: float
 
 
-def _scene(run: Run, ctx: RunContext):
+def scene_dir(out_dir, pair):
+    return os.path.join(out_dir, SCENES_DIR, pair)
+
+
+def prepare_pair(pair, ctx: RunContext, trajectory_names):
+    """One Dask task per pair, before its runs: registration, masks, maps and the trajectories,
+    saved for every worker to load (a worker used to redo ~20 s of this per pair). Returns
+    (folder, None), or (None, message) when the pair cannot be prepared: its runs then fail with
+    that message. Kept between invocations: a resumed campaign does not prepare again."""
+    import pickle
+    import numpy as np
     from canopy_mcl.cli.common import read_bgr
-    from canopy_mcl.experiment import prepare_scene
-    if run.pair not in _SCENES:
+    from canopy_mcl.experiment import INSTANCES, prepare_scene
+    from canopy_mcl.trajectories import plan
+    folder = scene_dir(ctx.out_dir, pair)
+    if os.path.exists(os.path.join(folder, "trajectories.pkl")):
+        return folder, None
+    try:
+        map_image, tracking_image, res = ctx.images
+        scene = prepare_scene(read_bgr(map_image), read_bgr(tracking_image), res, seed=ctx.scene_seed)
+        trajectories = {name: plan(name, scene.geometry, scene.cost, res, seed=ctx.scene_seed)
+                        for name in trajectory_names}
+        with atomic.folder(folder) as work:
+            arrays = {f"map_{i}": scene.maps[i] for i in INSTANCES}
+            arrays.update({f"scan_mask_{i}": scene.scan_masks[i] for i in INSTANCES})
+            np.savez_compressed(os.path.join(work, "scene.npz"), resolution=scene.resolution, **arrays)
+            with open(os.path.join(work, "trajectories.pkl"), "wb") as f:
+                pickle.dump({"trajectories": trajectories, "geometry": scene.geometry,
+                             "registration": scene.registration}, f)
+    except Exception as e:
+        return None, f"preparing the scene or trajectory: {type(e).__name__}: {e}"
+    return folder, None
+
+
+def _load_prepared(pair, folder):
+    """The worker's copy of a prepared pair: (Scene for the runs, {trajectory name: Trajectory})."""
+    import pickle
+    import numpy as np
+    from canopy_mcl.experiment import INSTANCES, Scene
+    if pair not in _SCENES:
         while len(_SCENES) >= _CACHED_SCENES:
             _SCENES.pop(next(iter(_SCENES)))
-        map_image, tracking_image, res = ctx.images
-        _SCENES[run.pair] = (prepare_scene(read_bgr(map_image), read_bgr(tracking_image), res,
-                                           seed=ctx.scene_seed), {})
-    return _SCENES[run.pair]
-
-
-def _trajectory(run: Run, ctx: RunContext, scene, trajectories):
-    from canopy_mcl.trajectories import plan
-    if run.trajectory not in trajectories:
-        trajectories[run.trajectory] = plan(run.trajectory, scene.geometry, scene.cost, ctx.images[2],
-                                            seed=ctx.scene_seed)
-    return trajectories[run.trajectory]
+        with np.load(os.path.join(folder, "scene.npz")) as z:
+            maps = {i: z[f"map_{i}"] for i in INSTANCES}
+            masks = {i: z[f"scan_mask_{i}"] for i in INSTANCES}
+            res = float(z["resolution"])
+        with open(os.path.join(folder, "trajectories.pkl"), "rb") as f:
+            extra = pickle.load(f)
+        scene = Scene(resolution=res, shape=maps["canopies"].shape, geometry=extra["geometry"], cost=None,
+                      maps=maps, scan_masks=masks, registration=extra["registration"])
+        _SCENES[pair] = (scene, extra["trajectories"])
+    return _SCENES[pair]
 
 
 def _execute(run: Run, ctx: RunContext, scene, trajectory):
@@ -162,22 +200,31 @@ def _wait(pid, limit):
         time.sleep(0.02)
 
 
-def execute_run(run: Run, ctx: RunContext):
-    """Run `run` with its time limit; returns (run id, status, message): status 'done' or
-    'failed'. Never raises: a failure is recorded in failed/ and reported."""
+def execute_run(run: Run, ctx: RunContext, prepared):
+    """Run `run` with its time limit, on its pair as prepare_pair returned it; returns (run id,
+    status, message): status 'done' or 'failed'. Never raises: a failure is recorded in failed/
+    and reported."""
     t0 = time.perf_counter()
     failure = failure_path(ctx.out_dir, run)
     if os.path.exists(failure):
         os.remove(failure)
+    folder, error = prepared
+    if error:
+        atomic.write_json(failure, {"id": run.id, "error": error})
+        return run.id, "failed", error
     try:
-        scene, trajectories = _scene(run, ctx)
-        trajectory = _trajectory(run, ctx, scene, trajectories)
+        scene, trajectories = _load_prepared(run.pair, folder)
+        trajectory = trajectories[run.trajectory]
         from canopy_mcl.simulation import localizer
         localizer(scene.maps[run.instance], scene.resolution, ctx.params, run.seed, scene.localizers)  # built once here
     except Exception as e:
-        message = f"preparing the scene or trajectory: {type(e).__name__}: {e}"
+        message = f"loading the prepared scene: {type(e).__name__}: {e}"
         atomic.write_json(failure, {"id": run.id, "error": message, "traceback": traceback.format_exc()})
         return run.id, "failed", message
+    # What every run's child imports, imported once in the worker: a child importing pandas
+    # itself spent 0.25 s of each run on it.
+    import pandas  # noqa: F401
+    from canopy_mcl import metrics  # noqa: F401
     # os.fork, not multiprocessing: Dask's worker processes are daemons, which may not have any.
     pid = os.fork()
     if pid == 0:
@@ -226,8 +273,14 @@ def run_campaign(c: Campaign, out_dir, client, progress=True, log=print) -> Camp
     todo = [r for r in everything if not is_done(out_dir, r)]
     log(f"campaign {c.name}: {len(everything)} runs, {len(everything) - len(todo)} already done, "
         f"{len(todo)} to run on {_describe(client)}")
-    futures = [client.submit(execute_run, r, ctxs[(r.pair, r.noise)], key=f"run-{r.id}", pure=False,
-                             priority=-i) for i, r in enumerate(todo)]
+    # Each pair is prepared once, just before its first run in the order of the runs.
+    prepared, trajectory_names = {}, list(c.trajectories)
+    for i, r in enumerate(todo):
+        if r.pair not in prepared:
+            prepared[r.pair] = client.submit(prepare_pair, r.pair, ctxs[(r.pair, r.noise)], trajectory_names,
+                                             key=f"prepare-{r.pair}", pure=False, priority=1 - 2 * i)
+    futures = [client.submit(execute_run, r, ctxs[(r.pair, r.noise)], prepared[r.pair], key=f"run-{r.id}",
+                             pure=False, priority=-2 * i) for i, r in enumerate(todo)]
     done, failed = 0, []
     bar = _bar(len(todo), progress)
     try:
