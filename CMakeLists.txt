@@ -52,6 +52,7 @@ target_include_directories(canopy_mcl_core PUBLIC
 target_link_libraries(canopy_mcl_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen
   mrpt::slam mrpt::maps mrpt::obs mrpt::bayes mrpt::poses PRIVATE yaml-cpp)
 set_target_properties(canopy_mcl_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_options(canopy_mcl_core PRIVATE -O3)
 
 # ---- Python bindings: canopy_mcl._core -----------------------------------------------------
 pybind11_add_module(_core src/bindings/core_module.cpp)

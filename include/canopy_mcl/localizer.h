@@ -157,7 +157,8 @@ class Localizer {
   std::unique_ptr<Filter> filter_;
   std::unique_ptr<LikelihoodField> field_;
   OmniMotionModel motion_;
-  std::vector<int> free_cells_;      // row-major (y up) indices of free cells
+  std::vector<uint64_t> free_bits_;  // one bit per cell, row-major (y up): 1 = free
+  size_t free_count_ = 0;
   CanopyMap map_info_;               // size, resolution, origin (image dropped)
   bool have_odom_ = false;
   mrpt::math::TPose2D last_odom_;

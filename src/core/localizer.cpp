@@ -100,12 +100,18 @@ mrpt::maps::COccupancyGridMap2D::Ptr toGrid(const CanopyMap& map) {
 Localizer::Localizer(const CanopyMap& map, const LocalizerParams& params)
     : params_(params), motion_((validate(params), params.odom)), rng_(params.seed) {
   field_ = std::make_unique<LikelihoodField>(map, params_.laser);  // throws without outlines
+  const size_t cells = static_cast<size_t>(map.width()) * map.height();
+  free_bits_.assign((cells + 63) / 64, 0);
   for (int row = 0; row < map.height(); ++row) {
     const uint8_t* p = map.image.ptr<uint8_t>(map.height() - 1 - row);
     for (int col = 0; col < map.width(); ++col)
-      if (p[col] == kMapFree) free_cells_.push_back(row * map.width() + col);
+      if (p[col] == kMapFree) {
+        const size_t k = static_cast<size_t>(row) * map.width() + col;
+        free_bits_[k / 64] |= uint64_t{1} << (k % 64);
+        ++free_count_;
+      }
   }
-  if (free_cells_.empty())
+  if (free_count_ == 0)
     throw std::invalid_argument("Localizer: the map has no free cell: nowhere for the robot");
   map_info_.resolution = map.resolution;
   map_info_.origin_x = map.origin_x;
@@ -150,8 +156,8 @@ Localizer::Localizer(const CanopyMap& map, const LocalizerParams& params)
 Localizer::~Localizer() = default;
 
 void Localizer::globalLocalization() {
-  // Uniform over the free cells, as MRPT's resetUniformFreeSpace but from the cell list kept
-  // for recovery particles (the same distribution, ~300x faster on a 4000 x 3500 map).
+  // Uniform over the free cells, as MRPT's resetUniformFreeSpace but from the free-cell bitmap
+  // kept for recovery particles (the same distribution, ~300x faster on a 4000 x 3500 map).
   auto& ps = filter_->m_particles;
   ps.resize(params_.max_particles);
   for (auto& p : ps) p.d = randomFreePose(), p.log_w = 0;
@@ -198,15 +204,21 @@ void Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& cov) {
 }
 
 TPose2D Localizer::randomFreePose() {
-  // Two 64-bit draws: the cell from the first by a multiply-shift (uniform to 1e-12 for any map,
-  // without the division of std::uniform_int_distribution), the position in the cell and the
-  // heading from 21-bit fields of the second. A lost filter draws ~20000 of these per resampling.
-  const uint64_t a = rng_(), b = rng_();
-  const size_t i = static_cast<size_t>((static_cast<unsigned __int128>(a) * free_cells_.size()) >> 64);
+  // A cell uniform over the map by a multiply-shift of one 64-bit draw (uniform to 1e-12), kept
+  // when the free-cell bitmap says free (uniform over the free cells; 1 / free fraction draws on
+  // average, ~1.5 on an orchard). The bitmap is 1/32 of a list of free cells: at 4000 x 3500 it
+  // stays in cache, where a 56 MB list cost a memory miss per pose. A lost filter draws ~20000
+  // poses per resampling. The position in the cell and the heading: 21-bit fields of a second
+  // draw.
+  const uint64_t cells = static_cast<uint64_t>(map_info_.width()) * map_info_.height();
+  uint64_t k;
+  do k = static_cast<uint64_t>((static_cast<unsigned __int128>(rng_()) * cells) >> 64);
+  while (!(free_bits_[k / 64] >> (k % 64) & 1));
+  const uint64_t b = rng_();
   constexpr double kUnit = 1.0 / (1 << 21);
   const double fx = ((b & 0x1FFFFF) + 0.5) * kUnit, fy = (((b >> 21) & 0x1FFFFF) + 0.5) * kUnit;
   const double fh = (((b >> 42) & 0x1FFFFF) + 0.5) * kUnit;
-  const int k = free_cells_[i], w = map_info_.width();
+  const uint64_t w = map_info_.width();
   const double res = map_info_.resolution;
   return TPose2D(map_info_.origin_x + (k % w + fx) * res, map_info_.origin_y + (k / w + fy) * res,
                  params_.initial_heading_min + fh * (params_.initial_heading_max - params_.initial_heading_min));
@@ -414,7 +426,9 @@ PoseEstimate Localizer::moments(const std::vector<double>& w, const std::vector<
     const auto& d = ps[at(k)].d;
     const double wk = w[at(k)] / total;
     mx += wk * d.x, my += wk * d.y;
-    sc += wk * std::cos(d.phi), ss += wk * std::sin(d.phi);
+    float sf, cf;  // float: the mean heading to 1e-7 rad, at half the cost of double
+    ::sincosf(static_cast<float>(d.phi), &sf, &cf);
+    sc += wk * cf, ss += wk * sf;
   }
   e.mean = TPose2D(mx, my, std::atan2(ss, sc));
   for (size_t k = 0; k < n; ++k) {

@@ -77,11 +77,14 @@ def test_a_killed_campaign_resumes_and_loses_only_the_runs_in_flight(tmp_path):
     finished = {r.id: os.path.getmtime(run_path(str(out), r, "json")) for r in runs(c)
                 if os.path.exists(run_path(str(out), r, "json"))}
     assert 2 <= len(finished) < 6
+    prepared = out / "scenes" / "a_0-1" / "trajectories.pkl"   # the pair, prepared once for all runs
+    prepared_at = os.path.getmtime(prepared)
     p = tool("run_campaign", cfg, "--out", out, "--workers", 1, "--no-progress")
     assert p.returncode == 0, p.stdout + p.stderr
     assert f"{len(finished)} already done, {6 - len(finished)} to run" in p.stdout
     for r in runs(c):
         assert os.path.exists(run_path(str(out), r, "json")) and os.path.exists(run_path(str(out), r, "csv"))
+    assert os.path.getmtime(prepared) == prepared_at   # and not prepared again
     for run_id, mtime in finished.items():   # the finished ones were not run again
         r = next(r for r in runs(c) if r.id == run_id)
         assert os.path.getmtime(run_path(str(out), r, "json")) == mtime
