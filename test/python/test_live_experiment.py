@@ -7,10 +7,13 @@ odometry's yaw through a tf quaternion, and a difference of one ulp changes a re
 sooner or later (the particle filter is chaotic). So the exact checks are on the stream (every
 scan reaches the filter: the same update steps; the same first estimate), and the metrics must
 agree within the filter's randomness: measured with the offline runner on this trajectory over
-10 seeds, the in-band rate of one repetition has a standard deviation of 0.10 (canopies) and
-0.08 (trunks), the error after settling of the canopies 0.01 m. Means over 3 repetitions:
-in-band rates within 0.15 (about 2.5 standard deviations of a 3-repetition mean), error after
-settling within 0.05 m, the canopies converging in every repetition both ways.
+10 seeds (1-10), the in-band rate of one repetition has a standard deviation of 0.15 (canopies:
+seed 1 first locks onto the neighbouring row, 44 s) and 0.22 (trunks: most repetitions either
+lock on or never do), the error after settling of the canopies 0.01 m. Means over 3 repetitions,
+as if the paths were independent (once they diverge they are): in-band rates within 2.5
+standard deviations of the difference of two 3-repetition means, sd * sqrt(2/3), i.e. 0.31
+(canopies) and 0.45 (trunks); error after settling within 0.05 m; the canopies converging in
+every repetition both ways.
 """
 import json
 import os
@@ -24,6 +27,7 @@ from canopy_mcl.trajectories import plan
 import cv2
 
 REPETITIONS = 3
+IN_BAND_TOLERANCE = {"canopies": 0.31, "trunks": 0.45}   # see the tolerance above
 
 
 def test_live_and_offline_paths_agree(default_orchard, roscore, tmp_path):
@@ -58,7 +62,8 @@ def test_live_and_offline_paths_agree(default_orchard, roscore, tmp_path):
             first = np.argmax(a.updated.values)
             np.testing.assert_allclose(b.loc[first, ["est_x", "est_y"]], a.loc[first, ["est_x", "est_y"]],
                                        atol=1e-3, err_msg=f"{ns} repetition {k}: first estimate")
-        assert abs(m_live[ns]["in_band_rate"] - m_off[ns]["in_band_rate"]) <= 0.15, (ns, m_live[ns], m_off[ns])
+        assert abs(m_live[ns]["in_band_rate"] - m_off[ns]["in_band_rate"]) <= IN_BAND_TOLERANCE[ns], \
+            (ns, m_live[ns], m_off[ns])
     c_live, c_off = m_live["canopies"], m_off["canopies"]
     assert c_live["convergence_rate"] == c_off["convergence_rate"] == 1.0
     assert abs(c_live["error_after_settling"] - c_off["error_after_settling"]) <= 0.05
