@@ -55,8 +55,6 @@ class KldBins {
   bool insert(double x, double y, double phi, double bin_xy, double bin_phi) {
     return insert(binOf(x, y, phi, bin_xy, bin_phi)).second;
   }
-  // The bin's number, or -1 when not occupied.
-  int find(const Bin& b) const;
   std::size_t size() const { return count_; }
 
  private:

@@ -158,7 +158,6 @@ class Localizer {
   std::unique_ptr<LikelihoodField> field_;
   OmniMotionModel motion_;
   std::vector<uint64_t> free_bits_;  // one bit per cell, row-major (y up): 1 = free
-  size_t free_count_ = 0;
   CanopyMap map_info_;               // size, resolution, origin (image dropped)
   bool have_odom_ = false;
   mrpt::math::TPose2D last_odom_;
@@ -171,7 +170,7 @@ class Localizer {
     KldBins bins;
     std::vector<mrpt::math::TPose2D> drawn;
   } resample_;
-  struct EstimateScratch {  // estimate()'s, kept to avoid allocations
+  struct EstimateScratch {  // estimate()'s and positionSpread()'s, kept to avoid allocations
     explicit EstimateScratch(const LocalizerParams& p) : clusterer(p.kld_bin_xy, p.kld_bin_phi) {}
     ParticleClusterer clusterer;
     std::vector<mrpt::math::TPose2D> poses;

@@ -64,14 +64,6 @@ void KldBins::reset(std::size_t capacity) {
   count_ = 0;
 }
 
-int KldBins::find(const Bin& b) const {
-  const std::uint64_t k = key(b);
-  const std::size_t mask = keys_.size() - 1;
-  for (std::size_t i = slot(k); stamp_[i] == current_; i = (i + 1) & mask)
-    if (keys_[i] == k) return ids_[i];
-  return -1;
-}
-
 std::pair<int, bool> KldBins::insert(const Bin& b) {
   if (2 * (count_ + 1) > keys_.size()) grow();
   const std::uint64_t k = key(b);

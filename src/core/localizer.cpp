@@ -100,18 +100,20 @@ mrpt::maps::COccupancyGridMap2D::Ptr toGrid(const CanopyMap& map) {
 Localizer::Localizer(const CanopyMap& map, const LocalizerParams& params)
     : params_(params), motion_((validate(params), params.odom)), rng_(params.seed) {
   field_ = std::make_unique<LikelihoodField>(map, params_.laser);  // throws without outlines
+  estimate_ = std::make_unique<EstimateScratch>(params_);
   const size_t cells = static_cast<size_t>(map.width()) * map.height();
   free_bits_.assign((cells + 63) / 64, 0);
+  size_t free_cells = 0;
   for (int row = 0; row < map.height(); ++row) {
     const uint8_t* p = map.image.ptr<uint8_t>(map.height() - 1 - row);
     for (int col = 0; col < map.width(); ++col)
       if (p[col] == kMapFree) {
         const size_t k = static_cast<size_t>(row) * map.width() + col;
         free_bits_[k / 64] |= uint64_t{1} << (k % 64);
-        ++free_count_;
+        ++free_cells;
       }
   }
-  if (free_count_ == 0)
+  if (free_cells == 0)
     throw std::invalid_argument("Localizer: the map has no free cell: nowhere for the robot");
   map_info_.resolution = map.resolution;
   map_info_.origin_x = map.origin_x;
@@ -399,12 +401,12 @@ void Localizer::linearWeights(std::vector<double>& w) const {
 
 double Localizer::positionSpread() const {
   const auto& ps = filter_->m_particles;
-  double max_log = -INFINITY;
-  for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
+  std::vector<double>& w = estimate_->weights;
+  linearWeights(w);
   double total = 0, mx = 0, my = 0, mxx = 0, myy = 0;
-  for (const auto& p : ps) {
-    const double w = std::exp(p.log_w - max_log);
-    total += w, mx += w * p.d.x, my += w * p.d.y, mxx += w * p.d.x * p.d.x, myy += w * p.d.y * p.d.y;
+  for (size_t i = 0; i < ps.size(); ++i) {
+    const auto& d = ps[i].d;
+    total += w[i], mx += w[i] * d.x, my += w[i] * d.y, mxx += w[i] * d.x * d.x, myy += w[i] * d.y * d.y;
   }
   if (!(total > 0)) return INFINITY;
   mx /= total, my /= total;
@@ -442,7 +444,6 @@ PoseEstimate Localizer::moments(const std::vector<double>& w, const std::vector<
 
 PoseEstimate Localizer::estimate() const {
   const auto& ps = filter_->m_particles;
-  if (!estimate_) estimate_ = std::make_unique<EstimateScratch>(params_);
   EstimateScratch& s = *estimate_;
   linearWeights(s.weights);
   if (ps.empty()) return moments(s.weights, nullptr);
