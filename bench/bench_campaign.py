@@ -40,13 +40,8 @@ def main():
         t0 = time.perf_counter()
         campaign.prepare_orchards(c, out, progress=lambda s: None)
         synth = time.perf_counter() - t0
-        client = campaign.local_client()
-        try:
+        with campaign.local_client() as client:
             report = campaign.run_campaign(c, out, client, progress=False, log=lambda s: None)
-        finally:
-            cluster = client.cluster
-            client.close()
-            cluster.close()
         if report.failed:
             print(f"{len(report.failed)} runs failed: {report.failed[:3]}")
             return 1

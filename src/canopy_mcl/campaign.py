@@ -19,6 +19,7 @@ import shutil
 import signal
 import time
 import traceback
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 
 from canopy_mcl import atomic
@@ -318,12 +319,14 @@ def _describe(client):
         return f"Dask at {client.scheduler.address}"
 
 
+@contextmanager
 def local_client(workers=None):
-    """A LocalCluster: one single-threaded worker process per core (the filter is single threaded)."""
+    """A client of a LocalCluster, one single-threaded worker process per core (the filter is
+    single threaded); the cluster is shut down on leaving."""
     from distributed import Client, LocalCluster
-    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=40)
-    return Client(cluster)
+    with LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                      dashboard_address=None, silence_logs=40) as cluster, Client(cluster) as client:
+        yield client
 
 
 def finished_results(c: Campaign, out_dir):

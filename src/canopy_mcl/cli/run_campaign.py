@@ -37,23 +37,16 @@ def main(argv=None):
         raise ToolError(str(e)) from None
     out = os.path.abspath(args.out)
     campaign.claim_folder(out, args.config)
-    client = None
-    try:
-        if args.scheduler:
-            from distributed import Client
-            try:
-                client = Client(args.scheduler, timeout=10)
-            except (OSError, TimeoutError) as e:
-                raise ToolError(f"--scheduler {args.scheduler}: cannot connect ({e})") from None
-        else:
-            client = campaign.local_client(args.workers or None)
+    if args.scheduler:
+        from distributed import Client
+        try:
+            connection = Client(args.scheduler, timeout=10)
+        except (OSError, TimeoutError) as e:
+            raise ToolError(f"--scheduler {args.scheduler}: cannot connect ({e})") from None
+    else:
+        connection = campaign.local_client(args.workers or None)
+    with connection as client:   # closed on leaving, and a local cluster shut down with it
         report = campaign.run_campaign(c, out, client, progress=not args.no_progress)
-    finally:
-        if client is not None:
-            cluster = client.cluster if not args.scheduler else None
-            client.close()
-            if cluster is not None:
-                cluster.close()
     ran = report.done + len(report.failed)
     print(f"{report.done} runs done, {len(report.failed)} failed, {report.skipped} done before, "
           f"of {report.total}; {report.seconds:.0f} s"

@@ -148,13 +148,8 @@ def small_campaign(out):
     print(f"$ rosrun canopy_mcl run_campaign {config} --out {folder}")
     c = load(config)
     campaign.claim_folder(folder, config)
-    client = campaign.local_client()
-    try:
+    with campaign.local_client() as client:
         report = campaign.run_campaign(c, folder, client)
-    finally:
-        cluster = client.cluster
-        client.close()
-        cluster.close()
     print(f"{report.done} runs done, {len(report.failed)} failed, {report.skipped} done before, of "
           f"{report.total}; {report.seconds:.0f} s")
     for run_id, message in report.failed:
