@@ -30,20 +30,23 @@ class DetectionScore:
 
 
 def match_detections(detected, truth, max_distance) -> DetectionScore:
-    """Greedy matching: each detection takes the nearest not yet matched truth within
-    max_distance (same unit as the points); detections are taken in the order given."""
+    """One-to-one matching, nearest pairs first: of all (detection, truth) pairs within
+    max_distance (same unit as the points), the closest is matched, both leave, and so on. A
+    matched detection is a true positive (the issue's scoring rule, so that figures compare)."""
     detected = np.asarray(detected, float).reshape(-1, 2)
     truth = np.asarray(truth, float).reshape(-1, 2)
-    matched = np.zeros(len(truth), bool)
+    if not len(detected) or not len(truth):
+        return DetectionScore(0, len(detected), len(truth))
+    from scipy.spatial import cKDTree
+    pairs = cKDTree(detected).sparse_distance_matrix(cKDTree(truth), max_distance, output_type="ndarray")
+    order = np.lexsort((pairs["j"], pairs["i"], pairs["v"]))   # by distance; ties by index
+    used_d = np.zeros(len(detected), bool)
+    used_t = np.zeros(len(truth), bool)
     tp = 0
-    for d in detected:
-        if not len(truth):
-            break
-        dist = np.linalg.norm(truth - d, axis=1)
-        dist[matched] = np.inf
-        j = int(np.argmin(dist))
-        if dist[j] <= max_distance:
-            matched[j] = True
+    for k in order:
+        i, j = pairs["i"][k], pairs["j"][k]
+        if not used_d[i] and not used_t[j]:
+            used_d[i] = used_t[j] = True
             tp += 1
     return DetectionScore(tp, len(detected), len(truth))
 
@@ -80,6 +83,31 @@ def label_studio_polygons(path, width, height):
     if not polygons:
         raise ValueError(f"{path}: no polygon annotations found")
     return polygons
+
+
+def yolo_polygons(path, width, height):
+    """Polygons (pixels, N x 2 each) of a YOLO segmentation label file: one object per line,
+    the class then x y pairs normalised to the image's width and height."""
+    polygons = []
+    with open(path) as f:
+        for line_no, line in enumerate(f, start=1):
+            fields = line.split()
+            if not fields:
+                continue
+            if len(fields) < 7 or len(fields) % 2 == 0:
+                raise ValueError(f"{path}:{line_no}: expected a class and at least 3 x y pairs")
+            polygons.append(np.asarray(fields[1:], float).reshape(-1, 2) * [width, height])
+    if not polygons:
+        raise ValueError(f"{path}: no polygons")
+    return polygons
+
+
+def mask_components(mask):
+    """Centroids (pixels, x y) of the connected components (8-connected) of a mask: the
+    detections the scoring rule counts."""
+    import cv2
+    n, _, _, centroids = cv2.connectedComponentsWithStats((np.asarray(mask) > 0).astype(np.uint8), connectivity=8)
+    return centroids[1:].reshape(-1, 2)
 
 
 def lattice_tree_count(image, metres_per_pixel, search_radius_m=15.0):
