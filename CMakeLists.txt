@@ -36,6 +36,9 @@ catkin_package(
 # ---- Core library: no ROS ----------------------------------------------------------------
 add_library(canopy_mcl_core
   src/core/canopy_extractor.cpp
+  src/core/crown_segmentation.cpp
+  src/core/seeded_watershed.cpp
+  src/core/valid_area.cpp
   src/core/virtual_scanner.cpp
   src/core/canopy_map.cpp
   src/core/likelihood_field.cpp
@@ -99,6 +102,8 @@ if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   catkin_add_gtest(test_canopy_extractor test/gtest/test_canopy_extractor.cpp)
   target_link_libraries(test_canopy_extractor canopy_mcl_core gtest_main)
+  catkin_add_gtest(test_crown_segmentation test/gtest/test_crown_segmentation.cpp)
+  target_link_libraries(test_crown_segmentation canopy_mcl_core gtest_main)
   catkin_add_gtest(test_virtual_scanner test/gtest/test_virtual_scanner.cpp)
   target_link_libraries(test_virtual_scanner canopy_mcl_core gtest_main)
   catkin_add_gtest(test_canopy_map test/gtest/test_canopy_map.cpp)

@@ -1,14 +1,13 @@
-// Canopy extraction from a top-view image (paper Algorithm 1, and an adaptive variant).
+// Canopy extraction from a top-view image (paper Algorithm 1, and an adaptive mode for real
+// imagery).
 //
 // paper: BGR -> HSV -> inRange(green band) -> border following (cv::findContours, Suzuki-Abe)
 //        -> drop contours whose area is at or below a threshold -> fill the rest.
-// auto (default): the same green band, opened a little; if it separates into canopies, keep
-//        them. If instead it joins nearly everything into one region (the ground is green too:
-//        grass cover, or a beige soil inside the band), canopies are the dark part of the image:
-//        Otsu's threshold on blurred luminance over the valid pixels (no-data white or black
-//        excluded). Then the area threshold adapts to the image: a fraction of the median
-//        candidate area.
-// Areas are given in square metres so one setting serves every altitude.
+// auto (default): vegetation inside the image's valid area (the paper's band where it separates
+//        canopies from the ground, else Otsu's threshold on a vegetation index), then one crown
+//        per tree: a seeded watershed at the crown size read off the image splits touching
+//        crowns (crown_segmentation.h). Each canopy of the result is one tree.
+// Areas and lengths are given in metres so one setting serves every altitude.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -41,17 +40,29 @@ struct CanopyExtractorParams {
   HsvBand band;
   // paper mode: contours with area <= this are dropped (the paper's 8000 px at 0.026 m/px).
   double min_canopy_area_m2 = kPaperMinAreaM2;
-  // auto mode:
-  double opening_m = 0.2;              // opening diameter, removes speckle and thin bridges
-  double blur_m = 0.23;                // luminance blur (sigma) before Otsu
-  double joined_fraction = 0.5;        // band "joins everything" when its largest region holds
-                                       // more than this fraction of the band's pixels
-  double joined_image_fraction = 0.2;  // ... and more than this fraction of the image
-  double noise_area_m2 = 0.5;          // candidates below this are noise (not in the median)
-  double min_area_fraction = 0.1;      // canopies must exceed this fraction of the median area
-  // Both modes: split touching crowns (watershed on the distance to the background, one seed
-  // per crown of about the median canopy's size). Off by default: the paper maps merged crowns
-  // as one contour; on for counting trees in dense groves.
+  // auto mode (crown_segmentation.h): lengths in metres, sizes in crown radii (the typical
+  // radius is read off the image, not set):
+  double working_resolution_m = 0.13;  // finer images are segmented at this scale (crowns are
+                                       // metres wide), then outlined at their own
+  double vegetation_red_weight = 1.5;  // vegetation index: green - this * red
+  double blur_m = 0.23;                // the index's blur (sigma) before Otsu's threshold
+  double hue_min_saturation = 40;      // not vegetation whatever the index: saturation at least
+                                       // this (0-255) and a hue outside `band` (shadows on soil)
+  double opening_m = 0.6;              // opening diameter: speckle and thin bridges go
+  double radius_percentile = 0.9;      // crown radius: this percentile of the distance-transform
+                                       // maxima of the foreground
+  double seed_blur = 0.5;              // relief: difference of Gaussians of sigma this many radii
+  double shape_weight = 1.0;           // ... minus the distance to the background, this much per
+                                       // radius, against the index in units of its spread
+  double seed_separation = 0.8;        // seeds: the relief's minima, one within this many radii
+  double crown_reach = 1.3;            // a tree's crown ends this many radii from its seed
+  double noise_area_m2 = 0.5;          // crowns under this are noise...
+  double min_area_fraction = 0.15;     // ... and under this fraction of the median crown
+  double border_fraction = 0.3;        // at the valid area's edge, under this fraction of the
+                                       // median crown: the next parcel's trees, cut off
+  // paper mode: split touching crowns (seeds at the distance transform's maxima, one per crown
+  // of about the median canopy's size). Off by default: the paper maps merged crowns as one
+  // contour. Auto mode always splits them.
   bool separate_touching = false;
 };
 
@@ -62,18 +73,29 @@ struct DetectedCanopy {
 };
 
 struct CanopyExtraction {
-  cv::Mat mask;                    // CV_8UC1, 255 = canopy, holes filled
-  std::vector<DetectedCanopy> canopies;
-  // What auto mode decided (for logs and diagnosis); paper mode leaves the defaults.
-  bool used_luminance = false;     // the band joined everything; luminance split used instead
-  double luminance_threshold = -1; // Otsu's threshold when used
+  cv::Mat mask;                    // CV_8UC1, 255 = canopy area, holes filled (maps, scans)
+  std::vector<DetectedCanopy> canopies;  // auto mode: one per tree, its crown; paper mode: one
+                                         // per outer contour of the mask
+  cv::Mat trees;                   // CV_8UC1, 255 = the canopies' crowns filled, one 8-connected
+                                   // component each (for counting trees)
+  cv::Mat valid;                   // CV_8UC1, 255 = the image's valid area (found at the working
+                                   // resolution, and the given mask)
+  double valid_area_m2 = 0.0;      // the image's valid area
   double min_area_used_m2 = 0.0;   // the area threshold applied
+  // What auto mode found (for logs and diagnosis); paper mode leaves the defaults.
+  double vegetation_threshold = 0;  // Otsu's threshold on green - k * red
+  double crown_radius_m = 0.0;      // the typical crown radius
 };
 
-// Extracts canopies from a BGR (CV_8UC3) image whose scale is metres_per_pixel. An image without
-// canopies gives an empty result. Throws std::invalid_argument, with a message naming the
-// problem, on an empty or non-BGR image, a non-positive or NaN scale, or NaN parameters.
+// Extracts canopies from a BGR (CV_8UC3) image whose scale is metres_per_pixel. `valid`
+// (optional, CV_8UC1, non-zero = valid) marks the area the image really covers, e.g. from an
+// alpha band or a GeoTIFF nodata value; no-data fill (white or black borders) is found in any
+// case (valid_area.h). Nothing outside the valid area is canopy, and thresholds are computed
+// inside it. An image without canopies gives an empty result. Throws std::invalid_argument,
+// with a message naming the problem, on an empty or non-BGR image, a non-positive or NaN scale,
+// a mask of another size, or NaN parameters.
 CanopyExtraction extractCanopies(const cv::Mat& bgr, double metres_per_pixel,
-                                 const CanopyExtractorParams& params = {});
+                                 const CanopyExtractorParams& params = {},
+                                 const cv::Mat& valid = cv::Mat());
 
 }  // namespace canopy_mcl

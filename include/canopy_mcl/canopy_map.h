@@ -1,8 +1,8 @@
 // Canopy map: a canopy mask as an occupancy grid with the paper's encoding, in map_server's
 // formats (PGM + YAML) and as an nav_msgs/OccupancyGrid-compatible array.
 //
-// Encoding (reference section 1): background 0 (free), canopy interior 128 (unknown), canopy
-// outline 255 drawn 3 px thick (occupied); saved with negate: 1, occupied_thresh 0.9,
+// Encoding (reference section 1): background 0 (free), canopy interior 128 (unknown, also
+// outside the image's valid area), canopy outline 255 drawn 3 px thick (occupied); saved with negate: 1, occupied_thresh 0.9,
 // free_thresh 0.1. The likelihood field is built from the outlines; particles live on free cells.
 // The map frame is y-up with its origin at the image's bottom-left corner, as map_server loads it.
 #pragma once
@@ -29,10 +29,13 @@ struct CanopyMap {
   int canopies = 0;          // outer canopy contours in the map (0 when loaded from a file)
 };
 
-// Builds a map from a canopy mask (CV_8UC1, non-zero = canopy). Throws std::invalid_argument on
-// an empty mask, a non-positive scale, a mask without any canopy (nothing to localize against)
-// or one without free space (nowhere for the robot).
-CanopyMap buildCanopyMap(const cv::Mat& mask, double metres_per_pixel, int outline_px = 3);
+// Builds a map from a canopy mask (CV_8UC1, non-zero = canopy). `valid` (optional, CV_8UC1 like
+// the mask, non-zero = valid): outside the image's valid area the map is unknown (interior
+// value), not free. Throws std::invalid_argument on an empty mask, a non-positive scale, a mask
+// without any canopy (nothing to localize against) or one without free space (nowhere for the
+// robot).
+CanopyMap buildCanopyMap(const cv::Mat& mask, double metres_per_pixel, int outline_px = 3,
+                         const cv::Mat& valid = cv::Mat());
 
 // nav_msgs/OccupancyGrid data: row-major from the bottom row (map_server's order), values
 // 100 occupied (outline), -1 unknown (interior), 0 free.

@@ -16,9 +16,11 @@ struct TraversalCostParams {
   double max_depth_m = 0.6;       // deeper inside a canopy than this: impassable (the trunk)
 };
 
-// CV_32F cost per pixel, >= 1, +inf where impassable. mask: CV_8UC1, non-zero = canopy.
-// Throws std::invalid_argument on an empty or non-8-bit mask or bad parameters.
-cv::Mat traversalCost(const cv::Mat& mask, double metres_per_pixel, const TraversalCostParams& params = {});
+// CV_32F cost per pixel, >= 1, +inf where impassable. mask: CV_8UC1, non-zero = canopy. valid
+// (optional, CV_8UC1 like mask): outside the image's valid area is impassable, and kept clear of
+// as a canopy is. Throws std::invalid_argument on an empty or non-8-bit mask or bad parameters.
+cv::Mat traversalCost(const cv::Mat& mask, double metres_per_pixel, const TraversalCostParams& params = {},
+                      const cv::Mat& valid = cv::Mat());
 
 // The cheapest 8-connected path from start to goal (pixels, inclusive), the step cost being the
 // mean of the two pixels' costs times the step length; octile-distance heuristic (admissible,

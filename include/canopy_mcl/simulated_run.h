@@ -19,11 +19,14 @@ struct SimulatedRunInput {
   double metres_per_pixel = 0;                // of the scan mask; world (0, 0) is its bottom-left
   double scan_sigma = 0;                      // m, Gaussian noise on every finite range
   uint64_t noise_seed = 1;
+  cv::Mat valid;                              // optional, CV_8UC1 like the mask: the tracking
+                                              // image's valid area (rays end at no-data)
 };
 
 struct SimulatedStep {
   bool updated = false;        // the filter updated at this step
-  bool scan_valid = false;     // the vehicle is visible (its pixel not under a canopy)
+  bool scan_valid = false;     // the vehicle is visible (its pixel not under a canopy, not on
+                               // no-data)
   bool have_estimate = false;  // false before the first update
   PoseEstimate estimate;       // after the last update (held between updates)
 };

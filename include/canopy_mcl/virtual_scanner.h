@@ -26,7 +26,8 @@ struct VirtualScan {
   float angle_min = 0, angle_max = 0, angle_increment = 0;  // rad
   float range_min = 0, range_max = 0;                       // m
   // Per beam: metres to the first canopy pixel; +inf when nothing within range_max; NaN when
-  // the ray leaves the image first, or for every beam when the origin is inside a canopy.
+  // the ray leaves the image (or its valid area) first, or for every beam when the origin is
+  // inside a canopy or on no-data.
   std::vector<float> ranges;
   int valid_beams = 0;             // finite ranges
   bool origin_in_canopy = false;   // the vehicle is hidden under a canopy: all NaN
@@ -38,9 +39,12 @@ class VirtualScanner {
   explicit VirtualScanner(const VirtualScanParams& params = {});
 
   // mask: CV_8UC1, non-zero = canopy. origin_px: the vehicle's pixel (x right, y down; pixel
-  // centres at integer coordinates). Throws std::invalid_argument on an empty or non-8-bit mask,
-  // a non-positive scale or an origin outside the image.
-  VirtualScan scan(const cv::Mat& mask, cv::Point2d origin_px, double metres_per_pixel) const;
+  // centres at integer coordinates). valid (optional, CV_8UC1 like mask, non-zero = valid): a
+  // ray entering no-data ends there as if it left the image (NaN), and a vehicle on no-data sees
+  // nothing. Throws std::invalid_argument on an empty or non-8-bit mask, a valid mask of another
+  // size, a non-positive scale or an origin outside the image.
+  VirtualScan scan(const cv::Mat& mask, cv::Point2d origin_px, double metres_per_pixel,
+                   const cv::Mat& valid = cv::Mat()) const;
 
   // The scan of a vehicle that is not visible (hidden, not detected): every beam NaN.
   VirtualScan invalidScan() const;

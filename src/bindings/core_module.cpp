@@ -28,12 +28,48 @@ cv::Scalar toScalar(const std::vector<double>& v, const char* name) {
   return {v[0], v[1], v[2]};
 }
 
+// The auto mode's settings by name, for research on the extraction (extract_canopies(options=)).
+void setAutoOptions(CanopyExtractorParams& p, const py::dict& options) {
+  const std::pair<const char*, double CanopyExtractorParams::*> fields[] = {
+      {"working_resolution_m", &CanopyExtractorParams::working_resolution_m},
+      {"opening_m", &CanopyExtractorParams::opening_m},
+      {"blur_m", &CanopyExtractorParams::blur_m},
+      {"vegetation_red_weight", &CanopyExtractorParams::vegetation_red_weight},
+      {"hue_min_saturation", &CanopyExtractorParams::hue_min_saturation},
+      {"radius_percentile", &CanopyExtractorParams::radius_percentile},
+      {"seed_blur", &CanopyExtractorParams::seed_blur},
+      {"shape_weight", &CanopyExtractorParams::shape_weight},
+      {"seed_separation", &CanopyExtractorParams::seed_separation},
+      {"crown_reach", &CanopyExtractorParams::crown_reach},
+      {"noise_area_m2", &CanopyExtractorParams::noise_area_m2},
+      {"min_area_fraction", &CanopyExtractorParams::min_area_fraction},
+      {"border_fraction", &CanopyExtractorParams::border_fraction}};
+  for (const auto& item : options) {
+    const std::string name = py::str(item.first);
+    bool found = false;
+    for (const auto& [field, member] : fields)
+      if (name == field) {
+        p.*member = py::cast<double>(item.second);
+        found = true;
+      }
+    if (!found) throw std::invalid_argument("extract_canopies: unknown option '" + name + "'");
+  }
+}
+
 py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image,
                  double metres_per_pixel, const std::string& mode,
                  const std::vector<double>& hsv_lower, const std::vector<double>& hsv_upper,
-                 double min_canopy_area_m2, bool separate_touching) {
+                 double min_canopy_area_m2, bool separate_touching, const py::object& valid_arg,
+                 const py::dict& options) {
   const cv::Mat bgr = matView(image, "extract_canopies");
+  cv::Mat valid;
+  py::array_t<uint8_t, py::array::c_style | py::array::forcecast> valid_array;
+  if (!valid_arg.is_none()) {
+    valid_array = py::cast<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>>(valid_arg);
+    valid = matView(valid_array, "extract_canopies valid");
+  }
   CanopyExtractorParams p;
+  setAutoOptions(p, options);
   p.mode = parseExtractionMode(mode);
   p.band.lower = toScalar(hsv_lower, "hsv_lower");
   p.band.upper = toScalar(hsv_upper, "hsv_upper");
@@ -42,7 +78,7 @@ py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forc
   CanopyExtraction result;
   {
     py::gil_scoped_release release;
-    result = extractCanopies(bgr, metres_per_pixel, p);
+    result = extractCanopies(bgr, metres_per_pixel, p, valid);
   }
   py::list canopies;
   for (const auto& c : result.canopies) {
@@ -61,17 +97,26 @@ py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forc
   py::dict out;
   out["mask"] = toArray(result.mask);
   out["canopies"] = canopies;
-  out["used_luminance"] = result.used_luminance;
-  out["luminance_threshold"] = result.luminance_threshold;
+  out["trees"] = toArray(result.trees);
+  out["valid"] = toArray(result.valid);
+  out["vegetation_threshold"] = result.vegetation_threshold;
+  out["crown_radius_m"] = result.crown_radius_m;
+  out["valid_area_m2"] = result.valid_area_m2;
   out["min_area_used_m2"] = result.min_area_used_m2;
   return out;
 }
 
 py::dict scan(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& mask,
               double origin_x, double origin_y, double metres_per_pixel, int beams,
-              double range_min, double range_max) {
+              double range_min, double range_max, const py::object& valid_arg) {
   const cv::Mat m = matView(mask, "virtual_scan");
   if (m.channels() != 1) throw std::invalid_argument("virtual_scan: mask must be (H, W) uint8");
+  cv::Mat valid;
+  py::array_t<uint8_t, py::array::c_style | py::array::forcecast> valid_array;
+  if (!valid_arg.is_none()) {
+    valid_array = py::cast<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>>(valid_arg);
+    valid = matView(valid_array, "virtual_scan valid");
+  }
   VirtualScanParams p;
   p.beams = beams;
   p.range_min = range_min;
@@ -79,7 +124,7 @@ py::dict scan(const py::array_t<uint8_t, py::array::c_style | py::array::forceca
   VirtualScan s;
   {
     py::gil_scoped_release release;
-    s = VirtualScanner(p).scan(m, {origin_x, origin_y}, metres_per_pixel);
+    s = VirtualScanner(p).scan(m, {origin_x, origin_y}, metres_per_pixel, valid);
   }
   py::dict out;
   out["ranges"] = py::array_t<float>(static_cast<py::ssize_t>(s.ranges.size()), s.ranges.data());
@@ -94,10 +139,16 @@ py::dict scan(const py::array_t<uint8_t, py::array::c_style | py::array::forceca
 }
 
 py::dict buildMap(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& mask,
-                  double metres_per_pixel, const std::string& prefix) {
+                  double metres_per_pixel, const std::string& prefix, const py::object& valid_arg) {
   const cv::Mat m = matView(mask, "build_canopy_map");
   if (m.channels() != 1) throw std::invalid_argument("build_canopy_map: mask must be (H, W) uint8");
-  const CanopyMap map = buildCanopyMap(m, metres_per_pixel);
+  cv::Mat valid;
+  py::array_t<uint8_t, py::array::c_style | py::array::forcecast> valid_array;
+  if (!valid_arg.is_none()) {
+    valid_array = py::cast<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>>(valid_arg);
+    valid = matView(valid_array, "build_canopy_map valid");
+  }
+  const CanopyMap map = buildCanopyMap(m, metres_per_pixel, 3, valid);
   if (!prefix.empty()) writeMapServerFiles(map, prefix);
   py::dict out;
   out["image"] = toArray(map.image);
@@ -246,7 +297,8 @@ class PyLocalizer {
   py::dict simulate(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& scan_mask,
                     const py::array_t<double, py::array::c_style | py::array::forcecast>& truth,
                     const py::array_t<double, py::array::c_style | py::array::forcecast>& odometry,
-                    double metres_per_pixel, double scan_sigma, uint64_t noise_seed) {
+                    double metres_per_pixel, double scan_sigma, uint64_t noise_seed,
+                    const py::object& valid_arg) {
     auto poses = [](const py::array_t<double, py::array::c_style | py::array::forcecast>& a, const char* what) {
       if (a.ndim() != 2 || a.shape(1) != 3)
         throw std::invalid_argument(std::string("simulate: ") + what + " must be an (N, 3) array of x, y, yaw");
@@ -257,6 +309,13 @@ class PyLocalizer {
     };
     SimulatedRunInput in{poses(truth, "truth"), poses(odometry, "odometry"), metres_per_pixel, scan_sigma, noise_seed};
     const cv::Mat mask = matView(scan_mask, "simulate");
+    py::array_t<uint8_t, py::array::c_style | py::array::forcecast> valid_array;
+    if (!valid_arg.is_none()) {
+      valid_array = py::cast<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>>(valid_arg);
+      in.valid = matView(valid_array, "simulate valid");
+      if (in.valid.size() != mask.size() || in.valid.channels() != 1)
+        throw std::invalid_argument("simulate: valid must be an (H, W) uint8 array like scan_mask");
+    }
     std::vector<SimulatedStep> steps;
     {
       py::gil_scoped_release release;
@@ -297,13 +356,18 @@ class PyLocalizer {
 
 py::array_t<float> cost(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& mask,
                         double metres_per_pixel, double clearance_m, double near_cost,
-                        double canopy_cost, double max_depth_m) {
+                        double canopy_cost, double max_depth_m, const py::object& valid_arg) {
   const TraversalCostParams p{clearance_m, near_cost, canopy_cost, max_depth_m};
-  cv::Mat c;
+  cv::Mat c, valid;
+  py::array_t<uint8_t, py::array::c_style | py::array::forcecast> valid_array;
+  if (!valid_arg.is_none()) {
+    valid_array = py::cast<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>>(valid_arg);
+    valid = matView(valid_array, "traversal_cost valid");
+  }
   {
     const cv::Mat m = matView(mask, "traversal_cost");
     py::gil_scoped_release release;
-    c = traversalCost(m, metres_per_pixel, p);
+    c = traversalCost(m, metres_per_pixel, p, valid);
   }
   return py::array_t<float>({c.rows, c.cols}, c.ptr<float>(0));
 }
@@ -337,24 +401,32 @@ PYBIND11_MODULE(_core, m) {
         py::arg("hsv_upper") = std::vector<double>{defaults.band.upper[0], defaults.band.upper[1],
                                                    defaults.band.upper[2]},
         py::arg("min_canopy_area_m2") = defaults.min_canopy_area_m2,
-        py::arg("separate_touching") = defaults.separate_touching,
+        py::arg("separate_touching") = defaults.separate_touching, py::arg("valid") = py::none(),
+        py::arg("options") = py::dict(),
         "Canopy extraction (paper Algorithm 1 or the adaptive 'auto' mode) on a BGR uint8 image. "
-        "Returns a dict: mask (uint8, 255 = canopy), canopies (list of dicts: contour N x 2 px, "
-        "area_m2, centroid_px), used_luminance, luminance_threshold, min_area_used_m2. "
-        "min_canopy_area_m2 applies to paper mode; separate_touching splits touching crowns.");
+        "Returns a dict: mask (uint8, 255 = canopy area), canopies (list of dicts: contour N x 2 "
+        "px, area_m2, centroid_px; in auto mode one per tree), trees (uint8, the canopies' crowns, "
+        "one 8-connected component each), valid (uint8, 255 = the image's valid area), "
+        "vegetation_threshold, crown_radius_m, valid_area_m2, "
+        "min_area_used_m2. "
+        "min_canopy_area_m2 and separate_touching apply to paper mode; valid (H x W uint8, "
+        "non-zero = valid) is the area the image covers, besides the no-data fill found in it; "
+        "options sets auto mode's settings by name (CanopyExtractorParams).");
   const VirtualScanParams scan_defaults;
   m.def("virtual_scan", &scan, py::arg("mask"), py::arg("origin_x"), py::arg("origin_y"),
         py::arg("metres_per_pixel"), py::arg("beams") = scan_defaults.beams,
         py::arg("range_min") = scan_defaults.range_min,
-        py::arg("range_max") = scan_defaults.range_max,
+        py::arg("range_max") = scan_defaults.range_max, py::arg("valid") = py::none(),
         "Paper Algorithm 2: virtual canopy scan from origin (pixels, x right, y down) over a "
         "uint8 mask. Returns a dict with LaserScan fields: ranges (float32, m; inf no hit, NaN "
-        "left the image or origin under a canopy), angle_min/max/increment, range_min/max, "
-        "valid_beams, origin_in_canopy.");
+        "left the image or its valid area, or origin under a canopy or on no-data), "
+        "angle_min/max/increment, range_min/max, valid_beams, origin_in_canopy. valid: optional "
+        "(H, W) uint8 like mask, non-zero = valid area.");
   m.def("build_canopy_map", &buildMap, py::arg("mask"), py::arg("metres_per_pixel"),
-        py::arg("prefix") = std::string(),
+        py::arg("prefix") = std::string(), py::arg("valid") = py::none(),
         "Canopy map (paper encoding) from a uint8 mask; writes PREFIX.pgm + PREFIX.yaml when "
-        "prefix is given. Returns a dict: image, resolution, canopies.");
+        "prefix is given; valid (optional (H, W) uint8, non-zero = valid area): outside it the "
+        "map is unknown, not free. Returns a dict: image, resolution, canopies.");
   m.def("occupancy_data", &occupancy, py::arg("map_image"),
         "nav_msgs/OccupancyGrid data (int8, row 0 at the bottom: 0 free, 100 outline, -1 interior) "
         "of a canopy map image, as the CanopyMapNodelet publishes it.");
@@ -368,9 +440,11 @@ PYBIND11_MODULE(_core, m) {
   m.def("traversal_cost", &cost, py::arg("mask"), py::arg("metres_per_pixel"),
         py::arg("clearance_m") = cost_defaults.clearance_m, py::arg("near_cost") = cost_defaults.near_cost,
         py::arg("canopy_cost") = cost_defaults.canopy_cost, py::arg("max_depth_m") = cost_defaults.max_depth_m,
+        py::arg("valid") = py::none(),
         "Per-pixel traversal cost (float32, >= 1, inf impassable) from a uint8 canopy mask: 1 in "
-        "the open, rising to 1 + near_cost within clearance_m of a canopy, canopy_cost under a "
-        "canopy, impassable deeper than max_depth_m inside one.");
+        "the open, rising to 1 + near_cost within clearance_m of a canopy (or of no-data), "
+        "canopy_cost under a canopy, impassable deeper than max_depth_m inside one and outside the "
+        "valid area (optional (H, W) uint8, non-zero = valid).");
   m.def("plan_path", &path, py::arg("cost"), py::arg("start"), py::arg("goal"),
         "8-connected A* on a traversal cost map between pixels start and goal ((x, y), "
         "inclusive). Returns an (N, 2) int32 array of (x, y). ValueError for an end outside the "
@@ -387,9 +461,11 @@ PYBIND11_MODULE(_core, m) {
       .def("global_localization", &PyLocalizer::global)
       .def("simulate", &PyLocalizer::simulate, py::arg("scan_mask"), py::arg("truth"), py::arg("odometry"),
            py::arg("metres_per_pixel"), py::arg("scan_sigma") = 0.0, py::arg("noise_seed") = 1,
+           py::arg("valid") = py::none(),
            "One offline run from the current state: per step of truth (N, 3 world poses), the "
            "scan cast on scan_mask where the filter updates, with odometry (N, 3) and Gaussian "
-           "range noise. Returns a dict of per-step arrays: updated, scan_valid, have_estimate, "
+           "range noise; valid (H x W uint8, optional): the scan image's valid area (rays end at "
+           "no-data). Returns a dict of per-step arrays: updated, scan_valid, have_estimate, "
            "estimate (N, 3; NaN before the first update, then held), covariance (N, 3, 3), "
            "particles.")
       .def("restart", &PyLocalizer::restart, py::arg("seed"),

@@ -133,6 +133,8 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
         with atomic.folder(folder) as work:
             arrays = {f"map_{i}": scene.maps[i] for i in INSTANCES}
             arrays.update({f"scan_mask_{i}": scene.scan_masks[i] for i in INSTANCES})
+            if scene.scan_valid is not None:
+                arrays["scan_valid"] = scene.scan_valid
             np.savez_compressed(os.path.join(work, "scene.npz"), resolution=scene.resolution, **arrays)
             with open(os.path.join(work, "trajectories.pkl"), "wb") as f:
                 pickle.dump({"trajectories": trajectories, "geometry": scene.geometry,
@@ -153,11 +155,12 @@ def _load_prepared(pair, folder):
         with np.load(os.path.join(folder, "scene.npz")) as z:
             maps = {i: z[f"map_{i}"] for i in INSTANCES}
             masks = {i: z[f"scan_mask_{i}"] for i in INSTANCES}
+            scan_valid = z["scan_valid"] if "scan_valid" in z.files else None
             res = float(z["resolution"])
         with open(os.path.join(folder, "trajectories.pkl"), "rb") as f:
             extra = pickle.load(f)
         scene = Scene(resolution=res, shape=maps["canopies"].shape, geometry=extra["geometry"], cost=None,
-                      maps=maps, scan_masks=masks, registration=extra["registration"])
+                      maps=maps, scan_masks=masks, registration=extra["registration"], scan_valid=scan_valid)
         _SCENES[pair] = (scene, extra["trajectories"])
     return _SCENES[pair]
 

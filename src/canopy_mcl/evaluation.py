@@ -150,3 +150,28 @@ def transform_offsets(estimated, truth, points):
     p = np.asarray(points, float).reshape(-1, 2)
     a, b = np.asarray(estimated, float), np.asarray(truth, float)
     return np.linalg.norm(p @ a[:, :2].T + a[:, 2] - (p @ b[:, :2].T + b[:, 2]), axis=1)
+
+
+def polygon_bounds(polygons):
+    """(low, high) corners (x, y) of the box around all polygons."""
+    pts = np.vstack(polygons)
+    return pts.min(axis=0), pts.max(axis=0)
+
+
+def score_trees(trees_mask, polygons, metres_per_pixel, max_distance_m=1.5, inside=None):
+    """The issue's tree-detection score: each 8-connected component of `trees_mask` is one
+    detection, a true positive when its centroid lies within max_distance_m of a labelled
+    crown's centroid that no nearer detection took. `inside` = (low, high) pixel box: only
+    detections whose centroid falls inside it count (labels that cover part of an image)."""
+    found = mask_components(trees_mask)
+    if inside is not None:
+        lo, hi = inside
+        found = found[np.all((found >= lo) & (found <= hi), axis=1)]
+    truth = np.array([polygon_centroid(p) for p in polygons]).reshape(-1, 2)
+    return match_detections(found * metres_per_pixel, truth * metres_per_pixel, max_distance_m)
+
+
+def total_score(scores):
+    """Scores aggregated over all crowns of a set (not averaged per image)."""
+    return DetectionScore(sum(s.true_positives for s in scores), sum(s.detections for s in scores),
+                          sum(s.truths for s in scores))

@@ -35,6 +35,7 @@ class Scene:
     maps: dict                       # instance -> map image (paper encoding)
     scan_masks: dict                 # instance -> mask the scans are cast on (tracking, aligned)
     registration: dict = field(default_factory=dict)
+    scan_valid: np.ndarray = None    # the aligned tracking image's valid area (rays end at no-data)
     tracking_aligned: np.ndarray = None  # the tracking image (BGR) in the map's pixel frame
     preview: np.ndarray = None       # the map image, at most 1600 px wide (for pictures)
     preview_scale: float = 1.0       # preview px per map px
@@ -46,15 +47,23 @@ def _centroids(extraction):
 
 
 def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_radius=PLOT_A_RADIUS,
-                  seed=1) -> Scene:
+                  seed=1, map_valid=None, tracking_valid=None) -> Scene:
     """registration: 'auto' (features + RANSAC, canopy_mcl.registration) or 'none' (the
-    tracking image is already aligned to the map image, same size)."""
+    tracking image is already aligned to the map image, same size). map_valid, tracking_valid:
+    the images' valid areas when known (imagery.TopView.valid); the no-data fill in them is found
+    in any case. Outside the map's valid area the map is unknown and no path goes; outside the
+    tracking image's (aligned) valid area the scans see nothing."""
     if not resolution > 0:
         raise ExperimentError(f"resolution must be > 0 m/px, got {resolution}")
     h, w = map_bgr.shape[:2]
+    th, tw = tracking_bgr.shape[:2]
+    covered = np.full((th, tw), 255, np.uint8) if tracking_valid is None else tracking_valid
     if registration == "auto":
         reg = register(map_bgr, tracking_bgr)   # RegistrationError names inliers and residual
         aligned = cv2.warpAffine(tracking_bgr, reg.transform, (w, h), flags=cv2.INTER_LINEAR)
+        # where the tracking image does not reach, after the warp, it has no data
+        aligned_valid = cv2.warpAffine(covered, reg.transform, (w, h), flags=cv2.INTER_NEAREST,
+                                       borderMode=cv2.BORDER_CONSTANT, borderValue=0)
         reg_info = {"method": "auto", "inliers": int(reg.inliers), "residual_px": float(reg.residual_px),
                     "transform": np.asarray(reg.transform).tolist()}
     elif registration == "none":
@@ -62,23 +71,25 @@ def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_
             raise ExperimentError(f"registration 'none' needs images of the same size: map {w}x{h}, "
                                   f"tracking {tracking_bgr.shape[1]}x{tracking_bgr.shape[0]}")
         aligned, reg_info = tracking_bgr, {"method": "none"}
+        aligned_valid = covered
     else:
         raise ExperimentError(f"registration must be 'auto' or 'none', got '{registration}'")
-    map_ex = _core.extract_canopies(map_bgr, resolution)
-    trk_ex = _core.extract_canopies(aligned, resolution)
+    map_ex = _core.extract_canopies(map_bgr, resolution, valid=map_valid)
+    trk_ex = _core.extract_canopies(aligned, resolution, valid=aligned_valid)
     map_c, trk_c = _centroids(map_ex), _centroids(trk_ex)
     try:
         geometry = find_rows(pixel_to_world(map_c, resolution, h))
     except ValueError as e:
         raise ExperimentError(f"map image: {e}") from None
     trunk_map_mask, trunk_trk_mask = trunk_masks(map_c, trk_c, (h, w), resolution, trunk_radius, seed)
-    maps = {"canopies": _core.build_canopy_map(map_ex["mask"], resolution)["image"],
-            "trunks": _core.build_canopy_map(trunk_map_mask, resolution)["image"]}
+    maps = {"canopies": _core.build_canopy_map(map_ex["mask"], resolution, valid=map_ex["valid"])["image"],
+            "trunks": _core.build_canopy_map(trunk_map_mask, resolution, valid=map_ex["valid"])["image"]}
     scale = min(1.0, 1600.0 / w)
     preview = cv2.resize(map_bgr, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
     return Scene(resolution=resolution, shape=(h, w), geometry=geometry, preview=preview, preview_scale=scale,
-                 cost=_core.traversal_cost(map_ex["mask"], resolution), maps=maps,
+                 cost=_core.traversal_cost(map_ex["mask"], resolution, valid=map_ex["valid"]), maps=maps,
                  scan_masks={"canopies": trk_ex["mask"], "trunks": trunk_trk_mask},
+                 scan_valid=None if trk_ex["valid"].all() else trk_ex["valid"],
                  registration=reg_info, tracking_aligned=aligned)
 
 
@@ -137,7 +148,7 @@ def run_repetition(scene: Scene, instance, trajectory, noise: sensor_noise.Noise
     t0 = time.perf_counter()
     result = run(scene.maps[instance], scene.scan_masks[instance], scene.resolution, trajectory.poses,
                  rate=trajectory.rate, params=params, seed=seed, odometry=odom,
-                 scan_sigma=noise.scan_sigma, cache=scene.localizers)
+                 scan_sigma=noise.scan_sigma, cache=scene.localizers, scan_valid=scene.scan_valid)
     return RepetitionResult(instance=instance, repetition=0, seed=seed, run=result,
                             seconds=time.perf_counter() - t0)
 

@@ -183,6 +183,8 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
             r = max(1, int(round(snap_m / resolution)))
             y0, x0 = max(v - r, 0), max(u - r, 0)
             ys, xs = np.nonzero(passable[y0:v + r + 1, x0:u + r + 1])
+            near = (xs + x0 - u) ** 2 + (ys + y0 - v) ** 2 <= r * r   # within snap_m, not the box's corners
+            xs, ys = xs[near], ys[near]
             if not len(xs):
                 raise TrajectoryError(f"waypoint {label} is inside a canopy, with no passable "
                                       f"ground within {snap_m} m")

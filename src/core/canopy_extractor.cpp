@@ -1,5 +1,8 @@
 #include "canopy_mcl/canopy_extractor.h"
 
+#include "canopy_mcl/crown_segmentation.h"
+#include "canopy_mcl/valid_area.h"
+
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -39,50 +42,23 @@ void validate(const cv::Mat& bgr, double metres_per_pixel, const CanopyExtractor
   requireFinite(p.min_canopy_area_m2, "min_canopy_area_m2", false);
   requireFinite(p.opening_m, "opening_m", false);
   requireFinite(p.blur_m, "blur_m", false);
-  requireFinite(p.joined_fraction, "joined_fraction", true);
-  requireFinite(p.joined_image_fraction, "joined_image_fraction", false);
   requireFinite(p.noise_area_m2, "noise_area_m2", false);
   requireFinite(p.min_area_fraction, "min_area_fraction", false);
+  requireFinite(p.working_resolution_m, "working_resolution_m", true);
+  requireFinite(p.vegetation_red_weight, "vegetation_red_weight", false);
+  requireFinite(p.radius_percentile, "radius_percentile", true);
+  requireFinite(p.hue_min_saturation, "hue_min_saturation", false);
+  requireFinite(p.seed_blur, "seed_blur", true);
+  requireFinite(p.shape_weight, "shape_weight", false);
+  requireFinite(p.seed_separation, "seed_separation", true);
+  requireFinite(p.crown_reach, "crown_reach", true);
+  requireFinite(p.border_fraction, "border_fraction", false);
+  if (p.radius_percentile > 1.0)
+    throw std::invalid_argument("extractCanopies: radius_percentile must be in (0, 1], got " +
+                                std::to_string(p.radius_percentile));
   for (int i = 0; i < 3; ++i)
     if (!std::isfinite(p.band.lower[i]) || !std::isfinite(p.band.upper[i]))
       throw std::invalid_argument("extractCanopies: HSV band bounds must be finite numbers");
-}
-
-// Otsu's threshold over the pixels of `gray` where `valid` is set.
-double otsuThreshold(const cv::Mat& gray, const cv::Mat& valid) {
-  double hist[256] = {0};
-  for (int y = 0; y < gray.rows; ++y) {
-    const uint8_t* g = gray.ptr<uint8_t>(y);
-    const uint8_t* v = valid.ptr<uint8_t>(y);
-    for (int x = 0; x < gray.cols; ++x)
-      if (v[x]) hist[g[x]] += 1.0;
-  }
-  double total = 0, sum = 0;
-  for (int i = 0; i < 256; ++i) total += hist[i], sum += i * hist[i];
-  double w0 = 0, sum0 = 0, best = -1, threshold = 0;
-  for (int t = 0; t < 256; ++t) {
-    w0 += hist[t];
-    sum0 += t * hist[t];
-    const double w1 = total - w0;
-    if (w0 == 0 || w1 == 0) continue;
-    const double m0 = sum0 / w0, m1 = (sum - sum0) / w1;
-    const double between = w0 * w1 * (m0 - m1) * (m0 - m1);
-    if (between > best) best = between, threshold = t;
-  }
-  return threshold;
-}
-
-int oddPixels(double metres, double metres_per_pixel) {
-  const int px = static_cast<int>(std::lround(metres / metres_per_pixel));
-  return px <= 1 ? 1 : (px | 1);
-}
-
-// Opening with a square: separable, so much faster than a disc on large images, and the same
-// to within a pixel at these sizes.
-void openInPlace(cv::Mat& mask, int diameter_px) {
-  if (diameter_px <= 1) return;
-  cv::morphologyEx(mask, mask, cv::MORPH_OPEN,
-                   cv::getStructuringElement(cv::MORPH_RECT, {diameter_px, diameter_px}));
 }
 
 std::vector<std::vector<cv::Point>> outerContours(const cv::Mat& mask, std::vector<double>& areas) {
@@ -91,42 +67,6 @@ std::vector<std::vector<cv::Point>> outerContours(const cv::Mat& mask, std::vect
   areas.resize(contours.size());
   for (size_t i = 0; i < contours.size(); ++i) areas[i] = cv::contourArea(contours[i]);
   return contours;
-}
-
-// True when the largest region holds most of the band's area and a good part of the image:
-// the band has joined canopies and green ground into one region. Decided on the outer contours
-// (areas include holes), which the band case needs anyway.
-bool joinsEverything(const std::vector<double>& areas, size_t image_px,
-                     const CanopyExtractorParams& p) {
-  double total = 0, largest = 0;
-  for (double a : areas) total += a, largest = std::max(largest, a);
-  return total > 0 && largest > p.joined_fraction * total &&
-         largest > p.joined_image_fraction * static_cast<double>(image_px);
-}
-
-// No-data areas: white or black regions that touch the border and are large (outside a parcel,
-// the padding of a rotated raster). Dark shadows or bright roofs inside the image are not.
-cv::Mat noDataMask(const cv::Mat& bgr) {
-  cv::Mat white, black;
-  cv::inRange(bgr, cv::Scalar(250, 250, 250), cv::Scalar(255, 255, 255), white);
-  cv::inRange(bgr, cv::Scalar(0, 0, 0), cv::Scalar(5, 5, 5), black);
-  cv::Mat extreme = white | black, labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(extreme, labels, stats, centroids, 8, CV_32S);
-  std::vector<uint8_t> keep(n, 0);
-  const double min_area = 0.005 * static_cast<double>(bgr.total());
-  for (int i = 1; i < n; ++i) {
-    const int x = stats.at<int>(i, cv::CC_STAT_LEFT), y = stats.at<int>(i, cv::CC_STAT_TOP);
-    const int w = stats.at<int>(i, cv::CC_STAT_WIDTH), h = stats.at<int>(i, cv::CC_STAT_HEIGHT);
-    const bool touches = x == 0 || y == 0 || x + w == bgr.cols || y + h == bgr.rows;
-    keep[i] = touches && stats.at<int>(i, cv::CC_STAT_AREA) >= min_area ? 255 : 0;
-  }
-  cv::Mat out(bgr.size(), CV_8UC1);
-  for (int y = 0; y < out.rows; ++y) {
-    const int* l = labels.ptr<int>(y);
-    uint8_t* o = out.ptr<uint8_t>(y);
-    for (int x = 0; x < out.cols; ++x) o[x] = keep[l[x]];
-  }
-  return out;
 }
 
 // Splits touching crowns in `mask` (in place). Seeds: the maxima of the distance to the
@@ -165,58 +105,76 @@ void separateTouching(cv::Mat& mask, double typical_radius_px) {
   mask.setTo(0, cut);
 }
 
-}  // namespace
 
-CanopyExtraction extractCanopies(const cv::Mat& bgr, double metres_per_pixel,
-                                 const CanopyExtractorParams& params) {
-  validate(bgr, metres_per_pixel, params);
-  CanopyExtraction out;
+// A working-resolution valid area at the image's size (the given mask's own pixels where there
+// is one). Pixels beyond the last whole block take the block next to them.
+cv::Mat fullSize(const cv::Mat& small, cv::Size size, const cv::Mat& known) {
+  cv::Mat full;
+  if (small.size() == size) {
+    full = small.clone();
+  } else {
+    const int fx = std::max(1, size.width / small.cols), fy = std::max(1, size.height / small.rows);
+    cv::resize(small, full, {small.cols * fx, small.rows * fy}, 0, 0, cv::INTER_NEAREST);
+    cv::copyMakeBorder(full, full, 0, size.height - full.rows, 0, size.width - full.cols, cv::BORDER_REPLICATE);
+  }
+  if (!known.empty()) full.setTo(0, known == 0);
+  return full;
+}
+
+// Outer contours of a working-resolution mask, at the image's resolution (pixel centres map to
+// pixel centres).
+std::vector<std::vector<cv::Point>> scaledContours(const cv::Mat& mask, double scale) {
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+  if (scale == 1.0) return contours;
+  const double k = 1.0 / scale;
+  for (auto& c : contours)
+    for (cv::Point& q : c)
+      q = {static_cast<int>(std::lround((q.x + 0.5) * k - 0.5)), static_cast<int>(std::lround((q.y + 0.5) * k - 0.5))};
+  return contours;
+}
+
+// Auto mode: trees found at the working resolution, outlined at the image's own.
+void extractAuto(const cv::Mat& bgr, const cv::Mat& known_valid, double metres_per_pixel,
+                 const CanopyExtractorParams& params, CanopyExtraction& out) {
+  const CrownSegmentation crowns = segmentCrowns(bgr, known_valid, metres_per_pixel, params);
+  out.valid_area_m2 = cv::countNonZero(crowns.valid) * metres_per_pixel * metres_per_pixel /
+                      (crowns.scale * crowns.scale);
+  out.valid = fullSize(crowns.valid, bgr.size(), known_valid);
+  out.vegetation_threshold = crowns.threshold;
+  out.crown_radius_m = crowns.crown_radius_m;
+  out.min_area_used_m2 = crowns.min_area_m2;
+  // Trees are 8-separated, so each outer contour is one tree.
+  std::vector<std::vector<cv::Point>> contours = scaledContours(crowns.labels > 0, crowns.scale);
+  const double px_area = metres_per_pixel * metres_per_pixel;
+  for (auto& c : contours) {
+    const cv::Moments m = cv::moments(c);
+    if (m.m00 <= 0) continue;
+    DetectedCanopy canopy;
+    canopy.area_m2 = m.m00 * px_area;
+    canopy.centroid_px = {m.m10 / m.m00, m.m01 / m.m00};
+    canopy.contour = std::move(c);
+    out.canopies.push_back(std::move(canopy));
+  }
+  cv::drawContours(out.mask, scaledContours(crowns.canopy, crowns.scale), -1, cv::Scalar(255), cv::FILLED);
+}
+
+// The published Algorithm 1 (and its optional crown split).
+void extractPaper(const cv::Mat& bgr, const cv::Mat& known_valid, double metres_per_pixel,
+                  const CanopyExtractorParams& params, CanopyExtraction& out) {
 
   cv::Mat hsv, candidates;
   cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
   cv::inRange(hsv, params.band.lower, params.band.upper, candidates);
-
+  if (!known_valid.empty()) candidates.setTo(0, known_valid == 0);
   const double px_area = metres_per_pixel * metres_per_pixel;
-  double min_area_px = params.min_canopy_area_m2 / px_area;
+  const double min_area_px = params.min_canopy_area_m2 / px_area;
+  out.min_area_used_m2 = params.min_canopy_area_m2;
+  // The original filled every contour above the threshold (RETR_LIST), holes included; a hole
+  // lies inside its outer contour, so filling the outer contours alone gives the same mask and
+  // one contour per canopy.
   std::vector<double> areas;
-  std::vector<std::vector<cv::Point>> contours;
-  if (params.mode == ExtractionMode::kAuto) {
-    const int open_px = oddPixels(params.opening_m, metres_per_pixel);
-    openInPlace(candidates, open_px);
-    contours = outerContours(candidates, areas);
-    if (joinsEverything(areas, bgr.total(), params)) {
-      cv::Mat gray, valid;
-      cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
-      cv::bitwise_not(noDataMask(bgr), valid);
-      const double sigma = std::max(1.0, params.blur_m / metres_per_pixel);
-      cv::GaussianBlur(gray, gray, cv::Size(), sigma);
-      out.used_luminance = true;
-      out.luminance_threshold = otsuThreshold(gray, valid);
-      cv::threshold(gray, candidates, out.luminance_threshold, 255, cv::THRESH_BINARY_INV);
-      candidates &= valid;
-      openInPlace(candidates, open_px);
-      contours = outerContours(candidates, areas);
-    }
-  } else {
-    // The original filled every contour above the threshold (RETR_LIST), holes included; a
-    // hole lies inside its outer contour, so filling the outer contours alone gives the same
-    // mask and one contour per canopy.
-    contours = outerContours(candidates, areas);
-  }
-
-  if (params.mode == ExtractionMode::kAuto) {
-    std::vector<double> real;
-    const double noise_px = params.noise_area_m2 / px_area;
-    for (double a : areas)
-      if (a > noise_px) real.push_back(a);
-    min_area_px = noise_px;
-    if (!real.empty()) {
-      std::nth_element(real.begin(), real.begin() + real.size() / 2, real.end());
-      min_area_px = std::max(noise_px, params.min_area_fraction * real[real.size() / 2]);
-    }
-  }
-  out.min_area_used_m2 = min_area_px * px_area;
-
+  std::vector<std::vector<cv::Point>> contours = outerContours(candidates, areas);
   if (params.separate_touching) {
     // Typical crown: the median of the canopies kept so far.
     std::vector<double> kept_areas;
@@ -234,7 +192,6 @@ CanopyExtraction extractCanopies(const cv::Mat& bgr, double metres_per_pixel,
     }
   }
 
-  out.mask = cv::Mat::zeros(bgr.size(), CV_8UC1);
   std::vector<std::vector<cv::Point>> kept;
   for (size_t i = 0; i < contours.size(); ++i) {
     if (areas[i] <= min_area_px) continue;
@@ -247,6 +204,49 @@ CanopyExtraction extractCanopies(const cv::Mat& bgr, double metres_per_pixel,
     kept.push_back(std::move(contours[i]));
   }
   cv::drawContours(out.mask, kept, -1, cv::Scalar(255), cv::FILLED);
+}
+
+}  // namespace
+
+CanopyExtraction extractCanopies(const cv::Mat& bgr, double metres_per_pixel,
+                                 const CanopyExtractorParams& params, const cv::Mat& known_valid) {
+  validate(bgr, metres_per_pixel, params);
+  if (!known_valid.empty() && (known_valid.type() != CV_8UC1 || known_valid.size() != bgr.size()))
+    throw std::invalid_argument("extractCanopies: the valid-area mask must be 8-bit, single-channel and " +
+                                std::to_string(bgr.cols) + " x " + std::to_string(bgr.rows) +
+                                " like the image, got " + std::to_string(known_valid.cols) + " x " +
+                                std::to_string(known_valid.rows) + " of OpenCV type " +
+                                std::to_string(known_valid.type()));
+  CanopyExtraction out;
+  out.mask = cv::Mat::zeros(bgr.size(), CV_8UC1);
+  if (params.mode == ExtractionMode::kAuto) {
+    extractAuto(bgr, known_valid, metres_per_pixel, params, out);
+  } else {
+    // The band holds no no-data fill (white and black have no saturation): the valid area is
+    // only measured here (at the working resolution: an area, not an outline).
+    const int factor = workingFactor(metres_per_pixel, params.working_resolution_m);
+    cv::Mat small = bgr, known = known_valid;
+    if (factor > 1) {
+      const cv::Size size(std::max(1, bgr.cols / factor), std::max(1, bgr.rows / factor));
+      const cv::Rect blocks(0, 0, std::min(bgr.cols, size.width * factor), std::min(bgr.rows, size.height * factor));
+      cv::resize(bgr(blocks), small, size, 0, 0, cv::INTER_NEAREST);
+      if (!known.empty()) cv::resize(known_valid(blocks), known, size, 0, 0, cv::INTER_NEAREST);
+    }
+    const cv::Mat small_valid = validArea(small, known);
+    out.valid_area_m2 = cv::countNonZero(small_valid) * metres_per_pixel * metres_per_pixel * factor * factor;
+    out.valid = fullSize(small_valid, bgr.size(), known_valid);
+    extractPaper(bgr, known_valid, metres_per_pixel, params, out);
+  }
+  // One component per tree: the crowns filled (cut apart, they do not touch). In paper mode the
+  // mask is already that: its outer contours filled.
+  if (params.mode == ExtractionMode::kPaper) {
+    out.trees = out.mask.clone();
+  } else {
+    out.trees = cv::Mat::zeros(bgr.size(), CV_8UC1);
+    std::vector<std::vector<cv::Point>> outlines;
+    for (const DetectedCanopy& c : out.canopies) outlines.push_back(c.contour);
+    cv::drawContours(out.trees, outlines, -1, cv::Scalar(255), cv::FILLED);
+  }
   return out;
 }
 

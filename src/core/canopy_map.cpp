@@ -10,9 +10,11 @@
 
 namespace canopy_mcl {
 
-CanopyMap buildCanopyMap(const cv::Mat& mask, double mpp, int outline_px) {
+CanopyMap buildCanopyMap(const cv::Mat& mask, double mpp, int outline_px, const cv::Mat& valid) {
   if (mask.empty() || mask.type() != CV_8UC1)
     throw std::invalid_argument("buildCanopyMap: expected a non-empty 8-bit mask (CV_8UC1)");
+  if (!valid.empty() && (valid.type() != CV_8UC1 || valid.size() != mask.size()))
+    throw std::invalid_argument("buildCanopyMap: the valid-area mask must be CV_8UC1 and the mask's size");
   if (!std::isfinite(mpp) || !(mpp > 0))
     throw std::invalid_argument("buildCanopyMap: metres per pixel must be positive, got " +
                                 std::to_string(mpp));
@@ -34,6 +36,13 @@ CanopyMap buildCanopyMap(const cv::Mat& mask, double mpp, int outline_px) {
   cv::findContours(work, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
   cv::drawContours(map.image, contours, -1, cv::Scalar(kMapOutline), outline_px);
   map.canopies = static_cast<int>(contours.size());
+  if (!valid.empty()) {
+    // Outside the image's valid area nothing is known: not free (no particle, no path there).
+    map.image.setTo(kMapInterior, (valid == 0) & (map.image == kMapFree));
+    if (cv::countNonZero(map.image == kMapFree) == 0)
+      throw std::invalid_argument("buildCanopyMap: no free space in the image's valid area: nowhere "
+                                  "for the robot");
+  }
   return map;
 }
 

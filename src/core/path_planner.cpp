@@ -12,15 +12,20 @@
 
 namespace canopy_mcl {
 
-cv::Mat traversalCost(const cv::Mat& mask, double metres_per_pixel, const TraversalCostParams& p) {
+cv::Mat traversalCost(const cv::Mat& mask, double metres_per_pixel, const TraversalCostParams& p,
+                      const cv::Mat& valid) {
   if (mask.empty() || mask.type() != CV_8UC1)
     throw std::invalid_argument("traversalCost: the mask must be a non-empty 8-bit single-channel image");
+  if (!valid.empty() && (valid.type() != CV_8UC1 || valid.size() != mask.size()))
+    throw std::invalid_argument("traversalCost: the valid-area mask must be CV_8UC1 and the mask's size");
   if (!(metres_per_pixel > 0) || !(p.clearance_m > 0) || !(p.near_cost >= 0) ||
       !(p.canopy_cost >= 1) || !(p.max_depth_m >= 0))
     throw std::invalid_argument("traversalCost: resolution and clearance must be > 0, costs >= 0 "
                                 "(canopy_cost >= 1), max_depth_m >= 0");
   cv::Mat canopy = mask != 0, outside, inside;
-  cv::distanceTransform(~canopy, outside, cv::DIST_L2, cv::DIST_MASK_PRECISE);  // to the nearest canopy
+  // No-data is kept clear of as a canopy is, and never entered.
+  const cv::Mat no_data = valid.empty() ? cv::Mat::zeros(mask.size(), CV_8UC1) : cv::Mat(valid == 0);
+  cv::distanceTransform(~(canopy | no_data), outside, cv::DIST_L2, cv::DIST_MASK_PRECISE);  // to the nearest canopy
   cv::distanceTransform(canopy, inside, cv::DIST_L2, cv::DIST_MASK_PRECISE);    // to the nearest gap
   const float clearance_px = static_cast<float>(p.clearance_m / metres_per_pixel);
   const float depth_px = static_cast<float>(p.max_depth_m / metres_per_pixel);
@@ -29,9 +34,12 @@ cv::Mat traversalCost(const cv::Mat& mask, double metres_per_pixel, const Traver
     const float* o = outside.ptr<float>(y);
     const float* i = inside.ptr<float>(y);
     const uint8_t* c = canopy.ptr<uint8_t>(y);
+    const uint8_t* nd = no_data.ptr<uint8_t>(y);
     float* out = cost.ptr<float>(y);
     for (int x = 0; x < mask.cols; ++x) {
-      if (c[x]) {
+      if (nd[x]) {
+        out[x] = std::numeric_limits<float>::infinity();
+      } else if (c[x]) {
         out[x] = i[x] > depth_px ? std::numeric_limits<float>::infinity() : static_cast<float>(p.canopy_cost);
       } else {
         const float closeness = std::max(0.0f, 1.0f - o[x] / clearance_px);

@@ -28,9 +28,9 @@ std::vector<SimulatedStep> simulateRun(Localizer& localizer, const cv::Mat& mask
       throw std::invalid_argument("simulateRun: step " + std::to_string(k) + " at (" + std::to_string(p.x) +
                                   ", " + std::to_string(p.y) + ") m is outside the scan image");
     SimulatedStep& s = steps[k];
-    s.scan_valid = mask.at<uint8_t>(v, u) == 0;
+    s.scan_valid = mask.at<uint8_t>(v, u) == 0 && (in.valid.empty() || in.valid.at<uint8_t>(v, u) != 0);
     if (localizer.wouldUpdate(in.odometry[k])) {
-      VirtualScan scan = scanner.scan(mask, px, in.metres_per_pixel);
+      VirtualScan scan = scanner.scan(mask, px, in.metres_per_pixel, in.valid);
       if (in.scan_sigma > 0)
         for (float& r : scan.ranges)
           if (std::isfinite(r)) r = std::max(range_min, r + noise(rng));

@@ -39,9 +39,12 @@ VirtualScan VirtualScanner::invalidScan() const {
   return out;
 }
 
-VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double mpp) const {
+VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double mpp,
+                                 const cv::Mat& valid) const {
   if (mask.empty() || mask.type() != CV_8UC1)
     throw std::invalid_argument("VirtualScanner::scan: expected a non-empty 8-bit mask (CV_8UC1)");
+  if (!valid.empty() && (valid.type() != CV_8UC1 || valid.size() != mask.size()))
+    throw std::invalid_argument("VirtualScanner::scan: the valid-area mask must be CV_8UC1 and the mask's size");
   if (!std::isfinite(mpp) || !(mpp > 0))
     throw std::invalid_argument("VirtualScanner::scan: metres per pixel must be positive, got " +
                                 std::to_string(mpp));
@@ -58,15 +61,24 @@ VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double
 
   // Nearest pixel, with the bounds checked on the coordinates (pixel centres at integers).
   const double x_hi = w - 0.5, y_hi = h - 0.5;
+  // Outside the valid area (no-data) is as outside the image.
+  const bool check_valid = !valid.empty();
   auto at = [&](double x, double y, bool& inside) -> bool {
     inside = x >= -0.5 && y >= -0.5 && x < x_hi && y < y_hi;
-    return inside && mask.ptr<uint8_t>(static_cast<int>(y + 0.5))[static_cast<int>(x + 0.5)] != 0;
+    if (!inside) return false;
+    const int row = static_cast<int>(y + 0.5), col = static_cast<int>(x + 0.5);
+    if (check_valid && !valid.ptr<uint8_t>(row)[col]) {
+      inside = false;
+      return false;
+    }
+    return mask.ptr<uint8_t>(row)[col] != 0;
   };
   bool inside;
   if (at(origin.x, origin.y, inside)) {
     out.origin_in_canopy = true;
     return out;
   }
+  if (!inside) return out;  // the vehicle stands on no-data: nothing seen
 
   const double r0 = params_.range_min / mpp, r1 = params_.range_max / mpp;
   const int n = params_.coarse_samples;

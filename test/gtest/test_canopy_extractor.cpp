@@ -102,7 +102,7 @@ TEST(CanopyExtractor, AnImageWithoutCanopiesGivesAnEmptyResult) {
   }
 }
 
-// Auto mode on green ground: the band joins grass and trees, luminance separates them.
+// Auto mode on green ground: the band joins grass and trees, the vegetation index does not.
 TEST(CanopyExtractor, AutoModeSeparatesDarkCanopiesFromGreenGrass) {
   const cv::Scalar grass(60, 150, 110);   // bright, green (inside the paper's band)
   const cv::Scalar crown(30, 80, 45);     // dark green
@@ -113,22 +113,85 @@ TEST(CanopyExtractor, AutoModeSeparatesDarkCanopiesFromGreenGrass) {
   const CanopyExtraction paper_result = extractCanopies(img, 0.05, paper());
   ASSERT_EQ(paper_result.canopies.size(), 1u) << "the fixed band sees one big region";
   const CanopyExtraction r = extractCanopies(img, 0.05);  // auto
-  EXPECT_TRUE(r.used_luminance);
   ASSERT_EQ(r.canopies.size(), 2u);
   EXPECT_EQ(r.mask.at<uint8_t>(150, 100), 255);
   EXPECT_EQ(r.mask.at<uint8_t>(150, 190), 0);
   EXPECT_EQ(r.mask.at<uint8_t>(10, 200), 0) << "no-data white is not canopy";
+  EXPECT_NEAR(r.valid_area_m2, 400 * 279 * 0.05 * 0.05, 1.0) << "the white band is no-data";
 }
 
-TEST(CanopyExtractor, AutoModeKeepsThePaperBandWhenItSeparatesCanopies) {
+TEST(CanopyExtractor, AutoModeDropsWeedsAndFindsTheCrownSize) {
   cv::Mat img = soil();
   cv::circle(img, {100, 150}, 60, kLeafBgr, cv::FILLED);
   cv::circle(img, {300, 150}, 50, kLeafBgr, cv::FILLED);
   cv::circle(img, {200, 40}, 4, kLeafBgr, cv::FILLED);  // a weed: far below the median area
   const CanopyExtraction r = extractCanopies(img, 0.015);
-  EXPECT_FALSE(r.used_luminance);
   EXPECT_EQ(r.canopies.size(), 2u);
   EXPECT_GT(r.min_area_used_m2, 0.0);
+  // The 90th percentile of the crowns' half-widths: between the two radii (0.75, 0.9 m).
+  EXPECT_GT(r.crown_radius_m, 0.7);
+  EXPECT_LT(r.crown_radius_m, 0.95);
+}
+
+// Dense groves: crowns that touch along a row are one region of vegetation but several trees.
+TEST(CanopyExtractor, AutoModeSplitsTouchingCrownsIntoTrees) {
+  const double res = 0.1;                       // 3 m crowns 5 m apart: they overlap by 1 m
+  cv::Mat img = soil(700, 300);
+  for (int k = 0; k < 5; ++k) cv::circle(img, {100 + 50 * k, 120}, 30, kLeafBgr, cv::FILLED);
+  cv::circle(img, {200, 230}, 30, kLeafBgr, cv::FILLED);  // a lone tree
+  const CanopyExtraction r = extractCanopies(img, res);
+  ASSERT_EQ(r.canopies.size(), 6u);
+  for (const DetectedCanopy& c : r.canopies) {
+    const bool lone = c.centroid_px.y > 180;
+    const double x = lone ? 200 : 100 + 50 * std::round((c.centroid_px.x - 100) / 50);
+    EXPECT_NEAR(c.centroid_px.x, x, 3.0);
+    EXPECT_NEAR(c.centroid_px.y, lone ? 230 : 120, 3.0);
+  }
+  // The canopy area stays whole; the trees mask has one component per tree.
+  cv::Mat labels;
+  EXPECT_EQ(cv::connectedComponents(r.mask, labels, 8), 1 + 2);
+  EXPECT_EQ(cv::connectedComponents(r.trees, labels, 8), 1 + 6);
+  EXPECT_EQ(r.mask.at<uint8_t>(120, 125), 255) << "between two touching crowns: canopy";
+  EXPECT_LT(cv::countNonZero(r.trees(cv::Rect(118, 120, 15, 1))), 15) << "... but cut between two trees";
+}
+
+TEST(CanopyExtractor, AutoModeIsTheSameAtAnyResolution) {
+  // One orchard at 0.02 and 0.1 m/px: the same trees (the fine one is segmented at about
+  // working_resolution_m and outlined at its own).
+  std::vector<size_t> counts;
+  for (double res : {0.02, 0.1}) {
+    const double px = 1.0 / res;  // pixels per metre
+    cv::Mat img = soil(static_cast<int>(40 * px), static_cast<int>(20 * px));
+    for (int row = 0; row < 2; ++row)
+      for (int k = 0; k < 6; ++k)
+        cv::circle(img, cv::Point(static_cast<int>((5 + 6 * k) * px), static_cast<int>((5 + 9 * row) * px)),
+                   static_cast<int>(2.0 * px), kLeafBgr, cv::FILLED);
+    const CanopyExtraction r = extractCanopies(img, res);
+    counts.push_back(r.canopies.size());
+    for (const DetectedCanopy& c : r.canopies) EXPECT_NEAR(c.area_m2, M_PI * 4.0, 0.15 * M_PI * 4.0) << res;
+  }
+  EXPECT_EQ(counts[0], 12u);
+  EXPECT_EQ(counts[1], 12u);
+}
+
+TEST(CanopyExtractor, AKnownValidAreaIsRespected) {
+  cv::Mat img = soil();
+  cv::circle(img, {100, 150}, 60, kLeafBgr, cv::FILLED);
+  cv::circle(img, {300, 150}, 60, kLeafBgr, cv::FILLED);
+  cv::Mat valid(img.size(), CV_8UC1, cv::Scalar(255));
+  valid(cv::Rect(200, 0, 200, 300)).setTo(0);  // e.g. transparent in the alpha band
+  for (ExtractionMode mode : {ExtractionMode::kAuto, ExtractionMode::kPaper}) {
+    CanopyExtractorParams p = paper(0.5);
+    p.mode = mode;
+    const CanopyExtraction r = extractCanopies(img, 0.015, p, valid);
+    ASSERT_EQ(r.canopies.size(), 1u) << toString(mode);
+    EXPECT_LT(r.canopies[0].centroid_px.x, 200);
+    EXPECT_EQ(cv::countNonZero(r.mask(cv::Rect(200, 0, 200, 300))), 0);
+    EXPECT_NEAR(r.valid_area_m2, 200 * 300 * 0.015 * 0.015, 0.05 * 200 * 300 * 0.015 * 0.015)
+        << "measured at the working resolution";
+  }
+  EXPECT_THROW(extractCanopies(img, 0.015, {}, cv::Mat(10, 10, CV_8UC1, cv::Scalar(255))),
+               std::invalid_argument);
 }
 
 TEST(CanopyExtractor, SeparatesTouchingCrownsOnRequest) {

@@ -32,14 +32,17 @@ def test_build_canopy_map_writes_a_map_server_map(default_orchard, tmp_path):
     assert 0.8 * gt["orchard"]["trees"] <= count <= gt["orchard"]["trees"]
 
 
-def test_extract_canopies_writes_the_mask(default_orchard, tmp_path):
+def test_extract_canopies_writes_the_trees_or_the_canopy_area(default_orchard, tmp_path):
     folder, gt = default_orchard
     image = os.path.join(folder, gt["snapshots"][0]["image"])
-    p = tool("extract_canopies", image, "--out", tmp_path / "mask.png", "--resolution", gt["resolution"])
-    assert p.returncode == 0, p.stderr
-    mask = cv2.imread(str(tmp_path / "mask.png"), cv2.IMREAD_GRAYSCALE)
-    same = _core.extract_canopies(cv2.imread(image), gt["resolution"])["mask"]
-    np.testing.assert_array_equal(mask, same)  # the tool is the core, nothing else
+    same = _core.extract_canopies(cv2.imread(image), gt["resolution"])  # the tool is the core, nothing else
+    for flag, key in (((), "trees"), (("--canopy-area",), "mask")):
+        p = tool("extract_canopies", image, "--out", tmp_path / "mask.png", "--resolution", gt["resolution"], *flag)
+        assert p.returncode == 0, p.stderr
+        mask = cv2.imread(str(tmp_path / "mask.png"), cv2.IMREAD_GRAYSCALE)
+        np.testing.assert_array_equal(mask, same[key])
+    n, _ = cv2.connectedComponents(same["trees"], connectivity=8)
+    assert n - 1 == len(same["canopies"]) == int(p.stdout.split()[0]), "one component per tree"
 
 
 def test_tools_fail_with_a_message_and_a_non_zero_status(tmp_path):
@@ -52,7 +55,11 @@ def test_tools_fail_with_a_message_and_a_non_zero_status(tmp_path):
         (("extract_canopies", text, "--out", tmp_path / "o.png"), "not a readable image"),
         (("build_canopy_map", soil, "--resolution", "0", "--out", tmp_path / "m"), "--resolution"),
         (("build_canopy_map", soil, "--resolution", "nan", "--out", tmp_path / "m"), "--resolution"),
-        (("build_canopy_map", soil, "--resolution", "0.05", "--out", tmp_path / "m"), "no canopy"),
+        (("build_canopy_map", soil, "--resolution", "0.05", "--out", tmp_path / "m"), "no canopies found in its valid area of 9 m^2"),
+        (("extract_canopies", soil, "--resolution", "0.05", "--out", tmp_path / "o.png"), "no canopies found"),
+        (("extract_canopies", soil, "--out", tmp_path / "o.png"), "carries no ground scale"),
+        (("extract_canopies", soil, "--resolution", "0.05", "--out", soil), "is the input image"),
+        (("extract_canopies", soil, "--resolution", "0.05", "--out", tmp_path / "mask.xyz"), "unknown image extension"),
     ]
     for args, message in cases:
         p = tool(*args)
@@ -60,3 +67,5 @@ def test_tools_fail_with_a_message_and_a_non_zero_status(tmp_path):
         assert message in p.stderr, (args, p.stderr)
         assert "Traceback" not in p.stderr
     assert not (tmp_path / "m.yaml").exists(), "nothing half-written"
+    assert not (tmp_path / "o.png").exists()
+    assert cv2.imread(str(soil)) is not None, "the input is untouched"

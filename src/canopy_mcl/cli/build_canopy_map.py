@@ -2,11 +2,9 @@
 import argparse
 import sys
 
-import cv2
-import numpy as np
-
 from canopy_mcl import _core
-from canopy_mcl.cli.common import ToolError, read_bgr, run, write_image
+from canopy_mcl.cli.common import (ToolError, add_scale_args, no_canopies_error, read_image, run, scale_from,
+                                   write_image)
 from canopy_mcl.drawing import draw_map_preview
 
 
@@ -17,12 +15,12 @@ def parser():
                     "(3 px), interiors unknown, background free, as map_server YAML + PGM. The "
                     "map frame is y-up with its origin at the image's bottom-left corner.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("image", help="top-view image (any format OpenCV reads)")
-    p.add_argument("--resolution", type=float, required=True, help="metres per pixel")
+    p.add_argument("image", help="top-view image (GeoTIFF, or any format OpenCV reads)")
+    add_scale_args(p)
     p.add_argument("--out", required=True, help="output prefix: writes PREFIX.yaml and PREFIX.pgm")
     p.add_argument("--mode", choices=("auto", "paper"), default="auto", help="canopy extraction mode")
     p.add_argument("--separate-crowns", action="store_true",
-                   help="split touching crowns (dense groves): one canopy per crown")
+                   help="paper mode: split touching crowns (dense groves): one canopy per crown")
     p.add_argument("--no-preview", action="store_true",
                    help="do not write PREFIX_preview.png (the map's outlines over the image)")
     return p
@@ -30,14 +28,16 @@ def parser():
 
 def main(argv=None):
     args = parser().parse_args(argv)
-    if not (args.resolution > 0) or not np.isfinite(args.resolution):
-        raise ToolError(f"--resolution must be a positive number of metres per pixel, got {args.resolution}")
-    img = read_bgr(args.image)
-    result = _core.extract_canopies(img, args.resolution, mode=args.mode,
-                                    separate_touching=args.separate_crowns)
-    built = _core.build_canopy_map(result["mask"], args.resolution, args.out)
-    print(f"{built['canopies']} canopies, {img.shape[1]} x {img.shape[0]} px at "
-          f"{args.resolution} m/px -> {args.out}.yaml, {args.out}.pgm")
+    view = read_image(args.image)
+    resolution = scale_from(args, view)
+    result = _core.extract_canopies(view.bgr, resolution, mode=args.mode,
+                                    separate_touching=args.separate_crowns, valid=view.valid)
+    if not result["canopies"]:
+        raise ToolError(no_canopies_error(view, resolution, result))
+    built = _core.build_canopy_map(result["mask"], resolution, args.out)
+    img = view.bgr
+    print(f"{len(result['canopies'])} canopies (trees), {built['canopies']} outlines in the map, {img.shape[1]} x {img.shape[0]} px "
+          f"at {resolution:.4g} m/px -> {args.out}.yaml, {args.out}.pgm")
     if not args.no_preview:
         write_image(f"{args.out}_preview.png", draw_map_preview(img, built["image"]))
         print(f"preview: {args.out}_preview.png")

@@ -1,21 +1,73 @@
-"""Shared bits of the command-line tools: reading images, reporting errors the same way."""
+"""Shared bits of the command-line tools: reading images and their scale, reporting errors the
+same way."""
+import math
 import os
 import sys
 
 import cv2
+
+from canopy_mcl.imagery import ImageError, TopView, read_top_view, resolution_of
 
 
 class ToolError(Exception):
     """A problem with the user's input: printed as 'TOOL: error: ...', exit status 2."""
 
 
+def read_image(path) -> TopView:
+    """The image with its valid area and, for a GeoTIFF, its ground scale."""
+    return read_top_view(path)
+
+
 def read_bgr(path):
-    if not os.path.isfile(path):
-        raise ToolError(f"{path}: no such file")
-    img = cv2.imread(path, cv2.IMREAD_COLOR)
-    if img is None or img.size == 0:
-        raise ToolError(f"{path}: not a readable image (OpenCV could not decode it)")
-    return img
+    return read_image(path).bgr
+
+
+def add_scale_args(p, what="the image"):
+    p.add_argument("--resolution", type=float, default=None, metavar="M_PER_PX",
+                   help=f"metres per pixel of {what} (default: read from a GeoTIFF's georeference)")
+    p.add_argument("--row-spacing", type=float, default=None, metavar="M",
+                   help="instead of --resolution for an image without georeference: the orchard's row "
+                        "spacing measured on the ground (with --tree-spacing); the scale is calibrated "
+                        "from the trees found")
+    p.add_argument("--tree-spacing", type=float, default=None, metavar="M",
+                   help="the distance between trees in a row, measured on the ground (with --row-spacing)")
+
+
+def scale_from(args, view: TopView, log=print):
+    """Metres per pixel of `view`: --resolution, else the file's georeference, else calibrated
+    from --row-spacing and --tree-spacing; printed with how it was found."""
+    if args.resolution is None and (args.row_spacing is not None or args.tree_spacing is not None):
+        if args.row_spacing is None or args.tree_spacing is None:
+            raise ToolError("--row-spacing and --tree-spacing go together (both measured on the ground, in metres)")
+        for name, v in (("--row-spacing", args.row_spacing), ("--tree-spacing", args.tree_spacing)):
+            if not (v > 0 and math.isfinite(v)):
+                raise ToolError(f"{name} must be a positive number of metres, got {v}")
+        from canopy_mcl.calibration import calibrate_scale
+        try:
+            est = calibrate_scale(view.bgr, args.row_spacing, args.tree_spacing, guess=0.1)
+        except ValueError as e:
+            raise ToolError(f"{view.path}: cannot calibrate the scale from the trees: {e}") from None
+        resolution = est["metres_per_pixel"]
+        log(f"resolution {resolution:.4g} m/px calibrated from the spacings (rows {est['row_spacing_px']:.0f} px, "
+            f"trees {est['tree_spacing_px']:.0f} px apart)")
+        return resolution
+    try:
+        resolution, how = resolution_of(view, args.resolution)
+    except ImageError as e:
+        raise ToolError(str(e)) from None
+    if how != "given":
+        log(f"resolution {resolution:.4g} m/px {how}")
+    return resolution
+
+
+def check_output(path, inputs=(), extensions=(".png", ".pgm", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp")):
+    """Refuses an output that would replace an input or that OpenCV cannot write, before any work."""
+    out = os.path.realpath(path)
+    for i in inputs:
+        if os.path.exists(i) and os.path.realpath(i) == out:
+            raise ToolError(f"{path}: is the input image; give another --out")
+    if not str(path).lower().endswith(extensions):
+        raise ToolError(f"{path}: unknown image extension (use one of {', '.join(extensions)})")
 
 
 def write_image(path, img):
@@ -23,6 +75,12 @@ def write_image(path, img):
     os.makedirs(folder, exist_ok=True)
     if not cv2.imwrite(path, img):
         raise ToolError(f"{path}: could not write (unknown extension or no permission?)")
+
+
+def no_canopies_error(view: TopView, resolution, result):
+    """The message for an image where the extraction found no tree."""
+    return (f"{view.path}: no canopies found in its valid area of {result['valid_area_m2']:.0f} m^2 "
+            f"at {resolution:.4g} m/px (is it a top view of an orchard, at this scale?)")
 
 
 def run(tool, main, argv=None):

@@ -3,7 +3,7 @@ image pair, the trajectory, the noise, and the Scene and Trajectory they describ
 import os
 import time
 
-from canopy_mcl.cli.common import read_bgr
+from canopy_mcl.cli.common import read_image, scale_from
 from canopy_mcl.experiment import prepare_scene
 from canopy_mcl.sensor_noise import NoiseModel
 from canopy_mcl.trajectories import DEFAULT_RATE, DEFAULT_SPEED, TRAJECTORIES, plan, read_csv
@@ -14,7 +14,14 @@ def add_scene_args(p):
     p.add_argument("--map-image", required=True, help="the high-altitude image the map is built from")
     p.add_argument("--tracking-image", required=True,
                    help="another image of the same orchard; the scans are cast on it")
-    p.add_argument("--resolution", type=float, required=True, help="metres per pixel of both images")
+    p.add_argument("--resolution", type=float, default=None, metavar="M_PER_PX",
+                   help="metres per pixel of both images (default: read from the map image's GeoTIFF "
+                        "georeference)")
+    p.add_argument("--row-spacing", type=float, default=None, metavar="M",
+                   help="instead of --resolution for images without georeference: the orchard's row "
+                        "spacing measured on the ground (with --tree-spacing)")
+    p.add_argument("--tree-spacing", type=float, default=None, metavar="M",
+                   help="the distance between trees in a row, measured on the ground (with --row-spacing)")
     p.add_argument("--registration", choices=("auto", "none"), default="auto",
                    help="'none' when the tracking image is already aligned to the map image")
     p.add_argument("--trunk-radius", type=float, nargs=2, default=PLOT_A_RADIUS, metavar=("MEAN", "STD"),
@@ -47,10 +54,13 @@ def noise_from(args):
 
 
 def scene_from(args, log=print):
-    """The Scene of the image pair (registration, masks, maps, geometry), with a one-line report."""
+    """The Scene of the image pair (registration, masks, maps, geometry), with a one-line report.
+    Sets args.resolution when it was read from the map image or calibrated."""
     t0 = time.perf_counter()
-    scene = prepare_scene(read_bgr(args.map_image), read_bgr(args.tracking_image), args.resolution,
-                          args.registration, tuple(args.trunk_radius), args.seed)
+    map_view, tracking_view = read_image(args.map_image), read_image(args.tracking_image)
+    args.resolution = scale_from(args, map_view, log)
+    scene = prepare_scene(map_view.bgr, tracking_view.bgr, args.resolution, args.registration,
+                          tuple(args.trunk_radius), args.seed, map_view.valid, tracking_view.valid)
     reg, g = scene.registration, scene.geometry
     reg_text = (f"registered with {reg['inliers']} inliers, residual {reg['residual_px']:.2f} px"
                 if reg["method"] == "auto" else "taken as aligned")

@@ -1,45 +1,46 @@
-"""extract_canopies: canopy mask of a top-view image (paper Algorithm 1 or the adaptive mode)."""
+"""extract_canopies: the trees of a top-view image as a mask (paper Algorithm 1 or the adaptive mode)."""
 import argparse
 import sys
 
 from canopy_mcl import _core
-from canopy_mcl.cli.common import read_bgr, run, write_image
-
-PAPER_RESOLUTION = 0.026
+from canopy_mcl.cli.common import (ToolError, add_scale_args, check_output, no_canopies_error, read_image, run,
+                                   scale_from, write_image)
 
 
 def parser():
     p = argparse.ArgumentParser(
         prog="extract_canopies",
-        description="Extract the canopies of a top-view orchard image and write the filled "
-                    "canopy mask (255 = canopy).",
+        description="Extract the canopies of a top-view orchard image and write a mask (255 = canopy): "
+                    "by default the trees' crowns, one connected component per tree (count them), or "
+                    "with --canopy-area the whole canopy area as the map uses it.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("image", help="top-view image (any format OpenCV reads: JPEG, PNG, TIFF...)")
+    p.add_argument("image", help="top-view image (GeoTIFF, or any format OpenCV reads: JPEG, PNG...)")
     p.add_argument("--out", required=True, help="mask file to write (PNG)")
-    p.add_argument("--resolution", type=float, default=None,
-                   help=f"metres per pixel (default: the paper's {PAPER_RESOLUTION}, i.e. an 80 m "
-                        "altitude; area thresholds are in m^2, so set it for your images)")
+    add_scale_args(p)
     p.add_argument("--mode", choices=("auto", "paper"), default="auto",
-                   help="auto adapts to the image (grass, shadows, exposure); paper is the "
-                        "published fixed HSV band")
+                   help="auto adapts to the image (soil, grass, shadows, dense groves) and splits touching "
+                        "crowns into trees; paper is the published fixed HSV band")
     p.add_argument("--separate-crowns", action="store_true",
-                   help="split touching crowns (dense groves): one canopy per crown")
+                   help="paper mode: split touching crowns (auto mode always does)")
+    p.add_argument("--canopy-area", action="store_true",
+                   help="write the canopy area (merged crowns, as in the map) instead of one blob per tree")
     return p
 
 
 def main(argv=None):
     args = parser().parse_args(argv)
-    resolution = args.resolution
-    if resolution is None:
-        resolution = PAPER_RESOLUTION
-        print(f"extract_canopies: no --resolution given, assuming {resolution} m/px", file=sys.stderr)
-    result = _core.extract_canopies(read_bgr(args.image), resolution, mode=args.mode,
-                                    separate_touching=args.separate_crowns)
-    write_image(args.out, result["mask"])
-    how = (f"dark regions below luminance {result['luminance_threshold']:.0f} (the green band "
-           "joined everything)" if result["used_luminance"] else "green band")
-    print(f"{len(result['canopies'])} canopies ({args.mode} mode: {how}; min area "
-          f"{result['min_area_used_m2']:.2f} m^2) -> {args.out}")
+    check_output(args.out, [args.image])
+    view = read_image(args.image)
+    resolution = scale_from(args, view)
+    result = _core.extract_canopies(view.bgr, resolution, mode=args.mode,
+                                    separate_touching=args.separate_crowns, valid=view.valid)
+    if not result["canopies"]:
+        raise ToolError(no_canopies_error(view, resolution, result))
+    write_image(args.out, result["mask"] if args.canopy_area else result["trees"])
+    how = (f"vegetation index threshold {result['vegetation_threshold']:.0f}, crown radius "
+           f"{result['crown_radius_m']:.2f} m" if args.mode == "auto" else "green band")
+    print(f"{len(result['canopies'])} canopies in a valid area of {result['valid_area_m2']:.0f} m^2 ({args.mode} "
+          f"mode: {how}; min area {result['min_area_used_m2']:.2f} m^2) -> {args.out}")
     return 0
 
 

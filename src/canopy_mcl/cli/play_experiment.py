@@ -161,7 +161,7 @@ def main():
             truth_pub.publish(ros_messages.ground_truth(stamp, pose))
             u, v = world_to_pixel(pose[:2], res, height)
             for ns in instances:
-                scan = _core.virtual_scan(scene.scan_masks[ns], u, v, res)
+                scan = _core.virtual_scan(scene.scan_masks[ns], u, v, res, valid=scene.scan_valid)
                 ranges = sensor_noise.noisy_ranges(scan["ranges"], noise.scan_sigma, rng, scan["range_min"])
                 valid[ns].append(not scan["origin_in_canopy"])
                 scan_pubs[ns].publish(ros_messages.laser_scan(stamp, scan, ranges))

@@ -1,0 +1,41 @@
+// Auto-mode canopy extraction: vegetation foreground, the typical crown size read off it, one
+// seed per crown, and a seeded watershed that splits touching crowns into trees.
+//
+// Every setting is in metres or relative to the crown size found in the image, so one default
+// serves every image: the crown radius is not a parameter but the 90th percentile of the
+// foreground's distance-transform maxima (the half-width of crowns and of merged rows alike).
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include "canopy_mcl/canopy_extractor.h"
+
+namespace canopy_mcl {
+
+struct CrownSegmentation {
+  cv::Mat labels;            // CV_32SC1 at the working resolution: 0 = no tree, 1..crowns the
+                             // trees' crowns, no two 8-adjacent
+  cv::Mat canopy;            // CV_8UC1 at the working resolution, 255 = canopy area: the
+                             // vegetation regions that hold a tree, whole (what maps show)
+  cv::Mat valid;             // CV_8UC1 at the working resolution, 255 = valid area
+  int crowns = 0;
+  double scale = 1.0;        // working pixels per image pixel: 1 / an integer
+  double threshold = 0;      // Otsu's threshold on the vegetation index (green - k * red)
+  double crown_radius_m = 0; // the typical crown radius found
+  double min_area_m2 = 0;    // crowns smaller than this were dropped
+};
+
+// bgr: CV_8UC3; known_valid: empty or CV_8UC1 of the same size, non-zero = valid (the no-data
+// fill found in the image is left out in any case, valid_area.h). Parameters and mask already
+// checked by extractCanopies.
+CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, double metres_per_pixel,
+                                const CanopyExtractorParams& params);
+
+// The working resolution's downsampling factor for an image of this scale: the integer nearest
+// working_resolution_m / metres_per_pixel, at least 1 (integer factors keep INTER_AREA fast).
+int workingFactor(double metres_per_pixel, double working_resolution_m);
+
+// A Gaussian blur, by three box filters (cost independent of sigma) where sigma is large.
+void smooth(const cv::Mat& src, cv::Mat& dst, double sigma);
+
+}  // namespace canopy_mcl

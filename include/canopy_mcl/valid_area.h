@@ -1,0 +1,21 @@
+// The valid area of a top-view image: where it shows ground at all. Real orthophotos carry
+// no-data outside the parcel (white or black fill, a transparent alpha band, a GeoTIFF nodata
+// value); statistics are taken inside the valid area only, and outside it the map is unknown.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+namespace canopy_mcl {
+
+// No-data fill found in the image itself: white (all channels >= 250) or black (all <= 5)
+// regions that touch the image border and cover at least 0.5 % of it (outside a parcel, the
+// padding of a rotated raster). Dark shadows or bright roofs inside the image are not. Returns
+// CV_8UC1, 255 = valid. bgr: CV_8UC3.
+cv::Mat findValidArea(const cv::Mat& bgr);
+
+// findValidArea, and also inside `known` when given (CV_8UC1, non-zero = valid: an alpha band or
+// a nodata mask read with the image). Throws std::invalid_argument when `known` is not an 8-bit
+// single-channel mask of the image's size.
+cv::Mat validArea(const cv::Mat& bgr, const cv::Mat& known);
+
+}  // namespace canopy_mcl

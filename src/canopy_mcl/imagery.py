@@ -1,0 +1,178 @@
+"""Reading top-view images: pixels as BGR, the area they really cover, and the ground scale a
+GeoTIFF carries.
+
+GeoTIFFs (and anything else GDAL opens with a georeference) are read with Debian's GDAL
+bindings: the valid area from the alpha band or the nodata value, the metres per pixel from the
+geotransform and the CRS. Other images are read with OpenCV and carry neither; the core still
+finds white or black no-data fill in any image (valid_area.h).
+"""
+import math
+import os
+from dataclasses import dataclass
+from typing import Optional
+
+import cv2
+import numpy as np
+
+
+class ImageError(ValueError):
+    """An image cannot be read, or its scale cannot be known: the message names the file."""
+
+
+@dataclass
+class TopView:
+    path: str
+    bgr: np.ndarray                    # (H, W, 3) uint8
+    valid: Optional[np.ndarray] = None  # (H, W) uint8, 255 = covered; None: the whole image
+    resolution: Optional[float] = None  # ground metres per pixel, from the georeference
+    scale_source: str = ""              # how the resolution was found (for messages)
+
+
+# WGS 84 ellipsoid: metres per degree of latitude and longitude at latitude phi (the series of
+# the US National Geospatial-Intelligence Agency, accurate to centimetres).
+def metres_per_degree(latitude_deg):
+    phi = math.radians(latitude_deg)
+    lat = 111132.92 - 559.82 * math.cos(2 * phi) + 1.175 * math.cos(4 * phi) - 0.0023 * math.cos(6 * phi)
+    lon = 111412.84 * math.cos(phi) - 93.5 * math.cos(3 * phi) + 0.118 * math.cos(5 * phi)
+    return lat, lon
+
+
+def _centre_latitude(dataset, srs):
+    from osgeo import osr
+    gt = dataset.GetGeoTransform()
+    cx, cy = dataset.RasterXSize / 2.0, dataset.RasterYSize / 2.0
+    x, y = gt[0] + cx * gt[1] + cy * gt[2], gt[3] + cx * gt[4] + cy * gt[5]
+    wgs84 = osr.SpatialReference()
+    wgs84.ImportFromEPSG(4326)
+    wgs84.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)
+    srs = srs.Clone()
+    srs.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)
+    lon, lat, _ = osr.CoordinateTransformation(srs, wgs84).TransformPoint(x, y)
+    return lat
+
+
+def ground_resolution(dataset):
+    """(metres per pixel, description) of a GDAL dataset, or ImageError saying why there is no
+    usable scale. Projected CRSs in linear units (metres, feet, ...) are taken as ground metres,
+    except Web Mercator (EPSG:3857 and its aliases), whose units shrink by cos(latitude) on the
+    ground; geographic CRSs (degrees) are converted at the image's central latitude."""
+    from osgeo import osr
+    name = dataset.GetDescription()
+    gt = dataset.GetGeoTransform(can_return_null=True)
+    wkt = dataset.GetProjection()
+    if gt is None or not wkt:
+        raise ImageError(f"{name}: no georeference (geotransform and CRS) in the file")
+    srs = osr.SpatialReference(wkt=wkt)
+    px_x, px_y = math.hypot(gt[1], gt[4]), math.hypot(gt[2], gt[5])
+    if not (px_x > 0 and px_y > 0):
+        raise ImageError(f"{name}: the geotransform has a zero pixel size")
+    crs = srs.GetName() or "unnamed CRS"
+    if srs.IsGeographic():
+        lat = _centre_latitude(dataset, srs)
+        m_lat, m_lon = metres_per_degree(lat)
+        unit = srs.GetAngularUnits() * 180.0 / math.pi     # degrees per CRS unit
+        return (math.sqrt(px_x * m_lon * px_y * m_lat) * unit,
+                f"{crs}, {px_x:.3g} x {px_y:.3g} degrees at latitude {lat:.2f}")
+    if srs.IsProjected():
+        unit = srs.GetLinearUnits()                         # metres per CRS unit
+        size = math.sqrt(px_x * px_y) * unit
+        projection = (srs.GetAttrValue("PROJECTION") or "").lower()
+        mercator = "pseudo" in crs.lower() or "web mercator" in crs.lower() or \
+            srs.GetAuthorityCode(None) in ("3857", "900913", "3785") or "popular_visualisation" in projection
+        if mercator:
+            lat = _centre_latitude(dataset, srs)
+            return (size * math.cos(math.radians(lat)),
+                    f"{crs}, {px_x:.4g} units at latitude {lat:.2f} (x cos(latitude))")
+        return size, f"{crs}, {px_x:.4g} {srs.GetLinearUnitsName() or 'units'}"
+    raise ImageError(f"{name}: its CRS ({crs}) is neither projected nor geographic: no ground scale")
+
+
+def _to_uint8(band_data):
+    """One band as uint8: 8-bit as is, deeper data stretched from its 0.1 to 99.9 percentile."""
+    if band_data.dtype == np.uint8:
+        return band_data
+    a = band_data.astype(np.float64)
+    finite = np.isfinite(a)
+    if not finite.any():
+        return np.zeros(a.shape, np.uint8)
+    lo, hi = np.percentile(a[finite], [0.1, 99.9])
+    return np.clip((a - lo) / max(hi - lo, 1e-12) * 255.0, 0, 255).astype(np.uint8)
+
+
+def _read_with_gdal(path):
+    from osgeo import gdal
+    gdal.UseExceptions()
+    try:
+        ds = gdal.Open(path)
+    except RuntimeError:
+        return None
+    if ds is None or ds.RasterCount < 1:
+        return None
+    if ds.GetGeoTransform(can_return_null=True) is None and not ds.GetProjection():
+        return None   # a plain image: OpenCV reads it the same way
+    bands = [ds.GetRasterBand(i + 1) for i in range(ds.RasterCount)]
+    interp = [gdal.GetColorInterpretationName(b.GetColorInterpretation()).lower() for b in bands]
+    try:
+        data = [b.ReadAsArray() for b in bands]
+    except RuntimeError as e:
+        raise ImageError(f"{path}: cannot read its pixels ({e})") from None
+    colour = {k: i for i, k in enumerate(interp) if k in ("red", "green", "blue")}
+    if len(colour) == 3:
+        order = [colour["blue"], colour["green"], colour["red"]]
+    elif len(data) >= 3:
+        order = [2, 1, 0]
+    else:
+        order = [0, 0, 0]
+    bgr = np.dstack([_to_uint8(data[i]) for i in order])
+    valid = np.ones(bgr.shape[:2], bool)
+    if "alpha" in interp:
+        valid &= data[interp.index("alpha")] > 0
+    nodata = [b.GetNoDataValue() for b in bands]
+    used = sorted(set(order))
+    if all(nodata[i] is not None for i in used):
+        # no-data where every colour band holds its nodata value
+        valid &= ~np.logical_and.reduce([data[i] == nodata[i] for i in used])
+    mask_flags = [b.GetMaskFlags() for b in bands]
+    if any(f & gdal.GMF_PER_DATASET for f in mask_flags) and "alpha" not in interp:
+        valid &= bands[0].GetMaskBand().ReadAsArray() > 0
+    try:
+        resolution, how = ground_resolution(ds)
+        source = f"{how} -> {resolution:.4g} m/px"
+    except ImageError as e:
+        resolution, source = None, str(e)
+    return TopView(path=path, bgr=np.ascontiguousarray(bgr),
+                   valid=None if valid.all() else valid.astype(np.uint8) * 255,
+                   resolution=resolution, scale_source=source)
+
+
+def read_top_view(path) -> TopView:
+    """The image at `path` (any format OpenCV or GDAL reads); ImageError names the problem."""
+    if not os.path.isfile(path):
+        raise ImageError(f"{path}: no such file")
+    view = _read_with_gdal(path) if path.lower().endswith((".tif", ".tiff", ".vrt", ".jp2", ".img")) else None
+    if view is None:
+        bgr = cv2.imread(path, cv2.IMREAD_COLOR)
+        if bgr is None or bgr.size == 0:
+            raise ImageError(f"{path}: not a readable image (neither OpenCV nor GDAL could decode it)")
+        valid = None
+        raw = cv2.imread(path, cv2.IMREAD_UNCHANGED)
+        if raw is not None and raw.ndim == 3 and raw.shape[2] == 4:   # PNG with an alpha channel
+            alpha = raw[:, :, 3]
+            if (alpha == 0).any():
+                valid = (alpha > 0).astype(np.uint8) * 255
+        view = TopView(path=path, bgr=bgr, valid=valid, scale_source=f"{path}: no georeference")
+    return view
+
+
+def resolution_of(view: TopView, given=None):
+    """(metres per pixel, how it was found): `given` when set, else the image's georeference;
+    ImageError when neither is there, saying how to give one."""
+    if given is not None:
+        if not (given > 0 and math.isfinite(given)):
+            raise ImageError(f"--resolution must be a positive number of metres per pixel, got {given}")
+        return float(given), "given"
+    if view.resolution is not None:
+        return view.resolution, f"read from the file ({view.scale_source})"
+    raise ImageError(f"{view.path}: the image carries no ground scale ({view.scale_source.split(': ', 1)[-1]}); "
+                     "give --resolution M_PER_PX, or --row-spacing M and --tree-spacing M (the orchard's "
+                     "spacings measured on the ground) to calibrate it from the trees")

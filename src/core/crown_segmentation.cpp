@@ -1,0 +1,286 @@
+#include "canopy_mcl/crown_segmentation.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "canopy_mcl/seeded_watershed.h"
+#include "canopy_mcl/valid_area.h"
+
+namespace canopy_mcl {
+namespace {
+
+int oddPixels(double metres, double metres_per_pixel) {
+  const int px = static_cast<int>(std::lround(metres / metres_per_pixel));
+  return px <= 1 ? 1 : (px | 1);
+}
+
+// Opening with a square: separable, so much faster than a disc, and the same to within a pixel
+// at these sizes.
+void openInPlace(cv::Mat& mask, int diameter_px) {
+  if (diameter_px <= 1) return;
+  cv::morphologyEx(mask, mask, cv::MORPH_OPEN,
+                   cv::getStructuringElement(cv::MORPH_RECT, {diameter_px, diameter_px}));
+}
+
+// Otsu's threshold of a float image over the pixels where `where` is set: 256 bins between the
+// 0.5th and 99.5th percentiles there (outliers, e.g. specular glints, would otherwise squeeze
+// the classes into a few bins), values beyond them counted in the end bins.
+double otsuThreshold(const cv::Mat& values, const cv::Mat& where) {
+  std::vector<float> sample;  // every stride-th valid pixel: percentiles to well under a bin
+  const size_t stride = std::max<size_t>(1, values.total() / 200000);
+  size_t count = 0;
+  for (int y = 0; y < values.rows; ++y) {
+    const float* v = values.ptr<float>(y);
+    const uint8_t* m = where.ptr<uint8_t>(y);
+    for (int x = 0; x < values.cols; ++x)
+      if (m[x] && count++ % stride == 0) sample.push_back(v[x]);
+  }
+  if (sample.empty()) return 0.0;
+  const size_t a = sample.size() / 200, b = sample.size() - 1 - sample.size() / 200;
+  std::nth_element(sample.begin(), sample.begin() + a, sample.end());
+  const double lo = sample[a];
+  std::nth_element(sample.begin(), sample.begin() + b, sample.end());
+  const double hi = sample[b];
+  if (!(hi > lo)) return lo;
+  std::vector<double> hist(256, 0.0);
+  const double k = 255.0 / (hi - lo);
+  for (int y = 0; y < values.rows; ++y) {
+    const float* v = values.ptr<float>(y);
+    const uint8_t* m = where.ptr<uint8_t>(y);
+    for (int x = 0; x < values.cols; ++x)
+      if (m[x]) hist[std::clamp(static_cast<int>((v[x] - lo) * k), 0, 255)] += 1.0;
+  }
+  double total = 0, sum = 0;
+  for (int i = 0; i < 256; ++i) total += hist[i], sum += i * hist[i];
+  double w0 = 0, sum0 = 0, best = -1;
+  int threshold = 0;
+  for (int t = 0; t < 256; ++t) {
+    w0 += hist[t];
+    sum0 += t * hist[t];
+    const double w1 = total - w0;
+    if (w0 == 0 || w1 == 0) continue;
+    const double m0 = sum0 / w0, m1 = (sum - sum0) / w1;
+    const double between = w0 * w1 * (m0 - m1) * (m0 - m1);
+    if (between > best) best = between, threshold = t;
+  }
+  return lo + (threshold + 1) / k;  // pixels above the threshold bin are the upper class
+}
+
+// Percentile q (0-1) of a vector (reordered).
+double percentile(std::vector<float>& v, double q) {
+  if (v.empty()) return 0.0;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+// The typical crown radius (px): a high percentile of the distance transform's local maxima,
+// i.e. of the half-widths of the foreground's blobs and ridges. Small maxima (speckle, crown
+// edges) are many; the percentile reads the crowns.
+double typicalRadius(const cv::Mat& fg, double percentile_q, cv::Mat& dist) {
+  cv::Mat grown;
+  cv::distanceTransform(fg, dist, cv::DIST_L2, 5);
+  cv::dilate(dist, grown, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
+  std::vector<float> maxima;
+  for (int y = 0; y < dist.rows; ++y) {
+    const float* d = dist.ptr<float>(y);
+    const float* g = grown.ptr<float>(y);
+    for (int x = 0; x < dist.cols; ++x)
+      if (d[x] > 2.0f && d[x] >= g[x]) maxima.push_back(d[x]);
+  }
+  return percentile(maxima, percentile_q);
+}
+
+}  // namespace
+
+int workingFactor(double metres_per_pixel, double working_resolution_m) {
+  return std::max(1, static_cast<int>(std::lround(working_resolution_m / metres_per_pixel)));
+}
+
+void smooth(const cv::Mat& src, cv::Mat& dst, double sigma) {
+  if (sigma < 3.0) {
+    cv::GaussianBlur(src, dst, cv::Size(), sigma, sigma, cv::BORDER_REFLECT);
+    return;
+  }
+  // Three box passes: m of odd width wl and 3 - m of wl + 2, their variances (w^2 - 1) / 12
+  // adding up to sigma^2 (Kovesi, "Fast almost-Gaussian filtering", 2010).
+  const double ideal = std::sqrt(4.0 * sigma * sigma + 1.0);
+  int wl = static_cast<int>(std::floor(ideal));
+  if (wl % 2 == 0) --wl;
+  const int wu = wl + 2;
+  const int m = static_cast<int>(std::lround((12.0 * sigma * sigma - 3.0 * wl * wl - 12.0 * wl - 9.0) / (-4.0 * wl - 4.0)));
+  src.copyTo(dst);
+  for (int pass = 0; pass < 3; ++pass) {
+    const int w = pass < m ? wl : wu;
+    cv::blur(dst, dst, {w, w}, {-1, -1}, cv::BORDER_REFLECT);
+  }
+}
+
+CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, double metres_per_pixel,
+                                const CanopyExtractorParams& p) {
+  CrownSegmentation out;
+  // Work at about working_resolution_m: crowns are metres wide, finer pixels add cost, not trees.
+  const int factor = workingFactor(metres_per_pixel, p.working_resolution_m);
+  out.scale = 1.0 / factor;
+  cv::Mat img = bgr, known = known_valid;
+  if (factor > 1) {
+    // Whole blocks of factor x factor pixels (integer factors keep INTER_AREA fast); the last
+    // factor - 1 rows and columns at most are left out.
+    const cv::Size size(std::max(1, bgr.cols / factor), std::max(1, bgr.rows / factor));
+    const cv::Rect blocks(0, 0, std::min(bgr.cols, size.width * factor), std::min(bgr.rows, size.height * factor));
+    cv::resize(bgr(blocks), img, size, 0, 0, cv::INTER_AREA);
+    if (!known.empty()) cv::resize(known_valid(blocks), known, size, 0, 0, cv::INTER_NEAREST);
+  }
+  const double mpp = metres_per_pixel * factor;
+  cv::Mat valid = out.valid = validArea(img, known);
+  out.labels = cv::Mat::zeros(img.size(), CV_32SC1);
+  out.canopy = cv::Mat::zeros(img.size(), CV_8UC1);
+  const int valid_px = cv::countNonZero(valid);
+  if (valid_px == 0) return out;
+
+  // Vegetation index: chlorophyll absorbs red, so green - k * red is high on crowns, lit or in
+  // their own shade, and low on soil of any colour. Blurred a little (leaf texture, JPEG noise),
+  // inside the valid area only.
+  cv::Mat vegetation(img.size(), CV_32FC1);
+  {
+    const float k = static_cast<float>(p.vegetation_red_weight);
+    for (int y = 0; y < img.rows; ++y) {
+      const uint8_t* c = img.ptr<uint8_t>(y);
+      float* v = vegetation.ptr<float>(y);
+      for (int x = 0; x < img.cols; ++x) v[x] = static_cast<float>(c[3 * x + 1]) - k * static_cast<float>(c[3 * x + 2]);
+    }
+  }
+  // Blurs use the valid pixels only (normalised convolution): the no-data outside a parcel
+  // neither darkens nor brightens the crowns along its edge.
+  const bool all_valid = valid_px == static_cast<int>(valid.total());
+  cv::Mat valid01;
+  valid.convertTo(valid01, CV_32F, 1.0 / 255.0);
+  auto blurred = [&](const cv::Mat& v, double sigma) {
+    cv::Mat num, den;
+    if (all_valid) {
+      smooth(v, num, sigma);
+      return num;
+    }
+    smooth(v.mul(valid01), num, sigma);
+    smooth(valid01, den, sigma);
+    return cv::Mat(num / cv::max(den, 1e-6f));
+  };
+  vegetation = blurred(vegetation, std::max(1.0, p.blur_m / mpp));
+
+  // Foreground: the index above Otsu's threshold over the valid area, except where the hue says
+  // "not vegetation" with confidence (saturated, outside the paper's green band): a shadow on
+  // soil keeps the soil's hue, while the index, being darker there, ranks it nearer vegetation.
+  cv::Mat hsv, green_hue, other_hue;
+  cv::cvtColor(img, hsv, cv::COLOR_BGR2HSV);
+  cv::inRange(hsv, cv::Scalar(p.band.lower[0], 0, 0), cv::Scalar(p.band.upper[0], 255, 255), green_hue);
+  cv::inRange(hsv, cv::Scalar(0, p.hue_min_saturation, 0), cv::Scalar(255, 255, 255), other_hue);
+  other_hue &= ~green_hue;
+  out.threshold = otsuThreshold(vegetation, valid);
+  cv::Mat fg = (vegetation > out.threshold) & valid & ~other_hue;
+  openInPlace(fg, oddPixels(p.opening_m, mpp));
+  cv::Mat dist;  // to the background, px
+  const double radius = typicalRadius(fg, p.radius_percentile, dist);
+  out.crown_radius_m = radius * mpp;
+  if (radius < 1.0) return out;
+
+  // Relief: a difference of Gaussians at the crown scale, lowest at the centres of crown-sized
+  // blobs of vegetation (a crown is one blob even when its texture has several minima, and two
+  // touching crowns are two), minus the distance to the background (a neck between touching
+  // crowns, where the index may have only a shoulder).
+  cv::Mat relief;
+  {
+    const double sigma = std::max(0.5, p.seed_blur * radius);
+    if (sigma < 8.0) {
+      relief = blurred(-vegetation, sigma) - blurred(-vegetation, 1.6 * sigma);
+    } else {
+      // Both blurs are wider than a pixel pair: computed at half resolution (pyrDown's own
+      // blur, sigma ~1 px, taken off), a quarter of the pixels, then brought back.
+      cv::Mat half, half_valid, a, b, na, nb;
+      cv::pyrDown(-vegetation.mul(valid01), half);
+      const double s1 = std::sqrt(sigma * sigma - 1.0) / 2, s2 = std::sqrt(2.56 * sigma * sigma - 1.0) / 2;
+      smooth(half, a, s1);
+      smooth(half, b, s2);
+      if (!all_valid) {
+        cv::pyrDown(valid01, half_valid);
+        smooth(half_valid, na, s1);
+        smooth(half_valid, nb, s2);
+        a /= cv::max(na, 1e-6f);
+        b /= cv::max(nb, 1e-6f);
+      }
+      cv::resize(a - b, relief, vegetation.size(), 0, 0, cv::INTER_LINEAR);
+    }
+    cv::Scalar mean, sd;
+    cv::meanStdDev(relief, mean, sd, fg);
+    smooth(dist, dist, std::max(0.5, 0.25 * radius));
+    relief = relief / std::max(sd[0], 1e-6) - p.shape_weight / radius * dist;
+  }
+  // Seeds: the relief's minima in the foreground, at most one within seed_separation radii.
+  cv::Mat lowest, seeds, seed_labels;
+  const int k = 2 * static_cast<int>(std::lround(p.seed_separation * radius)) + 1;
+  cv::erode(relief, lowest, cv::getStructuringElement(cv::MORPH_RECT, {k, k}));
+  seeds = (relief <= lowest) & fg;
+  cv::connectedComponents(seeds, seed_labels, 8, CV_32S);
+
+  // Trees grow from the seeds over the relief, within crown_reach radii of a seed: farther
+  // foreground is what the index cannot tell from crown (dark soil, shadows in the crowns'
+  // colour), which would pull a tree's outline and centre away.
+  cv::Mat labels = seededWatershed(relief, seed_labels, fg, p.crown_reach * radius);
+  cutBetweenLabels(labels);
+
+  // Drop fragments: crowns under min_area_fraction of the median (and under noise_area_m2),
+  // and slivers cut off by the valid area's edge (the next parcel's trees) under
+  // border_fraction of it.
+  double max_label;
+  cv::minMaxLoc(labels, nullptr, &max_label);
+  const int n = static_cast<int>(max_label);
+  std::vector<int> area(n + 1, 0);
+  std::vector<uint8_t> at_edge(n + 1, 0);
+  cv::Mat edge;
+  cv::dilate(valid == 0, edge, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  for (int y = 0; y < labels.rows; ++y) {
+    const int32_t* l = labels.ptr<int32_t>(y);
+    const uint8_t* e = edge.ptr<uint8_t>(y);
+    for (int x = 0; x < labels.cols; ++x)
+      if (l[x]) ++area[l[x]], at_edge[l[x]] |= e[x];
+  }
+  std::vector<float> areas;
+  for (int i = 1; i <= n; ++i)
+    if (area[i]) areas.push_back(static_cast<float>(area[i]));
+  const double median = percentile(areas, 0.5);
+  const double min_area = std::max(p.noise_area_m2 / (mpp * mpp), p.min_area_fraction * median);
+  out.min_area_m2 = min_area * mpp * mpp;
+  std::vector<int32_t> renumber(n + 1, 0);
+  for (int i = 1; i <= n; ++i) {
+    const bool fragment = area[i] < min_area || (at_edge[i] && area[i] < p.border_fraction * median);
+    if (area[i] && !fragment) renumber[i] = ++out.crowns;
+  }
+  for (int y = 0; y < labels.rows; ++y) {
+    int32_t* l = labels.ptr<int32_t>(y);
+    for (int x = 0; x < labels.cols; ++x) l[x] = renumber[l[x]];
+  }
+  out.labels = labels;
+
+  // Canopy area: the foreground's regions that hold a tree, whole.
+  cv::Mat regions;
+  const int m = cv::connectedComponents(fg, regions, 8, CV_32S);
+  std::vector<uint8_t> holds(m, 0);
+  for (int y = 0; y < labels.rows; ++y) {
+    const int32_t* l = labels.ptr<int32_t>(y);
+    const int32_t* r = regions.ptr<int32_t>(y);
+    for (int x = 0; x < labels.cols; ++x)
+      if (l[x]) holds[r[x]] = 255;
+  }
+  holds[0] = 0;
+  for (int y = 0; y < labels.rows; ++y) {
+    const int32_t* r = regions.ptr<int32_t>(y);
+    uint8_t* c = out.canopy.ptr<uint8_t>(y);
+    for (int x = 0; x < labels.cols; ++x) c[x] = holds[r[x]];
+  }
+  return out;
+}
+
+}  // namespace canopy_mcl
