@@ -40,6 +40,20 @@ class Scene:
     preview: np.ndarray = None       # the map image, at most 1600 px wide (for pictures)
     preview_scale: float = 1.0       # preview px per map px
     localizers: dict = field(default_factory=dict, repr=False)  # simulation.localizer's cache
+    canopy_mask: np.ndarray = field(default=None, repr=False)    # the map image's canopy area
+    map_valid: np.ndarray = field(default=None, repr=False)      # the map image's valid area
+    crown_radius_m: float = 0.0                                  # the map's typical crown radius
+
+    # Where crowns close an aisle, a robot passes under them (hidden from the UAV, as the
+    # paper's vehicle under a canopy) but keeps this far from the trunks.
+    TRUNK_CLEARANCE_M = 1.0
+
+    def under_canopy_cost(self):
+        """Traversal cost on which the robot may pass under a crown except within
+        TRUNK_CLEARANCE_M of its middle (trajectories.plan's fallback)."""
+        depth = max(0.6, self.crown_radius_m - self.TRUNK_CLEARANCE_M)
+        return _core.traversal_cost(self.canopy_mask, self.resolution, max_depth_m=depth,
+                                    canopy_cost=5.0, valid=self.map_valid)
 
 
 def _centroids(extraction):
@@ -90,7 +104,8 @@ def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_
                  cost=_core.traversal_cost(map_ex["mask"], resolution, valid=map_ex["valid"]), maps=maps,
                  scan_masks={"canopies": trk_ex["mask"], "trunks": trunk_trk_mask},
                  scan_valid=None if trk_ex["valid"].all() else trk_ex["valid"],
-                 registration=reg_info, tracking_aligned=aligned)
+                 registration=reg_info, tracking_aligned=aligned, canopy_mask=map_ex["mask"],
+                 map_valid=map_ex["valid"], crown_radius_m=map_ex["crown_radius_m"])
 
 
 @dataclass

@@ -1,19 +1,26 @@
 """Rows and trees of an orchard found from its canopy centroids, and named points on the lattice.
 
-Trees are assumed closer to each other within a row than across rows (as in the paper's
-orchards). Positions are world metres (map frame: x right, y up). A lattice position is
-(row, column) in tree units, 1-based as the labels: row 3, column 2 is tree ``3/B``; 3.5 is
-the aisle between rows 3 and 4; 2.5 the gap between trees B and C; 0 and R + 1 lie one spacing
-outside the block (headlands).
+The planting is a lattice: two basis vectors, found as the most common short vectors between
+neighbouring canopies (any angle, rectangular, square or offset rows; missing trees and a few
+strays do not change them). The rows run along the shorter vector (trees are closer within a
+row than across rows); on a square grid, where both are as short, along the one whose lines
+hold more trees (the block's long side), and if that ties too, the one nearer the image's x
+axis. Offset (quincunx) plantings shift every other row by half a tree spacing: the shift of
+each row is kept (``row_shift``).
+
+Positions are world metres (map frame: x right, y up). A lattice position is (row, column) in
+tree units, 1-based as the labels: row 3, column 2 is tree ``3/B``; 3.5 is the aisle between
+rows 3 and 4; 2.5 the gap between trees B and C; 0 and R + 1 lie one spacing outside the block
+(headlands).
 """
 import string
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 
 class GeometryError(ValueError):
-    """The centroids do not form an orchard of rows (too few trees, no row structure)."""
+    """The centroids do not form an orchard of rows (too few trees, no planting lattice)."""
 
 
 def column_label(index):
@@ -43,6 +50,14 @@ class OrchardGeometry:
     trees: list                  # dicts: label, row, column (1-based), x, y
     tree_spacing: float
     row_spacing: float
+    row_shift: np.ndarray = None  # per row, its trees' offset along the row, in tree spacings
+                                  # (0 on a rectangular grid, +-0.5 on every other quincunx row)
+    lattice: tuple = field(default=None, repr=False)  # the two basis vectors found, m
+    note: str = ""               # how the rows were chosen (square grids), for messages
+
+    def __post_init__(self):
+        if self.row_shift is None:
+            self.row_shift = np.zeros(len(self.row_offsets))
 
     @property
     def rows(self):
@@ -51,6 +66,11 @@ class OrchardGeometry:
     @property
     def columns(self):
         return len(self.column_positions)
+
+    @property
+    def offset_rows(self):
+        """True for a quincunx planting (rows shifted by about half a spacing)."""
+        return bool(np.any(np.abs(self.row_shift) > 0.25))
 
     @staticmethod
     def _interp(values, spacing, pos):
@@ -63,10 +83,16 @@ class OrchardGeometry:
             return values[-1] + (pos - len(values)) * spacing
         return float(np.interp(pos, idx, values))
 
+    def shift_at(self, row):
+        """The along-row shift (tree spacings) at a lattice row, between rows interpolated."""
+        if self.rows == 1:
+            return float(self.row_shift[0])
+        return float(np.interp(row, np.arange(1, self.rows + 1), self.row_shift))
+
     def point(self, row, column):
         """World (x, y) of a lattice position."""
         across = self._interp(self.row_offsets, self.row_spacing, row)
-        along = self._interp(self.column_positions, self.tree_spacing, column)
+        along = self._interp(self.column_positions, self.tree_spacing, column) + self.shift_at(row) * self.tree_spacing
         return along * self.direction + across * self.normal
 
     def label(self, row, column):
@@ -79,64 +105,172 @@ class OrchardGeometry:
         return f"{r}/{c}"
 
 
-def find_rows(centroids, min_trees_per_row=3) -> OrchardGeometry:
+def _canonical(v):
+    """A vector and its opposite as one: the one pointing into the upper half-plane."""
+    v = np.array(v, float).reshape(-1, 2)
+    flip = (v[:, 1] < 0) | ((v[:, 1] == 0) & (v[:, 0] < 0))
+    v[flip] *= -1
+    return v
+
+
+def _circular_phase(values, period):
+    """The phase (in [0, period)) that values cluster at, modulo period."""
+    a = 2 * np.pi * np.asarray(values) / period
+    return (period * np.arctan2(np.sin(a).mean(), np.cos(a).mean()) / (2 * np.pi)) % period
+
+
+def lattice_basis(pts, neighbours=6, tolerance=0.15):
+    """The planting lattice's two basis vectors (m) and the fraction of canopies that fit it.
+
+    Every canopy's vectors to its nearest neighbours vote; a vector's support is the number of
+    votes within `tolerance` of its length. The first basis vector is the best supported (the
+    shorter on a tie), the second the best supported of those at least 30 degrees off it,
+    reduced against the first (Lagrange-Gauss) so that the pair is the shortest basis. The fit:
+    the fraction of canopies with a neighbour at +-b1 and one at +-b2 (within 1.5 tolerances)."""
+    from scipy.spatial import cKDTree
+    tree = cKDTree(pts)
+    k = min(neighbours + 1, len(pts))
+    dist, idx = tree.query(pts, k)
+    vec = _canonical((pts[idx[:, 1:]] - pts[:, None, :]).reshape(-1, 2))
+    length = np.linalg.norm(vec, axis=1)
+    ok = (length > 0) & (length < 3.0 * np.median(dist[:, 1]))
+    vec, length = vec[ok], length[ok]
+    if len(vec) < 4:
+        raise GeometryError(f"{len(pts)} canopies: too few neighbours to find a planting lattice")
+    votes = cKDTree(vec)
+    support = np.array([len(votes.query_ball_point(v, tolerance * l)) for v, l in zip(vec, length)])
+
+    def refine(i):
+        near = np.linalg.norm(vec - vec[i], axis=1) < tolerance * length[i]
+        return vec[near].mean(axis=0)
+
+    order = np.lexsort((length, -support))
+    b1 = refine(order[0])
+    sine = np.abs(b1[0] * vec[:, 1] - b1[1] * vec[:, 0]) / (np.linalg.norm(b1) * length)
+    others = order[sine[order] > 0.5]
+    if not len(others):
+        raise GeometryError("the canopies line up in one direction only: no second lattice direction")
+    b2 = refine(others[0])
+    for _ in range(4):    # Lagrange-Gauss: the shortest basis of the same lattice
+        if b2 @ b2 < b1 @ b1:
+            b1, b2 = b2, b1
+        m = np.round(b2 @ b1 / (b1 @ b1))
+        if m == 0:
+            break
+        b2 = b2 - m * b1
+    b1, b2 = _canonical(b1)[0], _canonical(b2)[0]
+    fits = []
+    for b in (b1, b2):
+        near = np.zeros(len(pts), bool)
+        for sign in (1, -1):
+            d, _ = tree.query(pts + sign * b, 1)
+            near |= d < 1.5 * tolerance * np.linalg.norm(b)
+        fits.append(near)
+    found = fits[0] & fits[1]   # a neighbour where the lattice puts one, along both vectors
+    return b1, b2, float(found.mean())
+
+
+def find_rows(centroids, min_trees_per_row=3, min_fit=0.5) -> OrchardGeometry:
     """Rows, columns and tree labels from canopy centroids ((N, 2) world metres)."""
     pts = np.asarray(centroids, float).reshape(-1, 2)
     if len(pts) < 2 * min_trees_per_row:
         raise GeometryError(f"{len(pts)} canopies: too few to find rows "
                             f"(at least {2 * min_trees_per_row} needed)")
-    # Row direction and tree spacing from each canopy's nearest neighbour (doubled angles: a
-    # vector and its opposite agree).
-    d2 = ((pts[:, None, :] - pts[None, :, :]) ** 2).sum(-1)
-    np.fill_diagonal(d2, np.inf)
-    nn = np.argmin(d2, axis=1)
-    vec = pts[nn] - pts
-    spacing = float(np.median(np.sqrt(d2[np.arange(len(pts)), nn])))
-    ang = 2 * np.arctan2(vec[:, 1], vec[:, 0])
-    theta = 0.5 * np.arctan2(np.sin(ang).sum(), np.cos(ang).sum())
-    agreement = np.hypot(np.sin(ang).mean(), np.cos(ang).mean())   # 1: all neighbours in line
-    if agreement < 0.5:
-        raise GeometryError(f"no row direction: the canopies' nearest neighbours agree on one "
-                            f"direction only {agreement:.2f} of the way (at least 0.5 in rows)")
-    direction = np.array([np.cos(theta), np.sin(theta)])
+    b1, b2, fit = lattice_basis(pts)
+    if fit < min_fit:
+        raise GeometryError(f"no planting lattice, so no rows: only {fit:.0%} of the {len(pts)} canopies have a neighbour "
+                            f"where the best lattice ({np.linalg.norm(b1):.1f} m x {np.linalg.norm(b2):.1f} m) "
+                            f"puts one (at least {min_fit:.0%} in a planted orchard); an irregular grove")
+    cell = abs(b1[0] * b2[1] - b1[1] * b2[0])
+
+    def lines_of(v):
+        # how many lines parallel to v the canopies lie on
+        u = v / np.linalg.norm(v)
+        return len(np.unique(np.round((pts @ np.array([-u[1], u[0]])) / (cell / np.linalg.norm(v)))))
+
+    # Rows run along the shortest lattice vector; on a square or triangular grid several are as
+    # short: along the one whose lines hold more trees (fewer lines), then the one nearer x.
+    candidates = [_canonical(i * b1 + j * b2)[0] for i, j in ((1, 0), (0, 1), (1, 1), (1, -1))]
+    candidates = [v for v in candidates if np.linalg.norm(v) <= 1.1 * np.linalg.norm(b1)]
+    candidates.sort(key=lambda v: (lines_of(v), -abs(v[0]) / np.linalg.norm(v)))
+    along = candidates[0]
+    square = len(candidates) > 1
+    tree_spacing = float(np.linalg.norm(along))
+    row_spacing = cell / tree_spacing
+    # The direction to a fraction of a degree: where the canopies' offsets across the rows
+    # bunch most tightly at one phase (a Hough transform of the lattice's lines).
+    base_angle = np.arctan2(along[1], along[0])
+    best = (-1.0, base_angle)
+    for da in np.radians(np.arange(-4.0, 4.001, 0.05)):
+        a = base_angle + da
+        phase = 2 * np.pi * (pts @ np.array([-np.sin(a), np.cos(a)])) / row_spacing
+        concentration = np.hypot(np.cos(phase).mean(), np.sin(phase).mean())
+        if concentration > best[0] + 1e-12:
+            best = (concentration, a)
+    direction = np.array([np.cos(best[1]), np.sin(best[1])])
+    if direction[0] < -1e-9 or (abs(direction[0]) <= 1e-9 and direction[1] < 0):
+        direction = -direction    # rows run left to right (columns A, B, ... eastwards)
+    note = (f"{'square' if len(candidates) == 2 else 'triangular'} grid ({np.linalg.norm(b1):.2f} m x "
+            f"{np.linalg.norm(b2):.2f} m): rows taken along {np.degrees(np.arctan2(direction[1], direction[0])):.0f} "
+            "deg, the direction whose lines hold more trees" if square else "")
+
+    for _ in range(2):   # rows, then the direction refined on them, then rows again
+        normal = np.array([-direction[1], direction[0]])
+        across = pts @ normal
+        phase = _circular_phase(across, row_spacing)
+        row_of = np.round((across - phase) / row_spacing).astype(int)
+        residual = np.abs(across - phase - row_of * row_spacing)
+        on_row = residual < 0.3 * row_spacing               # strays off every row left out
+        rows_found = [r for r in np.unique(row_of[on_row]) if np.sum(on_row & (row_of == r)) >= min_trees_per_row]
+        if len(rows_found) < 2:
+            raise GeometryError(f"found {len(rows_found)} row(s) of at least {min_trees_per_row} trees among "
+                                f"{len(pts)} canopies: no orchard rows")
+        groups = [np.nonzero(on_row & (row_of == r))[0] for r in rows_found]
+        centred = np.vstack([pts[g] - pts[g].mean(0) for g in groups])
+        _, _, vt = np.linalg.svd(centred, full_matrices=False)
+        direction = vt[0] if vt[0] @ direction >= 0 else -vt[0]
     normal = np.array([-direction[1], direction[0]])
-    # Rows: clusters of the across-row offsets split at gaps wider than half a tree spacing.
-    across = pts @ normal
-    order = np.argsort(across)
-    breaks = np.nonzero(np.diff(across[order]) > 0.5 * spacing)[0] + 1
-    groups = [g for g in np.split(order, breaks) if len(g) >= min_trees_per_row]
-    if len(groups) < 2:
-        raise GeometryError(f"found {len(groups)} row(s) of at least {min_trees_per_row} trees among "
-                            f"{len(pts)} canopies: no orchard rows")
-    # Refine the direction on all rows at once (total least squares on row-centred points).
-    centred = np.vstack([pts[g] - pts[g].mean(0) for g in groups])
-    _, _, vt = np.linalg.svd(centred, full_matrices=False)
-    direction = vt[0] if vt[0] @ direction >= 0 else -vt[0]
-    normal = np.array([-direction[1], direction[0]])
-    groups.sort(key=lambda g: float(np.median(pts[g] @ normal)))
     row_offsets = np.array([float(np.median(pts[g] @ normal)) for g in groups])
-    # Columns: along-row positions on a common lattice (phase from the circular mean).
-    along = pts @ direction
-    steps = np.concatenate([np.diff(np.sort(along[g])) for g in groups])
-    steps = steps[(steps > 0.6 * spacing) & (steps < 1.4 * spacing)]
+    if len(row_offsets) > 1:
+        row_spacing = float(np.median(np.diff(row_offsets)))
+
+    # Columns: one phase for the block, each row's shift from it (quincunx: every other row +-0.5).
+    t = pts @ direction
+    steps = np.concatenate([np.diff(np.sort(t[g])) for g in groups])
+    steps = steps[(steps > 0.6 * tree_spacing) & (steps < 1.4 * tree_spacing)]
     if len(steps):
-        spacing = float(np.median(steps))
+        tree_spacing = float(np.median(steps))
     members = np.concatenate(groups)
-    phase_ang = 2 * np.pi * along[members] / spacing
-    phase = spacing * np.arctan2(np.sin(phase_ang).mean(), np.cos(phase_ang).mean()) / (2 * np.pi)
-    index = np.round((along - phase) / spacing).astype(int)
-    first = index[members].min()
-    n_cols = index[members].max() - first + 1
-    columns = np.array([along[members][index[members] == first + c].mean()
-                        if np.any(index[members] == first + c) else phase + (first + c) * spacing
-                        for c in range(n_cols)])
+    row_phase = np.array([_circular_phase(t[g], tree_spacing) for g in groups])
+    base = row_phase[int(np.argmax([len(g) for g in groups]))]        # the longest row's phase
+    shift = ((row_phase - base) / tree_spacing + 0.5) % 1.0 - 0.5      # in [-0.5, 0.5)
+    offset = np.abs(shift) > 0.25
+    if offset.mean() < 0.25:
+        # A rectangular grid (short rows' phases are noisy): one phase for all.
+        shift = np.zeros(len(groups))
+        base = _circular_phase(t[members], tree_spacing)
+    else:
+        # Offset rows: each row is in phase with the block or half a spacing off it.
+        shift = np.where(offset, 0.5, 0.0)
+        aligned = np.concatenate([g for g, o in zip(groups, offset) if not o])
+        base = _circular_phase(t[aligned], tree_spacing)
+    row_index = np.empty(len(pts), int)
+    shift_of = np.zeros(len(pts))
+    for r, g in enumerate(groups):
+        row_index[g] = r
+        shift_of[g] = shift[r]
+    index = np.round((t - base - shift_of * tree_spacing) / tree_spacing).astype(int)
+    first, last = index[members].min(), index[members].max()
+    unshifted = t - shift_of * tree_spacing
+    columns = np.array([unshifted[members][index[members] == c].mean()
+                        if np.any(index[members] == c) else base + c * tree_spacing
+                        for c in range(first, last + 1)])
     trees = []
     for r, g in enumerate(groups, start=1):
-        for k in g[np.argsort(along[g])]:
+        for k in g[np.argsort(t[g])]:
             c = int(index[k] - first) + 1
             trees.append({"label": f"{r}/{column_label(c - 1)}", "row": r, "column": c,
                           "x": float(pts[k, 0]), "y": float(pts[k, 1])})
-    row_spacing = float(np.mean(np.diff(row_offsets)))
     return OrchardGeometry(direction=direction, normal=normal, row_offsets=row_offsets,
-                           column_positions=columns, trees=trees, tree_spacing=spacing,
-                           row_spacing=row_spacing)
+                           column_positions=columns, trees=trees, tree_spacing=tree_spacing,
+                           row_spacing=row_spacing, row_shift=shift, lattice=(b1, b2), note=note)

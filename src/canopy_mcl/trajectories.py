@@ -161,45 +161,84 @@ def _smooth(xy, window):
     return out
 
 
+def _length(pixels):
+    return float(np.sum(np.hypot(*np.diff(np.asarray(pixels, float), axis=0).T)))
+
+
+def _waypoint_pixel(geometry, row, col, label, passable, resolution, snap_m):
+    """The pixel of a lattice waypoint, moved to the nearest passable one within snap_m."""
+    h, w = passable.shape
+    u, v = np.round(world_to_pixel(geometry.point(row, col), resolution, h)).astype(int)
+    if not (0 <= u < w and 0 <= v < h):
+        raise TrajectoryError(f"waypoint {label} lies outside the image (pixel {u}, {v})")
+    if passable[v, u]:
+        return int(u), int(v)
+    r = max(1, int(round(snap_m / resolution)))
+    y0, x0 = max(v - r, 0), max(u - r, 0)
+    ys, xs = np.nonzero(passable[y0:v + r + 1, x0:u + r + 1])
+    near = (xs + x0 - u) ** 2 + (ys + y0 - v) ** 2 <= r * r   # within snap_m, not the box's corners
+    xs, ys = xs[near], ys[near]
+    if not len(xs):
+        raise TrajectoryError(f"waypoint {label} is inside a canopy or off the valid area, with no passable "
+                              f"ground within {snap_m} m")
+    k = np.argmin((xs + x0 - u) ** 2 + (ys + y0 - v) ** 2)
+    return int(xs[k] + x0), int(ys[k] + y0)
+
+
+DETOUR_FACTOR, DETOUR_SLACK_M = 1.5, 2.0
+
+
 def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED, rate=DEFAULT_RATE,
-         seed=1, waypoints=None, snap_m=1.0, smooth_m=0.3) -> Trajectory:
+         seed=1, waypoints=None, snap_m=1.0, smooth_m=0.3, under_canopy=None) -> Trajectory:
     """Plan a named trajectory (or one through `waypoints`, a list of labels) on a traversal cost
     map (canopy_mcl._core.traversal_cost of the map's canopy mask). A waypoint on an impassable
-    pixel moves to the nearest passable one within snap_m; farther, TrajectoryError."""
+    pixel moves to the nearest passable one within snap_m; farther, TrajectoryError (a named
+    trajectory leaves out its lattice points beyond the parcel instead).
+
+    under_canopy: a callable giving a cost map on which the robot may pass under crowns (not at
+    their trunks): a segment whose path would detour more than DETOUR_FACTOR times its straight
+    length (plus DETOUR_SLACK_M) around crowns that close an aisle is planned on it instead."""
     if not (speed > 0 and rate > 0):
         raise TrajectoryError(f"speed and rate must be > 0 (got {speed} m/s, {rate} Hz)")
     lattice = ([parse_label(w, geometry) for w in waypoints] if waypoints
                else lattice_waypoints(name, geometry, seed))
     h, w = cost.shape
     passable = np.isfinite(cost)
-    pixels, named = [], []
+    pixels, named, skipped = [], [], []
     for row, col in lattice:
         label = geometry.label(row, col)
-        u, v = np.round(world_to_pixel(geometry.point(row, col), resolution, h)).astype(int)
-        if not (0 <= u < w and 0 <= v < h):
-            raise TrajectoryError(f"waypoint {label} lies outside the image (pixel {u}, {v}); "
-                                  "the image needs a headland around the block")
-        if not passable[v, u]:
-            r = max(1, int(round(snap_m / resolution)))
-            y0, x0 = max(v - r, 0), max(u - r, 0)
-            ys, xs = np.nonzero(passable[y0:v + r + 1, x0:u + r + 1])
-            near = (xs + x0 - u) ** 2 + (ys + y0 - v) ** 2 <= r * r   # within snap_m, not the box's corners
-            xs, ys = xs[near], ys[near]
-            if not len(xs):
-                raise TrajectoryError(f"waypoint {label} is inside a canopy, with no passable "
-                                      f"ground within {snap_m} m")
-            k = np.argmin((xs + x0 - u) ** 2 + (ys + y0 - v) ** 2)
-            u, v = int(xs[k] + x0), int(ys[k] + y0)
-        pixels.append((u, v))
-        named.append(label)
+        try:
+            pixels.append(_waypoint_pixel(geometry, row, col, label, passable, resolution, snap_m))
+            named.append(label)
+        except TrajectoryError as e:
+            # A named trajectory follows the parcel: its lattice points beyond the parcel's edge
+            # (no headland in the image, no-data, an irregular outline) are left out. Yours are not.
+            if waypoints:
+                raise
+            skipped.append(str(e))
+    if len(pixels) < 2:
+        raise TrajectoryError(f"trajectory '{name}': {len(pixels)} of its {len(lattice)} waypoints lie on passable "
+                              f"ground in the image ({'; '.join(skipped[:2])})")
     path = [np.array([pixels[0]])]
+    relaxed = None
     for a, b, la, lb in zip(pixels, pixels[1:], named, named[1:]):
         if a == b:
             continue
         try:
-            path.append(_core.plan_path(cost, a, b)[1:])
+            segment = _core.plan_path(cost, a, b)
         except RuntimeError:
-            raise TrajectoryError(f"no passable way from {la} to {lb}: canopies close it off") from None
+            segment = None
+        straight = np.hypot(b[0] - a[0], b[1] - a[1])
+        if under_canopy is not None and (segment is None or _length(segment) > DETOUR_FACTOR * straight +
+                                         DETOUR_SLACK_M / resolution):
+            relaxed = under_canopy() if relaxed is None else relaxed
+            try:
+                segment = _core.plan_path(relaxed, a, b)
+            except (RuntimeError, ValueError):
+                pass
+        if segment is None:
+            raise TrajectoryError(f"no passable way from {la} to {lb}: canopies close it off")
+        path.append(segment[1:])
     xy = _smooth(pixel_to_world(np.vstack(path), resolution, h), max(1, int(round(smooth_m / resolution))))
     # One pose per 1/rate s at `speed`, by arc length along the planned pixels.
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])

@@ -75,7 +75,7 @@ def trajectory_from(args, scene, log=print):
     else:
         waypoints = [w for w in args.waypoints.split(",") if w.strip()] if args.waypoints else None
         trajectory = plan(args.trajectory or "waypoints", scene.geometry, scene.cost, args.resolution,
-                          args.speed, args.rate, args.seed, waypoints)
+                          args.speed, args.rate, args.seed, waypoints, under_canopy=scene.under_canopy_cost)
     log(f"trajectory {trajectory.name}: {trajectory.length:.0f} m, {trajectory.duration:.0f} s at "
         f"{trajectory.rate:g} Hz")
     return trajectory

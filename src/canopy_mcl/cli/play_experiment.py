@@ -105,7 +105,8 @@ def main():
     repetitions, seed, rate_factor = int(g("repetitions", 3)), int(g("seed", 1)), float(g("rate_factor", 10.0))
     scene = prepare_scene(read_bgr(g("map_image")), read_bgr(g("tracking_image")), res,
                           g("registration", "auto"), seed=seed)
-    trajectory = plan(g("trajectory", "wide_passage"), scene.geometry, scene.cost, res, seed=seed)
+    trajectory = plan(g("trajectory", "wide_passage"), scene.geometry, scene.cost, res, seed=seed,
+                      under_canopy=scene.under_canopy_cost)
     rospy.loginfo(f"play_experiment: {trajectory.name}, {trajectory.duration:.0f} s x {repetitions} "
                   f"repetitions at {rate_factor:g}x real time, instances {instances}")
 
