@@ -47,7 +47,9 @@ struct CanopyExtractorParams {
   double vegetation_red_weight = 1.5;  // vegetation index: green - this * red
   double blur_m = 0.23;                // the index's blur (sigma) before Otsu's threshold
   double hue_min_saturation = 40;      // not vegetation whatever the index: saturation at least
-                                       // this (0-255) and a hue outside `band` (shadows on soil)
+                                       // this (0-255) and a hue outside `band` (shadows on soil)...
+  double hue_min_value = 40;           // ... on pixels at least this bright (0-255): a dark
+                                       // pixel's hue is noise
   double opening_m = 0.6;              // opening diameter: speckle and thin bridges go
   double radius_percentile = 0.9;      // crown radius: this percentile of the distance-transform
                                        // maxima of the foreground
@@ -55,6 +57,7 @@ struct CanopyExtractorParams {
   double shape_weight = 1.0;           // ... minus the distance to the background, this much per
                                        // radius, against the index in units of its spread
   double seed_separation = 0.8;        // seeds: the relief's minima, one within this many radii
+  double seed_depth_fraction = 0.0;    // ... at least this fraction of the median seed's depth
   double crown_reach = 1.3;            // a tree's crown ends this many radii from its seed
   double noise_area_m2 = 0.5;          // crowns under this are noise...
   double min_area_fraction = 0.15;     // ... and under this fraction of the median crown

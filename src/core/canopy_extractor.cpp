@@ -48,9 +48,11 @@ void validate(const cv::Mat& bgr, double metres_per_pixel, const CanopyExtractor
   requireFinite(p.vegetation_red_weight, "vegetation_red_weight", false);
   requireFinite(p.radius_percentile, "radius_percentile", true);
   requireFinite(p.hue_min_saturation, "hue_min_saturation", false);
+  requireFinite(p.hue_min_value, "hue_min_value", false);
   requireFinite(p.seed_blur, "seed_blur", true);
   requireFinite(p.shape_weight, "shape_weight", false);
   requireFinite(p.seed_separation, "seed_separation", true);
+  requireFinite(p.seed_depth_fraction, "seed_depth_fraction", false);
   requireFinite(p.crown_reach, "crown_reach", true);
   requireFinite(p.border_fraction, "border_fraction", false);
   if (p.radius_percentile > 1.0)

@@ -177,7 +177,7 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
   cv::Mat hsv, green_hue, other_hue;
   cv::cvtColor(img, hsv, cv::COLOR_BGR2HSV);
   cv::inRange(hsv, cv::Scalar(p.band.lower[0], 0, 0), cv::Scalar(p.band.upper[0], 255, 255), green_hue);
-  cv::inRange(hsv, cv::Scalar(0, p.hue_min_saturation, 0), cv::Scalar(255, 255, 255), other_hue);
+  cv::inRange(hsv, cv::Scalar(0, p.hue_min_saturation, p.hue_min_value), cv::Scalar(255, 255, 255), other_hue);
   other_hue &= ~green_hue;
   out.threshold = otsuThreshold(vegetation, valid);
   cv::Mat fg = (vegetation > out.threshold) & valid & ~other_hue;
@@ -224,6 +224,40 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
   cv::erode(relief, lowest, cv::getStructuringElement(cv::MORPH_RECT, {k, k}));
   seeds = (relief <= lowest) & fg;
   cv::connectedComponents(seeds, seed_labels, 8, CV_32S);
+  if (p.seed_depth_fraction > 0) {
+    // Weak minima (a wisp of grass, a bump on a crown's edge) are not trees: a seed must reach
+    // this fraction of the median seed's depth below the relief's median over the foreground.
+    std::vector<float> depth_at;
+    double max_seed;
+    cv::minMaxLoc(seed_labels, nullptr, &max_seed);
+    std::vector<float> lowest_of(static_cast<size_t>(max_seed) + 1, std::numeric_limits<float>::max());
+    for (int y = 0; y < relief.rows; ++y) {
+      const int32_t* l = seed_labels.ptr<int32_t>(y);
+      const float* r = relief.ptr<float>(y);
+      for (int x = 0; x < relief.cols; ++x)
+        if (l[x]) lowest_of[l[x]] = std::min(lowest_of[l[x]], r[x]);
+    }
+    std::vector<float> fg_relief;
+    for (int y = 0; y < relief.rows; y += 2) {
+      const uint8_t* f = fg.ptr<uint8_t>(y);
+      const float* r = relief.ptr<float>(y);
+      for (int x = 0; x < relief.cols; x += 2)
+        if (f[x]) fg_relief.push_back(r[x]);
+    }
+    const double level = percentile(fg_relief, 0.5);
+    for (size_t i = 1; i < lowest_of.size(); ++i) depth_at.push_back(static_cast<float>(level - lowest_of[i]));
+    std::vector<float> sorted = depth_at;
+    const double median_depth = percentile(sorted, 0.5);
+    std::vector<int32_t> keep(lowest_of.size(), 0);
+    int next = 0;
+    for (size_t i = 1; i < lowest_of.size(); ++i)
+      if (depth_at[i - 1] >= p.seed_depth_fraction * median_depth) keep[i] = ++next;
+    for (int y = 0; y < seed_labels.rows; ++y) {
+      int32_t* l = seed_labels.ptr<int32_t>(y);
+      for (int x = 0; x < seed_labels.cols; ++x) l[x] = keep[l[x]];
+    }
+    seeds = seed_labels > 0;
+  }
 
   // Trees grow from the seeds over the relief, within crown_reach radii of a seed: farther
   // foreground is what the index cannot tell from crown (dark soil, shadows in the crowns'
