@@ -129,7 +129,7 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
         map_image, tracking_image, res = ctx.images
         scene = prepare_scene(read_bgr(map_image), read_bgr(tracking_image), res, seed=ctx.scene_seed)
         trajectories = {name: plan(name, scene.geometry, scene.cost, res, seed=ctx.scene_seed,
-                                     under_canopy=scene.under_canopy_cost)
+                                     under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error)
                         for name in trajectory_names}
         with atomic.folder(folder) as work:
             arrays = {f"map_{i}": scene.maps[i] for i in INSTANCES}

@@ -30,7 +30,7 @@ class ExperimentError(ValueError):
 class Scene:
     resolution: float
     shape: tuple
-    geometry: OrchardGeometry
+    geometry: OrchardGeometry        # None when the canopies form no rows (geometry_error says why)
     cost: np.ndarray                 # traversal cost of the map image (for planning)
     maps: dict                       # instance -> map image (paper encoding)
     scan_masks: dict                 # instance -> mask the scans are cast on (tracking, aligned)
@@ -43,6 +43,7 @@ class Scene:
     canopy_mask: np.ndarray = field(default=None, repr=False)    # the map image's canopy area
     map_valid: np.ndarray = field(default=None, repr=False)      # the map image's valid area
     crown_radius_m: float = 0.0                                  # the map's typical crown radius
+    geometry_error: str = ""                                     # why there are no rows
 
     # Where crowns close an aisle, a robot passes under them (hidden from the UAV, as the
     # paper's vehicle under a canopy) but keeps this far from the trunks.
@@ -91,10 +92,18 @@ def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_
     map_ex = _core.extract_canopies(map_bgr, resolution, valid=map_valid)
     trk_ex = _core.extract_canopies(aligned, resolution, valid=aligned_valid)
     map_c, trk_c = _centroids(map_ex), _centroids(trk_ex)
+    if not len(map_c):
+        raise ExperimentError(f"map image: no canopies found in its valid area of {map_ex['valid_area_m2']:.0f} m^2")
+    if cv2.countNonZero(map_ex["mask"]) >= 0.9 * max(1, cv2.countNonZero(map_ex["valid"])):
+        raise ExperimentError(f"map image: canopy over {cv2.countNonZero(map_ex['mask']) / max(1, cv2.countNonZero(map_ex['valid'])):.0%} "
+                              f"of its valid area of {map_ex['valid_area_m2']:.0f} m^2: no ground to drive on")
+    geometry, geometry_error = None, ""
     try:
         geometry = find_rows(pixel_to_world(map_c, resolution, h))
     except ValueError as e:
-        raise ExperimentError(f"map image: {e}") from None
+        # Named trajectories that follow rows are refused later, with this reason; 'coverage'
+        # and waypoints in metres still work.
+        geometry_error = (f"{len(map_c)} canopies in the map image's valid area of {map_ex['valid_area_m2']:.0f} m^2: {e}")
     trunk_map_mask, trunk_trk_mask = trunk_masks(map_c, trk_c, (h, w), resolution, trunk_radius, seed)
     maps = {"canopies": _core.build_canopy_map(map_ex["mask"], resolution, valid=map_ex["valid"])["image"],
             "trunks": _core.build_canopy_map(trunk_map_mask, resolution, valid=map_ex["valid"])["image"]}
@@ -105,7 +114,7 @@ def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_
                  scan_masks={"canopies": trk_ex["mask"], "trunks": trunk_trk_mask},
                  scan_valid=None if trk_ex["valid"].all() else trk_ex["valid"],
                  registration=reg_info, tracking_aligned=aligned, canopy_mask=map_ex["mask"],
-                 map_valid=map_ex["valid"], crown_radius_m=map_ex["crown_radius_m"])
+                 map_valid=map_ex["valid"], crown_radius_m=map_ex["crown_radius_m"], geometry_error=geometry_error)
 
 
 @dataclass

@@ -16,7 +16,11 @@ from canopy_mcl import _core
 from canopy_mcl.frames import pixel_to_world, world_to_pixel
 from canopy_mcl.orchard_geometry import OrchardGeometry, column_label
 
-TRAJECTORIES = ("narrow_passage", "wide_passage", "s_patrol", "fork_patrol", "series_of_tasks")
+# The paper's five need the orchard's rows; "coverage" works on any map.
+ROW_TRAJECTORIES = ("narrow_passage", "wide_passage", "s_patrol", "fork_patrol", "series_of_tasks")
+TRAJECTORIES = ROW_TRAJECTORIES + ("coverage",)
+COVERAGE_SPACING_M = 13.0   # between sweep lines: twice the virtual scan's 6.5 m range
+DETOUR_FACTOR, DETOUR_SLACK_M = 1.5, 2.0   # see plan(): when a segment passes under crowns instead
 DEFAULT_SPEED = 1.0   # m/s (the original: 1 px or 1.41 px per 30 Hz frame, 0.8-1.1 m/s)
 DEFAULT_RATE = 30.0   # Hz, the low-altitude video's frame rate
 
@@ -90,11 +94,30 @@ def read_csv(path, name=None) -> Trajectory:
                       rate=1.0 / dt.mean())
 
 
+def parse_metres(label):
+    """'12.5:30' -> (12.5, 30.0), map metres (x right, y up from the image's bottom-left); None
+    when the label is not of that form."""
+    m = re.fullmatch(r"\s*(-?[0-9.]+(?:[eE][-+]?\d+)?)\s*:\s*(-?[0-9.]+(?:[eE][-+]?\d+)?)\s*", label)
+    if not m:
+        return None
+    try:
+        x, y = float(m.group(1)), float(m.group(2))
+    except ValueError:
+        return None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise TrajectoryError(f"waypoint '{label}': coordinates must be finite metres")
+    return x, y
+
+
 def parse_label(label, geometry: OrchardGeometry):
     """'3-4/B' -> (3.5, 2.0); rows 0..R+1, columns letters, 'start', 'end', or 'B-C'."""
+    if geometry is None:
+        raise TrajectoryError(f"waypoint '{label}': tree labels need the orchard's rows, and this map has none; "
+                              "give waypoints in map metres instead, X:Y (e.g. 12.5:30)")
     m = re.fullmatch(r"\s*(\d+)(?:-(\d+))?\s*/\s*([A-Za-z]+)(?:-([A-Za-z]+))?\s*", label)
     if not m:
-        raise TrajectoryError(f"waypoint '{label}': expected ROW[-ROW]/COLUMN[-COLUMN], e.g. 3-4/B")
+        raise TrajectoryError(f"waypoint '{label}': expected ROW[-ROW]/COLUMN[-COLUMN], e.g. 3-4/B, or map "
+                              "metres X:Y, e.g. 12.5:30")
 
     def col(s):
         s = s.upper()
@@ -165,10 +188,10 @@ def _length(pixels):
     return float(np.sum(np.hypot(*np.diff(np.asarray(pixels, float), axis=0).T)))
 
 
-def _waypoint_pixel(geometry, row, col, label, passable, resolution, snap_m):
-    """The pixel of a lattice waypoint, moved to the nearest passable one within snap_m."""
+def _waypoint_pixel(xy, label, passable, resolution, snap_m):
+    """The pixel of a world waypoint, moved to the nearest passable one within snap_m."""
     h, w = passable.shape
-    u, v = np.round(world_to_pixel(geometry.point(row, col), resolution, h)).astype(int)
+    u, v = np.round(world_to_pixel(xy, resolution, h)).astype(int)
     if not (0 <= u < w and 0 <= v < h):
         raise TrajectoryError(f"waypoint {label} lies outside the image (pixel {u}, {v})")
     if passable[v, u]:
@@ -185,11 +208,58 @@ def _waypoint_pixel(geometry, row, col, label, passable, resolution, snap_m):
     return int(xs[k] + x0), int(ys[k] + y0)
 
 
-DETOUR_FACTOR, DETOUR_SLACK_M = 1.5, 2.0
+def coverage_waypoints(cost, resolution, direction=None, spacing_m=COVERAGE_SPACING_M, snap_m=3.0):
+    """A lawnmower sweep of the map's open ground: lines spacing_m apart along `direction` (the
+    rows', or else the open ground's long axis), on each a point every spacing_m / 2 that has
+    open ground (finite cost, as clear of canopies as it gets) within snap_m, the lines swept
+    alternately one way and the other (plan() joins the points on the traversal cost). Returns
+    [(label, (x, y))] in world metres."""
+    h, w = cost.shape
+    passable = np.isfinite(cost)
+    ys, xs = np.nonzero(passable[::4, ::4])
+    if len(xs) < 10:
+        raise TrajectoryError("coverage: the map has no open ground")
+    pts = pixel_to_world(np.column_stack([xs * 4, ys * 4]), resolution, h)
+    if direction is None:
+        _, _, vt = np.linalg.svd(pts - pts.mean(axis=0), full_matrices=False)
+        direction = vt[0]
+    u = np.asarray(direction, float) / np.linalg.norm(direction)
+    if u[0] < 0 or (u[0] == 0 and u[1] < 0):
+        u = -u
+    n = np.array([-u[1], u[0]])
+    across, along = pts @ n, pts @ u
+    r = max(1, int(round(snap_m / resolution)))
+    out = []
+    lines = np.arange(across.min() + spacing_m / 2, across.max() + 1e-9, spacing_m)
+    for k, c in enumerate(lines):
+        ts = np.arange(along.min() + spacing_m / 4, along.max() + 1e-9, spacing_m / 2)
+        if k % 2:
+            ts = ts[::-1]
+        for j, t in enumerate(ts):
+            xy = c * n + t * u
+            x, y = np.round(world_to_pixel(xy, resolution, h)).astype(int)
+            y0, y1, x0, x1 = max(y - r, 0), min(y + r + 1, h), max(x - r, 0), min(x + r + 1, w)
+            if y0 >= y1 or x0 >= x1:
+                continue
+            window = cost[y0:y1, x0:x1]
+            vy, vx = np.nonzero(np.isfinite(window))
+            if not len(vx):
+                continue
+            d2 = (vx + x0 - x) ** 2 + (vy + y0 - y) ** 2
+            near = d2 <= r * r
+            if not near.any():
+                continue
+            # the most open ground near the point, then the nearest
+            pick = np.lexsort((d2[near], window[vy[near], vx[near]]))[0]
+            px = np.array([[vx[near][pick] + x0, vy[near][pick] + y0]])
+            out.append((f"sweep {k + 1}.{j + 1}", tuple(pixel_to_world(px, resolution, h)[0])))
+    if len(out) < 2:
+        raise TrajectoryError(f"coverage: fewer than 2 points with open ground within {snap_m} m")
+    return out
 
 
 def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED, rate=DEFAULT_RATE,
-         seed=1, waypoints=None, snap_m=1.0, smooth_m=0.3, under_canopy=None) -> Trajectory:
+         seed=1, waypoints=None, snap_m=1.0, smooth_m=0.3, under_canopy=None, no_rows_reason="") -> Trajectory:
     """Plan a named trajectory (or one through `waypoints`, a list of labels) on a traversal cost
     map (canopy_mcl._core.traversal_cost of the map's canopy mask). A waypoint on an impassable
     pixel moves to the nearest passable one within snap_m; farther, TrajectoryError (a named
@@ -197,27 +267,46 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
 
     under_canopy: a callable giving a cost map on which the robot may pass under crowns (not at
     their trunks): a segment whose path would detour more than DETOUR_FACTOR times its straight
-    length (plus DETOUR_SLACK_M) around crowns that close an aisle is planned on it instead."""
+    length (plus DETOUR_SLACK_M) around crowns that close an aisle is planned on it instead.
+
+    geometry may be None (a map without rows, no_rows_reason says why): then only 'coverage'
+    and waypoints in map metres ('X:Y') can be planned."""
     if not (speed > 0 and rate > 0):
         raise TrajectoryError(f"speed and rate must be > 0 (got {speed} m/s, {rate} Hz)")
-    lattice = ([parse_label(w, geometry) for w in waypoints] if waypoints
-               else lattice_waypoints(name, geometry, seed))
     h, w = cost.shape
     passable = np.isfinite(cost)
+    if waypoints:
+        points = []
+        for label in waypoints:
+            xy = parse_metres(label)
+            if xy is None:
+                row, col = parse_label(label, geometry)
+                points.append((geometry.label(row, col), geometry.point(row, col)))
+            else:
+                points.append((f"{xy[0]:g}:{xy[1]:g}", np.array(xy)))
+        if len(points) < 2:
+            raise TrajectoryError(f"waypoints: {len(points)} given, at least 2 needed (a start and a goal)")
+    elif name == "coverage":
+        points = coverage_waypoints(cost, resolution, None if geometry is None else geometry.direction)
+    else:
+        if geometry is None:
+            raise TrajectoryError(f"trajectory '{name}' follows the orchard's rows, and this map has none "
+                                  f"({no_rows_reason or 'no planting lattice'}); 'coverage' and "
+                                  "--waypoints in map metres (X:Y) work on any map")
+        points = [(geometry.label(r, c), geometry.point(r, c)) for r, c in lattice_waypoints(name, geometry, seed)]
     pixels, named, skipped = [], [], []
-    for row, col in lattice:
-        label = geometry.label(row, col)
+    for label, xy in points:
         try:
-            pixels.append(_waypoint_pixel(geometry, row, col, label, passable, resolution, snap_m))
+            pixels.append(_waypoint_pixel(xy, label, passable, resolution, snap_m))
             named.append(label)
         except TrajectoryError as e:
-            # A named trajectory follows the parcel: its lattice points beyond the parcel's edge
-            # (no headland in the image, no-data, an irregular outline) are left out. Yours are not.
+            # A named trajectory follows the parcel: its points beyond the parcel's edge (no
+            # headland in the image, no-data, an irregular outline) are left out. Yours are not.
             if waypoints:
                 raise
             skipped.append(str(e))
     if len(pixels) < 2:
-        raise TrajectoryError(f"trajectory '{name}': {len(pixels)} of its {len(lattice)} waypoints lie on passable "
+        raise TrajectoryError(f"trajectory '{name}': {len(pixels)} of its {len(points)} waypoints lie on passable "
                               f"ground in the image ({'; '.join(skipped[:2])})")
     path = [np.array([pixels[0]])]
     relaxed = None
@@ -226,7 +315,7 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
             continue
         try:
             segment = _core.plan_path(cost, a, b)
-        except RuntimeError:
+        except (RuntimeError, OSError):   # the binding raises the core's runtime_error as OSError
             segment = None
         straight = np.hypot(b[0] - a[0], b[1] - a[1])
         if under_canopy is not None and (segment is None or _length(segment) > DETOUR_FACTOR * straight +
@@ -234,7 +323,7 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
             relaxed = under_canopy() if relaxed is None else relaxed
             try:
                 segment = _core.plan_path(relaxed, a, b)
-            except (RuntimeError, ValueError):
+            except (RuntimeError, OSError, ValueError):
                 pass
         if segment is None:
             raise TrajectoryError(f"no passable way from {la} to {lb}: canopies close it off")

@@ -123,11 +123,15 @@ cv::Mat fullSize(const cv::Mat& small, cv::Size size, const cv::Mat& known) {
   return full;
 }
 
-// Outer contours of a working-resolution mask, at the image's resolution (pixel centres map to
-// pixel centres).
-std::vector<std::vector<cv::Point>> scaledContours(const cv::Mat& mask, double scale) {
+// Contours of a working-resolution mask, at the image's resolution (pixel centres map to pixel
+// centres): the outer ones, or with `hierarchy` the outer ones and their holes.
+std::vector<std::vector<cv::Point>> scaledContours(const cv::Mat& mask, double scale,
+                                                   std::vector<cv::Vec4i>* hierarchy = nullptr) {
   std::vector<std::vector<cv::Point>> contours;
-  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+  if (hierarchy)
+    cv::findContours(mask, contours, *hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_SIMPLE);
+  else
+    cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
   if (scale == 1.0) return contours;
   const double k = 1.0 / scale;
   for (auto& c : contours)
@@ -158,7 +162,10 @@ void extractAuto(const cv::Mat& bgr, const cv::Mat& known_valid, double metres_p
     canopy.contour = std::move(c);
     out.canopies.push_back(std::move(canopy));
   }
-  cv::drawContours(out.mask, scaledContours(crowns.canopy, crowns.scale), -1, cv::Scalar(255), cv::FILLED);
+  // The canopy area with its holes (the ground between crowns that encircle it).
+  std::vector<cv::Vec4i> hierarchy;
+  const auto area = scaledContours(crowns.canopy, crowns.scale, &hierarchy);
+  cv::drawContours(out.mask, area, -1, cv::Scalar(255), cv::FILLED, cv::LINE_8, hierarchy);
 }
 
 // The published Algorithm 1 (and its optional crown split).

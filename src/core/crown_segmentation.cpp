@@ -298,7 +298,8 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
   }
   out.labels = labels;
 
-  // Canopy area: the foreground's regions that hold a tree, whole.
+  // Canopy area: the foreground's regions that hold a tree, whole; gaps in the foliage (holes
+  // under a quarter of a typical crown) filled, the ground between crowns kept.
   cv::Mat regions;
   const int m = cv::connectedComponents(fg, regions, 8, CV_32S);
   std::vector<uint8_t> holds(m, 0);
@@ -314,6 +315,22 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
     uint8_t* c = out.canopy.ptr<uint8_t>(y);
     for (int x = 0; x < labels.cols; ++x) c[x] = holds[r[x]];
   }
+  cv::Mat holes, hole_stats, hole_centroids;
+  const int nh = cv::connectedComponentsWithStats(~out.canopy, holes, hole_stats, hole_centroids, 4, CV_32S);
+  const double max_hole = 0.25 * M_PI * radius * radius;
+  std::vector<uint8_t> fill(nh, 0);
+  for (int i = 1; i < nh; ++i) {
+    const int x = hole_stats.at<int>(i, cv::CC_STAT_LEFT), y = hole_stats.at<int>(i, cv::CC_STAT_TOP);
+    const int w = hole_stats.at<int>(i, cv::CC_STAT_WIDTH), h = hole_stats.at<int>(i, cv::CC_STAT_HEIGHT);
+    const bool border = x == 0 || y == 0 || x + w == holes.cols || y + h == holes.rows;
+    fill[i] = !border && hole_stats.at<int>(i, cv::CC_STAT_AREA) < max_hole ? 255 : 0;
+  }
+  for (int y = 0; y < holes.rows; ++y) {
+    const int32_t* hl = holes.ptr<int32_t>(y);
+    uint8_t* c = out.canopy.ptr<uint8_t>(y);
+    for (int x = 0; x < holes.cols; ++x) c[x] |= fill[hl[x]];
+  }
+  out.canopy &= valid;
   return out;
 }
 

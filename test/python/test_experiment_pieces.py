@@ -61,7 +61,28 @@ def test_each_trajectory_is_planned_at_the_speed_and_around_the_trunks(map_scene
     assert np.all(np.isfinite(cost[px[:, 1], px[:, 0]]))        # never through a trunk
     under = np.mean(ex["mask"][px[:, 1], px[:, 0]] > 0)
     assert under < (0.3 if name == "narrow_passage" else 0.05)
-    assert t.waypoints[0][0].split("/")[0] in ("0", f"{g.rows // 2}-{g.rows // 2 + 1}", "3-4")
+    if name != "coverage":
+        assert t.waypoints[0][0].split("/")[0] in ("0", f"{g.rows // 2}-{g.rows // 2 + 1}", "3-4")
+
+
+def test_coverage_sweeps_the_open_ground_of_any_map(map_scene):
+    gt, ex, g, cost, res = map_scene
+    for geometry in (g, None):   # along the rows, or without rows along the open ground's long axis
+        t = plan("coverage", geometry, cost, res)
+        # every open pixel (sampled) lies within a scan's reach (6.5 m) of the path
+        from scipy.spatial import cKDTree
+        ys, xs = np.nonzero(np.isfinite(cost[::50, ::50]) & (ex["mask"][::50, ::50] == 0))
+        open_xy = pixel_to_world(np.column_stack([xs * 50, ys * 50]), res, cost.shape[0])
+        d, _ = cKDTree(t.poses[:, :2]).query(open_xy)
+        assert np.mean(d < 6.5) > 0.9, np.mean(d < 6.5)
+    with pytest.raises(TrajectoryError, match="follows the orchard's rows.*no planting lattice, so no rows"):
+        plan("wide_passage", None, cost, res, no_rows_reason="no planting lattice, so no rows: only 12%")
+    t = plan("waypoints", None, cost, res, waypoints=["5:5", "40:5"])
+    assert np.hypot(*(t.poses[0, :2] - (5, 5))) < 1.0 and np.hypot(*(t.poses[-1, :2] - (40, 5))) < 1.0
+    with pytest.raises(TrajectoryError, match="tree labels need the orchard's rows"):
+        plan("waypoints", None, cost, res, waypoints=["5:5", "3-4/B"])
+    with pytest.raises(TrajectoryError, match="at least 2"):
+        plan("waypoints", g, cost, res, waypoints=["5:5"])
 
 
 def test_the_wide_passage_keeps_to_the_middle_aisle(map_scene):

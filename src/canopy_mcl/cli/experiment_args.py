@@ -6,7 +6,7 @@ import time
 from canopy_mcl.cli.common import read_image, scale_from
 from canopy_mcl.experiment import prepare_scene
 from canopy_mcl.sensor_noise import NoiseModel
-from canopy_mcl.trajectories import DEFAULT_RATE, DEFAULT_SPEED, TRAJECTORIES, plan, read_csv
+from canopy_mcl.trajectories import DEFAULT_RATE, DEFAULT_SPEED, TRAJECTORIES, TrajectoryError, plan, read_csv
 from canopy_mcl.trunks import PLOT_A_RADIUS
 
 
@@ -32,10 +32,13 @@ def add_scene_args(p):
 
 def add_trajectory_args(p):
     t = p.add_mutually_exclusive_group(required=True)
-    t.add_argument("--trajectory", choices=TRAJECTORIES, help="one of the paper's trajectories")
+    t.add_argument("--trajectory", choices=TRAJECTORIES,
+                   help="one of the paper's trajectories (they follow the rows), or 'coverage': a lawnmower "
+                        "sweep of the open ground, on any map")
     t.add_argument("--trajectory-csv", metavar="FILE", help="your own: t,x,y,yaw per step (map metres)")
     t.add_argument("--waypoints", metavar="LIST",
-                   help="your own, planned through comma-separated labels, e.g. '4-5/start,4-5/F,3-4/F'")
+                   help="your own, planned through comma-separated tree labels, e.g. '4-5/start,4-5/F,3-4/F', "
+                        "or map metres X:Y (x right, y up from the image's bottom-left), e.g. '12:30,80:30'")
     p.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="m/s (planned trajectories)")
     p.add_argument("--rate", type=float, default=DEFAULT_RATE, help="steps (odometry, scans) per second")
 
@@ -64,8 +67,12 @@ def scene_from(args, log=print):
     reg, g = scene.registration, scene.geometry
     reg_text = (f"registered with {reg['inliers']} inliers, residual {reg['residual_px']:.2f} px"
                 if reg["method"] == "auto" else "taken as aligned")
-    log(f"scene: tracking image {reg_text}; {g.rows} rows x {g.columns} columns, tree spacing "
-        f"{g.tree_spacing:.2f} m, row spacing {g.row_spacing:.2f} m ({time.perf_counter() - t0:.1f} s)")
+    if g is None:
+        rows = f"no rows ({scene.geometry_error})"
+    else:
+        rows = (f"{g.rows} rows x {g.columns} columns{' (offset rows)' if g.offset_rows else ''}, tree spacing "
+                f"{g.tree_spacing:.2f} m, row spacing {g.row_spacing:.2f} m{'; ' + g.note if g.note else ''}")
+    log(f"scene: tracking image {reg_text}; {rows} ({time.perf_counter() - t0:.1f} s)")
     return scene
 
 
@@ -73,9 +80,13 @@ def trajectory_from(args, scene, log=print):
     if args.trajectory_csv:
         trajectory = read_csv(args.trajectory_csv)
     else:
-        waypoints = [w for w in args.waypoints.split(",") if w.strip()] if args.waypoints else None
+        waypoints = [w for w in args.waypoints.split(",") if w.strip()] if args.waypoints is not None else None
+        if waypoints is not None and len(waypoints) < 2:
+            raise TrajectoryError(f"--waypoints '{args.waypoints}': {len(waypoints)} waypoint(s), at least 2 needed "
+                                  "(a start and a goal)")
         trajectory = plan(args.trajectory or "waypoints", scene.geometry, scene.cost, args.resolution,
-                          args.speed, args.rate, args.seed, waypoints, under_canopy=scene.under_canopy_cost)
+                          args.speed, args.rate, args.seed, waypoints, under_canopy=scene.under_canopy_cost,
+                          no_rows_reason=scene.geometry_error)
     log(f"trajectory {trajectory.name}: {trajectory.length:.0f} m, {trajectory.duration:.0f} s at "
         f"{trajectory.rate:g} Hz")
     return trajectory

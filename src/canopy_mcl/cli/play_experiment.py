@@ -106,7 +106,7 @@ def main():
     scene = prepare_scene(read_bgr(g("map_image")), read_bgr(g("tracking_image")), res,
                           g("registration", "auto"), seed=seed)
     trajectory = plan(g("trajectory", "wide_passage"), scene.geometry, scene.cost, res, seed=seed,
-                      under_canopy=scene.under_canopy_cost)
+                      under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error)
     rospy.loginfo(f"play_experiment: {trajectory.name}, {trajectory.duration:.0f} s x {repetitions} "
                   f"repetitions at {rate_factor:g}x real time, instances {instances}")
 
