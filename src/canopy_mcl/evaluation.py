@@ -175,3 +175,21 @@ def total_score(scores):
     """Scores aggregated over all crowns of a set (not averaged per image)."""
     return DetectionScore(sum(s.true_positives for s in scores), sum(s.detections for s in scores),
                           sum(s.truths for s in scores))
+
+
+def other_light(bgr, valid=None, exposure=0.75, warmth=0.08, blur_px=0.7, jpeg_quality=70):
+    """The same image under other light, as a second flight would see it: darker exposure, a
+    warmer white balance (red up, blue down by `warmth`), a slight blur and JPEG compression.
+    No-data (outside `valid`) is left as it is: it is fill, not imagery."""
+    import cv2
+    f = bgr.astype(np.float32) * exposure
+    f[..., 2] *= 1.0 + warmth
+    f[..., 0] *= 1.0 - warmth
+    out = np.clip(f, 0, 255).astype(np.uint8)
+    if blur_px > 0:
+        out = cv2.GaussianBlur(out, (0, 0), blur_px)
+    ok, data = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)])
+    out = cv2.imdecode(data, cv2.IMREAD_COLOR)
+    if valid is not None:
+        out[valid == 0] = bgr[valid == 0]
+    return out

@@ -61,8 +61,21 @@ def test_bad_input_fails_with_a_message_and_leaves_nothing_behind(default_orchar
     bad_csv.write_text("t,x,y,yaw\n0,10,10,0\n0.0333,ten,10,0\n")
     params = tmp_path / "params.yaml"
     params.write_text("max_particle: 500\n")
+    soil = tmp_path / "soil.png"
+    cv2.imwrite(str(soil), np.full((400, 400, 3), (70, 95, 135), np.uint8))
+    scattered = tmp_path / "scattered.png"   # a few trees at random: no rows
+    img = np.full((1500, 1500, 3), (70, 95, 135), np.uint8)
+    for x, y in rng.integers(100, 1400, (12, 2)):
+        cv2.circle(img, (int(x), int(y)), 60, (40, 120, 70), -1)
+    cv2.imwrite(str(scattered), img)
     common = ["--resolution", res, "--repetitions", 1]
     cases = [
+        (["--map-image", soil, "--tracking-image", soil, "--registration", "none", "--trajectory", "wide_passage"],
+         "soil.png: map image: no canopies found in its valid area of 108 m\\^2"),
+        (["--map-image", scattered, "--tracking-image", scattered, "--registration", "none", "--trajectory",
+          "s_patrol"], "follows the orchard's rows.*canopies in the map image's valid area of 1521 m\\^2"),
+        (["--map-image", map_img, "--tracking-image", trk, "--waypoints", "4-5/start"], "at least 2 needed"),
+        (["--map-image", map_img, "--tracking-image", trk, "--waypoints", ",,,"], "at least 2 needed"),
         (["--map-image", tmp_path / "missing.png", "--tracking-image", trk, "--trajectory", "wide_passage"], "no such file"),
         (["--map-image", map_img, "--tracking-image", noise, "--trajectory", "wide_passage"], "residual|matches|features"),
         (["--map-image", map_img, "--tracking-image", trk, "--trajectory-csv", bad_csv], "bad.csv:3: not a number"),

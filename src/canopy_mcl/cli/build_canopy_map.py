@@ -34,7 +34,11 @@ def main(argv=None):
                                     separate_touching=args.separate_crowns, valid=view.valid)
     if not result["canopies"]:
         raise ToolError(no_canopies_error(view, resolution, result))
-    built = _core.build_canopy_map(result["mask"], resolution, args.out)
+    canopy, valid = int((result["mask"] > 0).sum()), int((result["valid"] > 0).sum())
+    if canopy >= 0.9 * max(valid, 1):
+        raise ToolError(f"{view.path}: canopy over {canopy / max(valid, 1):.0%} of its valid area of "
+                        f"{result['valid_area_m2']:.0f} m^2 ({len(result['canopies'])} trees): no ground for a robot")
+    built = _core.build_canopy_map(result["mask"], resolution, args.out, valid=result["valid"])
     img = view.bgr
     print(f"{len(result['canopies'])} canopies (trees), {built['canopies']} outlines in the map, {img.shape[1]} x {img.shape[0]} px "
           f"at {resolution:.4g} m/px -> {args.out}.yaml, {args.out}.pgm")

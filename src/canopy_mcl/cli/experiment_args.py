@@ -3,8 +3,8 @@ image pair, the trajectory, the noise, and the Scene and Trajectory they describ
 import os
 import time
 
-from canopy_mcl.cli.common import read_image, scale_from
-from canopy_mcl.experiment import prepare_scene
+from canopy_mcl.cli.common import ToolError, read_image, scale_from
+from canopy_mcl.experiment import ExperimentError, prepare_scene
 from canopy_mcl.sensor_noise import NoiseModel
 from canopy_mcl.trajectories import DEFAULT_RATE, DEFAULT_SPEED, TRAJECTORIES, TrajectoryError, plan, read_csv
 from canopy_mcl.trunks import PLOT_A_RADIUS
@@ -62,8 +62,11 @@ def scene_from(args, log=print):
     t0 = time.perf_counter()
     map_view, tracking_view = read_image(args.map_image), read_image(args.tracking_image)
     args.resolution = scale_from(args, map_view, log)
-    scene = prepare_scene(map_view.bgr, tracking_view.bgr, args.resolution, args.registration,
-                          tuple(args.trunk_radius), args.seed, map_view.valid, tracking_view.valid)
+    try:
+        scene = prepare_scene(map_view.bgr, tracking_view.bgr, args.resolution, args.registration,
+                              tuple(args.trunk_radius), args.seed, map_view.valid, tracking_view.valid)
+    except ExperimentError as e:
+        raise ToolError(f"{args.map_image}: {e}") from None
     reg, g = scene.registration, scene.geometry
     reg_text = (f"registered with {reg['inliers']} inliers, residual {reg['residual_px']:.2f} px"
                 if reg["method"] == "auto" else "taken as aligned")

@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""Experiments on the shared real orchard images (issue 12 item 5), offline.
+
+For each image in ../shared/data/real (the seven labelled Puglia parcels and geosam2; the
+resolution read from the GeoTIFF), the map image is the image itself and the tracking image is
+(a) the image itself and (b) the image under other light (evaluation.other_light: 0.75 exposure,
++-8 % warmer white balance, 0.7 px blur, JPEG quality 70). Every named trajectory that the
+image's geometry supports is planned and run: canopies instance, N seeded repetitions from global
+localization, the paper's parameters. Prints a Markdown table (image, tracking, trajectory,
+convergence, in-band rate, error after settling, settling time) and writes it, with each
+experiment's results and pictures, under OUT.
+
+    python3 bench/real_image_experiments.py OUT [--repetitions 10] [--trajectories wide_passage,...]
+"""
+import argparse
+import os
+import sys
+import time
+
+REAL = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data", "real")
+IMAGES = ["olive_puglia_229", "olive_puglia_6", "olive_puglia_27", "olive_puglia_59", "olive_puglia_156",
+          "olive_puglia_501", "olive_puglia_611", "geosam2_google_small_orchard"]
+
+
+def main(argv=None):
+    from canopy_mcl.evaluation import other_light
+    from canopy_mcl.experiment import ExperimentError, prepare_scene, run_experiment
+    from canopy_mcl.imagery import read_top_view
+    from canopy_mcl.trajectories import TRAJECTORIES, TrajectoryError, plan
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("out")
+    p.add_argument("--repetitions", type=int, default=10)
+    p.add_argument("--trajectories", default=",".join(TRAJECTORIES))
+    p.add_argument("--images", default=",".join(IMAGES))
+    args = p.parse_args(argv)
+    if not os.path.isdir(REAL):
+        print(f"no real data at {REAL}", file=sys.stderr)
+        return 2
+    rows = ["| image | tracking | trajectory | length m | converged | in-band rate | error after settling m | settling s |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for name in args.images.split(","):
+        view = read_top_view(os.path.join(REAL, name + ".tif"))
+        for condition, tracking in (("same", view.bgr), ("other light", other_light(view.bgr, view.valid))):
+            t0 = time.perf_counter()
+            try:
+                scene = prepare_scene(view.bgr, tracking, view.resolution, "none", map_valid=view.valid,
+                                      tracking_valid=view.valid)
+            except ExperimentError as e:
+                rows.append(f"| {name} | {condition} | - | - | scene refused: {e} | | | |")
+                continue
+            for traj_name in args.trajectories.split(","):
+                try:
+                    traj = plan(traj_name, scene.geometry, scene.cost, scene.resolution,
+                                under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error)
+                except TrajectoryError as e:
+                    rows.append(f"| {name} | {condition} | {traj_name} | - | not supported: {e} | | | |")
+                    continue
+                out = os.path.join(args.out, name, condition.replace(" ", "_"), traj_name)
+                m = run_experiment(scene, traj, out, ("canopies",), args.repetitions, overwrite=True,
+                                   progress=None)["canopies"]
+                fmt = lambda v, f: "-" if v is None else f.format(v)
+                rows.append(f"| {name} | {condition} | {traj_name} | {traj.length:.0f} | "
+                            f"{round(m.convergence_rate * args.repetitions)}/{args.repetitions} | "
+                            f"{fmt(m.in_band_rate, '{:.2f}')} | {fmt(m.error_after_settling, '{:.3f}')} | "
+                            f"{fmt(m.settling_time, '{:.1f}')} |")
+                print(rows[-1], flush=True)
+            print(f"  ({name}, {condition}: {time.perf_counter() - t0:.0f} s)", flush=True)
+    table = "\n".join(rows)
+    os.makedirs(args.out, exist_ok=True)
+    with open(os.path.join(args.out, "table.md"), "w") as f:
+        f.write(table + "\n")
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
