@@ -46,10 +46,12 @@ struct CanopyExtractorParams {
                                        // metres wide), then outlined at their own
   double vegetation_red_weight = 1.5;  // vegetation index: green - this * red
   double blur_m = 0.23;                // the index's blur (sigma) before Otsu's threshold
-  double hue_min_saturation = 40;      // not vegetation whatever the index: saturation at least
-                                       // this (0-255) and a hue outside `band` (shadows on soil)...
+  double soil_hue_max = 20;            // not vegetation whatever the index: a red-orange-brown hue
+                                       // (OpenCV H below this, or above the band's) with...
+  double hue_min_saturation = 40;      // ... saturation at least this (0-255) (shadows on soil)...
   double hue_min_value = 40;           // ... on pixels at least this bright (0-255): a dark
-                                       // pixel's hue is noise
+                                       // pixel's hue is noise; and only in a colourful image:
+  double hue_colourful_saturation = 60;  // median saturation of the valid area at least this
   double opening_m = 0.6;              // opening diameter: speckle and thin bridges go
   double radius_percentile = 0.9;      // crown radius: this percentile of the distance-transform
                                        // maxima of the foreground

@@ -37,6 +37,8 @@ void setAutoOptions(CanopyExtractorParams& p, const py::dict& options) {
       {"vegetation_red_weight", &CanopyExtractorParams::vegetation_red_weight},
       {"hue_min_saturation", &CanopyExtractorParams::hue_min_saturation},
       {"hue_min_value", &CanopyExtractorParams::hue_min_value},
+      {"hue_colourful_saturation", &CanopyExtractorParams::hue_colourful_saturation},
+      {"soil_hue_max", &CanopyExtractorParams::soil_hue_max},
       {"radius_percentile", &CanopyExtractorParams::radius_percentile},
       {"seed_blur", &CanopyExtractorParams::seed_blur},
       {"shape_weight", &CanopyExtractorParams::shape_weight},

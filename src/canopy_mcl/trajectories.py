@@ -310,7 +310,9 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
                               f"ground in the image ({'; '.join(skipped[:2])})")
     path = [np.array([pixels[0]])]
     relaxed = None
-    for a, b, la, lb in zip(pixels, pixels[1:], named, named[1:]):
+    kept = [0]
+    a, la = pixels[0], named[0]
+    for k, (b, lb) in enumerate(zip(pixels[1:], named[1:]), start=1):
         if a == b:
             continue
         try:
@@ -326,8 +328,16 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
             except (RuntimeError, OSError, ValueError):
                 pass
         if segment is None:
-            raise TrajectoryError(f"no passable way from {la} to {lb}: canopies close it off")
+            if waypoints:
+                raise TrajectoryError(f"no passable way from {la} to {lb}: canopies close it off")
+            continue   # a named trajectory goes on to its next point that can be reached
         path.append(segment[1:])
+        kept.append(k)
+        a, la = b, lb
+    if len(path) < 2:
+        raise TrajectoryError(f"trajectory '{name}': no passable way between its waypoints: canopies close them off")
+    pixels = [pixels[k] for k in kept]
+    named = [named[k] for k in kept]
     xy = _smooth(pixel_to_world(np.vstack(path), resolution, h), max(1, int(round(smooth_m / resolution))))
     # One pose per 1/rate s at `speed`, by arc length along the planned pixels.
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])

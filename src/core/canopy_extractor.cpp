@@ -49,6 +49,8 @@ void validate(const cv::Mat& bgr, double metres_per_pixel, const CanopyExtractor
   requireFinite(p.radius_percentile, "radius_percentile", true);
   requireFinite(p.hue_min_saturation, "hue_min_saturation", false);
   requireFinite(p.hue_min_value, "hue_min_value", false);
+  requireFinite(p.soil_hue_max, "soil_hue_max", false);
+  requireFinite(p.hue_colourful_saturation, "hue_colourful_saturation", false);
   requireFinite(p.seed_blur, "seed_blur", true);
   requireFinite(p.shape_weight, "shape_weight", false);
   requireFinite(p.seed_separation, "seed_separation", true);

@@ -176,9 +176,22 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
   // soil keeps the soil's hue, while the index, being darker there, ranks it nearer vegetation.
   cv::Mat hsv, green_hue, other_hue;
   cv::cvtColor(img, hsv, cv::COLOR_BGR2HSV);
-  cv::inRange(hsv, cv::Scalar(p.band.lower[0], 0, 0), cv::Scalar(p.band.upper[0], 255, 255), green_hue);
+  cv::inRange(hsv, cv::Scalar(p.soil_hue_max, 0, 0), cv::Scalar(p.band.upper[0], 255, 255), green_hue);
   cv::inRange(hsv, cv::Scalar(0, p.hue_min_saturation, p.hue_min_value), cv::Scalar(255, 255, 255), other_hue);
   other_hue &= ~green_hue;
+  {
+    // Hue says something only in a colourful image: where the ground itself is grey or beige
+    // (most orthophotos), a crown's hue moves with the white balance and the rule is off.
+    std::vector<float> sat;
+    for (int y = 0; y < hsv.rows; y += 2) {
+      const uint8_t* h = hsv.ptr<uint8_t>(y);
+      const uint8_t* m = valid.ptr<uint8_t>(y);
+      for (int x = 0; x < hsv.cols; x += 2)
+        if (m[x]) sat.push_back(h[3 * x + 1]);
+    }
+    out.median_saturation = percentile(sat, 0.5);
+    if (out.median_saturation < p.hue_colourful_saturation) other_hue.setTo(0);
+  }
   out.threshold = otsuThreshold(vegetation, valid);
   cv::Mat fg = (vegetation > out.threshold) & valid & ~other_hue;
   openInPlace(fg, oddPixels(p.opening_m, mpp));

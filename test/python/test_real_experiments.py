@@ -1,0 +1,46 @@
+"""Experiments on real orchard images, end to end through run_experiment (issue 12 item 5):
+the resolution and the valid area read from the GeoTIFF, the orchard's lattice found, the
+paper's wide passage planned on the parcel, the canopies localized from global initialisation.
+Skipped without ../shared/data/real. The full table (eight images, every trajectory, the map
+image and the map image under other light) is bench/real_image_experiments.py's."""
+import json
+import os
+import subprocess
+
+import cv2
+import pytest
+
+from canopy_mcl.evaluation import other_light
+from canopy_mcl.imagery import read_top_view
+
+SCRIPTS = os.path.join(os.path.dirname(__file__), "..", "..", "scripts")
+
+
+def run_experiment(*args):
+    return subprocess.run(["/usr/bin/python3", os.path.join(SCRIPTS, "run_experiment"), *map(str, args)],
+                          capture_output=True, text=True, timeout=900)
+
+
+# The in-band rate a parcel reaches depends on how long the global search takes: on 59 a few
+# seconds; on 6 (a long square grid, its rows alike) 20-100 s of the 280 s passage (README, Real
+# imagery). Once converged the canopies stay within 0.3 m on both.
+@pytest.mark.parametrize("parcel, light, in_band", [("olive_puglia_59", "same", 0.9), ("olive_puglia_6", "same", 0.5),
+                                                    ("olive_puglia_6", "other", 0.5)])
+def test_the_canopies_localize_on_a_real_parcel(real_data, tmp_path, parcel, light, in_band):
+    image = os.path.join(real_data, f"{parcel}.tif")
+    tracking = image
+    if light == "other":
+        # the same parcel under other light, its no-data kept (a JPEG has no nodata value)
+        view = read_top_view(image)
+        tracking = str(tmp_path / "other_light.png")
+        cv2.imwrite(tracking, other_light(view.bgr, view.valid))
+    out = tmp_path / "wide"
+    p = run_experiment("--map-image", image, "--tracking-image", tracking, "--registration", "none",
+                       "--trajectory", "wide_passage", "--instance", "canopies", "--repetitions", 3, "--out", out)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "resolution 0.2 m/px read from the file" in p.stdout
+    m = json.loads((out / "metrics.json").read_text())["canopies"]
+    print(f"{parcel}, {light} light, wide passage: {m}")
+    assert m["convergence_rate"] == 1.0, m
+    assert m["in_band_rate"] >= in_band, m
+    assert m["error_after_settling"] < 0.3, m
