@@ -36,6 +36,13 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
 // working_resolution_m / metres_per_pixel, at least 1 (integer factors keep INTER_AREA fast).
 int workingFactor(double metres_per_pixel, double working_resolution_m);
 
+// The image (and the known valid mask, if any) at 1 / factor: whole blocks of factor x factor
+// pixels (the last factor - 1 rows and columns at most are left out), the image by
+// `interpolation` (INTER_AREA, or INTER_NEAREST where only the area counts), the mask by
+// nearest. factor 1 returns them as they are.
+void downsampleBlocks(const cv::Mat& bgr, const cv::Mat& known, int factor, int interpolation,
+                      cv::Mat& small_bgr, cv::Mat& small_known);
+
 // A Gaussian blur, by three box filters (cost independent of sigma) where sigma is large.
 void smooth(const cv::Mat& src, cv::Mat& dst, double sigma);
 

@@ -57,6 +57,20 @@ class Scene:
                                     canopy_cost=5.0, valid=self.map_valid)
 
 
+def check_extraction(result, what, resolution=None, need_ground=True):
+    """Refuses (ExperimentError naming `what`, its valid area and the count) an extraction
+    without canopies, or, with need_ground, one whose canopy covers 90 % of the valid area
+    (no ground for a robot)."""
+    area = f"its valid area of {result['valid_area_m2']:.0f} m^2"
+    if not result["canopies"]:
+        scale = f" at {resolution:.4g} m/px (is it a top view of an orchard, at this scale?)" if resolution else ""
+        raise ExperimentError(f"{what}: no canopies found in {area}{scale}")
+    canopy, valid = cv2.countNonZero(result["mask"]), max(1, cv2.countNonZero(result["valid"]))
+    if need_ground and canopy >= 0.9 * valid:
+        raise ExperimentError(f"{what}: canopy over {canopy / valid:.0%} of {area} ({len(result['canopies'])} "
+                              "trees): no ground for a robot")
+
+
 def _centroids(extraction):
     return np.array([c["centroid_px"] for c in extraction["canopies"]], float).reshape(-1, 2)
 
@@ -92,11 +106,7 @@ def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_
     map_ex = _core.extract_canopies(map_bgr, resolution, valid=map_valid)
     trk_ex = _core.extract_canopies(aligned, resolution, valid=aligned_valid)
     map_c, trk_c = _centroids(map_ex), _centroids(trk_ex)
-    if not len(map_c):
-        raise ExperimentError(f"map image: no canopies found in its valid area of {map_ex['valid_area_m2']:.0f} m^2")
-    if cv2.countNonZero(map_ex["mask"]) >= 0.9 * max(1, cv2.countNonZero(map_ex["valid"])):
-        raise ExperimentError(f"map image: canopy over {cv2.countNonZero(map_ex['mask']) / max(1, cv2.countNonZero(map_ex['valid'])):.0%} "
-                              f"of its valid area of {map_ex['valid_area_m2']:.0f} m^2: no ground to drive on")
+    check_extraction(map_ex, "map image")
     geometry, geometry_error = None, ""
     try:
         geometry = find_rows(pixel_to_world(map_c, resolution, h))

@@ -236,13 +236,8 @@ CanopyExtraction extractCanopies(const cv::Mat& bgr, double metres_per_pixel,
     // The band holds no no-data fill (white and black have no saturation): the valid area is
     // only measured here (at the working resolution: an area, not an outline).
     const int factor = workingFactor(metres_per_pixel, params.working_resolution_m);
-    cv::Mat small = bgr, known = known_valid;
-    if (factor > 1) {
-      const cv::Size size(std::max(1, bgr.cols / factor), std::max(1, bgr.rows / factor));
-      const cv::Rect blocks(0, 0, std::min(bgr.cols, size.width * factor), std::min(bgr.rows, size.height * factor));
-      cv::resize(bgr(blocks), small, size, 0, 0, cv::INTER_NEAREST);
-      if (!known.empty()) cv::resize(known_valid(blocks), known, size, 0, 0, cv::INTER_NEAREST);
-    }
+    cv::Mat small, known;
+    downsampleBlocks(bgr, known_valid, factor, cv::INTER_NEAREST, small, known);
     const cv::Mat small_valid = validArea(small, known);
     out.valid_area_m2 = cv::countNonZero(small_valid) * metres_per_pixel * metres_per_pixel * factor * factor;
     out.valid = fullSize(small_valid, bgr.size(), known_valid);

@@ -101,6 +101,17 @@ int workingFactor(double metres_per_pixel, double working_resolution_m) {
   return std::max(1, static_cast<int>(std::lround(working_resolution_m / metres_per_pixel)));
 }
 
+void downsampleBlocks(const cv::Mat& bgr, const cv::Mat& known, int factor, int interpolation,
+                      cv::Mat& small_bgr, cv::Mat& small_known) {
+  small_bgr = bgr;
+  small_known = known;
+  if (factor <= 1) return;
+  const cv::Size size(std::max(1, bgr.cols / factor), std::max(1, bgr.rows / factor));
+  const cv::Rect blocks(0, 0, std::min(bgr.cols, size.width * factor), std::min(bgr.rows, size.height * factor));
+  cv::resize(bgr(blocks), small_bgr, size, 0, 0, interpolation);  // integer factors keep INTER_AREA fast
+  if (!known.empty()) cv::resize(known(blocks), small_known, size, 0, 0, cv::INTER_NEAREST);
+}
+
 void smooth(const cv::Mat& src, cv::Mat& dst, double sigma) {
   if (sigma < 3.0) {
     cv::GaussianBlur(src, dst, cv::Size(), sigma, sigma, cv::BORDER_REFLECT);
@@ -126,15 +137,8 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
   // Work at about working_resolution_m: crowns are metres wide, finer pixels add cost, not trees.
   const int factor = workingFactor(metres_per_pixel, p.working_resolution_m);
   out.scale = 1.0 / factor;
-  cv::Mat img = bgr, known = known_valid;
-  if (factor > 1) {
-    // Whole blocks of factor x factor pixels (integer factors keep INTER_AREA fast); the last
-    // factor - 1 rows and columns at most are left out.
-    const cv::Size size(std::max(1, bgr.cols / factor), std::max(1, bgr.rows / factor));
-    const cv::Rect blocks(0, 0, std::min(bgr.cols, size.width * factor), std::min(bgr.rows, size.height * factor));
-    cv::resize(bgr(blocks), img, size, 0, 0, cv::INTER_AREA);
-    if (!known.empty()) cv::resize(known_valid(blocks), known, size, 0, 0, cv::INTER_NEAREST);
-  }
+  cv::Mat img, known;
+  downsampleBlocks(bgr, known_valid, factor, cv::INTER_AREA, img, known);
   const double mpp = metres_per_pixel * factor;
   cv::Mat valid = out.valid = validArea(img, known);
   out.labels = cv::Mat::zeros(img.size(), CV_32SC1);

@@ -3,8 +3,7 @@ import argparse
 import sys
 
 from canopy_mcl import _core
-from canopy_mcl.cli.common import (ToolError, add_scale_args, no_canopies_error, read_image, run, scale_from,
-                                   write_image)
+from canopy_mcl.cli.common import add_scale_args, extract_trees, read_image, run, scale_from, write_image
 from canopy_mcl.drawing import draw_map_preview
 
 
@@ -30,14 +29,7 @@ def main(argv=None):
     args = parser().parse_args(argv)
     view = read_image(args.image)
     resolution = scale_from(args, view)
-    result = _core.extract_canopies(view.bgr, resolution, mode=args.mode,
-                                    separate_touching=args.separate_crowns, valid=view.valid)
-    if not result["canopies"]:
-        raise ToolError(no_canopies_error(view, resolution, result))
-    canopy, valid = int((result["mask"] > 0).sum()), int((result["valid"] > 0).sum())
-    if canopy >= 0.9 * max(valid, 1):
-        raise ToolError(f"{view.path}: canopy over {canopy / max(valid, 1):.0%} of its valid area of "
-                        f"{result['valid_area_m2']:.0f} m^2 ({len(result['canopies'])} trees): no ground for a robot")
+    result = extract_trees(args, view, resolution, need_ground=True)
     built = _core.build_canopy_map(result["mask"], resolution, args.out, valid=result["valid"])
     img = view.bgr
     print(f"{len(result['canopies'])} canopies (trees), {built['canopies']} outlines in the map, {img.shape[1]} x {img.shape[0]} px "

@@ -77,10 +77,15 @@ def write_image(path, img):
         raise ToolError(f"{path}: could not write (unknown extension or no permission?)")
 
 
-def no_canopies_error(view: TopView, resolution, result):
-    """The message for an image where the extraction found no tree."""
-    return (f"{view.path}: no canopies found in its valid area of {result['valid_area_m2']:.0f} m^2 "
-            f"at {resolution:.4g} m/px (is it a top view of an orchard, at this scale?)")
+def extract_trees(args, view: TopView, resolution, need_ground=False):
+    """The core's extraction of `view` with the tools' mode options; an image without canopies
+    (or, with need_ground, all canopy) refused, naming it, its valid area and the count."""
+    from canopy_mcl import _core
+    from canopy_mcl.experiment import check_extraction
+    result = _core.extract_canopies(view.bgr, resolution, mode=args.mode,
+                                    separate_touching=args.separate_crowns, valid=view.valid)
+    check_extraction(result, view.path, resolution, need_ground)
+    return result
 
 
 def run(tool, main, argv=None):

@@ -2,9 +2,7 @@
 import argparse
 import sys
 
-from canopy_mcl import _core
-from canopy_mcl.cli.common import (ToolError, add_scale_args, check_output, no_canopies_error, read_image, run,
-                                   scale_from, write_image)
+from canopy_mcl.cli.common import add_scale_args, check_output, extract_trees, read_image, run, scale_from, write_image
 
 
 def parser():
@@ -32,10 +30,7 @@ def main(argv=None):
     check_output(args.out, [args.image])
     view = read_image(args.image)
     resolution = scale_from(args, view)
-    result = _core.extract_canopies(view.bgr, resolution, mode=args.mode,
-                                    separate_touching=args.separate_crowns, valid=view.valid)
-    if not result["canopies"]:
-        raise ToolError(no_canopies_error(view, resolution, result))
+    result = extract_trees(args, view, resolution)
     write_image(args.out, result["mask"] if args.canopy_area else result["trees"])
     how = (f"vegetation index threshold {result['vegetation_threshold']:.0f}, crown radius "
            f"{result['crown_radius_m']:.2f} m" if args.mode == "auto" else "green band")
