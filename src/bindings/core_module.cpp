@@ -311,7 +311,12 @@ class PyLocalizer {
       for (py::ssize_t i = 0; i < a.shape(0); ++i) out[i] = {r(i, 0), r(i, 1), r(i, 2)};
       return out;
     };
-    SimulatedRunInput in{poses(truth, "truth"), poses(odometry, "odometry"), metres_per_pixel, scan_sigma, noise_seed};
+    SimulatedRunInput in;
+    in.truth = poses(truth, "truth");
+    in.odometry = poses(odometry, "odometry");
+    in.metres_per_pixel = metres_per_pixel;
+    in.scan_sigma = scan_sigma;
+    in.noise_seed = noise_seed;
     const cv::Mat mask = matView(scan_mask, "simulate");
     py::array_t<uint8_t, py::array::c_style | py::array::forcecast> valid_array;
     if (!valid_arg.is_none()) {
