@@ -43,6 +43,7 @@ add_library(canopy_mcl_core
   src/core/canopy_map.cpp
   src/core/likelihood_field.cpp
   src/core/localizer.cpp
+  src/core/localizer_params.cpp
   src/core/kld_sampling.cpp
   src/core/particle_clusters.cpp
   src/core/path_planner.cpp
@@ -110,6 +111,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_canopy_map canopy_mcl_core gtest_main)
   catkin_add_gtest(test_vehicle_and_scale test/gtest/test_vehicle_and_scale.cpp)
   target_link_libraries(test_vehicle_and_scale canopy_mcl_core gtest_main)
+  catkin_add_gtest(test_localizer_params test/gtest/test_localizer_params.cpp)
+  target_link_libraries(test_localizer_params canopy_mcl_core gtest_main)
   catkin_add_gtest(test_localizer test/gtest/test_localizer.cpp)
   target_link_libraries(test_localizer canopy_mcl_core gtest_main)
   catkin_add_gtest(test_kld_sampling test/gtest/test_kld_sampling.cpp)

@@ -5,8 +5,8 @@
 # 0.0157 for the low-altitude video. Required; set it for your camera and altitude.
 resolution: 0.026
 
-# "auto" (default): adapts to the image (green band if it separates the canopies, else dark
-# regions by Otsu on luminance; area threshold from the median canopy). "paper": as published.
+# "auto" (default): settings derived from the image and its scale (a vegetation index split
+# inside the valid area, crowns split into trees by a seeded watershed). "paper": as published.
 mode: auto
 
 # Green band in OpenCV HSV units (H 0-180, S and V 0-255): H 50-210 deg, S 5-100 %, V 0-100 %.

@@ -1,11 +1,14 @@
 # canopy_mcl/LocalizationNodelet. Names as ROS amcl's where the meaning is the same; values:
-# the paper's amcl.launch (reference section 1).
+# the paper's amcl.launch (reference section 1). Every parameter, its range and meaning:
+# docs/parameters.md.
 
 # Particles and KLD sampling (bins: 0.5 m x 0.5 m x 10 deg, as amcl's kd-tree)
 min_particles: 1000
 max_particles: 20000
 kld_err: 0.01
 kld_z: 0.99
+kld_bin_xy: 0.5                # m   (not in amcl, whose kd-tree bins are fixed at these)
+kld_bin_phi: 0.1745329252      # rad (10 deg)
 
 # Filter update after this much motion; resample every resample_interval updates
 update_min_d: 0.2              # m
@@ -63,4 +66,4 @@ scan_queue_size: 100
 
 # Start: global localization (the kidnapped robot), unless initial_pose_x/y/a (and
 # initial_cov_xx/yy/aa) are given.
-seed: 1
+seed: 1                        # of the filter's random draws (not in amcl)

@@ -6,9 +6,9 @@
 # 0.0157 for its 20 m video (stream).
 resolution: 0.0157
 
-# Canopy extraction. "auto" (default): the green band if it separates the canopies, else dark
-# regions by Otsu on luminance (green ground), area threshold from the median canopy.
-# "paper": the fixed HSV band and area threshold, as published.
+# Canopy extraction. "auto" (default): settings derived from the image and its scale (a
+# vegetation index split inside the valid area, crowns split into trees by a seeded watershed;
+# docs/parameters.md). "paper": the fixed HSV band and area threshold, as published.
 mode: auto
 hsv_lower: [25, 13, 0]       # OpenCV HSV (H 0-180, S and V 0-255)
 hsv_upper: [105, 255, 255]

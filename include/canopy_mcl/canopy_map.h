@@ -41,13 +41,13 @@ CanopyMap buildCanopyMap(const cv::Mat& mask, double metres_per_pixel, int outli
 // 100 occupied (outline), -1 unknown (interior), 0 free.
 std::vector<int8_t> toOccupancyData(const CanopyMap& map);
 
-// Writes PREFIX.pgm and PREFIX.yaml (image path relative to the YAML). Throws std::runtime_error
-// when a file cannot be written.
+// Writes PREFIX.pgm and PREFIX.yaml (image path relative to the YAML). Throws FileError
+// (errors.h) when a file cannot be written.
 void writeMapServerFiles(const CanopyMap& map, const std::string& prefix);
 
 // Loads a map_server YAML + image written by us or by map_server's map_saver (trinary mode;
-// negate, occupied_thresh and free_thresh honoured). Throws std::runtime_error naming the file
-// and the problem.
+// negate, occupied_thresh and free_thresh honoured). Throws FileError for a file that cannot be
+// read, std::invalid_argument for bad contents; both name the file and the problem.
 CanopyMap loadMapServerFiles(const std::string& yaml_path);
 
 }  // namespace canopy_mcl

@@ -1,5 +1,6 @@
-// amcl's likelihood-field measurement model on a canopy map, with the Gaussian term of every
-// cell precomputed as a float, so that a beam costs one lookup.
+// amcl's likelihood-field measurement model on a canopy map, with every cell's distance to the
+// nearest outline precomputed as one byte, so that a beam costs one lookup in the field and one
+// in a 256-entry table of the Gaussian term.
 //
 // The field is built from the map's occupied cells (canopy outlines). The weight of a scan at a
 // pose is amcl's: 1 + sum over the used beams of p^3, p = z_hit * exp(-d^2 / 2 sigma_hit^2) +

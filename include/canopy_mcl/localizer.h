@@ -5,12 +5,12 @@
 // is broken), then MRPT's filter weights them with the selected laser model and, every
 // resample_interval updates, resamples with KLD sampling (pfStandardProposal, multinomial, with a
 // zero-noise action so that MRPT adds nothing to our motion). amcl's recovery (random particles
-// while the weights' fast average falls below the slow one) is added before each resampling,
-// with two changes that make it work with KLD and a global start (see recovery_start_std and
-// localizer.cpp): the averages are of the expected per-beam likelihood (not divided by the
-// particle count, and independent of how many beams see a canopy) and are not reset after an
-// injection, so injection goes on while the likelihood stays
-// low (amcl's reset stopped it after the first, tiny injection: a kidnapped robot stayed lost).
+// while the weights' fast average falls below the slow one) is mixed into the resampling, with
+// four changes from amcl, each because amcl's rule failed a test here (see LocalizerParams):
+// the averages are of the per-beam likelihood (independent of the particle count and of how
+// many beams see a canopy); they start once the filter has settled (recovery_start_std); they
+// are not reset after an injection (amcl's reset stopped injection after the first, tiny one: a
+// kidnapped robot stayed lost); and injection needs a drop of more than recovery_min_drop.
 // Global localization draws particles uniformly over free cells with a bounded heading (the
 // paper's change to amcl: +-0.087 rad).
 //
@@ -28,55 +28,11 @@
 #include "canopy_mcl/canopy_map.h"
 #include "canopy_mcl/kld_sampling.h"
 #include "canopy_mcl/likelihood_field.h"
+#include "canopy_mcl/localizer_params.h"
 #include "canopy_mcl/motion_model.h"
 #include "canopy_mcl/particle_clusters.h"
 
 namespace canopy_mcl {
-
-enum class KldResampler {
-  kAmcl,   // ours: amcl's order (weight, then resample) and draw, recovery mixed into the draw
-  kMrpt,   // MRPT's pfStandardProposal KLD step (resample, then weight); about 2.5 ms slower at
-           // 5000 particles (make bench), kept as the reference
-};
-
-enum class LaserModel {
-  kLikelihoodField,      // amcl's likelihood_field: 1 + sum of p^3 (precomputed float field)
-  kMrptLikelihoodField,  // MRPT's lmLikelihoodField_Thrun: product of beam likelihoods
-};
-
-struct LocalizerParams {
-  int min_particles = 1000;          // min_particles
-  int max_particles = 20000;         // max_particles
-  double kld_err = 0.01;             // kld_err
-  double kld_z = 0.99;               // kld_z: upper standard normal quantile, as amcl uses it
-  double kld_bin_xy = 0.5;           // m (amcl's fixed kd-tree bin)
-  double kld_bin_phi = 10 * M_PI / 180;  // rad
-  double update_min_d = 0.2;         // update_min_d, m
-  double update_min_a = M_PI / 6;    // update_min_a, rad
-  int resample_interval = 2;         // resample_interval
-  double recovery_alpha_slow = 0.001;  // recovery_alpha_slow (0 disables recovery)
-  double recovery_alpha_fast = 0.1;    // recovery_alpha_fast
-  // The averages start once the particles' position std falls below this (m), i.e. when the
-  // filter has first settled: started during the global search, the slow average would stay
-  // pinned to the search's low likelihood for ~1/alpha_slow updates and a kidnapping would go
-  // unnoticed (amcl's behaviour). After an injection they restart at once, as amcl's.
-  double recovery_start_std = 1.0;
-  // Random particles only once the fast average has dropped more than this fraction below the
-  // slow one: w_diff = max(0, 1 - w_fast / ((1 - drop) w_slow)). A place whose canopies fit a
-  // little worse than the last one (another aisle) is not a lost robot; without it a
-  // re-localized robot kept drawing random particles and lost itself again (not in amcl).
-  double recovery_min_drop = 0.2;
-  double initial_heading_min = -0.087;  // rad: global/recovery particles' heading range
-  double initial_heading_max = 0.087;   // (the paper's change; +-pi is amcl's)
-  LaserModel laser_model = LaserModel::kLikelihoodField;  // laser_model_type
-  KldResampler resampler = KldResampler::kAmcl;           // kld_resampler
-  LikelihoodFieldParams laser;       // laser_z_hit, laser_z_rand, laser_sigma_hit, ...
-  OmniMotionParams odom;             // odom_alpha1..5 (odom_model_type omni-corrected)
-  uint64_t seed = 1;
-};
-
-// Throws std::invalid_argument naming the first bad field.
-void validate(const LocalizerParams& p);
 
 struct Scan {
   std::vector<float> ranges;         // m; NaN/inf/>= range_max are no return

@@ -13,7 +13,7 @@ namespace canopy_mcl {
 
 struct OmniMotionParams {
   // amcl odom_alpha1..5. Defaults: the paper's (0.05, 0.05, 0.10, 0.05, 0.03).
-  double alpha1 = 0.05;  // rotation noise from rotation (and translation/strafe from rotation)
+  double alpha1 = 0.05;  // translation and strafe noise from rotation
   double alpha2 = 0.05;  // rotation noise from translation
   double alpha3 = 0.10;  // translation noise from translation
   double alpha4 = 0.05;  // rotation noise from rotation

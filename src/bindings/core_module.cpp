@@ -6,6 +6,7 @@
 
 #include "canopy_mcl/canopy_extractor.h"
 #include "canopy_mcl/canopy_map.h"
+#include "canopy_mcl/errors.h"
 #include "canopy_mcl/localizer.h"
 #include "canopy_mcl/path_planner.h"
 #include "canopy_mcl/scale_calibration.h"
@@ -190,53 +191,64 @@ py::object vehicle(const py::array_t<uint8_t, py::array::c_style | py::array::fo
 
 // LocalizerParams from a dict of amcl-named keys; unknown keys are an error (typos must not be
 // silently ignored).
+// A Python value as the parameter table takes it; bools, None, lists... are refused by name.
+ParamValue paramValue(const std::string& name, const py::handle& v) {
+  if (py::isinstance<py::bool_>(v))
+    throw std::invalid_argument(name + ": must be a number or a name, got a bool");
+  if (py::isinstance<py::int_>(v)) {
+    try {
+      return v.cast<int64_t>();
+    } catch (const py::cast_error&) {
+      throw std::invalid_argument(name + ": " + std::string(py::str(v)) + " is too large");
+    }
+  }
+  if (py::isinstance<py::float_>(v)) return v.cast<double>();
+  if (py::isinstance<py::str>(v)) return v.cast<std::string>();
+  // numpy scalars and other numbers
+  if (py::hasattr(v, "__float__") && !py::isinstance<py::sequence>(v))
+    return py::reinterpret_borrow<py::object>(v).cast<double>();
+  throw std::invalid_argument(name + ": must be a number or a name, got " +
+                              std::string(py::str(v.get_type().attr("__name__"))));
+}
+
+// A Localizer parameter dict (amcl's names) through the parameter table.
 LocalizerParams localizerParams(const py::dict& d) {
   LocalizerParams p;
   for (const auto& item : d) {
     const std::string k = py::str(item.first);
-    const py::handle v = item.second;
-    if (k == "min_particles") p.min_particles = v.cast<int>();
-    else if (k == "max_particles") p.max_particles = v.cast<int>();
-    else if (k == "kld_err") p.kld_err = v.cast<double>();
-    else if (k == "kld_z") p.kld_z = v.cast<double>();
-    else if (k == "kld_bin_xy") p.kld_bin_xy = v.cast<double>();
-    else if (k == "kld_bin_phi") p.kld_bin_phi = v.cast<double>();
-    else if (k == "update_min_d") p.update_min_d = v.cast<double>();
-    else if (k == "update_min_a") p.update_min_a = v.cast<double>();
-    else if (k == "resample_interval") p.resample_interval = v.cast<int>();
-    else if (k == "recovery_alpha_slow") p.recovery_alpha_slow = v.cast<double>();
-    else if (k == "recovery_alpha_fast") p.recovery_alpha_fast = v.cast<double>();
-    else if (k == "recovery_start_std") p.recovery_start_std = v.cast<double>();
-    else if (k == "recovery_min_drop") p.recovery_min_drop = v.cast<double>();
-    else if (k == "initial_heading_min") p.initial_heading_min = v.cast<double>();
-    else if (k == "initial_heading_max") p.initial_heading_max = v.cast<double>();
-    else if (k == "laser_model_type") {
-      const std::string m = v.cast<std::string>();
-      if (m == "likelihood_field") p.laser_model = LaserModel::kLikelihoodField;
-      else if (m == "mrpt_likelihood_field") p.laser_model = LaserModel::kMrptLikelihoodField;
-      else throw std::invalid_argument("laser_model_type must be 'likelihood_field' or "
-                                       "'mrpt_likelihood_field', got '" + m + "'");
-    }
-    else if (k == "kld_resampler") {
-      const std::string r = v.cast<std::string>();
-      if (r == "amcl") p.resampler = KldResampler::kAmcl;
-      else if (r == "mrpt") p.resampler = KldResampler::kMrpt;
-      else throw std::invalid_argument("kld_resampler must be 'amcl' or 'mrpt', got '" + r + "'");
-    }
-    else if (k == "laser_max_beams") p.laser.max_beams = v.cast<int>();
-    else if (k == "laser_z_hit") p.laser.z_hit = v.cast<double>();
-    else if (k == "laser_z_rand") p.laser.z_rand = v.cast<double>();
-    else if (k == "laser_sigma_hit") p.laser.sigma_hit = v.cast<double>();
-    else if (k == "laser_likelihood_max_dist") p.laser.max_dist = v.cast<double>();
-    else if (k == "odom_alpha1") p.odom.alpha1 = v.cast<double>();
-    else if (k == "odom_alpha2") p.odom.alpha2 = v.cast<double>();
-    else if (k == "odom_alpha3") p.odom.alpha3 = v.cast<double>();
-    else if (k == "odom_alpha4") p.odom.alpha4 = v.cast<double>();
-    else if (k == "odom_alpha5") p.odom.alpha5 = v.cast<double>();
-    else if (k == "seed") p.seed = v.cast<uint64_t>();
-    else throw std::invalid_argument("unknown localizer parameter '" + k + "'");
+    setParam(p, k, paramValue(k, item.second));
   }
   return p;
+}
+
+py::object toPython(const ParamValue& v) {
+  if (const auto* i = std::get_if<int64_t>(&v)) return py::int_(*i);
+  if (const auto* x = std::get_if<double>(&v)) return py::float_(*x);
+  return py::str(std::get<std::string>(v));
+}
+
+// The parameter table, one dict per parameter (docs/parameters.md is generated from it).
+py::list localizerParameters() {
+  const LocalizerParams defaults;
+  py::list out;
+  for (const auto& e : localizerParamTable()) {
+    py::dict d;
+    d["name"] = e.name;
+    using Kind = LocalizerParamInfo::Kind;
+    d["kind"] = e.kind == Kind::kInteger ? "int" : e.kind == Kind::kReal ? "float" : "choice";
+    d["default"] = toPython(getParam(defaults, e.name));
+    if (e.kind == Kind::kChoice) {
+      d["choices"] = e.choices;
+    } else {
+      d["min"] = e.min, d["max"] = e.max;
+      d["min_open"] = e.min_open, d["max_open"] = e.max_open;
+    }
+    d["unit"] = e.unit;
+    d["amcl"] = e.amcl;
+    d["description"] = e.description;
+    out.append(d);
+  }
+  return out;
 }
 
 class PyLocalizer {
@@ -460,6 +472,9 @@ PYBIND11_MODULE(_core, m) {
         "image or impassable, RuntimeError when the goal cannot be reached.");
   m.def("check_localizer_params", [](const py::dict& d) { validate(localizerParams(d)); }, py::arg("params"),
         "Raises ValueError naming the first unknown name or bad value of a Localizer parameter dict.");
+  m.def("localizer_parameters", &localizerParameters,
+        "The Localizer's parameter table: a list of dicts (name, kind int/float/choice, default, "
+        "min/max/min_open/max_open or choices, unit, amcl: whether ROS amcl has it, description).");
   py::class_<PyLocalizer>(m, "Localizer",
                           "Monte Carlo localization on a canopy map (the C++ core's Localizer). "
                           "params: amcl-named keys (min_particles, kld_err, laser_model_type, "
@@ -488,11 +503,7 @@ PYBIND11_MODULE(_core, m) {
       .def("estimate", &PyLocalizer::estimate)
       .def("particles", &PyLocalizer::particles)
       .def_property_readonly("skipped_scans", &PyLocalizer::skipped);
-  py::register_exception_translator([](std::exception_ptr p) {
-    try {
-      if (p) std::rethrow_exception(p);
-    } catch (const std::runtime_error& e) {
-      PyErr_SetString(PyExc_OSError, e.what());
-    }
-  });
+  // The core's FileError is an OSError; std::invalid_argument is ValueError and
+  // std::runtime_error RuntimeError by pybind11's own rules (errors.h).
+  py::register_exception<FileError>(m, "FileError", PyExc_OSError);
 }

@@ -191,18 +191,17 @@ def parse(data, base_dir=".") -> Campaign:
 
 
 def _check_params(params):
-    """Localization parameter names and values, as the core checks them."""
-    from canopy_mcl import _core
-    from canopy_mcl.simulation import PAPER_LOCALIZATION
-    for key, value in params.items():   # one at a time: a value of the wrong type is named
+    """Localization parameter names and values, by the core's parameter table (its messages
+    name the parameter)."""
+    from canopy_mcl import parameters
+    for key, value in params.items():   # alone first, so that the message names the key path
         try:
-            _core.check_localizer_params({**PAPER_LOCALIZATION, key: value})
+            parameters.check({key: value})
         except ValueError as e:
-            raise CampaignError(f"params.{key}: {e}") from None
-        except (TypeError, RuntimeError, OSError):   # pybind11 could not convert the value
-            raise CampaignError(f"params.{key}: {value!r} is not a value of the right type") from None
+            why = str(e).removeprefix(f"{key}: ")
+            raise CampaignError(f"params.{key}: {why}") from None
     try:
-        _core.check_localizer_params({**PAPER_LOCALIZATION, **params})
+        parameters.check(params)
     except ValueError as e:    # values that only clash together (min above max)
         raise CampaignError(f"params: {e}") from None
 

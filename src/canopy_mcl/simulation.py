@@ -7,17 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from canopy_mcl import _core
+from canopy_mcl import _core, parameters
 
-PAPER_LOCALIZATION = {  # reference section 1, the paper's amcl.launch values
-    "min_particles": 1000, "max_particles": 20000, "kld_err": 0.01, "kld_z": 0.99,
-    "update_min_d": 0.2, "update_min_a": np.pi / 6, "resample_interval": 2,
-    "recovery_alpha_slow": 0.001, "recovery_alpha_fast": 0.1,
-    "laser_model_type": "likelihood_field", "laser_max_beams": 30, "laser_z_hit": 0.95,
-    "laser_z_rand": 0.05, "laser_sigma_hit": 0.2, "laser_likelihood_max_dist": 2.0,
-    "odom_alpha1": 0.05, "odom_alpha2": 0.05, "odom_alpha3": 0.10, "odom_alpha4": 0.05,
-    "odom_alpha5": 0.03, "initial_heading_min": -0.087, "initial_heading_max": 0.087,
-}
 
 
 @dataclass
@@ -39,10 +30,11 @@ CACHED_LOCALIZERS = 2   # per cache: one per instance of a scene
 
 
 def localizer(map_image, resolution, params=None, seed=1, cache=None):
-    """A Localizer on the map with PAPER_LOCALIZATION overridden by `params`, started with `seed`.
+    """A Localizer on the map with the paper's parameters (parameters.preset("paper"), the
+    parameter table's defaults) overridden by `params`, started with `seed`.
     With `cache` (a dict), one is built per map and parameter set, then restarted: building
     the likelihood field costs more than a short run."""
-    p = dict(PAPER_LOCALIZATION)
+    p = parameters.preset("paper")
     p.update(params or {})
     if cache is None:
         p["seed"] = seed

@@ -317,7 +317,7 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
             continue
         try:
             segment = _core.plan_path(cost, a, b)
-        except (RuntimeError, OSError):   # the binding raises the core's runtime_error as OSError
+        except RuntimeError:   # the core's: the goal cannot be reached
             segment = None
         straight = np.hypot(b[0] - a[0], b[1] - a[1])
         if under_canopy is not None and (segment is None or _length(segment) > DETOUR_FACTOR * straight +
@@ -325,7 +325,7 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
             relaxed = under_canopy() if relaxed is None else relaxed
             try:
                 segment = _core.plan_path(relaxed, a, b)
-            except (RuntimeError, OSError, ValueError):
+            except (RuntimeError, ValueError):   # unreachable, or an end impassable there too
                 pass
         if segment is None:
             if waypoints:

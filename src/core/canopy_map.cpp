@@ -1,5 +1,7 @@
 #include "canopy_mcl/canopy_map.h"
 
+#include "canopy_mcl/errors.h"
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <yaml-cpp/yaml.h>
@@ -60,7 +62,7 @@ std::vector<int8_t> toOccupancyData(const CanopyMap& map) {
 void writeMapServerFiles(const CanopyMap& map, const std::string& prefix) {
   const std::string pgm = prefix + ".pgm", yaml = prefix + ".yaml";
   if (!cv::imwrite(pgm, map.image))
-    throw std::runtime_error("cannot write " + pgm);
+    throw FileError("cannot write " + pgm);
   const auto slash = pgm.find_last_of('/');
   const std::string image_name = slash == std::string::npos ? pgm : pgm.substr(slash + 1);
   std::ofstream out(yaml);
@@ -69,18 +71,20 @@ void writeMapServerFiles(const CanopyMap& map, const std::string& prefix) {
       << "resolution: " << map.resolution << "\n"
       << "origin: [" << map.origin_x << ", " << map.origin_y << ", " << map.origin_yaw << "]\n"
       << "negate: 1\noccupied_thresh: 0.9\nfree_thresh: 0.1\n";
-  if (!out) throw std::runtime_error("cannot write " + yaml);
+  if (!out) throw FileError("cannot write " + yaml);
 }
 
 CanopyMap loadMapServerFiles(const std::string& yaml_path) {
   YAML::Node doc;
   try {
     doc = YAML::LoadFile(yaml_path);
+  } catch (const YAML::BadFile& e) {
+    throw FileError("cannot read map YAML " + yaml_path);
   } catch (const std::exception& e) {
-    throw std::runtime_error("cannot read map YAML " + yaml_path + ": " + e.what());
+    throw std::invalid_argument("map YAML " + yaml_path + " is not YAML: " + e.what());
   }
   auto need = [&](const char* key) {
-    if (!doc[key]) throw std::runtime_error(yaml_path + ": missing key '" + key + "'");
+    if (!doc[key]) throw std::invalid_argument(yaml_path + ": missing key '" + key + "'");
     return doc[key];
   };
   CanopyMap map;
@@ -89,22 +93,27 @@ CanopyMap loadMapServerFiles(const std::string& yaml_path) {
     image = need("image").as<std::string>();
     map.resolution = need("resolution").as<double>();
     const auto origin = need("origin").as<std::vector<double>>();
-    if (origin.size() != 3) throw std::runtime_error(yaml_path + ": origin must be [x, y, yaw]");
+    if (origin.size() != 3) throw std::invalid_argument(yaml_path + ": origin must be [x, y, yaw]");
     map.origin_x = origin[0], map.origin_y = origin[1], map.origin_yaw = origin[2];
   } catch (const YAML::Exception& e) {
-    throw std::runtime_error(yaml_path + ": " + e.what());
+    throw std::invalid_argument(yaml_path + ": " + e.what());
   }
   if (!(map.resolution > 0) || !std::isfinite(map.resolution))
-    throw std::runtime_error(yaml_path + ": resolution must be positive");
+    throw std::invalid_argument(yaml_path + ": resolution must be positive");
   const int negate = doc["negate"] ? doc["negate"].as<int>() : 0;
   const double occ = doc["occupied_thresh"] ? doc["occupied_thresh"].as<double>() : 0.65;
   const double free = doc["free_thresh"] ? doc["free_thresh"].as<double>() : 0.196;
+  // map_server's own check: swapped thresholds would make every unknown pixel occupied
+  if (!(free >= 0 && free < occ && occ <= 1))
+    throw std::invalid_argument(yaml_path + ": free_thresh (" + std::to_string(free) +
+                                ") and occupied_thresh (" + std::to_string(occ) +
+                                ") must satisfy 0 <= free_thresh < occupied_thresh <= 1");
   if (image.empty() || image[0] != '/') {
     const auto slash = yaml_path.find_last_of('/');
     if (slash != std::string::npos) image = yaml_path.substr(0, slash + 1) + image;
   }
   const cv::Mat raw = cv::imread(image, cv::IMREAD_GRAYSCALE);
-  if (raw.empty()) throw std::runtime_error(yaml_path + ": cannot read map image " + image);
+  if (raw.empty()) throw FileError(yaml_path + ": cannot read map image " + image);
   // map_server trinary: p = occupancy probability from the pixel, as map_server computes it.
   map.image = cv::Mat(raw.size(), CV_8UC1);
   for (int r = 0; r < raw.rows; ++r) {

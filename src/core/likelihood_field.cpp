@@ -8,19 +8,7 @@
 
 namespace canopy_mcl {
 
-void validate(const LikelihoodFieldParams& p) {
-  auto positive = [](double v, const char* name) {
-    if (!std::isfinite(v) || !(v > 0))
-      throw std::invalid_argument(std::string(name) + " must be positive, got " + std::to_string(v));
-  };
-  positive(p.sigma_hit, "laser_sigma_hit");
-  positive(p.max_dist, "laser_likelihood_max_dist");
-  if (!std::isfinite(p.z_hit) || !std::isfinite(p.z_rand) || p.z_hit < 0 || p.z_rand < 0 ||
-      p.z_hit + p.z_rand <= 0)
-    throw std::invalid_argument("laser_z_hit and laser_z_rand must be non-negative, not both 0");
-  if (p.max_beams < 2)
-    throw std::invalid_argument("laser_max_beams must be >= 2, got " + std::to_string(p.max_beams));
-}
+// validate(LikelihoodFieldParams): localizer_params.cpp, from the parameter table.
 
 ScanBeams selectBeams(const std::vector<float>& ranges, float angle_min, float angle_increment,
                       float range_max, int max_beams) {

@@ -24,29 +24,6 @@ namespace canopy_mcl {
 
 using mrpt::math::TPose2D;
 
-void validate(const LocalizerParams& p) {
-  auto fail = [](const std::string& what) { throw std::invalid_argument(what); };
-  if (p.min_particles < 1) fail("min_particles must be >= 1");
-  if (p.max_particles < p.min_particles) fail("max_particles must be >= min_particles");
-  if (!(p.kld_err > 0) || !std::isfinite(p.kld_err)) fail("kld_err must be positive");
-  if (!(p.kld_z > 0) || !std::isfinite(p.kld_z)) fail("kld_z must be a positive number");
-  if (!(p.kld_bin_xy > 0) || !(p.kld_bin_phi > 0)) fail("KLD bin sizes must be positive");
-  if (!(p.update_min_d >= 0) || !(p.update_min_a >= 0) || !std::isfinite(p.update_min_d) ||
-      !std::isfinite(p.update_min_a))
-    fail("update_min_d and update_min_a must be non-negative numbers");
-  if (p.resample_interval < 1) fail("resample_interval must be >= 1");
-  if (!(p.recovery_alpha_slow >= 0 && p.recovery_alpha_fast >= 0) ||
-      (p.recovery_alpha_slow > 0 && !(p.recovery_alpha_fast > p.recovery_alpha_slow)))
-    fail("recovery alphas must be >= 0 with recovery_alpha_fast > recovery_alpha_slow");
-  if (!(p.recovery_start_std > 0)) fail("recovery_start_std must be positive");
-  if (!(p.recovery_min_drop >= 0 && p.recovery_min_drop < 1)) fail("recovery_min_drop must be in [0, 1)");
-  if (!std::isfinite(p.initial_heading_min) || !std::isfinite(p.initial_heading_max) ||
-      p.initial_heading_min > p.initial_heading_max)
-    fail("initial_heading_min must not exceed initial_heading_max");
-  validate(p.laser);
-  validate(p.odom);
-}
-
 // MRPT's filter with the measurement model swapped for ours (the override is honoured by every
 // algorithm MRPT implements for this class).
 struct Localizer::Filter : public mrpt::slam::CMonteCarloLocalization2D {

@@ -6,13 +6,7 @@
 
 namespace canopy_mcl {
 
-void validate(const OmniMotionParams& p) {
-  const double a[] = {p.alpha1, p.alpha2, p.alpha3, p.alpha4, p.alpha5};
-  for (int i = 0; i < 5; ++i)
-    if (!std::isfinite(a[i]) || a[i] < 0)
-      throw std::invalid_argument("odom_alpha" + std::to_string(i + 1) +
-                                  " must be a non-negative number, got " + std::to_string(a[i]));
-}
+// validate(OmniMotionParams): localizer_params.cpp, from the parameter table.
 
 double angleDiff(double a, double b) {
   double d = a - b;

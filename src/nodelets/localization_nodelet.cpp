@@ -37,6 +37,7 @@
 #include <string>
 
 #include "canopy_mcl/localizer.h"
+#include "ros_params.h"
 
 namespace canopy_mcl {
 
@@ -78,54 +79,11 @@ class LocalizationNodelet : public nodelet::Nodelet {
   }
 
   void readParams(ros::NodeHandle& pnh) {
-    LocalizerParams& p = params_;
-    pnh.param("min_particles", p.min_particles, p.min_particles);
-    pnh.param("max_particles", p.max_particles, p.max_particles);
-    pnh.param("kld_err", p.kld_err, p.kld_err);
-    pnh.param("kld_z", p.kld_z, p.kld_z);
-    pnh.param("update_min_d", p.update_min_d, p.update_min_d);
-    pnh.param("update_min_a", p.update_min_a, p.update_min_a);
-    pnh.param("resample_interval", p.resample_interval, p.resample_interval);
-    pnh.param("recovery_alpha_slow", p.recovery_alpha_slow, p.recovery_alpha_slow);
-    pnh.param("recovery_alpha_fast", p.recovery_alpha_fast, p.recovery_alpha_fast);
-    pnh.param("recovery_start_std", p.recovery_start_std, p.recovery_start_std);
-    pnh.param("recovery_min_drop", p.recovery_min_drop, p.recovery_min_drop);
-    std::string resampler = "amcl";
-    pnh.param("kld_resampler", resampler, resampler);
-    if (resampler == "mrpt") p.resampler = KldResampler::kMrpt;
-    else if (resampler != "amcl")
-      NODELET_ERROR("~kld_resampler '%s' is not supported (amcl, mrpt); using amcl", resampler.c_str());
-    pnh.param("initial_heading_min", p.initial_heading_min, p.initial_heading_min);
-    pnh.param("initial_heading_max", p.initial_heading_max, p.initial_heading_max);
-    std::string model = "likelihood_field";
-    pnh.param("laser_model_type", model, model);
-    if (model == "mrpt_likelihood_field") p.laser_model = LaserModel::kMrptLikelihoodField;
-    else if (model != "likelihood_field")
-      NODELET_ERROR("~laser_model_type '%s' is not supported (likelihood_field, "
-                    "mrpt_likelihood_field); using likelihood_field", model.c_str());
-    pnh.param("laser_max_beams", p.laser.max_beams, p.laser.max_beams);
-    pnh.param("laser_z_hit", p.laser.z_hit, p.laser.z_hit);
-    pnh.param("laser_z_rand", p.laser.z_rand, p.laser.z_rand);
-    pnh.param("laser_sigma_hit", p.laser.sigma_hit, p.laser.sigma_hit);
-    pnh.param("laser_likelihood_max_dist", p.laser.max_dist, p.laser.max_dist);
+    params_ = readLocalizerParams(pnh);
     std::string odom_model = "omni-corrected";
     pnh.param("odom_model_type", odom_model, odom_model);
     if (odom_model != "omni-corrected")
       NODELET_ERROR("~odom_model_type '%s' is not supported; using omni-corrected", odom_model.c_str());
-    pnh.param("odom_alpha1", p.odom.alpha1, p.odom.alpha1);
-    pnh.param("odom_alpha2", p.odom.alpha2, p.odom.alpha2);
-    pnh.param("odom_alpha3", p.odom.alpha3, p.odom.alpha3);
-    pnh.param("odom_alpha4", p.odom.alpha4, p.odom.alpha4);
-    pnh.param("odom_alpha5", p.odom.alpha5, p.odom.alpha5);
-    int seed = 1;
-    pnh.param("seed", seed, seed);
-    p.seed = static_cast<uint64_t>(seed);
-    try {
-      validate(p);
-    } catch (const std::invalid_argument& e) {
-      NODELET_ERROR("bad localization parameter: %s; using the defaults", e.what());
-      p = LocalizerParams{};
-    }
     pnh.param<std::string>("global_frame_id", global_frame_, "map");
     pnh.param<std::string>("odom_frame_id", odom_frame_, "odom");
     pnh.param<std::string>("base_frame_id", base_frame_, "base_link");

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "canopy_mcl/canopy_extractor.h"
+#include "canopy_mcl/localizer_params.h"
 
 namespace canopy_mcl {
 
@@ -45,6 +46,34 @@ inline CanopyExtractorParams readExtractorParams(const ros::NodeHandle& pnh) {
     ROS_ERROR("~min_canopy_area must be a non-negative number of m^2; using %g",
               p.min_canopy_area_m2);
   pnh.param("separate_touching", p.separate_touching, p.separate_touching);
+  return p;
+}
+
+// The Localizer's parameters, read through the parameter table (localizer_params.h): a value
+// that the table refuses is logged with the reason and that parameter keeps its default, then
+// values that only clash together are checked (all defaults then, logged).
+inline LocalizerParams readLocalizerParams(const ros::NodeHandle& pnh) {
+  LocalizerParams p;
+  for (const auto& e : localizerParamTable()) {
+    XmlRpc::XmlRpcValue v;
+    if (!pnh.getParam(e.name, v)) continue;
+    try {
+      switch (v.getType()) {
+        case XmlRpc::XmlRpcValue::TypeInt: setParam(p, e.name, static_cast<int64_t>(static_cast<int>(v))); break;
+        case XmlRpc::XmlRpcValue::TypeDouble: setParam(p, e.name, static_cast<double>(v)); break;
+        case XmlRpc::XmlRpcValue::TypeString: setParam(p, e.name, static_cast<std::string>(v)); break;
+        default: throw std::invalid_argument(std::string(e.name) + ": must be a number or a name");
+      }
+    } catch (const std::invalid_argument& err) {
+      ROS_ERROR("~%s; using %s", err.what(), toString(getParam(p, e.name)).c_str());
+    }
+  }
+  try {
+    validate(p);
+  } catch (const std::invalid_argument& err) {
+    ROS_ERROR("bad localization parameters: %s; using the defaults", err.what());
+    p = LocalizerParams{};
+  }
   return p;
 }
 

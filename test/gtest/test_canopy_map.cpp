@@ -10,6 +10,7 @@
 #include <string>
 
 #include "canopy_mcl/canopy_map.h"
+#include "canopy_mcl/errors.h"
 
 using namespace canopy_mcl;
 
@@ -86,16 +87,26 @@ TEST(CanopyMap, RejectsUselessMapsAndBadFiles) {
   EXPECT_THROW(buildCanopyMap(twoCanopies(), 0.0), std::invalid_argument);
   EXPECT_THROW(buildCanopyMap(twoCanopies(), std::nan("")), std::invalid_argument);
   EXPECT_THROW(buildCanopyMap(cv::Mat(), 0.05), std::invalid_argument);
-  EXPECT_THROW(loadMapServerFiles("/nonexistent/map.yaml"), std::runtime_error);
+  // files that cannot be read are FileError (OSError in Python), bad contents invalid_argument
+  EXPECT_THROW(loadMapServerFiles("/nonexistent/map.yaml"), FileError);
   const std::string prefix = tmpPrefix("bad");
   std::ofstream(prefix + ".yaml") << "image: missing.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n";
-  EXPECT_THROW(loadMapServerFiles(prefix + ".yaml"), std::runtime_error);
+  EXPECT_THROW(loadMapServerFiles(prefix + ".yaml"), FileError);
   std::ofstream(prefix + ".yaml") << "image: missing.pgm\norigin: [0, 0, 0]\n";
   try {
     loadMapServerFiles(prefix + ".yaml");
     FAIL() << "a YAML without resolution must be rejected";
-  } catch (const std::runtime_error& e) {
+  } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("resolution"), std::string::npos) << e.what();
+  }
+  // swapped thresholds (map_server refuses them too): every unknown pixel would be occupied
+  std::ofstream(prefix + ".yaml") << "image: missing.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n"
+                                  << "occupied_thresh: 0.1\nfree_thresh: 0.9\n";
+  try {
+    loadMapServerFiles(prefix + ".yaml");
+    FAIL() << "free_thresh above occupied_thresh must be rejected";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("free_thresh"), std::string::npos) << e.what();
   }
   std::remove((prefix + ".yaml").c_str());
 }

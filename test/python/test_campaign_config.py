@@ -40,7 +40,9 @@ def test_the_default_campaign_has_the_size_of_table_6():
     (dict(instances=["lidar"]), "instances[0]: unknown instance 'lidar'"),
     (dict(repetitions=0), "config.repetitions: must be >= 1"),
     (dict(params={"max_partcles": 10}), "params.max_partcles: unknown localizer parameter"),
-    (dict(params={"laser_z_hit": "high"}), "params.laser_z_hit: 'high' is not a value"),
+    (dict(params={"laser_z_hit": "high"}), "params.laser_z_hit: must be a number, got 'high'"),
+    (dict(params={"max_particles": 2.9}), "params.max_particles: must be an integer, got 2.9"),
+    (dict(params={"laser_model_type": "beam"}), "params.laser_model_type: must be one of likelihood_field, "),
 ])
 def test_mistakes_are_named(change, message):
     with pytest.raises(CampaignError) as e:

@@ -1,22 +1,54 @@
-"""The shipped configuration agrees with the code that reads it."""
+"""The shipped configuration and its documentation agree with the code that reads them."""
+import math
 import os
 
-import numpy as np
+import pytest
 import yaml
 
-from canopy_mcl.simulation import PAPER_LOCALIZATION
+from canopy_mcl import parameters
 
-CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
+ROOT = os.path.join(os.path.dirname(__file__), "..", "..")
+CONFIG = os.path.join(ROOT, "config")
+DOCS = os.path.join(ROOT, "docs", "parameters.md")
 
 
-def test_nodelet_and_offline_runner_use_the_same_filter_parameters():
-    # config/localization.yaml feeds the LocalizationNodelet (live and rosbag paths);
-    # PAPER_LOCALIZATION the offline runner: an experiment must not change with the path.
-    with open(os.path.join(CONFIG, "localization.yaml")) as f:
-        nodelet = yaml.safe_load(f)
-    for name, value in PAPER_LOCALIZATION.items():
-        assert name in nodelet, f"config/localization.yaml lacks {name}"
-        if isinstance(value, str):
-            assert nodelet[name] == value, name
+def load(name):
+    with open(os.path.join(CONFIG, name)) as f:
+        return yaml.safe_load(f)
+
+
+def test_the_nodelet_yaml_holds_every_localizer_parameter_at_its_default():
+    # config/localization.yaml feeds the LocalizationNodelet (live and rosbag paths); the table's
+    # defaults the offline runner: an experiment must not change with the path.
+    nodelet = load("localization.yaml")
+    for p in parameters.table():
+        assert p["name"] in nodelet, f"config/localization.yaml lacks {p['name']}"
+        value, default = nodelet[p["name"]], p["default"]
+        if isinstance(default, str):
+            assert value == default, p["name"]
         else:
-            assert np.isclose(nodelet[name], value, rtol=1e-9), (name, nodelet[name], value)
+            assert math.isclose(value, default, rel_tol=1e-9), (p["name"], value, default)
+    parameters.check({k: v for k, v in nodelet.items() if k in parameters.defaults()})
+
+
+def test_the_generated_parameter_table_in_the_docs_is_current():
+    with open(DOCS) as f:
+        text = f.read()
+    assert parameters.replace_section(text) == text, "docs/parameters.md is out of date: run make docs"
+
+
+@pytest.mark.parametrize("name", ["localization.yaml", "perception.yaml", "canopy_extraction.yaml"])
+def test_every_shipped_parameter_is_documented(name):
+    with open(DOCS) as f:
+        docs = f.read()
+    for key in load(name):
+        assert f"`{key}`" in docs or f"`{key.rsplit('_', 1)[0]}_" in docs, \
+            f"config/{name}: {key} is not in docs/parameters.md"
+
+
+def test_presets_and_refusals():
+    assert parameters.preset("paper") == parameters.defaults()
+    with pytest.raises(ValueError, match="unknown localizer preset"):
+        parameters.preset("fastest")
+    with pytest.raises(ValueError, match="laser_sigma_hit: must be in"):
+        parameters.check({"laser_sigma_hit": -1})

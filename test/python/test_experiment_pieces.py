@@ -106,6 +106,17 @@ def test_waypoints_name_the_problem(map_scene):
         plan("zigzag", g, cost, res)
 
 
+def test_an_unreachable_waypoint_is_named(map_scene):
+    # a wall of impassable ground across the whole map: the far side cannot be reached
+    gt, _, g, cost, res = map_scene
+    h, w = cost.shape
+    walled = cost.copy()
+    walled[:, w // 2 - 2:w // 2 + 2] = np.inf
+    a, b = (0.25 * w * res, 0.5 * h * res), (0.75 * w * res, 0.5 * h * res)
+    with pytest.raises(TrajectoryError, match="no passable way"):
+        plan("custom", g, walled, res, waypoints=[f"{a[0]:.2f}:{a[1]:.2f}", f"{b[0]:.2f}:{b[1]:.2f}"])
+
+
 def test_trajectory_csv_round_trip_and_bad_rows(map_scene, tmp_path):
     gt, _, g, cost, res = map_scene
     t = plan("wide_passage", g, cost, res)

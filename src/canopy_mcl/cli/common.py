@@ -95,6 +95,6 @@ def run(tool, main, argv=None):
     except ToolError as e:
         print(f"{tool}: error: {e}", file=sys.stderr)
         return 2
-    except (ValueError, OSError) as e:  # the C++ core's invalid_argument / runtime_error
+    except (ValueError, OSError, RuntimeError) as e:  # bad input, files, requests the core cannot meet
         print(f"{tool}: error: {e}", file=sys.stderr)
         return 2
