@@ -44,6 +44,7 @@ add_library(canopy_mcl_core
   src/core/likelihood_field.cpp
   src/core/localizer.cpp
   src/core/localizer_params.cpp
+  src/core/recovery.cpp
   src/core/kld_sampling.cpp
   src/core/particle_clusters.cpp
   src/core/path_planner.cpp
@@ -113,6 +114,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_vehicle_and_scale canopy_mcl_core gtest_main)
   catkin_add_gtest(test_localizer_params test/gtest/test_localizer_params.cpp)
   target_link_libraries(test_localizer_params canopy_mcl_core gtest_main)
+  catkin_add_gtest(test_recovery test/gtest/test_recovery.cpp)
+  target_link_libraries(test_recovery canopy_mcl_core gtest_main)
   catkin_add_gtest(test_localizer test/gtest/test_localizer.cpp)
   target_link_libraries(test_localizer canopy_mcl_core gtest_main)
   catkin_add_gtest(test_kld_sampling test/gtest/test_kld_sampling.cpp)

@@ -31,6 +31,7 @@
 #include "canopy_mcl/localizer_params.h"
 #include "canopy_mcl/motion_model.h"
 #include "canopy_mcl/particle_clusters.h"
+#include "canopy_mcl/recovery.h"
 
 namespace canopy_mcl {
 
@@ -98,14 +99,18 @@ class Localizer {
 
  private:
   struct Filter;
-  int addRecoveryParticles();
-  int resampleKld();
+  // The update's steps. move: amcl's motion model (the first odometry only sets the reference).
+  void move(const mrpt::math::TPose2D& odom);
+  // weigh: MRPT's filter weights the particles with our laser model (with MRPT's KLD step it
+  // resamples first); returns the fit for recovery.
+  double weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld);
+  // Recovery's random particles (MRPT's KLD step) or draws (ours), w_diff of them.
+  int addRecoveryParticles(double w_diff);
+  int resampleKld(double w_diff);
   // The whole set's position standard deviation, sqrt(var x + var y), m.
   double positionSpread() const;
-  // The particles' weights, linear and scaled so that the largest is 1.
-  void linearWeights(std::vector<double>& w) const;
-  // Weighted mean and covariance of the given particles (all when `members` is null); `w` as
-  // linearWeights.
+  // Weighted mean and covariance of the given particles (all when `members` is null); `w` the
+  // linear weights (largest 1).
   PoseEstimate moments(const std::vector<double>& w, const std::vector<size_t>* members) const;
   mrpt::math::TPose2D randomFreePose();
 
@@ -118,10 +123,9 @@ class Localizer {
   bool have_odom_ = false;
   mrpt::math::TPose2D last_odom_;
   int updates_ = 0, skipped_scans_ = 0;
-  double w_slow_ = 0, w_fast_ = 0;
-  bool averaging_ = false;        // recovery averages running
-  struct ResampleScratch {  // kept between resamplings: no allocation per update
-    std::vector<double> weights;
+  Recovery recovery_{params_};
+  struct ResampleScratch {  // kept between updates: no allocation per update
+    std::vector<double> weights, prior;
     AliasSampler sampler;
     KldBins bins;
     std::vector<mrpt::math::TPose2D> drawn;

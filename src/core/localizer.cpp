@@ -30,7 +30,8 @@ struct Localizer::Filter : public mrpt::slam::CMonteCarloLocalization2D {
   const LikelihoodField* field = nullptr;
   const ScanBeams* beams = nullptr;
   bool use_mrpt_model = false;
-  mutable std::vector<double> likelihood;  // per particle of the evaluated set (for recovery)
+  // The hook's second output, for recovery: each particle's per-beam fit (Localizer::weigh).
+  mutable std::vector<double> fit;
   mrpt::maps::COccupancyGridMap2D::Ptr grid;
   mrpt::bayes::CParticleFilter pf;
   mrpt::obs::CActionCollection zero_action;
@@ -44,18 +45,30 @@ struct Localizer::Filter : public mrpt::slam::CMonteCarloLocalization2D {
       const double log_l =
           mrpt::slam::CMonteCarloLocalization2D::PF_SLAM_computeObservationLikelihoodForParticle(o, i, sf, x);
       // scale-free per-beam likelihood for the recovery averages
-      if (i < likelihood.size()) likelihood[i] = std::exp(log_l / std::max(1, beams->size()));
+      if (i < fit.size()) fit[i] = std::exp(log_l / std::max(1, beams->size()));
       return log_l;
     }
     const double p = field->weight(TPose2D(x.x(), x.y(), x.yaw()), *beams);
     // Recovery compares fit quality, so it records the mean per-beam term: a robot that sees few
     // canopies (a headland) fits as well as one that sees many, while a kidnapped one fits badly.
-    if (i < likelihood.size()) likelihood[i] = (p - 1.0) / std::max(1, beams->size());
+    if (i < fit.size()) fit[i] = (p - 1.0) / std::max(1, beams->size());
     return std::log(p);
   }
 };
 
 namespace {
+
+// The one weight normalisation: linear weights exp(log_w - max log_w) (the largest is 1), into
+// `w`; returns their sum.
+template <class Particles>
+double linearWeights(const Particles& ps, std::vector<double>& w) {
+  double max_log = -INFINITY;
+  for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
+  w.resize(ps.size());
+  double total = 0;
+  for (size_t i = 0; i < ps.size(); ++i) w[i] = std::exp(ps[i].log_w - max_log), total += w[i];
+  return total;
+}
 
 mrpt::maps::COccupancyGridMap2D::Ptr toGrid(const CanopyMap& map) {
   auto grid = mrpt::maps::COccupancyGridMap2D::Create();
@@ -140,8 +153,7 @@ void Localizer::globalLocalization() {
   auto& ps = filter_->m_particles;
   ps.resize(params_.max_particles);
   for (auto& p : ps) p.d = randomFreePose(), p.log_w = 0;
-  w_slow_ = w_fast_ = 0;
-  averaging_ = false;
+  recovery_.reset();
   updates_ = 0;
 }
 
@@ -178,8 +190,7 @@ void Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& cov) {
     p.d = TPose2D(mean.x + d.x(), mean.y + d.y(), angleDiff(mean.phi + d.z(), 0.0));
     p.log_w = 0;
   }
-  w_slow_ = w_fast_ = 0;
-  averaging_ = false;
+  recovery_.reset();
 }
 
 TPose2D Localizer::randomFreePose() {
@@ -203,18 +214,14 @@ TPose2D Localizer::randomFreePose() {
                  params_.initial_heading_min + fh * (params_.initial_heading_max - params_.initial_heading_min));
 }
 
-// amcl's recovery, expressed for MRPT's KLD draw: random particles whose share of the total
-// weight is w_diff = 1 - w_fast / w_slow, so the next resampling picks them with that probability.
-int Localizer::addRecoveryParticles() {
-  if (params_.recovery_alpha_slow <= 0 || w_slow_ <= 0) return 0;
-  const double w_diff =
-      std::max(0.0, 1.0 - w_fast_ / ((1.0 - params_.recovery_min_drop) * w_slow_));
+// Recovery for MRPT's KLD step, which resamples before weighting: random particles whose share
+// of the total weight is w_diff, so that the resampling picks them with that probability.
+int Localizer::addRecoveryParticles(double w_diff) {
   if (w_diff <= 0) return 0;
   auto& ps = filter_->m_particles;
   double max_log = -INFINITY;
   for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
-  double total = 0;
-  for (const auto& p : ps) total += std::exp(p.log_w - max_log);
+  const double total = linearWeights(ps, resample_.weights);
   const size_t n = ps.size();
   const size_t m = std::max<size_t>(1, static_cast<size_t>(std::ceil(w_diff * n)));
   if (w_diff >= 1.0) ps.clear();
@@ -228,21 +235,13 @@ int Localizer::addRecoveryParticles() {
 }
 
 // KLD resampling as amcl's pf_update_resample: multinomial draws from the weights, each replaced
-// by a random free-space particle with probability w_diff = 1 - w_fast / w_slow, until the
-// count reaches the KLD bound for the bins (x, y, heading) the draws occupy.
-int Localizer::resampleKld() {
+// by a random free-space particle with probability w_diff (recovery), until the count reaches
+// the KLD bound for the bins (x, y, heading) the draws occupy.
+int Localizer::resampleKld(double w_diff) {
   auto& ps = filter_->m_particles;
-  const size_t n = ps.size();
-  if (n == 0) return 0;
-  double max_log = -INFINITY;
-  for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
-  std::vector<double>& w = resample_.weights;
-  w.resize(n);
-  for (size_t i = 0; i < n; ++i) w[i] = std::exp(ps[i].log_w - max_log);
-  resample_.sampler.build(w);
-  const double w_diff = params_.recovery_alpha_slow > 0 && w_slow_ > 0
-                            ? std::max(0.0, 1.0 - w_fast_ / ((1.0 - params_.recovery_min_drop) * w_slow_))
-                            : 0.0;
+  if (ps.empty()) return 0;
+  linearWeights(ps, resample_.weights);
+  resample_.sampler.build(resample_.weights);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   const size_t min_n = params_.min_particles, max_n = params_.max_particles;
   KldBins& bins = resample_.bins;
@@ -276,6 +275,8 @@ bool Localizer::wouldUpdate(const TPose2D& odom) const {
          std::abs(angleDiff(odom.phi, last_odom_.phi)) > params_.update_min_a;
 }
 
+// amcl's update, as composed steps: motion, weighting (with recovery's fit), recovery's
+// averages, resampling (every resample_interval updates, with recovery's random draws).
 UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force) {
   const auto t0 = std::chrono::steady_clock::now();
   if (!std::isfinite(odom.x) || !std::isfinite(odom.y) || !std::isfinite(odom.phi))
@@ -284,26 +285,42 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
       !(scan.range_max > 0))
     throw std::invalid_argument("scan is empty or its angles or range_max are not valid: update ignored");
   UpdateReport report;
-  const bool first = !have_odom_;
-  if (!first) {
-    if (!force && !wouldUpdate(odom)) return report;
-    motion_.setIncrement(last_odom_, odom);
-    for (auto& p : filter_->m_particles) motion_.sample(p.d, rng_);
-  }
-  have_odom_ = true;
-  last_odom_ = odom;
+  if (have_odom_ && !force && !wouldUpdate(odom)) return report;
+  move(odom);
   report.updated = true;
-
   const ScanBeams beams = selectBeams(scan.ranges, scan.angle_min, scan.angle_increment,
                                       scan.range_max, params_.laser.max_beams);
   report.valid_beams = beams.size();
   if (beams.size() == 0) {  // hidden vehicle: motion only
     report.scan_skipped = true;
     ++skipped_scans_;
-    report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return report;
+  } else {
+    report.resampled = ++updates_ % params_.resample_interval == 0;
+    // MRPT's KLD step resamples from the previous weights, then weights: its recovery particles
+    // join before. Otherwise MRPT weights only and we resample afterwards (amcl's order).
+    const bool mrpt_kld = report.resampled && params_.resampler == KldResampler::kMrpt;
+    if (mrpt_kld) report.random_particles = addRecoveryParticles(recovery_.randomShare());
+    const double fit = weigh(scan, beams, mrpt_kld);
+    if (!recovery_.started()) recovery_.startIfSettled(positionSpread());  // the whole set's
+    recovery_.observe(fit);
+    if (report.resampled && !mrpt_kld) report.random_particles = resampleKld(recovery_.randomShare());
+    report.w_slow = recovery_.slow();
+    report.w_fast = recovery_.fast();
   }
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return report;
+}
 
+void Localizer::move(const TPose2D& odom) {
+  if (have_odom_) {  // the first odometry only sets the reference
+    motion_.setIncrement(last_odom_, odom);
+    for (auto& p : filter_->m_particles) motion_.sample(p.d, rng_);
+  }
+  have_odom_ = true;
+  last_odom_ = odom;
+}
+
+double Localizer::weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld) {
   Filter& f = *filter_;
   mrpt::obs::CSensoryFrame sf;
   auto obs = mrpt::obs::CObservation2DRangeScan::Create();  // new per scan: MRPT caches points
@@ -326,60 +343,27 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   }
   sf.insert(obs);
   f.beams = &beams;
-
-  const bool resample = ++updates_ % params_.resample_interval == 0;
-  const bool mrpt_kld = resample && params_.resampler == KldResampler::kMrpt;
-  std::vector<double> prior;  // normalized linear weights before the measurement
-  if (mrpt_kld) {
-    report.random_particles = addRecoveryParticles();
-  } else {
-    double max_log = -INFINITY, total = 0;
-    for (const auto& p : f.m_particles) max_log = std::max(max_log, p.log_w);
-    prior.reserve(f.m_particles.size());
-    for (const auto& p : f.m_particles) prior.push_back(std::exp(p.log_w - max_log)), total += prior.back();
+  // The fit is the expected per-beam likelihood, sum(w_prior * p), without amcl's division by
+  // the particle count: KLD changes the count from update to update (20000 at the start, about
+  // 1000 once converged), which would make the averages jump. MRPT's KLD step resamples first,
+  // so its prior weights are uniform.
+  std::vector<double>& prior = resample_.prior;
+  if (!mrpt_kld) {
+    const double total = linearWeights(f.m_particles, prior);
     for (double& w : prior) w /= total;
   }
-  f.likelihood.assign(std::max<size_t>(params_.max_particles, f.m_particles.size()) + 1, 0.0);
-  // MRPT's KLD step resamples from the previous weights, then weights; otherwise MRPT weights
-  // only and we resample afterwards (amcl's order).
+  f.fit.assign(std::max<size_t>(params_.max_particles, f.m_particles.size()) + 1, 0.0);
   f.pf.executeOn(f, mrpt_kld ? &f.zero_action : nullptr, &sf, nullptr);
-
-  // Running averages of the measurement likelihood, as amcl's, but of sum(w_prior * p) without
-  // amcl's division by the particle count: KLD changes the count from update to update (20000
-  // at the start, about 1000 once converged), which would make the averages jump.
   const size_t n = f.m_particles.size();
-  double w_avg = 0;
-  for (size_t i = 0; i < n; ++i) w_avg += (mrpt_kld ? 1.0 / n : prior[i]) * f.likelihood[i];
-  if (!averaging_) {
-    averaging_ = positionSpread() < params_.recovery_start_std;  // the whole set's, not a cluster's
-  }
-  if (averaging_) {
-    if (w_slow_ == 0) w_slow_ = w_avg;
-    else w_slow_ += params_.recovery_alpha_slow * (w_avg - w_slow_);
-    if (w_fast_ == 0) w_fast_ = w_avg;
-    else w_fast_ += params_.recovery_alpha_fast * (w_avg - w_fast_);
-  }
-  if (resample && !mrpt_kld) report.random_particles = resampleKld();
-  report.resampled = resample;
-
-  report.w_slow = w_slow_;
-  report.w_fast = w_fast_;
-  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return report;
-}
-
-void Localizer::linearWeights(std::vector<double>& w) const {
-  const auto& ps = filter_->m_particles;
-  double max_log = -INFINITY;
-  for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
-  w.resize(ps.size());
-  for (size_t i = 0; i < ps.size(); ++i) w[i] = std::exp(ps[i].log_w - max_log);
+  double fit = 0;
+  for (size_t i = 0; i < n; ++i) fit += (mrpt_kld ? 1.0 / n : prior[i]) * f.fit[i];
+  return fit;
 }
 
 double Localizer::positionSpread() const {
   const auto& ps = filter_->m_particles;
   std::vector<double>& w = estimate_->weights;
-  linearWeights(w);
+  linearWeights(ps, w);
   double total = 0, mx = 0, my = 0, mxx = 0, myy = 0;
   for (size_t i = 0; i < ps.size(); ++i) {
     const auto& d = ps[i].d;
@@ -422,7 +406,7 @@ PoseEstimate Localizer::moments(const std::vector<double>& w, const std::vector<
 PoseEstimate Localizer::estimate() const {
   const auto& ps = filter_->m_particles;
   EstimateScratch& s = *estimate_;
-  linearWeights(s.weights);
+  linearWeights(ps, s.weights);
   if (ps.empty()) return moments(s.weights, nullptr);
   s.poses.resize(ps.size());
   for (size_t i = 0; i < ps.size(); ++i) s.poses[i] = ps[i].d;

@@ -48,7 +48,7 @@ def test_every_filter_path_finds_the_robot():
     # the MRPT reference paths (kld_resampler mrpt, laser_model_type mrpt_likelihood_field) too
     for resampler, model in PATHS:
         est, _ = run(resampler, model)
-        end = np.array([4.0 + 0.05 * 300 * (299 / 299) - 0.05, 15.0])
+        end = np.array([19.0, 15.0])   # the run's last true position
         assert np.hypot(*(est[-1, :2] - end)) < 0.3, (resampler, model, est[-1])
 
 
