@@ -37,6 +37,7 @@
 #include <string>
 
 #include "canopy_mcl/localizer.h"
+#include "ros_conversions.h"
 #include "ros_params.h"
 
 namespace canopy_mcl {
@@ -110,24 +111,6 @@ class LocalizationNodelet : public nodelet::Nodelet {
     }
   }
 
-  static CanopyMap toCanopyMap(const nav_msgs::OccupancyGrid& grid) {
-    CanopyMap map;
-    map.resolution = grid.info.resolution;
-    map.origin_x = grid.info.origin.position.x;
-    map.origin_y = grid.info.origin.position.y;
-    map.origin_yaw = tf2::getYaw(grid.info.origin.orientation);
-    const int w = grid.info.width, h = grid.info.height;
-    map.image = cv::Mat(h, w, CV_8UC1);
-    for (int row = 0; row < h; ++row) {
-      uint8_t* out = map.image.ptr<uint8_t>(h - 1 - row);
-      for (int col = 0; col < w; ++col) {
-        const int8_t v = grid.data[row * w + col];
-        out[col] = v < 0 ? kMapInterior : v >= 65 ? kMapOutline : v <= 19 ? kMapFree : kMapInterior;
-      }
-    }
-    return map;
-  }
-
   void onMap(const nav_msgs::OccupancyGridConstPtr& msg) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (msg->info.width == 0 || msg->info.height == 0 ||
@@ -174,13 +157,11 @@ class LocalizationNodelet : public nodelet::Nodelet {
         NODELET_WARN_THROTTLE(5.0, "no nav_msgs/Odometry received on odom yet; scan ignored");
         return std::nullopt;
       }
-      const auto& p = last_odom_msg_->pose.pose;
-      return mrpt::math::TPose2D(p.position.x, p.position.y, tf2::getYaw(p.orientation));
+      return toPose2D(last_odom_msg_->pose.pose);
     }
     try {
       const auto t = tf_buffer_->lookupTransform(odom_frame_, base_frame_, stamp, ros::Duration(0.2));
-      return mrpt::math::TPose2D(t.transform.translation.x, t.transform.translation.y,
-                                 tf2::getYaw(t.transform.rotation));
+      return toPose2D(t.transform);
     } catch (const tf2::TransformException& e) {
       NODELET_WARN_THROTTLE(5.0, "no odometry %s -> %s at the scan's time (%s); scan ignored",
                             odom_frame_.c_str(), base_frame_.c_str(), e.what());
@@ -211,7 +192,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     }
     const auto odom = odometryAt(msg->header.stamp);
     if (!odom) return;
-    Scan scan{msg->ranges, msg->angle_min, msg->angle_increment, msg->range_max};
+    const Scan scan = toScan(*msg);
     UpdateReport r;
     try {
       r = localizer_->update(*odom, scan, force_update_);
@@ -234,24 +215,11 @@ class LocalizationNodelet : public nodelet::Nodelet {
     geometry_msgs::PoseWithCovarianceStamped out;
     out.header.stamp = stamp;
     out.header.frame_id = global_frame_;
-    out.pose.pose.position.x = e.mean.x;
-    out.pose.pose.position.y = e.mean.y;
-    tf2::Quaternion q;
-    q.setRPY(0, 0, e.mean.phi);
-    out.pose.pose.orientation = tf2::toMsg(q);
-    const int idx[3] = {0, 1, 5};  // x, y, yaw in the 6x6 covariance
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) out.pose.covariance[idx[i] * 6 + idx[j]] = e.covariance(i, j);
+    out.pose.pose = toPoseMsg(e.mean);
+    out.pose.covariance = toCovariance6(e.covariance);
     pose_pub_.publish(out);
     // map -> odom = (map -> base) * (odom -> base)^-1
-    tf2::Transform map_base, odom_base;
-    map_base.setOrigin({e.mean.x, e.mean.y, 0});
-    map_base.setRotation(q);
-    tf2::Quaternion qo;
-    qo.setRPY(0, 0, odom.phi);
-    odom_base.setOrigin({odom.x, odom.y, 0});
-    odom_base.setRotation(qo);
-    map_to_odom_ = map_base * odom_base.inverse();
+    map_to_odom_ = toTransform(e.mean) * toTransform(odom).inverse();
     have_map_to_odom_ = true;
     if (tf_broadcast_) sendMapToOdom(stamp);
   }
@@ -270,15 +238,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     geometry_msgs::PoseArray cloud;
     cloud.header.stamp = stamp;
     cloud.header.frame_id = global_frame_;
-    for (const auto& p : localizer_->particles()) {
-      geometry_msgs::Pose pose;
-      pose.position.x = p.x;
-      pose.position.y = p.y;
-      tf2::Quaternion q;
-      q.setRPY(0, 0, p.phi);
-      pose.orientation = tf2::toMsg(q);
-      cloud.poses.push_back(pose);
-    }
+    for (const auto& p : localizer_->particles()) cloud.poses.push_back(toPoseMsg(p));
     cloud_pub_.publish(cloud);
   }
 
@@ -321,15 +281,10 @@ class LocalizationNodelet : public nodelet::Nodelet {
                    msg->header.frame_id.c_str(), global_frame_.c_str());
       return;
     }
-    const auto& p = msg->pose.pose;
-    Eigen::Matrix3d cov;
-    const int idx[3] = {0, 1, 5};
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) cov(i, j) = msg->pose.covariance[idx[i] * 6 + idx[j]];
+    const mrpt::math::TPose2D pose = toPose2D(msg->pose.pose);
     try {
-      localizer_->setPose({p.position.x, p.position.y, tf2::getYaw(p.orientation)}, cov);
-      NODELET_INFO("initial pose set to (%.2f, %.2f, %.2f)", p.position.x, p.position.y,
-                   tf2::getYaw(p.orientation));
+      localizer_->setPose(pose, toCovariance3(msg->pose.covariance));
+      NODELET_INFO("initial pose set to (%.2f, %.2f, %.2f)", pose.x, pose.y, pose.phi);
       publishCloud(msg->header.stamp);
     } catch (const std::invalid_argument& e) {
       NODELET_WARN("initialpose ignored: %s", e.what());

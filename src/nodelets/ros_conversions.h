@@ -1,16 +1,27 @@
-// Conversions between the core's types and ROS messages (ROS layer only).
+// Every conversion between the core's types and ROS messages, in one place (ROS layer only;
+// each has a unit test in test/gtest/test_ros_conversions.cpp).
 #pragma once
 
+#include <Eigen/Core>
+#include <boost/array.hpp>
 #include <cv_bridge/cv_bridge.h>
+#include <geometry_msgs/Pose.h>
+#include <geometry_msgs/Transform.h>
+#include <mrpt/math/TPose2D.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/LaserScan.h>
 #include <sensor_msgs/image_encodings.h>
+#include <tf2/LinearMath/Quaternion.h>
+#include <tf2/LinearMath/Transform.h>
+#include <tf2/utils.h>
 
+#include <cmath>
 #include <string>
 
 #include "canopy_mcl/canopy_map.h"
+#include "canopy_mcl/localizer.h"
 #include "canopy_mcl/virtual_scanner.h"
 
 namespace canopy_mcl {
@@ -52,6 +63,72 @@ inline nav_msgs::OccupancyGrid toOccupancyGrid(const CanopyMap& map, const std::
   grid.info.origin.orientation.w = std::cos(map.origin_yaw / 2);
   grid.data = toOccupancyData(map);
   return grid;
+}
+
+// map_server's trinary reading of an OccupancyGrid: >= 65 occupied (the canopy outlines),
+// <= 19 free, unknown and in between: canopy interior. The origin's yaw is kept (the caller
+// warns: map_server ignores it).
+inline CanopyMap toCanopyMap(const nav_msgs::OccupancyGrid& grid) {
+  CanopyMap map;
+  map.resolution = grid.info.resolution;
+  map.origin_x = grid.info.origin.position.x;
+  map.origin_y = grid.info.origin.position.y;
+  map.origin_yaw = tf2::getYaw(grid.info.origin.orientation);
+  const int w = grid.info.width, h = grid.info.height;
+  map.image = cv::Mat(h, w, CV_8UC1);
+  for (int row = 0; row < h; ++row) {
+    uint8_t* out = map.image.ptr<uint8_t>(h - 1 - row);  // the grid's row 0 is the bottom
+    for (int col = 0; col < w; ++col) {
+      const int8_t v = grid.data[row * w + col];
+      out[col] = v < 0 ? kMapInterior : v >= 65 ? kMapOutline : v <= 19 ? kMapFree : kMapInterior;
+    }
+  }
+  return map;
+}
+
+// The fields the filter uses; the beam count is checked by the caller.
+inline Scan toScan(const sensor_msgs::LaserScan& msg) {
+  return Scan{msg.ranges, msg.angle_min, msg.angle_increment, msg.range_max};
+}
+
+inline mrpt::math::TPose2D toPose2D(const geometry_msgs::Pose& p) {
+  return {p.position.x, p.position.y, tf2::getYaw(p.orientation)};
+}
+
+inline mrpt::math::TPose2D toPose2D(const geometry_msgs::Transform& t) {
+  return {t.translation.x, t.translation.y, tf2::getYaw(t.rotation)};
+}
+
+inline geometry_msgs::Pose toPoseMsg(const mrpt::math::TPose2D& p) {
+  geometry_msgs::Pose out;
+  out.position.x = p.x;
+  out.position.y = p.y;
+  out.orientation.z = std::sin(p.phi / 2);
+  out.orientation.w = std::cos(p.phi / 2);
+  return out;
+}
+
+inline tf2::Transform toTransform(const mrpt::math::TPose2D& p) {
+  tf2::Quaternion q;
+  q.setRPY(0, 0, p.phi);
+  return tf2::Transform(q, tf2::Vector3(p.x, p.y, 0));
+}
+
+// The (x, y, yaw) block of a 6 x 6 row-major pose covariance (x y z roll pitch yaw).
+constexpr int kCovarianceIndex[3] = {0, 1, 5};
+
+inline boost::array<double, 36> toCovariance6(const Eigen::Matrix3d& c) {
+  boost::array<double, 36> out{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) out[kCovarianceIndex[i] * 6 + kCovarianceIndex[j]] = c(i, j);
+  return out;
+}
+
+inline Eigen::Matrix3d toCovariance3(const boost::array<double, 36>& c) {
+  Eigen::Matrix3d out;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) out(i, j) = c[kCovarianceIndex[i] * 6 + kCovarianceIndex[j]];
+  return out;
 }
 
 inline sensor_msgs::LaserScan toLaserScan(const VirtualScan& s, const std_msgs::Header& header) {

@@ -22,7 +22,7 @@ def run_experiment(*args):
 
 
 # The in-band rate a parcel reaches depends on how long the global search takes: on 59 a few
-# seconds; on 6 (a long square grid, its rows alike) 20-100 s of the 280 s passage (README, Real
+# seconds; on 6 (a long square grid, its rows alike) 20-100 s of the 280 s passage (docs/experiments.md, Real
 # imagery). Once converged the canopies stay within 0.3 m on both.
 @pytest.mark.parametrize("parcel, light, in_band", [("olive_puglia_59", "same", 0.9), ("olive_puglia_6", "same", 0.5),
                                                     ("olive_puglia_6", "other", 0.5)])

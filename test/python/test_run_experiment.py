@@ -24,7 +24,7 @@ def test_an_experiment_writes_its_results_and_canopies_localize(default_orchard,
     (map_img, trk, *_), res = images(default_orchard)
     out = tmp_path / "wide"
     # Seeds 2-3: with seed 1 this repetition is one of the few (about 1 in 20 on a passage) that
-    # first lock onto the neighbouring row and do not correct within the 80 s (README, Campaigns).
+    # first lock onto the neighbouring row and do not correct within the 80 s (docs/campaigns.md).
     p = run_experiment("--map-image", map_img, "--tracking-image", trk, "--resolution", res,
                        "--trajectory", "wide_passage", "--repetitions", 2, "--odom-sigma-x", 0.01,
                        "--seed", 2, "--out", out)

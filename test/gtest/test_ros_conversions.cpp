@@ -1,0 +1,110 @@
+// ROS <-> core conversions (src/nodelets/ros_conversions.h), one test each.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "../../src/nodelets/ros_conversions.h"
+
+using namespace canopy_mcl;
+using mrpt::math::TPose2D;
+
+TEST(RosConversions, OccupancyGridRoundTripKeepsCellsRowsAndOrigin) {
+  CanopyMap map;
+  map.resolution = 0.05, map.origin_x = -3, map.origin_y = 2, map.origin_yaw = 0;
+  map.image = cv::Mat(4, 5, CV_8UC1, cv::Scalar(kMapFree));
+  map.image.at<uint8_t>(0, 1) = kMapOutline;   // top row of the image
+  map.image.at<uint8_t>(3, 4) = kMapInterior;  // bottom row
+  const nav_msgs::OccupancyGrid grid = toOccupancyGrid(map, "map", ros::Time(5));
+  EXPECT_EQ(grid.header.frame_id, "map");
+  EXPECT_EQ(grid.info.width, 5u);
+  EXPECT_EQ(grid.info.height, 4u);
+  EXPECT_EQ(grid.data[3 * 5 + 1], 100);  // the grid's row 0 is the image's bottom row
+  EXPECT_EQ(grid.data[0 * 5 + 4], -1);
+  EXPECT_EQ(grid.data[0], 0);
+  const CanopyMap back = toCanopyMap(grid);
+  EXPECT_EQ(cv::countNonZero(back.image != map.image), 0);
+  EXPECT_FLOAT_EQ(back.resolution, 0.05f);
+  EXPECT_DOUBLE_EQ(back.origin_x, -3);
+  EXPECT_DOUBLE_EQ(back.origin_y, 2);
+}
+
+TEST(RosConversions, OccupancyGridIsReadTrinaryAsMapServer) {
+  nav_msgs::OccupancyGrid grid;
+  grid.info.width = 4, grid.info.height = 1, grid.info.resolution = 0.1f;
+  grid.info.origin.orientation.w = 1;
+  grid.data = {0, 19, 50, 65};
+  const CanopyMap map = toCanopyMap(grid);
+  EXPECT_EQ(map.image.at<uint8_t>(0, 0), kMapFree);
+  EXPECT_EQ(map.image.at<uint8_t>(0, 1), kMapFree);
+  EXPECT_EQ(map.image.at<uint8_t>(0, 2), kMapInterior);
+  EXPECT_EQ(map.image.at<uint8_t>(0, 3), kMapOutline);
+}
+
+TEST(RosConversions, LaserScanBothWays) {
+  VirtualScan v;
+  v.ranges = {1.f, INFINITY, NAN};
+  v.angle_min = -1, v.angle_max = 1, v.angle_increment = 1, v.range_min = 0.1f, v.range_max = 6.5f;
+  std_msgs::Header h;
+  h.frame_id = "base_link";
+  const sensor_msgs::LaserScan msg = toLaserScan(v, h);
+  EXPECT_EQ(msg.header.frame_id, "base_link");
+  EXPECT_EQ(msg.ranges.size(), 3u);
+  EXPECT_FLOAT_EQ(msg.angle_max, 1);
+  const Scan s = toScan(msg);
+  EXPECT_EQ(s.ranges.size(), 3u);
+  EXPECT_FLOAT_EQ(s.ranges[0], 1);
+  EXPECT_TRUE(std::isinf(s.ranges[1]) && std::isnan(s.ranges[2]));
+  EXPECT_FLOAT_EQ(s.angle_min, -1);
+  EXPECT_FLOAT_EQ(s.angle_increment, 1);
+  EXPECT_FLOAT_EQ(s.range_max, 6.5f);
+}
+
+TEST(RosConversions, PosesAndTransformsKeepTheHeading) {
+  for (double yaw : {0.0, 0.7, -2.5, M_PI}) {
+    const TPose2D p(1.5, -2, yaw);
+    const TPose2D back = toPose2D(toPoseMsg(p));
+    EXPECT_DOUBLE_EQ(back.x, 1.5);
+    EXPECT_DOUBLE_EQ(back.y, -2);
+    EXPECT_NEAR(std::remainder(back.phi - yaw, 2 * M_PI), 0, 1e-12) << yaw;
+    geometry_msgs::Transform t;
+    t.translation.x = p.x, t.translation.y = p.y;
+    t.rotation = toPoseMsg(p).orientation;
+    EXPECT_NEAR(std::remainder(toPose2D(t).phi - yaw, 2 * M_PI), 0, 1e-12);
+  }
+  // map -> odom = (map -> base) (odom -> base)^-1 puts base where the filter says
+  const TPose2D map_base(10, 5, 0.5), odom_base(2, 1, -0.3);
+  const tf2::Transform map_odom = toTransform(map_base) * toTransform(odom_base).inverse();
+  const tf2::Vector3 base = map_odom * tf2::Vector3(odom_base.x, odom_base.y, 0);
+  EXPECT_NEAR(base.x(), 10, 1e-12);
+  EXPECT_NEAR(base.y(), 5, 1e-12);
+}
+
+TEST(RosConversions, CovarianceUsesTheXYYawBlock) {
+  Eigen::Matrix3d c;
+  c << 1, 2, 3, 2, 4, 5, 3, 5, 6;
+  const auto six = toCovariance6(c);
+  EXPECT_EQ(six[0], 1);
+  EXPECT_EQ(six[1], 2);
+  EXPECT_EQ(six[5], 3);        // x-yaw
+  EXPECT_EQ(six[6 + 1], 4);    // y-y
+  EXPECT_EQ(six[35], 6);       // yaw-yaw
+  EXPECT_EQ(six[14], 0);       // z-z untouched
+  EXPECT_EQ(toCovariance3(six), c);
+}
+
+TEST(RosConversions, ImagesOfOtherEncodingsAreRefused) {
+  sensor_msgs::Image msg;
+  msg.encoding = "mono16";
+  msg.width = msg.height = 2;
+  msg.step = 4;
+  msg.data.assign(8, 0);
+  cv::Mat out;
+  std::string error;
+  EXPECT_FALSE(imageToBgr(msg, out, error));
+  EXPECT_NE(error.find("mono16"), std::string::npos);
+  msg.encoding = "rgb8";
+  msg.step = 6;
+  msg.data = {255, 0, 0, 0, 255, 0, 0, 0, 255, 1, 2, 3};
+  ASSERT_TRUE(imageToBgr(msg, out, error)) << error;
+  EXPECT_EQ(out.at<cv::Vec3b>(0, 0), cv::Vec3b(0, 0, 255));  // red, as BGR
+}
