@@ -108,7 +108,7 @@ bench: build
 	@$(ENV) $(PYTHON) bench/bench_campaign.py
 
 docs: build
-	@$(ENV) $(PYTHON) -m canopy_mcl.parameters --write docs/parameters.md
+	@$(ENV) $(PYTHON) -m canopy_mcl.localization.parameters --write docs/parameters.md
 
 clean:
 	rm -rf $(BUILD) $(OUTPUT)

@@ -11,7 +11,6 @@ time is the runs' driven seconds over their wall seconds, per instance; the base
 same command is the campaign's throughput against the one-core sum of its run times (how well
 the cluster keeps the cores busy).
 """
-import json
 import os
 import sys
 import tempfile
@@ -19,8 +18,8 @@ import time
 
 import yaml
 
-from canopy_mcl import campaign
-from canopy_mcl.campaign_config import parse, runs
+from canopy_mcl.campaigns import runner as campaign
+from canopy_mcl.campaigns.config import parse, runs
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "config", "campaign_table6.yaml")
 FULL_RUNS = 800

@@ -14,11 +14,11 @@ import time
 import cv2
 
 from canopy_mcl import _core
-from canopy_mcl.experiment import prepare_scene, run_repetition
+from canopy_mcl.experiments.runner import prepare_scene, run_repetition
 from canopy_mcl.frames import world_to_pixel
-from canopy_mcl.sensor_noise import NoiseModel
+from canopy_mcl.experiments.noise import NoiseModel
 from canopy_mcl.synthetic import DatasetRequest, write_dataset
-from canopy_mcl.trajectories import plan
+from canopy_mcl.experiments.trajectories import plan
 
 REPETITIONS = 7
 

@@ -12,7 +12,6 @@ import tempfile
 import time
 
 import cv2
-import numpy as np
 
 from canopy_mcl.synthetic import DatasetRequest, OrchardSpec, write_dataset
 

@@ -14,9 +14,9 @@ import cv2
 import numpy as np
 
 from canopy_mcl import _core
-from canopy_mcl.cli.run_demo import aisle_path
-from canopy_mcl.simulation import run, settling_time
-from canopy_mcl.synthetic import DatasetRequest, write_dataset
+from canopy_mcl.experiments.metrics import first_in_band
+from canopy_mcl.localization.simulation import run
+from canopy_mcl.synthetic import DatasetRequest, aisle_poses, write_dataset
 
 SEEDS = range(1, 6)
 
@@ -31,7 +31,7 @@ def main():
         w, h = s0["size_px"]
         aligned = cv2.warpAffine(cv2.imread(os.path.join(tmp, s1["image"])), np.array(s1["to_first"]), (w, h))
         scan_mask = _core.extract_canopies(aligned, res)["mask"]
-    poses = aisle_path(gt)
+    poses = aisle_poses(gt)
     print(f"laser models on the synthetic orchard: {len(poses) / 30:.0f} s aisle drive, global start, "
           f"seeds {SEEDS.start}-{SEEDS.stop - 1}")
     for model in ("likelihood_field", "mrpt_likelihood_field"):
@@ -41,7 +41,7 @@ def main():
             result = run(map_image, scan_mask, res, poses, params={"laser_model_type": model}, seed=seed)
             wall += time.perf_counter() - t0
             t, err = result.errors()
-            s = settling_time(t, err)
+            s = first_in_band(t, err)
             settle.append(s)
             final.append(err[-1])
             if s is not None:

@@ -23,10 +23,10 @@ IMAGES = ["olive_puglia_229", "olive_puglia_6", "olive_puglia_27", "olive_puglia
 
 
 def main(argv=None):
-    from canopy_mcl.evaluation import other_light
-    from canopy_mcl.experiment import ExperimentError, prepare_scene, run_experiment
-    from canopy_mcl.imagery import read_top_view
-    from canopy_mcl.trajectories import TRAJECTORIES, TrajectoryError, plan
+    from canopy_mcl.perception.evaluation import other_light
+    from canopy_mcl.experiments.runner import ExperimentError, prepare_scene, run_experiment
+    from canopy_mcl.perception.imagery import read_top_view
+    from canopy_mcl.experiments.trajectories import TRAJECTORIES, TrajectoryError, plan
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("out")
     p.add_argument("--repetitions", type=int, default=10)

@@ -1,8 +1,17 @@
 """canopy_mcl: canopy-based Monte Carlo localization in orchards from top-view imagery.
 
-The Python side of the package: the synthetic orchard, orchard geometry, trajectories, trunk
-maps, registration, metrics, experiments and campaigns. Per-step heavy work lives in the C++
-core (`canopy_mcl._core`, pybind11).
+The Python side of the package, in layers (each imports only the ones above it; none imports
+cli):
+    _core          the C++ core (pybind11): extraction, maps, scans, the filter, paths
+    frames, atomic map frame <-> pixels; files written whole or not at all
+    synthetic/     the synthetic orchard (default data)
+    perception/    imagery (GeoTIFF scale, no-data), calibration, registration, evaluation,
+                   drawing
+    localization/  parameters (the filter's parameter table, presets), simulation (offline runs)
+    experiments/   geometry (rows, lattice), trajectories, trunks, noise, metrics, plots, runner
+    campaigns/     config, runner (Dask), report
+    ros/           messages and flights (rosbag and live paths)
+    cli/           the command-line tools: argument parsing and printing only
 """
 # In a catkin devel space the package is split: this source folder, and the build's folder that
 # holds _core and the generated messages. catkin's devel __init__ joins them, and puts the source

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 import yaml
 
-from canopy_mcl.campaign import run_path
-from canopy_mcl.campaign_config import load, runs
-from canopy_mcl.experiment import read_repetition_csv
-from canopy_mcl import metrics
+from canopy_mcl.campaigns.runner import run_path
+from canopy_mcl.campaigns.config import load, runs
+from canopy_mcl.experiments.runner import read_repetition_csv
+from canopy_mcl.experiments import metrics
 
 SCRIPTS = os.path.join(os.path.dirname(__file__), "..", "..", "scripts")
 SMALL_ORCHARD = {"name": "a", "seed": 3, "snapshots": 2, "spec": {"rows": 4, "trees_per_row": 6}}

@@ -4,7 +4,7 @@ import os
 import pytest
 import yaml
 
-from canopy_mcl.campaign_config import CampaignError, load, parse, runs
+from canopy_mcl.campaigns.config import CampaignError, load, parse, runs
 
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config")
 

@@ -5,7 +5,7 @@ import os
 import pytest
 import yaml
 
-from canopy_mcl import parameters
+from canopy_mcl.localization import parameters
 
 ROOT = os.path.join(os.path.dirname(__file__), "..", "..")
 CONFIG = os.path.join(ROOT, "config")

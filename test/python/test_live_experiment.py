@@ -22,8 +22,8 @@ import subprocess
 import numpy as np
 import pandas as pd
 
-from canopy_mcl.experiment import prepare_scene, run_experiment
-from canopy_mcl.trajectories import plan
+from canopy_mcl.experiments.runner import prepare_scene, run_experiment
+from canopy_mcl.experiments.trajectories import plan
 import cv2
 
 REPETITIONS = 3

@@ -12,7 +12,9 @@ import sys
 import cv2
 import numpy as np
 
-from canopy_mcl import _core, parameters
+from canopy_mcl import _core
+
+from canopy_mcl.localization import parameters
 
 GOLDEN = os.path.join(os.path.dirname(__file__), "..", "data", "localizer_golden.csv")
 RESOLUTION = 0.1

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from canopy_mcl import _core
-from canopy_mcl.evaluation import (label_studio_polygons, mask_iou, polygon_bounds, score_trees, total_score,
+from canopy_mcl.perception.evaluation import (label_studio_polygons, mask_iou, polygon_bounds, score_trees, total_score,
                                    yolo_polygons)
-from canopy_mcl.imagery import read_top_view
+from canopy_mcl.perception.imagery import read_top_view
 
 PUGLIA = (229, 6, 27, 59, 156, 501, 611)
 
@@ -94,7 +94,7 @@ def test_scale_calibration_on_a_real_canopy_map(real_data):
     # The CearLab map's YAML says 0.0125 m/px, a placeholder; the orchard's spacing (7.1 m rows,
     # 5.9 m trees) implies "roughly 0.05 m/px" (shared/data/README.md). Measured by hand on the
     # map: tree lines about 122 px apart, trees about 96 px apart in a line -> 0.058-0.061.
-    from canopy_mcl.calibration import calibrate_scale
+    from canopy_mcl.perception.calibration import calibrate_scale
     pgm = cv2.imread(os.path.join(real_data, "cearlab_maps", "map_canopies.pgm"), cv2.IMREAD_GRAYSCALE)
     green = np.zeros(pgm.shape + (3,), np.uint8)
     green[:] = (70, 95, 135)          # soil
@@ -119,8 +119,8 @@ def test_geotiff_scale_and_valid_area_are_read_from_the_file(real_data):
 def test_olive_grove_map_counts_its_trees(real_data, tmp_path):
     # The count to match is made by other means: the planting lattice from the image's
     # autocorrelation (no segmentation), parcel area / area per tree.
-    from canopy_mcl.evaluation import lattice_tree_count
-    from canopy_mcl.drawing import draw_map_preview
+    from canopy_mcl.perception.evaluation import lattice_tree_count
+    from canopy_mcl.perception.drawing import draw_map_preview
     img = cv2.imread(os.path.join(real_data, "olive_puglia_229.tif"))
     lattice, cell_m2, (v1, v2) = lattice_tree_count(img, 0.20)
     result = _core.extract_canopies(img, 0.20)

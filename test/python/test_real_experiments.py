@@ -10,8 +10,8 @@ import subprocess
 import cv2
 import pytest
 
-from canopy_mcl.evaluation import other_light
-from canopy_mcl.imagery import read_top_view
+from canopy_mcl.perception.evaluation import other_light
+from canopy_mcl.perception.imagery import read_top_view
 
 SCRIPTS = os.path.join(os.path.dirname(__file__), "..", "..", "scripts")
 

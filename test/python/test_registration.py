@@ -5,8 +5,8 @@ import cv2
 import numpy as np
 import pytest
 
-from canopy_mcl.evaluation import transform_offsets
-from canopy_mcl.registration import RegistrationError, register
+from canopy_mcl.perception.evaluation import transform_offsets
+from canopy_mcl.perception.registration import RegistrationError, register
 
 
 def test_snapshots_register_to_the_first_within_a_pixel(default_orchard):

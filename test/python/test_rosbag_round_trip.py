@@ -11,8 +11,8 @@ import cv2
 import numpy as np
 import rosbag
 
-from canopy_mcl.experiment import prepare_scene
-from canopy_mcl.trajectories import Trajectory, plan
+from canopy_mcl.experiments.runner import prepare_scene
+from canopy_mcl.experiments.trajectories import Trajectory, plan
 
 SCRIPTS = os.path.join(os.path.dirname(__file__), "..", "..", "scripts")
 SECONDS = 40          # of the narrow passage: the filter settles in about 10

@@ -207,7 +207,7 @@ def test_crowns_are_as_irregular_as_a_real_orchards(real_data, tmp_path):
 
 
 def test_scale_calibration_recovers_the_synthetic_resolution(default_orchard):
-    from canopy_mcl.calibration import calibrate_scale
+    from canopy_mcl.perception.calibration import calibrate_scale
     folder, gt = default_orchard
     img = cv2.imread(os.path.join(folder, gt["snapshots"][0]["image"]))
     est = calibrate_scale(img, gt["orchard"]["row_spacing"], gt["orchard"]["tree_spacing"],

@@ -18,9 +18,9 @@ from sensor_msgs.msg import Image, LaserScan
 from std_srvs.srv import Empty
 from tf2_msgs.msg import TFMessage
 
-from canopy_mcl.flight import crop_around
+from canopy_mcl.ros.flight import crop_around
 from canopy_mcl.msg import FilterStats
-from canopy_mcl.synthetic import DatasetRequest, OrchardSpec, write_dataset
+from canopy_mcl.synthetic import DatasetRequest, OrchardSpec, aisle_ends, write_dataset
 
 RES = 0.026
 RATE = 10.0            # stream frames per simulated second
@@ -30,11 +30,9 @@ RELOCALIZE_WITHIN = 30.0
 
 
 def aisle(gt, lower_row):
-    lo = {t["index"]: t for t in gt["trees"] if t["row"] == lower_row}
-    up = {t["index"]: t for t in gt["trees"] if t["row"] == lower_row + 1}
-    mids = np.array([((lo[i]["x"] + up[i]["x"]) / 2, (lo[i]["y"] + up[i]["y"]) / 2)
-                     for i in sorted(lo) if i in up])
-    return mids[0], (mids[-1] - mids[0]) / np.linalg.norm(mids[-1] - mids[0]), np.linalg.norm(mids[-1] - mids[0])
+    """Start, unit direction and length of an aisle of the ground truth's orchard."""
+    first, last = aisle_ends(gt, lower_row)
+    return first, (last - first) / np.linalg.norm(last - first), np.linalg.norm(last - first)
 
 
 class LocalizationPipelineTest(unittest.TestCase):

@@ -13,11 +13,11 @@ import os
 import numpy as np
 import rosbag
 
-from canopy_mcl import ros_messages
+from canopy_mcl.ros import messages as ros_messages
 from canopy_mcl.cli.common import ToolError
-from canopy_mcl.cli.run_experiment import format_table
-from canopy_mcl.experiment import RepetitionResult, write_results
-from canopy_mcl.flight import run_from_poses
+from canopy_mcl.experiments.metrics import format_table
+from canopy_mcl.experiments.runner import RepetitionResult, write_results
+from canopy_mcl.ros.flight import run_from_poses
 
 
 def parser():

@@ -3,8 +3,9 @@ import argparse
 import sys
 
 from canopy_mcl import _core
-from canopy_mcl.cli.common import add_scale_args, extract_trees, read_image, run, scale_from, write_image
-from canopy_mcl.drawing import draw_map_preview
+from canopy_mcl.perception.imagery import read_top_view
+from canopy_mcl.cli.common import add_scale_args, extract_trees, run, scale_from, write_image
+from canopy_mcl.perception.drawing import draw_map_preview
 
 
 def parser():
@@ -27,7 +28,7 @@ def parser():
 
 def main(argv=None):
     args = parser().parse_args(argv)
-    view = read_image(args.image)
+    view = read_top_view(args.image)
     resolution = scale_from(args, view)
     result = extract_trees(args, view, resolution, need_ground=True)
     built = _core.build_canopy_map(result["mask"], resolution, args.out, valid=result["valid"])

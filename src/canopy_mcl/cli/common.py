@@ -6,20 +6,11 @@ import sys
 
 import cv2
 
-from canopy_mcl.imagery import ImageError, TopView, read_top_view, resolution_of
+from canopy_mcl.perception.imagery import ImageError, TopView, resolution_of
 
 
 class ToolError(Exception):
     """A problem with the user's input: printed as 'TOOL: error: ...', exit status 2."""
-
-
-def read_image(path) -> TopView:
-    """The image with its valid area and, for a GeoTIFF, its ground scale."""
-    return read_top_view(path)
-
-
-def read_bgr(path):
-    return read_image(path).bgr
 
 
 def add_scale_args(p, what="the image"):
@@ -42,7 +33,7 @@ def scale_from(args, view: TopView, log=print):
         for name, v in (("--row-spacing", args.row_spacing), ("--tree-spacing", args.tree_spacing)):
             if not (v > 0 and math.isfinite(v)):
                 raise ToolError(f"{name} must be a positive number of metres, got {v}")
-        from canopy_mcl.calibration import calibrate_scale
+        from canopy_mcl.perception.calibration import calibrate_scale
         try:
             est = calibrate_scale(view.bgr, args.row_spacing, args.tree_spacing, guess=0.1)
         except ValueError as e:
@@ -81,7 +72,7 @@ def extract_trees(args, view: TopView, resolution, need_ground=False):
     """The core's extraction of `view` with the tools' mode options; an image without canopies
     (or, with need_ground, all canopy) refused, naming it, its valid area and the count."""
     from canopy_mcl import _core
-    from canopy_mcl.experiment import check_extraction
+    from canopy_mcl.experiments.runner import check_extraction
     result = _core.extract_canopies(view.bgr, resolution, mode=args.mode,
                                     separate_touching=args.separate_crowns, valid=view.valid)
     check_extraction(result, view.path, resolution, need_ground)

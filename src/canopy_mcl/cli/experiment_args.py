@@ -3,11 +3,12 @@ image pair, the trajectory, the noise, and the Scene and Trajectory they describ
 import os
 import time
 
-from canopy_mcl.cli.common import ToolError, read_image, scale_from
-from canopy_mcl.experiment import ExperimentError, prepare_scene
-from canopy_mcl.sensor_noise import NoiseModel
-from canopy_mcl.trajectories import DEFAULT_RATE, DEFAULT_SPEED, TRAJECTORIES, TrajectoryError, plan, read_csv
-from canopy_mcl.trunks import PLOT_A_RADIUS
+from canopy_mcl.perception.imagery import read_top_view
+from canopy_mcl.cli.common import ToolError, scale_from
+from canopy_mcl.experiments.runner import ExperimentError, prepare_scene
+from canopy_mcl.experiments.noise import NoiseModel
+from canopy_mcl.experiments.trajectories import DEFAULT_RATE, DEFAULT_SPEED, TRAJECTORIES, TrajectoryError, plan, read_csv
+from canopy_mcl.experiments.trunks import PLOT_A_RADIUS
 
 
 def add_scene_args(p):
@@ -60,7 +61,7 @@ def scene_from(args, log=print):
     """The Scene of the image pair (registration, masks, maps, geometry), with a one-line report.
     Sets args.resolution when it was read from the map image or calibrated."""
     t0 = time.perf_counter()
-    map_view, tracking_view = read_image(args.map_image), read_image(args.tracking_image)
+    map_view, tracking_view = read_top_view(args.map_image), read_top_view(args.tracking_image)
     args.resolution = scale_from(args, map_view, log)
     try:
         scene = prepare_scene(map_view.bgr, tracking_view.bgr, args.resolution, args.registration,

@@ -2,7 +2,8 @@
 import argparse
 import sys
 
-from canopy_mcl.cli.common import add_scale_args, check_output, extract_trees, read_image, run, scale_from, write_image
+from canopy_mcl.perception.imagery import read_top_view
+from canopy_mcl.cli.common import add_scale_args, check_output, extract_trees, run, scale_from, write_image
 
 
 def parser():
@@ -28,7 +29,7 @@ def parser():
 def main(argv=None):
     args = parser().parse_args(argv)
     check_output(args.out, [args.image])
-    view = read_image(args.image)
+    view = read_top_view(args.image)
     resolution = scale_from(args, view)
     result = extract_trees(args, view, resolution)
     write_image(args.out, result["mask"] if args.canopy_area else result["trees"])

@@ -27,15 +27,19 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from tf2_msgs.msg import TFMessage
 
-from canopy_mcl import _core, metrics, ros_messages, sensor_noise
-from canopy_mcl.cli.common import read_bgr
-from canopy_mcl.cli.run_experiment import format_table
-from canopy_mcl.experiment import INSTANCES, RepetitionResult, prepare_scene, write_experiment
-from canopy_mcl.flight import run_from_poses
+from canopy_mcl import _core
+
+from canopy_mcl.experiments import metrics, noise as sensor_noise
+
+from canopy_mcl.ros import messages as ros_messages
+from canopy_mcl.perception.imagery import read_top_view
+from canopy_mcl.experiments.metrics import format_table
+from canopy_mcl.experiments.runner import INSTANCES, RepetitionResult, prepare_scene, write_experiment
+from canopy_mcl.ros.flight import run_from_poses
 from canopy_mcl.frames import world_to_pixel
 from canopy_mcl.msg import FilterStats
 from canopy_mcl.srv import Restart
-from canopy_mcl.trajectories import plan
+from canopy_mcl.experiments.trajectories import plan
 
 
 # Scans the player may run ahead of the filters (2 s of stream; the filters queue 100): faster
@@ -103,8 +107,9 @@ def main():
                                     float(g("odom_sigma_y", 0.0)), float(g("odom_mu_x", 0.0)),
                                     float(g("odom_mu_y", 0.0)))
     repetitions, seed, rate_factor = int(g("repetitions", 3)), int(g("seed", 1)), float(g("rate_factor", 10.0))
-    scene = prepare_scene(read_bgr(g("map_image")), read_bgr(g("tracking_image")), res,
-                          g("registration", "auto"), seed=seed)
+    map_view, tracking_view = read_top_view(g("map_image")), read_top_view(g("tracking_image"))
+    scene = prepare_scene(map_view.bgr, tracking_view.bgr, res, g("registration", "auto"), seed=seed,
+                          map_valid=map_view.valid, tracking_valid=tracking_view.valid)
     trajectory = plan(g("trajectory", "wide_passage"), scene.geometry, scene.cost, res, seed=seed,
                       under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error)
     rospy.loginfo(f"play_experiment: {trajectory.name}, {trajectory.duration:.0f} s x {repetitions} "

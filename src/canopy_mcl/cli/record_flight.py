@@ -21,11 +21,13 @@ import numpy as np
 import rosbag
 import rospy
 
-from canopy_mcl import ros_messages, sensor_noise
+from canopy_mcl.ros import messages as ros_messages
+
+from canopy_mcl.experiments import noise as sensor_noise
 from canopy_mcl.cli.common import ToolError
 from canopy_mcl.cli.experiment_args import (add_noise_args, add_scene_args, add_trajectory_args, noise_from,
                                             scene_from, trajectory_from)
-from canopy_mcl.flight import crop_around
+from canopy_mcl.ros.flight import crop_around
 from canopy_mcl.frames import world_to_pixel
 
 

@@ -9,9 +9,9 @@ import argparse
 import json
 import os
 
-from canopy_mcl.campaign_config import CampaignError, load
+from canopy_mcl.campaigns.config import CampaignError, load
 from canopy_mcl.cli.common import ToolError
-from canopy_mcl.report import write_report
+from canopy_mcl.campaigns.report import write_report
 
 
 def parser():

@@ -12,8 +12,8 @@ Then: rosrun canopy_mcl report DIR.
 import argparse
 import os
 
-from canopy_mcl import campaign
-from canopy_mcl.campaign_config import CampaignError, load
+from canopy_mcl.campaigns import runner as campaign
+from canopy_mcl.campaigns.config import CampaignError, load
 from canopy_mcl.cli.common import ToolError
 
 

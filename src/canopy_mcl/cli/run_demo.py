@@ -20,32 +20,18 @@ import cv2
 import numpy as np
 
 from canopy_mcl import _core
-from canopy_mcl.drawing import draw_scan
-from canopy_mcl.synthetic import DatasetRequest, write_dataset
-
-
-def aisle_path(gt, speed=1.0, rate=30.0):
-    """Poses along the aisle between the two middle rows, headland to headland, heading 0 (the
-    paper's robot never turns), one per 1/rate s at `speed` m/s."""
-    rows = gt["orchard"]["rows"]
-    lower = {t["index"]: t for t in gt["trees"] if t["row"] == rows // 2 - 1}
-    upper = {t["index"]: t for t in gt["trees"] if t["row"] == rows // 2}
-    mids = np.array([((lower[i]["x"] + upper[i]["x"]) / 2, (lower[i]["y"] + upper[i]["y"]) / 2)
-                     for i in sorted(lower) if i in upper])
-    direction = (mids[-1] - mids[0]) / np.linalg.norm(mids[-1] - mids[0])
-    start = mids[0] - direction * gt["orchard"]["tree_spacing"]
-    end = mids[-1] + direction * gt["orchard"]["tree_spacing"]
-    n = int(np.linalg.norm(end - start) / speed * rate)
-    xy = start + np.outer(np.arange(n) * speed / rate, direction)
-    return np.column_stack([xy, np.zeros(n)])
+from canopy_mcl.perception.drawing import draw_scan
+from canopy_mcl.perception.evaluation import mask_iou
+from canopy_mcl.synthetic import DatasetRequest, aisle_poses, write_dataset
 
 
 def localization_demo(gt, orchard_dir, map_image, res, out):
-    from canopy_mcl.simulation import run, settling_time
+    from canopy_mcl.experiments.metrics import first_in_band
+    from canopy_mcl.localization.simulation import run
     # The tracking snapshot, registered to the map snapshot automatically (features + RANSAC),
     # checked against the ground-truth transform.
-    from canopy_mcl.evaluation import transform_offsets
-    from canopy_mcl.registration import register
+    from canopy_mcl.perception.evaluation import transform_offsets
+    from canopy_mcl.perception.registration import register
     snap1 = gt["snapshots"][1]
     img0 = cv2.imread(os.path.join(orchard_dir, gt["snapshots"][0]["image"]))
     img1 = cv2.imread(os.path.join(orchard_dir, snap1["image"]))
@@ -56,7 +42,7 @@ def localization_demo(gt, orchard_dir, map_image, res, out):
     w, h = gt["snapshots"][0]["size_px"]
     aligned = cv2.warpAffine(img1, reg.transform, (w, h), flags=cv2.INTER_LINEAR)
     scan_mask = _core.extract_canopies(aligned, res)["mask"]
-    poses = aisle_path(gt)
+    poses = aisle_poses(gt)
     t0 = time.perf_counter()
     result = run(map_image, scan_mask, res, poses)
     elapsed = time.perf_counter() - t0
@@ -64,7 +50,7 @@ def localization_demo(gt, orchard_dir, map_image, res, out):
     for k in range(0, len(t), 60):   # every 2 s
         if not np.isnan(err[k]):
             print(f"  t {t[k]:5.1f} s  error {err[k]:6.2f} m  particles {result.particles[k]:5d}")
-    settle = settling_time(t, err)
+    settle = first_in_band(t, err)
     valid = np.mean(result.scan_valid)
     plot = os.path.join(out, "localization_error.png")
     _plot_error(t, err, settle, plot)
@@ -99,7 +85,7 @@ def _plot_error(t, err, settle, path):
 
 
 def live_experiment(orchard_dir, gt, out, repetitions=3, rate_factor=10):
-    from canopy_mcl.cli.run_experiment import format_table
+    from canopy_mcl.experiments.metrics import format_table
     images = [os.path.join(orchard_dir, s["image"]) for s in gt["snapshots"][:2]]
     results = os.path.join(out, "experiment_live")
     log_path = os.path.join(out, "experiment_live.log")
@@ -140,9 +126,9 @@ def package_file(*parts):
 
 
 def small_campaign(out):
-    from canopy_mcl import campaign
-    from canopy_mcl.campaign_config import load
-    from canopy_mcl.report import write_report
+    from canopy_mcl.campaigns import runner as campaign
+    from canopy_mcl.campaigns.config import load
+    from canopy_mcl.campaigns.report import write_report
     config = package_file("config", "campaign_demo.yaml")
     folder = os.path.join(out, "campaign")
     print(f"$ rosrun canopy_mcl run_campaign {config} --out {folder}")
@@ -183,8 +169,7 @@ def main(argv=None):
     img0 = cv2.imread(os.path.join(orchard_dir, snap0["image"]))
     extraction = _core.extract_canopies(img0, res)
     truth = cv2.imread(os.path.join(orchard_dir, snap0["canopy_mask"]), cv2.IMREAD_GRAYSCALE) > 0
-    mask = extraction["mask"] > 0
-    iou = np.count_nonzero(mask & truth) / max(1, np.count_nonzero(mask | truth))
+    iou = mask_iou(extraction["mask"], truth)
     prefix = os.path.join(out, "map", "canopy_map")
     os.makedirs(os.path.dirname(prefix), exist_ok=True)
     built = _core.build_canopy_map(extraction["mask"], res, prefix)
@@ -196,7 +181,6 @@ def main(argv=None):
     img1 = cv2.imread(os.path.join(orchard_dir, snap1["image"]))
     mask1 = _core.extract_canopies(img1, res)["mask"]
     # an aisle point: between the middle trees of the two middle rows
-    trees = {t["label"]: t for t in gt["trees"]}
     rows, per_row = gt["orchard"]["rows"], gt["orchard"]["trees_per_row"]
     spots = []
     for t in gt["trees"]:

@@ -14,7 +14,8 @@ import yaml
 from canopy_mcl.cli.common import ToolError
 from canopy_mcl.cli.experiment_args import (add_noise_args, add_scene_args, add_trajectory_args, noise_from,
                                             scene_from, scene_inputs, trajectory_from)
-from canopy_mcl.experiment import INSTANCES, run_experiment
+from canopy_mcl.experiments import metrics
+from canopy_mcl.experiments.runner import INSTANCES, run_experiment
 
 
 def parser():
@@ -59,26 +60,7 @@ def main(argv=None):
     instances = INSTANCES if args.instance == "both" else (args.instance,)
     results = run_experiment(scene, trajectory, out, instances, args.repetitions, noise, args.seed,
                              params, args.overwrite, inputs=scene_inputs(args))
-    print(format_table(results))
+    print(metrics.format_table(results))
     print(f"results in {out}: metrics.json, <instance>/repetition_NN.csv; pictures "
           f"{os.path.join(out, 'trajectory.png')}, {os.path.join(out, 'error.png')}")
     return 0
-
-
-def format_table(results):
-    """Markdown table, one column per instance."""
-    rows = [("convergence rate", "convergence_rate", "{:.2f}"), ("in-band rate", "in_band_rate", "{:.2f}"),
-            ("settling time (s)", "settling_time", "{:.1f}"), ("uncertainty (m^2)", "uncertainty", "{:.3f}"),
-            ("variance (m)", "variance", "{:.3f}"), ("valid-scan rate", "valid_scan_rate", "{:.2f}"),
-            ("error after settling (m)", "error_after_settling", "{:.3f}"),
-            ("  at filter updates (m)", "error_at_updates", "{:.3f}"),
-            ("final error (m)", "final_error", "{:.3f}")]
-    names = list(results)
-    lines = ["| metric | " + " | ".join(names) + " |", "| --- |" + " --- |" * len(names)]
-    for label, key, fmt in rows:
-        cells = []
-        for n in names:
-            v = getattr(results[n], key)
-            cells.append("-" if v is None else fmt.format(v))
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)

@@ -22,7 +22,7 @@ from .conditions import SnapshotCondition, make_conditions
 from .layout import Orchard, OrchardSpec, make_orchard, tree_label
 from .noise import WorldNoise
 from .render import Vehicle, render
-from .view import View, compose_affine, invert_affine, snapshot_view
+from .view import View, compose_affine, snapshot_view
 
 FORMAT_NAME = "canopy_mcl/synthetic_orchard"
 FORMAT_VERSION = 1
@@ -206,3 +206,26 @@ def load_ground_truth(folder: str) -> dict:
     if not isinstance(gt, dict) or gt.get("format") != FORMAT_NAME:
         raise ValueError(f"{path} is not a {FORMAT_NAME} ground-truth file")
     return gt
+
+
+def aisle_ends(gt: dict, lower_row: int):
+    """World (x, y) of the first and last midpoints between row `lower_row` and the next, where
+    both rows have a tree (index by index): an aisle of the ground truth's orchard."""
+    lo = {t["index"]: t for t in gt["trees"] if t["row"] == lower_row}
+    up = {t["index"]: t for t in gt["trees"] if t["row"] == lower_row + 1}
+    mids = np.array([((lo[i]["x"] + up[i]["x"]) / 2, (lo[i]["y"] + up[i]["y"]) / 2)
+                     for i in sorted(lo) if i in up])
+    return mids[0], mids[-1]
+
+
+def aisle_poses(gt: dict, speed=1.0, rate=30.0):
+    """(N, 3) world poses along the aisle between the two middle rows, from a tree spacing before
+    the first tree to one after the last, heading 0 (the paper's robot never turns), one per
+    1/rate s at `speed` m/s."""
+    first, last = aisle_ends(gt, gt["orchard"]["rows"] // 2 - 1)
+    direction = (last - first) / np.linalg.norm(last - first)
+    start = first - direction * gt["orchard"]["tree_spacing"]
+    end = last + direction * gt["orchard"]["tree_spacing"]
+    n = int(np.linalg.norm(end - start) / speed * rate)
+    xy = start + np.outer(np.arange(n) * speed / rate, direction)
+    return np.column_stack([xy, np.zeros(n)])

@@ -83,3 +83,30 @@ def compute(reps: List[Repetition], band=BAND) -> Metrics:
         error_after_settling=float(np.mean(after)) if after else None,
         error_at_updates=float(np.mean(at_updates)) if at_updates else None,
         band=band)
+
+
+# The metrics as the tables show them: label, Metrics field, format (run_experiment's table,
+# the campaign report's, bag_metrics').
+TABLE_METRICS = [("convergence rate", "convergence_rate", "{:.2f}"), ("in-band rate", "in_band_rate", "{:.2f}"),
+                 ("settling time (s)", "settling_time", "{:.1f}"), ("uncertainty (m^2)", "uncertainty", "{:.2f}"),
+                 ("variance (m)", "variance", "{:.3f}"), ("valid-scan rate", "valid_scan_rate", "{:.2f}"),
+                 ("error after settling (m)", "error_after_settling", "{:.3f}"),
+                 ("  at filter updates (m)", "error_at_updates", "{:.3f}"),
+                 ("final error (m)", "final_error", "{:.3f}")]
+
+
+def format_value(m, key, fmt):
+    """One metric of a Metrics (or None) as a table cell; '-' when there is none."""
+    if m is None:
+        return "-"
+    v = getattr(m, key)
+    return "-" if v is None or (isinstance(v, float) and np.isnan(v)) else fmt.format(v)
+
+
+def format_table(results):
+    """An experiment's Markdown table: a row per metric, a column per instance."""
+    names = list(results)
+    lines = ["| metric | " + " | ".join(names) + " |", "| --- |" + " --- |" * len(names)]
+    for label, key, fmt in TABLE_METRICS:
+        lines.append(f"| {label} | " + " | ".join(format_value(results[n], key, fmt) for n in names) + " |")
+    return "\n".join(lines)

@@ -13,16 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from canopy_mcl import metrics
-from canopy_mcl.campaign import FAILED_DIR, run_path
-from canopy_mcl.campaign_config import Campaign, runs
-from canopy_mcl.experiment import read_repetition_csv
+from canopy_mcl.experiments import metrics
+from canopy_mcl.campaigns.runner import FAILED_DIR, run_path
+from canopy_mcl.campaigns.config import Campaign, runs
+from canopy_mcl.experiments.runner import read_repetition_csv
 
-COLUMNS = [("convergence rate", "convergence_rate", "{:.2f}"), ("in-band rate", "in_band_rate", "{:.2f}"),
-           ("settling time (s)", "settling_time", "{:.1f}"), ("uncertainty (m^2)", "uncertainty", "{:.1f}"),
-           ("variance (m)", "variance", "{:.2f}"), ("valid-scan rate", "valid_scan_rate", "{:.2f}"),
-           ("error after settling (m)", "error_after_settling", "{:.3f}"),
-           ("at updates (m)", "error_at_updates", "{:.3f}")]
+# The experiment tables' metrics (final error only in the CSV: the paper's tables have none).
+COLUMNS = [(label.strip(), key, fmt) for label, key, fmt in metrics.TABLE_METRICS if key != "final_error"]
 
 
 @dataclass
@@ -54,13 +51,6 @@ def collect(c: Campaign, out_dir):
     return list(by_key.values())
 
 
-def _cell(m, key, fmt):
-    if m is None:
-        return "-"
-    v = getattr(m, key)
-    return "-" if v is None or (isinstance(v, float) and np.isnan(v)) else fmt.format(v)
-
-
 def markdown_table(experiments, instances):
     head = ["experiment"] + [f"{label} {i}" for label, _, _ in COLUMNS for i in instances]
     lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
@@ -69,7 +59,7 @@ def markdown_table(experiments, instances):
         missing = [f"{i} {d}/{p}" for i, (d, p) in e.repetitions.items() if d < p]
         if missing:
             name += f" (repetitions: {', '.join(missing)})"
-        cells = [_cell(e.metrics.get(i), key, fmt) for _, key, fmt in COLUMNS for i in instances]
+        cells = [metrics.format_value(e.metrics.get(i), key, fmt) for _, key, fmt in COLUMNS for i in instances]
         lines.append("| " + " | ".join([name] + cells) + " |")
     return "\n".join(lines)
 
@@ -116,7 +106,7 @@ def write_csv(experiments, instances, path):
 def write_report(c: Campaign, out_dir, report_dir=None, figures=True, log=print):
     """Tables (Markdown + CSV) and figures into report_dir (default out_dir/report). Returns the
     Markdown text."""
-    from canopy_mcl.plots import plot_errors
+    from canopy_mcl.experiments.plots import plot_errors
     report_dir = report_dir or os.path.join(out_dir, "report")
     os.makedirs(os.path.join(report_dir, "figures"), exist_ok=True)
     experiments = collect(c, out_dir)

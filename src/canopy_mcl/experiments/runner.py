@@ -12,12 +12,14 @@ from dataclasses import asdict, dataclass, field
 import cv2
 import numpy as np
 
-from canopy_mcl import _core, atomic, metrics, sensor_noise
+from canopy_mcl import _core, atomic
+
+from canopy_mcl.experiments import metrics, noise as sensor_noise
 from canopy_mcl.frames import pixel_to_world
-from canopy_mcl.orchard_geometry import OrchardGeometry, find_rows
-from canopy_mcl.registration import register
-from canopy_mcl.simulation import RunResult, run
-from canopy_mcl.trunks import PLOT_A_RADIUS, trunk_masks
+from canopy_mcl.experiments.geometry import OrchardGeometry, find_rows
+from canopy_mcl.perception.registration import register
+from canopy_mcl.localization.simulation import RunResult, run
+from canopy_mcl.experiments.trunks import PLOT_A_RADIUS, trunk_masks
 
 INSTANCES = ("canopies", "trunks")
 
@@ -77,7 +79,7 @@ def _centroids(extraction):
 
 def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_radius=PLOT_A_RADIUS,
                   seed=1, map_valid=None, tracking_valid=None) -> Scene:
-    """registration: 'auto' (features + RANSAC, canopy_mcl.registration) or 'none' (the
+    """registration: 'auto' (features + RANSAC, canopy_mcl.perception.registration) or 'none' (the
     tracking image is already aligned to the map image, same size). map_valid, tracking_valid:
     the images' valid areas when known (imagery.TopView.valid); the no-data fill in them is found
     in any case. Outside the map's valid area the map is unknown and no path goes; outside the
@@ -224,7 +226,7 @@ def write_experiment(scene: Scene, trajectory, out_dir, results, noise, seed, pa
     the live ROS player) into out_dir, which appears only once complete (built in a sibling
     temporary folder, then renamed). Returns {instance: Metrics}."""
     def extra(work):
-        from canopy_mcl.plots import plot_trajectory
+        from canopy_mcl.experiments.plots import plot_trajectory
         trajectory.write_csv(os.path.join(work, "trajectory.csv"))
         plot_trajectory(scene, trajectory, os.path.join(work, "trajectory.png"))
         repetitions = max((len(r) for r in results.values()), default=0)
@@ -251,7 +253,7 @@ def write_results(out_dir, results, title="", overwrite=False, extra=None):
                 r.write_csv(os.path.join(work, instance, f"repetition_{r.repetition:02d}.csv"))
             all_metrics[instance] = metrics.compute([r.as_metrics_input() for r in reps])
             atomic.write_json(os.path.join(work, instance, "metrics.json"), all_metrics[instance].as_dict())
-        from canopy_mcl.plots import plot_errors
+        from canopy_mcl.experiments.plots import plot_errors
         plot_errors(results, os.path.join(work, "error.png"), title=title)
         if extra:
             extra(work)

@@ -23,7 +23,7 @@ from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 
 from canopy_mcl import atomic
-from canopy_mcl.campaign_config import Campaign, CampaignError, Run, runs
+from canopy_mcl.campaigns.config import Campaign, CampaignError, Run, runs
 
 FAILED_DIR = "failed"
 RUNS_DIR = "runs"
@@ -119,15 +119,17 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
     that message. Kept between invocations: a resumed campaign does not prepare again."""
     import pickle
     import numpy as np
-    from canopy_mcl.cli.common import read_bgr
-    from canopy_mcl.experiment import INSTANCES, prepare_scene
-    from canopy_mcl.trajectories import plan
+    from canopy_mcl.perception.imagery import read_top_view
+    from canopy_mcl.experiments.runner import INSTANCES, prepare_scene
+    from canopy_mcl.experiments.trajectories import plan
     folder = scene_dir(ctx.out_dir, pair)
     if os.path.exists(os.path.join(folder, "trajectories.pkl")):
         return folder, None
     try:
         map_image, tracking_image, res = ctx.images
-        scene = prepare_scene(read_bgr(map_image), read_bgr(tracking_image), res, seed=ctx.scene_seed)
+        map_view, tracking_view = read_top_view(map_image), read_top_view(tracking_image)
+        scene = prepare_scene(map_view.bgr, tracking_view.bgr, res, seed=ctx.scene_seed,
+                              map_valid=map_view.valid, tracking_valid=tracking_view.valid)
         trajectories = {name: plan(name, scene.geometry, scene.cost, res, seed=ctx.scene_seed,
                                      under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error)
                         for name in trajectory_names}
@@ -149,7 +151,7 @@ def _load_prepared(pair, folder):
     """The worker's copy of a prepared pair: (Scene for the runs, {trajectory name: Trajectory})."""
     import pickle
     import numpy as np
-    from canopy_mcl.experiment import INSTANCES, Scene
+    from canopy_mcl.experiments.runner import INSTANCES, Scene
     if pair not in _SCENES:
         while len(_SCENES) >= _CACHED_SCENES:
             _SCENES.pop(next(iter(_SCENES)))
@@ -168,9 +170,9 @@ def _load_prepared(pair, folder):
 
 def _execute(run: Run, ctx: RunContext, scene, trajectory):
     """The run itself (in the forked child): one repetition, its files written atomically."""
-    from canopy_mcl import metrics
-    from canopy_mcl.experiment import run_repetition
-    from canopy_mcl.sensor_noise import NoiseModel
+    from canopy_mcl.experiments import metrics
+    from canopy_mcl.experiments.runner import run_repetition
+    from canopy_mcl.experiments.noise import NoiseModel
     r = run_repetition(scene, run.instance, trajectory, NoiseModel(**ctx.noise), run.seed, ctx.params)
     r.repetition = run.repetition
     atomic.write(run_path(ctx.out_dir, run, "csv"), r.write_csv)
@@ -220,7 +222,7 @@ def execute_run(run: Run, ctx: RunContext, prepared):
     try:
         scene, trajectories = _load_prepared(run.pair, folder)
         trajectory = trajectories[run.trajectory]
-        from canopy_mcl.simulation import localizer
+        from canopy_mcl.localization.simulation import localizer
         localizer(scene.maps[run.instance], scene.resolution, ctx.params, run.seed, scene.localizers)  # built once here
     except Exception as e:
         message = f"loading the prepared scene: {type(e).__name__}: {e}"
@@ -229,7 +231,7 @@ def execute_run(run: Run, ctx: RunContext, prepared):
     # What every run's child imports, imported once in the worker: a child importing pandas
     # itself spent 0.25 s of each run on it.
     import pandas  # noqa: F401
-    from canopy_mcl import metrics  # noqa: F401
+    from canopy_mcl.experiments import metrics  # noqa: F401
     # os.fork, not multiprocessing: Dask's worker processes are daemons, which may not have any.
     pid = os.fork()
     if pid == 0:

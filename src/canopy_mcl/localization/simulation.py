@@ -7,7 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from canopy_mcl import _core, parameters
+from canopy_mcl import _core
+
+from canopy_mcl.localization import parameters
 
 
 
@@ -66,9 +68,3 @@ def run(map_image, scan_mask, resolution, poses, rate=30.0, params=None, seed=1,
     return RunResult(times=np.arange(len(poses)) / rate, truth=poses, estimates=r["estimate"],
                      covariances=r["covariance"], particles=r["particles"],
                      scan_valid=r["scan_valid"], updated=r["updated"])
-
-
-def settling_time(t, error, band=1.0):
-    """First time the error enters the band (the paper's settling time), or None."""
-    inside = np.nonzero(error < band)[0]
-    return float(t[inside[0]]) if len(inside) else None

@@ -13,10 +13,10 @@ from typing import Dict, List, Optional
 
 import yaml
 
-from canopy_mcl.experiment import INSTANCES
-from canopy_mcl.sensor_noise import NoiseModel
+from canopy_mcl.experiments.runner import INSTANCES
+from canopy_mcl.experiments.noise import NoiseModel
 from canopy_mcl.synthetic.layout import OrchardSpec
-from canopy_mcl.trajectories import TRAJECTORIES
+from canopy_mcl.experiments.trajectories import TRAJECTORIES
 
 
 class CampaignError(ValueError):
@@ -193,7 +193,7 @@ def parse(data, base_dir=".") -> Campaign:
 def _check_params(params):
     """Localization parameter names and values, by the core's parameter table (its messages
     name the parameter)."""
-    from canopy_mcl import parameters
+    from canopy_mcl.localization import parameters
     for key, value in params.items():   # alone first, so that the message names the key path
         try:
             parameters.check({key: value})

@@ -2,7 +2,7 @@
 vehicle, and the per-step results rebuilt from the poses a localizer published."""
 import numpy as np
 
-from canopy_mcl.simulation import RunResult
+from canopy_mcl.localization.simulation import RunResult
 
 
 def crop_around(image, u, v, size):
