@@ -25,26 +25,25 @@ from canopy_mcl.perception.evaluation import mask_iou
 from canopy_mcl.synthetic import DatasetRequest, aisle_poses, write_dataset
 
 
-def localization_demo(gt, orchard_dir, map_image, res, out):
+def localization_demo(gt, orchard_dir, res, out):
+    """Step 4: the experiments' scene preparation (registration, masks, maps) on the first two
+    snapshots, and one offline run along the middle aisle from a global start."""
     from canopy_mcl.experiments.metrics import first_in_band
+    from canopy_mcl.experiments.runner import prepare_scene
     from canopy_mcl.localization.simulation import run
-    # The tracking snapshot, registered to the map snapshot automatically (features + RANSAC),
-    # checked against the ground-truth transform.
     from canopy_mcl.perception.evaluation import transform_offsets
-    from canopy_mcl.perception.registration import register
     snap1 = gt["snapshots"][1]
     img0 = cv2.imread(os.path.join(orchard_dir, gt["snapshots"][0]["image"]))
     img1 = cv2.imread(os.path.join(orchard_dir, snap1["image"]))
-    reg = register(img0, img1)
-    off = transform_offsets(reg.transform, snap1["to_first"], snap1["trunks_px"])
-    print(f"registration of snapshot_01 to snapshot_00: {reg.inliers} inliers, residual "
-          f"{reg.residual_px:.2f} px; trunks within {off.max():.2f} px of the ground truth")
-    w, h = gt["snapshots"][0]["size_px"]
-    aligned = cv2.warpAffine(img1, reg.transform, (w, h), flags=cv2.INTER_LINEAR)
-    scan_mask = _core.extract_canopies(aligned, res)["mask"]
+    scene = prepare_scene(img0, img1, res)
+    reg = scene.registration
+    off = transform_offsets(np.array(reg["transform"]), snap1["to_first"], snap1["trunks_px"])
+    # checked against the ground-truth transform
+    print(f"registration of snapshot_01 to snapshot_00: {reg['inliers']} inliers, residual "
+          f"{reg['residual_px']:.2f} px; trunks within {off.max():.2f} px of the ground truth")
     poses = aisle_poses(gt)
     t0 = time.perf_counter()
-    result = run(map_image, scan_mask, res, poses)
+    result = run(scene.maps["canopies"], scene.scan_masks["canopies"], res, poses, scan_valid=scene.scan_valid)
     elapsed = time.perf_counter() - t0
     t, err = result.errors()
     for k in range(0, len(t), 60):   # every 2 s
@@ -201,7 +200,7 @@ def main(argv=None):
     print(f"scan at world ({x:.2f}, {y:.2f}) m: {scan['valid_beams']} of {len(scan['ranges'])} "
           f"beams hit a canopy, nearest {np.min(scan['ranges'][finite]):.2f} m -> {scan_png}")
     print("== 4/6 localization: map from snapshot_00, scans from snapshot_01 (registered), global start ==")
-    localization_demo(gt, orchard_dir, built["image"], res, out)
+    localization_demo(gt, orchard_dir, res, out)
     print("== 5/6 one experiment through the live ROS path: both instances, wide passage, "
           "3 repetitions at 10x real time ==")
     live_experiment(orchard_dir, gt, out)
