@@ -5,10 +5,10 @@ cli):
     _core          the C++ core (pybind11): extraction, maps, scans, the filter, paths
     frames, atomic map frame <-> pixels; files written whole or not at all
     synthetic/     the synthetic orchard (default data)
-    perception/    imagery (GeoTIFF scale, no-data), calibration, registration, evaluation,
-                   drawing
+    perception/    imagery (GeoTIFF scale, no-data), geometry (the planting lattice, rows),
+                   calibration, registration, evaluation, drawing
     localization/  parameters (the filter's parameter table, presets), simulation (offline runs)
-    experiments/   geometry (rows, lattice), trajectories, trunks, noise, metrics, plots, runner
+    experiments/   trajectories, trunks, noise, metrics, plots, runner
     campaigns/     config, runner (Dask), report
     ros/           messages and flights (rosbag and live paths)
     cli/           the command-line tools: argument parsing and printing only

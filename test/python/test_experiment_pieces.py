@@ -9,7 +9,7 @@ from canopy_mcl import _core
 
 from canopy_mcl.experiments import metrics, noise as sensor_noise
 from canopy_mcl.frames import pixel_to_world, world_to_pixel
-from canopy_mcl.experiments.geometry import GeometryError, find_rows
+from canopy_mcl.perception.geometry import GeometryError, find_rows
 from canopy_mcl.experiments.trajectories import TRAJECTORIES, TrajectoryError, plan, read_csv
 from canopy_mcl.experiments.trunks import draw_trunks, trunk_masks
 

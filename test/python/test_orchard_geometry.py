@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from canopy_mcl.experiments.geometry import GeometryError, find_rows
+from canopy_mcl.perception.geometry import GeometryError, find_rows
 
 
 def planting(rows, trees, row_spacing, tree_spacing, angle_deg=0.0, offset=False, missing=0.0,

@@ -16,7 +16,7 @@ from canopy_mcl import _core, atomic
 
 from canopy_mcl.experiments import metrics, noise as sensor_noise
 from canopy_mcl.frames import pixel_to_world
-from canopy_mcl.experiments.geometry import OrchardGeometry, find_rows
+from canopy_mcl.perception.geometry import OrchardGeometry, find_rows
 from canopy_mcl.perception.registration import register
 from canopy_mcl.localization.simulation import RunResult, run
 from canopy_mcl.experiments.trunks import PLOT_A_RADIUS, trunk_masks

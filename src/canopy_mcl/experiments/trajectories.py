@@ -14,7 +14,7 @@ import numpy as np
 
 from canopy_mcl import _core
 from canopy_mcl.frames import pixel_to_world, world_to_pixel
-from canopy_mcl.experiments.geometry import OrchardGeometry, column_label
+from canopy_mcl.perception.geometry import OrchardGeometry, column_label
 
 # The paper's five need the orchard's rows; "coverage" works on any map.
 ROW_TRAJECTORIES = ("narrow_passage", "wide_passage", "s_patrol", "fork_patrol", "series_of_tasks")
