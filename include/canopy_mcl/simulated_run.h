@@ -29,6 +29,9 @@ struct SimulatedStep {
                                // no-data)
   bool have_estimate = false;  // false before the first update
   PoseEstimate estimate;       // after the last update (held between updates)
+  // The pose a robot would use at this step: the last estimate composed with the odometry since
+  // that update (map -> odom -> base_link), valid when have_estimate.
+  mrpt::math::TPose2D pose;
 };
 
 // Runs the localizer from its current state. A scan is cast only where the filter updates (the

@@ -345,10 +345,10 @@ class PyLocalizer {
     const auto n = static_cast<py::ssize_t>(steps.size());
     py::array_t<bool> updated(n), valid(n), have(n);
     py::array_t<int32_t> particles(n);
-    py::array_t<double> est({n, py::ssize_t{3}}), cov({n, py::ssize_t{3}, py::ssize_t{3}});
+    py::array_t<double> est({n, py::ssize_t{3}}), pose({n, py::ssize_t{3}}), cov({n, py::ssize_t{3}, py::ssize_t{3}});
     auto u = updated.mutable_unchecked<1>(), va = valid.mutable_unchecked<1>(), h = have.mutable_unchecked<1>();
     auto pa = particles.mutable_unchecked<1>();
-    auto e = est.mutable_unchecked<2>();
+    auto e = est.mutable_unchecked<2>(), po = pose.mutable_unchecked<2>();
     auto c = cov.mutable_unchecked<3>();
     for (py::ssize_t i = 0; i < n; ++i) {
       const SimulatedStep& s = steps[i];
@@ -358,6 +358,9 @@ class PyLocalizer {
       e(i, 0) = s.have_estimate ? s.estimate.mean.x : nan;
       e(i, 1) = s.have_estimate ? s.estimate.mean.y : nan;
       e(i, 2) = s.have_estimate ? s.estimate.mean.phi : nan;
+      po(i, 0) = s.have_estimate ? s.pose.x : nan;
+      po(i, 1) = s.have_estimate ? s.pose.y : nan;
+      po(i, 2) = s.have_estimate ? s.pose.phi : nan;
       for (int a = 0; a < 3; ++a)
         for (int b = 0; b < 3; ++b) c(i, a, b) = s.have_estimate ? s.estimate.covariance(a, b) : nan;
     }
@@ -366,6 +369,7 @@ class PyLocalizer {
     d["scan_valid"] = valid;
     d["have_estimate"] = have;
     d["estimate"] = est;
+    d["pose"] = pose;
     d["covariance"] = cov;
     d["particles"] = particles;
     return d;
@@ -490,8 +494,9 @@ PYBIND11_MODULE(_core, m) {
            "scan cast on scan_mask where the filter updates, with odometry (N, 3) and Gaussian "
            "range noise; valid (H x W uint8, optional): the scan image's valid area (rays end at "
            "no-data). Returns a dict of per-step arrays: updated, scan_valid, have_estimate, "
-           "estimate (N, 3; NaN before the first update, then held), covariance (N, 3, 3), "
-           "particles.")
+           "estimate (N, 3; NaN before the first update, then held), pose (N, 3: the estimate "
+           "composed with the odometry since its update, the pose a robot would use), covariance "
+           "(N, 3, 3), particles.")
       .def("restart", &PyLocalizer::restart, py::arg("seed"),
            "A new run on the same map, as if constructed with this seed (global localization, "
            "no odometry reference), without rebuilding the likelihood field.")

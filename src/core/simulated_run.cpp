@@ -1,5 +1,7 @@
 #include "canopy_mcl/simulated_run.h"
 
+#include <mrpt/poses/CPose2D.h>
+
 #include <cmath>
 #include <random>
 #include <stdexcept>
@@ -20,6 +22,7 @@ std::vector<SimulatedStep> simulateRun(Localizer& localizer, const cv::Mat& mask
   std::vector<SimulatedStep> steps(in.truth.size());
   bool have = false;
   PoseEstimate last;
+  mrpt::poses::CPose2D odom_at_update;
   for (size_t k = 0; k < in.truth.size(); ++k) {
     const auto& p = in.truth[k];
     const cv::Point2d px(p.x / in.metres_per_pixel - 0.5, mask.rows - p.y / in.metres_per_pixel - 0.5);
@@ -39,11 +42,18 @@ std::vector<SimulatedStep> simulateRun(Localizer& localizer, const cv::Mat& mask
       if (r.updated) {
         s.updated = true;
         last = localizer.estimate();
+        odom_at_update = mrpt::poses::CPose2D(in.odometry[k]);
         have = true;
       }
     }
     s.have_estimate = have;
-    if (have) s.estimate = last;
+    if (have) {
+      s.estimate = last;
+      // map -> base = (map -> base at the update) (+) (odometry since the update); MRPT's a - b
+      // is b's inverse composed with a
+      const mrpt::poses::CPose2D since = mrpt::poses::CPose2D(in.odometry[k]) - odom_at_update;
+      s.pose = (mrpt::poses::CPose2D(last.mean) + since).asTPose();
+    }
   }
   return steps;
 }

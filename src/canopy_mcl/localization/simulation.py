@@ -22,10 +22,18 @@ class RunResult:
     particles: np.ndarray     # (N,)
     scan_valid: np.ndarray    # (N,) the vehicle was visible (not under a canopy)
     updated: np.ndarray       # (N,) the filter updated at this step
+    # (N, 3) the pose a robot would use: the last estimate composed with the odometry since that
+    # update (map -> odom -> base_link); NaN before the first update; None where not recorded
+    poses: np.ndarray = None
 
     def errors(self):
-        """Position error per step (NaN before the first estimate), and the times."""
+        """Position error of the held estimate per step (the paper's; NaN before the first
+        estimate), and the times."""
         return self.times, np.hypot(*(self.estimates[:, :2] - self.truth[:, :2]).T)
+
+    def pose_errors(self):
+        """Position error of the pose at every step (see `poses`), and the times."""
+        return self.times, np.hypot(*(self.poses[:, :2] - self.truth[:, :2]).T)
 
 
 CACHED_LOCALIZERS = 2   # per cache: one per instance of a scene
@@ -67,4 +75,4 @@ def run(map_image, scan_mask, resolution, poses, rate=30.0, params=None, seed=1,
     r = loc.simulate(scan_mask, poses, odometry, resolution, scan_sigma, seed, valid=scan_valid)
     return RunResult(times=np.arange(len(poses)) / rate, truth=poses, estimates=r["estimate"],
                      covariances=r["covariance"], particles=r["particles"],
-                     scan_valid=r["scan_valid"], updated=r["updated"])
+                     scan_valid=r["scan_valid"], updated=r["updated"], poses=r["pose"])
