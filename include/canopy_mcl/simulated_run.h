@@ -34,6 +34,12 @@ struct SimulatedStep {
   mrpt::math::TPose2D pose;
 };
 
+// The pose a robot would use between filter updates: the estimate made at odometry
+// `odom_at_estimate`, composed with the odometry since (map -> odom -> base_link at `odom_now`).
+mrpt::math::TPose2D poseFromOdometry(const mrpt::math::TPose2D& estimate,
+                                     const mrpt::math::TPose2D& odom_at_estimate,
+                                     const mrpt::math::TPose2D& odom_now);
+
 // Runs the localizer from its current state. A scan is cast only where the filter updates (the
 // others would be ignored); validity is known at every step from the mask. Throws
 // std::invalid_argument on inputs of different lengths or a pose outside the mask.

@@ -379,6 +379,35 @@ class PyLocalizer {
   std::unique_ptr<Localizer> loc_;
 };
 
+// The pose at every step from held estimates, the steps where they were made, and the odometry.
+py::array_t<double> posesAtEveryStep(const py::array_t<double, py::array::c_style | py::array::forcecast>& est,
+                                     const py::array_t<bool, py::array::c_style | py::array::forcecast>& updated,
+                                     const py::array_t<double, py::array::c_style | py::array::forcecast>& odom) {
+  if (est.ndim() != 2 || est.shape(1) != 3 || odom.ndim() != 2 || odom.shape(1) != 3 || updated.ndim() != 1 ||
+      odom.shape(0) != est.shape(0) || updated.shape(0) != est.shape(0))
+    throw std::invalid_argument("poses_at_every_step: estimates and odometry (N, 3), updated (N,) of one length");
+  const py::ssize_t n = est.shape(0);
+  auto e = est.unchecked<2>();
+  auto o = odom.unchecked<2>();
+  auto u = updated.unchecked<1>();
+  py::array_t<double> out({n, py::ssize_t{3}});
+  auto r = out.mutable_unchecked<2>();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  bool have = false;
+  mrpt::math::TPose2D estimate, at;
+  for (py::ssize_t i = 0; i < n; ++i) {
+    if (u(i) && std::isfinite(e(i, 0))) {
+      estimate = {e(i, 0), e(i, 1), e(i, 2)};
+      at = {o(i, 0), o(i, 1), o(i, 2)};
+      have = true;
+    }
+    const mrpt::math::TPose2D p = have ? poseFromOdometry(estimate, at, {o(i, 0), o(i, 1), o(i, 2)})
+                                       : mrpt::math::TPose2D(nan, nan, nan);
+    r(i, 0) = p.x, r(i, 1) = p.y, r(i, 2) = p.phi;
+  }
+  return out;
+}
+
 py::array_t<float> cost(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& mask,
                         double metres_per_pixel, double clearance_m, double near_cost,
                         double canopy_cost, double max_depth_m, const py::object& valid_arg) {
@@ -474,6 +503,10 @@ PYBIND11_MODULE(_core, m) {
         "8-connected A* on a traversal cost map between pixels start and goal ((x, y), "
         "inclusive). Returns an (N, 2) int32 array of (x, y). ValueError for an end outside the "
         "image or impassable, RuntimeError when the goal cannot be reached.");
+  m.def("poses_at_every_step", &posesAtEveryStep, py::arg("estimates"), py::arg("updated"), py::arg("odometry"),
+        "The pose a robot would use at each step: the last estimate made at an `updated` step, "
+        "composed with the odometry since that step (the same composition as simulate's 'pose'). "
+        "estimates, odometry (N, 3) x, y, yaw; updated (N,) bool. NaN before the first estimate.");
   m.def("check_localizer_params", [](const py::dict& d) { validate(localizerParams(d)); }, py::arg("params"),
         "Raises ValueError naming the first unknown name or bad value of a Localizer parameter dict.");
   m.def("localizer_parameters", &localizerParameters,

@@ -9,6 +9,14 @@
 
 namespace canopy_mcl {
 
+mrpt::math::TPose2D poseFromOdometry(const mrpt::math::TPose2D& estimate,
+                                     const mrpt::math::TPose2D& odom_at_estimate,
+                                     const mrpt::math::TPose2D& odom_now) {
+  // MRPT's a - b is b's inverse composed with a: the odometry's motion since the estimate
+  const mrpt::poses::CPose2D since = mrpt::poses::CPose2D(odom_now) - mrpt::poses::CPose2D(odom_at_estimate);
+  return (mrpt::poses::CPose2D(estimate) + since).asTPose();
+}
+
 std::vector<SimulatedStep> simulateRun(Localizer& localizer, const cv::Mat& mask,
                                        const SimulatedRunInput& in, const VirtualScanner& scanner) {
   if (in.truth.size() != in.odometry.size())
@@ -22,7 +30,7 @@ std::vector<SimulatedStep> simulateRun(Localizer& localizer, const cv::Mat& mask
   std::vector<SimulatedStep> steps(in.truth.size());
   bool have = false;
   PoseEstimate last;
-  mrpt::poses::CPose2D odom_at_update;
+  mrpt::math::TPose2D odom_at_update;
   for (size_t k = 0; k < in.truth.size(); ++k) {
     const auto& p = in.truth[k];
     const cv::Point2d px(p.x / in.metres_per_pixel - 0.5, mask.rows - p.y / in.metres_per_pixel - 0.5);
@@ -42,17 +50,14 @@ std::vector<SimulatedStep> simulateRun(Localizer& localizer, const cv::Mat& mask
       if (r.updated) {
         s.updated = true;
         last = localizer.estimate();
-        odom_at_update = mrpt::poses::CPose2D(in.odometry[k]);
+        odom_at_update = in.odometry[k];
         have = true;
       }
     }
     s.have_estimate = have;
     if (have) {
       s.estimate = last;
-      // map -> base = (map -> base at the update) (+) (odometry since the update); MRPT's a - b
-      // is b's inverse composed with a
-      const mrpt::poses::CPose2D since = mrpt::poses::CPose2D(in.odometry[k]) - odom_at_update;
-      s.pose = (mrpt::poses::CPose2D(last.mean) + since).asTPose();
+      s.pose = poseFromOdometry(last.mean, odom_at_update, in.odometry[k]);
     }
   }
   return steps;

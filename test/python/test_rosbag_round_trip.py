@@ -55,7 +55,7 @@ def test_a_recorded_flight_is_localized_from_its_bag(default_orchard, roscore, t
             time.sleep(1.0)
         result = tmp_path / "result.bag"
         record = subprocess.Popen(["rosbag", "record", "-O", str(result), "/amcl_pose", "/ground_truth",
-                                   "/localization/filter_stats"], env=roscore, stdout=subprocess.DEVNULL,
+                                   "/localization/filter_stats", "/tf"], env=roscore, stdout=subprocess.DEVNULL,
                                   stderr=subprocess.DEVNULL, start_new_session=True)
         time.sleep(2.0)   # subscriptions up
         play = subprocess.run(["rosbag", "play", "--clock", "-q", "-r", "4", str(flight)], env=roscore,
@@ -83,6 +83,10 @@ def test_a_recorded_flight_is_localized_from_its_bag(default_orchard, roscore, t
           f"error after settling {m['error_after_settling']:.3f} m, final {m['final_error']:.3f} m")
     assert m["convergence_rate"] == 1.0 and m["settling_time"] < 25.0, m
     assert m["final_error"] < 0.5 and m["error_after_settling"] < 0.4, m
+    # with the odometry in the bag, the error is of the pose a robot would use (the last pose
+    # composed with the odometry since): below the held pose's, which lags between updates
+    print(f"held pose after settling {m['held_error_after_settling']:.3f} m")
+    assert m["error_after_settling"] < m["held_error_after_settling"], m
     assert 0.8 < m["valid_scan_rate"] <= 1.0
     assert cv2.imread(str(out / "error.png")) is not None
     rep = np.genfromtxt(out / "canopies" / "repetition_00.csv", delimiter=",", names=True)

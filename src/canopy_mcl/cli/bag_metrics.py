@@ -4,7 +4,9 @@ The bag needs the localizer's poses (geometry_msgs/PoseWithCovarianceStamped, am
 the ground truth (geometry_msgs/PoseStamped, as record_flight writes it); with the filter's
 statistics (canopy_mcl/FilterStats) it also has the valid-scan rate, over filter updates.
 Each pose is matched to the ground truth with the same stamp and held until the next one, as the
-offline runner does. Writes what run_experiment writes for one repetition (repetition_00.csv,
+offline runner does. With the odometry in the bag (tf odom -> base_link at the ground truth's
+stamps, as record_flight writes it), the error after settling is of the pose a robot would use:
+the last pose composed with the odometry since. Writes what run_experiment writes for one repetition (repetition_00.csv,
 metrics.json, error.png) and prints the table.
 """
 import argparse
@@ -27,13 +29,15 @@ def parser():
     p.add_argument("--pose-topic", default="/amcl_pose")
     p.add_argument("--truth-topic", default="/ground_truth")
     p.add_argument("--stats-topic", default="/localization/filter_stats")
+    p.add_argument("--odom-frame", default="odom")
+    p.add_argument("--base-frame", default="base_link")
     p.add_argument("--instance", default="canopies", help="the name the results are filed under")
     p.add_argument("--out", required=True, help="output folder (must not hold results, see --overwrite)")
     p.add_argument("--overwrite", action="store_true")
     return p
 
 
-def read_bag(path, pose_topic, truth_topic, stats_topic):
+def read_bag(path, pose_topic, truth_topic, stats_topic, odom_frame="odom", base_frame="base_link"):
     if not os.path.isfile(path):
         raise ToolError(f"{path}: no such bag")
     try:
@@ -45,15 +49,34 @@ def read_bag(path, pose_topic, truth_topic, stats_topic):
         for topic in (pose_topic, truth_topic):
             if topic not in topics:
                 raise ToolError(f"{path}: no messages on {topic} (topics in the bag: {', '.join(sorted(topics)) or 'none'})")
-        truth, poses, skipped = [], [], []
-        for topic, msg, _ in bag.read_messages(topics=[pose_topic, truth_topic, stats_topic]):
-            if topic == truth_topic:
+        truth, poses, skipped, odometry = [], [], [], []
+        for topic, msg, _ in bag.read_messages(topics=[pose_topic, truth_topic, stats_topic, "/tf"]):
+            if topic == "/tf":
+                for t in msg.transforms:
+                    if t.header.frame_id.lstrip("/") == odom_frame and t.child_frame_id.lstrip("/") == base_frame:
+                        q = t.transform.rotation
+                        odometry.append((t.header.stamp.to_sec(), t.transform.translation.x,
+                                         t.transform.translation.y, 2 * np.arctan2(q.z, q.w)))
+            elif topic == truth_topic:
                 truth.append(ros_messages.pose_stamped_xyyaw(msg))
             elif topic == pose_topic:
                 poses.append(ros_messages.pose_record(msg))
             else:
                 skipped.append((msg.header.stamp.to_sec(), msg.scan_skipped))
-    return np.array(sorted(truth)), sorted(poses, key=lambda r: r[0]), sorted(skipped), stats_topic in topics
+    return (np.array(sorted(truth)), sorted(poses, key=lambda r: r[0]), sorted(skipped), stats_topic in topics,
+            sorted(odometry))
+
+
+def odometry_at(times, records, tolerance=1e-6):
+    """(N, 3) odometry at each of `times` from (stamp, x, y, yaw) records with those stamps, or
+    None when some step has none."""
+    if not records:
+        return None
+    stamps = np.array([r[0] for r in records])
+    i = np.clip(np.searchsorted(stamps, times - tolerance), 0, len(stamps) - 1)
+    if np.any(np.abs(stamps[i] - times) > tolerance):
+        return None
+    return np.array([r[1:] for r in records])[i]
 
 
 def scan_validity(times, skipped):
@@ -67,9 +90,11 @@ def scan_validity(times, skipped):
 
 def main(argv=None):
     args = parser().parse_args(argv)
-    truth, poses, skipped, have_stats = read_bag(args.bag, args.pose_topic, args.truth_topic, args.stats_topic)
+    truth, poses, skipped, have_stats, odom_records = read_bag(args.bag, args.pose_topic, args.truth_topic,
+                                                               args.stats_topic, args.odom_frame, args.base_frame)
     times = truth[:, 0]
-    run = run_from_poses(poses, times, truth[:, 1:], scan_validity(times, skipped))
+    odometry = odometry_at(times, odom_records)
+    run = run_from_poses(poses, times, truth[:, 1:], scan_validity(times, skipped), odometry=odometry)
     matched = int(run.updated.sum())
     if matched == 0:
         raise ToolError(f"{args.bag}: none of the {len(poses)} poses on {args.pose_topic} has the stamp of a "
@@ -77,7 +102,9 @@ def main(argv=None):
                         f"(play it with --clock, the nodes with use_sim_time)")
     print(f"{args.bag}: {len(times)} ground-truth poses over {times[-1] - times[0]:.0f} s, {len(poses)} "
           f"localizer poses ({matched} matched)" + ("" if have_stats else
-          f"; no {args.stats_topic}: valid-scan rate unknown, taken as 1"))
+          f"; no {args.stats_topic}: valid-scan rate unknown, taken as 1")
+          + ("" if odometry is not None else f"; no tf {args.odom_frame} -> {args.base_frame} at the ground "
+             "truth's stamps: errors are of the held pose only"))
     result = RepetitionResult(instance=args.instance, repetition=0, seed=0, run=run, seconds=0.0)
     m = write_results(args.out, {args.instance: [result]}, os.path.basename(args.bag), args.overwrite)
     print(format_table(m))

@@ -178,7 +178,7 @@ def main():
         recorder.settle()   # the last updates arrive
         for ns in instances:
             run = run_from_poses(recorder.take(ns, t_start, now), np.array(times), trajectory.poses,
-                               np.array(valid[ns]))
+                                 np.array(valid[ns]), odometry=odom)
             results[ns].append(RepetitionResult(instance=ns, repetition=rep, seed=seed + rep, run=run,
                                                 seconds=time.perf_counter() - wall0))
         summary = []

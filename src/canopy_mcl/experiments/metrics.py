@@ -2,8 +2,11 @@
 section 1), over the repetitions of one experiment, plus the final and post-settling errors.
 
 Per repetition the inputs are per-step arrays at the stream's rate: error (m; NaN before the
-first estimate, the estimate held between filter updates), the (x, y) covariance block, and
-whether the scan was valid.
+first estimate, the estimate held between filter updates, as the paper measured it), the error
+of the pose a robot would use (the last estimate composed with the odometry since its update),
+the (x, y) covariance block, and whether the scan was valid. The paper's metrics (settling,
+in-band rate, convergence, variance) are of the held estimate; the error after settling is of
+the pose at every step when it is known, and of the held estimate beside it.
 """
 import warnings
 from dataclasses import asdict, dataclass
@@ -21,6 +24,7 @@ class Repetition:
     covariances: np.ndarray     # (N, 2, 2) m^2, NaN before the first estimate
     scan_valid: np.ndarray      # (N,) bool
     updated: Optional[np.ndarray] = None  # (N,) bool: the filter updated at this step
+    pose_errors: Optional[np.ndarray] = None  # (N,) m: the pose at every step; NaN before the first
 
 
 @dataclass
@@ -34,10 +38,14 @@ class Metrics:
     valid_scan_rate: float              # fraction of steps with a valid scan
     final_error: float                  # m, mean over repetitions of the last step's error
     error_after_settling: Optional[float]  # m, mean over converged repetitions of the mean error
-                                           # from the settling time on
+                                           # from the settling time on: of the pose at every step
+                                           # where known (what a robot uses), else of the held
+                                           # estimate
     error_at_updates: Optional[float] = None  # m, the same at the update steps only: the
                                            # filter's own accuracy, without the drift of the
                                            # held estimate between updates (0.2 m apart)
+    held_error_after_settling: Optional[float] = None  # m, the same of the held estimate (the
+                                           # paper's figure)
     band: float = BAND
 
     def as_dict(self):
@@ -52,7 +60,7 @@ def first_in_band(times, errors, band=BAND):
 def compute(reps: List[Repetition], band=BAND) -> Metrics:
     if not reps:
         raise ValueError("metrics of no repetitions")
-    settle, in_band, unc, final, after, at_updates = [], [], [], [], [], []
+    settle, in_band, unc, final, after, held_after, at_updates = [], [], [], [], [], [], []
     for r in reps:
         t0 = first_in_band(r.times, r.errors, band)
         in_band.append(float(np.mean(r.errors < band)))
@@ -62,7 +70,9 @@ def compute(reps: List[Repetition], band=BAND) -> Metrics:
         final.append(float(r.errors[-1]))
         if t0 is not None:
             settle.append(t0)
-            after.append(float(np.nanmean(r.errors[r.times >= t0])))
+            held_after.append(float(np.nanmean(r.errors[r.times >= t0])))
+            robot = r.pose_errors if r.pose_errors is not None else r.errors
+            after.append(float(np.nanmean(robot[r.times >= t0])))
             if r.updated is not None and np.any(r.updated & (r.times >= t0)):
                 at_updates.append(float(np.nanmean(r.errors[r.updated & (r.times >= t0)])))
     n = min(len(r.errors) for r in reps)   # repetitions share the trajectory: same length
@@ -82,6 +92,7 @@ def compute(reps: List[Repetition], band=BAND) -> Metrics:
         final_error=float(np.nanmean(final)) if not np.all(np.isnan(final)) else float("nan"),
         error_after_settling=float(np.mean(after)) if after else None,
         error_at_updates=float(np.mean(at_updates)) if at_updates else None,
+        held_error_after_settling=float(np.mean(held_after)) if held_after else None,
         band=band)
 
 
@@ -91,6 +102,7 @@ TABLE_METRICS = [("convergence rate", "convergence_rate", "{:.2f}"), ("in-band r
                  ("settling time (s)", "settling_time", "{:.1f}"), ("uncertainty (m^2)", "uncertainty", "{:.2f}"),
                  ("variance (m)", "variance", "{:.3f}"), ("valid-scan rate", "valid_scan_rate", "{:.2f}"),
                  ("error after settling (m)", "error_after_settling", "{:.3f}"),
+                 ("  held estimate, as the paper (m)", "held_error_after_settling", "{:.3f}"),
                  ("  at filter updates (m)", "error_at_updates", "{:.3f}"),
                  ("final error (m)", "final_error", "{:.3f}")]
 

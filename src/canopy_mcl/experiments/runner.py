@@ -139,12 +139,16 @@ class RepetitionResult:
 
     def as_metrics_input(self):
         _, err = self.run.errors()
+        pose_err = self.run.pose_errors()[1] if self.run.poses is not None else None
         return metrics.Repetition(times=self.run.times, errors=err,
                                   covariances=self.run.covariances[:, :2, :2],
-                                  scan_valid=self.run.scan_valid, updated=np.asarray(self.run.updated, bool))
+                                  scan_valid=self.run.scan_valid, updated=np.asarray(self.run.updated, bool),
+                                  pose_errors=pose_err)
 
     def write_csv(self, path):
-        """Per step: time, truth, estimate, covariance, particles, scan valid, error."""
+        """Per step: time, truth, estimate (held between updates), covariance, particles, scan
+        valid, error (of the held estimate), and, where known, the pose at every step and its
+        error."""
         r = self.run
         _, err = r.errors()
         c = r.covariances
@@ -153,6 +157,9 @@ class RepetitionResult:
                 "cov_xx": c[:, 0, 0], "cov_xy": c[:, 0, 1], "cov_yy": c[:, 1, 1], "cov_yawyaw": c[:, 2, 2],
                 "particles": r.particles, "scan_valid": r.scan_valid.astype(int),
                 "updated": r.updated.astype(int), "error": err}
+        if r.poses is not None:
+            cols.update(pose_x=r.poses[:, 0], pose_y=r.poses[:, 1], pose_yaw=r.poses[:, 2],
+                        pose_error=r.pose_errors()[1])
         import pandas as pd
         pd.DataFrame(cols).to_csv(path, index=False, float_format="%.6g", na_rep="")
 
@@ -170,7 +177,8 @@ def read_repetition_csv(path, instance, repetition, seed=0) -> RepetitionResult:
     run = RunResult(times=d.t.values, truth=np.column_stack([d.true_x, d.true_y, np.zeros(n)]),
                     estimates=d[["est_x", "est_y", "est_yaw"]].values, covariances=cov,
                     particles=d.particles.values, scan_valid=d.scan_valid.values.astype(bool),
-                    updated=d.updated.values.astype(bool))
+                    updated=d.updated.values.astype(bool),
+                    poses=d[["pose_x", "pose_y", "pose_yaw"]].values if "pose_x" in d else None)
     return RepetitionResult(instance=instance, repetition=repetition, seed=seed, run=run, seconds=0.0)
 
 

@@ -19,11 +19,12 @@ def crop_around(image, u, v, size):
     return crop
 
 
-def run_from_poses(records, times, truth, scan_valid, tolerance=1e-6):
+def run_from_poses(records, times, truth, scan_valid, tolerance=1e-6, odometry=None):
     """Per-step RunResult from published poses [(stamp, x, y, yaw, cov 3x3)]: each pose lands on
     the step with its stamp (`times`, the steps' stamps), and is held until the next one, as the
     offline runner holds the estimate between filter updates. Poses outside the steps are
-    ignored."""
+    ignored. With `odometry` ((N, 3) odom -> base_link at each step), also the pose a robot would
+    use at each step (the core's composition, as the offline runner's)."""
     times = np.asarray(times, float)
     n = len(times)
     est = np.full((n, 3), np.nan)
@@ -36,6 +37,10 @@ def run_from_poses(records, times, truth, scan_valid, tolerance=1e-6):
     for i in range(1, n):
         if not updated[i] and not np.isnan(est[i - 1, 0]):
             est[i], cov[i] = est[i - 1], cov[i - 1]
+    poses = None
+    if odometry is not None:
+        from canopy_mcl import _core
+        poses = _core.poses_at_every_step(est, updated, np.asarray(odometry, float))
     return RunResult(times=times - times[0], truth=np.asarray(truth, float), estimates=est,
                      covariances=cov, particles=np.zeros(n, np.int32),
-                     scan_valid=np.asarray(scan_valid, bool), updated=updated)
+                     scan_valid=np.asarray(scan_valid, bool), updated=updated, poses=poses)
