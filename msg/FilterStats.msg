@@ -10,3 +10,7 @@ uint32 lost_scans                # scans that never reached the filter (gaps in 
 bool resampled
 uint32 random_particles          # recovery particles added before this update
 float64 update_time              # s spent in the filter
+# Confidence (a robot's rule: trust the pose while converged; thresholds in localizer.h)
+float64 cluster_weight           # the heaviest particle cluster's share of the weight
+uint32 clusters                  # clusters holding at least 5 % of the weight
+bool converged                   # a single hypothesis: cluster_weight >= 0.9, its std <= 0.5 m

@@ -40,11 +40,21 @@ struct Scan {
   float angle_min = 0, angle_increment = 0, range_max = 0;
 };
 
+// A single hypothesis, for a robot's "trust the pose while converged": the heaviest cluster
+// holds at least kConvergedWeight of the weight and its position std is at most
+// kConvergedStd. A cluster is counted in `clusters` from kClusterMinWeight of the weight.
+constexpr double kConvergedWeight = 0.9;
+constexpr double kConvergedStd = 0.5;        // m, sqrt(var x + var y) of the heaviest cluster
+constexpr double kClusterMinWeight = 0.05;
+
 struct PoseEstimate {
   mrpt::math::TPose2D mean;
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // x, y, yaw
   int particles = 0;
   double effective_sample_size = 0;  // particles' ESS (count, not fraction)
+  double cluster_weight = 0;  // the heaviest cluster's share of the weight (1: one hypothesis)
+  int clusters = 0;           // clusters holding at least kClusterMinWeight of the weight
+  bool converged = false;     // see kConvergedWeight, kConvergedStd
 };
 
 struct UpdateReport {

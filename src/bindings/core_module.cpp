@@ -299,6 +299,9 @@ class PyLocalizer {
     d["covariance"] = e.covariance;
     d["particles"] = e.particles;
     d["effective_sample_size"] = e.effective_sample_size;
+    d["cluster_weight"] = e.cluster_weight;
+    d["clusters"] = e.clusters;
+    d["converged"] = e.converged;
     return d;
   }
   py::array_t<double> particles() const {
@@ -344,7 +347,12 @@ class PyLocalizer {
     }
     const auto n = static_cast<py::ssize_t>(steps.size());
     py::array_t<bool> updated(n), valid(n), have(n);
-    py::array_t<int32_t> particles(n);
+    py::array_t<int32_t> particles(n), clusters(n);
+    py::array_t<double> cluster_weight(n);
+    py::array_t<bool> converged(n);
+    auto cl = clusters.mutable_unchecked<1>();
+    auto cw = cluster_weight.mutable_unchecked<1>();
+    auto cv = converged.mutable_unchecked<1>();
     py::array_t<double> est({n, py::ssize_t{3}}), pose({n, py::ssize_t{3}}), cov({n, py::ssize_t{3}, py::ssize_t{3}});
     auto u = updated.mutable_unchecked<1>(), va = valid.mutable_unchecked<1>(), h = have.mutable_unchecked<1>();
     auto pa = particles.mutable_unchecked<1>();
@@ -354,6 +362,9 @@ class PyLocalizer {
       const SimulatedStep& s = steps[i];
       u(i) = s.updated, va(i) = s.scan_valid, h(i) = s.have_estimate;
       pa(i) = s.estimate.particles;
+      cl(i) = s.have_estimate ? s.estimate.clusters : 0;
+      cw(i) = s.have_estimate ? s.estimate.cluster_weight : 0.0;
+      cv(i) = s.have_estimate && s.estimate.converged;
       const double nan = std::numeric_limits<double>::quiet_NaN();
       e(i, 0) = s.have_estimate ? s.estimate.mean.x : nan;
       e(i, 1) = s.have_estimate ? s.estimate.mean.y : nan;
@@ -372,6 +383,9 @@ class PyLocalizer {
     d["pose"] = pose;
     d["covariance"] = cov;
     d["particles"] = particles;
+    d["clusters"] = clusters;
+    d["cluster_weight"] = cluster_weight;
+    d["converged"] = converged;
     return d;
   }
 
@@ -529,7 +543,9 @@ PYBIND11_MODULE(_core, m) {
            "no-data). Returns a dict of per-step arrays: updated, scan_valid, have_estimate, "
            "estimate (N, 3; NaN before the first update, then held), pose (N, 3: the estimate "
            "composed with the odometry since its update, the pose a robot would use), covariance "
-           "(N, 3, 3), particles.")
+           "(N, 3, 3), particles, and the confidence of the held estimate: cluster_weight (the "
+           "heaviest cluster's share), clusters (those of >= 5 % of the weight), converged (a "
+           "single hypothesis, localizer.h).")
       .def("restart", &PyLocalizer::restart, py::arg("seed"),
            "A new run on the same map, as if constructed with this seed (global localization, "
            "no odometry reference), without rebuilding the likelihood field.")

@@ -414,13 +414,25 @@ PoseEstimate Localizer::estimate() const {
   const int best = static_cast<int>(std::max_element(c.weight.begin(), c.weight.end()) - c.weight.begin());
   double total = 0;
   for (double w : c.weight) total += w;
+  const double share = total > 0 ? c.weight[best] / total : 0.0;
+  int clusters = 0;
+  for (double w : c.weight) clusters += total > 0 && w >= kClusterMinWeight * total;
   // While no hypothesis holds most of the weight (a global search), the whole set's moments
   // say so honestly; a lucky small cluster would look converged and flip away again.
-  if (c.weight[best] < 0.5 * total) return moments(s.weights, nullptr);
-  s.members.clear();
-  for (size_t i = 0; i < ps.size(); ++i)
-    if (c.of_particle[i] == best) s.members.push_back(i);
-  return moments(s.weights, &s.members);
+  PoseEstimate e;
+  if (share < 0.5) {
+    e = moments(s.weights, nullptr);
+  } else {
+    s.members.clear();
+    for (size_t i = 0; i < ps.size(); ++i)
+      if (c.of_particle[i] == best) s.members.push_back(i);
+    e = moments(s.weights, &s.members);
+  }
+  e.cluster_weight = share;
+  e.clusters = clusters;
+  e.converged = share >= kConvergedWeight &&
+                std::sqrt(std::max(0.0, e.covariance(0, 0) + e.covariance(1, 1))) <= kConvergedStd;
+  return e;
 }
 
 std::vector<TPose2D> Localizer::particles() const {

@@ -267,6 +267,9 @@ class LocalizationNodelet : public nodelet::Nodelet {
     s.resampled = r.resampled;
     s.random_particles = r.random_particles;
     s.update_time = r.seconds;
+    s.cluster_weight = e.cluster_weight;
+    s.clusters = e.clusters;
+    s.converged = e.converged;
     stats_pub_.publish(s);
   }
 

@@ -62,6 +62,12 @@ TEST(SimulatedRun, ThePoseFollowsTheOdometryBetweenUpdates) {
     }
   }
   EXPECT_GT(updates, 50);
+  // the confidence flag: not during the global search, nearly always once converged
+  EXPECT_FALSE(steps[5].estimate.converged);
+  int flagged = 0;
+  for (size_t k = 330; k < steps.size(); ++k) flagged += steps[k].estimate.converged;
+  EXPECT_GT(flagged, 0.9 * (steps.size() - 330));
+  EXPECT_EQ(steps.back().estimate.clusters, 1);
   EXPECT_LT(composed / n, 0.3);
   // the held estimate lags up to update_min_d (0.2 m) behind; the composed pose does not
   EXPECT_LT(composed / n, held / n - 0.05) << "held " << held / n << " m, composed " << composed / n << " m";

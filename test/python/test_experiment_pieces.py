@@ -190,3 +190,14 @@ def test_metrics_as_the_paper_computed_them():
     assert m.error_at_updates is None                   # no update steps given
     a.updated = np.array([1, 0, 1, 0, 0, 1], bool)      # the held estimate between: not counted
     assert metrics.compute([a, b]).error_at_updates == pytest.approx(np.mean([0.5, 0.3]))
+    # the pose at every step, where known, is the error after settling; the held one beside it
+    a.pose_errors = np.array([nan, 4.0, 0.3, 0.6, 0.2, 0.1])
+    m = metrics.compute([a, b])
+    assert m.error_after_settling == pytest.approx(np.mean([0.3, 0.6, 0.2, 0.1]))
+    assert m.held_error_after_settling == pytest.approx(np.mean([0.5, 2.0, 0.4, 0.3]))
+    # the confidence flag: of the flagged steps, those in band; of the settled steps, the flagged
+    a.converged = np.array([0, 1, 1, 1, 0, 1], bool)
+    b.converged = np.zeros(6, bool)
+    m = metrics.compute([a, b])
+    assert m.trusted_in_band == pytest.approx(3 / 4)     # step 1 flagged at 4.0 m
+    assert m.flagged_after_settling == pytest.approx(3 / 4)

@@ -25,6 +25,7 @@ class Repetition:
     scan_valid: np.ndarray      # (N,) bool
     updated: Optional[np.ndarray] = None  # (N,) bool: the filter updated at this step
     pose_errors: Optional[np.ndarray] = None  # (N,) m: the pose at every step; NaN before the first
+    converged: Optional[np.ndarray] = None    # (N,) bool: the filter's confidence flag
 
 
 @dataclass
@@ -46,6 +47,11 @@ class Metrics:
                                            # held estimate between updates (0.2 m apart)
     held_error_after_settling: Optional[float] = None  # m, the same of the held estimate (the
                                            # paper's figure)
+    # The confidence flag, over all steps of all repetitions (None where not recorded):
+    trusted_in_band: Optional[float] = None    # of the steps flagged converged, the fraction whose
+                                           # pose (as a robot uses it) is within the band
+    flagged_after_settling: Optional[float] = None  # of the steps after settling, the fraction
+                                           # flagged converged
     band: float = BAND
 
     def as_dict(self):
@@ -61,9 +67,14 @@ def compute(reps: List[Repetition], band=BAND) -> Metrics:
     if not reps:
         raise ValueError("metrics of no repetitions")
     settle, in_band, unc, final, after, held_after, at_updates = [], [], [], [], [], [], []
+    trusted, trusted_ok, settled_steps, settled_flagged = 0, 0, 0, 0
     for r in reps:
         t0 = first_in_band(r.times, r.errors, band)
         in_band.append(float(np.mean(r.errors < band)))
+        if r.converged is not None:
+            robot = r.pose_errors if r.pose_errors is not None else r.errors
+            trusted += int(np.count_nonzero(r.converged))
+            trusted_ok += int(np.count_nonzero(r.converged & (robot < band)))
         norms = np.sqrt(np.nansum(r.covariances ** 2, axis=(1, 2)))
         have = ~np.isnan(r.covariances[:, 0, 0])
         unc.append(float(norms[have].mean()) if have.any() else np.nan)
@@ -73,6 +84,9 @@ def compute(reps: List[Repetition], band=BAND) -> Metrics:
             held_after.append(float(np.nanmean(r.errors[r.times >= t0])))
             robot = r.pose_errors if r.pose_errors is not None else r.errors
             after.append(float(np.nanmean(robot[r.times >= t0])))
+            if r.converged is not None:
+                settled_steps += int(np.count_nonzero(r.times >= t0))
+                settled_flagged += int(np.count_nonzero(r.converged & (r.times >= t0)))
             if r.updated is not None and np.any(r.updated & (r.times >= t0)):
                 at_updates.append(float(np.nanmean(r.errors[r.updated & (r.times >= t0)])))
     n = min(len(r.errors) for r in reps)   # repetitions share the trajectory: same length
@@ -93,6 +107,8 @@ def compute(reps: List[Repetition], band=BAND) -> Metrics:
         error_after_settling=float(np.mean(after)) if after else None,
         error_at_updates=float(np.mean(at_updates)) if at_updates else None,
         held_error_after_settling=float(np.mean(held_after)) if held_after else None,
+        trusted_in_band=trusted_ok / trusted if trusted else None,
+        flagged_after_settling=settled_flagged / settled_steps if settled_steps else None,
         band=band)
 
 
@@ -104,7 +120,9 @@ TABLE_METRICS = [("convergence rate", "convergence_rate", "{:.2f}"), ("in-band r
                  ("error after settling (m)", "error_after_settling", "{:.3f}"),
                  ("  held estimate, as the paper (m)", "held_error_after_settling", "{:.3f}"),
                  ("  at filter updates (m)", "error_at_updates", "{:.3f}"),
-                 ("final error (m)", "final_error", "{:.3f}")]
+                 ("final error (m)", "final_error", "{:.3f}"),
+                 ("flagged converged: in band", "trusted_in_band", "{:.3f}"),
+                 ("flagged converged after settling", "flagged_after_settling", "{:.2f}")]
 
 
 def format_value(m, key, fmt):

@@ -140,10 +140,11 @@ class RepetitionResult:
     def as_metrics_input(self):
         _, err = self.run.errors()
         pose_err = self.run.pose_errors()[1] if self.run.poses is not None else None
+        converged = None if self.run.converged is None else np.asarray(self.run.converged, bool)
         return metrics.Repetition(times=self.run.times, errors=err,
                                   covariances=self.run.covariances[:, :2, :2],
                                   scan_valid=self.run.scan_valid, updated=np.asarray(self.run.updated, bool),
-                                  pose_errors=pose_err)
+                                  pose_errors=pose_err, converged=converged)
 
     def write_csv(self, path):
         """Per step: time, truth, estimate (held between updates), covariance, particles, scan
@@ -160,6 +161,8 @@ class RepetitionResult:
         if r.poses is not None:
             cols.update(pose_x=r.poses[:, 0], pose_y=r.poses[:, 1], pose_yaw=r.poses[:, 2],
                         pose_error=r.pose_errors()[1])
+        if r.converged is not None:
+            cols.update(converged=np.asarray(r.converged).astype(int), cluster_weight=r.cluster_weight)
         import pandas as pd
         pd.DataFrame(cols).to_csv(path, index=False, float_format="%.6g", na_rep="")
 
@@ -178,7 +181,9 @@ def read_repetition_csv(path, instance, repetition, seed=0) -> RepetitionResult:
                     estimates=d[["est_x", "est_y", "est_yaw"]].values, covariances=cov,
                     particles=d.particles.values, scan_valid=d.scan_valid.values.astype(bool),
                     updated=d.updated.values.astype(bool),
-                    poses=d[["pose_x", "pose_y", "pose_yaw"]].values if "pose_x" in d else None)
+                    poses=d[["pose_x", "pose_y", "pose_yaw"]].values if "pose_x" in d else None,
+                    converged=d.converged.values.astype(bool) if "converged" in d else None,
+                    cluster_weight=d.cluster_weight.values if "cluster_weight" in d else None)
     return RepetitionResult(instance=instance, repetition=repetition, seed=seed, run=run, seconds=0.0)
 
 

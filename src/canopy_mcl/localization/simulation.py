@@ -25,6 +25,10 @@ class RunResult:
     # (N, 3) the pose a robot would use: the last estimate composed with the odometry since that
     # update (map -> odom -> base_link); NaN before the first update; None where not recorded
     poses: np.ndarray = None
+    # (N,) the held estimate's confidence (localizer.h): a single hypothesis, and the heaviest
+    # cluster's share of the weight; None where not recorded
+    converged: np.ndarray = None
+    cluster_weight: np.ndarray = None
 
     def errors(self):
         """Position error of the held estimate per step (the paper's; NaN before the first
@@ -75,4 +79,5 @@ def run(map_image, scan_mask, resolution, poses, rate=30.0, params=None, seed=1,
     r = loc.simulate(scan_mask, poses, odometry, resolution, scan_sigma, seed, valid=scan_valid)
     return RunResult(times=np.arange(len(poses)) / rate, truth=poses, estimates=r["estimate"],
                      covariances=r["covariance"], particles=r["particles"],
-                     scan_valid=r["scan_valid"], updated=r["updated"], poses=r["pose"])
+                     scan_valid=r["scan_valid"], updated=r["updated"], poses=r["pose"],
+                     converged=r["converged"], cluster_weight=r["cluster_weight"])
