@@ -64,6 +64,7 @@ struct UpdateReport {
   int valid_beams = 0;       // beams the laser model used
   int random_particles = 0;  // recovery particles added before this update's resampling
   double w_slow = 0, w_fast = 0;  // recovery's running likelihood averages after the update
+  double fit = 0;            // this update's expected per-beam fit under the prior weights
   double seconds = 0;        // time spent in the update
 };
 

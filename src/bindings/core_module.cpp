@@ -287,6 +287,9 @@ class PyLocalizer {
     d["scan_skipped"] = r.scan_skipped;
     d["valid_beams"] = r.valid_beams;
     d["random_particles"] = r.random_particles;
+    d["fit"] = r.fit;
+    d["w_slow"] = r.w_slow;
+    d["w_fast"] = r.w_fast;
     d["seconds"] = r.seconds;
     return d;
   }

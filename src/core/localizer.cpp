@@ -301,9 +301,14 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
     const bool mrpt_kld = report.resampled && params_.resampler == KldResampler::kMrpt;
     if (mrpt_kld) report.random_particles = addRecoveryParticles(recovery_.randomShare());
     const double fit = weigh(scan, beams, mrpt_kld);
+    report.fit = fit;
     if (!recovery_.started()) recovery_.startIfSettled(positionSpread());  // the whole set's
     recovery_.observe(fit);
-    if (report.resampled && !mrpt_kld) report.random_particles = resampleKld(recovery_.randomShare());
+    if (report.resampled && !mrpt_kld) {
+      const double share = recovery_.started() ? recovery_.randomShare()
+                                               : std::max(recovery_.randomShare(), params_.search_random_share);
+      report.random_particles = resampleKld(share);
+    }
     report.w_slow = recovery_.slow();
     report.w_fast = recovery_.fast();
   }

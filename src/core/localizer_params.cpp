@@ -43,6 +43,8 @@ const std::vector<Info> kTable = {
      "The recovery averages start once the particles' position std is below this (first settled)."},
     {"recovery_min_drop", Kind::kReal, CANOPY_FIELD(recovery_min_drop), 0, 1, false, true, {}, "", false,
      "Random particles only once the fast average is this fraction below the slow one."},
+    {"search_random_share", Kind::kReal, CANOPY_FIELD(search_random_share), 0, 1, false, true, {}, "", false,
+     "Share of random free poses in each resampling until the filter first settles (0: none)."},
     {"initial_heading_min", Kind::kReal, CANOPY_FIELD(initial_heading_min), -2 * M_PI, 2 * M_PI, false, false,
      {}, "rad", false, "Lowest heading of global-localization and recovery particles (amcl: -pi)."},
     {"initial_heading_max", Kind::kReal, CANOPY_FIELD(initial_heading_max), -2 * M_PI, 2 * M_PI, false, false,

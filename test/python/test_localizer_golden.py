@@ -76,3 +76,23 @@ if __name__ == "__main__" and "--write" in sys.argv:
         w.writerow(["kld_resampler", "laser_model_type", "step", "x", "y", "yaw", "particles"])
         w.writerows(rows())
     print(f"wrote {GOLDEN}")
+
+
+def test_the_search_keeps_sampling_the_map_when_asked():
+    # search_random_share: random draws in each resampling until the filter first settles
+    mask = orchard()
+    canopy_map = _core.build_canopy_map(mask, RESOLUTION)
+    drawn = {}
+    for share in (0.0, 0.2):
+        params = {**parameters.preset("paper"), "max_particles": 5000, "seed": 7, "search_random_share": share}
+        loc = _core.Localizer(canopy_map["image"], RESOLUTION, params)
+        random = []
+        for k in range(20):   # the first second of the aisle drive: still searching
+            x = 4.0 + 0.25 * k
+            s = _core.virtual_scan(mask, x / RESOLUTION - 0.5, mask.shape[0] - 15.0 / RESOLUTION - 0.5, RESOLUTION)
+            r = loc.update((x, 15.0, 0.0), s["ranges"], s["angle_min"], s["angle_increment"], s["range_max"])
+            if r["resampled"]:
+                random.append(r["random_particles"] / max(1, loc.estimate()["particles"]))
+        drawn[share] = random
+    assert max(drawn[0.0]) == 0
+    assert min(drawn[0.2]) > 0.1 and max(drawn[0.2]) < 0.3, drawn[0.2]
