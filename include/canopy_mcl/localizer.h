@@ -118,6 +118,8 @@ class Localizer {
   // Recovery's random particles (MRPT's KLD step) or draws (ours), w_diff of them.
   int addRecoveryParticles(double w_diff);
   int resampleKld(double w_diff);
+  // The spread that says the filter has settled (recovery's start rule), m.
+  double settledSpread() const;
   // The whole set's position standard deviation, sqrt(var x + var y), m.
   double positionSpread() const;
   // Weighted mean and covariance of the given particles (all when `members` is null); `w` the

@@ -49,8 +49,9 @@ struct LocalizerParams {
   // below the slow one: w_diff = max(0, 1 - w_fast / ((1 - drop) w_slow)). A place whose canopies
   // fit a little worse than the last one (another aisle) is not a lost robot.
   double recovery_min_drop = 0.2;
-  // Not in amcl. Until the filter has first settled (recovery_start_std), this share of each
-  // resampling's draws are random free poses: the global search keeps sampling the map.
+  // Not in amcl. Until the filter has first settled, this share of each resampling's draws are
+  // random free poses: the global search keeps sampling the map. With it, "settled" is judged on
+  // the heaviest cluster (nearly all the non-random weight, std below recovery_start_std).
   double search_random_share = 0;
   double initial_heading_min = -0.087;   // rad: global/recovery particles' heading range (the
   double initial_heading_max = 0.087;    // paper's change to amcl, whose range is +-pi)

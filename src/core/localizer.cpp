@@ -302,7 +302,7 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
     if (mrpt_kld) report.random_particles = addRecoveryParticles(recovery_.randomShare());
     const double fit = weigh(scan, beams, mrpt_kld);
     report.fit = fit;
-    if (!recovery_.started()) recovery_.startIfSettled(positionSpread());  // the whole set's
+    if (!recovery_.started()) recovery_.startIfSettled(settledSpread());
     recovery_.observe(fit);
     if (report.resampled && !mrpt_kld) {
       const double share = recovery_.started() ? recovery_.randomShare()
@@ -363,6 +363,16 @@ double Localizer::weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld)
   double fit = 0;
   for (size_t i = 0; i < n; ++i) fit += (mrpt_kld ? 1.0 / n : prior[i]) * f.fit[i];
   return fit;
+}
+
+double Localizer::settledSpread() const {
+  // The whole set's spread, unless the search draws random poses: those keep the set spread
+  // out, so then the heaviest cluster's, once it holds nearly all the weight the random draws
+  // leave it (a lucky small cluster does not count).
+  if (params_.search_random_share <= 0) return positionSpread();
+  const PoseEstimate e = estimate();
+  if (e.cluster_weight < 0.9 * (1.0 - params_.search_random_share)) return INFINITY;
+  return std::sqrt(std::max(0.0, e.covariance(0, 0) + e.covariance(1, 1)));
 }
 
 double Localizer::positionSpread() const {
