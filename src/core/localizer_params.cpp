@@ -92,15 +92,14 @@ std::string rangeText(const Info& e) {
   return lo + ", " + hi;
 }
 
-bool inRange(const Info& e, double v) {
-  if (!std::isfinite(v)) return false;
-  if (e.min_open ? !(v > e.min) : !(v >= e.min)) return false;
-  if (e.max_open ? !(v < e.max) : !(v <= e.max)) return false;
-  return true;
-}
-
 [[noreturn]] void fail(const Info& e, const std::string& why) {
   throw std::invalid_argument(std::string(e.name) + ": " + why);
+}
+
+void checkRange(const Info& e, double v) {
+  const bool ok = std::isfinite(v) && (e.min_open ? v > e.min : v >= e.min) &&
+                  (e.max_open ? v < e.max : v <= e.max);
+  if (!ok) fail(e, "must be in " + rangeText(e) + ", got " + number(v));
 }
 
 // The value as the entry's kind, refused when of another kind or out of range.
@@ -115,7 +114,7 @@ double asNumber(const Info& e, const ParamValue& v) {
   } else {
     fail(e, "must be a number, got '" + std::get<std::string>(v) + "'");
   }
-  if (!inRange(e, x)) fail(e, "must be in " + rangeText(e) + ", got " + number(x));
+  checkRange(e, x);
   return x;
 }
 
@@ -177,7 +176,7 @@ void checkRanges(const LocalizerParams& all, const Part& part) {
       const ParamValue v = read(e, all);
       const double x = std::holds_alternative<double>(v) ? std::get<double>(v)
                                                          : static_cast<double>(std::get<int64_t>(v));
-      if (!inRange(e, x)) fail(e, "must be in " + rangeText(e) + ", got " + number(x));
+      checkRange(e, x);
     }
   }
 }

@@ -202,16 +202,16 @@ class LocalizationNodelet : public nodelet::Nodelet {
     }
     force_update_ = false;
     if (r.updated) {
-      publishPose(msg->header.stamp, *odom);
+      const PoseEstimate e = localizer_->estimate();  // clustering: once per update
+      publishPose(msg->header.stamp, e, *odom);
       publishCloud(msg->header.stamp);
-      publishStats(msg->header.stamp, r);
+      publishStats(msg->header.stamp, e, r);
     } else if (tf_broadcast_ && have_map_to_odom_) {
       sendMapToOdom(msg->header.stamp);
     }
   }
 
-  void publishPose(const ros::Time& stamp, const mrpt::math::TPose2D& odom) {
-    const PoseEstimate e = localizer_->estimate();
+  void publishPose(const ros::Time& stamp, const PoseEstimate& e, const mrpt::math::TPose2D& odom) {
     geometry_msgs::PoseWithCovarianceStamped out;
     out.header.stamp = stamp;
     out.header.frame_id = global_frame_;
@@ -253,11 +253,10 @@ class LocalizationNodelet : public nodelet::Nodelet {
     last_seq_ = seq;
   }
 
-  void publishStats(const ros::Time& stamp, const UpdateReport& r) {
+  void publishStats(const ros::Time& stamp, const PoseEstimate& e, const UpdateReport& r) {
     canopy_mcl::FilterStats s;
     s.header.stamp = stamp;
     s.header.frame_id = global_frame_;
-    const PoseEstimate e = localizer_->estimate();
     s.particles = e.particles;
     s.effective_sample_size = e.effective_sample_size;
     s.valid_beams = r.valid_beams;
