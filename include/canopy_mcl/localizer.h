@@ -104,6 +104,8 @@ class Localizer {
   // particles and effective_sample_size are of the whole set.
   PoseEstimate estimate() const;
   std::vector<mrpt::math::TPose2D> particles() const;
+  // The particles' weights, normalised to sum 1, in the order of particles().
+  std::vector<double> weights() const;
   int skippedScans() const { return skipped_scans_; }
   int updates() const { return updates_; }
   const LocalizerParams& params() const { return params_; }
@@ -115,6 +117,10 @@ class Localizer {
   // weigh: MRPT's filter weights the particles with our laser model (with MRPT's KLD step it
   // resamples first); returns the fit for recovery.
   double weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld);
+  // The scan-seeded global start (global_candidates_per_bin): candidates weighed with the scan,
+  // max_particles of them drawn by weight; returns the candidates' mean per-beam fit.
+  double seedFromScan(const ScanBeams& beams);
+  size_t globalCandidates() const;
   // Recovery's random particles (MRPT's KLD step) or draws (ours), w_diff of them.
   int addRecoveryParticles(double w_diff);
   int resampleKld(double w_diff);
@@ -132,6 +138,8 @@ class Localizer {
   std::unique_ptr<LikelihoodField> field_;
   OmniMotionModel motion_;
   std::vector<uint64_t> free_bits_;  // one bit per cell, row-major (y up): 1 = free
+  size_t free_cells_ = 0;
+  bool seed_pending_ = false;        // global localization waits for its first scan
   CanopyMap map_info_;               // size, resolution, origin (image dropped)
   bool have_odom_ = false;
   mrpt::math::TPose2D last_odom_;

@@ -53,6 +53,13 @@ struct LocalizerParams {
   // random free poses: the global search keeps sampling the map. With it, "settled" is judged on
   // the heaviest cluster (nearly all the non-random weight, std below recovery_start_std).
   double search_random_share = 0;
+  // Not in amcl. At the first scan after global localization, this many candidate poses per KLD
+  // bin (kld_bin_xy^2 x kld_bin_phi) of the free space and heading range, uniform, are weighed
+  // with that scan, and max_particles of them drawn by weight (at least max_particles and at most
+  // kMaxGlobalCandidatesFactor x max_particles candidates). amcl's start, max_particles uniform
+  // poses, leaves on average 1-2 particles near the truth on a 600 m^2 map with a +-pi heading,
+  // often none. 3 leaves a bin empty with probability e^-3 (5 %); 0: amcl's start.
+  double global_candidates_per_bin = 3;
   double initial_heading_min = -0.087;   // rad: global/recovery particles' heading range (the
   double initial_heading_max = 0.087;    // paper's change to amcl, whose range is +-pi)
   LaserModel laser_model = LaserModel::kLikelihoodField;  // laser_model_type
@@ -61,6 +68,9 @@ struct LocalizerParams {
   OmniMotionParams odom;                 // odom_alpha1..5 (odom_model_type omni-corrected)
   uint64_t seed = 1;                     // seed of the filter's random draws
 };
+
+// The most candidates of a global start, as a multiple of max_particles (memory: 32 bytes each).
+constexpr int kMaxGlobalCandidatesFactor = 50;
 
 // A parameter's value as it arrives from a YAML, the parameter server or a Python dict.
 using ParamValue = std::variant<int64_t, double, std::string>;

@@ -1,5 +1,8 @@
 // Clusters of a particle set, as amcl's pf_cluster_stats: particles binned on the KLD histogram
 // (x, y, heading), a cluster is a 26-connected group of occupied bins, headings wrapping around.
+// Also the clusters' dense cores: 26-connected groups of the bins holding at least the mean
+// weight of an occupied bin. During a global search the occupied bins join into a few sprawling
+// clusters, and the place where the particles gather is a core inside one of them.
 //
 // By sorting rather than hashing: the bins are numbered along one sorted key, so that the 13
 // neighbour directions are 4 merge passes over the sorted keys. At 20000 particles spread
@@ -18,6 +21,9 @@ namespace canopy_mcl {
 struct ParticleClusters {
   std::vector<int> of_particle;  // cluster number of each particle
   std::vector<double> weight;    // summed particle weight of each cluster
+  std::vector<int> core_of_particle;  // core number of each particle, -1 outside every core
+  std::vector<double> core_weight;    // summed particle weight of each core
+  std::vector<int> cluster_of_core;   // the cluster each core lies in
 };
 
 class ParticleClusterer {
@@ -29,8 +35,11 @@ class ParticleClusterer {
                                   const std::vector<double>& weights);
 
  private:
-  int root(int b);
-  void unite(int a, int b) { parent_[root(a)] = root(b); }
+  static int root(std::vector<int>& parent, int b);
+  static void unite(std::vector<int>& parent, int a, int b) { parent[root(parent, a)] = root(parent, b); }
+  // Calls f(a, b) once for each pair of adjacent occupied bins.
+  template <class F>
+  void forEachAdjacentPair(F f) const;
 
   double bin_xy_, bin_phi_;
   std::int64_t phi_lo_, phi_bins_;  // heading bins: phi_lo_ .. phi_lo_ + phi_bins_ - 1
@@ -39,6 +48,10 @@ class ParticleClusterer {
   std::vector<std::pair<std::uint64_t, std::uint32_t>> order_, scratch_;  // (bin key, particle)
   std::vector<std::uint64_t> bin_key_;                          // sorted, one per occupied bin
   std::vector<int> bin_of_, parent_, cluster_of_bin_;
+  std::vector<int> core_parent_, core_of_bin_;
+  std::vector<double> bin_weight_;
+  std::vector<char> dense_;
+  std::uint64_t ny_ = 0, np_ = 0;
   ParticleClusters out_;
 };
 

@@ -314,6 +314,10 @@ class PyLocalizer {
     for (size_t i = 0; i < ps.size(); ++i) r(i, 0) = ps[i].x, r(i, 1) = ps[i].y, r(i, 2) = ps[i].phi;
     return out;
   }
+  py::array_t<double> weights() const {
+    const auto w = loc_->weights();
+    return py::array_t<double>(static_cast<py::ssize_t>(w.size()), w.data());
+  }
   int skipped() const { return loc_->skippedScans(); }
 
   py::dict simulate(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& scan_mask,
@@ -558,7 +562,8 @@ PYBIND11_MODULE(_core, m) {
            py::arg("angle_min"), py::arg("angle_increment"), py::arg("range_max"),
            py::arg("force") = false)
       .def("estimate", &PyLocalizer::estimate)
-      .def("particles", &PyLocalizer::particles)
+      .def("particles", &PyLocalizer::particles, "The particles, (N, 3) map x, y, yaw.")
+      .def("weights", &PyLocalizer::weights, "The particles' weights (N,), normalised to sum 1.")
       .def_property_readonly("skipped_scans", &PyLocalizer::skipped);
   // The core's FileError is an OSError; std::invalid_argument is ValueError and
   // std::runtime_error RuntimeError by pybind11's own rules (errors.h).

@@ -93,7 +93,7 @@ Localizer::Localizer(const CanopyMap& map, const LocalizerParams& params)
   estimate_ = std::make_unique<EstimateScratch>(params_);
   const size_t cells = static_cast<size_t>(map.width()) * map.height();
   free_bits_.assign((cells + 63) / 64, 0);
-  size_t free_cells = 0;
+  size_t& free_cells = free_cells_;
   for (int row = 0; row < map.height(); ++row) {
     const uint8_t* p = map.image.ptr<uint8_t>(map.height() - 1 - row);
     for (int col = 0; col < map.width(); ++col)
@@ -155,6 +155,38 @@ void Localizer::globalLocalization() {
   for (auto& p : ps) p.d = randomFreePose(), p.log_w = 0;
   recovery_.reset();
   updates_ = 0;
+  seed_pending_ = params_.global_candidates_per_bin > 0;
+}
+
+size_t Localizer::globalCandidates() const {
+  const double res = map_info_.resolution, bin = params_.kld_bin_xy;
+  const double heading_bins =
+      std::max(1.0, (params_.initial_heading_max - params_.initial_heading_min) / params_.kld_bin_phi);
+  const double n = params_.global_candidates_per_bin * free_cells_ * res * res / (bin * bin) * heading_bins;
+  const double most = static_cast<double>(kMaxGlobalCandidatesFactor) * params_.max_particles;
+  return static_cast<size_t>(std::clamp(std::ceil(n), static_cast<double>(params_.max_particles), most));
+}
+
+// Importance sampling of the global start: the first scan's likelihood is the proposal's
+// weight, so the particles start where the scan fits, and a pose near the truth is among the
+// candidates even when max_particles uniform poses would leave none within the likelihood's
+// reach (the full-heading start's failure).
+double Localizer::seedFromScan(const ScanBeams& beams) {
+  const size_t n = globalCandidates();
+  std::vector<TPose2D> candidates(n);
+  std::vector<double> w(n);
+  double fit = 0;
+  for (size_t i = 0; i < n; ++i) {
+    candidates[i] = randomFreePose();
+    w[i] = field_->weight(candidates[i], beams);
+    fit += w[i] - 1.0;
+  }
+  AliasSampler sampler;  // local: its memory goes with the candidates
+  sampler.build(w);
+  auto& ps = filter_->m_particles;
+  ps.resize(params_.max_particles);
+  for (auto& p : ps) p.d = candidates[sampler.draw(rng_)], p.log_w = 0;
+  return fit / (static_cast<double>(n) * std::max(1, beams.size()));
 }
 
 void Localizer::restart(uint64_t seed) {
@@ -191,6 +223,7 @@ void Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& cov) {
     p.log_w = 0;
   }
   recovery_.reset();
+  seed_pending_ = false;
 }
 
 TPose2D Localizer::randomFreePose() {
@@ -294,6 +327,14 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   if (beams.size() == 0) {  // hidden vehicle: motion only
     report.scan_skipped = true;
     ++skipped_scans_;
+  } else if (seed_pending_) {  // the global start's first scan: weigh candidates, draw particles
+    seed_pending_ = false;
+    report.fit = seedFromScan(beams);
+    report.resampled = true;
+    updates_ = 0;  // the next resampling resample_interval updates later
+    recovery_.observe(report.fit);
+    report.w_slow = recovery_.slow();
+    report.w_fast = recovery_.fast();
   } else {
     report.resampled = ++updates_ % params_.resample_interval == 0;
     // MRPT's KLD step resamples from the previous weights, then weights: its recovery particles
@@ -426,28 +467,47 @@ PoseEstimate Localizer::estimate() const {
   s.poses.resize(ps.size());
   for (size_t i = 0; i < ps.size(); ++i) s.poses[i] = ps[i].d;
   const ParticleClusters& c = s.clusterer.cluster(s.poses, s.weights);
-  const int best = static_cast<int>(std::max_element(c.weight.begin(), c.weight.end()) - c.weight.begin());
   double total = 0;
   for (double w : c.weight) total += w;
-  const double share = total > 0 ? c.weight[best] / total : 0.0;
   int clusters = 0;
   for (double w : c.weight) clusters += total > 0 && w >= kClusterMinWeight * total;
-  // While no hypothesis holds most of the weight (a global search), the whole set's moments
-  // say so honestly; a lucky small cluster would look converged and flip away again.
-  PoseEstimate e;
-  if (share < 0.5) {
-    e = moments(s.weights, nullptr);
-  } else {
+  // The estimate: the mean of the heaviest dense core (the place where the particles gather),
+  // with the covariance and weight of the cluster around it. Once the filter has converged the
+  // core is that cluster without its fringe, and the mean is amcl's (the heaviest cluster's) to
+  // a few mm. During a global search the occupied bins join into sprawling clusters, whose mean
+  // (amcl's estimate) lies between places, long after the core has found the robot; the
+  // cluster's covariance and weight then say that the filter is still searching.
+  const auto& cw = c.core_weight;
+  const int core = cw.empty() ? -1 : static_cast<int>(std::max_element(cw.begin(), cw.end()) - cw.begin());
+  const int cluster = core >= 0 ? c.cluster_of_core[core]
+                                : static_cast<int>(std::max_element(c.weight.begin(), c.weight.end()) - c.weight.begin());
+  s.members.clear();
+  for (size_t i = 0; i < ps.size(); ++i)
+    if (c.of_particle[i] == cluster) s.members.push_back(i);
+  PoseEstimate e = moments(s.weights, &s.members);
+  if (core >= 0) {
     s.members.clear();
     for (size_t i = 0; i < ps.size(); ++i)
-      if (c.of_particle[i] == best) s.members.push_back(i);
-    e = moments(s.weights, &s.members);
+      if (c.core_of_particle[i] == core) s.members.push_back(i);
+    const TPose2D at = moments(s.weights, &s.members).mean;
+    // The cluster's covariance about the core's mean.
+    const Eigen::Vector3d d(e.mean.x - at.x, e.mean.y - at.y, angleDiff(e.mean.phi, at.phi));
+    e.covariance += d * d.transpose();
+    e.mean = at;
   }
+  const double share = total > 0 ? c.weight[cluster] / total : 0.0;
   e.cluster_weight = share;
   e.clusters = clusters;
   e.converged = share >= kConvergedWeight &&
                 std::sqrt(std::max(0.0, e.covariance(0, 0) + e.covariance(1, 1))) <= kConvergedStd;
   return e;
+}
+
+std::vector<double> Localizer::weights() const {
+  std::vector<double> w;
+  const double total = linearWeights(filter_->m_particles, w);
+  for (double& v : w) v /= total;
+  return w;
 }
 
 std::vector<TPose2D> Localizer::particles() const {

@@ -40,9 +40,40 @@ void sortByKey(std::vector<std::pair<std::uint64_t, std::uint32_t>>& v,
 
 }  // namespace
 
-int ParticleClusterer::root(int b) {
-  while (parent_[b] != b) b = parent_[b] = parent_[parent_[b]];
+int ParticleClusterer::root(std::vector<int>& parent, int b) {
+  while (parent[b] != b) b = parent[b] = parent[parent[b]];
   return b;
+}
+
+template <class F>
+void ParticleClusterer::forEachAdjacentPair(F f) const {
+  const int bins = static_cast<int>(bin_key_.size());
+  const std::uint64_t ny = ny_, np = np_;
+  // The 13 neighbours "ahead" in key order cover every adjacent pair once. The next heading bin
+  // is the next key; the other 12 come as 4 runs of 3 consecutive keys, one merge pass per run.
+  for (int b = 0; b + 1 < bins; ++b)
+    if (bin_key_[b + 1] == bin_key_[b] + 1) f(b, b + 1);
+  for (const auto& [dx, dy] : {std::pair{0, 1}, std::pair{1, -1}, std::pair{1, 0}, std::pair{1, 1}}) {
+    const std::uint64_t delta = (dx * ny + dy) * np - 1;  // the run's first key (unsigned wrap is exact)
+    int j = 0;
+    for (int b = 0; b < bins; ++b) {
+      const std::uint64_t first = bin_key_[b] + delta;
+      while (j < bins && bin_key_[j] < first) ++j;
+      if (j == bins) break;
+      for (int k = j; k < bins && bin_key_[k] <= first + 2; ++k) f(b, k);
+    }
+  }
+  // Headings wrap: the first heading bin touches the last one.
+  if (phi_bins_ > 2)
+    for (int b = 0; b < bins; ++b) {
+      if (bin_key_[b] % np != 1) continue;
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy) {
+          const std::uint64_t want = bin_key_[b] + (dx * ny + dy) * np + (phi_bins_ - 1);
+          const auto it = std::lower_bound(bin_key_.begin(), bin_key_.end(), want);
+          if (it != bin_key_.end() && *it == want) f(b, static_cast<int>(it - bin_key_.begin()));
+        }
+    }
 }
 
 const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math::TPose2D>& poses,
@@ -51,6 +82,9 @@ const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math:
   if (weights.size() != n) throw std::invalid_argument("ParticleClusterer: one weight per pose needed");
   out_.of_particle.resize(n);
   out_.weight.clear();
+  out_.core_of_particle.assign(n, -1);
+  out_.core_weight.clear();
+  out_.cluster_of_core.clear();
   if (n == 0) return out_;
 
   // Bin coordinates; headings wrapped into [phi_lo_, phi_lo_ + phi_bins_).
@@ -88,45 +122,44 @@ const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math:
     bin_of_[i] = static_cast<int>(bin_key_.size()) - 1;
   }
   const int bins = static_cast<int>(bin_key_.size());
+  ny_ = ny, np_ = np;
+  bin_weight_.assign(bins, 0.0);
+  double total = 0;
+  for (size_t i = 0; i < n; ++i) bin_weight_[bin_of_[i]] += weights[i], total += weights[i];
+  dense_.resize(bins);
+  for (int b = 0; b < bins; ++b) dense_[b] = bin_weight_[b] * bins >= total;  // >= the mean bin weight
   parent_.resize(bins);
-  for (int b = 0; b < bins; ++b) parent_[b] = b;
-
-  // The 13 neighbours "ahead" in key order cover every adjacent pair once. The next heading bin
-  // is the next key; the other 12 come as 4 runs of 3 consecutive keys, one merge pass per run.
-  for (int b = 0; b + 1 < bins; ++b)
-    if (bin_key_[b + 1] == bin_key_[b] + 1) unite(b, b + 1);
-  for (const auto& [dx, dy] : {std::pair{0, 1}, std::pair{1, -1}, std::pair{1, 0}, std::pair{1, 1}}) {
-    const std::uint64_t delta = (dx * ny + dy) * np - 1;  // the run's first key (unsigned wrap is exact)
-    int j = 0;
-    for (int b = 0; b < bins; ++b) {
-      const std::uint64_t first = bin_key_[b] + delta;
-      while (j < bins && bin_key_[j] < first) ++j;
-      if (j == bins) break;
-      for (int k = j; k < bins && bin_key_[k] <= first + 2; ++k) unite(b, k);
-    }
-  }
-  // Headings wrap: the first heading bin touches the last one.
-  if (phi_bins_ > 2)
-    for (int b = 0; b < bins; ++b) {
-      if (bin_key_[b] % np != 1) continue;
-      for (int dx = -1; dx <= 1; ++dx)
-        for (int dy = -1; dy <= 1; ++dy) {
-          const std::uint64_t want = bin_key_[b] + (dx * ny + dy) * np + (phi_bins_ - 1);
-          const auto it = std::lower_bound(bin_key_.begin(), bin_key_.end(), want);
-          if (it != bin_key_.end() && *it == want) unite(b, static_cast<int>(it - bin_key_.begin()));
-        }
-    }
+  core_parent_.resize(bins);
+  for (int b = 0; b < bins; ++b) parent_[b] = core_parent_[b] = b;
+  forEachAdjacentPair([this](int a, int b) {
+    unite(parent_, a, b);
+    if (dense_[a] && dense_[b]) unite(core_parent_, a, b);
+  });
 
   cluster_of_bin_.assign(bins, -1);
+  core_of_bin_.assign(bins, -1);
   for (int b = 0; b < bins; ++b) {
-    const int r = root(b);
+    const int r = root(parent_, b);
     if (cluster_of_bin_[r] < 0) cluster_of_bin_[r] = static_cast<int>(out_.weight.size()), out_.weight.push_back(0);
     cluster_of_bin_[b] = cluster_of_bin_[r];
   }
+  for (int b = 0; b < bins; ++b) {
+    if (!dense_[b]) continue;
+    const int r = root(core_parent_, b);
+    if (core_of_bin_[r] < 0) {
+      core_of_bin_[r] = static_cast<int>(out_.core_weight.size());
+      out_.core_weight.push_back(0);
+      out_.cluster_of_core.push_back(cluster_of_bin_[b]);
+    }
+    core_of_bin_[b] = core_of_bin_[r];
+  }
+  out_.core_of_particle.resize(n);
   for (size_t i = 0; i < n; ++i) {
-    const int c = cluster_of_bin_[bin_of_[i]];
+    const int c = cluster_of_bin_[bin_of_[i]], k = core_of_bin_[bin_of_[i]];
     out_.of_particle[i] = c;
     out_.weight[c] += weights[i];
+    out_.core_of_particle[i] = k;
+    if (k >= 0) out_.core_weight[k] += weights[i];
   }
   return out_;
 }
