@@ -21,7 +21,7 @@ recovery_alpha_fast: 0.1
 recovery_start_std: 1.0        # m: the averages start once the filter has settled (not in amcl)
 recovery_min_drop: 0.2         # random particles once the fast average is 20 % below the slow (not in amcl)
 search_random_share: 0         # random draws per resampling until first settled (not in amcl; docs/localization.md)
-global_candidates_per_bin: 3   # global start: candidates per KLD bin weighed with the first scan (not in amcl; 0: amcl's)
+global_candidates_per_bin: 10  # global start: candidates per KLD bin weighed with the first scan (not in amcl; 0: amcl's)
 
 # KLD resampling: amcl (ours, amcl's order and draw; default) or mrpt (MRPT's KLD step, slower)
 kld_resampler: amcl

@@ -15,6 +15,8 @@
   <arg name="instances" default="canopies,trunks" doc="the instances to play (both run regardless)"/>
   <arg name="out"/>
   <arg name="params" default="$(find canopy_mcl)/config/localization.yaml"/>
+  <arg name="heading" default="" doc="narrow (the paper's +-0.087 rad) or full (+-pi, an unknown heading): the
+       global start's heading range over the parameters' (empty: the parameters' own)"/>
 
   <param name="/use_sim_time" value="true"/>
   <node pkg="nodelet" type="nodelet" name="experiment_manager" args="manager" output="screen"/>
@@ -22,6 +24,7 @@
     <node pkg="nodelet" type="nodelet" name="localization" output="screen"
           args="load canopy_mcl/LocalizationNodelet /experiment_manager">
       <rosparam command="load" file="$(arg params)"/>
+      <rosparam if="$(eval heading != '')" command="load" file="$(find canopy_mcl)/config/heading_$(arg heading).yaml"/>
       <param name="global_frame_id" value="canopies/map"/>
       <param name="tf_broadcast" value="false"/>
       <param name="seed" value="$(arg seed)"/>
@@ -31,6 +34,7 @@
     <node pkg="nodelet" type="nodelet" name="localization" output="screen"
           args="load canopy_mcl/LocalizationNodelet /experiment_manager">
       <rosparam command="load" file="$(arg params)"/>
+      <rosparam if="$(eval heading != '')" command="load" file="$(find canopy_mcl)/config/heading_$(arg heading).yaml"/>
       <param name="global_frame_id" value="trunks/map"/>
       <param name="tf_broadcast" value="false"/>
       <param name="seed" value="$(arg seed)"/>

@@ -12,6 +12,8 @@
   <arg name="origin" default="detect" doc="scan origin: detect (the vehicle's marker) or centre"/>
   <arg name="perception_params" default="$(find canopy_mcl)/config/perception.yaml"/>
   <arg name="localization_params" default="$(find canopy_mcl)/config/localization.yaml"/>
+  <arg name="heading" default="" doc="narrow (the paper's +-0.087 rad) or full (+-pi, an unknown heading): the
+       global start's heading range over the parameters' (empty: the parameters' own)"/>
   <arg name="use_sim_time" default="false"/>
   <arg name="rviz" default="false"/>
   <arg name="manager" default="canopy_mcl_manager"/>
@@ -32,6 +34,7 @@
   <node pkg="nodelet" type="nodelet" name="localization"
         args="load canopy_mcl/LocalizationNodelet $(arg manager)" output="screen">
     <rosparam command="load" file="$(arg localization_params)"/>
+      <rosparam if="$(eval heading != '')" command="load" file="$(find canopy_mcl)/config/heading_$(arg heading).yaml"/>
   </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"

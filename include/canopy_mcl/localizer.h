@@ -12,7 +12,8 @@
 // are not reset after an injection (amcl's reset stopped injection after the first, tiny one: a
 // kidnapped robot stayed lost); and injection needs a drop of more than recovery_min_drop.
 // Global localization draws particles uniformly over free cells with a bounded heading (the
-// paper's change to amcl: +-0.087 rad).
+// paper's change to amcl: +-0.087 rad); the first scan then seeds them from more candidates
+// (global_candidates_per_bin).
 //
 // MRPT's filter draws from MRPT's global random generator: one Localizer per process (or
 // thread-confined use) for reproducible runs; `seed` seeds both generators.
@@ -98,10 +99,11 @@ class Localizer {
   // it. The particles are kept.
   void resetOdometry() { have_odom_ = false; }
 
-  // As amcl: the mean and covariance of the heaviest cluster of particles (adjacent KLD bins),
-  // so that stray recovery particles or a second hypothesis do not drag the estimate between;
-  // unlike amcl, only once that cluster holds most of the weight (before, the whole set's).
-  // particles and effective_sample_size are of the whole set.
+  // The mean of the heaviest dense core of particles (particle_clusters.h), with the covariance
+  // (about that mean) and the weight share of the amcl cluster around it. Once converged, amcl's
+  // heaviest cluster to a few mm; during a global search the place where the particles gather,
+  // where amcl's clusters sprawl over half the map. particles and effective_sample_size are of
+  // the whole set.
   PoseEstimate estimate() const;
   std::vector<mrpt::math::TPose2D> particles() const;
   // The particles' weights, normalised to sum 1, in the order of particles().

@@ -58,8 +58,9 @@ struct LocalizerParams {
   // with that scan, and max_particles of them drawn by weight (at least max_particles and at most
   // kMaxGlobalCandidatesFactor x max_particles candidates). amcl's start, max_particles uniform
   // poses, leaves on average 1-2 particles near the truth on a 600 m^2 map with a +-pi heading,
-  // often none. 3 leaves a bin empty with probability e^-3 (5 %); 0: amcl's start.
-  double global_candidates_per_bin = 3;
+  // often none (bench/global_start_diagnosis.py). 10 leaves a bin without a candidate with
+  // probability e^-10; 0: amcl's start.
+  double global_candidates_per_bin = 10;
   double initial_heading_min = -0.087;   // rad: global/recovery particles' heading range (the
   double initial_heading_max = 0.087;    // paper's change to amcl, whose range is +-pi)
   LaserModel laser_model = LaserModel::kLikelihoodField;  // laser_model_type

@@ -1,5 +1,6 @@
 """Results appear complete or not at all: files and folders are built aside, then renamed."""
 import json
+import math
 import os
 import shutil
 import tempfile
@@ -18,10 +19,27 @@ def write(path, writer):
             os.remove(tmp)
 
 
+def _finite(value):
+    """JSON has no NaN or infinity: those (a metric of no data, an error of no estimate) are
+    written as null."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if isinstance(value, bool) or value is None or isinstance(value, (int, str)):
+        return value
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return value
+    return v if math.isfinite(v) else None
+
+
 def write_json(path, data):
+    """data as strict JSON (NaN and infinities as null), written atomically."""
     def writer(tmp):
         with open(tmp, "w") as f:
-            json.dump(data, f, indent=1, default=float)
+            json.dump(_finite(data), f, indent=1, default=float, allow_nan=False)
     write(path, writer)
 
 

@@ -2,6 +2,7 @@
 // compares every pair of occupied bins.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <random>
@@ -108,4 +109,43 @@ TEST(ParticleClusters, RejectBadInput) {
   EXPECT_THROW(clusterer.cluster({{0, 0, 0}}, {}), std::invalid_argument);
   EXPECT_THROW(clusterer.cluster({{NAN, 0, 0}}, {1.0}), std::invalid_argument);
   EXPECT_TRUE(clusterer.cluster({}, {}).weight.empty());
+}
+
+TEST(ParticleClusters, FindTheDenseCoreInsideASprawlingCluster) {
+  // A global search: one particle per bin over a 20 m x 20 m block (all one cluster), and a
+  // place where 200 particles gather in about two bins. The core is that place alone.
+  ParticleClusterer clusterer(kXY, kPhi);
+  std::vector<TPose2D> poses;
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 40; ++j) poses.emplace_back(0.25 + 0.5 * i, 0.25 + 0.5 * j, 0.05);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0, 0.1);
+  for (int k = 0; k < 200; ++k) poses.emplace_back(12.5 + n(rng), 7.5 + n(rng), 0.05);
+  const std::vector<double> w(poses.size(), 1.0);
+  const ParticleClusters& c = clusterer.cluster(poses, w);
+  ASSERT_EQ(c.weight.size(), 1u);  // amcl's clusters: everything joined
+  ASSERT_FALSE(c.core_weight.empty());
+  const int best = static_cast<int>(std::max_element(c.core_weight.begin(), c.core_weight.end()) - c.core_weight.begin());
+  EXPECT_EQ(c.cluster_of_core[best], 0);
+  for (size_t i = 1600; i < poses.size(); ++i) EXPECT_EQ(c.core_of_particle[i], best) << i;
+  int background_in_core = 0;
+  for (size_t i = 0; i < 1600; ++i) background_in_core += c.core_of_particle[i] == best;
+  EXPECT_LE(background_in_core, 9);  // at most the bins under the place
+  EXPECT_GE(c.core_weight[best], 200);
+  EXPECT_LE(c.core_weight[best], 209);
+}
+
+TEST(ParticleClusters, ACompactSetIsItsOwnCore) {
+  // Once converged, the core is the cluster without the bins lighter than the mean bin.
+  ParticleClusterer clusterer(kXY, kPhi);
+  std::mt19937 rng(4);
+  std::normal_distribution<double> n(0, 0.25);
+  std::vector<TPose2D> poses;
+  for (int k = 0; k < 2000; ++k) poses.emplace_back(5 + n(rng), 5 + n(rng), 0.3 * n(rng));
+  const std::vector<double> w(poses.size(), 1.0);
+  const ParticleClusters& c = clusterer.cluster(poses, w);
+  ASSERT_EQ(c.weight.size(), 1u);
+  double heaviest = 0;
+  for (double v : c.core_weight) heaviest = std::max(heaviest, v);
+  EXPECT_GT(heaviest, 0.6 * 2000);
 }

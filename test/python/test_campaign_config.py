@@ -1,4 +1,5 @@
 """Campaign configs are checked before anything runs: each mistake named by its key or file."""
+import math
 import os
 
 import pytest
@@ -26,6 +27,23 @@ def test_the_default_campaign_has_the_size_of_table_6():
     assert sorted({r.seed for r in all_runs}) == list(range(1, 11))
 
 
+def test_the_full_heading_campaign_is_the_default_one_with_an_unknown_heading():
+    full, default = (load(os.path.join(CONFIG, n)) for n in ("campaign_full_heading.yaml", "campaign_table6.yaml"))
+    assert full.heading == "full" and default.heading == "narrow"
+    assert full.params == {"initial_heading_min": -math.pi, "initial_heading_max": math.pi}
+    assert runs(full) == runs(default)
+    for key in ("orchards", "pairs", "trajectories", "noise", "instances", "repetitions", "seed", "time_limit"):
+        assert getattr(full, key) == getattr(default, key), key
+
+
+def test_a_heading_and_parameters_that_disagree_are_refused():
+    with pytest.raises(CampaignError, match="heading: heading full sets initial_heading_min"):
+        parse(minimal(heading="full", params={"initial_heading_min": -0.5}))
+    with pytest.raises(CampaignError, match="heading: unknown heading range 'wide'"):
+        parse(minimal(heading="wide"))
+    assert parse(minimal(heading="narrow")).params["initial_heading_max"] == pytest.approx(0.087)
+
+
 @pytest.mark.parametrize("change, message", [
     (dict(trajectory=["wide_passage"]), "config: unknown key trajectory"),
     (dict(pairs=[{"orchard": "a", "map": 0, "trackng": 1}]), "pairs[0]: unknown key trackng"),
@@ -38,6 +56,9 @@ def test_the_default_campaign_has_the_size_of_table_6():
     (dict(noise=[{"name": "n", "scan_sigma": -1}]), "noise[0]"),
     (dict(noise=[{"name": "n", "odom_sigma": 0.1}]), "noise[0]: unknown key odom_sigma"),
     (dict(instances=["lidar"]), "instances[0]: unknown instance 'lidar'"),
+    (dict(repetitions=2.9), "config.repetitions: expected a whole number, got 2.9"),
+    (dict(time_limit=float("nan")), "config.time_limit: must be finite, got nan"),
+    (dict(repetitions=True), "config.repetitions: expected a number, got True"),
     (dict(repetitions=0), "config.repetitions: must be >= 1"),
     (dict(params={"max_partcles": 10}), "params.max_partcles: unknown localizer parameter"),
     (dict(params={"laser_z_hit": "high"}), "params.laser_z_hit: must be a number, got 'high'"),

@@ -46,6 +46,12 @@ def test_every_shipped_parameter_is_documented(name):
             f"config/{name}: {key} is not in docs/parameters.md"
 
 
+@pytest.mark.parametrize("name", parameters.HEADINGS)
+def test_the_launch_files_heading_ranges_are_the_packages(name):
+    shipped = load(f"heading_{name}.yaml")
+    assert shipped == pytest.approx(parameters.heading(name))
+
+
 def test_presets_and_refusals():
     assert parameters.preset("paper") == parameters.defaults()
     with pytest.raises(ValueError, match="unknown localizer preset"):

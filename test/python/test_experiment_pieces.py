@@ -201,3 +201,15 @@ def test_metrics_as_the_paper_computed_them():
     m = metrics.compute([a, b])
     assert m.trusted_in_band == pytest.approx(3 / 4)     # step 1 flagged at 4.0 m
     assert m.flagged_after_settling == pytest.approx(3 / 4)
+
+
+def test_results_json_is_strict_json_with_null_for_missing_values(tmp_path):
+    import json
+    from canopy_mcl import atomic
+    path = tmp_path / "metrics.json"
+    atomic.write_json(path, {"final_error": float("nan"), "errors": [float("inf"), 1.5],
+                             "settling": np.float64("nan"), "runs": np.int64(3), "ok": True})
+    def refuse(name):
+        raise ValueError(f"not JSON: {name}")
+    data = json.loads(path.read_text(), parse_constant=refuse)
+    assert data == {"final_error": None, "errors": [None, 1.5], "settling": None, "runs": 3, "ok": True}

@@ -67,6 +67,9 @@ def test_live_and_offline_paths_agree(default_orchard, roscore, tmp_path):
     c_live, c_off = m_live["canopies"], m_off["canopies"]
     assert c_live["convergence_rate"] == c_off["convergence_rate"] == 1.0
     assert abs(c_live["error_after_settling"] - c_off["error_after_settling"]) <= 0.05
+    # the live path records the filter's confidence flag (FilterStats) as the offline one does
+    assert c_live["flagged_after_settling"] is not None
+    assert abs(c_live["flagged_after_settling"] - c_off["flagged_after_settling"]) <= 0.1
     print(f"in-band rate live/offline: canopies {c_live['in_band_rate']:.3f}/{c_off['in_band_rate']:.3f}, "
           f"trunks {m_live['trunks']['in_band_rate']:.3f}/{m_off['trunks']['in_band_rate']:.3f}; "
           f"canopies error after settling {c_live['error_after_settling']:.3f}/{c_off['error_after_settling']:.3f} m")

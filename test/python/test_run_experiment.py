@@ -61,6 +61,8 @@ def test_bad_input_fails_with_a_message_and_leaves_nothing_behind(default_orchar
     bad_csv.write_text("t,x,y,yaw\n0,10,10,0\n0.0333,ten,10,0\n")
     params = tmp_path / "params.yaml"
     params.write_text("max_particle: 500\n")
+    narrow = tmp_path / "narrow.yaml"
+    narrow.write_text("initial_heading_min: -0.1\ninitial_heading_max: 0.1\n")
     soil = tmp_path / "soil.png"
     cv2.imwrite(str(soil), np.full((400, 400, 3), (70, 95, 135), np.uint8))
     scattered = tmp_path / "scattered.png"   # a few trees at random: no rows
@@ -82,6 +84,8 @@ def test_bad_input_fails_with_a_message_and_leaves_nothing_behind(default_orchar
         (["--map-image", map_img, "--tracking-image", trk, "--waypoints", "3-4/A,3/B"], "3/B is inside a canopy"),
         (["--map-image", map_img, "--tracking-image", trk, "--trajectory", "wide_passage", "--params", params],
          "max_particle"),
+        (["--map-image", map_img, "--tracking-image", trk, "--trajectory", "wide_passage", "--params", narrow,
+          "--heading", "full"], "--heading: heading full sets initial_heading_min to -3.14159, the parameters to -0.1"),
         (["--map-image", map_img, "--tracking-image", trk, "--trajectory", "wide_passage", "--scan-noise", -1],
          "scan_sigma"),
     ]

@@ -7,6 +7,7 @@ Every key is checked: an unknown one, a missing file or a bad value is refused w
 path (`pairs[2].tracking`) before any run starts.
 """
 import dataclasses
+import math
 import os
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional
@@ -60,11 +61,13 @@ class Campaign:
     seed: int = 1
     time_limit: float = 600.0                    # s per run
     params: Dict = field(default_factory=dict)   # localization parameters over the paper's
+                                                 # (with the heading range of `heading`)
+    heading: str = "narrow"                      # global start's heading range (parameters.HEADINGS)
     base_dir: str = "."                          # relative image paths are from the config's folder
 
 
 TOP_KEYS = {"name", "orchards", "pairs", "trajectories", "noise", "instances", "repetitions", "seed",
-            "time_limit", "params"}
+            "time_limit", "params", "heading"}
 ORCHARD_KEYS = {"name", "seed", "snapshots", "spec"}
 PAIR_KEYS = {"name", "orchard", "map", "tracking", "map_image", "tracking_image", "resolution"}
 NOISE_KEYS = {"name"} | {f.name for f in dataclasses.fields(NoiseModel)}
@@ -95,10 +98,19 @@ def _keys(d, allowed, where, required=()):
 
 def _number(d, key, where, kind=float, minimum=None, default=None):
     value = d.get(key, default)
+    raw = value
     try:
-        value = kind(value)
+        if isinstance(value, bool):
+            raise TypeError
+        value = float(value)
     except (TypeError, ValueError):
-        raise CampaignError(f"{where}.{key}: expected a number, got {value!r}") from None
+        raise CampaignError(f"{where}.{key}: expected a number, got {raw!r}") from None
+    if not math.isfinite(value):
+        raise CampaignError(f"{where}.{key}: must be finite, got {raw!r}")
+    if kind is int:
+        if value != round(value):
+            raise CampaignError(f"{where}.{key}: expected a whole number, got {raw!r}")
+        value = int(round(value))
     if minimum is not None and value < minimum:
         raise CampaignError(f"{where}.{key}: must be >= {minimum}, got {value}")
     return value
@@ -182,12 +194,20 @@ def parse(data, base_dir=".") -> Campaign:
     params = _mapping(d.get("params", {}), "params")
     if params:
         _check_params(params)
+    heading = d.get("heading", "narrow")
+    from canopy_mcl.localization import parameters
+    if heading not in parameters.HEADINGS:
+        raise CampaignError(f"heading: unknown heading range '{heading}' (known: {', '.join(parameters.HEADINGS)})")
+    try:
+        params = parameters.with_heading(params, heading) if "heading" in d else params
+    except ValueError as e:
+        raise CampaignError(f"heading: {e}") from None
     return Campaign(name=str(d.get("name", "campaign")), orchards=orchards, pairs=pairs,
                     trajectories=trajectories, noise=noise, instances=instances,
                     repetitions=_number(d, "repetitions", "config", int, 1, 10),
                     seed=_number(d, "seed", "config", int, default=1),
                     time_limit=_number(d, "time_limit", "config", float, 1.0, 600.0),
-                    params=dict(params), base_dir=os.path.abspath(base_dir))
+                    params=dict(params), heading=str(heading), base_dir=os.path.abspath(base_dir))
 
 
 def _check_params(params):

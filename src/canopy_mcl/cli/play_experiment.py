@@ -54,6 +54,7 @@ class Recorder:
         self.lock = threading.Lock()
         self.poses = {ns: [] for ns in instances}
         self.updated_to = {ns: 0.0 for ns in instances}   # stamp of each filter's latest update
+        self.stats = {ns: [] for ns in instances}         # (stamp, converged, cluster_weight)
         self.last_arrival = time.perf_counter()
         self.subs = [rospy.Subscriber(f"{ns}/amcl_pose", PoseWithCovarianceStamped, self._cb, ns, queue_size=1000)
                      for ns in instances]
@@ -63,6 +64,7 @@ class Recorder:
     def _stats(self, msg, ns):
         with self.lock:
             self.updated_to[ns] = max(self.updated_to[ns], msg.header.stamp.to_sec())
+            self.stats[ns].append((msg.header.stamp.to_sec(), msg.converged, msg.cluster_weight))
 
     def wait_for_filters(self, stamp, limit=0.5):
         """Flow control: wait until every filter has updated on a scan at or after `stamp`
@@ -88,6 +90,10 @@ class Recorder:
     def take(self, ns, t_start, t_end):
         with self.lock:
             return [r for r in self.poses[ns] if t_start - 1e-6 <= r[0] <= t_end + 1e-6]
+
+    def take_stats(self, ns, t_start, t_end):
+        with self.lock:
+            return [r for r in self.stats[ns] if t_start - 1e-6 <= r[0] <= t_end + 1e-6]
 
 
 def main():
@@ -178,7 +184,7 @@ def main():
         recorder.settle()   # the last updates arrive
         for ns in instances:
             run = run_from_poses(recorder.take(ns, t_start, now), np.array(times), trajectory.poses,
-                                 np.array(valid[ns]), odometry=odom)
+                                 np.array(valid[ns]), odometry=odom, stats=recorder.take_stats(ns, t_start, now))
             results[ns].append(RepetitionResult(instance=ns, repetition=rep, seed=seed + rep, run=run,
                                                 seconds=time.perf_counter() - wall0))
         summary = []

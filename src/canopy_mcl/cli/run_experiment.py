@@ -15,6 +15,7 @@ from canopy_mcl.cli.common import ToolError
 from canopy_mcl.cli.experiment_args import (add_noise_args, add_scene_args, add_trajectory_args, noise_from,
                                             scene_from, scene_inputs, trajectory_from)
 from canopy_mcl.experiments import metrics
+from canopy_mcl.localization import parameters
 from canopy_mcl.experiments.runner import INSTANCES, run_experiment
 
 
@@ -28,6 +29,9 @@ def parser():
     add_noise_args(p)
     p.add_argument("--params", metavar="YAML",
                    help="localization parameters overriding the paper's (amcl names, as config/localization.yaml)")
+    p.add_argument("--heading", choices=("narrow", "full"), default=None,
+                   help="heading range of the global start: narrow, the paper's +-0.087 rad (default), "
+                        "or full, +-pi (an unknown heading)")
     p.add_argument("--out", required=True, help="output folder (must not hold results, see --overwrite)")
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     return p
@@ -54,6 +58,11 @@ def main(argv=None):
         raise ToolError(f"{out} already holds results (use --overwrite to replace them)")
     noise = noise_from(args)
     params = _params(args.params)
+    if args.heading:
+        try:
+            params = parameters.with_heading(params, args.heading)
+        except ValueError as e:
+            raise ToolError(f"--heading: {e}") from None
     scene = scene_from(args)
     trajectory = trajectory_from(args, scene)
     print(f"noise: {noise.describe()}")

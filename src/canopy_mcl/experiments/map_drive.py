@@ -8,9 +8,12 @@ Hz, heading 0, with exact odometry; each step's scan has `beams` beams from -pi 
 the first non-zero pixel; the filter starts with global localization. It needs no tracking
 image, so it runs on any map_server map, such as the real CearLab canopy map.
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
+
+from canopy_mcl import _core
 
 from canopy_mcl.experiments import metrics
 from canopy_mcl.localization import simulation
@@ -44,8 +47,8 @@ def cast(map_image, resolution, pose, beams=360, range_min_px=3.0, range_max=6.5
     v = h - pose[1] / resolution - 0.5
     angles = pose[2] - np.pi + np.arange(beams) * (2 * np.pi / beams)
     radii = np.arange(range_min_px, range_max / resolution + 1e-9, step_px)
-    cols = np.rint(u + np.outer(np.cos(angles), radii)).astype(int)
-    rows = np.rint(v - np.outer(np.sin(angles), radii)).astype(int)
+    cols = np.floor(u + np.outer(np.cos(angles), radii) + 0.5).astype(int)   # the pixel a sample is in
+    rows = np.floor(v - np.outer(np.sin(angles), radii) + 0.5).astype(int)
     inside = (cols >= 0) & (cols < w) & (rows >= 0) & (rows < h)
     hit = np.zeros(cols.shape, bool)
     hit[inside] = map_image[rows[inside], cols[inside]] != 0
@@ -108,7 +111,6 @@ def run(localizer, drive: Drive) -> DriveRun:
         elif i:
             est[i] = est[i - 1]
         converged[i] = flag
-    from canopy_mcl import _core
     poses = _core.poses_at_every_step(est, updated, drive.poses)
     truth = drive.poses[:, :2]
     return DriveRun(drive.times, np.hypot(*(est[:, :2] - truth).T), np.hypot(*(poses[:, :2] - truth).T),
@@ -123,8 +125,11 @@ class SeedResult:
     in_band: float
     error_after_settling: float       # m, pose at every step, from the settling time on
     held_error_after_settling: float  # m, the held estimate, likewise
+    error_at_updates: float  # m, the estimate at the updates from the settling time on (the
+                             # error of each published pose at its own stamp, as amcl_pose)
     final_error: float       # m, the held estimate at the last step
-    ms_per_update: float     # median over the run's updates
+    ms_per_update: float     # mean over the run's updates
+    run: Optional[DriveRun] = field(default=None, repr=False)   # the per-step results
 
 
 def seeds(map_image, resolution, drive: Drive, params=None, seed_list=range(1, 11), progress=None):
@@ -141,15 +146,17 @@ def seeds(map_image, resolution, drive: Drive, params=None, seed_list=range(1, 1
             in_band=float(np.mean(r.errors < metrics.BAND)),
             error_after_settling=float(np.nanmean(r.pose_errors[after])) if after.any() else float("nan"),
             held_error_after_settling=float(np.nanmean(r.errors[after])) if after.any() else float("nan"),
-            final_error=float(r.errors[-1]), ms_per_update=1e3 * float(np.median(r.update_seconds))))
+            error_at_updates=float(np.nanmean(r.errors[after & r.updated])) if (after & r.updated).any() else float("nan"),
+            final_error=float(r.errors[-1]), ms_per_update=1e3 * float(np.mean(r.update_seconds)), run=r))
         if progress:
             progress(out[-1])
     return out
 
 
 def summary(results):
-    """The protocol's table row: converged count, median settling, mean in-band, mean error
-    after settling (pose at every step and held), mean final error, median ms per update."""
+    """The protocol's table row: converged count, median settling, mean in-band, mean errors
+    after settling (pose at every step, held, at the updates), mean final error, mean ms per
+    update."""
     conv = [r for r in results if r.converged]
     return {
         "seeds": len(results), "converged": len(conv),
@@ -157,6 +164,7 @@ def summary(results):
         "in_band": float(np.mean([r.in_band for r in results])),
         "error_after_settling": float(np.mean([r.error_after_settling for r in conv])) if conv else float("nan"),
         "held_error_after_settling": float(np.mean([r.held_error_after_settling for r in conv])) if conv else float("nan"),
+        "error_at_updates": float(np.mean([r.error_at_updates for r in conv])) if conv else float("nan"),
         "final_error": float(np.mean([r.final_error for r in results])),
-        "ms_per_update": float(np.median([r.ms_per_update for r in results])),
+        "ms_per_update": float(np.mean([r.ms_per_update for r in results])),
     }

@@ -19,12 +19,13 @@ def crop_around(image, u, v, size):
     return crop
 
 
-def run_from_poses(records, times, truth, scan_valid, tolerance=1e-6, odometry=None):
+def run_from_poses(records, times, truth, scan_valid, tolerance=1e-6, odometry=None, stats=None):
     """Per-step RunResult from published poses [(stamp, x, y, yaw, cov 3x3)]: each pose lands on
     the step with its stamp (`times`, the steps' stamps), and is held until the next one, as the
     offline runner holds the estimate between filter updates. Poses outside the steps are
     ignored. With `odometry` ((N, 3) odom -> base_link at each step), also the pose a robot would
-    use at each step (the core's composition, as the offline runner's)."""
+    use at each step (the core's composition, as the offline runner's). With `stats`
+    [(stamp, converged, cluster_weight)] from FilterStats, the confidence flag, held likewise."""
     times = np.asarray(times, float)
     n = len(times)
     est = np.full((n, 3), np.nan)
@@ -37,10 +38,22 @@ def run_from_poses(records, times, truth, scan_valid, tolerance=1e-6, odometry=N
     for i in range(1, n):
         if not updated[i] and not np.isnan(est[i - 1, 0]):
             est[i], cov[i] = est[i - 1], cov[i - 1]
+    converged = cluster_weight = None
+    if stats is not None:
+        converged, cluster_weight = np.zeros(n, bool), np.zeros(n)
+        have = np.zeros(n, bool)
+        for stamp, flag, weight in stats:
+            i = int(np.searchsorted(times, stamp - tolerance))
+            if i < n and abs(times[i] - stamp) <= tolerance:
+                converged[i], cluster_weight[i], have[i] = flag, weight, True
+        for i in range(1, n):
+            if not have[i]:
+                converged[i], cluster_weight[i] = converged[i - 1], cluster_weight[i - 1]
     poses = None
     if odometry is not None:
         from canopy_mcl import _core
         poses = _core.poses_at_every_step(est, updated, np.asarray(odometry, float))
     return RunResult(times=times - times[0], truth=np.asarray(truth, float), estimates=est,
                      covariances=cov, particles=np.zeros(n, np.int32),
-                     scan_valid=np.asarray(scan_valid, bool), updated=updated, poses=poses)
+                     scan_valid=np.asarray(scan_valid, bool), updated=updated, poses=poses,
+                     converged=converged, cluster_weight=cluster_weight)
