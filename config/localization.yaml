@@ -39,6 +39,12 @@ laser_z_hit: 0.95
 laser_z_rand: 0.05
 laser_sigma_hit: 0.2           # m
 laser_likelihood_max_dist: 2.0 # m
+# amcl's beam skipping (amcl: likelihood_field_prob only, default false): beams that the map lacks the
+# canopy of (trees planted since the map's flight) are left out instead of making the robot look lost
+do_beamskip: true
+beam_skip_distance: 0.5        # m
+beam_skip_threshold: 0.3
+beam_skip_error_threshold: 0.9
 
 # Odometry: amcl's omnidirectional model, omni-corrected semantics (the only one offered)
 odom_model_type: omni-corrected

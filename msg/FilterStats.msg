@@ -4,6 +4,7 @@ Header header
 uint32 particles                 # after the update
 float64 effective_sample_size    # of the particle weights (a count)
 uint32 valid_beams               # beams the laser model used
+uint32 skipped_beams             # valid beams left out by beam skipping (do_beamskip: the map lacks what they hit)
 bool scan_skipped                # every beam invalid (vehicle hidden): motion update only
 uint32 skipped_scans             # such updates since the start
 uint32 lost_scans                # scans that never reached the filter (gaps in header.seq)

@@ -23,6 +23,15 @@ struct LikelihoodFieldParams {
   double sigma_hit = 0.2;    // laser_sigma_hit, m
   double max_dist = 2.0;     // laser_likelihood_max_dist, m
   int max_beams = 30;        // laser_max_beams: beams used per scan, evenly spread
+  // amcl's beam skipping (do_beamskip; amcl has it in likelihood_field_prob only, default off):
+  // a beam whose end point lies within beam_skip_distance of an outline for less than
+  // beam_skip_threshold of the particles' weight sees something the map lacks (a tree planted
+  // since the map's flight) and is left out, unless more than beam_skip_error_threshold of the
+  // beams would be (then the filter may be wrong, not the map, and every beam counts).
+  bool do_beamskip = true;
+  double beam_skip_distance = 0.5;         // m
+  double beam_skip_threshold = 0.3;
+  double beam_skip_error_threshold = 0.9;
 };
 
 void validate(const LikelihoodFieldParams& p);
@@ -49,6 +58,11 @@ class LikelihoodField {
 
   // Distance (m) from a map point to the nearest outline, capped at max_dist.
   double distance(double x, double y) const;
+
+  // Beam skipping's count: adds `w` to agree[i] for each beam i whose end point seen from
+  // `pose` lies within `within` m of an outline.
+  void addAgreement(const mrpt::math::TPose2D& pose, const ScanBeams& beams, double within, double w,
+                    double* agree) const;
 
   const LikelihoodFieldParams& params() const { return params_; }
 

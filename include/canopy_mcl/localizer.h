@@ -63,6 +63,7 @@ struct UpdateReport {
   bool resampled = false;
   bool scan_skipped = false; // every beam invalid (vehicle hidden): motion update only
   int valid_beams = 0;       // beams the laser model used
+  int skipped_beams = 0;     // valid beams left out by beam skipping (do_beamskip)
   int random_particles = 0;  // recovery particles added before this update's resampling
   double w_slow = 0, w_fast = 0;  // recovery's running likelihood averages after the update
   double fit = 0;            // this update's expected per-beam fit under the prior weights
@@ -123,6 +124,9 @@ class Localizer {
   // max_particles of them drawn by weight; returns the candidates' mean per-beam fit.
   double seedFromScan(const ScanBeams& beams);
   size_t globalCandidates() const;
+  // amcl's beam skipping (LikelihoodFieldParams::do_beamskip): removes from `beams` those that
+  // too little of the particles' weight agrees with; returns how many.
+  int skipBeams(ScanBeams& beams) const;
   // Recovery's random particles (MRPT's KLD step) or draws (ours), w_diff of them.
   int addRecoveryParticles(double w_diff);
   int resampleKld(double w_diff);

@@ -65,7 +65,8 @@ struct LocalizerParams {
   double initial_heading_max = 0.087;    // paper's change to amcl, whose range is +-pi)
   LaserModel laser_model = LaserModel::kLikelihoodField;  // laser_model_type
   KldResampler resampler = KldResampler::kAmcl;           // kld_resampler
-  LikelihoodFieldParams laser;           // laser_z_hit, laser_z_rand, laser_sigma_hit, ...
+  LikelihoodFieldParams laser;           // laser_z_hit, laser_z_rand, laser_sigma_hit, ...,
+                                         // do_beamskip, beam_skip_*
   OmniMotionParams odom;                 // odom_alpha1..5 (odom_model_type omni-corrected)
   uint64_t seed = 1;                     // seed of the filter's random draws
 };
@@ -74,11 +75,11 @@ struct LocalizerParams {
 constexpr int kMaxGlobalCandidatesFactor = 50;
 
 // A parameter's value as it arrives from a YAML, the parameter server or a Python dict.
-using ParamValue = std::variant<int64_t, double, std::string>;
+using ParamValue = std::variant<int64_t, double, std::string, bool>;
 
 struct LocalizerParamInfo {
-  enum class Kind { kInteger, kReal, kChoice };
-  using Field = std::variant<int*, double*, uint64_t*, LaserModel*, KldResampler*>;
+  enum class Kind { kInteger, kReal, kChoice, kBool };
+  using Field = std::variant<int*, double*, uint64_t*, LaserModel*, KldResampler*, bool*>;
 
   const char* name;         // ROS parameter and dict key: amcl's name where the meaning is amcl's
   Kind kind;
@@ -97,7 +98,7 @@ const std::vector<LocalizerParamInfo>& localizerParamTable();
 const LocalizerParamInfo& localizerParamInfo(const std::string& name);
 
 // Sets one parameter by name. Integers accept integral reals (2e4), reals accept integers,
-// choices take one of their names. Throws std::invalid_argument naming the parameter for an
+// choices take one of their names, booleans only true or false. Throws std::invalid_argument naming the parameter for an
 // unknown name, a value of the wrong kind or one outside the range; `p` is then unchanged.
 void setParam(LocalizerParams& p, const std::string& name, const ParamValue& value);
 ParamValue getParam(const LocalizerParams& p, const std::string& name);

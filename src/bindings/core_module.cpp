@@ -191,10 +191,10 @@ py::object vehicle(const py::array_t<uint8_t, py::array::c_style | py::array::fo
 
 // LocalizerParams from a dict of amcl-named keys; unknown keys are an error (typos must not be
 // silently ignored).
-// A Python value as the parameter table takes it; bools, None, lists... are refused by name.
+// A Python value as the parameter table takes it (which refuses a bool for a number and a number
+// for a bool); None, lists... are refused by name.
 ParamValue paramValue(const std::string& name, const py::handle& v) {
-  if (py::isinstance<py::bool_>(v))
-    throw std::invalid_argument(name + ": must be a number or a name, got a bool");
+  if (py::isinstance<py::bool_>(v)) return v.cast<bool>();
   if (py::isinstance<py::int_>(v)) {
     try {
       return v.cast<int64_t>();
@@ -222,6 +222,7 @@ LocalizerParams localizerParams(const py::dict& d) {
 }
 
 py::object toPython(const ParamValue& v) {
+  if (const auto* b = std::get_if<bool>(&v)) return py::bool_(*b);
   if (const auto* i = std::get_if<int64_t>(&v)) return py::int_(*i);
   if (const auto* x = std::get_if<double>(&v)) return py::float_(*x);
   return py::str(std::get<std::string>(v));
@@ -235,10 +236,13 @@ py::list localizerParameters() {
     py::dict d;
     d["name"] = e.name;
     using Kind = LocalizerParamInfo::Kind;
-    d["kind"] = e.kind == Kind::kInteger ? "int" : e.kind == Kind::kReal ? "float" : "choice";
+    d["kind"] = e.kind == Kind::kInteger ? "int" : e.kind == Kind::kReal ? "float"
+                : e.kind == Kind::kBool    ? "bool" : "choice";
     d["default"] = toPython(getParam(defaults, e.name));
     if (e.kind == Kind::kChoice) {
       d["choices"] = e.choices;
+    } else if (e.kind == Kind::kBool) {
+      d["choices"] = std::vector<std::string>{"false", "true"};
     } else {
       d["min"] = e.min, d["max"] = e.max;
       d["min_open"] = e.min_open, d["max_open"] = e.max_open;
@@ -286,6 +290,7 @@ class PyLocalizer {
     d["resampled"] = r.resampled;
     d["scan_skipped"] = r.scan_skipped;
     d["valid_beams"] = r.valid_beams;
+    d["skipped_beams"] = r.skipped_beams;
     d["random_particles"] = r.random_particles;
     d["fit"] = r.fit;
     d["w_slow"] = r.w_slow;
@@ -531,7 +536,7 @@ PYBIND11_MODULE(_core, m) {
   m.def("check_localizer_params", [](const py::dict& d) { validate(localizerParams(d)); }, py::arg("params"),
         "Raises ValueError naming the first unknown name or bad value of a Localizer parameter dict.");
   m.def("localizer_parameters", &localizerParameters,
-        "The Localizer's parameter table: a list of dicts (name, kind int/float/choice, default, "
+        "The Localizer's parameter table: a list of dicts (name, kind int/float/choice/bool, default, "
         "min/max/min_open/max_open or choices, unit, amcl: whether ROS amcl has it, description).");
   py::class_<PyLocalizer>(m, "Localizer",
                           "Monte Carlo localization on a canopy map (the C++ core's Localizer). "

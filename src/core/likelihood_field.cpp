@@ -95,4 +95,24 @@ double LikelihoodField::weight(const mrpt::math::TPose2D& pose, const ScanBeams&
   return 1.0 + sum;
 }
 
+void LikelihoodField::addAgreement(const mrpt::math::TPose2D& pose, const ScanBeams& beams, double within,
+                                   double w, double* agree) const {
+  const float inv_res = static_cast<float>(1.0 / resolution_);
+  float c, s;
+  ::sincosf(static_cast<float>(pose.phi), &s, &c);
+  c *= inv_res, s *= inv_res;
+  const float px = static_cast<float>((pose.x - origin_x_) / resolution_);
+  const float py = static_cast<float>((pose.y - origin_y_) / resolution_);
+  const float fw = static_cast<float>(width_), fh = static_cast<float>(height_);
+  const double steps = within / step_;  // the field's steps below `within`
+  const int limit = steps >= 255 ? 255 : static_cast<int>(std::ceil(steps));
+  for (int i = 0, n = beams.size(); i < n; ++i) {
+    const float fc = px + c * beams.end_x[i] - s * beams.end_y[i];
+    const float fr = py + s * beams.end_x[i] + c * beams.end_y[i];
+    if (!(fc >= 0 && fr >= 0 && fc < fw && fr < fh)) continue;
+    const uint8_t q = dist_q_[static_cast<size_t>(static_cast<int>(fr)) * width_ + static_cast<int>(fc)];
+    if (q < limit) agree[i] += w;
+  }
+}
+
 }  // namespace canopy_mcl

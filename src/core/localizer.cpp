@@ -321,8 +321,12 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   if (have_odom_ && !force && !wouldUpdate(odom)) return report;
   move(odom);
   report.updated = true;
-  const ScanBeams beams = selectBeams(scan.ranges, scan.angle_min, scan.angle_increment,
-                                      scan.range_max, params_.laser.max_beams);
+  ScanBeams beams = selectBeams(scan.ranges, scan.angle_min, scan.angle_increment,
+                                scan.range_max, params_.laser.max_beams);
+  // Beam skipping once the filter has settled (recovery's start): during a global search the
+  // particles' agreement says nothing about what the map lacks.
+  if (params_.laser.do_beamskip && recovery_.started() && params_.laser_model == LaserModel::kLikelihoodField)
+    report.skipped_beams = skipBeams(beams);
   report.valid_beams = beams.size();
   if (beams.size() == 0) {  // hidden vehicle: motion only
     report.scan_skipped = true;
@@ -355,6 +359,31 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   }
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return report;
+}
+
+int Localizer::skipBeams(ScanBeams& beams) const {
+  const int n = beams.size();
+  if (n == 0) return 0;
+  const auto& ps = filter_->m_particles;
+  std::vector<double>& w = estimate_->weights;
+  const double total = linearWeights(ps, w);
+  std::vector<double> agree(n, 0.0);
+  for (size_t i = 0; i < ps.size(); ++i)
+    field_->addAgreement(ps[i].d, beams, params_.laser.beam_skip_distance, w[i], agree.data());
+  std::vector<int> keep;
+  for (int k = 0; k < n; ++k)
+    if (agree[k] > params_.laser.beam_skip_threshold * total) keep.push_back(k);
+  const int skipped = n - static_cast<int>(keep.size());
+  // Most beams disagree: the particles may be wrong rather than the map, and all beams count.
+  if (skipped == 0 || skipped >= params_.laser.beam_skip_error_threshold * n) return 0;
+  ScanBeams kept;
+  kept.total = beams.total, kept.range_max = beams.range_max;
+  for (int k : keep) {
+    kept.cos.push_back(beams.cos[k]), kept.sin.push_back(beams.sin[k]), kept.range.push_back(beams.range[k]);
+    kept.end_x.push_back(beams.end_x[k]), kept.end_y.push_back(beams.end_y[k]);
+  }
+  beams = std::move(kept);
+  return skipped;
 }
 
 void Localizer::move(const TPose2D& odom) {

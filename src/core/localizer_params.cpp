@@ -67,6 +67,14 @@ const std::vector<Info> kTable = {
      "Standard deviation of the hit term."},
     {"laser_likelihood_max_dist", Kind::kReal, CANOPY_FIELD(laser.max_dist), 0, kInf, true, false, {}, "m", true,
      "Distance to the nearest canopy outline beyond which the field is flat."},
+    {"do_beamskip", Kind::kBool, CANOPY_FIELD(laser.do_beamskip), 0, 0, false, false, {}, "", true,
+     "Leave out beams that little of the particles' weight agrees with (the map lacks what they hit)."},
+    {"beam_skip_distance", Kind::kReal, CANOPY_FIELD(laser.beam_skip_distance), 0, kInf, true, false, {}, "m", true,
+     "Beam skipping: a particle agrees with a beam whose end point is this near an outline."},
+    {"beam_skip_threshold", Kind::kReal, CANOPY_FIELD(laser.beam_skip_threshold), 0, 1, false, false, {}, "", true,
+     "Beam skipping: a beam is used when more than this share of the weight agrees with it."},
+    {"beam_skip_error_threshold", Kind::kReal, CANOPY_FIELD(laser.beam_skip_error_threshold), 0, 1, false, false,
+     {}, "", true, "Beam skipping: when this share of the beams or more would be left out, all are used."},
     {"odom_alpha1", Kind::kReal, CANOPY_FIELD(odom.alpha1), 0, kInf, false, false, {}, "", true,
      "Omni model: translation and strafe noise from rotation."},
     {"odom_alpha2", Kind::kReal, CANOPY_FIELD(odom.alpha2), 0, kInf, false, false, {}, "", true,
@@ -133,10 +141,15 @@ Enum asChoice(const Info& e, const ParamValue& v) {
 }
 
 void assign(const Info& e, LocalizerParams& p, const ParamValue& v) {
+  if (std::holds_alternative<bool>(v) != (e.kind == Kind::kBool))
+    fail(e, e.kind == Kind::kBool ? "must be true or false, got " + toString(v)
+                                  : "must be a number or a name, got " + toString(v));
   std::visit(
       [&](auto* field) {
         using T = std::remove_pointer_t<decltype(field)>;
-        if constexpr (std::is_enum_v<T>) {
+        if constexpr (std::is_same_v<T, bool>) {
+          *field = std::get<bool>(v);
+        } else if constexpr (std::is_enum_v<T>) {
           *field = asChoice<T>(e, v);
         } else {
           const double x = asNumber(e, v);
@@ -157,6 +170,7 @@ ParamValue read(const Info& e, const LocalizerParams& p) {
           if (k >= e.choices.size()) fail(e, "holds no valid choice");
           return e.choices[k];
         }
+        else if constexpr (std::is_same_v<T, bool>) return *field;
         else if constexpr (std::is_floating_point_v<T>) return static_cast<double>(*field);
         else return static_cast<int64_t>(*field);
       },
@@ -175,6 +189,8 @@ void checkRanges(const LocalizerParams& all, const Part& part) {
     if (c < lo || c >= lo + sizeof(Part)) continue;
     if (e.kind == Kind::kChoice) {
       read(e, all);  // throws for an enum value out of range
+    } else if (e.kind == Kind::kBool) {
+      continue;
     } else {
       const ParamValue v = read(e, all);
       const double x = std::holds_alternative<double>(v) ? std::get<double>(v)
@@ -203,6 +219,7 @@ ParamValue getParam(const LocalizerParams& p, const std::string& name) {
 }
 
 std::string toString(const ParamValue& v) {
+  if (const auto* b = std::get_if<bool>(&v)) return *b ? "true" : "false";
   if (const auto* i = std::get_if<int64_t>(&v)) return std::to_string(*i);
   if (const auto* d = std::get_if<double>(&v)) return number(*d);
   return "'" + std::get<std::string>(v) + "'";

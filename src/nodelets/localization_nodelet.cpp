@@ -260,6 +260,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     s.particles = e.particles;
     s.effective_sample_size = e.effective_sample_size;
     s.valid_beams = r.valid_beams;
+    s.skipped_beams = r.skipped_beams;
     s.scan_skipped = r.scan_skipped;
     s.skipped_scans = localizer_->skippedScans();
     s.lost_scans = lost_scans_;

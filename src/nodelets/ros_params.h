@@ -62,7 +62,8 @@ inline LocalizerParams readLocalizerParams(const ros::NodeHandle& pnh) {
         case XmlRpc::XmlRpcValue::TypeInt: setParam(p, e.name, static_cast<int64_t>(static_cast<int>(v))); break;
         case XmlRpc::XmlRpcValue::TypeDouble: setParam(p, e.name, static_cast<double>(v)); break;
         case XmlRpc::XmlRpcValue::TypeString: setParam(p, e.name, static_cast<std::string>(v)); break;
-        default: throw std::invalid_argument(std::string(e.name) + ": must be a number or a name");
+        case XmlRpc::XmlRpcValue::TypeBoolean: setParam(p, e.name, static_cast<bool>(v)); break;
+        default: throw std::invalid_argument(std::string(e.name) + ": must be a number, a name or a boolean");
       }
     } catch (const std::invalid_argument& err) {
       ROS_ERROR("~%s; using %s", err.what(), toString(getParam(p, e.name)).c_str());

@@ -73,6 +73,8 @@ TEST(LocalizerParamTable, EverySettingReachesItsField) {
     ParamValue other;
     if (e.kind == LocalizerParamInfo::Kind::kChoice) {
       other = e.choices.back() == std::get<std::string>(before) ? e.choices.front() : e.choices.back();
+    } else if (e.kind == LocalizerParamInfo::Kind::kBool) {
+      other = !std::get<bool>(before);
     } else if (e.kind == LocalizerParamInfo::Kind::kInteger) {
       other = std::get<int64_t>(before) + 1;
     } else {
@@ -102,6 +104,8 @@ TEST(LocalizerParamTable, RefusesBadValuesByName) {
   EXPECT_EQ(message("laser_model_type", int64_t{1}),
             "laser_model_type: must be one of likelihood_field, mrpt_likelihood_field, got 1");
   EXPECT_EQ(message("amcl_thing", 1.0), "unknown localizer parameter 'amcl_thing'");
+  EXPECT_EQ(message("do_beamskip", int64_t{1}), "do_beamskip: must be true or false, got 1");
+  EXPECT_EQ(message("max_particles", true), "max_particles: must be a number or a name, got true");
   EXPECT_NE(message("laser_sigma_hit", std::nan("")), "accepted");
   EXPECT_NE(message("kld_err", 0.0), "accepted");
   // refused values leave the parameters as they were

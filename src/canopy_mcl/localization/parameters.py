@@ -47,7 +47,7 @@ END = "<!-- END localizer parameter table -->"
 
 
 def table():
-    """One dict per parameter: name, kind (int, float, choice), default, min/max/min_open/
+    """One dict per parameter: name, kind (int, float, choice, bool), default, min/max/min_open/
     max_open or choices, unit, amcl (ROS amcl has it), description."""
     return _core.localizer_parameters()
 
@@ -81,6 +81,8 @@ def _number(v):
 
 
 def _range(p):
+    if p["kind"] == "bool":
+        return "`true`, `false`"
     if p["kind"] == "choice":
         return ", ".join(f"`{c}`" for c in p["choices"])
     if p["name"] == "seed":
@@ -92,6 +94,8 @@ def _range(p):
 
 def _default(p):
     d = p["default"]
+    if isinstance(d, bool):
+        return f"`{str(d).lower()}`"
     if isinstance(d, str):
         return f"`{d}`"
     if isinstance(d, float):
