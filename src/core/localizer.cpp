@@ -323,9 +323,8 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   report.updated = true;
   ScanBeams beams = selectBeams(scan.ranges, scan.angle_min, scan.angle_increment,
                                 scan.range_max, params_.laser.max_beams);
-  // Beam skipping once the filter has settled (recovery's start): during a global search the
-  // particles' agreement says nothing about what the map lacks.
-  if (params_.laser.do_beamskip && recovery_.started() && params_.laser_model == LaserModel::kLikelihoodField)
+  // Beam skipping (not for the seeded start's candidates: there is no particle set to agree yet).
+  if (params_.laser.do_beamskip && !seed_pending_ && params_.laser_model == LaserModel::kLikelihoodField)
     report.skipped_beams = skipBeams(beams);
   report.valid_beams = beams.size();
   if (beams.size() == 0) {  // hidden vehicle: motion only
@@ -366,10 +365,17 @@ int Localizer::skipBeams(ScanBeams& beams) const {
   if (n == 0) return 0;
   const auto& ps = filter_->m_particles;
   std::vector<double>& w = estimate_->weights;
-  const double total = linearWeights(ps, w);
+  linearWeights(ps, w);
+  // The agreement is a share of the weight: every k-th particle estimates it to about 2 % at
+  // 512 of them, at a tenth of the cost of all 5000.
+  constexpr size_t kSample = 512;
+  const size_t step = std::max<size_t>(1, ps.size() / kSample);
   std::vector<double> agree(n, 0.0);
-  for (size_t i = 0; i < ps.size(); ++i)
+  double total = 0;
+  for (size_t i = 0; i < ps.size(); i += step) {
     field_->addAgreement(ps[i].d, beams, params_.laser.beam_skip_distance, w[i], agree.data());
+    total += w[i];
+  }
   std::vector<int> keep;
   for (int k = 0; k < n; ++k)
     if (agree[k] > params_.laser.beam_skip_threshold * total) keep.push_back(k);
