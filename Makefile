@@ -100,6 +100,8 @@ bench: build
 	  --benchmark_repetitions=5 --benchmark_report_aggregates_only=true 2>&1 | grep "_median"
 	@echo "== laser models on the synthetic orchard (about 4 minutes) =="
 	@$(ENV) $(PYTHON) bench/compare_laser_models.py
+	@echo "== the amcl comparison protocol on the real CearLab map (skipped without the shared data; about 1 minute) =="
+	@$(ENV) $(PYTHON) bench/amcl_protocol.py --out $(BUILD)/bench
 	@echo "== synthesis =="
 	@$(ENV) $(PYTHON) bench/bench_synthesis.py
 	@echo "== offline experiment runner =="
