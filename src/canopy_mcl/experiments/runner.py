@@ -164,7 +164,9 @@ class RepetitionResult:
         if r.converged is not None:
             cols.update(converged=np.asarray(r.converged).astype(int), cluster_weight=r.cluster_weight)
         import pandas as pd
-        pd.DataFrame(cols).to_csv(path, index=False, float_format="%.6g", na_rep="")
+        # 9 significant digits: map coordinates of 100 m to 1 um, so that metrics recomputed from the
+        # CSV (the report) are those the run recorded
+        pd.DataFrame(cols).to_csv(path, index=False, float_format="%.9g", na_rep="")
 
 
 def read_repetition_csv(path, instance, repetition, seed=0) -> RepetitionResult:
