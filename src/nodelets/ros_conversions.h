@@ -2,6 +2,9 @@
 // each has a unit test in test/gtest/test_ros_conversions.cpp).
 #pragma once
 
+#include <cstdio>
+#include <string>
+
 #include <Eigen/Core>
 #include <boost/array.hpp>
 #include <cv_bridge/cv_bridge.h>
@@ -65,12 +68,22 @@ inline nav_msgs::OccupancyGrid toOccupancyGrid(const CanopyMap& map, const std::
   return grid;
 }
 
+// A float as the shortest decimal of 7 significant digits.
+inline std::string fmt7(float v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.7g", static_cast<double>(v));
+  return buf;
+}
+
 // map_server's trinary reading of an OccupancyGrid: >= 65 occupied (the canopy outlines),
 // <= 19 free, unknown and in between: canopy interior. The origin's yaw is kept (the caller
 // warns: map_server ignores it).
 inline CanopyMap toCanopyMap(const nav_msgs::OccupancyGrid& grid) {
   CanopyMap map;
-  map.resolution = grid.info.resolution;
+  // The message's resolution is a float (0.026 arrives as 0.0260000005): back to the decimal it
+  // was written as (float's 7 significant digits), so that a map received over ROS is the file's
+  // to the last bit, and a seeded run draws the same particles live as offline.
+  map.resolution = std::stod(fmt7(grid.info.resolution));
   map.origin_x = grid.info.origin.position.x;
   map.origin_y = grid.info.origin.position.y;
   map.origin_yaw = tf2::getYaw(grid.info.origin.orientation);

@@ -23,7 +23,7 @@ TEST(RosConversions, OccupancyGridRoundTripKeepsCellsRowsAndOrigin) {
   EXPECT_EQ(grid.data[0], 0);
   const CanopyMap back = toCanopyMap(grid);
   EXPECT_EQ(cv::countNonZero(back.image != map.image), 0);
-  EXPECT_FLOAT_EQ(back.resolution, 0.05f);
+  EXPECT_EQ(back.resolution, 0.05);  // the decimal, not the float's 0.0500000007
   EXPECT_DOUBLE_EQ(back.origin_x, -3);
   EXPECT_DOUBLE_EQ(back.origin_y, 2);
 }
