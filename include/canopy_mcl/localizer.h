@@ -101,9 +101,9 @@ class Localizer {
   void resetOdometry() { have_odom_ = false; }
 
   // The mean of the heaviest dense core of particles (particle_clusters.h), with the covariance
-  // (about that mean) and the weight share of the amcl cluster around it. Once converged, amcl's
-  // heaviest cluster to a few mm; during a global search the place where the particles gather,
-  // where amcl's clusters sprawl over half the map. particles and effective_sample_size are of
+  // (about that mean) and the weight share of the amcl cluster around it. Once converged, that
+  // cluster without its lightest fringe bins; during a global search the place where the
+  // particles gather, where amcl's clusters sprawl over half the map. particles and effective_sample_size are of
   // the whole set.
   PoseEstimate estimate() const;
   std::vector<mrpt::math::TPose2D> particles() const;

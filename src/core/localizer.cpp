@@ -508,8 +508,8 @@ PoseEstimate Localizer::estimate() const {
   for (double w : c.weight) clusters += total > 0 && w >= kClusterMinWeight * total;
   // The estimate: the mean of the heaviest dense core (the place where the particles gather),
   // with the covariance and weight of the cluster around it. Once the filter has converged the
-  // core is that cluster without its fringe, and the mean is amcl's (the heaviest cluster's) to
-  // a few mm. During a global search the occupied bins join into sprawling clusters, whose mean
+  // core is that cluster without its lightest fringe bins, and the mean close to amcl's (the
+  // heaviest cluster's). During a global search the occupied bins join into sprawling clusters, whose mean
   // (amcl's estimate) lies between places, long after the core has found the robot; the
   // cluster's covariance and weight then say that the filter is still searching.
   const auto& cw = c.core_weight;
