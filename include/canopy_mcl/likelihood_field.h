@@ -49,6 +49,9 @@ struct ScanBeams {
 ScanBeams selectBeams(const std::vector<float>& ranges, float angle_min, float angle_increment,
                       float range_max, int max_beams);
 
+// The beams of `beams` at the indices `keep`, in that order.
+ScanBeams subsetOf(const ScanBeams& beams, const std::vector<int>& keep);
+
 class LikelihoodField {
  public:
   LikelihoodField(const CanopyMap& map, const LikelihoodFieldParams& params = {});
@@ -67,6 +70,10 @@ class LikelihoodField {
   const LikelihoodFieldParams& params() const { return params_; }
 
  private:
+  // Calls f(beam index, the field's step at the beam's end point; kOutside beyond the map).
+  template <class F>
+  void forEachEndStep(const mrpt::math::TPose2D& pose, const ScanBeams& beams, F f) const;
+
   LikelihoodFieldParams params_;
   int width_ = 0, height_ = 0;
   double resolution_ = 0, origin_x_ = 0, origin_y_ = 0;

@@ -70,7 +70,8 @@ double LikelihoodField::distance(double x, double y) const {
   return dist_q_[static_cast<size_t>(row) * width_ + col] * step_;
 }
 
-double LikelihoodField::weight(const mrpt::math::TPose2D& pose, const ScanBeams& beams) const {
+template <class F>
+void LikelihoodField::forEachEndStep(const mrpt::math::TPose2D& pose, const ScanBeams& beams, F f) const {
   // In cell units, relative to the map's origin: cell = floor(origin-relative end point / res).
   const float inv_res = static_cast<float>(1.0 / resolution_);
   float c, s;  // float is enough here (the beam ends are floats) and twice as fast as double
@@ -79,40 +80,45 @@ double LikelihoodField::weight(const mrpt::math::TPose2D& pose, const ScanBeams&
   const float px = static_cast<float>((pose.x - origin_x_) / resolution_);
   const float py = static_cast<float>((pose.y - origin_y_) / resolution_);
   const float w = static_cast<float>(width_), h = static_cast<float>(height_);
-  const float rand = static_cast<float>(params_.z_rand / beams.range_max);
   const float* ex = beams.end_x.data();
   const float* ey = beams.end_y.data();
-  float sum = 0;
   for (int i = 0, n = beams.size(); i < n; ++i) {
     const float fc = px + c * ex[i] - s * ey[i];
     const float fr = py + s * ex[i] + c * ey[i];
     uint8_t q = kOutside;
     if (fc >= 0 && fr >= 0 && fc < w && fr < h)
       q = dist_q_[static_cast<size_t>(static_cast<int>(fr)) * width_ + static_cast<int>(fc)];
+    f(i, q);
+  }
+}
+
+double LikelihoodField::weight(const mrpt::math::TPose2D& pose, const ScanBeams& beams) const {
+  const float rand = static_cast<float>(params_.z_rand / beams.range_max);
+  float sum = 0;
+  forEachEndStep(pose, beams, [&](int, uint8_t q) {
     const float pz = hit_of_q_[q] + rand;
     sum += pz * pz * pz;
-  }
+  });
   return 1.0 + sum;
 }
 
 void LikelihoodField::addAgreement(const mrpt::math::TPose2D& pose, const ScanBeams& beams, double within,
                                    double w, double* agree) const {
-  const float inv_res = static_cast<float>(1.0 / resolution_);
-  float c, s;
-  ::sincosf(static_cast<float>(pose.phi), &s, &c);
-  c *= inv_res, s *= inv_res;
-  const float px = static_cast<float>((pose.x - origin_x_) / resolution_);
-  const float py = static_cast<float>((pose.y - origin_y_) / resolution_);
-  const float fw = static_cast<float>(width_), fh = static_cast<float>(height_);
-  const double steps = within / step_;  // the field's steps below `within`
+  const double steps = within / step_;  // the field's steps below `within` (beyond the map: 255)
   const int limit = steps >= 255 ? 255 : static_cast<int>(std::ceil(steps));
-  for (int i = 0, n = beams.size(); i < n; ++i) {
-    const float fc = px + c * beams.end_x[i] - s * beams.end_y[i];
-    const float fr = py + s * beams.end_x[i] + c * beams.end_y[i];
-    if (!(fc >= 0 && fr >= 0 && fc < fw && fr < fh)) continue;
-    const uint8_t q = dist_q_[static_cast<size_t>(static_cast<int>(fr)) * width_ + static_cast<int>(fc)];
+  forEachEndStep(pose, beams, [&](int i, uint8_t q) {
     if (q < limit) agree[i] += w;
+  });
+}
+
+ScanBeams subsetOf(const ScanBeams& beams, const std::vector<int>& keep) {
+  ScanBeams out;
+  out.total = beams.total, out.range_max = beams.range_max;
+  for (int k : keep) {
+    out.cos.push_back(beams.cos[k]), out.sin.push_back(beams.sin[k]), out.range.push_back(beams.range[k]);
+    out.end_x.push_back(beams.end_x[k]), out.end_y.push_back(beams.end_y[k]);
   }
+  return out;
 }
 
 }  // namespace canopy_mcl

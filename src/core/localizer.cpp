@@ -382,13 +382,7 @@ int Localizer::skipBeams(ScanBeams& beams) const {
   const int skipped = n - static_cast<int>(keep.size());
   // Most beams disagree: the particles may be wrong rather than the map, and all beams count.
   if (skipped == 0 || skipped >= params_.laser.beam_skip_error_threshold * n) return 0;
-  ScanBeams kept;
-  kept.total = beams.total, kept.range_max = beams.range_max;
-  for (int k : keep) {
-    kept.cos.push_back(beams.cos[k]), kept.sin.push_back(beams.sin[k]), kept.range.push_back(beams.range[k]);
-    kept.end_x.push_back(beams.end_x[k]), kept.end_y.push_back(beams.end_y[k]);
-  }
-  beams = std::move(kept);
+  beams = subsetOf(beams, keep);
   return skipped;
 }
 
