@@ -32,7 +32,7 @@ DEBIAN_PACKAGES := \
   python3-geometry-msgs python3-nodelet python3-tf2-msgs python3-rosgraph-msgs \
   libmrpt-dev libopencv-dev python3-opencv libeigen3-dev pybind11-dev libyaml-cpp-dev \
   libgtest-dev libgmock-dev googletest libbenchmark-dev \
-  python3-numpy python3-yaml python3-matplotlib python3-pandas python3-dask python3-distributed \
+  python3-numpy python3-yaml python3-matplotlib python3-pil python3-pandas python3-dask python3-distributed \
   python3-tqdm python3-pytest python3-roslz4 python3-scipy python3-gdal
 
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)

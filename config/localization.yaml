@@ -64,7 +64,7 @@ tf_broadcast: true
 # Odometry source: tf odom_frame_id -> base_frame_id (default), or nav_msgs/Odometry on "odom"
 use_odom_topic: false
 
-# Beams per scan; 0 takes the first scan's count (scans with another count are rejected)
+# Beams per scan: scans with another count are refused; 0 takes any count (each scan checked on its own)
 expected_beams: 0
 
 # Scans queued while the filter is busy (amcl: 100); each also waits there for the odometry at

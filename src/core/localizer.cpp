@@ -317,6 +317,9 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   if (scan.ranges.empty() || !std::isfinite(scan.angle_min) || !std::isfinite(scan.angle_increment) ||
       !(scan.range_max > 0))
     throw std::invalid_argument("scan is empty or its angles or range_max are not valid: update ignored");
+  if (scan.angle_increment == 0 && scan.ranges.size() > 1)  // every beam in one direction
+    throw std::invalid_argument("scan's angle_increment is 0 with " + std::to_string(scan.ranges.size()) +
+                                " beams: update ignored");
   UpdateReport report;
   if (have_odom_ && !force && !wouldUpdate(odom)) return report;
   move(odom);

@@ -67,9 +67,17 @@ class LocalizationNodelet : public nodelet::Nodelet {
       scan_filter_->registerCallback(&LocalizationNodelet::onScan, this);
       scan_filter_->registerFailureCallback(
           [this](const sensor_msgs::LaserScanConstPtr& msg, tf2_ros::filter_failure_reasons::FilterFailureReason) {
-            NODELET_WARN_THROTTLE(5.0, "scan at %.3f dropped: no odometry %s -> %s for its time "
-                                  "(the transform never came, or came too late)",
-                                  msg->header.stamp.toSec(), odom_frame_.c_str(), msg->header.frame_id.c_str());
+            const ros::Time now = ros::Time::now();
+            if (msg->header.stamp > now + ros::Duration(1.0))  // waited for odometry that cannot come yet
+              NODELET_WARN_THROTTLE(5.0, "scan at %.3f dropped: stamped %.1f s ahead of the clock (%.3f, %s); "
+                                    "the publisher's clock differs from this node's (use_sim_time?)",
+                                    msg->header.stamp.toSec(), (msg->header.stamp - now).toSec(), now.toSec(),
+                                    ros::Time::isSimTime() ? "sim time" : "wall time");
+            else
+              NODELET_WARN_THROTTLE(5.0, "scan at %.3f dropped: no odometry %s -> %s for its time "
+                                    "(the transform never came, or came too late; clock %.3f)",
+                                    msg->header.stamp.toSec(), odom_frame_.c_str(), msg->header.frame_id.c_str(),
+                                    now.toSec());
           });
     }
     pose_sub_ = nh.subscribe("initialpose", 2, &LocalizationNodelet::onInitialPose, this);
@@ -93,7 +101,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     transform_tolerance_ = ros::Duration(tolerance);
     pnh.param("use_odom_topic", use_odom_topic_, false);
     pnh.param("tf_broadcast", tf_broadcast_, true);
-    pnh.param("expected_beams", expected_beams_, 0);  // 0: take the first scan's count
+    pnh.param("expected_beams", expected_beams_, 0);  // 0: any count
     pnh.param("scan_queue_size", scan_queue_size_, 100);
     if (scan_queue_size_ < 1) {
       NODELET_ERROR("~scan_queue_size must be >= 1, got %d; using 100", scan_queue_size_);
@@ -181,11 +189,13 @@ class LocalizationNodelet : public nodelet::Nodelet {
                    last_stamp_.toSec(), msg->header.stamp.toSec());
       tf_buffer_->clear();
       localizer_->resetOdometry();
+      last_seq_ = 0;  // a replay numbers its messages afresh: not lost scans
     }
     last_stamp_ = msg->header.stamp;
     countLostScans(msg->header.seq);
-    if (expected_beams_ == 0) expected_beams_ = static_cast<int>(msg->ranges.size());
-    if (static_cast<int>(msg->ranges.size()) != expected_beams_) {
+    // Each scan is checked on its own (the core takes any beam count): one odd scan must not
+    // lock out the stream that follows.
+    if (expected_beams_ > 0 && static_cast<int>(msg->ranges.size()) != expected_beams_) {
       NODELET_ERROR_THROTTLE(5.0, "scan with %zu beams, expected %d; scan ignored",
                              msg->ranges.size(), expected_beams_);
       return;

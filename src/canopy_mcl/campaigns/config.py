@@ -9,6 +9,7 @@ path (`pairs[2].tracking`) before any run starts.
 import dataclasses
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional
 
@@ -116,9 +117,16 @@ def _number(d, key, where, kind=float, minimum=None, default=None):
     return value
 
 
+# Orchard and pair names become folder names under --out: one plain path component.
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+
+
 def _unique(names, where):
     seen = set()
     for i, n in enumerate(names):
+        if not _NAME.fullmatch(n):
+            raise CampaignError(f"{where}[{i}].name: '{n}' is not a plain name (letters, digits, '_', '-' "
+                                "and '.', not starting with '.' or '-'): it names a folder under --out")
         if n in seen:
             raise CampaignError(f"{where}[{i}].name: '{n}' is used twice")
         seen.add(n)

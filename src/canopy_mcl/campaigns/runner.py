@@ -13,6 +13,7 @@ Layout of the output folder:
 Each run executes in a forked child of its worker: a crash (even in C++) or a run over the time
 limit costs that run only; the child inherits the worker's cached scene and localizers.
 """
+import fcntl
 import json
 import os
 import shutil
@@ -23,7 +24,7 @@ from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 
 from canopy_mcl import atomic
-from canopy_mcl.campaigns.config import Campaign, CampaignError, Run, runs
+from canopy_mcl.campaigns.config import Campaign, CampaignError, Run, load, runs
 
 FAILED_DIR = "failed"
 RUNS_DIR = "runs"
@@ -44,20 +45,38 @@ def is_done(out_dir, run: Run):
 
 
 def claim_folder(out, config_path):
-    """out/campaign.yaml: the config of the campaign in `out`; another config is refused."""
+    """Claims `out` for the campaign of `config_path`: out/campaign.yaml keeps its config, and a
+    folder holding another campaign (compared as parsed, so comments and layout do not count) is
+    refused, as is one that another run_campaign is using. Returns the claim (an open, locked
+    file): keep it until the campaign ends."""
     os.makedirs(out, exist_ok=True)
+    claim = open(os.path.join(out, ".lock"), "w")
+    try:
+        fcntl.flock(claim, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        claim.close()
+        raise CampaignError(f"{out}: another run_campaign is running on it; wait for it to end or give "
+                            "another --out") from None
     kept = os.path.join(out, "campaign.yaml")
-    with open(config_path) as f:
-        text = f.read()
     if os.path.exists(kept):
-        with open(kept) as f:
-            if f.read() != text:
-                raise CampaignError(f"{out} holds a campaign of another config ({kept}); give another "
-                                    "--out, or remove it to start over")
-        return
+        info = os.path.join(out, "campaign.json")
+        base = None
+        if os.path.exists(info):
+            with open(info) as f:
+                base = json.load(f).get("base_dir")
+        try:
+            same = load(kept, base) == load(config_path)
+        except CampaignError:   # the kept config no longer parses: not the same campaign
+            same = False
+        if not same:
+            claim.close()
+            raise CampaignError(f"{out} holds a campaign of another config ({kept}); give another "
+                                "--out, or remove it to start over")
+        return claim
     atomic.write_json(os.path.join(out, "campaign.json"), {   # where its relative paths start
         "config": os.path.abspath(config_path), "base_dir": os.path.dirname(os.path.abspath(config_path))})
     atomic.write(kept, lambda tmp: shutil.copyfile(config_path, tmp))
+    return claim
 
 
 # ---- Inputs: synthetic orchards and image pairs ----------------------------------------------

@@ -14,12 +14,14 @@ Private parameters: map_image, tracking_image, resolution, trajectory (default w
 repetitions (3), seed (1), rate_factor (10), instances ("canopies,trunks"), registration
 (auto), scan_noise, odom_sigma_x/y, odom_mu_x/y, out.
 """
+import argparse
 import os
 import sys
 import threading
 import time
 
 import numpy as np
+import rosgraph
 import rospy
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid
@@ -28,6 +30,7 @@ from sensor_msgs.msg import LaserScan
 from tf2_msgs.msg import TFMessage
 
 from canopy_mcl import _core
+from canopy_mcl.cli.common import ToolError
 
 from canopy_mcl.experiments import metrics, noise as sensor_noise
 
@@ -96,7 +99,14 @@ class Recorder:
             return [r for r in self.stats[ns] if t_start - 1e-6 <= r[0] <= t_end + 1e-6]
 
 
-def main():
+def main(argv=None):
+    # --help and the master check before init_node, which would wait for a master forever.
+    args = rospy.myargv(sys.argv if argv is None else ["play_experiment"] + list(argv))[1:]
+    argparse.ArgumentParser(prog="play_experiment", description=__doc__,
+                            formatter_class=argparse.RawDescriptionHelpFormatter).parse_args(args)
+    if not rosgraph.is_master_online():
+        raise ToolError(f"no ROS master at {rosgraph.get_master_uri()}: run it with roslaunch (launch/experiment.launch "
+                        "starts one) or start roscore first")
     rospy.init_node("play_experiment")
     g = lambda name, default=None: rospy.get_param(f"~{name}", default)
     for required in ("map_image", "tracking_image", "resolution", "out"):

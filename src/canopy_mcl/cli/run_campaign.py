@@ -24,9 +24,16 @@ def parser():
     p.add_argument("--out", required=True, help="campaign folder (created; an earlier run of the same config resumes)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://10.0.0.5:8786 "
                    "(default: a local cluster)")
-    p.add_argument("--workers", type=int, default=0, help="local worker processes (default: one per core)")
+    p.add_argument("--workers", type=_workers, default=0, help="local worker processes (default: one per core)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
+
+
+def _workers(text):
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 (one per core) or more, got {text}")
+    return value
 
 
 def main(argv=None):
@@ -36,7 +43,7 @@ def main(argv=None):
     except CampaignError as e:
         raise ToolError(str(e)) from None
     out = os.path.abspath(args.out)
-    campaign.claim_folder(out, args.config)
+    claim = campaign.claim_folder(out, args.config)  # noqa: F841 (held until the campaign ends)
     if args.scheduler:
         from distributed import Client
         try:

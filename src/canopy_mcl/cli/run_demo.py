@@ -132,7 +132,7 @@ def small_campaign(out):
     folder = os.path.join(out, "campaign")
     print(f"$ rosrun canopy_mcl run_campaign {config} --out {folder}")
     c = load(config)
-    campaign.claim_folder(folder, config)
+    claim = campaign.claim_folder(folder, config)  # noqa: F841 (held until the campaign ends)
     with campaign.local_client() as client:
         report = campaign.run_campaign(c, folder, client)
     print(f"{report.done} runs done, {len(report.failed)} failed, {report.skipped} done before, of "

@@ -145,12 +145,28 @@ def _read_with_gdal(path):
                    resolution=resolution, scale_source=source)
 
 
+def _check_complete(path):
+    """ImageError when the file is cut short or corrupt. OpenCV decodes what is there of a
+    truncated JPEG (libjpeg only warns, "Premature end of JPEG file") and leaves the rest of the
+    image uniform, which would become free space in a map; Pillow's full decode refuses it. A
+    format Pillow does not know is left to OpenCV."""
+    from PIL import Image, UnidentifiedImageError
+    try:
+        with Image.open(path) as im:
+            im.load()
+    except UnidentifiedImageError:
+        return
+    except (OSError, SyntaxError, ValueError) as e:
+        raise ImageError(f"{path}: the file is truncated or corrupt ({e})") from None
+
+
 def read_top_view(path) -> TopView:
     """The image at `path` (any format OpenCV or GDAL reads); ImageError names the problem."""
     if not os.path.isfile(path):
         raise ImageError(f"{path}: no such file")
     view = _read_with_gdal(path) if path.lower().endswith((".tif", ".tiff", ".vrt", ".jp2", ".img")) else None
     if view is None:
+        _check_complete(path)
         bgr = cv2.imread(path, cv2.IMREAD_COLOR)
         if bgr is None or bgr.size == 0:
             raise ImageError(f"{path}: not a readable image (neither OpenCV nor GDAL could decode it)")

@@ -8,6 +8,7 @@ Layout of the output folder:
     overview.png                all snapshots side by side, for a quick look
 """
 import os
+import shutil
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
@@ -154,6 +155,10 @@ def ground_truth(req: DatasetRequest, orchard: Orchard, conds, views: List[View]
     return gt
 
 
+# A snapshot's largest size: 200 Mpx is 600 MB of BGR, several times that while rendering.
+MAX_SNAPSHOT_PIXELS = 200 * 10**6
+
+
 def write_dataset(req: DatasetRequest, progress: Callable[[str], None] = print) -> dict:
     """Synthesize the orchard of `req` into req.out_dir and return its ground truth."""
     spec = req.spec or OrchardSpec()
@@ -162,7 +167,23 @@ def write_dataset(req: DatasetRequest, progress: Callable[[str], None] = print) 
     orchard = make_orchard(spec, req.seed)
     conds = make_conditions(req.snapshots, req.seed)
     views = snapshot_views(orchard, conds, req.resolution)
+    largest = max(views, key=lambda v: v.width * v.height)
+    if largest.width * largest.height > MAX_SNAPSHOT_PIXELS:
+        raise ValueError(f"resolution {req.resolution:g} m/px makes a {largest.width} x {largest.height} px snapshot "
+                         f"of the {orchard.extent[0]:.0f} x {orchard.extent[1]:.0f} m orchard, over the "
+                         f"{MAX_SNAPSHOT_PIXELS // 10**6} Mpx limit (the paper's map altitude is "
+                         f"{MAP_RESOLUTION} m/px)")
+    created = not os.path.isdir(req.out_dir)
     os.makedirs(req.out_dir, exist_ok=True)
+    try:
+        return _write(req, spec, orchard, conds, views, progress)
+    except BaseException:
+        if created:   # nothing of a failed first run is left behind
+            shutil.rmtree(req.out_dir, ignore_errors=True)
+        raise
+
+
+def _write(req, spec, orchard, conds, views, progress):
     gt_path = os.path.join(req.out_dir, "ground_truth.yaml")
     if os.path.exists(gt_path):
         os.remove(gt_path)  # the data set is incomplete until the new ground truth is written

@@ -1,0 +1,111 @@
+"""Bad input (issue 15): each case is a command, its exit status, a part of the one-line message
+and what must not have been written. The tools are run as a user runs them (scripts/)."""
+import os
+import subprocess
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+from canopy_mcl import _core
+from canopy_mcl.campaigns import runner
+from canopy_mcl.campaigns.config import CampaignError
+
+SCRIPTS = os.path.join(os.path.dirname(__file__), "..", "..", "scripts")
+NO_MASTER = {"ROS_MASTER_URI": "http://127.0.0.1:9"}   # nothing listens there
+
+
+def tool(name, *args, env=None):
+    return subprocess.run(["/usr/bin/python3", os.path.join(SCRIPTS, name), *map(str, args)],
+                          capture_output=True, text=True, timeout=120, env={**os.environ, **(env or {})})
+
+
+@pytest.fixture(scope="module")
+def inputs(default_orchard, tmp_path_factory):
+    folder, gt = default_orchard
+    d = tmp_path_factory.mktemp("bad_input")
+    jpg = os.path.join(folder, gt["snapshots"][0]["image"])
+    with open(jpg, "rb") as f:
+        data = f.read()
+    (d / "truncated.jpg").write_bytes(data[: len(data) // 2])
+    ok, png = cv2.imencode(".png", cv2.imread(jpg))
+    (d / "truncated.png").write_bytes(png.tobytes()[: len(png) // 2])
+    (d / "copy.jpg").write_bytes(data)
+    campaign = {"name": "t", "orchards": [{"name": "o", "snapshots": 2, "spec": {"rows": 3, "trees_per_row": 4}}],
+                "pairs": [{"orchard": "o", "map": 0, "tracking": 1}], "trajectories": ["wide_passage"],
+                "instances": ["canopies"], "repetitions": 1}
+    (d / "campaign.yaml").write_text(yaml.safe_dump(campaign))
+    escaping = dict(campaign, pairs=[{"orchard": "o", "map": 0, "tracking": 1, "name": "../../escaped"}])
+    (d / "escaping.yaml").write_text(yaml.safe_dump(escaping))
+    (d / "lots.yaml").write_text('max_particles: "lots"\n')
+    return d, jpg
+
+
+# (case, command: tool and arguments with {d} the inputs' folder and {jpg} a good snapshot,
+#  exit status, part of the message, paths under {d} that must not exist afterwards)
+CASES = [
+    ("truncated JPEG", ["build_canopy_map", "{d}/truncated.jpg", "--resolution", "0.026", "--out", "{d}/m"],
+     2, "truncated or corrupt", ["m.yaml", "m.pgm"]),
+    ("truncated PNG", ["extract_canopies", "{d}/truncated.png", "--resolution", "0.026", "--out", "{d}/mask.png"],
+     2, "truncated or corrupt", ["mask.png"]),
+    ("output replaces the input", ["extract_canopies", "{d}/copy.jpg", "--resolution", "0.026", "--out", "{d}/copy.jpg"],
+     2, "is the input image", []),
+    ("unknown output extension", ["extract_canopies", "{jpg}", "--resolution", "0.026", "--out", "{d}/mask.xyz"],
+     2, "unknown image extension", ["mask.xyz"]),
+    ("synthetic snapshot too large", ["synthesize_orchard", "--out", "{d}/huge", "--resolution", "0.0005"],
+     2, "Mpx limit", ["huge"]),
+    ("negative worker count", ["run_campaign", "{d}/campaign.yaml", "--out", "{d}/c1", "--workers", "-1"],
+     2, "must be 0 (one per core) or more", ["c1"]),
+    ("pair name leaving --out", ["run_campaign", "{d}/escaping.yaml", "--out", "{d}/c2/a/b"],
+     2, "is not a plain name", ["c2/a/b/scenes", "escaped", "c2/escaped"]),
+    ("parameter of the wrong kind", ["run_experiment", "--map-image", "{jpg}", "--tracking-image", "{jpg}",
+                                     "--resolution", "0.026", "--trajectory", "wide_passage", "--params",
+                                     "{d}/lots.yaml", "--out", "{d}/e"],
+     2, "max_particles: must be a number, got 'lots'", ["e"]),
+    ("a ROS node without a master", ["play_experiment"], 2, "no ROS master at http://127.0.0.1:9", []),
+]
+
+
+@pytest.mark.parametrize("case, command, status, message, absent", CASES, ids=[c[0] for c in CASES])
+def test_bad_input_is_refused_in_one_line(inputs, case, command, status, message, absent):
+    d, jpg = inputs
+    p = tool(*[a.format(d=d, jpg=jpg) for a in command], env=NO_MASTER)
+    assert p.returncode == status, (case, p.returncode, p.stderr[-500:])
+    assert message in p.stderr, (case, p.stderr[-500:])
+    assert "Traceback" not in p.stderr, case
+    for a in absent:
+        assert not os.path.exists(os.path.join(d, a)), (case, a)
+
+
+def test_a_node_prints_its_help_without_a_master():
+    p = tool("play_experiment", "--help", env=NO_MASTER)
+    assert p.returncode == 0 and "usage: play_experiment" in p.stdout, p.stderr[-500:]
+
+
+def test_a_campaign_folder_is_claimed_once_and_resumes_by_the_parsed_config(tmp_path):
+    config = tmp_path / "campaign.yaml"
+    config.write_text("name: t\npairs: [{orchard: o}]\norchards: [{name: o}]\ntrajectories: [wide_passage]\n")
+    out = str(tmp_path / "out")
+    claim = runner.claim_folder(out, str(config))
+    with pytest.raises(CampaignError, match="another run_campaign is running on it"):
+        runner.claim_folder(out, str(config))
+    claim.close()
+    commented = tmp_path / "commented.yaml"
+    commented.write_text("# the same campaign, with a comment\n" + config.read_text().replace("[wide_passage]",
+                                                                                                "[ wide_passage ]"))
+    runner.claim_folder(out, str(commented)).close()   # same campaign: resumes
+    other = tmp_path / "other.yaml"
+    other.write_text(config.read_text().replace("wide_passage", "narrow_passage"))
+    with pytest.raises(CampaignError, match="holds a campaign of another config"):
+        runner.claim_folder(out, str(other))
+
+
+def test_a_scan_without_an_angle_increment_is_refused():
+    m = np.zeros((200, 200), np.uint8)
+    cv2.circle(m, (100, 100), 20, 255, -1)
+    loc = _core.Localizer(m, 0.05, {})
+    with pytest.raises(ValueError, match="angle_increment is 0 with 360 beams"):
+        loc.update((1.0, 1.0, 0.0), np.ones(360, np.float32), -3.14, 0.0, 6.5)
+    r = loc.update((1.0, 1.0, 0.0), np.ones(360, np.float32), -3.14, 2 * 3.14159 / 360, 6.5)
+    assert r["updated"], "the next good scan updates"
