@@ -17,7 +17,8 @@
   <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)"
         args="manager" output="screen"/>
 
-  <node pkg="nodelet" type="nodelet" name="canopy_map"
+  <!-- required: a map that cannot be loaded ends the launch with the error, as map_server's does -->
+  <node pkg="nodelet" type="nodelet" name="canopy_map" required="true"
         args="load canopy_mcl/CanopyMapNodelet $(arg manager)" output="screen">
     <rosparam command="load" file="$(arg params)"/>
     <param name="map_yaml" value="$(arg map_yaml)"/>

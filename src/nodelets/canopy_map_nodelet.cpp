@@ -56,8 +56,11 @@ class CanopyMapNodelet : public nodelet::Nodelet {
       }
       grid_ = toOccupancyGrid(map, frame_id_, ros::Time::now());
     } catch (const std::exception& e) {
-      NODELET_ERROR("no canopy map: %s", e.what());
-      return;
+      // As map_server: no map, no node. The loader then exits with the error, which ends a
+      // launch that marks it required (perception.launch), instead of a pipeline waiting for a
+      // map that never comes.
+      NODELET_FATAL("no canopy map: %s", e.what());
+      throw std::runtime_error(std::string("no canopy map: ") + e.what());
     }
     map_pub_ = nh.advertise<nav_msgs::OccupancyGrid>("map", 1, true);
     meta_pub_ = nh.advertise<nav_msgs::MapMetaData>("map_metadata", 1, true);

@@ -109,3 +109,11 @@ def test_a_scan_without_an_angle_increment_is_refused():
         loc.update((1.0, 1.0, 0.0), np.ones(360, np.float32), -3.14, 0.0, 6.5)
     r = loc.update((1.0, 1.0, 0.0), np.ones(360, np.float32), -3.14, 2 * 3.14159 / 360, 6.5)
     assert r["updated"], "the next good scan updates"
+
+
+def test_a_map_that_cannot_be_loaded_ends_the_launch(roscore, tmp_path):
+    # As map_server's: the launch ends with the error instead of a pipeline waiting for a map.
+    p = subprocess.run(["roslaunch", "canopy_mcl", "localization.launch", f"map_yaml:={tmp_path}/missing.yaml"],
+                       env=roscore, capture_output=True, text=True, timeout=90)
+    assert f"no canopy map: cannot read map YAML {tmp_path}/missing.yaml" in p.stdout + p.stderr
+    assert "REQUIRED process [canopy_map" in p.stdout + p.stderr

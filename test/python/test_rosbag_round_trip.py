@@ -58,7 +58,8 @@ def test_a_recorded_flight_is_localized_from_its_bag(default_orchard, roscore, t
                                    "/localization/filter_stats", "/tf"], env=roscore, stdout=subprocess.DEVNULL,
                                   stderr=subprocess.DEVNULL, start_new_session=True)
         time.sleep(2.0)   # subscriptions up
-        play = subprocess.run(["rosbag", "play", "--clock", "-q", "-r", "4", str(flight)], env=roscore,
+        # -d: wait after advertising, so that the recorder has connected before the first message
+        play = subprocess.run(["rosbag", "play", "--clock", "-q", "-d", "2", "-r", "4", str(flight)], env=roscore,
                               capture_output=True, text=True, timeout=300)
         assert play.returncode == 0, play.stderr
         time.sleep(1.5)

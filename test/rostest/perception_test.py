@@ -32,15 +32,18 @@ def to_msg(img, encoding="bgr8", stamp=None):
     return msg
 
 
-def load(name, kind, params, remaps=()):
+def load(name, kind, params, remaps=(), loads=True):
     for key, value in params.items():
         rospy.set_param(f"/{name}/{key}", value)
     rospy.wait_for_service("/manager/load_nodelet", 30)
     src, dst = zip(*remaps) if remaps else ((), ())
-    ok = rospy.ServiceProxy("/manager/load_nodelet", NodeletLoad)(
-        name=f"/{name}", type=kind, remap_source_args=list(src), remap_target_args=list(dst),
-        my_argv=[], bond_id="")
-    assert ok.success, f"could not load {kind}"
+    try:
+        loaded = rospy.ServiceProxy("/manager/load_nodelet", NodeletLoad)(
+            name=f"/{name}", type=kind, remap_source_args=list(src), remap_target_args=list(dst),
+            my_argv=[], bond_id="").success
+    except rospy.ServiceException:   # the nodelet threw in onInit: the manager answers with an error
+        loaded = False
+    assert loaded == loads, f"{kind}: load {'failed' if loads else 'succeeded'}"
 
 
 class Collector:
@@ -137,8 +140,9 @@ class PerceptionNodeletsTest(unittest.TestCase):
     def test_bad_parameters_are_logged_and_the_manager_keeps_running(self):
         load("bad_scan", "canopy_mcl/VirtualScanNodelet", {"resolution": -1.0, "beams": 0},
              remaps=[("/image", "/bad/image"), ("/scan", "/bad/scan")])
+        # a map that cannot be loaded fails the load (as map_server exits), the manager stays up
         load("bad_map", "canopy_mcl/CanopyMapNodelet", {"map_yaml": "/nonexistent/map.yaml"},
-             remaps=[("/map", "/bad/map")])
+             remaps=[("/map", "/bad/map")], loads=False)
         self.assertIsNotNone(self.exchange(self.tracking), "the good nodelets still work")
 
     def test_debug_image_and_canopies_are_published_to_subscribers(self):
