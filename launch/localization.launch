@@ -17,6 +17,7 @@
   <arg name="use_sim_time" default="false"/>
   <arg name="rviz" default="false"/>
   <arg name="manager" default="canopy_mcl_manager"/>
+  <arg name="map_nodelet" default="true" doc="false: no CanopyMapNodelet, another node publishes map"/>
 
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
 
@@ -29,6 +30,7 @@
     <arg name="origin" value="$(arg origin)"/>
     <arg name="params" value="$(arg perception_params)"/>
     <arg name="manager" value="$(arg manager)"/>
+    <arg name="map_nodelet" value="$(arg map_nodelet)"/>
   </include>
 
   <node pkg="nodelet" type="nodelet" name="localization"

@@ -13,12 +13,13 @@
   <arg name="origin" default="detect" doc="detect (the vehicle's marker) or centre"/>
   <arg name="manager" default="canopy_mcl_manager"/>
   <arg name="start_manager" default="true"/>
+  <arg name="map_nodelet" default="true" doc="false: no CanopyMapNodelet, another node publishes map"/>
 
   <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)"
         args="manager" output="screen"/>
 
   <!-- required: a map that cannot be loaded ends the launch with the error, as map_server's does -->
-  <node pkg="nodelet" type="nodelet" name="canopy_map" required="true"
+  <node if="$(arg map_nodelet)" pkg="nodelet" type="nodelet" name="canopy_map" required="true"
         args="load canopy_mcl/CanopyMapNodelet $(arg manager)" output="screen">
     <rosparam command="load" file="$(arg params)"/>
     <param name="map_yaml" value="$(arg map_yaml)"/>
