@@ -112,3 +112,84 @@ def test_record_flight_and_bag_metrics_name_what_is_wrong(default_orchard, tmp_p
     p = tool("bag_metrics", empty, "--out", tmp_path / "m")
     assert p.returncode == 2 and "no messages on /amcl_pose" in p.stderr
     assert not (tmp_path / "m").exists()
+
+
+LOOP_SECONDS = 25     # of the narrow passage per loop
+
+
+def _loop_results(path):
+    """(ground truth {stamp: (x, y)}, amcl poses [(stamp, x, y)], lost_scans of each filter_stats)."""
+    truth, poses, lost = {}, [], []
+    with rosbag.Bag(str(path)) as bag:
+        for topic, msg, _ in bag.read_messages():
+            t = round(msg.header.stamp.to_sec(), 6)
+            if topic == "/ground_truth":
+                truth[t] = (msg.pose.position.x, msg.pose.position.y)
+            elif topic == "/amcl_pose":
+                poses.append((t, msg.pose.pose.position.x, msg.pose.pose.position.y))
+            else:
+                lost.append(msg.lost_scans)
+    return truth, poses, lost
+
+
+def test_every_loop_of_a_bag_localizes_and_loses_no_scan(default_orchard, roscore, tmp_path):
+    # A bag replayed: at each loop time goes back and the robot is back at the start, a
+    # kidnapping to the particles of the loop's end. The filter restarts (as on a new map): each
+    # loop must settle about as fast as the first, and none may lose scans. The bag is played
+    # once per loop, as `rosbag play --loop` does it (the clock jumps back to the bag's start), so
+    # that each loop is recorded in its own bag (rosbag record stamps with the looping sim time).
+    folder, gt = default_orchard
+    map_img, trk = (os.path.join(folder, s["image"]) for s in gt["snapshots"][:2])
+    res = gt["resolution"]
+    scene = prepare_scene(cv2.imread(map_img), cv2.imread(trk), res)
+    full = plan("narrow_passage", scene.geometry, scene.cost, res, seed=1)
+    csv = tmp_path / "route.csv"
+    Trajectory("narrow_passage_start", full.poses[:int(LOOP_SECONDS * full.rate)], full.rate).write_csv(str(csv))
+    flight = tmp_path / "flight.bag"
+    p = tool("record_flight", "--map-image", map_img, "--tracking-image", trk, "--resolution", res,
+             "--trajectory-csv", csv, "--frame-rate", 5, "--out", flight)
+    assert p.returncode == 0, p.stderr
+    launch = subprocess.Popen(
+        ["roslaunch", "canopy_mcl", "localization.launch", f"map_image:={map_img}", f"map_resolution:={res}",
+         "image:=/uav/image", f"stream_resolution:={res}", "origin:=centre", "use_sim_time:=true"],
+        env=roscore, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    loops = 3
+    try:
+        deadline = time.time() + 60
+        while subprocess.run(["rosservice", "call", "/global_localization"], env=roscore,
+                             capture_output=True).returncode != 0:
+            assert time.time() < deadline and launch.poll() is None, "localization.launch did not come up"
+            time.sleep(1.0)
+        for k in range(loops):
+            record = subprocess.Popen(["rosbag", "record", "-O", str(tmp_path / f"loop{k}.bag"), "/amcl_pose",
+                                       "/ground_truth", "/localization/filter_stats"], env=roscore,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+            time.sleep(2.0)
+            play = subprocess.run(["rosbag", "play", "--clock", "-q", "-d", "2", "-r", "4", str(flight)],
+                                  env=roscore, capture_output=True, text=True, timeout=120)
+            assert play.returncode == 0, play.stderr
+            time.sleep(1.0)
+            os.killpg(record.pid, signal.SIGINT)
+            record.wait(20)
+    finally:
+        os.killpg(launch.pid, signal.SIGINT)
+        try:
+            launch.wait(20)
+        except subprocess.TimeoutExpired:
+            os.killpg(launch.pid, signal.SIGKILL)
+    log = launch.stdout.read()
+    settling, updates = [], []
+    for k in range(loops):
+        truth, poses, lost = _loop_results(tmp_path / f"loop{k}.bag")
+        t0 = min(truth)
+        inside = [t - t0 for t, x, y in poses if t in truth and np.hypot(x - truth[t][0], y - truth[t][1]) < 1.0]
+        assert inside, f"loop {k + 1} never came within 1 m ({len(poses)} poses)"
+        settling.append(min(inside))
+        assert lost and max(lost) == 0, (k + 1, max(lost, default=None))
+        updates.append(len(lost))   # filter_stats: one per filter update
+    print(f"settling per loop (s of the flight): {[round(s, 1) for s in settling]}; updates {updates}")
+    # the same flight, the same updates: a loop that lost scans would have fewer
+    assert all(abs(u - updates[0]) <= 2 for u in updates[1:]), updates
+    assert all(s <= settling[0] + 10.0 for s in settling[1:]), settling
+    assert log.count("time went backwards") == loops - 1, log[-3000:]
+    assert "scans lost" not in log and "dropped" not in log, log[-3000:]
