@@ -23,18 +23,41 @@ def tool(name, *args, env=None):
                           capture_output=True, text=True, timeout=600, env=env)
 
 
-def test_a_recorded_flight_is_localized_from_its_bag(default_orchard, roscore, tmp_path):
+def record_flight(default_orchard, tmp_path, seconds):
+    """The first `seconds` of the narrow passage as a flight bag (record_flight, 5 Hz images);
+    returns (the bag, the map image, the resolution, the tool's result)."""
     folder, gt = default_orchard
     map_img, trk = (os.path.join(folder, s["image"]) for s in gt["snapshots"][:2])
     res = gt["resolution"]
     scene = prepare_scene(cv2.imread(map_img), cv2.imread(trk), res)
     full = plan("narrow_passage", scene.geometry, scene.cost, res, seed=1)
     csv = tmp_path / "route.csv"
-    Trajectory("narrow_passage_start", full.poses[:int(SECONDS * full.rate)], full.rate).write_csv(str(csv))
-
+    Trajectory("narrow_passage_start", full.poses[:int(seconds * full.rate)], full.rate).write_csv(str(csv))
     flight = tmp_path / "flight.bag"
     p = tool("record_flight", "--map-image", map_img, "--tracking-image", trk, "--resolution", res,
              "--trajectory-csv", csv, "--frame-rate", 5, "--out", flight)
+    return flight, map_img, res, p
+
+
+def start_localization(roscore, map_img, res):
+    """localization.launch on the map image, in sim time; returns once its filter answers
+    /global_localization (the map is built from the image first)."""
+    launch = subprocess.Popen(
+        ["roslaunch", "canopy_mcl", "localization.launch", f"map_image:={map_img}", f"map_resolution:={res}",
+         "image:=/uav/image", f"stream_resolution:={res}", "origin:=centre", "use_sim_time:=true"],
+        env=roscore, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    deadline = time.time() + 60
+    while subprocess.run(["rosservice", "call", "/global_localization"], env=roscore,
+                         capture_output=True).returncode != 0:
+        if time.time() > deadline or launch.poll() is not None:
+            os.killpg(launch.pid, signal.SIGKILL)
+            raise AssertionError("localization.launch did not come up")
+        time.sleep(1.0)
+    return launch
+
+
+def test_a_recorded_flight_is_localized_from_its_bag(default_orchard, roscore, tmp_path):
+    flight, map_img, res, p = record_flight(default_orchard, tmp_path, SECONDS)
     assert p.returncode == 0, p.stderr
     assert "bag:" in p.stdout and not os.path.exists(f"{flight}.part")
     with rosbag.Bag(str(flight)) as bag:
@@ -42,17 +65,9 @@ def test_a_recorded_flight_is_localized_from_its_bag(default_orchard, roscore, t
     assert info["/uav/image"].msg_type == "sensor_msgs/Image" and info["/uav/image"].message_count == 5 * SECONDS
     assert info["/tf"].message_count == info["/ground_truth"].message_count == 30 * SECONDS
 
-    launch = subprocess.Popen(
-        ["roslaunch", "canopy_mcl", "localization.launch", f"map_image:={map_img}", f"map_resolution:={res}",
-         "image:=/uav/image", f"stream_resolution:={res}", "origin:=centre", "use_sim_time:=true"],
-        env=roscore, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    launch = start_localization(roscore, map_img, res)
     record = None
     try:
-        deadline = time.time() + 60   # the map is built from the image: the localizer exists then
-        while subprocess.run(["rosservice", "call", "/global_localization"], env=roscore,
-                             capture_output=True).returncode != 0:
-            assert time.time() < deadline and launch.poll() is None, "localization.launch did not come up"
-            time.sleep(1.0)
         result = tmp_path / "result.bag"
         record = subprocess.Popen(["rosbag", "record", "-O", str(result), "/amcl_pose", "/ground_truth",
                                    "/localization/filter_stats", "/tf"], env=roscore, stdout=subprocess.DEVNULL,
@@ -138,28 +153,11 @@ def test_every_loop_of_a_bag_localizes_and_loses_no_scan(default_orchard, roscor
     # loop must settle about as fast as the first, and none may lose scans. The bag is played
     # once per loop, as `rosbag play --loop` does it (the clock jumps back to the bag's start), so
     # that each loop is recorded in its own bag (rosbag record stamps with the looping sim time).
-    folder, gt = default_orchard
-    map_img, trk = (os.path.join(folder, s["image"]) for s in gt["snapshots"][:2])
-    res = gt["resolution"]
-    scene = prepare_scene(cv2.imread(map_img), cv2.imread(trk), res)
-    full = plan("narrow_passage", scene.geometry, scene.cost, res, seed=1)
-    csv = tmp_path / "route.csv"
-    Trajectory("narrow_passage_start", full.poses[:int(LOOP_SECONDS * full.rate)], full.rate).write_csv(str(csv))
-    flight = tmp_path / "flight.bag"
-    p = tool("record_flight", "--map-image", map_img, "--tracking-image", trk, "--resolution", res,
-             "--trajectory-csv", csv, "--frame-rate", 5, "--out", flight)
+    flight, map_img, res, p = record_flight(default_orchard, tmp_path, LOOP_SECONDS)
     assert p.returncode == 0, p.stderr
-    launch = subprocess.Popen(
-        ["roslaunch", "canopy_mcl", "localization.launch", f"map_image:={map_img}", f"map_resolution:={res}",
-         "image:=/uav/image", f"stream_resolution:={res}", "origin:=centre", "use_sim_time:=true"],
-        env=roscore, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    launch = start_localization(roscore, map_img, res)
     loops = 3
     try:
-        deadline = time.time() + 60
-        while subprocess.run(["rosservice", "call", "/global_localization"], env=roscore,
-                             capture_output=True).returncode != 0:
-            assert time.time() < deadline and launch.poll() is None, "localization.launch did not come up"
-            time.sleep(1.0)
         for k in range(loops):
             record = subprocess.Popen(["rosbag", "record", "-O", str(tmp_path / f"loop{k}.bag"), "/amcl_pose",
                                        "/ground_truth", "/localization/filter_stats"], env=roscore,
