@@ -146,19 +146,17 @@ class LocalizationNodelet : public nodelet::Nodelet {
     publishCloud(ros::Time::now());
   }
 
-  // The filter's start on a new map and after time went backwards: ~initial_pose when set, else
-  // global localization (the localizer as built, or globalLocalization()).
-  void startFilter(bool restart = false) {
+  // The filter's start on a new map: ~initial_pose when set, else global localization (the
+  // localizer as built).
+  void startFilter() {
     if (initial_pose_) {
       const auto& [pose, var] = *initial_pose_;
       try {
         localizer_->setPose(pose, var.asDiagonal());
-        return;
       } catch (const std::invalid_argument& e) {
         NODELET_ERROR("~initial_pose: %s; starting with global localization", e.what());
       }
     }
-    if (restart) localizer_->globalLocalization();
   }
 
   void onOdom(const nav_msgs::OdometryConstPtr& msg) {
@@ -192,15 +190,11 @@ class LocalizationNodelet : public nodelet::Nodelet {
       return;
     }
     if (!last_stamp_.isZero() && msg->header.stamp < last_stamp_) {
-      // A bag looped or the clock was reset: the robot is back where the recording began, which
-      // the particles of the end of it know nothing of (to them it is a kidnapping). Start
-      // afresh, as on a new map: odometry, tf, the scan numbering and the filter.
-      NODELET_WARN("time went backwards (%.3f -> %.3f): filter restarted (%s)", last_stamp_.toSec(),
-                   msg->header.stamp.toSec(), initial_pose_ ? "~initial_pose" : "global localization");
+      // A bag looped or the clock was reset: odometry restarts, the filter keeps its particles.
+      NODELET_WARN("time went backwards (%.3f -> %.3f): odometry reference reset",
+                   last_stamp_.toSec(), msg->header.stamp.toSec());
       tf_buffer_->clear();
       localizer_->resetOdometry();
-      startFilter(true);
-      force_update_ = false;  // this scan is the new filter's odometry reference
       last_seq_ = 0;  // a replay numbers its messages afresh: not lost scans
     }
     last_stamp_ = msg->header.stamp;
