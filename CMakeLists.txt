@@ -10,7 +10,7 @@ add_compile_options(-Wall -Wextra)
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp nodelet pluginlib std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs
-  tf2 tf2_ros tf2_geometry_msgs message_filters cv_bridge image_transport message_generation)
+  tf2 tf2_ros tf2_msgs tf2_geometry_msgs message_filters cv_bridge image_transport message_generation)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
@@ -138,4 +138,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/canopy_mask.test)
   add_rostest(test/rostest/perception.test)
   add_rostest(test/rostest/localization.test)
+  add_rostest(test/rostest/bag_loop.test)
 endif()

@@ -26,7 +26,7 @@ DEBIAN_PACKAGES := \
   catkin python3-catkin-pkg ros-environment ros-base-dev ros-message-generation ros-message-runtime \
   libroscpp-dev libnodeletlib-dev libnodelet-dev libnodeletlib-tools pluginlib-dev \
   ros-std-msgs ros-std-srvs libstd-srvs-dev ros-sensor-msgs ros-nav-msgs ros-geometry-msgs \
-  libtf2-ros-dev libtf2-geometry-msgs-dev libmessage-filters-dev libcv-bridge-dev python3-cv-bridge libimage-transport-dev \
+  libtf2-ros-dev libtf2-msgs-dev libtf2-geometry-msgs-dev libmessage-filters-dev libcv-bridge-dev python3-cv-bridge libimage-transport-dev \
   librostest-dev python3-rostest python3-rosunit python3-rospy python3-rosbag python3-roslaunch \
   rosbash rosout python3-std-msgs python3-std-srvs python3-sensor-msgs python3-nav-msgs \
   python3-geometry-msgs python3-nodelet python3-tf2-msgs python3-rosgraph-msgs \

@@ -25,6 +25,7 @@
   <depend>geometry_msgs</depend>
   <depend>tf2</depend>
   <depend>tf2_ros</depend>
+  <depend>tf2_msgs</depend>
   <depend>message_filters</depend>
   <depend>tf2_geometry_msgs</depend>
   <depend>cv_bridge</depend>

@@ -7,7 +7,8 @@ uint32 valid_beams               # beams the laser model used
 uint32 skipped_beams             # valid beams left out by beam skipping (do_beamskip: the map lacks what they hit)
 bool scan_skipped                # every beam invalid (vehicle hidden): motion update only
 uint32 skipped_scans             # such updates since the start
-uint32 lost_scans                # scans that never reached the filter (gaps in header.seq)
+uint32 lost_scans                # scans that never reached the node (gaps in header.seq): the stream outran it
+uint32 dropped_scans             # scans that reached the node but had no odometry for their time
 bool resampled
 uint32 random_particles          # recovery particles added before this update
 float64 update_time              # s spent in the filter

@@ -12,7 +12,6 @@
 #include <canopy_mcl/FilterStats.h>
 #include <canopy_mcl/Restart.h>
 #include <geometry_msgs/PoseArray.h>
-#include <message_filters/subscriber.h>
 #include <geometry_msgs/PoseWithCovarianceStamped.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <nav_msgs/Odometry.h>
@@ -28,8 +27,9 @@
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/message_filter.h>
 #include <tf2_ros/transform_broadcaster.h>
-#include <tf2_ros/transform_listener.h>
+#include <tf2_msgs/TFMessage.h>
 
+#include <atomic>
 #include <cmath>
 #include <memory>
 #include <mutex>
@@ -49,35 +49,37 @@ class LocalizationNodelet : public nodelet::Nodelet {
     ros::NodeHandle& pnh = getPrivateNodeHandle();
     readParams(pnh);
     tf_buffer_ = std::make_unique<tf2_ros::Buffer>(ros::Duration(30.0));
-    tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, nh);
+    // Our own tf listener: tf2_ros's clears its buffer when the clock jumps back, which is often
+    // after the first odometry of the new time has arrived (a bag loop would lose its first scan).
+    tf_sub_ = nh.subscribe<tf2_msgs::TFMessage>(
+        "/tf", 100, [this](const ros::MessageEvent<const tf2_msgs::TFMessage>& e) { onTf(e, false); });
+    tf_static_sub_ = nh.subscribe<tf2_msgs::TFMessage>(
+        "/tf_static", 100, [this](const ros::MessageEvent<const tf2_msgs::TFMessage>& e) { onTf(e, true); });
     pose_pub_ = nh.advertise<geometry_msgs::PoseWithCovarianceStamped>("amcl_pose", 10, true);
     cloud_pub_ = nh.advertise<geometry_msgs::PoseArray>("particlecloud", 2, true);
     stats_pub_ = pnh.advertise<canopy_mcl::FilterStats>("filter_stats", 10);
     map_sub_ = nh.subscribe("map", 1, &LocalizationNodelet::onMap, this);
     // amcl queues 100 scans; a stream played faster than real time may need more (~scan_queue_size).
-    if (use_odom_topic_) {
-      scan_sub_ = nh.subscribe("scan", scan_queue_size_, &LocalizationNodelet::onScan, this);
-    } else {
+    // Every scan arrives in onScanArrival first (time jumps and lost scans are seen in arrival
+    // order, before anything holds the scan), then waits in the tf filter for its odometry.
+    scan_sub_ = nh.subscribe("scan", scan_queue_size_, &LocalizationNodelet::onScanArrival, this);
+    if (!use_odom_topic_) {
       // As amcl: a scan waits until the odometry at its time has arrived (tf and scans travel on
       // separate connections; a stream played fast often brings the scan first).
-      scan_filter_sub_ = std::make_unique<message_filters::Subscriber<sensor_msgs::LaserScan>>(
-          nh, "scan", scan_queue_size_);
       scan_filter_ = std::make_unique<tf2_ros::MessageFilter<sensor_msgs::LaserScan>>(
-          *scan_filter_sub_, *tf_buffer_, odom_frame_, scan_queue_size_, nh);
+          *tf_buffer_, odom_frame_, scan_queue_size_, nh);
       scan_filter_->registerCallback(&LocalizationNodelet::onScan, this);
       scan_filter_->registerFailureCallback(
-          [this](const sensor_msgs::LaserScanConstPtr& msg, tf2_ros::filter_failure_reasons::FilterFailureReason) {
-            const ros::Time now = ros::Time::now();
-            if (msg->header.stamp > now + ros::Duration(1.0))  // waited for odometry that cannot come yet
-              NODELET_WARN_THROTTLE(5.0, "scan at %.3f dropped: stamped %.1f s ahead of the clock (%.3f, %s); "
-                                    "the publisher's clock differs from this node's (use_sim_time?)",
-                                    msg->header.stamp.toSec(), (msg->header.stamp - now).toSec(), now.toSec(),
-                                    ros::Time::isSimTime() ? "sim time" : "wall time");
+          [this](const sensor_msgs::LaserScanConstPtr& msg, tf2_ros::filter_failure_reasons::FilterFailureReason reason) {
+            ++dropped_scans_;
+            if (reason == tf2_ros::filter_failure_reasons::EmptyFrameID)
+              NODELET_WARN_THROTTLE(5.0, "scan at %.3f dropped: its header.frame_id is empty",
+                                    msg->header.stamp.toSec());
             else
               NODELET_WARN_THROTTLE(5.0, "scan at %.3f dropped: no odometry %s -> %s for its time "
-                                    "(the transform never came, or came too late; clock %.3f)",
-                                    msg->header.stamp.toSec(), odom_frame_.c_str(), msg->header.frame_id.c_str(),
-                                    now.toSec());
+                                  "(the transform never came, or came too late; clock %.3f)",
+                                  msg->header.stamp.toSec(), odom_frame_.c_str(), msg->header.frame_id.c_str(),
+                                  ros::Time::now().toSec());
           });
     }
     pose_sub_ = nh.subscribe("initialpose", 2, &LocalizationNodelet::onInitialPose, this);
@@ -146,15 +148,39 @@ class LocalizationNodelet : public nodelet::Nodelet {
     publishCloud(ros::Time::now());
   }
 
-  // The filter's start on a new map: ~initial_pose when set, else global localization (the
-  // localizer as built).
-  void startFilter() {
+  // The filter's start on a new map and after time went backwards: ~initial_pose when set, else
+  // global localization (the localizer as built, or globalLocalization()).
+  void startFilter(bool restart = false) {
     if (initial_pose_) {
       const auto& [pose, var] = *initial_pose_;
       try {
         localizer_->setPose(pose, var.asDiagonal());
+        return;
       } catch (const std::invalid_argument& e) {
         NODELET_ERROR("~initial_pose: %s; starting with global localization", e.what());
+      }
+    }
+    if (restart) localizer_->globalLocalization();
+  }
+
+  // Odometry going back in time by more than a second (a bag looped, the clock was reset) clears
+  // the buffer before it is stored: the old time's newer stamps would make it "too old" to keep.
+  void onTf(const ros::MessageEvent<const tf2_msgs::TFMessage>& event, bool is_static) {
+    const std::string authority = event.getPublisherName();
+    std::lock_guard<std::mutex> lock(tf_mutex_);
+    for (const auto& t : event.getMessage()->transforms) {
+      // map -> odom is ours, stamped ahead: it says nothing of the odometry's time
+      const bool odometry = !is_static && t.child_frame_id != odom_frame_;
+      if (odometry && !last_tf_stamp_.isZero() && t.header.stamp + ros::Duration(1.0) < last_tf_stamp_) {
+        tf_buffer_->clear();
+        NODELET_DEBUG("odometry went back in time (%.3f -> %.3f): tf buffer cleared", last_tf_stamp_.toSec(),
+                      t.header.stamp.toSec());
+      }
+      if (odometry) last_tf_stamp_ = t.header.stamp;
+      try {
+        tf_buffer_->setTransform(t, authority, is_static);
+      } catch (const tf2::TransformException& e) {
+        NODELET_WARN_THROTTLE(5.0, "tf from %s ignored: %s", authority.c_str(), e.what());
       }
     }
   }
@@ -174,7 +200,8 @@ class LocalizationNodelet : public nodelet::Nodelet {
       return toPose2D(last_odom_msg_->pose.pose);
     }
     try {
-      const auto t = tf_buffer_->lookupTransform(odom_frame_, base_frame_, stamp, ros::Duration(0.2));
+      // no wait: the tf filter let the scan through once its odometry was there
+      const auto t = tf_buffer_->lookupTransform(odom_frame_, base_frame_, stamp);
       return toPose2D(t.transform);
     } catch (const tf2::TransformException& e) {
       NODELET_WARN_THROTTLE(5.0, "no odometry %s -> %s at the scan's time (%s); scan ignored",
@@ -183,22 +210,60 @@ class LocalizationNodelet : public nodelet::Nodelet {
     }
   }
 
+  void onScanArrival(const sensor_msgs::LaserScanConstPtr& msg) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      const ros::Time now = ros::Time::now();
+      // Its odometry cannot come yet: it would wait, unseen, in the tf filter. Not a time jump.
+      const bool ahead = !now.isZero() && msg->header.stamp > now + ros::Duration(1.0);
+      // Back by more than a second: a bag looped or the clock was reset. Less: a scan out of
+      // order (two publishers), updated on as it comes.
+      if (!ahead && !last_arrival_.isZero() && msg->header.stamp + ros::Duration(1.0) < last_arrival_)
+        restartTime(msg->header.stamp);
+      countLostScans(msg->header.seq);
+      if (ahead) {
+        ++dropped_scans_;
+        NODELET_WARN_THROTTLE(5.0, "scan at %.3f dropped: stamped %.1f s ahead of the clock (%.3f, %s); "
+                              "the publisher's clock differs from this node's (use_sim_time?)",
+                              msg->header.stamp.toSec(), (msg->header.stamp - now).toSec(), now.toSec(),
+                              ros::Time::isSimTime() ? "sim time" : "wall time");
+        return;
+      }
+      last_arrival_ = msg->header.stamp;
+    }
+    if (scan_filter_)
+      scan_filter_->add(msg);
+    else
+      onScan(msg);
+  }
+
+  // Time went back: a bag looped or the clock was reset. Whatever holds old stamps is reset, and
+  // the filter starts afresh as on a new map: the robot is back where the recording began, which
+  // the particles of its end know nothing of (to them it is a kidnapping).
+  void restartTime(const ros::Time& stamp) {
+    if (scan_filter_) scan_filter_->clear();  // scans waiting for the old time's odometry
+    if (localizer_) {
+      localizer_->resetOdometry();
+      startFilter(true);
+      force_update_ = false;  // the next scan is the new filter's odometry reference
+    }
+    last_stamp_ = ros::Time(0);
+    last_seq_ = 0;  // a replay numbers its messages afresh: not lost scans
+    NODELET_WARN("time went backwards (%.3f -> %.3f): filter restarted (%s)", last_arrival_.toSec(),
+                 stamp.toSec(), initial_pose_ ? "~initial_pose" : "global localization");
+  }
+
   void onScan(const sensor_msgs::LaserScanConstPtr& msg) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!localizer_) {
       NODELET_WARN_THROTTLE(5.0, "no usable map yet; scan ignored");
       return;
     }
-    if (!last_stamp_.isZero() && msg->header.stamp < last_stamp_) {
-      // A bag looped or the clock was reset: odometry restarts, the filter keeps its particles.
-      NODELET_WARN("time went backwards (%.3f -> %.3f): odometry reference reset",
-                   last_stamp_.toSec(), msg->header.stamp.toSec());
-      tf_buffer_->clear();
-      localizer_->resetOdometry();
-      last_seq_ = 0;  // a replay numbers its messages afresh: not lost scans
+    if (msg->header.stamp < last_stamp_) {  // from before a time jump: its odometry is gone
+      ++dropped_scans_;
+      return;
     }
     last_stamp_ = msg->header.stamp;
-    countLostScans(msg->header.seq);
     // Each scan is checked on its own (the core takes any beam count): one odd scan must not
     // lock out the stream that follows.
     if (expected_beams_ > 0 && static_cast<int>(msg->ranges.size()) != expected_beams_) {
@@ -207,13 +272,22 @@ class LocalizationNodelet : public nodelet::Nodelet {
       return;
     }
     const auto odom = odometryAt(msg->header.stamp);
-    if (!odom) return;
+    if (!odom) {
+      ++dropped_scans_;
+      return;
+    }
     const Scan scan = toScan(*msg);
     UpdateReport r;
     try {
       r = localizer_->update(*odom, scan, force_update_);
     } catch (const std::invalid_argument& e) {
-      NODELET_ERROR_THROTTLE(5.0, "update ignored: %s", e.what());
+      // once per problem: a stream of the same bad scan is said every 5 s, another problem at once
+      const ros::WallTime now = ros::WallTime::now();
+      if (e.what() != last_refusal_ || now > last_refusal_time_ + ros::WallDuration(5.0)) {
+        NODELET_ERROR("%s", e.what());
+        last_refusal_ = e.what();
+        last_refusal_time_ = now;
+      }
       return;
     }
     force_update_ = false;
@@ -280,6 +354,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     s.scan_skipped = r.scan_skipped;
     s.skipped_scans = localizer_->skippedScans();
     s.lost_scans = lost_scans_;
+    s.dropped_scans = dropped_scans_;
     s.resampled = r.resampled;
     s.random_particles = r.random_particles;
     s.update_time = r.seconds;
@@ -345,15 +420,19 @@ class LocalizationNodelet : public nodelet::Nodelet {
   bool have_map_to_odom_ = false;
   int scan_queue_size_ = 100;
   int expected_beams_ = 0;
-  ros::Time last_stamp_;
+  std::string last_refusal_;  // the core's last reason to ignore a scan, and when it was said
+  ros::WallTime last_refusal_time_;
+  ros::Time last_stamp_, last_arrival_;  // of the last scan updated on, and of the last arrived
   uint32_t last_seq_ = 0, lost_scans_ = 0;
+  std::atomic<uint32_t> dropped_scans_{0};  // also counted by the tf filter's failure callback
   tf2::Transform map_to_odom_;
   std::mutex mutex_, odom_mutex_;
   nav_msgs::OdometryConstPtr last_odom_msg_;
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
-  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  ros::Subscriber tf_sub_, tf_static_sub_;
+  std::mutex tf_mutex_;
+  ros::Time last_tf_stamp_;  // of the odometry (tf without ours and the static ones)
   // Declared after the buffer: the filter goes first.
-  std::unique_ptr<message_filters::Subscriber<sensor_msgs::LaserScan>> scan_filter_sub_;
   std::unique_ptr<tf2_ros::MessageFilter<sensor_msgs::LaserScan>> scan_filter_;
   tf2_ros::TransformBroadcaster tf_broadcaster_;
   ros::Publisher pose_pub_, cloud_pub_, stats_pub_;

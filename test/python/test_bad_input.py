@@ -39,7 +39,37 @@ def inputs(default_orchard, tmp_path_factory):
     escaping = dict(campaign, pairs=[{"orchard": "o", "map": 0, "tracking": 1, "name": "../../escaped"}])
     (d / "escaping.yaml").write_text(yaml.safe_dump(escaping))
     (d / "lots.yaml").write_text('max_particles: "lots"\n')
+    (d / "typo.yaml").write_text("max_particle: 5000\n")
+    for key, value in (("fractional", {"repetitions": 2.9}), ("nan_limit", {"time_limit": float("nan")})):
+        (d / f"{key}.yaml").write_text(yaml.safe_dump(dict(campaign, **value)))
+    (d / "empty.jpg").write_bytes(b"")
+    (d / "text.jpg").write_text("not an image\n")
+    cv2.imwrite(str(d / "one_pixel.png"), np.full((1, 1, 3), 90, np.uint8))
+    cv2.imwrite(str(d / "bare_soil.png"), np.full((600, 800, 3), (60, 110, 150), np.uint8))
+    header = "t,x,y,yaw\n"
+    (d / "nan.csv").write_text(header + "0.0,10,10,0\n0.1,nan,10,0\n0.2,10.2,10,0\n")
+    (d / "unsorted.csv").write_text(header + "0.0,10,10,0\n0.2,10.1,10,0\n0.1,10.2,10,0\n")
+    (d / "columns.csv").write_text("t,x,y\n0.0,10,10\n0.1,10.1,10\n")
+    thresholds = d / "thresholds.yaml"
+    thresholds.write_text(f"image: {jpg}\nresolution: 0.026\norigin: [0, 0, 0]\nnegate: 0\n"
+                          "occupied_thresh: 0.1\nfree_thresh: 0.9\n")
+    import rosbag
+    from std_msgs.msg import String
+    with rosbag.Bag(str(d / "no_topics.bag"), "w") as bag:
+        for k in range(10):
+            bag.write("/chatter", String(data=f"{k}"), rospy_time(k + 1))
+    with rosbag.Bag(str(d / "corrupt.bag"), "w", chunk_threshold=4096) as bag:
+        for k in range(200):
+            bag.write("/chatter", String(data="x" * 200), rospy_time(k + 1))
+    raw = bytearray((d / "corrupt.bag").read_bytes())
+    raw[len(raw) // 2: len(raw) // 2 + 64] = b"\xff" * 64
+    (d / "corrupt.bag").write_bytes(bytes(raw))
     return d, jpg
+
+
+def rospy_time(seconds):
+    import rospy
+    return rospy.Time.from_sec(seconds)
 
 
 # (case, command: tool and arguments with {d} the inputs' folder and {jpg} a good snapshot,
@@ -64,6 +94,53 @@ CASES = [
                                      "{d}/lots.yaml", "--out", "{d}/e"],
      2, "max_particles: must be a number, got 'lots'", ["e"]),
     ("a ROS node without a master", ["play_experiment"], 2, "no ROS master at http://127.0.0.1:9", []),
+    ("image without canopies", ["extract_canopies", "{d}/bare_soil.png", "--resolution", "0.026", "--out",
+                                "{d}/soil_mask.png"], 2, "no canopies", ["soil_mask.png"]),
+    ("one waypoint", ["run_experiment", "--map-image", "{jpg}", "--tracking-image", "{jpg}", "--resolution", "0.026",
+                      "--waypoints", "4-5/A", "--out", "{d}/w1"], 2, "1 waypoint(s), at least 2 needed", ["w1"]),
+    ("empty waypoints", ["run_experiment", "--map-image", "{jpg}", "--tracking-image", "{jpg}", "--resolution",
+                         "0.026", "--waypoints", ",,,", "--out", "{d}/w0"], 2, "0 waypoint(s), at least 2", ["w0"]),
+    ("fractional repetitions", ["run_campaign", "{d}/fractional.yaml", "--out", "{d}/c3"],
+     2, "repetitions", ["c3"]),
+    ("NaN time limit", ["run_campaign", "{d}/nan_limit.yaml", "--out", "{d}/c4"], 2, "time_limit", ["c4"]),
+    ("resolution too fine", ["extract_canopies", "{jpg}", "--resolution", "1e-9", "--out", "{d}/fine.png"],
+     2, "at 1e-09 m/px (is it a top view of an orchard, at this scale?)", ["fine.png"]),
+    ("bag with a corrupted chunk", ["bag_metrics", "{d}/corrupt.bag", "--out", "{d}/m1"], 2, "corrupt.bag", ["m1"]),
+    ("bag without the topics", ["bag_metrics", "{d}/no_topics.bag", "--out", "{d}/m2"],
+     2, "no messages on /amcl_pose", ["m2"]),
+    # the cases that already worked, kept so
+    ("missing image", ["extract_canopies", "{d}/missing.jpg", "--resolution", "0.026", "--out", "{d}/o1.png"],
+     2, "missing.jpg: no such file", ["o1.png"]),
+    ("empty image file", ["extract_canopies", "{d}/empty.jpg", "--resolution", "0.026", "--out", "{d}/o2.png"],
+     2, "empty.jpg", ["o2.png"]),
+    ("text as an image", ["build_canopy_map", "{d}/text.jpg", "--resolution", "0.026", "--out", "{d}/o3"],
+     2, "text.jpg", ["o3.yaml", "o3.pgm"]),
+    ("1 x 1 image", ["extract_canopies", "{d}/one_pixel.png", "--resolution", "0.026", "--out", "{d}/o4.png"],
+     2, "one_pixel.png", ["o4.png"]),
+    ("resolution 0", ["extract_canopies", "{jpg}", "--resolution", "0", "--out", "{d}/o5.png"],
+     2, "--resolution", ["o5.png"]),
+    ("negative resolution", ["build_canopy_map", "{jpg}", "--resolution", "-0.026", "--out", "{d}/o6"],
+     2, "--resolution", ["o6.yaml", "o6.pgm"]),
+    ("NaN resolution", ["extract_canopies", "{jpg}", "--resolution", "nan", "--out", "{d}/o7.png"],
+     2, "--resolution", ["o7.png"]),
+    ("resolution not a number", ["extract_canopies", "{jpg}", "--resolution", "abc", "--out", "{d}/o8.png"],
+     2, "--resolution", ["o8.png"]),
+    ("output in a read-only folder", ["extract_canopies", "{jpg}", "--resolution", "0.026", "--out",
+                                      "/proc/canopy_mask.png"], 2, "/proc/canopy_mask.png", []),
+    ("output folder that cannot be made", ["build_canopy_map", "{jpg}", "--resolution", "0.026", "--out",
+                                           "/proc/no_such_folder/map"], 2, "/proc/no_such_folder", []),
+    ("trajectory CSV with NaN", ["run_experiment", "--map-image", "{jpg}", "--tracking-image", "{jpg}",
+                                 "--resolution", "0.026", "--trajectory-csv", "{d}/nan.csv", "--out", "{d}/t1"],
+     2, "nan.csv:3: expected 4 finite numbers", ["t1"]),
+    ("unsorted trajectory CSV", ["run_experiment", "--map-image", "{jpg}", "--tracking-image", "{jpg}",
+                                 "--resolution", "0.026", "--trajectory-csv", "{d}/unsorted.csv", "--out", "{d}/t2"],
+     2, "does not increase", ["t2"]),
+    ("trajectory CSV missing a column", ["run_experiment", "--map-image", "{jpg}", "--tracking-image", "{jpg}",
+                                         "--resolution", "0.026", "--trajectory-csv", "{d}/columns.csv",
+                                         "--out", "{d}/t3"], 2, "expected the header 't,x,y,yaw'", ["t3"]),
+    ("parameter name with a typo", ["run_experiment", "--map-image", "{jpg}", "--tracking-image", "{jpg}",
+                                    "--resolution", "0.026", "--trajectory", "wide_passage", "--params",
+                                    "{d}/typo.yaml", "--out", "{d}/e2"], 2, "max_particle", ["e2"]),
 ]
 
 

@@ -13,7 +13,7 @@ import rostest
 from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid
 from nodelet.srv import NodeletLoad
-from rosgraph_msgs.msg import Clock
+from rosgraph_msgs.msg import Clock, Log
 from sensor_msgs.msg import Image, LaserScan
 from std_srvs.srv import Empty
 from tf2_msgs.msg import TFMessage
@@ -54,6 +54,8 @@ class LocalizationPipelineTest(unittest.TestCase):
         cls.poses, cls.stats = [], []
         rospy.Subscriber("amcl_pose", PoseWithCovarianceStamped, cls.poses.append)
         rospy.Subscriber("localization/filter_stats", FilterStats, cls.stats.append)
+        cls.log = []
+        rospy.Subscriber("/rosout", Log, cls.log.append)
         cls.now = 1.0
         cls.tick()
         rospy.wait_for_service("/canopy_mcl_manager/load_nodelet", 30)
@@ -210,6 +212,62 @@ class LocalizationPipelineTest(unittest.TestCase):
         self.assertGreater(len(self.poses), n, "the filter stopped after bad input")
         rospy.ServiceProxy("global_localization", Empty)()
         rospy.ServiceProxy("request_nomotion_update", Empty)()
+
+    def test_5_each_bad_scan_is_named_and_the_next_good_one_updates(self):
+        # (case, what is wrong with the scan, part of the warning or None when it is a valid scan)
+        cases = [
+            ("100000 beams", dict(beams=100000), None),
+            ("angle_increment 0", dict(increment=0.0), "angle_increment is 0 with 360 beams"),
+            ("no beams", dict(beams=0), "scan is empty"),
+            ("stamped ahead of the clock", dict(ahead=100.0), "s ahead of the clock"),
+            ("all ranges NaN", dict(value=float("nan")), None),
+        ]
+        cls = type(self)
+        scan_pub = rospy.Publisher("scan", LaserScan, queue_size=10)
+        time.sleep(0.5)
+        rows = self.gt["orchard"]["rows"]
+        start, direction, _ = aisle(self.gt, rows // 2)
+        s = 0.0
+        first = len(self.log)
+
+        def step():
+            nonlocal s
+            cls.now += 1.0 / RATE
+            s += 0.05
+            self.tick()
+            t = TransformStamped()
+            t.header.stamp = rospy.Time.from_sec(cls.now)
+            t.header.frame_id, t.child_frame_id = "odom", "base_link"
+            t.transform.translation.x, t.transform.translation.y = start + direction * s
+            t.transform.rotation.w = 1.0
+            cls.tf_pub.publish(TFMessage(transforms=[t]))
+            time.sleep(0.05)
+
+        def scan(beams=360, increment=2 * math.pi / 360, ahead=0.0, value=2.0):
+            msg = LaserScan(angle_min=-math.pi, angle_max=math.pi, angle_increment=increment, range_min=0.078,
+                            range_max=6.5, ranges=[value] * beams)
+            msg.header.stamp = rospy.Time.from_sec(cls.now + ahead)
+            msg.header.frame_id = "base_link"
+            scan_pub.publish(msg)
+
+        for case, bad, warning in cases:
+            step()
+            logged = len(self.log)
+            scan(**bad)
+            time.sleep(0.5)
+            said = [m.msg for m in self.log[logged:] if m.name == "/canopy_mcl_manager" and m.level >= Log.WARN]
+            if warning:
+                self.assertTrue(any(warning in m for m in said), (case, said))
+            step()
+            updates = len(self.stats)
+            rospy.ServiceProxy("request_nomotion_update", Empty)()
+            scan()
+            deadline = time.time() + 5.0
+            while len(self.stats) == updates and time.time() < deadline:
+                time.sleep(0.05)
+            self.assertGreater(len(self.stats), updates, f"no update on the good scan after: {case}")
+        # a refused scan reached the node: not a lost one
+        self.assertFalse([m.msg for m in self.log[first:] if "scans lost" in m.msg])
 
 
 if __name__ == "__main__":
