@@ -39,12 +39,13 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 ENV := source $(DEVEL)/setup.bash &&
 DEPS_STAMP := $(BUILD)/.deps-installed
 
-.PHONY: help deps build demo test bench docs clean
+.PHONY: help deps build demo test bench soak docs clean
 
 help:
 	@echo "make demo   install what is missing, build, synthesize the default orchard into output/demo"
 	@echo "make test   install, build, run every test (gtest, rostest, pytest); ends 'N passed, N failed'"
 	@echo "make bench  benchmarks (perception, filter, laser models, synthesis, experiment runner, campaign)"
+	@echo "make soak   the live pipeline on a looping bag for SOAK_MINUTES (10): memory and CPU, CSV + PNG"
 	@echo "make docs   regenerate the parameter table in docs/parameters.md from the code"
 	@echo "make clean  remove build/ and output/"
 
@@ -108,6 +109,10 @@ bench: build
 	@$(ENV) $(PYTHON) bench/bench_experiment.py
 	@echo "== campaign: 1/20 of the default (Table 6-sized) campaign on a local Dask cluster (about 3 minutes) =="
 	@$(ENV) $(PYTHON) bench/bench_campaign.py
+
+SOAK_MINUTES ?= 10
+soak: build
+	@$(ENV) $(PYTHON) bench/soak.py --minutes $(SOAK_MINUTES) --out $(BUILD)/bench/soak
 
 docs: build
 	@$(ENV) $(PYTHON) -m canopy_mcl.localization.parameters --write docs/parameters.md

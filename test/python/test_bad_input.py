@@ -188,9 +188,14 @@ def test_a_scan_without_an_angle_increment_is_refused():
     assert r["updated"], "the next good scan updates"
 
 
-def test_a_map_that_cannot_be_loaded_ends_the_launch(roscore, tmp_path):
+@pytest.mark.parametrize("yaml_name, message", [
+    ("missing.yaml", "no canopy map: cannot read map YAML {d}/missing.yaml"),
+    ("thresholds.yaml", "{d}/thresholds.yaml: free_thresh (0.900000) and occupied_thresh (0.100000)"),
+], ids=["missing", "free above occupied"])
+def test_a_map_that_cannot_be_loaded_ends_the_launch(inputs, roscore, yaml_name, message):
     # As map_server's: the launch ends with the error instead of a pipeline waiting for a map.
-    p = subprocess.run(["roslaunch", "canopy_mcl", "localization.launch", f"map_yaml:={tmp_path}/missing.yaml"],
+    d, _ = inputs
+    p = subprocess.run(["roslaunch", "canopy_mcl", "localization.launch", f"map_yaml:={d}/{yaml_name}"],
                        env=roscore, capture_output=True, text=True, timeout=90)
-    assert f"no canopy map: cannot read map YAML {tmp_path}/missing.yaml" in p.stdout + p.stderr
+    assert message.format(d=d) in p.stdout + p.stderr, (p.stdout + p.stderr)[-2000:]
     assert "REQUIRED process [canopy_map" in p.stdout + p.stderr

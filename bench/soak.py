@@ -1,0 +1,204 @@
+#!/usr/bin/python3
+"""Soak benchmark (make soak): the live pipeline, localization.launch in one nodelet manager (map,
+virtual scan, localization), on a flight bag played with `rosbag play --loop` for a given time.
+Every --every seconds the manager's resident memory (VmRSS) and CPU time (utime + stime) are
+sampled from /proc, with the filter updates, lost and dropped scans of the interval (from
+~filter_stats). Written: soak.csv (one row per sample), soak.png (RSS and CPU over time) and
+soak.json (the summary: the RSS slope in MB/h by least squares over the samples after the first,
+which holds the start-up, and the median CPU share of one core).
+
+  /usr/bin/python3 bench/soak.py --minutes 10 --out build/bench/soak
+"""
+import argparse
+import csv
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+SIM_SECONDS = 30      # of the narrow passage per loop
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        return s.getsockname()[1]
+
+
+def manager_pid(name="canopy_mcl_manager"):
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                args = f.read().split(b"\0")
+        except OSError:
+            continue
+        if f"__name:={name}".encode() in args:
+            return int(pid)
+    return None
+
+
+def sample(pid):
+    """(RSS in MB, CPU seconds) of a process."""
+    with open(f"/proc/{pid}/status") as f:
+        rss_kb = next(int(line.split()[1]) for line in f if line.startswith("VmRSS:"))
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    ticks = int(fields[11]) + int(fields[12])   # utime, stime (fields 14, 15 of proc(5))
+    return rss_kb / 1024.0, ticks / os.sysconf("SC_CLK_TCK")
+
+
+def record_flight(folder, seconds, frame_rate):
+    from canopy_mcl.experiments.runner import prepare_scene
+    from canopy_mcl.experiments.trajectories import Trajectory, plan
+    from canopy_mcl.synthetic import DatasetRequest, write_dataset
+    import cv2
+    gt = write_dataset(DatasetRequest(out_dir=folder, seed=1, snapshots=2), progress=lambda s: None)
+    map_img, trk = (os.path.join(folder, s["image"]) for s in gt["snapshots"])
+    res = gt["resolution"]
+    scene = prepare_scene(cv2.imread(map_img), cv2.imread(trk), res)
+    full = plan("narrow_passage", scene.geometry, scene.cost, res, seed=1)
+    route = os.path.join(folder, "route.csv")
+    Trajectory("narrow_passage_start", full.poses[:int(seconds * full.rate)], full.rate).write_csv(route)
+    flight = os.path.join(folder, "flight.bag")
+    subprocess.run(["rosrun", "canopy_mcl", "record_flight", "--map-image", map_img, "--tracking-image", trk,
+                    "--resolution", str(res), "--trajectory-csv", route, "--frame-rate", str(frame_rate),
+                    "--out", flight], check=True, stdout=subprocess.DEVNULL)
+    return flight, map_img, res
+
+
+def plot(rows, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    minutes = [r["t_s"] / 60 for r in rows]
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    a.plot(minutes, [r["rss_mb"] for r in rows], "o-")
+    a.set_ylabel("RSS, MB")
+    a.set_title("localization.launch on a looping flight bag")
+    b.plot(minutes, [100 * r["cpu_share"] for r in rows], "o-")
+    b.set_ylabel("CPU, % of one core")
+    b.set_xlabel("minutes")
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--minutes", type=float, default=10.0, help="how long the bag loops")
+    p.add_argument("--every", type=float, default=30.0, help="s between samples")
+    p.add_argument("--frame-rate", type=float, default=10.0, help="image frames per second of the flight")
+    p.add_argument("--play-rate", type=float, default=1.0, help="rosbag play -r (1: real time, as on a robot)")
+    p.add_argument("--out", required=True, help="folder for soak.csv, soak.png, soak.json")
+    args = p.parse_args(argv)
+    if not (args.minutes > 0 and args.every > 0 and args.minutes * 60 >= 2 * args.every):
+        p.error("--minutes and --every must be > 0, with at least two samples")
+    os.makedirs(args.out, exist_ok=True)
+    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{free_port()}")
+    os.environ.update(env)   # for this process's rospy node
+    procs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        print(f"soak: recording a {SIM_SECONDS} s flight at {args.frame_rate:g} Hz ...", flush=True)
+        flight, map_img, res = record_flight(tmp, SIM_SECONDS, args.frame_rate)
+        port = env["ROS_MASTER_URI"].rsplit(":", 1)[1]
+        log = open(os.path.join(args.out, "soak_launch.log"), "w")
+        try:
+            launch = subprocess.Popen(
+                ["roslaunch", "-p", port, "canopy_mcl", "localization.launch", f"map_image:={map_img}",
+                 f"map_resolution:={res}", "image:=/uav/image", f"stream_resolution:={res}", "origin:=centre",
+                 "use_sim_time:=true"], env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+            procs.append(launch)
+            deadline = time.time() + 120
+            while subprocess.run(["rosservice", "call", "/global_localization"], env=env,
+                                 capture_output=True).returncode != 0:
+                if time.time() > deadline or launch.poll() is not None:
+                    raise RuntimeError(f"localization.launch did not come up; see {log.name}")
+                time.sleep(1.0)
+            pid = manager_pid()
+            if pid is None:
+                raise RuntimeError("no canopy_mcl_manager process found")
+
+            import rospy
+            from canopy_mcl.msg import FilterStats
+            rospy.init_node("soak", anonymous=True, disable_signals=True)
+            window = {"updates": 0, "lost": 0, "dropped": 0}
+
+            def on_stats(s):
+                window["updates"] += 1
+                window["lost"], window["dropped"] = s.lost_scans, s.dropped_scans
+            rospy.Subscriber("/localization/filter_stats", FilterStats, on_stats, queue_size=100)
+
+            play = subprocess.Popen(["rosbag", "play", "--clock", "--loop", "-q", "-r", str(args.play_rate), flight],
+                                    env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                    start_new_session=True)
+            procs.append(play)
+            rows = []
+            t0 = time.perf_counter()
+            rss0, cpu0 = sample(pid)
+            last_t, last_cpu = 0.0, cpu0
+            print(f"soak: {args.minutes:g} min, a sample every {args.every:g} s (manager pid {pid}, "
+                  f"RSS {rss0:.1f} MB at start)", flush=True)
+            while True:
+                next_t = (len(rows) + 1) * args.every
+                if next_t > args.minutes * 60 + 1e-6:
+                    break
+                time.sleep(max(0.0, t0 + next_t - time.perf_counter()))
+                if launch.poll() is not None or play.poll() is not None:
+                    raise RuntimeError(f"the pipeline or rosbag play ended early; see {log.name}")
+                t = time.perf_counter() - t0
+                rss, cpu = sample(pid)
+                row = {"t_s": round(t, 1), "rss_mb": round(rss, 2), "cpu_share": round((cpu - last_cpu) / (t - last_t), 4),
+                       "updates": window["updates"], "lost_scans": window["lost"], "dropped_scans": window["dropped"]}
+                window["updates"] = 0
+                rows.append(row)
+                last_t, last_cpu = t, cpu
+                print(f"  {t / 60:5.1f} / {args.minutes:g} min: RSS {rss:7.1f} MB, CPU {100 * row['cpu_share']:5.1f} % "
+                      f"of a core, {row['updates']} filter updates, lost {row['lost_scans']}, "
+                      f"dropped {row['dropped_scans']}", flush=True)
+        finally:
+            for proc in reversed(procs):
+                if proc.poll() is None:
+                    os.killpg(proc.pid, signal.SIGINT)
+                    try:
+                        proc.wait(20)
+                    except subprocess.TimeoutExpired:
+                        os.killpg(proc.pid, signal.SIGKILL)
+            log.close()
+
+    with open(os.path.join(args.out, "soak.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    plot(rows, os.path.join(args.out, "soak.png"))
+    later = rows[1:]   # the first interval holds the start (the map, the first global localization)
+    hours = np.array([r["t_s"] for r in later]) / 3600.0
+    slope = float(np.polyfit(hours, [r["rss_mb"] for r in later], 1)[0])
+    summary = {"minutes": args.minutes, "every_s": args.every, "play_rate": args.play_rate,
+               "frame_rate": args.frame_rate, "loops": int(args.minutes * 60 * args.play_rate // SIM_SECONDS),
+               "rss_start_mb": rss0, "rss_end_mb": rows[-1]["rss_mb"], "rss_slope_mb_per_h": round(slope, 3),
+               "cpu_share_median": float(np.median([r["cpu_share"] for r in later])),
+               "filter_updates": sum(r["updates"] for r in rows), "lost_scans": rows[-1]["lost_scans"],
+               "dropped_scans": rows[-1]["dropped_scans"]}
+    with open(os.path.join(args.out, "soak.json"), "w") as f:
+        json.dump(summary, f, indent=1)
+    print(f"soak: RSS {rss0:.1f} -> {rows[-1]['rss_mb']:.1f} MB, slope {slope:+.2f} MB/h over samples 2-{len(rows)}; "
+          f"CPU {100 * summary['cpu_share_median']:.1f} % of one core (median); {summary['filter_updates']} filter "
+          f"updates, {summary['lost_scans']} scans lost, {summary['dropped_scans']} dropped; "
+          f"{os.path.join(args.out, 'soak.png')}")
+    return 0
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    except (RuntimeError, subprocess.CalledProcessError) as e:
+        print(f"soak: error: {e}", file=sys.stderr)
+        sys.exit(1)
