@@ -97,6 +97,10 @@ if(benchmark_FOUND)
   target_link_libraries(bench_perception canopy_mcl_core benchmark::benchmark)
   add_executable(bench_localizer EXCLUDE_FROM_ALL bench/bench_localizer.cpp)
   target_link_libraries(bench_localizer canopy_mcl_core benchmark::benchmark)
+  # the nodelets' message conversions: the chain as they run it
+  add_executable(bench_live_chain EXCLUDE_FROM_ALL bench/bench_live_chain.cpp)
+  target_include_directories(bench_live_chain PRIVATE ${catkin_INCLUDE_DIRS} src/nodelets)
+  target_link_libraries(bench_live_chain canopy_mcl_core ${catkin_LIBRARIES} benchmark::benchmark)
 endif()
 
 # ---- Tests ---------------------------------------------------------------------------------

@@ -90,7 +90,7 @@ test: build
 	@$(PYTHON) test/summarize_results.py $(RESULTS)
 
 bench: build
-	@cmake --build $(BUILD) -j$(JOBS) --target bench_perception bench_localizer -- --no-print-directory -s
+	@cmake --build $(BUILD) -j$(JOBS) --target bench_perception bench_localizer bench_live_chain -- --no-print-directory -s
 	@mkdir -p $(BUILD)/bench
 	@$(ENV) $(PYTHON) bench/make_bench_input.py $(BUILD)/bench/orchard_4000x3000.png
 	@echo "== perception (single thread; medians of 5 repetitions) =="
@@ -98,6 +98,9 @@ bench: build
 	  --benchmark_repetitions=5 --benchmark_report_aggregates_only=true 2>&1 | grep -v "_mean\|_stddev\|_cv"
 	@echo "== localization: one filter update (single thread; medians of 5 repetitions) =="
 	@$(BUILD)/devel/lib/canopy_mcl/bench_localizer --image $(BUILD)/bench/orchard_4000x3000.png \
+	  --benchmark_repetitions=5 --benchmark_report_aggregates_only=true 2>&1 | grep "_median"
+	@echo "== the live chain per 1920 x 1080 frame, as the nodelets run it (single thread; medians of 5) =="
+	@$(BUILD)/devel/lib/canopy_mcl/bench_live_chain --image $(BUILD)/bench/orchard_4000x3000.png \
 	  --benchmark_repetitions=5 --benchmark_report_aggregates_only=true 2>&1 | grep "_median"
 	@echo "== laser models on the synthetic orchard (about 4 minutes) =="
 	@$(ENV) $(PYTHON) bench/compare_laser_models.py

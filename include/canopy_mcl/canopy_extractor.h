@@ -103,4 +103,20 @@ CanopyExtraction extractCanopies(const cv::Mat& bgr, double metres_per_pixel,
                                  const CanopyExtractorParams& params = {},
                                  const cv::Mat& valid = cv::Mat());
 
+// A scan's margin beyond its range: crowns cut by the window's edge lie this far past the
+// scan's reach, whatever the window's edge does to their outline there.
+inline constexpr double kScanWindowMarginM = 1.0;
+
+// The square window of a frame that a scan from `origin_px` reaching `reach_px` sees, widened to
+// whole blocks of a `grid` x `grid` grid from the frame's corner and clipped to the frame (empty
+// when the origin is outside it).
+cv::Rect scanWindow(cv::Size frame, cv::Point2d origin_px, double reach_px, int grid = 1);
+
+// The live path's extraction (VirtualScanNodelet): extractCanopies on scanWindow only, the
+// result in the frame's pixels (masks zero outside the window; valid_area_m2 of the window).
+// The auto mode's thresholds and crown size are then the window's, read off the ground the
+// scan covers. A 6.5 m scan at 0.0157 m/px covers a 955 px square: half of a 1920 x 1080 frame.
+CanopyExtraction extractCanopiesAround(const cv::Mat& bgr, cv::Point2d origin_px, double reach_px,
+                                       double metres_per_pixel, const CanopyExtractorParams& params = {});
+
 }  // namespace canopy_mcl

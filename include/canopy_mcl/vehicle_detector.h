@@ -20,9 +20,12 @@ struct VehicleDetectorParams {
 struct VehicleDetection {
   cv::Point2d pixel;    // centroid, x right, y down (pixel centres at integer coordinates)
   double area_px = 0;   // of the dilated blob
+  cv::Rect box;         // the dilated blob's bounding box
 };
 
 // The vehicle's pixel, or std::nullopt when no marker is visible (under a canopy, out of view).
+// Images of 256 px and more are searched coarse to fine (vehicle_detector.cpp): where two
+// markers are about the same size, the coarse search may pick the other one.
 // Throws std::invalid_argument on an empty or non-BGR image or non-finite bounds.
 std::optional<VehicleDetection> detectVehicle(const cv::Mat& bgr,
                                               const VehicleDetectorParams& params = {});

@@ -61,30 +61,7 @@ void setAutoOptions(CanopyExtractorParams& p, const py::dict& options) {
   }
 }
 
-py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image,
-                 double metres_per_pixel, const std::string& mode,
-                 const std::vector<double>& hsv_lower, const std::vector<double>& hsv_upper,
-                 double min_canopy_area_m2, bool separate_touching, const py::object& valid_arg,
-                 const py::dict& options) {
-  const cv::Mat bgr = matView(image, "extract_canopies");
-  cv::Mat valid;
-  py::array_t<uint8_t, py::array::c_style | py::array::forcecast> valid_array;
-  if (!valid_arg.is_none()) {
-    valid_array = py::cast<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>>(valid_arg);
-    valid = matView(valid_array, "extract_canopies valid");
-  }
-  CanopyExtractorParams p;
-  setAutoOptions(p, options);
-  p.mode = parseExtractionMode(mode);
-  p.band.lower = toScalar(hsv_lower, "hsv_lower");
-  p.band.upper = toScalar(hsv_upper, "hsv_upper");
-  p.min_canopy_area_m2 = min_canopy_area_m2;
-  p.separate_touching = separate_touching;
-  CanopyExtraction result;
-  {
-    py::gil_scoped_release release;
-    result = extractCanopies(bgr, metres_per_pixel, p, valid);
-  }
+py::dict extractionDict(const CanopyExtraction& result) {
   py::list canopies;
   for (const auto& c : result.canopies) {
     py::array_t<int32_t> contour({static_cast<py::ssize_t>(c.contour.size()), py::ssize_t{2}});
@@ -109,6 +86,44 @@ py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forc
   out["valid_area_m2"] = result.valid_area_m2;
   out["min_area_used_m2"] = result.min_area_used_m2;
   return out;
+}
+
+py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image,
+                 double metres_per_pixel, const std::string& mode,
+                 const std::vector<double>& hsv_lower, const std::vector<double>& hsv_upper,
+                 double min_canopy_area_m2, bool separate_touching, const py::object& valid_arg,
+                 const py::dict& options) {
+  const cv::Mat bgr = matView(image, "extract_canopies");
+  cv::Mat valid;
+  py::array_t<uint8_t, py::array::c_style | py::array::forcecast> valid_array;
+  if (!valid_arg.is_none()) {
+    valid_array = py::cast<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>>(valid_arg);
+    valid = matView(valid_array, "extract_canopies valid");
+  }
+  CanopyExtractorParams p;
+  setAutoOptions(p, options);
+  p.mode = parseExtractionMode(mode);
+  p.band.lower = toScalar(hsv_lower, "hsv_lower");
+  p.band.upper = toScalar(hsv_upper, "hsv_upper");
+  p.min_canopy_area_m2 = min_canopy_area_m2;
+  p.separate_touching = separate_touching;
+  CanopyExtraction result;
+  {
+    py::gil_scoped_release release;
+    result = extractCanopies(bgr, metres_per_pixel, p, valid);
+  }
+  return extractionDict(result);
+}
+
+py::dict extractAround(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image, double u,
+                       double v, double reach_px, double metres_per_pixel) {
+  const cv::Mat bgr = matView(image, "extract_canopies_around");
+  CanopyExtraction result;
+  {
+    py::gil_scoped_release release;
+    result = extractCanopiesAround(bgr, {u, v}, reach_px, metres_per_pixel);
+  }
+  return extractionDict(result);
 }
 
 py::dict scan(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& mask,
@@ -474,6 +489,12 @@ PYBIND11_MODULE(_core, m) {
   m.doc() = "canopy_mcl C++ core: perception, virtual scans, planning, localization";
   const CanopyExtractorParams defaults;
   m.attr("PAPER_MIN_AREA_M2") = kPaperMinAreaM2;
+  m.attr("scan_window_margin_m") = kScanWindowMarginM;
+  m.def("extract_canopies_around", &extractAround, py::arg("image"), py::arg("u"), py::arg("v"),
+        py::arg("reach_px"), py::arg("metres_per_pixel"),
+        "The live path's extraction (VirtualScanNodelet): extract_canopies' defaults on the window a scan "
+        "from pixel (u, v) reaching reach_px sees; the same dict, in the image's pixels (masks zero outside "
+        "the window).");
   m.def("extract_canopies", &extract, py::arg("image"), py::arg("metres_per_pixel"),
         py::arg("mode") = std::string(toString(defaults.mode)),
         py::arg("hsv_lower") = std::vector<double>{defaults.band.lower[0], defaults.band.lower[1],

@@ -256,4 +256,47 @@ CanopyExtraction extractCanopies(const cv::Mat& bgr, double metres_per_pixel,
   return out;
 }
 
+cv::Rect scanWindow(cv::Size frame, cv::Point2d origin_px, double reach_px, int grid) {
+  if (!(reach_px >= 0) || !std::isfinite(origin_px.x) || !std::isfinite(origin_px.y) || grid < 1) return {};
+  const int r = static_cast<int>(std::ceil(reach_px));
+  const int u = static_cast<int>(std::floor(origin_px.x + 0.5)), v = static_cast<int>(std::floor(origin_px.y + 0.5));
+  if (u < 0 || v < 0 || u >= frame.width || v >= frame.height) return {};
+  auto down = [grid](int a) { return std::max(0, a / grid * grid); };  // a >= 0 after max
+  auto up = [grid](int a, int limit) { return std::min(limit, (a + grid - 1) / grid * grid); };
+  const int x0 = down(std::max(0, u - r)), y0 = down(std::max(0, v - r));
+  const int x1 = up(u + r + 1, frame.width), y1 = up(v + r + 1, frame.height);
+  return {x0, y0, x1 - x0, y1 - y0};
+}
+
+CanopyExtraction extractCanopiesAround(const cv::Mat& bgr, cv::Point2d origin_px, double reach_px,
+                                       double metres_per_pixel, const CanopyExtractorParams& params) {
+  validate(bgr, metres_per_pixel, params);
+  if (!(reach_px > 0) || !std::isfinite(reach_px))
+    throw std::invalid_argument("extractCanopiesAround: the scan's reach must be a positive number of pixels, got " +
+                                std::to_string(reach_px));
+  // On the working resolution's block grid: the window's blocks are the whole frame's, and so
+  // are the outlines drawn from them.
+  const int grid = params.mode == ExtractionMode::kAuto ? workingFactor(metres_per_pixel, params.working_resolution_m) : 1;
+  const cv::Rect w = scanWindow(bgr.size(), origin_px, reach_px, grid);
+  CanopyExtraction out;
+  out.mask = cv::Mat::zeros(bgr.size(), CV_8UC1);
+  out.trees = cv::Mat::zeros(bgr.size(), CV_8UC1);
+  out.valid = cv::Mat::zeros(bgr.size(), CV_8UC1);
+  if (w.empty()) return out;  // the origin is outside the frame: nothing the scan sees
+  CanopyExtraction in = extractCanopies(bgr(w), metres_per_pixel, params);
+  in.mask.copyTo(out.mask(w));
+  in.trees.copyTo(out.trees(w));
+  in.valid.copyTo(out.valid(w));
+  out.canopies = std::move(in.canopies);
+  for (DetectedCanopy& c : out.canopies) {
+    for (cv::Point& p : c.contour) p += w.tl();
+    c.centroid_px += cv::Point2d(w.tl());
+  }
+  out.valid_area_m2 = in.valid_area_m2;
+  out.min_area_used_m2 = in.min_area_used_m2;
+  out.vegetation_threshold = in.vegetation_threshold;
+  out.crown_radius_m = in.crown_radius_m;
+  return out;
+}
+
 }  // namespace canopy_mcl

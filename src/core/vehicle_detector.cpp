@@ -2,18 +2,17 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <vector>
 
 namespace canopy_mcl {
 
-std::optional<VehicleDetection> detectVehicle(const cv::Mat& bgr, const VehicleDetectorParams& p) {
-  if (bgr.empty() || bgr.type() != CV_8UC3)
-    throw std::invalid_argument("detectVehicle: expected a non-empty 8-bit BGR image (CV_8UC3)");
-  for (int i = 0; i < 3; ++i)
-    if (!std::isfinite(p.hsv_lower[i]) || !std::isfinite(p.hsv_upper[i]))
-      throw std::invalid_argument("detectVehicle: HSV bounds must be finite numbers");
+namespace {
+
+// The detection itself, on the whole of `bgr`.
+std::optional<VehicleDetection> detectIn(const cv::Mat& bgr, const VehicleDetectorParams& p) {
   cv::Mat hsv, mask;
   cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
   cv::inRange(hsv, p.hsv_lower, p.hsv_upper, mask);
@@ -29,7 +28,42 @@ std::optional<VehicleDetection> detectVehicle(const cv::Mat& bgr, const VehicleD
   }
   if (!best || best_area < p.min_area_px) return std::nullopt;
   const cv::Moments m = cv::moments(*best);
-  return VehicleDetection{{m.m10 / m.m00, m.m01 / m.m00}, best_area};
+  return VehicleDetection{{m.m10 / m.m00, m.m01 / m.m00}, best_area, cv::boundingRect(*best)};
+}
+
+constexpr int kCoarse = 4;            // the coarse search's reduction
+constexpr int kCoarseMinSide = 256;   // smaller images are searched at full resolution
+
+}  // namespace
+
+std::optional<VehicleDetection> detectVehicle(const cv::Mat& bgr, const VehicleDetectorParams& p) {
+  if (bgr.empty() || bgr.type() != CV_8UC3)
+    throw std::invalid_argument("detectVehicle: expected a non-empty 8-bit BGR image (CV_8UC3)");
+  for (int i = 0; i < 3; ++i)
+    if (!std::isfinite(p.hsv_lower[i]) || !std::isfinite(p.hsv_upper[i]))
+      throw std::invalid_argument("detectVehicle: HSV bounds must be finite numbers");
+  if (std::min(bgr.cols, bgr.rows) < kCoarseMinSide) return detectIn(bgr, p);
+  // Coarse to fine: the marker is found on a copy kCoarse times smaller (on a 1920 x 1080 frame
+  // the full-resolution HSV conversion and dilation cost as much as the canopy extraction), then
+  // measured at full resolution in a window around it, so that the pixel is the full search's.
+  // A marker too small to survive the reduction is looked for at full resolution.
+  cv::Mat small;
+  // nearest: every kCoarse-th pixel, its own colour (a blend of marker and ground is neither)
+  cv::resize(bgr, small, cv::Size(), 1.0 / kCoarse, 1.0 / kCoarse, cv::INTER_NEAREST);
+  VehicleDetectorParams coarse = p;
+  coarse.dilation_px = std::max(1, p.dilation_px / kCoarse);
+  coarse.min_area_px = p.min_area_px / (kCoarse * kCoarse);
+  const auto found = detectIn(small, coarse);
+  if (!found) return detectIn(bgr, p);
+  const int pad = p.dilation_px + 2 * kCoarse;
+  const cv::Rect box = found->box;
+  const cv::Rect window = cv::Rect(box.x * kCoarse - pad, box.y * kCoarse - pad, box.width * kCoarse + 2 * pad,
+                                   box.height * kCoarse + 2 * pad) & cv::Rect(0, 0, bgr.cols, bgr.rows);
+  auto fine = detectIn(bgr(window), p);
+  if (!fine) return detectIn(bgr, p);
+  fine->pixel += cv::Point2d(window.tl());
+  fine->box += window.tl();
+  return fine;
 }
 
 }  // namespace canopy_mcl

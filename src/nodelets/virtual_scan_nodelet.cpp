@@ -9,6 +9,8 @@
 //             debug_image    bgr8: mask, vehicle and beams drawn (only when subscribed)
 //             canopies       canopy_mcl/CanopyArray, metres in the scan's frame (only when
 //                            subscribed)
+// Canopies are extracted in the window the scan reaches (range_max and a 1 m margin around the
+// vehicle): the mask in debug_image and the canopies are that window's.
 // Parameters  see config/perception.yaml; ~resolution is required.
 #include <geometry_msgs/PointStamped.h>
 #include <image_transport/image_transport.h>
@@ -108,7 +110,6 @@ class VirtualScanNodelet : public nodelet::Nodelet {
   }
 
   void process(const sensor_msgs::Image& msg, const cv::Mat& bgr) {
-    const CanopyExtraction extraction = extractCanopies(bgr, resolution_, extractor_);
     std::optional<cv::Point2d> origin = pixelFromTopic(msg.header.stamp);
     if (!origin) {
       if (origin_ == Origin::kCentre) {
@@ -122,7 +123,12 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     VirtualScan scan;
     const bool inside = origin && origin->x >= -0.5 && origin->y >= -0.5 &&
                         origin->x < bgr.cols - 0.5 && origin->y < bgr.rows - 0.5;
+    // Canopies are extracted only where the scan reaches (extractCanopiesAround): on a 1920 x
+    // 1080 frame that halves the extraction. The debug image shows that window.
+    CanopyExtraction extraction;
     if (inside) {
+      const double reach_px = (scanner_->params().range_max + kScanWindowMarginM) / resolution_;
+      extraction = extractCanopiesAround(bgr, *origin, reach_px, resolution_, extractor_);
       scan = scanner_->scan(extraction.mask, *origin, resolution_);
     } else {
       // Not visible (hidden, not detected, or outside the frame): an all-invalid scan, so that
@@ -132,7 +138,10 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     }
     scan_pub_.publish(toLaserScan(scan, header));
     if (canopies_pub_.getNumSubscribers() > 0 && inside) publishCanopies(extraction, *origin, header);
-    if (debug_pub_.getNumSubscribers() > 0) publishDebug(bgr, extraction, origin, scan, msg.header);
+    if (debug_pub_.getNumSubscribers() > 0) {
+      if (!inside) extraction = extractCanopies(bgr, resolution_, extractor_);
+      publishDebug(bgr, extraction, origin, scan, msg.header);
+    }
   }
 
   void publishCanopies(const CanopyExtraction& e, cv::Point2d o, const std_msgs::Header& header) {

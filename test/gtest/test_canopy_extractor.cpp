@@ -207,3 +207,35 @@ TEST(CanopyExtractor, SeparatesTouchingCrownsOnRequest) {
   for (const DetectedCanopy& c : r.canopies) EXPECT_NEAR(c.area_m2, M_PI * 50 * 50 * 0.0004, 0.25);
   EXPECT_EQ(r.mask.at<uint8_t>(150, 192), 0) << "cut across the neck";
 }
+
+// The live path extracts only the window its scan reaches, with the result in the frame's pixels.
+TEST(CanopyExtractor, AroundTheScanOriginIsTheWindowsExtractionInFramePixels) {
+  cv::Mat img = soil(900, 600);
+  for (int k = 0; k < 5; ++k) cv::circle(img, {100 + 170 * k, 200}, 50, kLeafBgr, cv::FILLED);
+  for (int k = 0; k < 5; ++k) cv::circle(img, {100 + 170 * k, 420}, 50, kLeafBgr, cv::FILLED);
+  const cv::Point2d origin(440, 310);
+  const double reach = 200;
+  EXPECT_EQ(scanWindow(img.size(), origin, reach), cv::Rect(240, 110, 401, 401));
+  // on the auto mode's block grid (0.13 m at 0.015 m/px: 9 px), from the frame's corner
+  const cv::Rect w = scanWindow(img.size(), origin, reach, 9);
+  EXPECT_EQ(w, cv::Rect(234, 108, 414, 405));
+  const CanopyExtraction around = extractCanopiesAround(img, origin, reach, 0.015);
+  const CanopyExtraction crop = extractCanopies(img(w).clone(), 0.015);
+  ASSERT_EQ(around.mask.size(), img.size());
+  EXPECT_EQ(cv::countNonZero(around.mask(cv::Rect(0, 0, 234, 600))), 0) << "nothing outside the window";
+  EXPECT_EQ(cv::countNonZero(around.mask(w) != crop.mask), 0);
+  ASSERT_EQ(around.canopies.size(), crop.canopies.size());
+  for (size_t i = 0; i < crop.canopies.size(); ++i) {
+    EXPECT_NEAR(around.canopies[i].centroid_px.x, crop.canopies[i].centroid_px.x + w.x, 1e-9);
+    EXPECT_NEAR(around.canopies[i].centroid_px.y, crop.canopies[i].centroid_px.y + w.y, 1e-9);
+  }
+  // where the scan reaches (the window less its margin), the whole frame's canopies, up to their
+  // edges' blocks: the crown size is the window's (here 0.68 m against the frame's 0.76 m)
+  const CanopyExtraction whole = extractCanopies(img, 0.015);
+  cv::Mat disc = cv::Mat::zeros(img.size(), CV_8UC1);
+  cv::circle(disc, origin, static_cast<int>(reach - kScanWindowMarginM / 0.015), 255, cv::FILLED);
+  EXPECT_LT(cv::countNonZero((around.mask != whole.mask) & disc), 0.03 * cv::countNonZero(disc));
+  // an origin outside the frame sees nothing
+  EXPECT_EQ(cv::countNonZero(extractCanopiesAround(img, {-20, 10}, reach, 0.015).mask), 0);
+  EXPECT_THROW(extractCanopiesAround(img, origin, 0.0, 0.015), std::invalid_argument);
+}

@@ -119,7 +119,8 @@ class PerceptionNodeletsTest(unittest.TestCase):
         self.assertEqual(len(scan.ranges), 360)
         u, v = _core.detect_vehicle(self.tracking)
         self.assertLess(math.hypot(u + 0.5 - self.vehicle_px[0], v + 0.5 - self.vehicle_px[1]), 2.0)
-        mask = _core.extract_canopies(self.tracking, RES)["mask"]
+        # the nodelet extracts where its scan reaches: the default 6.5 m and the window's margin
+        mask = _core.extract_canopies_around(self.tracking, u, v, (6.5 + _core.scan_window_margin_m) / RES, RES)["mask"]
         core = _core.virtual_scan(mask, u, v, RES)
         np.testing.assert_array_equal(np.array(scan.ranges, np.float32), core["ranges"])
         self.assertGreater(core["valid_beams"], 100)
@@ -155,7 +156,11 @@ class PerceptionNodeletsTest(unittest.TestCase):
         self.assertIsNotNone(img, "no debug image")
         self.assertEqual((img.height, img.width, img.encoding), self.tracking.shape[:2] + ("bgr8",))
         self.assertIsNotNone(arr, "no canopies")
-        self.assertGreaterEqual(len(arr.canopies), 8)
+        # those the scan's window holds (the nodelet extracts there only)
+        u, v = _core.detect_vehicle(self.tracking)
+        around = _core.extract_canopies_around(self.tracking, u, v, (6.5 + _core.scan_window_margin_m) / RES, RES)
+        self.assertEqual(len(arr.canopies), len(around["canopies"]))
+        self.assertGreaterEqual(len(arr.canopies), 4)
         # metres relative to the vehicle: the nearest canopy centre is a few metres away
         nearest = min(math.hypot(c.centroid.x, c.centroid.y) for c in arr.canopies)
         self.assertTrue(2.0 < nearest < 6.0, nearest)
