@@ -23,6 +23,29 @@ TEST(VehicleDetector, FindsTheLargestPurpleBlob) {
   EXPECT_NEAR(v->pixel.y, 107.5, 0.6);
 }
 
+// A stream frame is searched coarse to fine: the pixel must be the full-resolution search's,
+// and a marker too small for the coarse search must still be found.
+TEST(VehicleDetector, CoarseToFineOnAStreamFrameGivesTheFullResolutionPixel) {
+  cv::Mat img(1080, 1920, CV_8UC3, cv::Scalar(70, 95, 135));
+  const cv::Scalar purple(217, 101, 43);
+  cv::circle(img, {1203, 417}, 16, purple, cv::FILLED);
+  cv::rectangle(img, {300, 300}, {303, 302}, purple, cv::FILLED);  // a speck
+  const auto v = detectVehicle(img);
+  ASSERT_TRUE(v.has_value());
+  EXPECT_NEAR(v->pixel.x, 1203.0, 0.01);
+  EXPECT_NEAR(v->pixel.y, 417.0, 0.01);
+  const auto crop = detectVehicle(img(cv::Rect(1100, 300, 200, 200)).clone());  // under 256 px: one search
+  ASSERT_TRUE(crop.has_value());
+  EXPECT_NEAR(crop->pixel.x + 1100, v->pixel.x, 1e-9);
+  EXPECT_NEAR(crop->pixel.y + 300, v->pixel.y, 1e-9);
+  cv::Mat tiny(1080, 1920, CV_8UC3, cv::Scalar(70, 95, 135));
+  cv::rectangle(tiny, {701, 501}, {702, 502}, purple, cv::FILLED);  // 2 x 2 px: between every 4th pixel
+  const auto t = detectVehicle(tiny);
+  ASSERT_TRUE(t.has_value());
+  EXPECT_NEAR(t->pixel.x, 701.5, 0.6);
+  EXPECT_NEAR(t->pixel.y, 501.5, 0.6);
+}
+
 TEST(VehicleDetector, NotVisibleWithoutAMarker) {
   const cv::Mat img(300, 400, CV_8UC3, cv::Scalar(40, 120, 70));
   EXPECT_FALSE(detectVehicle(img).has_value());
