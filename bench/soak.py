@@ -4,8 +4,9 @@ virtual scan, localization), on a flight bag played with `rosbag play --loop` fo
 Every --every seconds the manager's resident memory (VmRSS) and CPU time (utime + stime) are
 sampled from /proc, with the filter updates, lost and dropped scans of the interval (from
 ~filter_stats). Written: soak.csv (one row per sample), soak.png (RSS and CPU over time) and
-soak.json (the summary: the RSS slope in MB/h by least squares over the samples after the first,
-which holds the start-up, and the median CPU share of one core).
+soak.json (the summary: the RSS growth in MB/h from the first sample to the last, the least-
+squares slope over the second half of the samples, where a leak shows without the allocators'
+early steps, and the median CPU share of one core).
 
   /usr/bin/python3 bench/soak.py --minutes 10 --out build/bench/soak
 """
@@ -31,14 +32,17 @@ def free_port():
         return s.getsockname()[1]
 
 
-def manager_pid(name="canopy_mcl_manager"):
+def manager_pid(master_uri, name="canopy_mcl_manager"):
+    """The nodelet manager of our roscore (another soak or launch may run beside this one)."""
     for pid in filter(str.isdigit, os.listdir("/proc")):
         try:
             with open(f"/proc/{pid}/cmdline", "rb") as f:
                 args = f.read().split(b"\0")
+            with open(f"/proc/{pid}/environ", "rb") as f:
+                env = f.read().split(b"\0")
         except OSError:
             continue
-        if f"__name:={name}".encode() in args:
+        if f"__name:={name}".encode() in args and f"ROS_MASTER_URI={master_uri}".encode() in env:
             return int(pid)
     return None
 
@@ -122,7 +126,7 @@ def main(argv=None):
                 if time.time() > deadline or launch.poll() is not None:
                     raise RuntimeError(f"localization.launch did not come up; see {log.name}")
                 time.sleep(1.0)
-            pid = manager_pid()
+            pid = manager_pid(env["ROS_MASTER_URI"])
             if pid is None:
                 raise RuntimeError("no canopy_mcl_manager process found")
 
@@ -133,7 +137,7 @@ def main(argv=None):
 
             def on_stats(s):
                 window["updates"] += 1
-                window["lost"], window["dropped"] = s.lost_scans, s.dropped_scans
+                window["lost"], window["dropped"] = s.lost_scans, getattr(s, "dropped_scans", 0)
             rospy.Subscriber("/localization/filter_stats", FilterStats, on_stats, queue_size=100)
 
             play = subprocess.Popen(["rosbag", "play", "--clock", "--loop", "-q", "-r", str(args.play_rate), flight],
@@ -179,17 +183,24 @@ def main(argv=None):
         w.writerows(rows)
     plot(rows, os.path.join(args.out, "soak.png"))
     later = rows[1:]   # the first interval holds the start (the map, the first global localization)
-    hours = np.array([r["t_s"] for r in later]) / 3600.0
-    slope = float(np.polyfit(hours, [r["rss_mb"] for r in later], 1)[0])
+    half = rows[len(rows) // 2:]   # allocators grow in steps early on: the second half shows a leak
+
+    def slope(rs):
+        return float(np.polyfit(np.array([r["t_s"] for r in rs]) / 3600.0, [r["rss_mb"] for r in rs], 1)[0])
+    growth = (rows[-1]["rss_mb"] - rows[0]["rss_mb"]) / ((rows[-1]["t_s"] - rows[0]["t_s"]) / 3600.0)
     summary = {"minutes": args.minutes, "every_s": args.every, "play_rate": args.play_rate,
                "frame_rate": args.frame_rate, "loops": int(args.minutes * 60 * args.play_rate // SIM_SECONDS),
-               "rss_start_mb": rss0, "rss_end_mb": rows[-1]["rss_mb"], "rss_slope_mb_per_h": round(slope, 3),
+               "rss_start_mb": rss0, "rss_first_sample_mb": rows[0]["rss_mb"], "rss_end_mb": rows[-1]["rss_mb"],
+               "rss_growth_mb_per_h": round(growth, 3), "rss_slope_second_half_mb_per_h": round(slope(half), 3),
+               "rss_slope_after_first_mb_per_h": round(slope(later), 3),
                "cpu_share_median": float(np.median([r["cpu_share"] for r in later])),
                "filter_updates": sum(r["updates"] for r in rows), "lost_scans": rows[-1]["lost_scans"],
                "dropped_scans": rows[-1]["dropped_scans"]}
     with open(os.path.join(args.out, "soak.json"), "w") as f:
         json.dump(summary, f, indent=1)
-    print(f"soak: RSS {rss0:.1f} -> {rows[-1]['rss_mb']:.1f} MB, slope {slope:+.2f} MB/h over samples 2-{len(rows)}; "
+    print(f"soak: RSS {rss0:.1f} MB at start, {rows[0]['rss_mb']:.1f} at the first sample, {rows[-1]['rss_mb']:.1f} at "
+          f"the end: {growth:+.2f} MB/h from the first sample, {summary['rss_slope_second_half_mb_per_h']:+.2f} MB/h "
+          f"over the second half; "
           f"CPU {100 * summary['cpu_share_median']:.1f} % of one core (median); {summary['filter_updates']} filter "
           f"updates, {summary['lost_scans']} scans lost, {summary['dropped_scans']} dropped; "
           f"{os.path.join(args.out, 'soak.png')}")
