@@ -32,8 +32,9 @@ def free_port():
         return s.getsockname()[1]
 
 
-def manager_pid(master_uri, name="canopy_mcl_manager"):
-    """The nodelet manager of our roscore (another soak or launch may run beside this one)."""
+def manager_pid(port, name="canopy_mcl_manager"):
+    """The nodelet manager of our roscore (another soak or launch may run beside this one);
+    roslaunch hands its nodes the master as http://HOST:PORT/."""
     for pid in filter(str.isdigit, os.listdir("/proc")):
         try:
             with open(f"/proc/{pid}/cmdline", "rb") as f:
@@ -42,7 +43,8 @@ def manager_pid(master_uri, name="canopy_mcl_manager"):
                 env = f.read().split(b"\0")
         except OSError:
             continue
-        if f"__name:={name}".encode() in args and f"ROS_MASTER_URI={master_uri}".encode() in env:
+        uri = next((e for e in env if e.startswith(b"ROS_MASTER_URI=")), b"").rstrip(b"/")
+        if f"__name:={name}".encode() in args and uri.endswith(f":{port}".encode()):
             return int(pid)
     return None
 
@@ -126,7 +128,7 @@ def main(argv=None):
                 if time.time() > deadline or launch.poll() is not None:
                     raise RuntimeError(f"localization.launch did not come up; see {log.name}")
                 time.sleep(1.0)
-            pid = manager_pid(env["ROS_MASTER_URI"])
+            pid = manager_pid(port)
             if pid is None:
                 raise RuntimeError("no canopy_mcl_manager process found")
 
