@@ -9,6 +9,7 @@
 #include <mrpt/obs/CSensoryFrame.h>
 #include <mrpt/poses/CPose2D.h>
 #include <mrpt/poses/CPose3D.h>
+#include <mrpt/math/wrap2pi.h>
 #include <mrpt/random.h>
 #include <mrpt/slam/CMonteCarloLocalization2D.h>
 
@@ -431,7 +432,24 @@ double Localizer::weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld)
     for (double& w : prior) w /= total;
   }
   f.fit.assign(std::max<size_t>(params_.max_particles, f.m_particles.size()) + 1, 0.0);
-  f.pf.executeOn(f, mrpt_kld ? &f.zero_action : nullptr, &sf, nullptr);
+  if (!f.use_mrpt_model && !mrpt_kld) {
+    // MRPT's update stage (pfStandardProposal without an action: log_w += log-likelihood *
+    // powFactor per particle, then normalizeWeights) without its per-particle costs (a CPose3D
+    // and its rotation matrix, a virtual call; normalizeWeights' dynamic_cast per particle):
+    // the same arithmetic, bit for bit (the yaw MRPT's CPose3D hands the hook is wrapToPi(phi)).
+    const double pow_factor = f.pf.m_options.powFactor;
+    for (size_t i = 0; i < f.m_particles.size(); ++i) {
+      auto& p = f.m_particles[i];
+      const double w = field_->weight(TPose2D(p.d.x, p.d.y, mrpt::math::wrapToPi(p.d.phi)), beams);
+      f.fit[i] = (w - 1.0) / std::max(1, beams.size());
+      p.log_w += std::log(w) * pow_factor;
+    }
+    double max_log = -INFINITY;
+    for (const auto& p : f.m_particles) max_log = std::max(max_log, p.log_w);
+    for (auto& p : f.m_particles) p.log_w -= max_log;
+  } else {
+    f.pf.executeOn(f, mrpt_kld ? &f.zero_action : nullptr, &sf, nullptr);
+  }
   const size_t n = f.m_particles.size();
   double fit = 0;
   for (size_t i = 0; i < n; ++i) fit += (mrpt_kld ? 1.0 / n : prior[i]) * f.fit[i];
