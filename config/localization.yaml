@@ -69,7 +69,9 @@ expected_beams: 0
 
 # Scans queued while the filter is busy (amcl: 100); each also waits there for the odometry at
 # its time. Streams played many times faster than real time may need more: lost scans are
-# counted (FilterStats lost_scans) and warned about.
+# counted (FilterStats lost_scans) and warned about; scans without odometry for their time are
+# counted apart (dropped_scans). Time going back by more than 1 s (a bag loop) restarts the
+# filter as on a new map (docs/ros.md).
 scan_queue_size: 100
 
 # Start: global localization (the kidnapped robot), unless initial_pose_x/y/a (and
