@@ -49,7 +49,12 @@ struct Localizer::Filter : public mrpt::slam::CMonteCarloLocalization2D {
       if (i < fit.size()) fit[i] = std::exp(log_l / std::max(1, beams->size()));
       return log_l;
     }
-    const double p = field->weight(TPose2D(x.x(), x.y(), x.yaw()), *beams);
+    return logLikelihood(i, TPose2D(x.x(), x.y(), x.yaw()));
+  }
+
+  // Our laser model's log-likelihood of particle i at `pose`; records its fit.
+  double logLikelihood(size_t i, const TPose2D& pose) const {
+    const double p = field->weight(pose, *beams);
     // Recovery compares fit quality, so it records the mean per-beam term: a robot that sees few
     // canopies (a headland) fits as well as one that sees many, while a kidnapped one fits badly.
     if (i < fit.size()) fit[i] = (p - 1.0) / std::max(1, beams->size());
@@ -401,26 +406,6 @@ void Localizer::move(const TPose2D& odom) {
 
 double Localizer::weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld) {
   Filter& f = *filter_;
-  mrpt::obs::CSensoryFrame sf;
-  auto obs = mrpt::obs::CObservation2DRangeScan::Create();  // new per scan: MRPT caches points
-  if (f.use_mrpt_model) {
-    const size_t n = scan.ranges.size();
-    obs->resizeScan(n);
-    for (size_t i = 0; i < n; ++i) {
-      const float r = scan.ranges[i];
-      const bool ok = std::isfinite(r) && r > 0 && r < scan.range_max;
-      obs->setScanRange(i, ok ? r : scan.range_max);
-      obs->setScanRangeValidity(i, ok);
-    }
-    obs->aperture = static_cast<float>(scan.angle_increment * (n - 1));
-    obs->rightToLeft = true;
-    obs->maxRange = scan.range_max;
-    obs->sensorPose = mrpt::poses::CPose3D(0, 0, 0, scan.angle_min + 0.5 * obs->aperture, 0, 0);
-    f.grid->likelihoodOptions.LF_maxRange = scan.range_max;
-    f.grid->likelihoodOptions.LF_decimation =
-        std::max(1, static_cast<int>(std::lround(static_cast<double>(n) / params_.laser.max_beams)));
-  }
-  sf.insert(obs);
   f.beams = &beams;
   // The fit is the expected per-beam likelihood, sum(w_prior * p), without amcl's division by
   // the particle count: KLD changes the count from update to update (20000 at the start, about
@@ -440,14 +425,32 @@ double Localizer::weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld)
     const double pow_factor = f.pf.m_options.powFactor;
     for (size_t i = 0; i < f.m_particles.size(); ++i) {
       auto& p = f.m_particles[i];
-      const double w = field_->weight(TPose2D(p.d.x, p.d.y, mrpt::math::wrapToPi(p.d.phi)), beams);
-      f.fit[i] = (w - 1.0) / std::max(1, beams.size());
-      p.log_w += std::log(w) * pow_factor;
+      p.log_w += f.logLikelihood(i, TPose2D(p.d.x, p.d.y, mrpt::math::wrapToPi(p.d.phi))) * pow_factor;
     }
     double max_log = -INFINITY;
     for (const auto& p : f.m_particles) max_log = std::max(max_log, p.log_w);
     for (auto& p : f.m_particles) p.log_w -= max_log;
   } else {
+    mrpt::obs::CSensoryFrame sf;
+    auto obs = mrpt::obs::CObservation2DRangeScan::Create();  // new per scan: MRPT caches points
+    if (f.use_mrpt_model) {
+      const size_t n = scan.ranges.size();
+      obs->resizeScan(n);
+      for (size_t i = 0; i < n; ++i) {
+        const float r = scan.ranges[i];
+        const bool ok = std::isfinite(r) && r > 0 && r < scan.range_max;
+        obs->setScanRange(i, ok ? r : scan.range_max);
+        obs->setScanRangeValidity(i, ok);
+      }
+      obs->aperture = static_cast<float>(scan.angle_increment * (n - 1));
+      obs->rightToLeft = true;
+      obs->maxRange = scan.range_max;
+      obs->sensorPose = mrpt::poses::CPose3D(0, 0, 0, scan.angle_min + 0.5 * obs->aperture, 0, 0);
+      f.grid->likelihoodOptions.LF_maxRange = scan.range_max;
+      f.grid->likelihoodOptions.LF_decimation =
+          std::max(1, static_cast<int>(std::lround(static_cast<double>(n) / params_.laser.max_beams)));
+    }
+    sf.insert(obs);
     f.pf.executeOn(f, mrpt_kld ? &f.zero_action : nullptr, &sf, nullptr);
   }
   const size_t n = f.m_particles.size();
