@@ -23,6 +23,8 @@ import time
 
 import numpy as np
 
+from canopy_mcl.ros.flight import record_narrow_passage
+
 SIM_SECONDS = 30      # of the narrow passage per loop
 
 
@@ -57,25 +59,6 @@ def sample(pid):
         fields = f.read().rsplit(")", 1)[1].split()
     ticks = int(fields[11]) + int(fields[12])   # utime, stime (fields 14, 15 of proc(5))
     return rss_kb / 1024.0, ticks / os.sysconf("SC_CLK_TCK")
-
-
-def record_flight(folder, seconds, frame_rate):
-    from canopy_mcl.experiments.runner import prepare_scene
-    from canopy_mcl.experiments.trajectories import Trajectory, plan
-    from canopy_mcl.synthetic import DatasetRequest, write_dataset
-    import cv2
-    gt = write_dataset(DatasetRequest(out_dir=folder, seed=1, snapshots=2), progress=lambda s: None)
-    map_img, trk = (os.path.join(folder, s["image"]) for s in gt["snapshots"])
-    res = gt["resolution"]
-    scene = prepare_scene(cv2.imread(map_img), cv2.imread(trk), res)
-    full = plan("narrow_passage", scene.geometry, scene.cost, res, seed=1)
-    route = os.path.join(folder, "route.csv")
-    Trajectory("narrow_passage_start", full.poses[:int(seconds * full.rate)], full.rate).write_csv(route)
-    flight = os.path.join(folder, "flight.bag")
-    subprocess.run(["rosrun", "canopy_mcl", "record_flight", "--map-image", map_img, "--tracking-image", trk,
-                    "--resolution", str(res), "--trajectory-csv", route, "--frame-rate", str(frame_rate),
-                    "--out", flight], check=True, stdout=subprocess.DEVNULL)
-    return flight, map_img, res
 
 
 def plot(rows, path):
@@ -113,7 +96,7 @@ def main(argv=None):
     procs = []
     with tempfile.TemporaryDirectory() as tmp:
         print(f"soak: recording a {SIM_SECONDS} s flight at {args.frame_rate:g} Hz ...", flush=True)
-        flight, map_img, res = record_flight(tmp, SIM_SECONDS, args.frame_rate)
+        flight, map_img, res = record_narrow_passage(tmp, SIM_SECONDS, args.frame_rate)
         port = env["ROS_MASTER_URI"].rsplit(":", 1)[1]
         log = open(os.path.join(args.out, "soak_launch.log"), "w")
         try:

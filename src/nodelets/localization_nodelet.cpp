@@ -217,7 +217,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
       // Its odometry cannot come yet: it would wait, unseen, in the tf filter. Not a time jump.
       const bool ahead = !now.isZero() && msg->header.stamp > now + ros::Duration(1.0);
       // Back by more than a second: a bag looped or the clock was reset. Less: a scan out of
-      // order (two publishers), updated on as it comes.
+      // order (two publishers), not a new run: onScan drops it (the filter cannot move back).
       if (!ahead && !last_arrival_.isZero() && msg->header.stamp + ros::Duration(1.0) < last_arrival_)
         restartTime(msg->header.stamp);
       countLostScans(msg->header.seq);
@@ -259,7 +259,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
       NODELET_WARN_THROTTLE(5.0, "no usable map yet; scan ignored");
       return;
     }
-    if (msg->header.stamp < last_stamp_) {  // from before a time jump: its odometry is gone
+    if (msg->header.stamp < last_stamp_) {  // out of order: older than the scan updated on
       ++dropped_scans_;
       return;
     }

@@ -10,8 +10,6 @@ import tempfile
 import time
 import unittest
 
-import cv2
-import numpy as np
 import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
@@ -19,10 +17,8 @@ from nodelet.srv import NodeletLoad
 from rosgraph_msgs.msg import Log
 from std_srvs.srv import Empty
 
-from canopy_mcl.experiments.runner import prepare_scene
-from canopy_mcl.experiments.trajectories import Trajectory, plan
 from canopy_mcl.msg import FilterStats
-from canopy_mcl.synthetic import DatasetRequest, write_dataset
+from canopy_mcl.ros.flight import record_narrow_passage
 
 LOOPS = 3
 SECONDS = 20         # of the narrow passage per loop; the first loop settles in 2-4
@@ -50,18 +46,7 @@ class BagLoopTest(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node("bag_loop_test")
         cls.tmp = tempfile.TemporaryDirectory()
-        folder = cls.tmp.name
-        gt = write_dataset(DatasetRequest(out_dir=folder, seed=1, snapshots=2), progress=lambda s: None)
-        map_img, trk = (os.path.join(folder, s["image"]) for s in gt["snapshots"])
-        res = gt["resolution"]
-        scene = prepare_scene(cv2.imread(map_img), cv2.imread(trk), res)
-        full = plan("narrow_passage", scene.geometry, scene.cost, res, seed=1)
-        route = os.path.join(folder, "route.csv")
-        Trajectory("narrow_passage_start", full.poses[:int(SECONDS * full.rate)], full.rate).write_csv(route)
-        flight = os.path.join(folder, "flight.bag")
-        subprocess.run(["rosrun", "canopy_mcl", "record_flight", "--map-image", map_img, "--tracking-image", trk,
-                        "--resolution", str(res), "--trajectory-csv", route, "--frame-rate", "5", "--out", flight],
-                       check=True, stdout=subprocess.DEVNULL, timeout=300)
+        flight, map_img, res = record_narrow_passage(cls.tmp.name, SECONDS, frame_rate=5)
 
         cls.truth = PerLoop("/ground_truth", PoseStamped)
         cls.poses = PerLoop("/amcl_pose", PoseWithCovarianceStamped)
