@@ -256,6 +256,10 @@ def execute_run(run: Run, ctx: RunContext, prepared):
     if pid == 0:
         _child(run, ctx, scene, trajectory)   # never returns
     exitcode = _wait(pid, ctx.time_limit)
+    if exitcode is None and is_done(ctx.out_dir, run):
+        # Its results were complete (written atomically, the summary last) and only the child's
+        # exit ran past the limit: the run is done, not failed and done at once.
+        return run.id, "done", f"{time.perf_counter() - t0:.1f} s"
     if exitcode is None:
         message = f"over the time limit of {ctx.time_limit:g} s: killed"
         atomic.write_json(failure, {"id": run.id, "error": message})
@@ -297,6 +301,9 @@ def run_campaign(c: Campaign, out_dir, client, progress=True, log=print) -> Camp
     ctxs = contexts(c, out_dir, pair_images)
     everything = runs(c)
     todo = [r for r in everything if not is_done(out_dir, r)]
+    for r in everything:   # a failure record beside finished results is stale (an older failure)
+        if is_done(out_dir, r) and os.path.exists(failure_path(out_dir, r)):
+            os.remove(failure_path(out_dir, r))
     log(f"campaign {c.name}: {len(everything)} runs, {len(everything) - len(todo)} already done, "
         f"{len(todo)} to run on {_describe(client)}")
     # Each pair is prepared once, just before its first run in the order of the runs.
