@@ -13,6 +13,7 @@ find_package(catkin REQUIRED COMPONENTS
   tf2 tf2_ros tf2_msgs tf2_geometry_msgs message_filters cv_bridge image_transport message_generation)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Eigen3 REQUIRED)
+find_package(OpenMP REQUIRED)  # the filter's threads (LocalizerParams::threads)
 find_package(yaml-cpp REQUIRED)
 find_package(MRPT 2.5 REQUIRED COMPONENTS slam maps obs bayes poses)
 # catkin has found the Python3 interpreter, which puts pybind11 in FindPython mode: it then
@@ -42,6 +43,7 @@ add_library(canopy_mcl_core
   src/core/virtual_scanner.cpp
   src/core/canopy_map.cpp
   src/core/likelihood_field.cpp
+  src/core/beam_sum.cpp
   src/core/localizer.cpp
   src/core/localizer_params.cpp
   src/core/recovery.cpp
@@ -55,9 +57,11 @@ add_library(canopy_mcl_core
 target_include_directories(canopy_mcl_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(canopy_mcl_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen
-  mrpt::slam mrpt::maps mrpt::obs mrpt::bayes mrpt::poses PRIVATE yaml-cpp)
+  mrpt::slam mrpt::maps mrpt::obs mrpt::bayes mrpt::poses PRIVATE yaml-cpp OpenMP::OpenMP_CXX)
 set_target_properties(canopy_mcl_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_options(canopy_mcl_core PRIVATE -O3)
+# The beam sum's two versions (plain and AVX2) give the same bits only without fused multiply-adds.
+set_source_files_properties(src/core/beam_sum.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 # ---- Python bindings: canopy_mcl._core -----------------------------------------------------
 pybind11_add_module(_core src/bindings/core_module.cpp)
@@ -97,6 +101,7 @@ if(benchmark_FOUND)
   target_link_libraries(bench_perception canopy_mcl_core benchmark::benchmark)
   add_executable(bench_localizer EXCLUDE_FROM_ALL bench/bench_localizer.cpp)
   target_link_libraries(bench_localizer canopy_mcl_core benchmark::benchmark)
+  target_include_directories(bench_localizer PRIVATE src/core)  # beam_sum.h: plain vs AVX2
   # the nodelets' message conversions: the chain as they run it
   add_executable(bench_live_chain EXCLUDE_FROM_ALL bench/bench_live_chain.cpp)
   target_include_directories(bench_live_chain PRIVATE ${catkin_INCLUDE_DIRS} src/nodelets)
@@ -138,6 +143,7 @@ if(CATKIN_ENABLE_TESTING)
     CANOPY_MCL_SHARED_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
   catkin_add_gtest(test_motion_and_likelihood test/gtest/test_motion_and_likelihood.cpp)
   target_link_libraries(test_motion_and_likelihood canopy_mcl_core gtest_main)
+  target_include_directories(test_motion_and_likelihood PRIVATE src/core)  # beam_sum.h
 
   add_rostest(test/rostest/canopy_mask.test)
   add_rostest(test/rostest/perception.test)

@@ -31,6 +31,7 @@ DEBIAN_PACKAGES := \
   rosbash rosout python3-std-msgs python3-std-srvs python3-sensor-msgs python3-nav-msgs \
   python3-geometry-msgs python3-nodelet python3-tf2-msgs python3-rosgraph-msgs \
   libmrpt-dev libopencv-dev python3-opencv libeigen3-dev pybind11-dev libyaml-cpp-dev \
+  libpcg-cpp-dev \
   libgtest-dev libgmock-dev googletest libbenchmark-dev \
   python3-numpy python3-yaml python3-matplotlib python3-pil python3-pandas python3-dask python3-distributed \
   python3-tqdm python3-pytest python3-roslz4 python3-scipy python3-gdal

@@ -34,6 +34,7 @@
   <depend>eigen</depend>
   <depend>yaml-cpp</depend>
   <depend>mrpt2</depend>
+  <build_depend>libpcg-cpp-dev</build_depend>
   <build_depend>message_generation</build_depend>
   <build_depend>pybind11-dev</build_depend>
   <build_depend>python3-dev</build_depend>

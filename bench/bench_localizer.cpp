@@ -6,7 +6,8 @@
 //
 // Arguments: particles, laser model (0 amcl-style field, 1 MRPT lmLikelihoodField_Thrun),
 // resampling (0 never: weight update only, 1 every update with our KLD resampler, 2 every update
-// with MRPT's KLD step). Baselines in the same run: MRPT's likelihood and MRPT's KLD step at the
+// with MRPT's KLD step), threads (LocalizerParams::threads). Times are wall-clock (UseRealTime):
+// with 2 threads, CPU time would count both. Baselines in the same run: MRPT's likelihood and MRPT's KLD step at the
 // same settings. amcl resamples every 2nd update (resample_interval).
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
@@ -15,8 +16,10 @@
 #include <cstring>
 #include <iostream>
 #include <memory>
+#include <random>
 #include <string>
 
+#include "beam_sum.h"
 #include "bench_input.h"
 #include "canopy_mcl/canopy_extractor.h"
 #include "canopy_mcl/canopy_map.h"
@@ -53,6 +56,7 @@ static void BM_FilterUpdate(benchmark::State& state) {
   p.resample_interval = state.range(2) == 0 ? 1 << 30 : 1;
   p.resampler = state.range(2) == 2 ? KldResampler::kMrpt : KldResampler::kAmcl;
   p.recovery_alpha_slow = 0;  // no random particles: a fixed count
+  p.threads = static_cast<int>(state.range(3));
   Localizer loc(g_map, p);
   loc.setPose(g_start, Eigen::Vector3d(0.01, 0.01, 0.001).asDiagonal());
   const VirtualScanner scanner;
@@ -70,12 +74,37 @@ static void BM_FilterUpdate(benchmark::State& state) {
                  (state.range(2) == 0 ? ", weight only"
                                       : state.range(2) == 1 ? ", KLD resampling (ours)"
                                                             : ", KLD resampling (MRPT's)") + ", " +
-                 std::to_string(loc.estimate().particles) + " particles");
+                 std::to_string(loc.estimate().particles) + " particles, " + std::to_string(p.threads) +
+                 " thread(s)");
 }
 BENCHMARK(BM_FilterUpdate)
-    ->Args({5000, 0, 0})->Args({5000, 1, 0})->Args({5000, 0, 1})->Args({5000, 0, 2})
-    ->Args({1000, 0, 0})->Args({1000, 0, 1})->Args({20000, 0, 0})->Args({20000, 0, 1})
-    ->Unit(benchmark::kMillisecond);
+    ->Args({5000, 0, 0, 1})->Args({5000, 1, 0, 1})->Args({5000, 0, 1, 1})->Args({5000, 0, 2, 1})
+    ->Args({1000, 0, 0, 1})->Args({1000, 0, 1, 1})->Args({20000, 0, 0, 1})->Args({20000, 0, 1, 1})
+    ->Args({20000, 0, 0, 2})->Args({5000, 0, 0, 2})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The laser model's inner loop alone: weight() of 5000 poses around the start (the scan's beams
+// prepared once), with the plain sum (arg 0, the baseline) or the AVX2 one (arg 1).
+static void BM_ScanWeight(benchmark::State& state) {
+  const bool avx2 = beam_sum::useAvx2(state.range(0) == 1);
+  const LikelihoodField field(g_map);
+  const VirtualScanner scanner;
+  const double u = g_start.x / g_resolution - 0.5, v = g_map.height() - g_start.y / g_resolution - 0.5;
+  const VirtualScan s = scanner.scan(g_mask, {u, v}, g_resolution);
+  const PreparedBeams beams = field.prepare(selectBeams(s.ranges, s.angle_min, s.angle_increment, s.range_max, 60));
+  std::vector<mrpt::math::TPose2D> poses;
+  std::mt19937_64 rng(1);
+  std::normal_distribution<double> n01;
+  for (int i = 0; i < 5000; ++i) poses.push_back({g_start.x + 0.1 * n01(rng), g_start.y + 0.1 * n01(rng), 0.05 * n01(rng)});
+  for (auto _ : state) {
+    double sum = 0;
+    for (const auto& p : poses) sum += field.weight(p, beams);
+    benchmark::DoNotOptimize(sum);
+  }
+  beam_sum::useAvx2(true);
+  state.SetLabel(std::string(avx2 ? "AVX2" : "plain") + ", 5000 poses x " + std::to_string(beams.size()) + " beams");
+}
+BENCHMARK(BM_ScanWeight)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 int main(int argc, char** argv) {
   bench::Input in;

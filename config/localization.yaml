@@ -77,3 +77,6 @@ scan_queue_size: 100
 # Start: global localization (the kidnapped robot), unless initial_pose_x/y/a (and
 # initial_cov_xx/yy/aa) are given.
 seed: 1                        # of the filter's random draws (not in amcl)
+# Threads that move and weigh the particles (not in amcl): a robot with spare cores gets a
+# faster update (docs/performance.md); any count gives the same run, bit for bit.
+threads: 1

@@ -17,6 +17,10 @@
 
 namespace canopy_mcl {
 
+namespace beam_sum {
+struct Sensor;
+}
+
 struct LikelihoodFieldParams {
   double z_hit = 0.95;       // laser_z_hit
   double z_rand = 0.05;      // laser_z_rand
@@ -52,31 +56,55 @@ ScanBeams selectBeams(const std::vector<float>& ranges, float angle_min, float a
 // The beams of `beams` at the indices `keep`, in that order.
 ScanBeams subsetOf(const ScanBeams& beams, const std::vector<int>& keep);
 
+// One scan's beams made ready for weighing many poses (LikelihoodField::prepare): the end points
+// in map cells, and the p^3 of each of the field's distance steps for this scan's z_rand /
+// range_max, so that a beam costs two lookups and an add.
+struct PreparedBeams {
+  // End points in the sensor frame, in cells; padded with the sensor's own point to a multiple
+  // of 8 (the AVX2 sum's width).
+  std::vector<float> col, row;
+  int beams = 0;                // without the padding
+  float reach = 0;              // the farthest end point, in cells
+  float term_of_q[256] = {};  // p^3 of each distance step
+  int size() const { return beams; }
+};
+
 class LikelihoodField {
  public:
   LikelihoodField(const CanopyMap& map, const LikelihoodFieldParams& params = {});
 
-  // amcl's (unnormalized) weight of the beams seen from `pose` (map frame).
-  double weight(const mrpt::math::TPose2D& pose, const ScanBeams& beams) const;
+  // `beams` ready for weight(pose, prepared): once per scan, for all the particles.
+  PreparedBeams prepare(const ScanBeams& beams) const;
+
+  // amcl's (unnormalized) weight of the beams seen from `pose` (map frame). The sum runs in a
+  // fixed order of 8 lanes (AVX2 where the CPU has it), the same bits on every CPU.
+  double weight(const mrpt::math::TPose2D& pose, const PreparedBeams& beams) const;
+  double weight(const mrpt::math::TPose2D& pose, const ScanBeams& beams) const {
+    return weight(pose, prepare(beams));
+  }
 
   // Distance (m) from a map point to the nearest outline, capped at max_dist.
   double distance(double x, double y) const;
 
   // Beam skipping's count: adds `w` to agree[i] for each beam i whose end point seen from
   // `pose` lies within `within` m of an outline.
-  void addAgreement(const mrpt::math::TPose2D& pose, const ScanBeams& beams, double within, double w,
+  void addAgreement(const mrpt::math::TPose2D& pose, const PreparedBeams& beams, double within, double w,
                     double* agree) const;
 
   const LikelihoodFieldParams& params() const { return params_; }
 
  private:
-  // Calls f(beam index, the field's step at the beam's end point; kOutside beyond the map).
-  template <class F>
-  void forEachEndStep(const mrpt::math::TPose2D& pose, const ScanBeams& beams, F f) const;
+  // The sensor at `pose` in cells of the padded field; whether every end point of `beams` lies
+  // inside it (then no bounds check is needed).
+  bool place(const mrpt::math::TPose2D& pose, const PreparedBeams& beams, beam_sum::Sensor& at) const;
 
   LikelihoodFieldParams params_;
   int width_ = 0, height_ = 0;
-  double resolution_ = 0, origin_x_ = 0, origin_y_ = 0;
+  double resolution_ = 0, inv_resolution_ = 0, origin_x_ = 0, origin_y_ = 0;
+  // The field extends kPad cells beyond the map on every side (at kOutside), so that the beams
+  // of a particle at least a scan's reach inside the padded field need no bounds check.
+  static constexpr int kPad = 256;
+  int stride_ = 0, padded_rows_ = 0;
   // Per cell, rows from the bottom (y up): the distance to the nearest outline in steps of
   // max_dist / 255 (7.8 mm at the paper's 2 m, well below a map cell), one byte a cell: a
   // 4000 x 3500 map's field is 14 MB, which stays in the CPU's cache where floats (56 MB) did

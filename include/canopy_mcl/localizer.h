@@ -20,10 +20,12 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <pcg_random.hpp>
 #include <mrpt/math/TPose2D.h>
 
 #include <cstdint>
 #include <memory>
+#include <random>
 #include <vector>
 
 #include "canopy_mcl/canopy_map.h"
@@ -165,7 +167,8 @@ class Localizer {
     std::vector<size_t> members;
   };
   mutable std::unique_ptr<EstimateScratch> estimate_;
-  std::mt19937_64 rng_;
+  std::mt19937_64 rng_;               // draws made in order: resampling, random poses
+  std::vector<pcg64> motion_rngs_;    // the motion model's, one per particle block (stream = block)
 };
 
 }  // namespace canopy_mcl

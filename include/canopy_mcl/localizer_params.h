@@ -69,6 +69,9 @@ struct LocalizerParams {
                                          // do_beamskip, beam_skip_*
   OmniMotionParams odom;                 // odom_alpha1..5 (odom_model_type omni-corrected)
   uint64_t seed = 1;                     // seed of the filter's random draws
+  // Not in amcl. Threads that move and weigh the particles (OpenMP); the result is the same bits
+  // for any count (particle_blocks.h). Campaigns run one per Dask worker.
+  int threads = 1;
 };
 
 // The most candidates of a global start, as a multiple of max_particles (memory: 32 bytes each).

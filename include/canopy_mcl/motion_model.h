@@ -5,6 +5,7 @@
 
 #include <mrpt/math/TPose2D.h>
 
+#include <cmath>
 #include <random>
 
 #include "canopy_mcl/ziggurat.h"
@@ -33,8 +34,10 @@ class OmniMotionModel {
   // The increment between two odometry poses (odom frame), once per update.
   void setIncrement(const mrpt::math::TPose2D& odom_before, const mrpt::math::TPose2D& odom_now);
 
-  // Moves one particle by the increment with sampled noise (three standard normal draws).
-  void sample(mrpt::math::TPose2D& particle, std::mt19937_64& rng);
+  // Moves one particle by the increment with sampled noise (three standard normal draws from
+  // `rng`, a 64-bit generator).
+  template <class Rng>
+  void sample(mrpt::math::TPose2D& particle, Rng& rng) const;
 
   const OmniMotionParams& params() const { return params_; }
 
@@ -44,5 +47,21 @@ class OmniMotionModel {
   double trans_sd_ = 0, rot_sd_ = 0, strafe_sd_ = 0;
   StandardNormal n01_;  // the ziggurat: three draws per particle and update
 };
+
+template <class Rng>
+void OmniMotionModel::sample(mrpt::math::TPose2D& p, Rng& rng) const {
+  // float sine and cosine: twice as fast, and their 1e-7 error moves a 0.2 m step by 20 nm
+  float sf, cf;
+  ::sincosf(static_cast<float>(bearing_ + p.phi), &sf, &cf);
+  const double c = cf, s = sf;
+  const double trans = trans_ + trans_sd_ * n01_(rng);
+  const double rot = rot_ + rot_sd_ * n01_(rng);
+  const double strafe = strafe_sd_ * n01_(rng);
+  p.x += trans * c + strafe * s;
+  p.y += trans * s - strafe * c;
+  p.phi += rot;  // rot is small: one wrap step suffices
+  if (p.phi > M_PI) p.phi -= 2 * M_PI;
+  else if (p.phi <= -M_PI) p.phi += 2 * M_PI;
+}
 
 }  // namespace canopy_mcl

@@ -1,6 +1,10 @@
 #include "canopy_mcl/likelihood_field.h"
 
+#include "beam_sum.h"
+
 #include <opencv2/imgproc.hpp>
+
+#include <algorithm>
 
 #include <cmath>
 #include <stdexcept>
@@ -41,6 +45,7 @@ LikelihoodField::LikelihoodField(const CanopyMap& map, const LikelihoodFieldPara
   width_ = map.width();
   height_ = map.height();
   resolution_ = map.resolution;
+  inv_resolution_ = 1.0 / resolution_;
   origin_x_ = map.origin_x;
   origin_y_ = map.origin_y;
   cv::Mat not_outline = map.image != kMapOutline, dist_px;
@@ -53,11 +58,13 @@ LikelihoodField::LikelihoodField(const CanopyMap& map, const LikelihoodFieldPara
     const double m = q * step_;
     hit_of_q_[q] = static_cast<float>(params_.z_hit * std::exp(-m * m * k));
   }
-  dist_q_.resize(static_cast<size_t>(width_) * height_);
+  stride_ = width_ + 2 * kPad;
+  padded_rows_ = height_ + 2 * kPad;
+  dist_q_.assign(static_cast<size_t>(stride_) * padded_rows_, kOutside);
   const double per_step = resolution_ / step_;
   for (int row = 0; row < height_; ++row) {
     const float* d = dist_px.ptr<float>(height_ - 1 - row);  // y up
-    uint8_t* out = &dist_q_[static_cast<size_t>(row) * width_];
+    uint8_t* out = &dist_q_[static_cast<size_t>(row + kPad) * stride_ + kPad];
     for (int col = 0; col < width_; ++col)
       out[col] = static_cast<uint8_t>(std::min(255.0, std::round(d[col] * per_step)));
   }
@@ -67,48 +74,63 @@ double LikelihoodField::distance(double x, double y) const {
   const int col = static_cast<int>(std::floor((x - origin_x_) / resolution_));
   const int row = static_cast<int>(std::floor((y - origin_y_) / resolution_));
   if (col < 0 || row < 0 || col >= width_ || row >= height_) return params_.max_dist;
-  return dist_q_[static_cast<size_t>(row) * width_ + col] * step_;
+  return dist_q_[static_cast<size_t>(row + kPad) * stride_ + col + kPad] * step_;
 }
 
-template <class F>
-void LikelihoodField::forEachEndStep(const mrpt::math::TPose2D& pose, const ScanBeams& beams, F f) const {
-  // In cell units, relative to the map's origin: cell = floor(origin-relative end point / res).
+PreparedBeams LikelihoodField::prepare(const ScanBeams& beams) const {
+  PreparedBeams out;
   const float inv_res = static_cast<float>(1.0 / resolution_);
-  float c, s;  // float is enough here (the beam ends are floats) and twice as fast as double
-  ::sincosf(static_cast<float>(pose.phi), &s, &c);
-  c *= inv_res, s *= inv_res;
-  const float px = static_cast<float>((pose.x - origin_x_) / resolution_);
-  const float py = static_cast<float>((pose.y - origin_y_) / resolution_);
-  const float w = static_cast<float>(width_), h = static_cast<float>(height_);
-  const float* ex = beams.end_x.data();
-  const float* ey = beams.end_y.data();
-  for (int i = 0, n = beams.size(); i < n; ++i) {
-    const float fc = px + c * ex[i] - s * ey[i];
-    const float fr = py + s * ex[i] + c * ey[i];
-    uint8_t q = kOutside;
-    if (fc >= 0 && fr >= 0 && fc < w && fr < h)
-      q = dist_q_[static_cast<size_t>(static_cast<int>(fr)) * width_ + static_cast<int>(fc)];
-    f(i, q);
+  out.beams = beams.size();
+  out.col.assign((out.beams + 7) / 8 * 8, 0.0f);
+  out.row.assign(out.col.size(), 0.0f);
+  for (int i = 0; i < out.beams; ++i) {
+    out.col[i] = beams.end_x[i] * inv_res, out.row[i] = beams.end_y[i] * inv_res;
+    out.reach = std::max(out.reach, std::hypot(out.col[i], out.row[i]));
   }
-}
-
-double LikelihoodField::weight(const mrpt::math::TPose2D& pose, const ScanBeams& beams) const {
   const float rand = static_cast<float>(params_.z_rand / beams.range_max);
-  float sum = 0;
-  forEachEndStep(pose, beams, [&](int, uint8_t q) {
+  for (int q = 0; q < 256; ++q) {
     const float pz = hit_of_q_[q] + rand;
-    sum += pz * pz * pz;
-  });
-  return 1.0 + sum;
+    out.term_of_q[q] = pz * pz * pz;
+  }
+  return out;
 }
 
-void LikelihoodField::addAgreement(const mrpt::math::TPose2D& pose, const ScanBeams& beams, double within,
+bool LikelihoodField::place(const mrpt::math::TPose2D& pose, const PreparedBeams& beams,
+                            beam_sum::Sensor& at) const {
+  ::sincosf(static_cast<float>(pose.phi), &at.s, &at.c);  // float: the beam ends are floats
+  at.pc = static_cast<float>((pose.x - origin_x_) * inv_resolution_ + kPad);  // cells of the padded field
+  at.pr = static_cast<float>((pose.y - origin_y_) * inv_resolution_ + kPad);
+  const float reach = beams.reach + 2;  // a cell of margin for the rounding of the end points
+  return at.pc >= reach && at.pr >= reach && at.pc + reach < stride_ && at.pr + reach < padded_rows_;
+}
+
+double LikelihoodField::weight(const mrpt::math::TPose2D& pose, const PreparedBeams& beams) const {
+  beam_sum::Sensor at;
+  const bool inside = place(pose, beams, at);
+  const beam_sum::Field field{dist_q_.data(), stride_, padded_rows_, kOutside};
+  const beam_sum::Beams b{beams.col.data(), beams.row.data(), beams.size()};
+  return 1.0 + (inside ? beam_sum::sumInside(field, b, at, beams.term_of_q)
+                       : beam_sum::sumChecked(field, b, at, beams.term_of_q));
+}
+
+void LikelihoodField::addAgreement(const mrpt::math::TPose2D& pose, const PreparedBeams& beams, double within,
                                    double w, double* agree) const {
   const double steps = within / step_;  // the field's steps below `within` (beyond the map: 255)
   const int limit = steps >= 255 ? 255 : static_cast<int>(std::ceil(steps));
-  forEachEndStep(pose, beams, [&](int i, uint8_t q) {
-    if (q < limit) agree[i] += w;
-  });
+  beam_sum::Sensor at;
+  const bool inside = place(pose, beams, at);
+  const beam_sum::Field field{dist_q_.data(), stride_, padded_rows_, kOutside};
+  const beam_sum::Beams b{beams.col.data(), beams.row.data(), beams.size()};
+  alignas(32) int cell[beam_sum::kChunk];
+  for (int first = 0; first < b.n; first += beam_sum::kChunk) {
+    const int count = std::min(beam_sum::kChunk, b.n - first);
+    if (inside) beam_sum::cellsInside(field, b, at, first, count, cell);
+    else beam_sum::cellsChecked(field, b, at, first, count, cell);
+    for (int j = 0; j < count; ++j) {
+      const int q = cell[j] < 0 ? kOutside : dist_q_[cell[j]];
+      agree[first + j] += w * static_cast<double>(q < limit);  // no branch: it would be a coin toss
+    }
+  }
 }
 
 ScanBeams subsetOf(const ScanBeams& beams, const std::vector<int>& keep) {

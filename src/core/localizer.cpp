@@ -1,5 +1,7 @@
 #include "canopy_mcl/localizer.h"
 
+#include "particle_blocks.h"
+
 #include <Eigen/Cholesky>
 #include <mrpt/bayes/CParticleFilter.h>
 #include <mrpt/maps/COccupancyGridMap2D.h>
@@ -30,6 +32,7 @@ using mrpt::math::TPose2D;
 struct Localizer::Filter : public mrpt::slam::CMonteCarloLocalization2D {
   const LikelihoodField* field = nullptr;
   const ScanBeams* beams = nullptr;
+  PreparedBeams prepared;  // the beams of the scan being weighed, for field->weight
   bool use_mrpt_model = false;
   // The hook's second output, for recovery: each particle's per-beam fit (Localizer::weigh).
   mutable std::vector<double> fit;
@@ -54,7 +57,7 @@ struct Localizer::Filter : public mrpt::slam::CMonteCarloLocalization2D {
 
   // Our laser model's log-likelihood of particle i at `pose`; records its fit.
   double logLikelihood(size_t i, const TPose2D& pose) const {
-    const double p = field->weight(pose, *beams);
+    const double p = field->weight(pose, prepared);
     // Recovery compares fit quality, so it records the mean per-beam term: a robot that sees few
     // canopies (a headland) fits as well as one that sees many, while a kidnapped one fits badly.
     if (i < fit.size()) fit[i] = (p - 1.0) / std::max(1, beams->size());
@@ -65,15 +68,30 @@ struct Localizer::Filter : public mrpt::slam::CMonteCarloLocalization2D {
 namespace {
 
 // The one weight normalisation: linear weights exp(log_w - max log_w) (the largest is 1), into
-// `w`; returns their sum.
+// `w`, the exponentials on `threads` threads; returns their sum (in particle order).
 template <class Particles>
-double linearWeights(const Particles& ps, std::vector<double>& w) {
+double linearWeights(const Particles& ps, std::vector<double>& w, int threads = 1) {
   double max_log = -INFINITY;
   for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
   w.resize(ps.size());
+  forEachBlock(ps.size(), threads, [&](size_t, size_t begin, size_t end) {
+    auto it = ps.begin() + begin;
+    for (size_t i = begin; i < end; ++i, ++it) {
+      const double d = it->log_w - max_log;
+      w[i] = d < -746 ? 0.0 : std::exp(d);  // exp is 0 there, and its underflow path is slow
+    }
+  });
   double total = 0;
-  for (size_t i = 0; i < ps.size(); ++i) w[i] = std::exp(ps[i].log_w - max_log), total += w[i];
+  for (double v : w) total += v;
   return total;
+}
+
+// MRPT's global generator as new from `seed`. randomize(seed) alone keeps the spare value its
+// std::normal_distribution caches: MRPT's KLD step draws one Gaussian per particle (from the
+// zero-noise action), so after a run with an odd count the next run's uniform draws shifted by
+// one and a seeded run depended on the run before it in the process.
+void seedMrptGenerator(uint64_t seed) {
+  mrpt::random::getRandomGenerator() = mrpt::random::CRandomGenerator(static_cast<uint32_t>(seed));
 }
 
 mrpt::maps::COccupancyGridMap2D::Ptr toGrid(const CanopyMap& map) {
@@ -116,7 +134,7 @@ Localizer::Localizer(const CanopyMap& map, const LocalizerParams& params)
   map_info_.origin_y = map.origin_y;
   map_info_.image = cv::Mat(map.height(), map.width(), CV_8UC1, cv::Scalar(0));  // size only
 
-  mrpt::random::getRandomGenerator().randomize(static_cast<uint32_t>(params_.seed));
+  seedMrptGenerator(params_.seed);
   filter_ = std::make_unique<Filter>();
   Filter& f = *filter_;
   f.grid = toGrid(map);
@@ -182,9 +200,10 @@ double Localizer::seedFromScan(const ScanBeams& beams) {
   std::vector<TPose2D> candidates(n);
   std::vector<double> w(n);
   double fit = 0;
+  const PreparedBeams prepared = field_->prepare(beams);
   for (size_t i = 0; i < n; ++i) {
     candidates[i] = randomFreePose();
-    w[i] = field_->weight(candidates[i], beams);
+    w[i] = field_->weight(candidates[i], prepared);
     fit += w[i] - 1.0;
   }
   AliasSampler sampler;  // local: its memory goes with the candidates
@@ -198,7 +217,8 @@ double Localizer::seedFromScan(const ScanBeams& beams) {
 void Localizer::restart(uint64_t seed) {
   params_.seed = seed;
   rng_.seed(seed);
-  mrpt::random::getRandomGenerator().randomize(static_cast<uint32_t>(seed));
+  motion_rngs_.clear();
+  seedMrptGenerator(seed);
   have_odom_ = false;
   skipped_scans_ = 0;
   globalLocalization();
@@ -332,6 +352,11 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   report.updated = true;
   ScanBeams beams = selectBeams(scan.ranges, scan.angle_min, scan.angle_increment,
                                 scan.range_max, params_.laser.max_beams);
+  // The weights this scan updates, normalised (sum 1): for beam skipping and the fit.
+  if (!seed_pending_) {
+    const double total = linearWeights(filter_->m_particles, resample_.prior, params_.threads);
+    for (double& w : resample_.prior) w /= total;
+  }
   // Beam skipping (not for the seeded start's candidates: there is no particle set to agree yet).
   if (params_.laser.do_beamskip && !seed_pending_ && params_.laser_model == LaserModel::kLikelihoodField)
     report.skipped_beams = skipBeams(beams);
@@ -373,16 +398,16 @@ int Localizer::skipBeams(ScanBeams& beams) const {
   const int n = beams.size();
   if (n == 0) return 0;
   const auto& ps = filter_->m_particles;
-  std::vector<double>& w = estimate_->weights;
-  linearWeights(ps, w);
+  const std::vector<double>& w = resample_.prior;  // update() computed them
   // The agreement is a share of the weight: every k-th particle estimates it to about 2 % at
   // 512 of them, at a tenth of the cost of all 5000.
   constexpr size_t kSample = 512;
   const size_t step = std::max<size_t>(1, ps.size() / kSample);
   std::vector<double> agree(n, 0.0);
   double total = 0;
+  const PreparedBeams prepared = field_->prepare(beams);
   for (size_t i = 0; i < ps.size(); i += step) {
-    field_->addAgreement(ps[i].d, beams, params_.laser.beam_skip_distance, w[i], agree.data());
+    field_->addAgreement(ps[i].d, prepared, params_.laser.beam_skip_distance, w[i], agree.data());
     total += w[i];
   }
   std::vector<int> keep;
@@ -398,7 +423,15 @@ int Localizer::skipBeams(ScanBeams& beams) const {
 void Localizer::move(const TPose2D& odom) {
   if (have_odom_) {  // the first odometry only sets the reference
     motion_.setIncrement(last_odom_, odom);
-    for (auto& p : filter_->m_particles) motion_.sample(p.d, rng_);
+    auto& ps = filter_->m_particles;
+    // each block its own stream (particle_blocks.h): the same draws on any number of threads
+    for (size_t b = motion_rngs_.size(); b < particleBlocks(ps.size()); ++b)
+      motion_rngs_.emplace_back(params_.seed, b);
+    forEachBlock(ps.size(), params_.threads, [&](size_t b, size_t begin, size_t end) {
+      pcg64& rng = motion_rngs_[b];
+      auto it = ps.begin() + begin;
+      for (size_t i = begin; i < end; ++i, ++it) motion_.sample(it->d, rng);
+    });
   }
   have_odom_ = true;
   last_odom_ = odom;
@@ -407,15 +440,12 @@ void Localizer::move(const TPose2D& odom) {
 double Localizer::weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld) {
   Filter& f = *filter_;
   f.beams = &beams;
+  f.prepared = field_->prepare(beams);
   // The fit is the expected per-beam likelihood, sum(w_prior * p), without amcl's division by
   // the particle count: KLD changes the count from update to update (20000 at the start, about
   // 1000 once converged), which would make the averages jump. MRPT's KLD step resamples first,
   // so its prior weights are uniform.
-  std::vector<double>& prior = resample_.prior;
-  if (!mrpt_kld) {
-    const double total = linearWeights(f.m_particles, prior);
-    for (double& w : prior) w /= total;
-  }
+  const std::vector<double>& prior = resample_.prior;  // update() computed them
   f.fit.assign(std::max<size_t>(params_.max_particles, f.m_particles.size()) + 1, 0.0);
   if (!f.use_mrpt_model && !mrpt_kld) {
     // MRPT's update stage (pfStandardProposal without an action: log_w += log-likelihood *
@@ -423,10 +453,13 @@ double Localizer::weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld)
     // and its rotation matrix, a virtual call; normalizeWeights' dynamic_cast per particle):
     // the same arithmetic, bit for bit (the yaw MRPT's CPose3D hands the hook is wrapToPi(phi)).
     const double pow_factor = f.pf.m_options.powFactor;
-    for (size_t i = 0; i < f.m_particles.size(); ++i) {
-      auto& p = f.m_particles[i];
-      p.log_w += f.logLikelihood(i, TPose2D(p.d.x, p.d.y, mrpt::math::wrapToPi(p.d.phi))) * pow_factor;
-    }
+    forEachBlock(f.m_particles.size(), params_.threads, [&](size_t, size_t begin, size_t end) {
+      auto it = f.m_particles.begin() + begin;
+      for (size_t i = begin; i < end; ++i, ++it) {
+        auto& p = *it;
+        p.log_w += f.logLikelihood(i, TPose2D(p.d.x, p.d.y, mrpt::math::wrapToPi(p.d.phi))) * pow_factor;
+      }
+    });
     double max_log = -INFINITY;
     for (const auto& p : f.m_particles) max_log = std::max(max_log, p.log_w);
     for (auto& p : f.m_particles) p.log_w -= max_log;

@@ -87,6 +87,8 @@ const std::vector<Info> kTable = {
      "Omni model: strafe noise from translation."},
     {"seed", Kind::kInteger, CANOPY_FIELD(seed), 0, 9223372036854775807.0, false, false, {}, "", false,
      "Seed of the filter's random draws: the same seed and input give the same run."},
+    {"threads", Kind::kInteger, CANOPY_FIELD(threads), 1, 64, false, false, {}, "", false,
+     "Threads that move and weigh the particles; any count gives the same result, bit for bit."},
 };
 
 #undef CANOPY_FIELD

@@ -37,20 +37,4 @@ void OmniMotionModel::setIncrement(const mrpt::math::TPose2D& before,
   strafe_sd_ = std::sqrt(a.alpha1 * rot_ * rot_ + a.alpha5 * trans_ * trans_);
 }
 
-void OmniMotionModel::sample(mrpt::math::TPose2D& p, std::mt19937_64& rng) {
-  auto& n01 = n01_;
-  // float sine and cosine: twice as fast, and their 1e-7 error moves a 0.2 m step by 20 nm
-  float sf, cf;
-  ::sincosf(static_cast<float>(bearing_ + p.phi), &sf, &cf);
-  const double c = cf, s = sf;
-  const double trans = trans_ + trans_sd_ * n01(rng);
-  const double rot = rot_ + rot_sd_ * n01(rng);
-  const double strafe = strafe_sd_ * n01(rng);
-  p.x += trans * c + strafe * s;
-  p.y += trans * s - strafe * c;
-  p.phi += rot;  // rot is small: one wrap step suffices
-  if (p.phi > M_PI) p.phi -= 2 * M_PI;
-  else if (p.phi <= -M_PI) p.phi += 2 * M_PI;
-}
-
 }  // namespace canopy_mcl

@@ -305,3 +305,36 @@ TEST(Localizer, TheGlobalStartIsSeededByTheFirstScan) {
               seeded, plain);
   EXPECT_GT(seeded, 1.2 * plain);  // drawn by weight 1 + n f, the mean fit must rise (measured: 1.4x)
 }
+
+// A robot with spare cores sets `threads`; its runs must not change with the count: every
+// particle and weight the same, bit for bit, after a global start on 20000 particles (many
+// blocks of particle_blocks.h, the set shrinking through KLD resampling).
+TEST(Localizer, AnyThreadCountGivesTheSameRunBitForBit) {
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  const VirtualScanner scanner;
+  auto run = [&](int threads) {
+    LocalizerParams p;
+    p.seed = 11;
+    p.threads = threads;
+    p.max_particles = 20000;
+    Localizer loc(map, p);
+    for (int k = 0; k < 90; ++k) {  // 3 s east along the aisle y = 8.55 at 1 m/s
+      const TPose2D truth(6 + k / 30.0, 8.55, 0.0);
+      loc.update({k / 30.0, 0, 0}, castScan(mask, map, scanner, truth));
+    }
+    return std::make_pair(loc.particles(), loc.weights());
+  };
+  const auto one = run(1);
+  EXPECT_LT(one.first.size(), 20000u);  // KLD resampled: the blocks changed on the way
+  for (int threads : {2, 3}) {
+    const auto other = run(threads);
+    ASSERT_EQ(one.first.size(), other.first.size()) << threads << " threads";
+    for (size_t i = 0; i < one.first.size(); ++i) {
+      ASSERT_EQ(one.first[i].x, other.first[i].x) << threads << " threads, particle " << i;
+      ASSERT_EQ(one.first[i].y, other.first[i].y) << threads << " threads, particle " << i;
+      ASSERT_EQ(one.first[i].phi, other.first[i].phi) << threads << " threads, particle " << i;
+      ASSERT_EQ(one.second[i], other.second[i]) << threads << " threads, particle " << i;
+    }
+  }
+}

@@ -11,6 +11,7 @@
 #include "canopy_mcl/likelihood_field.h"
 #include "canopy_mcl/motion_model.h"
 #include "canopy_mcl/ziggurat.h"
+#include "beam_sum.h"
 
 using namespace canopy_mcl;
 using mrpt::math::TPose2D;
@@ -113,6 +114,51 @@ TEST(LikelihoodField, TheTruePoseOutweighsAShiftedOne) {
   EXPECT_GT(at_truth, f.weight({7, 5.5, 0}, beams));
   EXPECT_GT(at_truth, f.weight({7, 5, 0.3}, beams));
   EXPECT_NEAR(at_truth, 1.0 + beams.size() * std::pow(0.95 + 0.05 / 6.5, 3), 0.25 * beams.size());
+}
+
+namespace {
+// `n` beams of random directions and ranges up to 6 m, as a scan of range_max 6.5 m.
+ScanBeams randomBeams(int n, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> range(0.1, 6.0);
+  std::vector<float> ranges(n);
+  for (auto& r : ranges) r = static_cast<float>(range(rng));
+  return selectBeams(ranges, -M_PI, 2 * M_PI / n, 6.5f, n);
+}
+}  // namespace
+
+TEST(LikelihoodField, WeightIsAmclsSumOfCubesAlsoForBeamsLeavingTheMap) {
+  const LikelihoodField f(discMap());
+  const LikelihoodFieldParams& p = f.params();
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> x(-7, 27), y(-7, 17), phi(-M_PI, M_PI);  // the map is 20 x 10 m
+  for (int k = 0; k < 300; ++k) {
+    const ScanBeams beams = randomBeams(1 + k % 70, rng);
+    const TPose2D pose{x(rng), y(rng), phi(rng)};
+    double expected = 1;
+    for (int i = 0; i < beams.size(); ++i) {
+      const double c = std::cos(pose.phi), s = std::sin(pose.phi);
+      const double d = f.distance(pose.x + c * beams.end_x[i] - s * beams.end_y[i],
+                                  pose.y + s * beams.end_x[i] + c * beams.end_y[i]);
+      expected += std::pow(p.z_hit * std::exp(-d * d / (2 * p.sigma_hit * p.sigma_hit)) + p.z_rand / 6.5, 3);
+    }
+    // the end points land in the same cells but for a few on a cell's edge (float against double)
+    EXPECT_NEAR(f.weight(pose, beams), expected, 0.01 * beams.size()) << "pose " << k;
+  }
+}
+
+TEST(LikelihoodField, PlainAndAvx2SumsGiveTheSameBits) {
+  if (!beam_sum::useAvx2(true)) GTEST_SKIP() << "this CPU has no AVX2";
+  const LikelihoodField f(discMap());
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> x(-3, 23), y(-3, 13), phi(-M_PI, M_PI);
+  for (int k = 0; k < 2000; ++k) {
+    const PreparedBeams beams = f.prepare(randomBeams(1 + k % 70, rng));  // every tail length
+    const TPose2D pose{x(rng), y(rng), phi(rng)};
+    beam_sum::useAvx2(false);
+    const double plain = f.weight(pose, beams);
+    beam_sum::useAvx2(true);
+    ASSERT_EQ(plain, f.weight(pose, beams)) << "pose " << k << ", " << beams.size() << " beams";
+  }
 }
 
 TEST(LikelihoodField, SelectBeamsSkipsInvalidAndKeepsAtMostMaxBeams) {

@@ -64,6 +64,7 @@ def test_a_heading_and_parameters_that_disagree_are_refused():
     (dict(params={"laser_z_hit": "high"}), "params.laser_z_hit: must be a number, got 'high'"),
     (dict(params={"max_particles": 2.9}), "params.max_particles: must be an integer, got 2.9"),
     (dict(params={"laser_model_type": "beam"}), "params.laser_model_type: must be one of likelihood_field, "),
+    (dict(params={"threads": 2}), "params.threads: a campaign runs one filter thread per Dask worker, got 2"),
 ])
 def test_mistakes_are_named(change, message):
     with pytest.raises(CampaignError) as e:

@@ -54,6 +54,15 @@ def test_every_filter_path_finds_the_robot():
         assert np.hypot(*(est[-1, :2] - end)) < 0.3, (resampler, model, est[-1])
 
 
+def test_a_seeded_run_does_not_depend_on_the_runs_before_it():
+    # MRPT's global generator kept a cached Gaussian across seeding (localizer.cpp,
+    # seedMrptGenerator): a campaign worker's runs then depended on the order they came in
+    first, _ = run("mrpt", "likelihood_field")
+    run("mrpt", "mrpt_likelihood_field")
+    again, _ = run("mrpt", "likelihood_field")
+    assert np.array_equal(first, again)
+
+
 def rows():
     for resampler, model in PATHS:
         est, particles = run(resampler, model)

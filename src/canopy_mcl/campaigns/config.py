@@ -232,6 +232,9 @@ def _check_params(params):
         parameters.check(params)
     except ValueError as e:    # values that only clash together (min above max)
         raise CampaignError(f"params: {e}") from None
+    if params.get("threads", 1) != 1:   # each worker runs one filter at a time, on one core
+        raise CampaignError(f"params.threads: a campaign runs one filter thread per Dask worker, got "
+                            f"{params['threads']}; use --workers for more cores")
 
 
 def load(path, base_dir=None) -> Campaign:
