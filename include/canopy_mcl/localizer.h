@@ -155,6 +155,7 @@ class Localizer {
   Recovery recovery_{params_};
   struct ResampleScratch {  // kept between updates: no allocation per update
     std::vector<double> weights, prior;
+    double prior_total = 0;  // the sum of `prior`
     AliasSampler sampler;
     KldBins bins;
     std::vector<mrpt::math::TPose2D> drawn;

@@ -74,12 +74,26 @@ __attribute__((target("avx2"))) inline void cells8Avx2(const Field& f, const Bea
                                        _mm256_cvttps_epi32(fc)));
 }
 
-// Each 8 cells summed as soon as they are computed: 20 % faster than all cells first.
+// Each 8 cells summed as soon as they are computed (20 % faster than all cells first), taken out
+// of the vector through registers rather than memory.
 __attribute__((target("avx2"))) float sumAvx2(const Field& f, const Beams& b, const Sensor& at, const float* t) {
   Lanes lanes;
-  alignas(32) int cell[8];
+  const __m256 c = _mm256_set1_ps(at.c), s = _mm256_set1_ps(at.s);
+  const __m256 pc = _mm256_set1_ps(at.pc), pr = _mm256_set1_ps(at.pr);
+  const __m256i stride = _mm256_set1_epi32(f.stride);
   for (int i = 0; i < b.n; i += 8) {
-    cells8Avx2(f, b, at, i, cell);
+    const __m256 x = _mm256_loadu_ps(b.col + i), y = _mm256_loadu_ps(b.row + i);
+    const __m256 fc = _mm256_add_ps(pc, _mm256_sub_ps(_mm256_mul_ps(c, x), _mm256_mul_ps(s, y)));
+    const __m256 fr = _mm256_add_ps(pr, _mm256_add_ps(_mm256_mul_ps(s, x), _mm256_mul_ps(c, y)));
+    const __m256i v = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_cvttps_epi32(fr), stride), _mm256_cvttps_epi32(fc));
+    const __m128i lo = _mm256_castsi256_si128(v), hi = _mm256_extracti128_si256(v, 1);
+    const uint64_t c01 = static_cast<uint64_t>(_mm_cvtsi128_si64(lo));
+    const uint64_t c23 = static_cast<uint64_t>(_mm_extract_epi64(lo, 1));
+    const uint64_t c45 = static_cast<uint64_t>(_mm_cvtsi128_si64(hi));
+    const uint64_t c67 = static_cast<uint64_t>(_mm_extract_epi64(hi, 1));
+    const int cell[8] = {static_cast<int>(c01), static_cast<int>(c01 >> 32), static_cast<int>(c23),
+                         static_cast<int>(c23 >> 32), static_cast<int>(c45), static_cast<int>(c45 >> 32),
+                         static_cast<int>(c67), static_cast<int>(c67 >> 32)};
     lanes.add<false>(f, t, cell, b.n - i < 8 ? b.n - i : 8);
   }
   return lanes.total();

@@ -95,8 +95,8 @@ PreparedBeams LikelihoodField::prepare(const ScanBeams& beams) const {
   return out;
 }
 
-bool LikelihoodField::place(const mrpt::math::TPose2D& pose, const PreparedBeams& beams,
-                            beam_sum::Sensor& at) const {
+inline bool LikelihoodField::place(const mrpt::math::TPose2D& pose, const PreparedBeams& beams,
+                                   beam_sum::Sensor& at) const {
   ::sincosf(static_cast<float>(pose.phi), &at.s, &at.c);  // float: the beam ends are floats
   at.pc = static_cast<float>((pose.x - origin_x_) * inv_resolution_ + kPad);  // cells of the padded field
   at.pr = static_cast<float>((pose.y - origin_y_) * inv_resolution_ + kPad);

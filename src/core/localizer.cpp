@@ -52,16 +52,19 @@ struct Localizer::Filter : public mrpt::slam::CMonteCarloLocalization2D {
       if (i < fit.size()) fit[i] = std::exp(log_l / std::max(1, beams->size()));
       return log_l;
     }
-    return logLikelihood(i, TPose2D(x.x(), x.y(), x.yaw()));
+    double particle_fit;
+    const double log_l = logLikelihood(TPose2D(x.x(), x.y(), x.yaw()), particle_fit);
+    if (i < fit.size()) fit[i] = particle_fit;
+    return log_l;
   }
 
-  // Our laser model's log-likelihood of particle i at `pose`; records its fit.
-  double logLikelihood(size_t i, const TPose2D& pose) const {
+  // Our laser model's log-likelihood at `pose`, and its fit for recovery.
+  double logLikelihood(const TPose2D& pose, double& particle_fit) const {
     const double p = field->weight(pose, prepared);
     // Recovery compares fit quality, so it records the mean per-beam term: a robot that sees few
     // canopies (a headland) fits as well as one that sees many, while a kidnapped one fits badly.
-    if (i < fit.size()) fit[i] = (p - 1.0) / std::max(1, beams->size());
-    return std::log(p);
+    particle_fit = (p - 1.0) / std::max(1, beams->size());
+    return std::log(static_cast<float>(p));  // p has a float's precision (a float sum): logf, 2x faster
   }
 };
 
@@ -71,18 +74,30 @@ namespace {
 // `w`, the exponentials on `threads` threads; returns their sum (in particle order).
 template <class Particles>
 double linearWeights(const Particles& ps, std::vector<double>& w, int threads = 1) {
-  double max_log = -INFINITY;
-  for (const auto& p : ps) max_log = std::max(max_log, p.log_w);
-  w.resize(ps.size());
-  forEachBlock(ps.size(), threads, [&](size_t, size_t begin, size_t end) {
-    auto it = ps.begin() + begin;
-    for (size_t i = begin; i < end; ++i, ++it) {
-      const double d = it->log_w - max_log;
-      w[i] = d < -746 ? 0.0 : std::exp(d);  // exp is 0 there, and its underflow path is slow
-    }
+  const size_t blocks = particleBlocks(ps.size());
+  std::vector<double> block(blocks);  // per block: the largest log weight, then the sum
+  forEachBlock(ps.size(), threads, [&](size_t b, size_t begin, size_t end) {
+    double m = -INFINITY;
+    for (auto it = ps.begin() + begin, stop = ps.begin() + end; it != stop; ++it) m = std::max(m, it->log_w);
+    block[b] = m;
   });
-  double total = 0;
-  for (double v : w) total += v;
+  double max_log = -INFINITY;
+  for (size_t b = 0; b < blocks; ++b) max_log = std::max(max_log, block[b]);
+  w.resize(ps.size());
+  forEachBlock(ps.size(), threads, [&](size_t b, size_t begin, size_t end) {
+    auto it = ps.begin() + begin;
+    double sum = 0;
+    for (size_t i = begin; i < end; ++i, ++it) {
+      // expf: a weight needs no more than a float's 7 digits, and it is 2x faster than exp; below
+      // e^-104 it is 0 (and its underflow path is slow)
+      const double d = it->log_w - max_log;
+      w[i] = d < -104 ? 0.0 : std::exp(static_cast<float>(d));
+      sum += w[i];
+    }
+    block[b] = sum;
+  });
+  double total = 0;  // block by block: the same sum on any number of threads
+  for (size_t b = 0; b < blocks; ++b) total += block[b];
   return total;
 }
 
@@ -352,11 +367,8 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   report.updated = true;
   ScanBeams beams = selectBeams(scan.ranges, scan.angle_min, scan.angle_increment,
                                 scan.range_max, params_.laser.max_beams);
-  // The weights this scan updates, normalised (sum 1): for beam skipping and the fit.
-  if (!seed_pending_) {
-    const double total = linearWeights(filter_->m_particles, resample_.prior, params_.threads);
-    for (double& w : resample_.prior) w /= total;
-  }
+  // The weights this scan updates (linear, the largest 1): for beam skipping and the fit.
+  if (!seed_pending_) resample_.prior_total = linearWeights(filter_->m_particles, resample_.prior, params_.threads);
   // Beam skipping (not for the seeded start's candidates: there is no particle set to agree yet).
   if (params_.laser.do_beamskip && !seed_pending_ && params_.laser_model == LaserModel::kLikelihoodField)
     report.skipped_beams = skipBeams(beams);
@@ -446,24 +458,36 @@ double Localizer::weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld)
   // 1000 once converged), which would make the averages jump. MRPT's KLD step resamples first,
   // so its prior weights are uniform.
   const std::vector<double>& prior = resample_.prior;  // update() computed them
-  f.fit.assign(std::max<size_t>(params_.max_particles, f.m_particles.size()) + 1, 0.0);
   if (!f.use_mrpt_model && !mrpt_kld) {
     // MRPT's update stage (pfStandardProposal without an action: log_w += log-likelihood *
     // powFactor per particle, then normalizeWeights) without its per-particle costs (a CPose3D
     // and its rotation matrix, a virtual call; normalizeWeights' dynamic_cast per particle):
     // the same arithmetic, bit for bit (the yaw MRPT's CPose3D hands the hook is wrapToPi(phi)).
+    // Per block: the largest log weight and the block's part of the fit, combined in block
+    // order (the same on any number of threads).
     const double pow_factor = f.pf.m_options.powFactor;
-    forEachBlock(f.m_particles.size(), params_.threads, [&](size_t, size_t begin, size_t end) {
+    const size_t n = f.m_particles.size(), blocks = particleBlocks(n);
+    std::vector<double> block_max(blocks), block_fit(blocks);
+    forEachBlock(n, params_.threads, [&](size_t b, size_t begin, size_t end) {
       auto it = f.m_particles.begin() + begin;
+      double m = -INFINITY, fit = 0, particle_fit;
       for (size_t i = begin; i < end; ++i, ++it) {
         auto& p = *it;
-        p.log_w += f.logLikelihood(i, TPose2D(p.d.x, p.d.y, mrpt::math::wrapToPi(p.d.phi))) * pow_factor;
+        p.log_w += f.logLikelihood(TPose2D(p.d.x, p.d.y, mrpt::math::wrapToPi(p.d.phi)), particle_fit) * pow_factor;
+        m = std::max(m, p.log_w);
+        fit += prior[i] * particle_fit;
       }
+      block_max[b] = m, block_fit[b] = fit;
     });
-    double max_log = -INFINITY;
-    for (const auto& p : f.m_particles) max_log = std::max(max_log, p.log_w);
-    for (auto& p : f.m_particles) p.log_w -= max_log;
+    double max_log = -INFINITY, fit = 0;
+    for (size_t b = 0; b < blocks; ++b) max_log = std::max(max_log, block_max[b]), fit += block_fit[b];
+    forEachBlock(n, params_.threads, [&](size_t, size_t begin, size_t end) {
+      for (auto it = f.m_particles.begin() + begin, stop = f.m_particles.begin() + end; it != stop; ++it)
+        it->log_w -= max_log;
+    });
+    return fit / resample_.prior_total;
   } else {
+    f.fit.assign(std::max<size_t>(params_.max_particles, f.m_particles.size()) + 1, 0.0);
     mrpt::obs::CSensoryFrame sf;
     auto obs = mrpt::obs::CObservation2DRangeScan::Create();  // new per scan: MRPT caches points
     if (f.use_mrpt_model) {
@@ -488,7 +512,7 @@ double Localizer::weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld)
   }
   const size_t n = f.m_particles.size();
   double fit = 0;
-  for (size_t i = 0; i < n; ++i) fit += (mrpt_kld ? 1.0 / n : prior[i]) * f.fit[i];
+  for (size_t i = 0; i < n; ++i) fit += (mrpt_kld ? 1.0 / n : prior[i] / resample_.prior_total) * f.fit[i];
   return fit;
 }
 
