@@ -83,10 +83,13 @@ BENCHMARK(BM_FilterUpdate)
     ->Args({20000, 0, 0, 2})->Args({5000, 0, 0, 2})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// The laser model's inner loop alone: weight() of 5000 poses around the start (the scan's beams
-// prepared once), with the plain sum (arg 0, the baseline) or the AVX2 one (arg 1).
+// The laser model's inner loop alone: weight() of 5000 poses (the scan's beams prepared once),
+// with the plain sum (first arg 0, the baseline) or the AVX2 one (1); the poses around the start
+// (second arg 0: a tracking filter, the field in cache) or uniform over the map (1: a global
+// search, a cache miss per beam).
 static void BM_ScanWeight(benchmark::State& state) {
   const bool avx2 = beam_sum::useAvx2(state.range(0) == 1);
+  const bool spread = state.range(1) == 1;
   const LikelihoodField field(g_map);
   const VirtualScanner scanner;
   const double u = g_start.x / g_resolution - 0.5, v = g_map.height() - g_start.y / g_resolution - 0.5;
@@ -95,16 +98,21 @@ static void BM_ScanWeight(benchmark::State& state) {
   std::vector<mrpt::math::TPose2D> poses;
   std::mt19937_64 rng(1);
   std::normal_distribution<double> n01;
-  for (int i = 0; i < 5000; ++i) poses.push_back({g_start.x + 0.1 * n01(rng), g_start.y + 0.1 * n01(rng), 0.05 * n01(rng)});
+  std::uniform_real_distribution<double> u01;
+  const double w = g_map.width() * g_resolution, h = g_map.height() * g_resolution;
+  for (int i = 0; i < 5000; ++i)
+    poses.push_back(spread ? mrpt::math::TPose2D(w * u01(rng), h * u01(rng), 2 * M_PI * u01(rng))
+                           : mrpt::math::TPose2D(g_start.x + 0.1 * n01(rng), g_start.y + 0.1 * n01(rng), 0.05 * n01(rng)));
   for (auto _ : state) {
     double sum = 0;
     for (const auto& p : poses) sum += field.weight(p, beams);
     benchmark::DoNotOptimize(sum);
   }
   beam_sum::useAvx2(true);
-  state.SetLabel(std::string(avx2 ? "AVX2" : "plain") + ", 5000 poses x " + std::to_string(beams.size()) + " beams");
+  state.SetLabel(std::string(avx2 ? "AVX2" : "plain") + ", 5000 poses " + (spread ? "over the map" : "together") +
+                 " x " + std::to_string(beams.size()) + " beams");
 }
-BENCHMARK(BM_ScanWeight)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ScanWeight)->Args({0, 0})->Args({1, 0})->Args({1, 1})->Unit(benchmark::kMicrosecond);
 
 int main(int argc, char** argv) {
   bench::Input in;

@@ -11,6 +11,8 @@
 #include <mrpt/math/TPose2D.h>
 
 #include <cstdint>
+#include <cstdlib>
+#include <memory>
 #include <vector>
 
 #include "canopy_mcl/canopy_map.h"
@@ -109,7 +111,12 @@ class LikelihoodField {
   // max_dist / 255 (7.8 mm at the paper's 2 m, well below a map cell), one byte a cell: a
   // 4000 x 3500 map's field is 14 MB, which stays in the CPU's cache where floats (56 MB) did
   // not; with 20000 particles spread over the map that made the weight update 3x slower.
-  std::vector<uint8_t> dist_q_;
+  // In 2 MiB pages where the kernel allows it (madvise): a global search's particles look up
+  // cells all over the field, and with 4 KiB pages most lookups also missed the TLB.
+  struct FreeBytes {
+    void operator()(uint8_t* p) const { std::free(p); }
+  };
+  std::unique_ptr<uint8_t[], FreeBytes> dist_q_;
   float hit_of_q_[256] = {};  // z_hit * exp(-d^2 / 2 sigma^2) of each step
   double step_ = 0;           // m per step
   static constexpr uint8_t kOutside = 255;  // beyond the map: d = max_dist

@@ -16,7 +16,10 @@
 // (global_candidates_per_bin).
 //
 // MRPT's filter draws from MRPT's global random generator: one Localizer per process (or
-// thread-confined use) for reproducible runs; `seed` seeds both generators.
+// thread-confined use) for reproducible runs; `seed` seeds it and ours (the motion model's PCG
+// streams, one per block of particles, and one generator for resampling and random poses).
+// `threads` parallelises the motion model and the weighing over those blocks: any count gives
+// the same run.
 #pragma once
 
 #include <Eigen/Core>

@@ -3,6 +3,7 @@
 #include "beam_sum.h"
 
 #include <opencv2/imgproc.hpp>
+#include <sys/mman.h>
 
 #include <algorithm>
 
@@ -60,7 +61,15 @@ LikelihoodField::LikelihoodField(const CanopyMap& map, const LikelihoodFieldPara
   }
   stride_ = width_ + 2 * kPad;
   padded_rows_ = height_ + 2 * kPad;
-  dist_q_.assign(static_cast<size_t>(stride_) * padded_rows_, kOutside);
+  const size_t bytes = static_cast<size_t>(stride_) * padded_rows_;
+  constexpr size_t kHugePage = size_t{2} << 20;
+  const size_t allocated = (bytes + kHugePage - 1) / kHugePage * kHugePage;
+  dist_q_.reset(static_cast<uint8_t*>(std::aligned_alloc(kHugePage, allocated)));
+  if (!dist_q_) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+  ::madvise(dist_q_.get(), allocated, MADV_HUGEPAGE);  // a hint: without it, 4 KiB pages
+#endif
+  std::fill(dist_q_.get(), dist_q_.get() + bytes, kOutside);
   const double per_step = resolution_ / step_;
   for (int row = 0; row < height_; ++row) {
     const float* d = dist_px.ptr<float>(height_ - 1 - row);  // y up
@@ -107,7 +116,7 @@ inline bool LikelihoodField::place(const mrpt::math::TPose2D& pose, const Prepar
 double LikelihoodField::weight(const mrpt::math::TPose2D& pose, const PreparedBeams& beams) const {
   beam_sum::Sensor at;
   const bool inside = place(pose, beams, at);
-  const beam_sum::Field field{dist_q_.data(), stride_, padded_rows_, kOutside};
+  const beam_sum::Field field{dist_q_.get(), stride_, padded_rows_, kOutside};
   const beam_sum::Beams b{beams.col.data(), beams.row.data(), beams.size()};
   return 1.0 + (inside ? beam_sum::sumInside(field, b, at, beams.term_of_q)
                        : beam_sum::sumChecked(field, b, at, beams.term_of_q));
@@ -119,7 +128,7 @@ void LikelihoodField::addAgreement(const mrpt::math::TPose2D& pose, const Prepar
   const int limit = steps >= 255 ? 255 : static_cast<int>(std::ceil(steps));
   beam_sum::Sensor at;
   const bool inside = place(pose, beams, at);
-  const beam_sum::Field field{dist_q_.data(), stride_, padded_rows_, kOutside};
+  const beam_sum::Field field{dist_q_.get(), stride_, padded_rows_, kOutside};
   const beam_sum::Beams b{beams.col.data(), beams.row.data(), beams.size()};
   alignas(32) int cell[beam_sum::kChunk];
   for (int first = 0; first < b.n; first += beam_sum::kChunk) {

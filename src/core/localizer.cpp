@@ -71,7 +71,7 @@ struct Localizer::Filter : public mrpt::slam::CMonteCarloLocalization2D {
 namespace {
 
 // The one weight normalisation: linear weights exp(log_w - max log_w) (the largest is 1), into
-// `w`, the exponentials on `threads` threads; returns their sum (in particle order).
+// `w`, on `threads` threads; returns their sum (block by block, particle_blocks.h).
 template <class Particles>
 double linearWeights(const Particles& ps, std::vector<double>& w, int threads = 1) {
   const size_t blocks = particleBlocks(ps.size());
