@@ -485,7 +485,7 @@ double Localizer::weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld)
       for (auto it = f.m_particles.begin() + begin, stop = f.m_particles.begin() + end; it != stop; ++it)
         it->log_w -= max_log;
     });
-    return fit / resample_.prior_total;
+    return resample_.prior_total > 0 ? fit / resample_.prior_total : 0.0;
   } else {
     f.fit.assign(std::max<size_t>(params_.max_particles, f.m_particles.size()) + 1, 0.0);
     mrpt::obs::CSensoryFrame sf;
@@ -512,7 +512,8 @@ double Localizer::weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld)
   }
   const size_t n = f.m_particles.size();
   double fit = 0;
-  for (size_t i = 0; i < n; ++i) fit += (mrpt_kld ? 1.0 / n : prior[i] / resample_.prior_total) * f.fit[i];
+  for (size_t i = 0; i < n; ++i)
+    fit += (mrpt_kld ? 1.0 / n : resample_.prior_total > 0 ? prior[i] / resample_.prior_total : 0.0) * f.fit[i];
   return fit;
 }
 
