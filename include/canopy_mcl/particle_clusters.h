@@ -37,16 +37,16 @@ class ParticleClusterer {
  private:
   static int root(std::vector<int>& parent, int b);
   static void unite(std::vector<int>& parent, int a, int b) { parent[root(parent, a)] = root(parent, b); }
-  // Calls f(a, b) once for each pair of adjacent occupied bins.
+  // Calls f(a, b) once for each pair of adjacent occupied bins (of the first `bins` keys).
   template <class F>
-  void forEachAdjacentPair(F f) const;
+  void forEachAdjacentPair(int bins, F f) const;
 
   double bin_xy_, bin_phi_;
   std::int64_t phi_lo_, phi_bins_;  // heading bins: phi_lo_ .. phi_lo_ + phi_bins_ - 1
   // Scratch kept between calls: no allocation per update.
   std::vector<std::int64_t> bx_, by_, bp_;
   std::vector<std::pair<std::uint64_t, std::uint32_t>> order_, scratch_;  // (bin key, particle)
-  std::vector<std::uint64_t> bin_key_;                          // sorted, one per occupied bin
+  std::vector<std::uint64_t> bin_key_;  // sorted, one per occupied bin (then 3 sentinels)
   std::vector<int> bin_of_, parent_, cluster_of_bin_;
   std::vector<int> core_parent_, core_of_bin_;
   std::vector<double> bin_weight_;

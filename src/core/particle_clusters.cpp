@@ -46,32 +46,41 @@ int ParticleClusterer::root(std::vector<int>& parent, int b) {
 }
 
 template <class F>
-void ParticleClusterer::forEachAdjacentPair(F f) const {
-  const int bins = static_cast<int>(bin_key_.size());
+void ParticleClusterer::forEachAdjacentPair(int bins, F f) const {
   const std::uint64_t ny = ny_, np = np_;
+  const std::uint64_t* key = bin_key_.data();  // `bins` keys, then 3 sentinels (UINT64_MAX)
   // The 13 neighbours "ahead" in key order cover every adjacent pair once. The next heading bin
   // is the next key; the other 12 come as 4 runs of 3 consecutive keys, one merge pass per run.
   for (int b = 0; b + 1 < bins; ++b)
-    if (bin_key_[b + 1] == bin_key_[b] + 1) f(b, b + 1);
+    if (key[b + 1] == key[b] + 1) f(b, b + 1);
   for (const auto& [dx, dy] : {std::pair{0, 1}, std::pair{1, -1}, std::pair{1, 0}, std::pair{1, 1}}) {
     const std::uint64_t delta = (dx * ny + dy) * np - 1;  // the run's first key (unsigned wrap is exact)
-    int j = 0;
-    for (int b = 0; b < bins; ++b) {
-      const std::uint64_t first = bin_key_[b] + delta;
-      while (j < bins && bin_key_[j] < first) ++j;
-      if (j == bins) break;
-      for (int k = j; k < bins && bin_key_[k] <= first + 2; ++k) f(b, k);
+    // A merge of the keys with the runs' first keys, one step of either per iteration, without
+    // a branch on which: with particles spread over the map the step is a coin toss, and the
+    // branchy merge cost 5x more.
+    for (int b = 0, j = 0; b < bins;) {
+      const std::uint64_t first = key[b] + delta;
+      const bool behind = key[j] < first;
+      // the keys j, j + 1, j + 2 in [first, first + 2], each one unsigned compare (the sentinels
+      // never are); rare while the particles are spread, so the branch is predicted
+      if (key[j] - first <= 2) {
+        f(b, j);
+        if (key[j + 1] - first <= 2) f(b, j + 1);
+        if (key[j + 2] - first <= 2) f(b, j + 2);
+      }
+      j += behind;
+      b += !behind;
     }
   }
   // Headings wrap: the first heading bin touches the last one.
   if (phi_bins_ > 2)
     for (int b = 0; b < bins; ++b) {
-      if (bin_key_[b] % np != 1) continue;
+      if (key[b] % np != 1) continue;
       for (int dx = -1; dx <= 1; ++dx)
         for (int dy = -1; dy <= 1; ++dy) {
-          const std::uint64_t want = bin_key_[b] + (dx * ny + dy) * np + (phi_bins_ - 1);
-          const auto it = std::lower_bound(bin_key_.begin(), bin_key_.end(), want);
-          if (it != bin_key_.end() && *it == want) f(b, static_cast<int>(it - bin_key_.begin()));
+          const std::uint64_t want = key[b] + (dx * ny + dy) * np + (phi_bins_ - 1);
+          const std::uint64_t* it = std::lower_bound(key, key + bins, want);
+          if (it != key + bins && *it == want) f(b, static_cast<int>(it - key));
         }
     }
 }
@@ -122,6 +131,7 @@ const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math:
     bin_of_[i] = static_cast<int>(bin_key_.size()) - 1;
   }
   const int bins = static_cast<int>(bin_key_.size());
+  bin_key_.insert(bin_key_.end(), 3, UINT64_MAX);  // forEachAdjacentPair's sentinels
   ny_ = ny, np_ = np;
   bin_weight_.assign(bins, 0.0);
   double total = 0;
@@ -131,7 +141,7 @@ const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math:
   parent_.resize(bins);
   core_parent_.resize(bins);
   for (int b = 0; b < bins; ++b) parent_[b] = core_parent_[b] = b;
-  forEachAdjacentPair([this](int a, int b) {
+  forEachAdjacentPair(bins, [this](int a, int b) {
     unite(parent_, a, b);
     if (dense_[a] && dense_[b]) unite(core_parent_, a, b);
   });
