@@ -13,7 +13,8 @@
 // kidnapped robot stayed lost); and injection needs a drop of more than recovery_min_drop.
 // Global localization draws particles uniformly over free cells with a bounded heading (the
 // paper's change to amcl: +-0.087 rad); the first scan then seeds them from more candidates
-// (global_candidates_per_bin).
+// (global_candidates_per_bin), each climbed to the place it stands for, and until the filter
+// first settles a scan that sees more canopy seeds half of them again (global_search.h).
 //
 // MRPT's filter draws from MRPT's global random generator: one Localizer per process (or
 // thread-confined use) for reproducible runs; `seed` seeds it and ours (the motion model's PCG
@@ -126,8 +127,15 @@ class Localizer {
   // resamples first); returns the fit for recovery.
   double weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld);
   // The scan-seeded global start (global_candidates_per_bin): candidates weighed with the scan,
-  // max_particles of them drawn by weight; returns the candidates' mean per-beam fit.
+  // the heaviest climbed to the place each stands for, `count` poses around them (into `out`);
+  // returns the candidates' mean per-beam fit.
+  double seededPoses(const ScanBeams& beams, size_t count, std::vector<mrpt::math::TPose2D>& out);
+  // The start's particles: max_particles seeded poses.
   double seedFromScan(const ScanBeams& beams);
+  // During the search, from a scan that sees more canopy: half the particles drawn by weight,
+  // half seeded from this scan.
+  double reseedFromScan(const ScanBeams& beams);
+  bool isFree(double x, double y) const;  // a map point on a free cell
   size_t globalCandidates() const;
   // amcl's beam skipping (LikelihoodFieldParams::do_beamskip): removes from `beams` those that
   // too little of the particles' weight agrees with; returns how many.
@@ -151,6 +159,8 @@ class Localizer {
   std::vector<uint64_t> free_bits_;  // one bit per cell, row-major (y up): 1 = free
   size_t free_cells_ = 0;
   bool seed_pending_ = false;        // global localization waits for its first scan
+  bool searching_ = false;           // a seeded global search, until the filter first settles
+  int seeded_beams_ = 0;             // valid beams of the scan the search was last seeded from
   CanopyMap map_info_;               // size, resolution, origin (image dropped)
   bool have_odom_ = false;
   mrpt::math::TPose2D last_odom_;

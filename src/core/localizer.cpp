@@ -1,5 +1,6 @@
 #include "canopy_mcl/localizer.h"
 
+#include "global_search.h"
 #include "particle_blocks.h"
 
 #include <Eigen/Cholesky>
@@ -195,6 +196,8 @@ void Localizer::globalLocalization() {
   recovery_.reset();
   updates_ = 0;
   seed_pending_ = params_.global_candidates_per_bin > 0;
+  searching_ = seed_pending_;
+  seeded_beams_ = 0;
 }
 
 size_t Localizer::globalCandidates() const {
@@ -206,11 +209,12 @@ size_t Localizer::globalCandidates() const {
   return static_cast<size_t>(std::clamp(std::ceil(n), static_cast<double>(params_.max_particles), most));
 }
 
-// Importance sampling of the global start: the first scan's likelihood is the proposal's
-// weight, so the particles start where the scan fits, and a pose near the truth is among the
-// candidates even when max_particles uniform poses would leave none within the likelihood's
-// reach (the full-heading start's failure).
-double Localizer::seedFromScan(const ScanBeams& beams) {
+// The global start's importance sampling: the scan's likelihood is the proposal's weight, so
+// the particles start where the scan fits, and a pose near the truth is among the candidates even
+// when max_particles uniform poses would leave none within the likelihood's reach (amcl's
+// full-heading failure). The heaviest candidates are climbed to the place each stands for
+// (global_search.h) and share the particles equally: the places then compete on the next scans.
+double Localizer::seededPoses(const ScanBeams& beams, size_t count, std::vector<TPose2D>& out) {
   const size_t n = globalCandidates();
   std::vector<TPose2D> candidates(n);
   std::vector<double> w(n);
@@ -221,12 +225,57 @@ double Localizer::seedFromScan(const ScanBeams& beams) {
     w[i] = field_->weight(candidates[i], prepared);
     fit += w[i] - 1.0;
   }
-  AliasSampler sampler;  // local: its memory goes with the candidates
-  sampler.build(w);
-  auto& ps = filter_->m_particles;
-  ps.resize(params_.max_particles);
-  for (auto& p : ps) p.d = candidates[sampler.draw(rng_)], p.log_w = 0;
+  const size_t places = std::clamp<size_t>(count / global_search::kParticlesPerPlace, 1, n);
+  const std::vector<size_t> top = global_search::heaviest(w, places);
+  std::vector<TPose2D> climbed(places);
+  const double step_xy = 0.5 * params_.kld_bin_xy, step_phi = 0.5 * params_.kld_bin_phi;
+  const auto free = [this](double x, double y) { return isFree(x, y); };
+  for (size_t j = 0; j < places; ++j) {
+    climbed[j] = candidates[top[j]];
+    global_search::climb(*field_, prepared, climbed[j], w[top[j]], step_xy, step_phi, free);
+  }
+  // Each place's particles spread over the climb's last step, which resolves no finer.
+  const double last = std::ldexp(1.0, 1 - global_search::kLevels);
+  std::normal_distribution<double> n01(0, 1);
+  out.resize(count);
+  for (size_t i = 0; i < count; ++i) {
+    const TPose2D& c = climbed[i % places];
+    out[i] = TPose2D(c.x + last * step_xy * n01(rng_), c.y + last * step_xy * n01(rng_),
+                     c.phi + last * step_phi * n01(rng_));
+  }
+  seeded_beams_ = beams.size();
   return fit / (static_cast<double>(n) * std::max(1, beams.size()));
+}
+
+double Localizer::seedFromScan(const ScanBeams& beams) {
+  std::vector<TPose2D> poses;
+  const double fit = seededPoses(beams, params_.max_particles, poses);
+  auto& ps = filter_->m_particles;
+  ps.resize(poses.size());
+  for (size_t i = 0; i < poses.size(); ++i) ps[i].d = poses[i], ps[i].log_w = 0;
+  return fit;
+}
+
+double Localizer::reseedFromScan(const ScanBeams& beams) {
+  auto& ps = filter_->m_particles;
+  linearWeights(ps, resample_.weights);
+  resample_.sampler.build(resample_.weights);
+  std::vector<TPose2D> kept(params_.max_particles / 2), seeded;
+  for (auto& k : kept) k = ps[resample_.sampler.draw(rng_)].d;
+  const double fit = seededPoses(beams, params_.max_particles - kept.size(), seeded);
+  ps.resize(params_.max_particles);
+  size_t i = 0;
+  for (const auto& k : kept) ps[i].d = k, ps[i++].log_w = 0;
+  for (const auto& d : seeded) ps[i].d = d, ps[i++].log_w = 0;
+  return fit;
+}
+
+bool Localizer::isFree(double x, double y) const {
+  const double res = map_info_.resolution;
+  const double cx = std::floor((x - map_info_.origin_x) / res), cy = std::floor((y - map_info_.origin_y) / res);
+  if (!(cx >= 0 && cy >= 0 && cx < map_info_.width() && cy < map_info_.height())) return false;
+  const uint64_t k = static_cast<uint64_t>(cy) * map_info_.width() + static_cast<uint64_t>(cx);
+  return free_bits_[k / 64] >> (k % 64) & 1;
 }
 
 void Localizer::restart(uint64_t seed) {
@@ -264,7 +313,7 @@ void Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& cov) {
     p.log_w = 0;
   }
   recovery_.reset();
-  seed_pending_ = false;
+  seed_pending_ = searching_ = false;
 }
 
 TPose2D Localizer::randomFreePose() {
@@ -384,6 +433,14 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
     recovery_.observe(report.fit);
     report.w_slow = recovery_.slow();
     report.w_fast = recovery_.fast();
+  } else if (searching_ && beams.size() >= global_search::kReseedBeamGain * seeded_beams_) {
+    // the search sees more canopy than where it was seeded: half the particles from this scan
+    report.fit = reseedFromScan(beams);
+    report.resampled = true;
+    updates_ = 0;
+    recovery_.observe(report.fit);
+    report.w_slow = recovery_.slow();
+    report.w_fast = recovery_.fast();
   } else {
     report.resampled = ++updates_ % params_.resample_interval == 0;
     // MRPT's KLD step resamples from the previous weights, then weights: its recovery particles
@@ -393,6 +450,7 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
     const double fit = weigh(scan, beams, mrpt_kld);
     report.fit = fit;
     if (!recovery_.started()) recovery_.startIfSettled(settledSpread());
+    if (recovery_.started()) searching_ = false;
     recovery_.observe(fit);
     if (report.resampled && !mrpt_kld) {
       const double share = recovery_.started() ? recovery_.randomShare()

@@ -269,14 +269,15 @@ TEST(Localizer, GlobalInitialisationIsUniformOverTheFreeCells) {
 }
 
 TEST(Localizer, TheGlobalStartIsSeededByTheFirstScan) {
-  // The seeded start draws max_particles from many more candidates by their fit to the first
-  // scan: the particles start where the scan fits (the full-heading start's convergence is
-  // measured on the real CearLab map, test/python/test_map_drive.py).
+  // The seeded start weighs many more candidates than max_particles with the first scan and
+  // climbs the heaviest to the place each stands for (global_search.h): the particles start where
+  // the scan fits, and some stand at the truth even with a +-pi heading (the full-heading
+  // start's convergence is measured on the real CearLab map, test/python/test_map_drive.py).
   cv::Mat mask;
   const CanopyMap map = syntheticMap(mask);
   const VirtualScanner scanner;
   const LikelihoodField field(map);
-  const TPose2D truth(16.0, 8.6, 2.0);
+  const TPose2D truth(16.0, 8.6, 0.0);  // castScan casts in the map's axes: heading 0
   const Scan scan = castScan(mask, map, scanner, truth);
   const ScanBeams beams = selectBeams(scan.ranges, scan.angle_min, scan.angle_increment, scan.range_max, 30);
   auto meanFit = [&](const Localizer& loc) {
@@ -285,7 +286,14 @@ TEST(Localizer, TheGlobalStartIsSeededByTheFirstScan) {
     for (const TPose2D& q : ps) sum += (field.weight(q, beams) - 1) / beams.size();
     return sum / ps.size();
   };
+  auto atTruth = [&](const Localizer& loc) {
+    int n = 0;
+    for (const TPose2D& q : loc.particles())
+      n += std::hypot(q.x - truth.x, q.y - truth.y) < 0.1 && std::abs(angleDiff(q.phi, truth.phi)) < 0.02;
+    return n;
+  };
   double seeded = 0, plain = 0;
+  int seeded_at_truth = 0, plain_at_truth = 0;
   for (uint64_t seed = 1; seed <= 5; ++seed) {
     LocalizerParams p;
     p.seed = seed;
@@ -296,14 +304,59 @@ TEST(Localizer, TheGlobalStartIsSeededByTheFirstScan) {
     EXPECT_TRUE(r.updated && r.resampled);
     EXPECT_EQ(static_cast<int>(with.particles().size()), p.max_particles);
     seeded += meanFit(with) / 5;
+    seeded_at_truth += atTruth(with);
     p.global_candidates_per_bin = 0;  // amcl's start: uniform, the first update only weighs
     Localizer without(map, p);
     EXPECT_FALSE(without.update(truth, scan).resampled);
     plain += meanFit(without) / 5;
+    plain_at_truth += atTruth(without);
   }
-  std::printf("particles' mean per-beam fit to the first scan: seeded start %.3f, amcl's start %.3f\n",
-              seeded, plain);
-  EXPECT_GT(seeded, 1.2 * plain);  // drawn by weight 1 + n f, the mean fit must rise (measured: 1.4x)
+  std::printf("particles' mean per-beam fit to the first scan: seeded start %.3f, amcl's start %.3f; "
+              "within 0.1 m and 0.02 rad of the truth: %d and %d of 5 x 2000\n",
+              seeded, plain, seeded_at_truth, plain_at_truth);
+  EXPECT_GT(seeded, 3 * plain);  // measured: 5x
+  EXPECT_GE(seeded_at_truth, 5 * 4);  // at least one climbed place (4 particles) per seed
+  EXPECT_EQ(plain_at_truth, 0);
+}
+
+TEST(Localizer, TheSearchSeedsAgainFromAScanThatSeesMoreCanopy) {
+  // A start where the scan sees little (5 beams): the search seeds again from the first scan
+  // with kReseedBeamGain times as many, until the filter settles; never after an initial pose.
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  const VirtualScanner scanner;
+  const TPose2D truth(16.0, 8.6, 0.0);  // castScan casts in the map's axes: heading 0
+  const Scan full = castScan(mask, map, scanner, truth);
+  // 5 of the beams the filter uses (laser_max_beams of them, evenly spaced) see a canopy
+  const auto valid = [&](const Scan& s) {
+    return selectBeams(s.ranges, s.angle_min, s.angle_increment, s.range_max, 30).size();
+  };
+  Scan few = full;
+  for (size_t i = few.ranges.size(); i-- > 0 && valid(few) > 5;) few.ranges[i] = NAN;
+  ASSERT_EQ(valid(few), 5);
+  ASSERT_GE(valid(full), 10);
+  LocalizerParams p;
+  p.max_particles = 2000;
+  p.initial_heading_min = -M_PI, p.initial_heading_max = M_PI;
+  Localizer loc(map, p);
+  EXPECT_TRUE(loc.update(truth, few).resampled);   // the start's seed
+  EXPECT_FALSE(loc.update(truth, few, true).resampled);  // as many beams: no new seed (interval 2)
+  const UpdateReport again = loc.update(truth, full, true);
+  EXPECT_TRUE(again.resampled);
+  EXPECT_EQ(static_cast<int>(loc.particles().size()), p.max_particles);
+  const auto within = [&](const Localizer& l, double d, double a) {
+    int n = 0;
+    for (const TPose2D& q : l.particles())
+      n += std::hypot(q.x - truth.x, q.y - truth.y) < d && std::abs(angleDiff(q.phi, truth.phi)) < a;
+    return n;
+  };
+  EXPECT_GE(within(loc, 0.2, 0.05), 4);  // a climbed place at the truth (measured: 7 particles)
+  // after an initial pose the filter tracks: a scan that sees more only weighs
+  Localizer tracking(map, p);
+  tracking.setPose(truth, Eigen::Matrix3d::Identity() * 0.01);
+  tracking.update(truth, few);
+  tracking.update(truth, full, true);
+  EXPECT_EQ(within(tracking, 1.0, 0.5), static_cast<int>(tracking.particles().size()));
 }
 
 // A robot with spare cores sets `threads`; its runs must not change with the count: every

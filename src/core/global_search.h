@@ -1,0 +1,73 @@
+// The scan-seeded global search's steps (Localizer::seedFromScan), kept apart from the filter:
+// which candidates go on, and the local climb that puts each on the place it stands for.
+//
+// Why a climb: a candidate drawn uniformly lies up to half a KLD bin (0.25 m, 5 degrees) from the
+// nearest place the scan fits, and there amcl's weight (1 + sum p^3) is barely above that of a
+// pose where it fits nowhere. Drawn by that weight, 20000 particles from a million candidates
+// went mostly to mediocre poses, and in most failed full-heading starts none stood where the
+// robot was (docs/localization.md). Climbed, the candidates near the truth reach its full fit
+// before the places compete.
+#pragma once
+
+#include <mrpt/math/TPose2D.h>
+
+#include <algorithm>
+#include <cstddef>
+#include <numeric>
+#include <vector>
+
+#include "canopy_mcl/likelihood_field.h"
+
+namespace canopy_mcl::global_search {
+
+// Particles per climbed candidate: max_particles / kParticlesPerPlace candidates are climbed
+// (5000 at amcl's 20000). On 40 full-heading runs of the synthetic campaign's scenes, 2000, 5000
+// and 10000 climbed candidates settled 0.88, 0.97 and 0.93 of them in band.
+constexpr size_t kParticlesPerPlace = 4;
+// The climb's steps: half a KLD bin, halved kLevels - 1 times (to 1/32 of a bin: 16 mm, 0.3 deg
+// at amcl's bins), at most kStepsPerLevel moves at each.
+constexpr int kLevels = 5;
+constexpr int kStepsPerLevel = 8;
+// During the search (until the filter first settles) a scan with this many times the valid beams
+// of the scan last seeded from seeds again: a start at a headland sees a few canopies, and a
+// search seeded from 5 beams only may never hold the truth.
+constexpr double kReseedBeamGain = 1.3;
+
+// Indices of the k heaviest of `w` (k <= w.size()), ties to the lower index: the same on every
+// run.
+inline std::vector<size_t> heaviest(const std::vector<double>& w, size_t k) {
+  std::vector<size_t> order(w.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  const auto heavier = [&](size_t a, size_t b) { return w[a] > w[b] || (w[a] == w[b] && a < b); };
+  std::nth_element(order.begin(), order.begin() + k, order.end(), heavier);
+  order.resize(k);
+  std::sort(order.begin(), order.end());
+  return order;
+}
+
+// Coordinate ascent of `pose` on the scan's weight, starting from `weight` (its weight): at each
+// level the best of the six moves by +-step along x, y and heading while one is heavier, then the
+// steps halve. `allowed(x, y)` says where a pose may go (free space). Returns the weight reached.
+template <class Allowed>
+double climb(const LikelihoodField& field, const PreparedBeams& beams, mrpt::math::TPose2D& pose,
+             double weight, double step_xy, double step_phi, const Allowed& allowed) {
+  for (int level = 0; level < kLevels; ++level, step_xy *= 0.5, step_phi *= 0.5) {
+    for (int step = 0; step < kStepsPerLevel; ++step) {
+      const mrpt::math::TPose2D moves[6] = {
+          {pose.x + step_xy, pose.y, pose.phi}, {pose.x - step_xy, pose.y, pose.phi},
+          {pose.x, pose.y + step_xy, pose.phi}, {pose.x, pose.y - step_xy, pose.phi},
+          {pose.x, pose.y, pose.phi + step_phi}, {pose.x, pose.y, pose.phi - step_phi}};
+      int best = -1;
+      for (int m = 0; m < 6; ++m) {
+        if (!allowed(moves[m].x, moves[m].y)) continue;
+        const double w = field.weight(moves[m], beams);
+        if (w > weight) weight = w, best = m;
+      }
+      if (best < 0) break;
+      pose = moves[best];
+    }
+  }
+  return weight;
+}
+
+}  // namespace canopy_mcl::global_search
