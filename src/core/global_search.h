@@ -21,16 +21,19 @@
 namespace canopy_mcl::global_search {
 
 // Particles per climbed candidate: max_particles / kParticlesPerPlace candidates are climbed
-// (5000 at amcl's 20000). On 40 full-heading runs of the synthetic campaign's scenes, 2000, 5000
-// and 10000 climbed candidates settled 0.88, 0.97 and 0.93 of them in band.
+// (5000 at amcl's 20000). On 40 full-heading runs of the synthetic campaign's scenes (the first
+// scan only), 2000, 5000 and 10000 climbed candidates gave 0.88, 0.97 and 0.93 of the runs an
+// in-band rate >= 0.9 (docs/localization.md).
 constexpr size_t kParticlesPerPlace = 4;
 // The climb's steps: half a KLD bin, halved kLevels - 1 times (to 1/32 of a bin: 16 mm, 0.3 deg
 // at amcl's bins), at most kStepsPerLevel moves at each.
 constexpr int kLevels = 5;
 constexpr int kStepsPerLevel = 8;
 // During the search (until the filter first settles) a scan with this many times the valid beams
-// of the scan last seeded from seeds again: a start at a headland sees a few canopies, and a
-// search seeded from 5 beams only may never hold the truth.
+// of the scan last seeded from seeds half the particles again: a start at a headland sees a few
+// canopies, and a search seeded from 5 beams only may never hold the truth. Each new seed also
+// dilutes what the search has gathered; gains of 1.3 and 2 (and keeping 3/4) measured alike
+// within the seeds' spread (docs/localization.md).
 constexpr double kReseedBeamGain = 1.3;
 
 // Indices of the k heaviest of `w` (k <= w.size()), ties to the lower index: the same on every

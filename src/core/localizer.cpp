@@ -229,10 +229,10 @@ double Localizer::seededPoses(const ScanBeams& beams, size_t count, std::vector<
   const std::vector<size_t> top = global_search::heaviest(w, places);
   std::vector<TPose2D> climbed(places);
   const double step_xy = 0.5 * params_.kld_bin_xy, step_phi = 0.5 * params_.kld_bin_phi;
-  const auto free = [this](double x, double y) { return isFree(x, y); };
+  const auto on_free = [this](double x, double y) { return isFree(x, y); };
   for (size_t j = 0; j < places; ++j) {
     climbed[j] = candidates[top[j]];
-    global_search::climb(*field_, prepared, climbed[j], w[top[j]], step_xy, step_phi, free);
+    global_search::climb(*field_, prepared, climbed[j], w[top[j]], step_xy, step_phi, on_free);
   }
   // Each place's particles spread over the climb's last step, which resolves no finer.
   const double last = std::ldexp(1.0, 1 - global_search::kLevels);
