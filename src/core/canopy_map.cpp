@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <stdexcept>
@@ -33,11 +34,16 @@ CanopyMap buildCanopyMap(const cv::Mat& mask, double mpp, int outline_px, const 
   map.resolution = mpp;
   map.image = cv::Mat(mask.size(), CV_8UC1, cv::Scalar(kMapFree));
   map.image.setTo(kMapInterior, mask);
+  // Every border between canopy and ground is an outline, the holes' too: where crowns merge
+  // into a network (dense groves), the ground they enclose is where the robot drives, and a scan
+  // taken there ends on the hole's border.
   std::vector<std::vector<cv::Point>> contours;
+  std::vector<cv::Vec4i> hierarchy;
   cv::Mat work = mask.clone();
-  cv::findContours(work, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  cv::findContours(work, contours, hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_NONE);
   cv::drawContours(map.image, contours, -1, cv::Scalar(kMapOutline), outline_px);
-  map.canopies = static_cast<int>(contours.size());
+  map.canopies = static_cast<int>(
+      std::count_if(hierarchy.begin(), hierarchy.end(), [](const cv::Vec4i& h) { return h[3] < 0; }));
   if (!valid.empty()) {
     // Outside the image's valid area nothing is known: not free (no particle, no path there).
     map.image.setTo(kMapInterior, (valid == 0) & (map.image == kMapFree));

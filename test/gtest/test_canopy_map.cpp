@@ -36,6 +36,20 @@ TEST(CanopyMap, OutlineIsOccupiedInteriorUnknownBackgroundFree) {
   EXPECT_EQ(cv::countNonZero(other), 0);
 }
 
+TEST(CanopyMap, GroundEnclosedByCanopyHasItsBorderOutlined) {
+  // Crowns merged into a ring around free ground (a dense grove's aisle network): a scan taken
+  // in the ground ends on its border, which must be an outline for the likelihood field.
+  cv::Mat m = cv::Mat::zeros(100, 160, CV_8UC1);
+  cv::circle(m, {80, 50}, 40, 255, cv::FILLED);
+  cv::circle(m, {80, 50}, 20, 0, cv::FILLED);  // the enclosed ground
+  const CanopyMap map = buildCanopyMap(m, 0.05);
+  EXPECT_EQ(map.canopies, 1);                       // one canopy region, with a hole
+  EXPECT_EQ(map.image.at<uint8_t>(50, 80), kMapFree);  // the hole's middle
+  EXPECT_EQ(map.image.at<uint8_t>(50, 101), kMapOutline) << "the hole's border, inside the ring";
+  EXPECT_EQ(map.image.at<uint8_t>(50, 110), kMapInterior);
+  EXPECT_EQ(map.image.at<uint8_t>(50, 120), kMapOutline) << "the ring's outer border";
+}
+
 TEST(CanopyMap, OccupancyDataStartsAtTheBottomRowAsMapServerDoes) {
   const CanopyMap map = buildCanopyMap(twoCanopies(), 0.05);
   const auto data = toOccupancyData(map);
