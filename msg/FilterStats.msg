@@ -10,6 +10,7 @@ uint32 skipped_scans             # such updates since the start
 uint32 lost_scans                # scans that never reached the node (gaps in header.seq): the stream outran it
 uint32 dropped_scans             # scans that reached the node but had no odometry for their time
 bool resampled
+bool seeded                      # the global search drew particles from this scan (its start or a reseed)
 uint32 random_particles          # recovery particles added before this update
 float64 update_time              # s spent in the filter
 # Confidence (a robot's rule: trust the pose while converged; thresholds in localizer.h)

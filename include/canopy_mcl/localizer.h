@@ -67,6 +67,7 @@ struct PoseEstimate {
 struct UpdateReport {
   bool updated = false;      // motion (and, unless skipped, measurement) applied
   bool resampled = false;
+  bool seeded = false;       // the global search drew particles from this scan (its start or a reseed)
   bool scan_skipped = false; // every beam invalid (vehicle hidden): motion update only
   int valid_beams = 0;       // beams the laser model used
   int skipped_beams = 0;     // valid beams left out by beam skipping (do_beamskip)

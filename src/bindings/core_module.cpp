@@ -303,6 +303,7 @@ class PyLocalizer {
     py::dict d;
     d["updated"] = r.updated;
     d["resampled"] = r.resampled;
+    d["seeded"] = r.seeded;
     d["scan_skipped"] = r.scan_skipped;
     d["valid_beams"] = r.valid_beams;
     d["skipped_beams"] = r.skipped_beams;

@@ -428,7 +428,7 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   } else if (seed_pending_) {  // the global start's first scan: weigh candidates, draw particles
     seed_pending_ = false;
     report.fit = seedFromScan(beams);
-    report.resampled = true;
+    report.resampled = report.seeded = true;
     updates_ = 0;  // the next resampling resample_interval updates later
     recovery_.observe(report.fit);
     report.w_slow = recovery_.slow();
@@ -436,7 +436,7 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   } else if (searching_ && beams.size() >= global_search::kReseedBeamGain * seeded_beams_) {
     // the search sees more canopy than where it was seeded: half the particles from this scan
     report.fit = reseedFromScan(beams);
-    report.resampled = true;
+    report.resampled = report.seeded = true;
     updates_ = 0;
     recovery_.observe(report.fit);
     report.w_slow = recovery_.slow();

@@ -356,6 +356,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     s.lost_scans = lost_scans_;
     s.dropped_scans = dropped_scans_;
     s.resampled = r.resampled;
+    s.seeded = r.seeded;
     s.random_particles = r.random_particles;
     s.update_time = r.seconds;
     s.cluster_weight = e.cluster_weight;

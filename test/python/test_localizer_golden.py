@@ -100,7 +100,7 @@ def test_the_search_keeps_sampling_the_map_when_asked():
             x = 4.0 + 0.25 * k
             s = _core.virtual_scan(mask, x / RESOLUTION - 0.5, mask.shape[0] - 15.0 / RESOLUTION - 0.5, RESOLUTION)
             r = loc.update((x, 15.0, 0.0), s["ranges"], s["angle_min"], s["angle_increment"], s["range_max"])
-            if r["resampled"] and k > 0:   # the first is the scan-seeded global start's draw
+            if r["resampled"] and not r["seeded"]:   # not the search's draws from a scan
                 random.append(r["random_particles"] / max(1, loc.estimate()["particles"]))
         drawn[share] = random
     assert max(drawn[0.0]) == 0
