@@ -5,8 +5,7 @@
 // The field is built from the map's occupied cells (canopy outlines). The weight of a scan at a
 // pose is amcl's: 1 + sum over the used beams of p^3, p = z_hit * exp(-d^2 / 2 sigma_hit^2) +
 // z_rand / range_max, d the distance from the beam's end point to the nearest outline (capped at
-// laser_likelihood_max_dist) or, for an end point inside a canopy, its depth there (one
-// difference from amcl, see the constructor). Invalid beams (NaN, inf, >= range_max) are skipped.
+// laser_likelihood_max_dist). Invalid beams (NaN, inf, >= range_max) are skipped.
 #pragma once
 
 #include <mrpt/math/TPose2D.h>

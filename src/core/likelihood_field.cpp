@@ -53,16 +53,6 @@ LikelihoodField::LikelihoodField(const CanopyMap& map, const LikelihoodFieldPara
   if (cv::countNonZero(not_outline) == static_cast<int>(not_outline.total()))
     throw std::invalid_argument("LikelihoodField: the map has no occupied cell (no canopy outline)");
   cv::distanceTransform(not_outline, dist_px, cv::DIST_L2, cv::DIST_MASK_PRECISE);
-  // Inside a canopy (its 3 px outline, its interior, and the unknown beyond the valid area) the
-  // distance is the depth from the free cells, less the pixel a scan ray stops in: a beam ends at
-  // a canopy's edge, and one that ends deeper is off by that much. amcl's distance to the nearest
-  // occupied cell is 0 across the whole outline, so a beam could move 2 px into it for free but
-  // not 2 px out of it; with more beams on the nearer canopies, the flat amcl weight's posterior
-  // leaned towards them (the CearLab protocol's steady 0.06 m offset across the aisle).
-  cv::Mat not_free = map.image != kMapFree, depth;
-  cv::distanceTransform(not_free, depth, cv::DIST_L2, cv::DIST_MASK_PRECISE);
-  depth = cv::max(depth - 1.0f, 0.0f);
-  depth.copyTo(dist_px, not_free);
   const double k = 1.0 / (2 * params_.sigma_hit * params_.sigma_hit);
   step_ = params_.max_dist / 255.0;
   for (int q = 0; q < 256; ++q) {

@@ -91,12 +91,8 @@ CanopyMap discMap() {
 TEST(LikelihoodField, DistanceIsToTheNearestOutline) {
   const LikelihoodField f(discMap());
   EXPECT_NEAR(f.distance(10.0, 5.0 + 2.0), 1.0, 0.08);   // 1 m outside a 1 m radius disc
-  // inside, the depth from the canopy's edge: the centre 1 m; a beam ending 0.25 m inside the
-  // edge is off as much as one ending 0.25 m outside (amcl's 0 across the outline band let
-  // beams sink 2 px into it for free, which biased the estimate towards nearer canopies)
-  EXPECT_NEAR(f.distance(10.0, 5.0), 1.0, 0.08);
-  EXPECT_NEAR(f.distance(10.0, 5.0 + 0.75), 0.25, 0.08);
-  EXPECT_NEAR(f.distance(10.0, 5.0 + 1.25), 0.25, 0.08);
+  // the centre: 1 m minus the 3 px outline band drawn inside the contour
+  EXPECT_NEAR(f.distance(10.0, 5.0), 0.85, 0.1);
   EXPECT_NEAR(f.distance(1.0, 1.0), 2.0, 1e-6);          // capped at max_dist
   EXPECT_NEAR(f.distance(-5.0, 1.0), 2.0, 1e-6);         // outside the map
 }
