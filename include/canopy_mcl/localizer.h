@@ -131,12 +131,11 @@ class Localizer {
   // the heaviest climbed to the place each stands for, `count` poses around them (into `out`);
   // returns the candidates' mean per-beam fit.
   double seededPoses(const ScanBeams& beams, size_t count, std::vector<mrpt::math::TPose2D>& out);
-  // The start's particles: max_particles seeded poses.
-  double seedFromScan(const ScanBeams& beams);
-  // During the search, from a scan that sees more canopy: half the particles drawn by weight,
-  // half seeded from this scan.
-  double reseedFromScan(const ScanBeams& beams);
+  // The search's particles: `kept` drawn by weight from the current set (0 at the start; half
+  // when a scan sees more canopy), the rest seeded poses.
+  double seedFromScan(const ScanBeams& beams, size_t kept);
   bool isFree(double x, double y) const;  // a map point on a free cell
+  bool freeCell(uint64_t k) const { return free_bits_[k / 64] >> (k % 64) & 1; }  // row-major index
   size_t globalCandidates() const;
   // amcl's beam skipping (LikelihoodFieldParams::do_beamskip): removes from `beams` those that
   // too little of the particles' weight agrees with; returns how many.

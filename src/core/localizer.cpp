@@ -247,26 +247,18 @@ double Localizer::seededPoses(const ScanBeams& beams, size_t count, std::vector<
   return fit / (static_cast<double>(n) * std::max(1, beams.size()));
 }
 
-double Localizer::seedFromScan(const ScanBeams& beams) {
-  std::vector<TPose2D> poses;
-  const double fit = seededPoses(beams, params_.max_particles, poses);
+double Localizer::seedFromScan(const ScanBeams& beams, size_t kept) {
   auto& ps = filter_->m_particles;
+  std::vector<TPose2D> poses(kept), seeded;
+  if (kept > 0) {  // drawn by weight before the seed's own draws
+    linearWeights(ps, resample_.weights);
+    resample_.sampler.build(resample_.weights);
+    for (auto& k : poses) k = ps[resample_.sampler.draw(rng_)].d;
+  }
+  const double fit = seededPoses(beams, params_.max_particles - kept, seeded);
+  poses.insert(poses.end(), seeded.begin(), seeded.end());
   ps.resize(poses.size());
   for (size_t i = 0; i < poses.size(); ++i) ps[i].d = poses[i], ps[i].log_w = 0;
-  return fit;
-}
-
-double Localizer::reseedFromScan(const ScanBeams& beams) {
-  auto& ps = filter_->m_particles;
-  linearWeights(ps, resample_.weights);
-  resample_.sampler.build(resample_.weights);
-  std::vector<TPose2D> kept(params_.max_particles / 2), seeded;
-  for (auto& k : kept) k = ps[resample_.sampler.draw(rng_)].d;
-  const double fit = seededPoses(beams, params_.max_particles - kept.size(), seeded);
-  ps.resize(params_.max_particles);
-  size_t i = 0;
-  for (const auto& k : kept) ps[i].d = k, ps[i++].log_w = 0;
-  for (const auto& d : seeded) ps[i].d = d, ps[i++].log_w = 0;
   return fit;
 }
 
@@ -274,8 +266,7 @@ bool Localizer::isFree(double x, double y) const {
   const double res = map_info_.resolution;
   const double cx = std::floor((x - map_info_.origin_x) / res), cy = std::floor((y - map_info_.origin_y) / res);
   if (!(cx >= 0 && cy >= 0 && cx < map_info_.width() && cy < map_info_.height())) return false;
-  const uint64_t k = static_cast<uint64_t>(cy) * map_info_.width() + static_cast<uint64_t>(cx);
-  return free_bits_[k / 64] >> (k % 64) & 1;
+  return freeCell(static_cast<uint64_t>(cy) * map_info_.width() + static_cast<uint64_t>(cx));
 }
 
 void Localizer::restart(uint64_t seed) {
@@ -326,7 +317,7 @@ TPose2D Localizer::randomFreePose() {
   const uint64_t cells = static_cast<uint64_t>(map_info_.width()) * map_info_.height();
   uint64_t k;
   do k = static_cast<uint64_t>((static_cast<unsigned __int128>(rng_()) * cells) >> 64);
-  while (!(free_bits_[k / 64] >> (k % 64) & 1));
+  while (!freeCell(k));
   const uint64_t b = rng_();
   constexpr double kUnit = 1.0 / (1 << 21);
   const double fx = ((b & 0x1FFFFF) + 0.5) * kUnit, fy = (((b >> 21) & 0x1FFFFF) + 0.5) * kUnit;
@@ -427,7 +418,7 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
     ++skipped_scans_;
   } else if (seed_pending_) {  // the global start's first scan: weigh candidates, draw particles
     seed_pending_ = false;
-    report.fit = seedFromScan(beams);
+    report.fit = seedFromScan(beams, 0);
     report.resampled = report.seeded = true;
     updates_ = 0;  // the next resampling resample_interval updates later
     recovery_.observe(report.fit);
@@ -435,7 +426,7 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
     report.w_fast = recovery_.fast();
   } else if (searching_ && beams.size() >= global_search::kReseedBeamGain * seeded_beams_) {
     // the search sees more canopy than where it was seeded: half the particles from this scan
-    report.fit = reseedFromScan(beams);
+    report.fit = seedFromScan(beams, params_.max_particles / 2);
     report.resampled = report.seeded = true;
     updates_ = 0;
     recovery_.observe(report.fit);
