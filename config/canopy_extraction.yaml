@@ -9,6 +9,10 @@ resolution: 0.026
 # inside the valid area, crowns split into trees by a seeded watershed). "paper": as published.
 mode: auto
 
+# Auto mode's soil-hue rule (soil-coloured pixels are not canopy): "auto" decides by the image's
+# colourfulness; "on" or "off" whatever the image (e.g. a stream tracked on a map: the map's).
+soil_hue: auto
+
 # Green band in OpenCV HSV units (H 0-180, S and V 0-255): H 50-210 deg, S 5-100 %, V 0-100 %.
 hsv_lower: [25, 13, 0]
 hsv_upper: [105, 255, 255]

@@ -10,6 +10,10 @@ resolution: 0.0157
 # vegetation index split inside the valid area, crowns split into trees by a seeded watershed;
 # docs/parameters.md). "paper": the fixed HSV band and area threshold, as published.
 mode: auto
+# Auto mode's soil-hue rule: "auto" (by the image's colourfulness), "on" or "off". For the
+# stream, give the map's decision (build_canopy_map prints it): another flight's light alone can
+# move a frame across the rule's threshold.
+soil_hue: auto
 hsv_lower: [25, 13, 0]       # OpenCV HSV (H 0-180, S and V 0-255)
 hsv_upper: [105, 255, 255]
 min_canopy_area: 5.408       # m^2, paper mode (8000 px at 0.026 m/px)

@@ -29,6 +29,15 @@ enum class ExtractionMode { kPaper, kAuto };
 ExtractionMode parseExtractionMode(const std::string& name);
 const char* toString(ExtractionMode mode);
 
+// Auto mode's soil-hue rule (below): decided by the image (auto), or set. A map's decision
+// carried to the tracking images keeps both extractions alike: the soil's colour is the
+// orchard's, while a flight's light moves an image's saturation across the threshold.
+enum class SoilHueRule { kAuto, kOn, kOff };
+
+// "auto", "on" or "off"; throws std::invalid_argument naming the bad value otherwise.
+SoilHueRule parseSoilHueRule(const std::string& name);
+const char* toString(SoilHueRule rule);
+
 struct HsvBand {
   // OpenCV units: H 0-180, S and V 0-255. Default: the paper's green band.
   cv::Scalar lower{25, 13, 0};
@@ -52,6 +61,7 @@ struct CanopyExtractorParams {
   double hue_min_value = 40;           // ... on pixels at least this bright (0-255): a dark
                                        // pixel's hue is noise; and only in a colourful image:
   double hue_colourful_saturation = 60;  // median saturation of the valid area at least this
+  SoilHueRule soil_hue = SoilHueRule::kAuto;  // ... when auto; on or off: whatever the image
   double opening_m = 0.6;              // opening diameter: speckle and thin bridges go
   double radius_percentile = 0.9;      // crown radius: this percentile of the distance-transform
                                        // maxima of the foreground
@@ -90,6 +100,7 @@ struct CanopyExtraction {
   // What auto mode found (for logs and diagnosis); paper mode leaves the defaults.
   double vegetation_threshold = 0;  // Otsu's threshold on green - k * red
   double crown_radius_m = 0.0;      // the typical crown radius
+  bool soil_hue_used = false;       // whether the soil-hue rule was applied
 };
 
 // Extracts canopies from a BGR (CV_8UC3) image whose scale is metres_per_pixel. `valid`

@@ -2,8 +2,9 @@
 // formats (PGM + YAML) and as an nav_msgs/OccupancyGrid-compatible array.
 //
 // Encoding (reference section 1): background 0 (free), canopy interior 128 (unknown, also
-// outside the image's valid area), canopy outline 255 drawn 3 px thick (occupied; the border of
-// every canopy region and of every hole in one); saved with negate: 1, occupied_thresh 0.9,
+// outside the image's valid area), canopy outline 255: a canopy's edge pixels and 2 more inwards
+// (3 px thick, occupied; the border of every canopy region and of every hole in one: a scan ray
+// stops at its first pixel); saved with negate: 1, occupied_thresh 0.9,
 // free_thresh 0.1. The likelihood field is built from the outlines; particles live on free cells.
 // The map frame is y-up with its origin at the image's bottom-left corner, as map_server loads it.
 #pragma once

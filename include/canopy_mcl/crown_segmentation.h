@@ -22,6 +22,7 @@ struct CrownSegmentation {
   double scale = 1.0;        // working pixels per image pixel: 1 / an integer
   double threshold = 0;      // Otsu's threshold on the vegetation index (green - k * red)
   double median_saturation = 0;  // of the valid area (0-255): decides whether hue is used
+  bool soil_hue_used = false;    // whether the soil-hue rule was applied
   double crown_radius_m = 0; // the typical crown radius found
   double min_area_m2 = 0;    // crowns smaller than this were dropped
 };

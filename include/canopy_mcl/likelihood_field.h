@@ -1,11 +1,13 @@
 // amcl's likelihood-field measurement model on a canopy map, with every cell's distance to the
-// nearest outline precomputed as one byte, so that a beam costs one lookup in the field and one
+// canopies' edge precomputed as one byte, so that a beam costs one lookup in the field and one
 // in a 256-entry table of the Gaussian term.
 //
 // The field is built from the map's occupied cells (canopy outlines). The weight of a scan at a
 // pose is amcl's: 1 + sum over the used beams of p^3, p = z_hit * exp(-d^2 / 2 sigma_hit^2) +
-// z_rand / range_max, d the distance from the beam's end point to the nearest outline (capped at
-// laser_likelihood_max_dist). Invalid beams (NaN, inf, >= range_max) are skipped.
+// z_rand / range_max, d the distance from the beam's end point to the canopies' edge (capped at
+// laser_likelihood_max_dist): outside, to the nearest outline; inside a canopy, its depth there.
+// amcl measures to the nearest occupied cell's centre, 0 across the whole outline (the one
+// difference, see the constructor). Invalid beams (NaN, inf, >= range_max) are skipped.
 #pragma once
 
 #include <mrpt/math/TPose2D.h>
@@ -85,7 +87,8 @@ class LikelihoodField {
     return weight(pose, prepare(beams));
   }
 
-  // Distance (m) from a map point to the nearest outline, capped at max_dist.
+  // Distance (m) from a map point's cell centre to the canopies' edge (outside or inside),
+  // capped at max_dist.
   double distance(double x, double y) const;
 
   // Beam skipping's count: adds `w` to agree[i] for each beam i whose end point seen from
@@ -107,7 +110,7 @@ class LikelihoodField {
   // of a particle at least a scan's reach inside the padded field need no bounds check.
   static constexpr int kPad = 256;
   int stride_ = 0, padded_rows_ = 0;
-  // Per cell, rows from the bottom (y up): the distance to the nearest outline in steps of
+  // Per cell, rows from the bottom (y up): the distance to the canopies' edge in steps of
   // max_dist / 255 (7.8 mm at the paper's 2 m, well below a map cell), one byte a cell: a
   // 4000 x 3500 map's field is 14 MB, which stays in the CPU's cache where floats (56 MB) did
   // not; with 20000 particles spread over the map that made the weight update 3x slower.

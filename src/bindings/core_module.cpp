@@ -83,6 +83,7 @@ py::dict extractionDict(const CanopyExtraction& result) {
   out["valid"] = toArray(result.valid);
   out["vegetation_threshold"] = result.vegetation_threshold;
   out["crown_radius_m"] = result.crown_radius_m;
+  out["soil_hue_used"] = result.soil_hue_used;
   out["valid_area_m2"] = result.valid_area_m2;
   out["min_area_used_m2"] = result.min_area_used_m2;
   return out;
@@ -92,7 +93,7 @@ py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forc
                  double metres_per_pixel, const std::string& mode,
                  const std::vector<double>& hsv_lower, const std::vector<double>& hsv_upper,
                  double min_canopy_area_m2, bool separate_touching, const py::object& valid_arg,
-                 const py::dict& options) {
+                 const py::dict& options, const std::string& soil_hue) {
   const cv::Mat bgr = matView(image, "extract_canopies");
   cv::Mat valid;
   py::array_t<uint8_t, py::array::c_style | py::array::forcecast> valid_array;
@@ -103,6 +104,7 @@ py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forc
   CanopyExtractorParams p;
   setAutoOptions(p, options);
   p.mode = parseExtractionMode(mode);
+  p.soil_hue = parseSoilHueRule(soil_hue);
   p.band.lower = toScalar(hsv_lower, "hsv_lower");
   p.band.upper = toScalar(hsv_upper, "hsv_upper");
   p.min_canopy_area_m2 = min_canopy_area_m2;
@@ -504,16 +506,19 @@ PYBIND11_MODULE(_core, m) {
                                                    defaults.band.upper[2]},
         py::arg("min_canopy_area_m2") = defaults.min_canopy_area_m2,
         py::arg("separate_touching") = defaults.separate_touching, py::arg("valid") = py::none(),
-        py::arg("options") = py::dict(),
+        py::arg("options") = py::dict(), py::arg("soil_hue") = std::string(toString(defaults.soil_hue)),
         "Canopy extraction (paper Algorithm 1 or the adaptive 'auto' mode) on a BGR uint8 image. "
         "Returns a dict: mask (uint8, 255 = canopy area), canopies (list of dicts: contour N x 2 "
         "px, area_m2, centroid_px; in auto mode one per tree), trees (uint8, the canopies' crowns, "
         "one 8-connected component each), valid (uint8, 255 = the image's valid area), "
-        "vegetation_threshold, crown_radius_m, valid_area_m2, "
+        "vegetation_threshold, crown_radius_m, soil_hue_used (whether auto mode's soil-hue rule was "
+        "applied), valid_area_m2, "
         "min_area_used_m2. "
         "min_canopy_area_m2 and separate_touching apply to paper mode; valid (H x W uint8, "
         "non-zero = valid) is the area the image covers, besides the no-data fill found in it; "
-        "options sets auto mode's settings by name (CanopyExtractorParams).");
+        "options sets auto mode's settings by name (CanopyExtractorParams); soil_hue ('auto', "
+        "'on', 'off'): auto mode's soil-hue rule, decided by the image or set (e.g. to a map's "
+        "soil_hue_used, for the images tracked on it).");
   const VirtualScanParams scan_defaults;
   m.def("virtual_scan", &scan, py::arg("mask"), py::arg("origin_x"), py::arg("origin_y"),
         py::arg("metres_per_pixel"), py::arg("beams") = scan_defaults.beams,

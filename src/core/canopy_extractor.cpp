@@ -23,6 +23,17 @@ const char* toString(ExtractionMode mode) {
   return mode == ExtractionMode::kPaper ? "paper" : "auto";
 }
 
+SoilHueRule parseSoilHueRule(const std::string& name) {
+  if (name == "auto") return SoilHueRule::kAuto;
+  if (name == "on") return SoilHueRule::kOn;
+  if (name == "off") return SoilHueRule::kOff;
+  throw std::invalid_argument("unknown soil-hue rule '" + name + "' (expected 'auto', 'on' or 'off')");
+}
+
+const char* toString(SoilHueRule rule) {
+  return rule == SoilHueRule::kOn ? "on" : rule == SoilHueRule::kOff ? "off" : "auto";
+}
+
 namespace {
 
 void requireFinite(double value, const char* name, bool positive) {
@@ -151,6 +162,7 @@ void extractAuto(const cv::Mat& bgr, const cv::Mat& known_valid, double metres_p
   out.valid = fullSize(crowns.valid, bgr.size(), known_valid);
   out.vegetation_threshold = crowns.threshold;
   out.crown_radius_m = crowns.crown_radius_m;
+  out.soil_hue_used = crowns.soil_hue_used;
   out.min_area_used_m2 = crowns.min_area_m2;
   // Trees are 8-separated, so each outer contour is one tree.
   std::vector<std::vector<cv::Point>> contours = scaledContours(crowns.labels > 0, crowns.scale);
@@ -296,6 +308,7 @@ CanopyExtraction extractCanopiesAround(const cv::Mat& bgr, cv::Point2d origin_px
   out.min_area_used_m2 = in.min_area_used_m2;
   out.vegetation_threshold = in.vegetation_threshold;
   out.crown_radius_m = in.crown_radius_m;
+  out.soil_hue_used = in.soil_hue_used;
   return out;
 }
 

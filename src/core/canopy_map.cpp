@@ -34,16 +34,21 @@ CanopyMap buildCanopyMap(const cv::Mat& mask, double mpp, int outline_px, const 
   map.resolution = mpp;
   map.image = cv::Mat(mask.size(), CV_8UC1, cv::Scalar(kMapFree));
   map.image.setTo(kMapInterior, mask);
-  // Every border between canopy and ground is an outline, the holes' too: where crowns merge
-  // into a network (dense groves), the ground they enclose is where the robot drives, and a scan
-  // taken there ends on the hole's border.
-  std::vector<std::vector<cv::Point>> contours;
-  std::vector<cv::Vec4i> hierarchy;
-  cv::Mat work = mask.clone();
-  cv::findContours(work, contours, hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_NONE);
-  cv::drawContours(map.image, contours, -1, cv::Scalar(kMapOutline), outline_px);
-  map.canopies = static_cast<int>(
-      std::count_if(hierarchy.begin(), hierarchy.end(), [](const cv::Vec4i& h) { return h[3] < 0; }));
+  // The outline: the canopy's pixels within outline_px of the ground (8-connected steps), its
+  // edge pixels first. A scan ray stops at a canopy's first pixel, which is then the outline's
+  // first pixel, as on a map of outlines where a ray stops at the first occupied cell (contours
+  // drawn that thick would reach up to 2 px out into the ground). Every border between canopy
+  // and ground is outlined, the holes' too: where crowns merge into a network (dense groves),
+  // the ground they enclose is where the robot drives. The image's border is not an edge.
+  const cv::Mat canopy = mask != 0;
+  cv::Mat core;
+  cv::erode(canopy, core, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}), {-1, -1}, outline_px,
+            cv::BORDER_CONSTANT, cv::Scalar(255));
+  map.image.setTo(kMapOutline, canopy & ~core);
+  std::vector<std::vector<cv::Point>> outer;
+  cv::Mat work = canopy.clone();
+  cv::findContours(work, outer, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+  map.canopies = static_cast<int>(outer.size());
   if (!valid.empty()) {
     // Outside the image's valid area nothing is known: not free (no particle, no path there).
     map.image.setTo(kMapInterior, (valid == 0) & (map.image == kMapFree));

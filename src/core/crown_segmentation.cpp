@@ -194,7 +194,9 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
         if (m[x]) sat.push_back(h[3 * x + 1]);
     }
     out.median_saturation = percentile(sat, 0.5);
-    if (out.median_saturation < p.hue_colourful_saturation) other_hue.setTo(0);
+    out.soil_hue_used = p.soil_hue == SoilHueRule::kAuto ? out.median_saturation >= p.hue_colourful_saturation
+                                                         : p.soil_hue == SoilHueRule::kOn;
+    if (!out.soil_hue_used) other_hue.setTo(0);
   }
   out.threshold = otsuThreshold(vegetation, valid);
   cv::Mat fg = (vegetation > out.threshold) & valid & ~other_hue;

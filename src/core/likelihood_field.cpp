@@ -52,7 +52,18 @@ LikelihoodField::LikelihoodField(const CanopyMap& map, const LikelihoodFieldPara
   cv::Mat not_outline = map.image != kMapOutline, dist_px;
   if (cv::countNonZero(not_outline) == static_cast<int>(not_outline.total()))
     throw std::invalid_argument("LikelihoodField: the map has no occupied cell (no canopy outline)");
+  // The distance is to the canopy's edge, the line between its first pixel and the ground's last,
+  // half a pixel from either's centre: outside, to the nearest outline; inside a canopy (its
+  // outline, its interior, and the unknown beyond the valid area), the depth from the free
+  // cells. A scan ray stops on that edge. amcl's distance to the nearest occupied cell is 0
+  // across the whole 3 px outline: a beam could move 2 px into it for free but not 2 px out of
+  // it, and with more beams on the nearer canopies the posterior leaned towards them (the CearLab
+  // protocol's steady 0.06 m offset across the aisle).
   cv::distanceTransform(not_outline, dist_px, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  cv::Mat not_free = map.image != kMapFree, depth;
+  cv::distanceTransform(not_free, depth, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  depth.copyTo(dist_px, not_free);
+  dist_px = cv::max(dist_px - 0.5f, 0.0f);
   const double k = 1.0 / (2 * params_.sigma_hit * params_.sigma_hit);
   step_ = params_.max_dist / 255.0;
   for (int q = 0; q < 256; ++q) {

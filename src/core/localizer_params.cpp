@@ -66,7 +66,7 @@ const std::vector<Info> kTable = {
     {"laser_sigma_hit", Kind::kReal, CANOPY_FIELD(laser.sigma_hit), 0, kInf, true, false, {}, "m", true,
      "Standard deviation of the hit term."},
     {"laser_likelihood_max_dist", Kind::kReal, CANOPY_FIELD(laser.max_dist), 0, kInf, true, false, {}, "m", true,
-     "Distance to the nearest canopy outline beyond which the field is flat."},
+     "Distance from the canopies' edge (outside or inside) beyond which the field is flat."},
     {"do_beamskip", Kind::kBool, CANOPY_FIELD(laser.do_beamskip), 0, 0, false, false, {}, "", true,
      "Leave out beams that little of the particles' weight agrees with (the map lacks what they hit)."},
     {"beam_skip_distance", Kind::kReal, CANOPY_FIELD(laser.beam_skip_distance), 0, kInf, true, false, {}, "m", true,

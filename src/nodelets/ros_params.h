@@ -26,7 +26,8 @@ inline cv::Scalar readHsv(const ros::NodeHandle& nh, const std::string& name,
   return {v[0], v[1], v[2]};
 }
 
-// ~mode, ~hsv_lower, ~hsv_upper, ~min_canopy_area, ~separate_touching (see config/*.yaml).
+// ~mode, ~soil_hue, ~hsv_lower, ~hsv_upper, ~min_canopy_area, ~separate_touching (see
+// config/*.yaml).
 inline CanopyExtractorParams readExtractorParams(const ros::NodeHandle& pnh) {
   CanopyExtractorParams p;
   std::string mode = toString(p.mode);
@@ -35,6 +36,13 @@ inline CanopyExtractorParams readExtractorParams(const ros::NodeHandle& pnh) {
     p.mode = parseExtractionMode(mode);
   } catch (const std::invalid_argument& e) {
     ROS_ERROR("~mode: %s; using '%s'", e.what(), toString(p.mode));
+  }
+  std::string soil_hue = toString(p.soil_hue);
+  pnh.param("soil_hue", soil_hue, soil_hue);
+  try {
+    p.soil_hue = parseSoilHueRule(soil_hue);
+  } catch (const std::invalid_argument& e) {
+    ROS_ERROR("~soil_hue: %s; using '%s'", e.what(), toString(p.soil_hue));
   }
   p.band.lower = readHsv(pnh, "hsv_lower", p.band.lower);
   p.band.upper = readHsv(pnh, "hsv_upper", p.band.upper);

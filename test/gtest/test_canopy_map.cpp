@@ -29,7 +29,9 @@ TEST(CanopyMap, OutlineIsOccupiedInteriorUnknownBackgroundFree) {
   EXPECT_EQ(map.canopies, 2);
   EXPECT_EQ(map.image.at<uint8_t>(30, 40), kMapInterior);
   EXPECT_EQ(map.image.at<uint8_t>(30, 60), kMapOutline) << "right edge of the first disc";
-  EXPECT_EQ(map.image.at<uint8_t>(30, 61), kMapOutline) << "3 px thick";
+  EXPECT_EQ(map.image.at<uint8_t>(30, 58), kMapOutline) << "3 px thick, inwards";
+  EXPECT_EQ(map.image.at<uint8_t>(30, 55), kMapInterior);
+  EXPECT_EQ(map.image.at<uint8_t>(30, 61), kMapFree) << "the ground beside the canopy stays free";
   EXPECT_EQ(map.image.at<uint8_t>(5, 150), kMapFree);
   // nothing but the three values
   cv::Mat other = (map.image != kMapFree) & (map.image != kMapInterior) & (map.image != kMapOutline);

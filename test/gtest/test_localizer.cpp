@@ -206,12 +206,10 @@ TEST(Localizer, BadInputIsRejectedAndTheStateKept) {
   noisy.ranges[4] = -INFINITY;
   EXPECT_NO_THROW(loc.update({0, 0, 0}, noisy));
   // a map without free space, or without canopies, cannot be localized on
-  EXPECT_THROW(Localizer(buildCanopyMap(cv::Mat(50, 50, CV_8UC1, cv::Scalar(255)) - [] {
-                            cv::Mat m = cv::Mat::zeros(50, 50, CV_8UC1);
-                            m.at<uint8_t>(0, 0) = 255;
-                            return m;
-                          }(), 0.1)),
-               std::invalid_argument);
+  CanopyMap no_free = map;
+  no_free.image = cv::Mat(map.image.size(), CV_8UC1, cv::Scalar(kMapInterior));
+  no_free.image.row(0).setTo(kMapOutline);
+  EXPECT_THROW(Localizer{no_free}, std::invalid_argument);
   LocalizerParams bad;
   bad.max_particles = 10;  // below min_particles
   EXPECT_THROW(Localizer(map, bad), std::invalid_argument);

@@ -88,13 +88,28 @@ CanopyMap discMap() {
 }
 }  // namespace
 
-TEST(LikelihoodField, DistanceIsToTheNearestOutline) {
+TEST(LikelihoodField, DistanceIsToTheCanopiesEdge) {
   const LikelihoodField f(discMap());
   EXPECT_NEAR(f.distance(10.0, 5.0 + 2.0), 1.0, 0.08);   // 1 m outside a 1 m radius disc
-  // the centre: 1 m minus the 3 px outline band drawn inside the contour
-  EXPECT_NEAR(f.distance(10.0, 5.0), 0.85, 0.1);
+  EXPECT_NEAR(f.distance(10.0, 5.0), 1.0, 0.08);         // inside, the depth: the centre 1 m
   EXPECT_NEAR(f.distance(1.0, 1.0), 2.0, 1e-6);          // capped at max_dist
   EXPECT_NEAR(f.distance(-5.0, 1.0), 2.0, 1e-6);         // outside the map
+}
+
+TEST(LikelihoodField, AnEndPointInsideACanopyIsOffAsMuchAsOneOutside) {
+  // A straight canopy edge: the canopy fills columns 200-299, x 10-15 m at 0.05 m/px; a ray
+  // stops on the edge at x = 10 m. Each cell holds its centre's distance from the edge, on
+  // either side. amcl's distance to the nearest occupied cell is 0 across the whole 3 px
+  // outline, so a beam could sink 2 px into it for free but not 2 px out of it, and with more
+  // beams on the nearer canopies the posterior leaned towards them.
+  cv::Mat mask = cv::Mat::zeros(200, 400, CV_8UC1);
+  mask(cv::Rect(200, 0, 100, 200)).setTo(255);
+  const LikelihoodField f(buildCanopyMap(mask, 0.05));
+  for (int k = 0; k < 10; ++k) {
+    const double d = (k + 0.5) * 0.05;  // the k-th cell's centre from the edge
+    EXPECT_NEAR(f.distance(10.0 + d, 5.0), d, 0.01) << k << " cells inside";
+    EXPECT_NEAR(f.distance(10.0 - d, 5.0), d, 0.01) << k << " cells outside";
+  }
 }
 
 TEST(LikelihoodField, TheTruePoseOutweighsAShiftedOne) {

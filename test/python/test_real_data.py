@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from canopy_mcl import _core
-from canopy_mcl.perception.evaluation import (label_studio_polygons, mask_iou, polygon_bounds, score_trees, total_score,
-                                   yolo_polygons)
+from canopy_mcl.perception.evaluation import (label_studio_polygons, mask_iou, other_light, polygon_bounds, score_trees,
+                                              total_score, yolo_polygons)
 from canopy_mcl.perception.imagery import read_top_view
 
 PUGLIA = (229, 6, 27, 59, 156, 501, 611)
@@ -47,6 +47,26 @@ def test_the_olive_groves_trees_are_found(real_data, record_property):
     record_property("puglia_f1", round(total.f1, 3))
     assert total.f1 >= 0.85, str(total)
     assert min(s.f1 for s in scores.values()) >= 0.75, {n: round(s.f1, 3) for n, s in scores.items()}
+
+
+def test_another_flights_light_finds_the_same_trees_with_the_maps_soil_hue_decision(real_data):
+    # Parcel 59: grey crowns on bright, grey soil. A warmer, darker flight makes the image
+    # colourful, the soil-hue rule would turn on and cut the crowns (warm-cast grey) into pieces;
+    # with the map image's decision the relit image's trees are the map's.
+    view = read_top_view(os.path.join(real_data, "olive_puglia_59.tif"))
+    h, w = view.bgr.shape[:2]
+    polygons = yolo_polygons(os.path.join(real_data, "olive_puglia_labels", "olive_puglia_59.txt"), w, h)
+    map_ex = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)
+    relit = other_light(view.bgr, view.valid)
+    own = _core.extract_canopies(relit, view.resolution, valid=view.valid)
+    carried = _core.extract_canopies(relit, view.resolution, valid=view.valid,
+                                     soil_hue="on" if map_ex["soil_hue_used"] else "off")
+    scores = {name: score_trees(r["trees"], polygons, view.resolution) for name, r in
+              (("map", map_ex), ("relit, own decision", own), ("relit, the map's", carried))}
+    print({name: round(s.f1, 3) for name, s in scores.items()})
+    assert not map_ex["soil_hue_used"] and own["soil_hue_used"]  # the light moved the decision
+    assert scores["relit, the map's"].f1 >= 0.95, scores
+    assert abs(len(carried["canopies"]) - len(map_ex["canopies"])) <= 0.05 * len(map_ex["canopies"])
 
 
 def test_auto_mode_detects_the_trees_of_a_grassed_orchard(real_data, record_property):
@@ -132,3 +152,21 @@ def test_olive_grove_map_counts_its_trees(real_data, tmp_path):
           f"count {lattice:.0f} (cell {cell_m2:.1f} m^2, vectors {np.round(v1, 2)} m, {np.round(v2, 2)} m); "
           f"picture {picture}")
     assert abs(len(result["canopies"]) - lattice) <= 0.1 * lattice
+
+
+def test_the_soil_hue_rule_keeps_shadows_on_bare_soil_out_and_can_be_set(default_orchard):
+    # The synthetic orchard's bare soil is brown: shadows on it keep its hue, and the vegetation
+    # index, darker there, ranks them near the crowns. Its colour turns the rule on; set off, the
+    # shadows join the crowns.
+    folder, gt = default_orchard
+    snap = gt["snapshots"][0]
+    img = cv2.imread(os.path.join(folder, snap["image"]))
+    truth = cv2.imread(os.path.join(folder, snap["canopy_mask"]), cv2.IMREAD_GRAYSCALE)
+    runs = {rule: _core.extract_canopies(img, gt["resolution"], soil_hue=rule) for rule in ("auto", "on", "off")}
+    iou = {rule: mask_iou(r["mask"], truth) for rule, r in runs.items()}
+    print(f"synthetic bare soil, soil-hue rule auto/on/off: IoU {iou}")
+    assert runs["auto"]["soil_hue_used"] and runs["on"]["soil_hue_used"] and not runs["off"]["soil_hue_used"]
+    assert np.array_equal(runs["auto"]["mask"], runs["on"]["mask"])
+    assert iou["auto"] >= 0.9 and iou["off"] < 0.8, iou
+    with pytest.raises(ValueError, match="soil-hue rule 'sometimes'"):
+        _core.extract_canopies(img, gt["resolution"], soil_hue="sometimes")

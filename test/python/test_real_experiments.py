@@ -21,11 +21,15 @@ def run_experiment(*args):
                           capture_output=True, text=True, timeout=900)
 
 
-# The in-band rate a parcel reaches depends on how long the global search takes: on 59 a few
-# seconds; on 6 (a long square grid, its rows alike) 20-100 s of the 280 s passage (docs/experiments.md, Real
-# imagery). Once converged the canopies stay within 0.3 m on both.
-@pytest.mark.parametrize("parcel, light, in_band", [("olive_puglia_59", "same", 0.9), ("olive_puglia_6", "same", 0.5),
-                                                    ("olive_puglia_6", "other", 0.5)])
+# The in-band rate a parcel reaches depends on how long the global search takes: measured, under
+# a second on both parcels in either light, of 177 and 278 m passages (docs/experiments.md, Real
+# imagery). Once converged the canopies stay within 0.3 m.
+@pytest.mark.parametrize("parcel, light, in_band", [("olive_puglia_59", "same", 0.9), ("olive_puglia_6", "same", 0.9),
+                                                    ("olive_puglia_6", "other", 0.9),
+                                                    # grey crowns on bright soil under a warmer light:
+                                                    # the tracking image takes the map's soil-hue
+                                                    # decision (it split the crowns into 298 trees)
+                                                    ("olive_puglia_59", "other", 0.9)])
 def test_the_canopies_localize_on_a_real_parcel(real_data, tmp_path, parcel, light, in_band):
     image = os.path.join(real_data, f"{parcel}.tif")
     tracking = image

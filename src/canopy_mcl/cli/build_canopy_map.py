@@ -4,7 +4,7 @@ import sys
 
 from canopy_mcl import _core
 from canopy_mcl.perception.imagery import read_top_view
-from canopy_mcl.cli.common import add_scale_args, extract_trees, run, scale_from, write_image
+from canopy_mcl.cli.common import add_scale_args, add_soil_hue_arg, extract_trees, run, scale_from, soil_hue_note, write_image
 from canopy_mcl.perception.drawing import draw_map_preview
 
 
@@ -12,7 +12,7 @@ def parser():
     p = argparse.ArgumentParser(
         prog="build_canopy_map",
         description="Build the canopy map of a top-view orchard image: canopy outlines occupied "
-                    "(3 px), interiors unknown, background free, as map_server YAML + PGM. The "
+                    "(a canopy's 3 edge pixels), interiors unknown, background free, as map_server YAML + PGM. The "
                     "map frame is y-up with its origin at the image's bottom-left corner.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("image", help="top-view image (GeoTIFF, or any format OpenCV reads)")
@@ -21,6 +21,7 @@ def parser():
     p.add_argument("--mode", choices=("auto", "paper"), default="auto", help="canopy extraction mode")
     p.add_argument("--separate-crowns", action="store_true",
                    help="paper mode: split touching crowns (dense groves): one canopy per crown")
+    add_soil_hue_arg(p)
     p.add_argument("--no-preview", action="store_true",
                    help="do not write PREFIX_preview.png (the map's outlines over the image)")
     return p
@@ -35,6 +36,9 @@ def main(argv=None):
     img = view.bgr
     print(f"{len(result['canopies'])} canopies (trees), {built['canopies']} outlines in the map, {img.shape[1]} x {img.shape[0]} px "
           f"at {resolution:.4g} m/px -> {args.out}.yaml, {args.out}.pgm")
+    if args.mode == "auto":
+        print(f"{soil_hue_note(result)}: give the scans' extraction the same (VirtualScanNodelet "
+              f"~soil_hue: {'on' if result['soil_hue_used'] else 'off'})")
     if not args.no_preview:
         write_image(f"{args.out}_preview.png", draw_map_preview(img, built["image"]))
         print(f"preview: {args.out}_preview.png")

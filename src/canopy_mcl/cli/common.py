@@ -68,13 +68,25 @@ def write_image(path, img):
         raise ToolError(f"{path}: could not write (unknown extension or no permission?)")
 
 
+def add_soil_hue_arg(p):
+    p.add_argument("--soil-hue", choices=("auto", "on", "off"), default="auto",
+                   help="auto mode: leave out soil-coloured pixels (red-orange-brown, saturated) whatever "
+                        "the vegetation index says; auto decides by the image's colourfulness. For images "
+                        "tracked on a map, give the map's decision (this tool prints it)")
+
+
+def soil_hue_note(result):
+    return f"soil-hue rule {'on' if result['soil_hue_used'] else 'off'}"
+
+
 def extract_trees(args, view: TopView, resolution, need_ground=False):
     """The core's extraction of `view` with the tools' mode options; an image without canopies
     (or, with need_ground, all canopy) refused, naming it, its valid area and the count."""
     from canopy_mcl import _core
     from canopy_mcl.experiments.runner import check_extraction
     result = _core.extract_canopies(view.bgr, resolution, mode=args.mode,
-                                    separate_touching=args.separate_crowns, valid=view.valid)
+                                    separate_touching=args.separate_crowns, valid=view.valid,
+                                    soil_hue=getattr(args, "soil_hue", "auto"))
     check_extraction(result, view.path, resolution, need_ground)
     return result
 

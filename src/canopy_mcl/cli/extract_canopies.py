@@ -3,7 +3,8 @@ import argparse
 import sys
 
 from canopy_mcl.perception.imagery import read_top_view
-from canopy_mcl.cli.common import add_scale_args, check_output, extract_trees, run, scale_from, write_image
+from canopy_mcl.cli.common import (add_scale_args, add_soil_hue_arg, check_output, extract_trees, run, scale_from,
+                                   soil_hue_note, write_image)
 
 
 def parser():
@@ -21,6 +22,7 @@ def parser():
                         "crowns into trees; paper is the published fixed HSV band")
     p.add_argument("--separate-crowns", action="store_true",
                    help="paper mode: split touching crowns (auto mode always does)")
+    add_soil_hue_arg(p)
     p.add_argument("--canopy-area", action="store_true",
                    help="write the canopy area (merged crowns, as in the map) instead of one blob per tree")
     return p
@@ -34,7 +36,7 @@ def main(argv=None):
     result = extract_trees(args, view, resolution)
     write_image(args.out, result["mask"] if args.canopy_area else result["trees"])
     how = (f"vegetation index threshold {result['vegetation_threshold']:.0f}, crown radius "
-           f"{result['crown_radius_m']:.2f} m" if args.mode == "auto" else "green band")
+           f"{result['crown_radius_m']:.2f} m, {soil_hue_note(result)}" if args.mode == "auto" else "green band")
     print(f"{len(result['canopies'])} canopies in a valid area of {result['valid_area_m2']:.0f} m^2 ({args.mode} "
           f"mode: {how}; min area {result['min_area_used_m2']:.2f} m^2) -> {args.out}")
     return 0

@@ -106,7 +106,11 @@ def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_
     else:
         raise ExperimentError(f"registration must be 'auto' or 'none', got '{registration}'")
     map_ex = _core.extract_canopies(map_bgr, resolution, valid=map_valid)
-    trk_ex = _core.extract_canopies(aligned, resolution, valid=aligned_valid)
+    # The map's soil-hue decision holds for the tracking image: the soil's colour is the
+    # orchard's, and another flight's light alone can move the image across the rule's threshold
+    # (a warmer light over grey crowns then split them into twice the trees).
+    trk_ex = _core.extract_canopies(aligned, resolution, valid=aligned_valid,
+                                    soil_hue="on" if map_ex["soil_hue_used"] else "off")
     map_c, trk_c = _centroids(map_ex), _centroids(trk_ex)
     check_extraction(map_ex, "map image")
     geometry, geometry_error = None, ""
