@@ -26,24 +26,24 @@ inline cv::Scalar readHsv(const ros::NodeHandle& nh, const std::string& name,
   return {v[0], v[1], v[2]};
 }
 
+// A named choice (~name): parsed by `parse`; a name it refuses is logged and `value` kept.
+template <class T, class Parse>
+void readChoice(const ros::NodeHandle& pnh, const char* name, Parse parse, T& value) {
+  std::string text = toString(value);
+  pnh.param(name, text, text);
+  try {
+    value = parse(text);
+  } catch (const std::invalid_argument& e) {
+    ROS_ERROR("~%s: %s; using '%s'", name, e.what(), toString(value));
+  }
+}
+
 // ~mode, ~soil_hue, ~hsv_lower, ~hsv_upper, ~min_canopy_area, ~separate_touching (see
 // config/*.yaml).
 inline CanopyExtractorParams readExtractorParams(const ros::NodeHandle& pnh) {
   CanopyExtractorParams p;
-  std::string mode = toString(p.mode);
-  pnh.param("mode", mode, mode);
-  try {
-    p.mode = parseExtractionMode(mode);
-  } catch (const std::invalid_argument& e) {
-    ROS_ERROR("~mode: %s; using '%s'", e.what(), toString(p.mode));
-  }
-  std::string soil_hue = toString(p.soil_hue);
-  pnh.param("soil_hue", soil_hue, soil_hue);
-  try {
-    p.soil_hue = parseSoilHueRule(soil_hue);
-  } catch (const std::invalid_argument& e) {
-    ROS_ERROR("~soil_hue: %s; using '%s'", e.what(), toString(p.soil_hue));
-  }
+  readChoice(pnh, "mode", parseExtractionMode, p.mode);
+  readChoice(pnh, "soil_hue", parseSoilHueRule, p.soil_hue);
   p.band.lower = readHsv(pnh, "hsv_lower", p.band.lower);
   p.band.upper = readHsv(pnh, "hsv_upper", p.band.upper);
   double area = p.min_canopy_area_m2;
