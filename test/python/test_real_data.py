@@ -10,28 +10,36 @@ import numpy as np
 import pytest
 
 from canopy_mcl import _core
-from canopy_mcl.perception.evaluation import (label_studio_polygons, mask_iou, other_light, polygon_bounds, score_trees,
-                                              total_score, yolo_polygons)
+from canopy_mcl.perception.evaluation import (label_offset, label_studio_polygons, mask_iou, other_light, polygon_bounds,
+                                              score_trees, total_score, yolo_polygons)
 from canopy_mcl.perception.imagery import read_top_view
 
 PUGLIA = (229, 6, 27, 59, 156, 501, 611)
 
 
-def puglia_scores(real_data):
+def puglia_scores(real_data, registered=False):
+    """Each parcel's score; `registered`: against labels moved onto the image's edges
+    (label_offset), which says how much of the score the labels' own offset costs."""
     scores = {}
     for n in PUGLIA:
         view = read_top_view(os.path.join(real_data, f"olive_puglia_{n}.tif"))
         h, w = view.bgr.shape[:2]
         polygons = yolo_polygons(os.path.join(real_data, "olive_puglia_labels", f"olive_puglia_{n}.txt"), w, h)
+        if registered:
+            shift = label_offset(view.bgr, polygons)
+            polygons = [p + shift for p in polygons]
         result = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)
         scores[n] = score_trees(result["trees"], polygons, view.resolution)
     return scores
 
 
-def geosam_score(real_data, mode="auto"):
+def geosam_score(real_data, mode="auto", registered=False):
     view = read_top_view(os.path.join(real_data, "geosam2_google_small_orchard.tif"))
     h, w = view.bgr.shape[:2]
     polygons = label_studio_polygons(os.path.join(real_data, "geosam2_google_small_orchard_ground_truth.json"), w, h)
+    if registered:
+        shift = label_offset(view.bgr, polygons)
+        polygons = [p + shift for p in polygons]
     result = _core.extract_canopies(view.bgr, view.resolution, mode=mode, valid=view.valid)
     # only the inner trees are annotated: score inside the annotated crowns' bounding box
     return score_trees(result["trees"], polygons, view.resolution, inside=polygon_bounds(polygons))
@@ -45,6 +53,8 @@ def test_the_olive_groves_trees_are_found(real_data, record_property):
         record_property(f"puglia_{n}_f1", round(s.f1, 3))
     print(f"Puglia, all seven parcels: {total}")
     record_property("puglia_f1", round(total.f1, 3))
+    registered = total_score(puglia_scores(real_data, registered=True).values())
+    print(f"Puglia, labels moved onto the image's edges (label_offset): {registered}")
     assert total.f1 >= 0.85, str(total)
     assert min(s.f1 for s in scores.values()) >= 0.75, {n: round(s.f1, 3) for n, s in scores.items()}
 
@@ -72,10 +82,12 @@ def test_another_flights_light_finds_the_same_trees_with_the_maps_soil_hue_decis
 def test_auto_mode_detects_the_trees_of_a_grassed_orchard(real_data, record_property):
     auto = geosam_score(real_data, "auto")
     paper = geosam_score(real_data, "paper")
-    print(f"geosam2 small orchard, tree detection: auto {auto}; paper {paper}")
+    print(f"geosam2 small orchard, tree detection: auto {auto}; paper {paper}; auto against the labels moved "
+          f"onto the image's edges (label_offset): {geosam_score(real_data, 'auto', registered=True)}")
     for name, s in (("auto", auto), ("paper", paper)):
         record_property(f"geosam_{name}_f1", round(s.f1, 3))
-    # issue 12 asks for 0.95: shadows cast beside the crowns still pull centroids ~1 m away
+    # issue 12 asks for 0.95; the labels sit 0.26 m off the image's edges and their outlines
+    # reach further east than the crowns' dark part (docs/perception.md)
     assert auto.f1 >= 0.8, str(auto)
     # the paper's fixed band joins grass and trees into one region here
     assert paper.f1 < 0.2, str(paper)

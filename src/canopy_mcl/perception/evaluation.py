@@ -171,6 +171,37 @@ def score_trees(trees_mask, polygons, metres_per_pixel, max_distance_m=1.5, insi
     return match_detections(found * metres_per_pixel, truth * metres_per_pixel, max_distance_m)
 
 
+def label_offset(bgr, polygons, max_shift_px=6.0, step_px=0.5, blur_px=1.0):
+    """How far a set of labels is off the image it was drawn on: the shift (dx, dy) in pixels
+    which, added to every polygon, puts the outlines on the strongest luminance edges (the mean
+    gradient magnitude along them, over shifts up to max_shift_px in steps of step_px). It uses
+    the image alone, not a detector, so it says whether a score is limited by the labels: a
+    crown's centroid sits where its label says only if the label sits on the crown."""
+    import cv2
+    from scipy.ndimage import map_coordinates
+    grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY) if bgr.ndim == 3 else bgr
+    grey = cv2.GaussianBlur(grey.astype(np.float32), (0, 0), blur_px)
+    gradient = np.hypot(cv2.Sobel(grey, cv2.CV_32F, 1, 0), cv2.Sobel(grey, cv2.CV_32F, 0, 1))
+    points = []
+    for polygon in polygons:   # each outline sampled every half pixel
+        p = np.asarray(polygon, float)
+        for a, b in zip(p, np.roll(p, -1, axis=0)):
+            k = max(int(np.ceil(2 * np.linalg.norm(b - a))), 1)
+            points.append(a + (b - a) * (np.arange(k)[:, None] / k))
+    if not points:
+        raise ValueError("label_offset: no polygons")
+    points = np.vstack(points)
+    shifts = np.arange(-max_shift_px, max_shift_px + step_px / 2, step_px)
+    best, best_shift = -1.0, (0.0, 0.0)
+    for dy in shifts:
+        for dx in shifts:
+            strength = map_coordinates(gradient, [points[:, 1] + dy, points[:, 0] + dx], order=1, mode="nearest").mean()
+            # ties go to the smaller shift: the labels are not moved for nothing
+            if strength > best + 1e-9 or (abs(strength - best) <= 1e-9 and np.hypot(dx, dy) < np.hypot(*best_shift)):
+                best, best_shift = strength, (float(dx), float(dy))
+    return best_shift
+
+
 def total_score(scores):
     """Scores aggregated over all crowns of a set (not averaged per image)."""
     return DetectionScore(sum(s.true_positives for s in scores), sum(s.detections for s in scores),
