@@ -59,7 +59,9 @@ target_include_directories(canopy_mcl_core PUBLIC
 target_link_libraries(canopy_mcl_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen
   mrpt::slam mrpt::maps mrpt::obs mrpt::bayes mrpt::poses PRIVATE yaml-cpp OpenMP::OpenMP_CXX)
 set_target_properties(canopy_mcl_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_compile_options(canopy_mcl_core PRIVATE -O3)
+# calls between the library's own functions skip the PLT and may inline (-fPIC would keep them
+# interposable): the same results, measured about 4 % less CPU on a trunks run (noisy host)
+target_compile_options(canopy_mcl_core PRIVATE -O3 -fno-semantic-interposition)
 # The beam sum's two versions (plain and AVX2) give the same bits only without fused multiply-adds.
 set_source_files_properties(src/core/beam_sum.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
