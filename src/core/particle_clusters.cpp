@@ -50,39 +50,47 @@ void ParticleClusterer::forEachAdjacentPair(int bins, F f) const {
   const std::uint64_t ny = ny_, np = np_;
   const std::uint64_t* key = bin_key_.data();  // `bins` keys, then 3 sentinels (UINT64_MAX)
   // The 13 neighbours "ahead" in key order cover every adjacent pair once. The next heading bin
-  // is the next key; the other 12 come as 4 runs of 3 consecutive keys, one merge pass per run.
+  // is the next key.
   for (int b = 0; b + 1 < bins; ++b)
     if (key[b + 1] == key[b] + 1) f(b, b + 1);
-  for (const auto& [dx, dy] : {std::pair{0, 1}, std::pair{1, -1}, std::pair{1, 0}, std::pair{1, 1}}) {
-    const std::uint64_t delta = (dx * ny + dy) * np - 1;  // the run's first key (unsigned wrap is exact)
-    // A merge of the keys with the runs' first keys, one step of either per iteration, without
-    // a branch on which: with particles spread over the map the step is a coin toss, and the
-    // branchy merge cost 5x more.
-    for (int b = 0, j = 0; b < bins;) {
-      const std::uint64_t first = key[b] + delta;
-      const bool behind = key[j] < first;
-      // the keys j, j + 1, j + 2 in [first, first + 2], each one unsigned compare (the sentinels
-      // never are); rare while the particles are spread, so the branch is predicted
-      if (key[j] - first <= 2) {
-        f(b, j);
-        if (key[j + 1] - first <= 2) f(b, j + 1);
-        if (key[j + 2] - first <= 2) f(b, j + 2);
-      }
-      j += behind;
-      b += !behind;
+  // The other 12 neighbours: 4 runs of 3 consecutive keys, one merge of the keys with each
+  // run's first keys. A merge steps either the key or the run, without a branch on which (with
+  // particles spread over the map the step is a coin toss, and the branchy merge cost 5x more);
+  // each step waits on the one before, so the 4 merges go side by side, one step of each per
+  // iteration, for the CPU to overlap them (a sixth off the whole clustering of particles spread
+  // over the map: bench_localizer's BM_Clusters/1).
+  constexpr int kRuns = 4;
+  const std::int64_t run_dx[kRuns] = {0, 1, 1, 1}, run_dy[kRuns] = {1, -1, 0, 1};
+  std::uint64_t delta[kRuns];  // each run's first key, less the key (unsigned wrap is exact)
+  int b[kRuns], j[kRuns];
+  for (int r = 0; r < kRuns; ++r) delta[r] = (run_dx[r] * ny + run_dy[r]) * np - 1, b[r] = j[r] = 0;
+  const auto step = [&](int r) {
+    const std::uint64_t first = key[b[r]] + delta[r];
+    const std::uint64_t* k = key + j[r];
+    const bool behind = k[0] < first;
+    // the keys j, j + 1, j + 2 in [first, first + 2], each one unsigned compare (the sentinels
+    // never are); rare while the particles are spread, so the branch is predicted
+    if (k[0] - first <= 2) {
+      f(b[r], j[r]);
+      if (k[1] - first <= 2) f(b[r], j[r] + 1);
+      if (k[2] - first <= 2) f(b[r], j[r] + 2);
     }
-  }
+    j[r] += behind;
+    b[r] += !behind;
+  };
+  // A run ends when its b reaches `bins`; all four take between bins and 2 bins steps.
+  while (b[0] < bins && b[1] < bins && b[2] < bins && b[3] < bins) step(0), step(1), step(2), step(3);
+  for (int r = 0; r < kRuns; ++r)
+    while (b[r] < bins) step(r);
   // Headings wrap: the first heading bin touches the last one.
   if (phi_bins_ > 2)
-    for (int b = 0; b < bins; ++b) {
-      if (key[b] % np != 1) continue;
+    for (const int b : first_heading_bins_)
       for (int dx = -1; dx <= 1; ++dx)
         for (int dy = -1; dy <= 1; ++dy) {
           const std::uint64_t want = key[b] + (dx * ny + dy) * np + (phi_bins_ - 1);
           const std::uint64_t* it = std::lower_bound(key, key + bins, want);
           if (it != key + bins && *it == want) f(b, static_cast<int>(it - key));
         }
-    }
 }
 
 const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math::TPose2D>& poses,
@@ -125,9 +133,13 @@ const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math:
   sortByKey(order_, scratch_, nx * ny * np);
 
   bin_key_.clear();
+  first_heading_bins_.clear();
   bin_of_.resize(n);
   for (const auto& [key, i] : order_) {
-    if (bin_key_.empty() || bin_key_.back() != key) bin_key_.push_back(key);
+    if (bin_key_.empty() || bin_key_.back() != key) {
+      bin_key_.push_back(key);
+      if (bp_[i] == 0) first_heading_bins_.push_back(static_cast<int>(bin_key_.size()) - 1);
+    }
     bin_of_[i] = static_cast<int>(bin_key_.size()) - 1;
   }
   const int bins = static_cast<int>(bin_key_.size());
