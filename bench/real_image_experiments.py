@@ -61,7 +61,7 @@ def main(argv=None):
                 fmt = lambda v, f: "-" if v is None else f.format(v)
                 rows.append(f"| {name} | {condition} | {traj_name} | {traj.length:.0f} | "
                             f"{round(m.convergence_rate * args.repetitions)}/{args.repetitions} | "
-                            f"{fmt(m.in_band_rate, '{:.2f}')} | {fmt(m.error_after_settling, '{:.3f}')} | "
+                            f"{fmt(m.in_band_rate, '{:.3f}')} | {fmt(m.error_after_settling, '{:.3f}')} | "
                             f"{fmt(m.settling_time, '{:.1f}')} |")
                 print(rows[-1], flush=True)
             print(f"  ({name}, {condition}: {time.perf_counter() - t0:.0f} s)", flush=True)
