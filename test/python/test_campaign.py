@@ -91,6 +91,21 @@ def test_a_killed_campaign_resumes_and_loses_only_the_runs_in_flight(tmp_path):
     assert not [f for _, _, files in os.walk(out / "runs") for f in files if ".part" in f]
 
 
+def test_pairs_that_share_a_map_share_its_planned_trajectories(tmp_path):
+    import pickle
+    orchard = dict(SMALL_ORCHARD, snapshots=3)
+    cfg = config(tmp_path, orchards=[orchard], pairs=[{"orchard": "a", "map": 0, "tracking": 1},
+                                                      {"orchard": "a", "map": 0, "tracking": 2}],
+                 repetitions=1, instances=["canopies"])
+    out = tmp_path / "out"
+    p = tool("run_campaign", cfg, "--out", out, "--workers", 1, "--no-progress")
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert len(os.listdir(out / "plans")) == 1   # planned once, on the map both pairs have
+    first, second = (pickle.load(open(out / "scenes" / pair / "trajectories.pkl", "rb"))["trajectories"]
+                     for pair in ("a_0-1", "a_0-2"))
+    assert np.array_equal(first["wide_passage"].poses, second["wide_passage"].poses)
+
+
 def test_failed_runs_are_recorded_listed_and_retried(tmp_path):
     noise = tmp_path / "noise.png"
     rng = np.random.default_rng(0)

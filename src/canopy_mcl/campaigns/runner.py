@@ -6,6 +6,8 @@ Layout of the output folder:
   scenes/PAIR/                     each pair prepared once for every worker: the maps and scan
                                    masks of both instances (scene.npz) and the planned
                                    trajectories (trajectories.pkl)
+  plans/KEY.pkl                    the trajectories planned on one map image, shared by the pairs
+                                   that have it as map (they depend on the map alone)
   runs/PAIR/TRAJECTORY/NOISE/INSTANCE/NN.csv   per step, as run_experiment's repetition_NN.csv
   runs/.../NN.json                 the run's summary; written last: its presence marks the run done
   failed/ID.json                   a run that failed (error, traceback or time limit); retried
@@ -29,6 +31,7 @@ from canopy_mcl.campaigns.config import Campaign, CampaignError, Run, load, runs
 FAILED_DIR = "failed"
 RUNS_DIR = "runs"
 SCENES_DIR = "scenes"
+PLANS_DIR = "plans"
 
 
 def run_path(out_dir, run: Run, ext):
@@ -140,7 +143,6 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
     import numpy as np
     from canopy_mcl.perception.imagery import read_top_view
     from canopy_mcl.experiments.runner import INSTANCES, prepare_scene
-    from canopy_mcl.experiments.trajectories import plan
     folder = scene_dir(ctx.out_dir, pair)
     if os.path.exists(os.path.join(folder, "trajectories.pkl")):
         return folder, None
@@ -149,9 +151,7 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
         map_view, tracking_view = read_top_view(map_image), read_top_view(tracking_image)
         scene = prepare_scene(map_view.bgr, tracking_view.bgr, res, seed=ctx.scene_seed,
                               map_valid=map_view.valid, tracking_valid=tracking_view.valid)
-        trajectories = {name: plan(name, scene.geometry, scene.cost, res, seed=ctx.scene_seed,
-                                     under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error)
-                        for name in trajectory_names}
+        trajectories = _planned(ctx, scene, trajectory_names)
         with atomic.folder(folder) as work:
             arrays = {f"map_{i}": scene.maps[i] for i in INSTANCES}
             arrays.update({f"scan_mask_{i}": scene.scan_masks[i] for i in INSTANCES})
@@ -164,6 +164,30 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
     except Exception as e:
         return None, f"preparing the scene or trajectory: {type(e).__name__}: {e}"
     return folder, None
+
+
+def _planned(ctx: RunContext, scene, trajectory_names):
+    """{name: Trajectory} on the scene's map. The plans depend on the map image alone (its
+    canopies, rows and traversal cost), so the pairs that share a map image share them: planned
+    once, kept in plans/ (about 12 s of the 20 s a pair of the default campaign takes)."""
+    import hashlib
+    import pickle
+    from canopy_mcl.experiments.trajectories import plan
+    key = hashlib.sha1(json.dumps([os.path.abspath(ctx.images[0]), float(ctx.images[2]), ctx.scene_seed,
+                                   sorted(trajectory_names)]).encode()).hexdigest()[:16]
+    path = os.path.join(ctx.out_dir, PLANS_DIR, key + ".pkl")
+    if os.path.exists(path):
+        with open(path, "rb") as f:
+            return pickle.load(f)
+    trajectories = {name: plan(name, scene.geometry, scene.cost, scene.resolution, seed=ctx.scene_seed,
+                               under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error)
+                    for name in trajectory_names}
+
+    def writer(tmp):
+        with open(tmp, "wb") as f:
+            pickle.dump(trajectories, f)
+    atomic.write(path, writer)
+    return trajectories
 
 
 def _load_prepared(pair, folder):
