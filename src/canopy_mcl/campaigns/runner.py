@@ -169,7 +169,7 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
 def _planned(ctx: RunContext, scene, trajectory_names):
     """{name: Trajectory} on the scene's map. The plans depend on the map image alone (its
     canopies, rows and traversal cost), so the pairs that share a map image share them: planned
-    once, kept in plans/ (about 12 s of the 20 s a pair of the default campaign takes)."""
+    once, kept in plans/ (planning is about 60 % of preparing a pair of the default campaign)."""
     import hashlib
     import pickle
     from canopy_mcl.experiments.trajectories import plan
