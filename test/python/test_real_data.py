@@ -17,44 +17,49 @@ from canopy_mcl.perception.imagery import read_top_view
 PUGLIA = (229, 6, 27, 59, 156, 501, 611)
 
 
-def puglia_scores(real_data, registered=False):
-    """Each parcel's score; `registered`: against labels moved onto the image's edges
-    (label_offset), which says how much of the score the labels' own offset costs."""
-    scores = {}
+def moved_onto_edges(bgr, polygons):
+    """The labels moved by label_offset onto the image's edges: scored against them, a
+    detection shows how much of its score the labels' own offset costs."""
+    shift = label_offset(bgr, polygons)
+    return [p + shift for p in polygons]
+
+
+def puglia_scores(real_data):
+    """Each parcel's score against its labels, and against them moved onto the image's edges
+    (one extraction per parcel for both)."""
+    scores, registered = {}, {}
     for n in PUGLIA:
         view = read_top_view(os.path.join(real_data, f"olive_puglia_{n}.tif"))
         h, w = view.bgr.shape[:2]
         polygons = yolo_polygons(os.path.join(real_data, "olive_puglia_labels", f"olive_puglia_{n}.txt"), w, h)
-        if registered:
-            shift = label_offset(view.bgr, polygons)
-            polygons = [p + shift for p in polygons]
-        result = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)
-        scores[n] = score_trees(result["trees"], polygons, view.resolution)
-    return scores
+        trees = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)["trees"]
+        scores[n] = score_trees(trees, polygons, view.resolution)
+        registered[n] = score_trees(trees, moved_onto_edges(view.bgr, polygons), view.resolution)
+    return scores, registered
 
 
 def geosam_score(real_data, mode="auto", registered=False):
+    """geosam2's score against its labels, and (with `registered`, else None) against them moved
+    onto the image's edges, from one extraction."""
     view = read_top_view(os.path.join(real_data, "geosam2_google_small_orchard.tif"))
     h, w = view.bgr.shape[:2]
     polygons = label_studio_polygons(os.path.join(real_data, "geosam2_google_small_orchard_ground_truth.json"), w, h)
-    if registered:
-        shift = label_offset(view.bgr, polygons)
-        polygons = [p + shift for p in polygons]
-    result = _core.extract_canopies(view.bgr, view.resolution, mode=mode, valid=view.valid)
-    # only the inner trees are annotated: score inside the annotated crowns' bounding box
-    return score_trees(result["trees"], polygons, view.resolution, inside=polygon_bounds(polygons))
+    trees = _core.extract_canopies(view.bgr, view.resolution, mode=mode, valid=view.valid)["trees"]
+
+    def score(labels):   # only the inner trees are annotated: inside the labelled crowns' box
+        return score_trees(trees, labels, view.resolution, inside=polygon_bounds(labels))
+    return score(polygons), (score(moved_onto_edges(view.bgr, polygons)) if registered else None)
 
 
 def test_the_olive_groves_trees_are_found(real_data, record_property):
-    scores = puglia_scores(real_data)
+    scores, registered = puglia_scores(real_data)
     total = total_score(scores.values())
     for n, s in scores.items():
         print(f"olive_puglia_{n}: {s}")
         record_property(f"puglia_{n}_f1", round(s.f1, 3))
     print(f"Puglia, all seven parcels: {total}")
     record_property("puglia_f1", round(total.f1, 3))
-    registered = total_score(puglia_scores(real_data, registered=True).values())
-    print(f"Puglia, labels moved onto the image's edges (label_offset): {registered}")
+    print(f"Puglia, labels moved onto the image's edges (label_offset): {total_score(registered.values())}")
     assert total.f1 >= 0.85, str(total)
     assert min(s.f1 for s in scores.values()) >= 0.75, {n: round(s.f1, 3) for n, s in scores.items()}
 
@@ -80,10 +85,10 @@ def test_another_flights_light_finds_the_same_trees_with_the_maps_soil_hue_decis
 
 
 def test_auto_mode_detects_the_trees_of_a_grassed_orchard(real_data, record_property):
-    auto = geosam_score(real_data, "auto")
-    paper = geosam_score(real_data, "paper")
+    auto, auto_registered = geosam_score(real_data, "auto", registered=True)
+    paper, _ = geosam_score(real_data, "paper")
     print(f"geosam2 small orchard, tree detection: auto {auto}; paper {paper}; auto against the labels moved "
-          f"onto the image's edges (label_offset): {geosam_score(real_data, 'auto', registered=True)}")
+          f"onto the image's edges (label_offset): {auto_registered}")
     for name, s in (("auto", auto), ("paper", paper)):
         record_property(f"geosam_{name}_f1", round(s.f1, 3))
     # issue 12 asks for 0.95; the labels sit 0.26 m off the image's edges and their outlines
