@@ -47,7 +47,8 @@ class ParticleClusterer {
   std::vector<std::int64_t> bx_, by_, bp_;
   std::vector<std::pair<std::uint64_t, std::uint32_t>> order_, scratch_;  // (bin key, particle)
   std::vector<std::uint64_t> bin_key_;  // sorted, one per occupied bin (then 3 sentinels)
-  std::vector<int> first_heading_bins_;  // the occupied bins of the first heading bin (they wrap)
+  // the occupied bins of the first and of the last heading bin (they touch), in key order
+  std::vector<int> first_heading_bins_, last_heading_bins_;
   std::vector<int> bin_of_, parent_, cluster_of_bin_;
   std::vector<int> core_parent_, core_of_bin_;
   std::vector<double> bin_weight_;

@@ -82,15 +82,21 @@ void ParticleClusterer::forEachAdjacentPair(int bins, F f) const {
   while (b[0] < bins && b[1] < bins && b[2] < bins && b[3] < bins) step(0), step(1), step(2), step(3);
   for (int r = 0; r < kRuns; ++r)
     while (b[r] < bins) step(r);
-  // Headings wrap: the first heading bin touches the last one.
+  // Headings wrap: the first heading bin touches the last one. Both lists are in key order, and
+  // so are a first-heading list's neighbour keys for each of the 9 (x, y) offsets: one merge of
+  // the two lists per offset (binary searches of all keys cost an eighth of the clustering).
   if (phi_bins_ > 2)
-    for (const int b : first_heading_bins_)
-      for (int dx = -1; dx <= 1; ++dx)
-        for (int dy = -1; dy <= 1; ++dy) {
-          const std::uint64_t want = key[b] + (dx * ny + dy) * np + (phi_bins_ - 1);
-          const std::uint64_t* it = std::lower_bound(key, key + bins, want);
-          if (it != key + bins && *it == want) f(b, static_cast<int>(it - key));
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy) {
+        const std::uint64_t offset = (dx * ny + dy) * np + (phi_bins_ - 1);
+        size_t j = 0;
+        for (const int b : first_heading_bins_) {
+          const std::uint64_t want = key[b] + offset;
+          while (j < last_heading_bins_.size() && key[last_heading_bins_[j]] < want) ++j;
+          if (j == last_heading_bins_.size()) break;
+          if (key[last_heading_bins_[j]] == want) f(b, last_heading_bins_[j]);
         }
+      }
 }
 
 const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math::TPose2D>& poses,
@@ -134,11 +140,14 @@ const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math:
 
   bin_key_.clear();
   first_heading_bins_.clear();
+  last_heading_bins_.clear();
   bin_of_.resize(n);
   for (const auto& [key, i] : order_) {
     if (bin_key_.empty() || bin_key_.back() != key) {
       bin_key_.push_back(key);
-      if (bp_[i] == 0) first_heading_bins_.push_back(static_cast<int>(bin_key_.size()) - 1);
+      const int b = static_cast<int>(bin_key_.size()) - 1;
+      if (bp_[i] == 0) first_heading_bins_.push_back(b);
+      if (bp_[i] == phi_bins_ - 1) last_heading_bins_.push_back(b);
     }
     bin_of_[i] = static_cast<int>(bin_key_.size()) - 1;
   }

@@ -213,3 +213,34 @@ def test_results_json_is_strict_json_with_null_for_missing_values(tmp_path):
         raise ValueError(f"not JSON: {name}")
     data = json.loads(path.read_text(), parse_constant=refuse)
     assert data == {"final_error": None, "errors": [None, 1.5], "settling": None, "runs": 3, "ok": True}
+
+
+def test_a_repetitions_csv_reads_back_as_it_was_recorded(tmp_path):
+    # The report recomputes every metric from these CSVs: NaN (no estimate yet) must stay NaN,
+    # flags and counts integers, coordinates exact to 9 significant digits.
+    from canopy_mcl.experiments.runner import RepetitionResult, read_repetition_csv
+    from canopy_mcl.localization.simulation import RunResult
+    rng = np.random.default_rng(4)
+    n = 50
+    est = rng.uniform(-50, 150, (n, 3))
+    est[:3] = np.nan
+    cov = np.tile(np.diag([0.04, 0.05, 0.01]), (n, 1, 1))
+    cov[:, 0, 1] = cov[:, 1, 0] = -1.25e-7
+    cov[:3] = np.nan
+    run = RunResult(times=np.arange(n) / 30.0, truth=np.column_stack([rng.uniform(0, 100, (n, 2)), np.zeros(n)]),
+                    estimates=est, covariances=cov, particles=rng.integers(1000, 20001, n),
+                    scan_valid=rng.random(n) < 0.9, updated=rng.random(n) < 0.3, poses=est + 0.01,
+                    converged=rng.random(n) < 0.5, cluster_weight=rng.random(n))
+    path = tmp_path / "repetition_00.csv"
+    RepetitionResult("canopies", 0, 1, run, 0.0).write_csv(path)
+    back = read_repetition_csv(path, "canopies", 0).run
+    assert path.read_text().splitlines()[0].startswith("t,true_x,true_y,est_x,est_y,est_yaw,cov_xx")
+    np.testing.assert_allclose(back.estimates, est, rtol=1e-8, equal_nan=True)
+    np.testing.assert_allclose(back.poses, est + 0.01, rtol=1e-8, equal_nan=True)
+    np.testing.assert_allclose(back.covariances[:, :2, :2], cov[:, :2, :2], rtol=1e-8, equal_nan=True)
+    np.testing.assert_array_equal(back.particles, run.particles)
+    assert back.particles.dtype.kind == "i"
+    for name in ("scan_valid", "updated", "converged"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(run, name))
+    np.testing.assert_allclose(back.cluster_weight, run.cluster_weight, rtol=1e-8)
+    np.testing.assert_allclose(back.times, run.times, rtol=1e-8)
