@@ -116,10 +116,13 @@ static void BM_ScanWeight(benchmark::State& state) {
 BENCHMARK(BM_ScanWeight)->Args({0, 0})->Args({1, 0})->Args({1, 1})->Unit(benchmark::kMicrosecond);
 
 // The estimate's clustering (ParticleClusterer, as amcl's pf_cluster_stats plus the dense
-// cores): 20000 particles spread over the map (a global search, nearly one KLD bin each: arg 1)
-// or 5000 around one pose (a tracking filter: arg 0).
+// cores): 20000 particles spread over the map (a global search, nearly one KLD bin each), with
+// headings over +-pi (arg 1) or the paper's +-0.087 rad (arg 2: a few heading bins, so the
+// occupied bins touch and join into sprawling clusters), or 5000 around one pose (a tracking
+// filter: arg 0).
 static void BM_Clusters(benchmark::State& state) {
-  const bool spread = state.range(0) == 1;
+  const bool spread = state.range(0) >= 1;
+  const double heading = state.range(0) == 2 ? 0.087 : M_PI;
   const int n = spread ? 20000 : 5000;
   std::vector<mrpt::math::TPose2D> poses;
   std::vector<double> weights;
@@ -128,15 +131,17 @@ static void BM_Clusters(benchmark::State& state) {
   std::normal_distribution<double> n01;
   const double w = g_map.width() * g_resolution, h = g_map.height() * g_resolution;
   for (int i = 0; i < n; ++i) {
-    poses.push_back(spread ? mrpt::math::TPose2D(w * u01(rng), h * u01(rng), M_PI * (2 * u01(rng) - 1))
+    poses.push_back(spread ? mrpt::math::TPose2D(w * u01(rng), h * u01(rng), heading * (2 * u01(rng) - 1))
                            : mrpt::math::TPose2D(g_start.x + 0.3 * n01(rng), g_start.y + 0.3 * n01(rng), 0.1 * n01(rng)));
     weights.push_back(u01(rng));
   }
   ParticleClusterer clusterer(0.5, 10 * M_PI / 180);
   for (auto _ : state) benchmark::DoNotOptimize(clusterer.cluster(poses, weights).weight.size());
-  state.SetLabel(std::to_string(n) + (spread ? " particles spread over the map" : " particles around one pose"));
+  state.SetLabel(std::to_string(n) + (!spread ? " particles around one pose"
+                                      : heading < 1 ? " particles spread over the map, heading +-0.087"
+                                                    : " particles spread over the map, heading +-pi"));
 }
-BENCHMARK(BM_Clusters)->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Clusters)->Arg(1)->Arg(2)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 int main(int argc, char** argv) {
   bench::Input in;

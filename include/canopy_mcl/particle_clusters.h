@@ -35,8 +35,22 @@ class ParticleClusterer {
                                   const std::vector<double>& weights);
 
  private:
-  static int root(std::vector<int>& parent, int b);
-  static void unite(std::vector<int>& parent, int a, int b) { parent[root(parent, a)] = root(parent, b); }
+  // Rem's union with splicing (every parent at most its bin's index, a tree's root its smallest
+  // bin): it stops where the two paths meet, not at the roots. Joining root to root as the merge
+  // passes came built chains that the root walks then took 40 % of clustering a narrow-heading
+  // search's 20000 spread particles; union by size took 30 %.
+  static void unite(std::vector<int>& parent, int a, int b) {
+    while (parent[a] != parent[b]) {
+      if (parent[a] < parent[b]) std::swap(a, b);
+      if (a == parent[a]) {
+        parent[a] = parent[b];
+        return;
+      }
+      const int up = parent[a];
+      parent[a] = parent[b];
+      a = up;
+    }
+  }
   // Calls f(a, b) once for each pair of adjacent occupied bins (of the first `bins` keys).
   template <class F>
   void forEachAdjacentPair(int bins, F f) const;

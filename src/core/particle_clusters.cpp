@@ -40,11 +40,6 @@ void sortByKey(std::vector<std::pair<std::uint64_t, std::uint32_t>>& v,
 
 }  // namespace
 
-int ParticleClusterer::root(std::vector<int>& parent, int b) {
-  while (parent[b] != b) b = parent[b] = parent[parent[b]];
-  return b;
-}
-
 template <class F>
 void ParticleClusterer::forEachAdjacentPair(int bins, F f) const {
   const std::uint64_t ny = ny_, np = np_;
@@ -169,14 +164,16 @@ const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math:
 
   cluster_of_bin_.assign(bins, -1);
   core_of_bin_.assign(bins, -1);
+  // Every parent is at most its bin (unite's invariant), so in bin order a bin's parent already
+  // points at its root: one step flattens each tree.
   for (int b = 0; b < bins; ++b) {
-    const int r = root(parent_, b);
+    const int r = parent_[b] = parent_[parent_[b]];
     if (cluster_of_bin_[r] < 0) cluster_of_bin_[r] = static_cast<int>(out_.weight.size()), out_.weight.push_back(0);
     cluster_of_bin_[b] = cluster_of_bin_[r];
   }
   for (int b = 0; b < bins; ++b) {
+    const int r = core_parent_[b] = core_parent_[core_parent_[b]];
     if (!dense_[b]) continue;
-    const int r = root(core_parent_, b);
     if (core_of_bin_[r] < 0) {
       core_of_bin_[r] = static_cast<int>(out_.core_weight.size());
       out_.core_weight.push_back(0);
