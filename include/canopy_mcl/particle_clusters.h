@@ -39,7 +39,7 @@ class ParticleClusterer {
   // bin): it stops where the two paths meet, not at the roots. Joining root to root as the merge
   // passes came built chains that the root walks then took 40 % of clustering a narrow-heading
   // search's 20000 spread particles; union by size took 30 %.
-  static void unite(std::vector<int>& parent, int a, int b) {
+  static void unite(int* parent, int a, int b) {
     while (parent[a] != parent[b]) {
       if (parent[a] < parent[b]) std::swap(a, b);
       if (a == parent[a]) {

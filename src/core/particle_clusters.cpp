@@ -157,9 +157,12 @@ const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math:
   parent_.resize(bins);
   core_parent_.resize(bins);
   for (int b = 0; b < bins; ++b) parent_[b] = core_parent_[b] = b;
-  forEachAdjacentPair(bins, [this](int a, int b) {
-    unite(parent_, a, b);
-    if (dense_[a] && dense_[b]) unite(core_parent_, a, b);
+  // Raw pointers: through the vectors the compiler reloads their data after every store.
+  int *const parent = parent_.data(), *const core_parent = core_parent_.data();
+  const char* const dense = dense_.data();
+  forEachAdjacentPair(bins, [parent, core_parent, dense](int a, int b) {
+    unite(parent, a, b);
+    if (dense[a] && dense[b]) unite(core_parent, a, b);
   });
 
   cluster_of_bin_.assign(bins, -1);
