@@ -150,6 +150,9 @@ class Localizer {
   // Weighted mean and covariance of the given particles (all when `members` is null); `w` the
   // linear weights (largest 1).
   PoseEstimate moments(const std::vector<double>& w, const std::vector<size_t>* members) const;
+  // Their weighted mean alone (moments' own), and their summed weight into `total`.
+  mrpt::math::TPose2D weightedMean(const std::vector<double>& w, const std::vector<size_t>* members,
+                                   double& total) const;
   mrpt::math::TPose2D randomFreePose();
 
   LocalizerParams params_;
@@ -178,7 +181,7 @@ class Localizer {
     ParticleClusterer clusterer;
     std::vector<mrpt::math::TPose2D> poses;
     std::vector<double> weights;
-    std::vector<size_t> members;
+    std::vector<size_t> members, core_members;  // of the estimate's cluster and core
   };
   mutable std::unique_ptr<EstimateScratch> estimate_;
   std::mt19937_64 rng_;               // draws made in order: resampling, random poses

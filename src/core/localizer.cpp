@@ -597,8 +597,25 @@ PoseEstimate Localizer::moments(const std::vector<double>& w, const std::vector<
   if (ps.empty()) return e;
   const size_t n = members ? members->size() : ps.size();
   auto at = [&](size_t k) { return members ? (*members)[k] : k; };
-  double total = 0, all = 0, all_sq = 0;
+  double all = 0, all_sq = 0;
   for (double v : w) all += v, all_sq += v * v;
+  double total;
+  e.mean = weightedMean(w, members, total);
+  for (size_t k = 0; k < n; ++k) {
+    const auto& d = ps[at(k)].d;
+    const Eigen::Vector3d v(d.x - e.mean.x, d.y - e.mean.y, angleDiff(d.phi, e.mean.phi));
+    e.covariance += (w[at(k)] / total) * v * v.transpose();
+  }
+  e.effective_sample_size = all * all / all_sq;
+  return e;
+}
+
+TPose2D Localizer::weightedMean(const std::vector<double>& w, const std::vector<size_t>* members,
+                                double& total) const {
+  const auto& ps = filter_->m_particles;
+  const size_t n = members ? members->size() : ps.size();
+  auto at = [&](size_t k) { return members ? (*members)[k] : k; };
+  total = 0;
   for (size_t k = 0; k < n; ++k) total += w[at(k)];
   double mx = 0, my = 0, sc = 0, ss = 0;
   for (size_t k = 0; k < n; ++k) {
@@ -609,14 +626,7 @@ PoseEstimate Localizer::moments(const std::vector<double>& w, const std::vector<
     ::sincosf(static_cast<float>(d.phi), &sf, &cf);
     sc += wk * cf, ss += wk * sf;
   }
-  e.mean = TPose2D(mx, my, std::atan2(ss, sc));
-  for (size_t k = 0; k < n; ++k) {
-    const auto& d = ps[at(k)].d;
-    const Eigen::Vector3d v(d.x - mx, d.y - my, angleDiff(d.phi, e.mean.phi));
-    e.covariance += (w[at(k)] / total) * v * v.transpose();
-  }
-  e.effective_sample_size = all * all / all_sq;
-  return e;
+  return TPose2D(mx, my, std::atan2(ss, sc));
 }
 
 PoseEstimate Localizer::estimate() const {
@@ -642,14 +652,15 @@ PoseEstimate Localizer::estimate() const {
   const int cluster = core >= 0 ? c.cluster_of_core[core]
                                 : static_cast<int>(std::max_element(c.weight.begin(), c.weight.end()) - c.weight.begin());
   s.members.clear();
-  for (size_t i = 0; i < ps.size(); ++i)
+  s.core_members.clear();
+  for (size_t i = 0; i < ps.size(); ++i) {
     if (c.of_particle[i] == cluster) s.members.push_back(i);
+    if (core >= 0 && c.core_of_particle[i] == core) s.core_members.push_back(i);
+  }
   PoseEstimate e = moments(s.weights, &s.members);
   if (core >= 0) {
-    s.members.clear();
-    for (size_t i = 0; i < ps.size(); ++i)
-      if (c.core_of_particle[i] == core) s.members.push_back(i);
-    const TPose2D at = moments(s.weights, &s.members).mean;
+    double core_total;
+    const TPose2D at = weightedMean(s.weights, &s.core_members, core_total);
     // The cluster's covariance about the core's mean.
     const Eigen::Vector3d d(e.mean.x - at.x, e.mean.y - at.y, angleDiff(e.mean.phi, at.phi));
     e.covariance += d * d.transpose();
