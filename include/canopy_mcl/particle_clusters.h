@@ -35,10 +35,9 @@ class ParticleClusterer {
                                   const std::vector<double>& weights);
 
  private:
-  // Rem's union with splicing (every parent at most its bin's index, a tree's root its smallest
-  // bin): it stops where the two paths meet, not at the roots. Joining root to root as the merge
-  // passes came built chains that the root walks then took 40 % of clustering a narrow-heading
-  // search's 20000 spread particles; union by size took 30 %.
+  // Rem's union with splicing: every parent is at most its bin's index (a tree's root is its
+  // smallest bin), and it stops where the two paths meet instead of walking to the roots, which
+  // were 40 % of clustering a narrow-heading search's spread particles (BM_Clusters/2).
   static void unite(int* parent, int a, int b) {
     while (parent[a] != parent[b]) {
       if (parent[a] < parent[b]) std::swap(a, b);

@@ -174,7 +174,7 @@ def write_columns_csv(path, columns):
     """A CSV of equal-length columns ({name: array}): floats to 9 significant digits (map
     coordinates of 100 m to 1 um, so that metrics recomputed from the CSV, as the report does, are
     those the run recorded), NaN as an empty field, integers and booleans as integers. What pandas'
-    to_csv(float_format="%.9g", na_rep="") writes, at a fifth of its time (a campaign writes
+    to_csv(float_format="%.9g", na_rep="") writes, in a third of its time (a campaign writes
     millions of rows)."""
     def text(values):
         values = np.asarray(values)
