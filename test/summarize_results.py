@@ -58,10 +58,9 @@ def main(folder):
     if not files:
         counts["failed"] += 1
         print("FAILED  no test results found in %s" % folder)
-    line = "%d passed, %d failed" % (counts["passed"], counts["failed"])
-    if counts["skipped"]:
-        line += ", %d skipped" % counts["skipped"]
-    print(line)
+    if counts["skipped"]:   # before the last line, which stays exactly 'N passed, N failed'
+        print("%d skipped (named above)" % counts["skipped"])
+    print("%d passed, %d failed" % (counts["passed"], counts["failed"]))
     return 1 if counts["failed"] else 0
 
 

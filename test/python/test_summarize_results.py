@@ -24,7 +24,9 @@ def run(tmp_path, files):
 
 def test_counts_passes_failures_and_skips(tmp_path):
     rc, lines = run(tmp_path, {"gtest-x.xml": GTEST, "pytest.xml": PYTEST})
-    assert lines[-1] == "2 passed, 1 failed, 1 skipped"
+    # the last line is exactly 'N passed, N failed', skips or not; the skips are counted before it
+    assert lines[-1] == "2 passed, 1 failed"
+    assert lines[-2] == "1 skipped (named above)"
     assert rc == 1
     assert any("S.b" in line and "boom" in line for line in lines)
 
