@@ -143,6 +143,38 @@ static void BM_Clusters(benchmark::State& state) {
 }
 BENCHMARK(BM_Clusters)->Arg(1)->Arg(2)->Arg(0)->Unit(benchmark::kMicrosecond);
 
+// A lost filter, where a campaign's trunks runs spend most of their time: 20000 particles, each
+// resampling drawing 98 % of them at random over the map (as the recovery does once the fit
+// drops; here search_random_share, with the recovery never started, keeps that share fixed),
+// headings within the paper's +-0.087 rad. One iteration is what the offline runner does per
+// update: Localizer::update (motion, weights, KLD resampling with the random draws; while
+// searching it also reads the estimate, to see if the filter settled) and then estimate().
+static void BM_LostFilter(benchmark::State& state) {
+  LocalizerParams p;
+  p.max_particles = 20000;
+  p.laser.max_beams = 60;
+  p.search_random_share = 0.98;
+  p.recovery_start_std = 1e-9;  // never settled (a spread under 1 nm): the share stays
+  p.initial_heading_min = -0.087, p.initial_heading_max = 0.087;
+  Localizer loc(g_map, p);
+  loc.restart(1);
+  loc.globalLocalization();
+  const VirtualScanner scanner;
+  const double u = g_start.x / g_resolution - 0.5, v = g_map.height() - g_start.y / g_resolution - 0.5;
+  const VirtualScan s = scanner.scan(g_mask, {u, v}, g_resolution);
+  const Scan scan{s.ranges, s.angle_min, s.angle_increment, s.range_max};
+  loc.update(g_start, scan, true);  // the global start's first scan
+  double dx = 0;
+  int particles = 0;
+  for (auto _ : state) {
+    dx = dx > 0 ? 0 : 0.01;
+    benchmark::DoNotOptimize(loc.update({g_start.x + dx, g_start.y, 0}, scan, true));
+    particles = loc.estimate().particles;
+  }
+  state.SetLabel(std::to_string(particles) + " particles, 98 % drawn at random each update, update + estimate");
+}
+BENCHMARK(BM_LostFilter)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 int main(int argc, char** argv) {
   bench::Input in;
   if (!bench::parseInput(argc, argv, "bench_localizer", in)) return 2;

@@ -73,4 +73,9 @@ class KldBins {
 // probability given by the normal quantile `z`, for k occupied bins; at most `max_particles`.
 std::size_t kldParticleBound(std::size_t k, double err, double z, std::size_t max_particles);
 
+// Whether kldParticleBound never falls as bins are added (from k = 2 on): for 0 <= z < 13 sqrt(2) / 3
+// (6.13), where its derivative in k is positive for every k >= 2; amcl's pf_z is 0.99. Resampling
+// then stops binning once the bound has reached max_particles: no later bin can lower it.
+bool kldBoundGrowsWithBins(double z);
+
 }  // namespace canopy_mcl

@@ -104,4 +104,11 @@ std::size_t kldParticleBound(std::size_t k, double err, double z, std::size_t ma
   return static_cast<std::size_t>(std::min<double>(m, max_particles));
 }
 
+bool kldBoundGrowsWithBins(double z) {
+  // With t = sqrt(2 / (9 (k - 1))), the bound is ((2/9) / t^2) (1 - t^2 + z t)^3 / (2 err); its
+  // derivative in t has the sign of z t - 4 t^2 - 2, negative for t in (0, sqrt(2) / 3] (k >= 2)
+  // while z < 2 / t + 4 t, whose least value there is 13 sqrt(2) / 3.
+  return z >= 0 && z < 13.0 * std::sqrt(2.0) / 3.0;
+}
+
 }  // namespace canopy_mcl

@@ -76,15 +76,22 @@ namespace {
 template <class Particles>
 double linearWeights(const Particles& ps, std::vector<double>& w, int threads = 1) {
   const size_t blocks = particleBlocks(ps.size());
-  std::vector<double> block(blocks);  // per block: the largest log weight, then the sum
+  std::vector<double> block(blocks), block_min(blocks);  // per block: the log weights' range, then the sum
   forEachBlock(ps.size(), threads, [&](size_t b, size_t begin, size_t end) {
-    double m = -INFINITY;
-    for (auto it = ps.begin() + begin, stop = ps.begin() + end; it != stop; ++it) m = std::max(m, it->log_w);
-    block[b] = m;
+    double m = -INFINITY, lo = INFINITY;
+    for (auto it = ps.begin() + begin, stop = ps.begin() + end; it != stop; ++it)
+      m = std::max(m, it->log_w), lo = std::min(lo, it->log_w);
+    block[b] = m, block_min[b] = lo;
   });
-  double max_log = -INFINITY;
-  for (size_t b = 0; b < blocks; ++b) max_log = std::max(max_log, block[b]);
+  double max_log = -INFINITY, min_log = INFINITY;
+  for (size_t b = 0; b < blocks; ++b) max_log = std::max(max_log, block[b]), min_log = std::min(min_log, block_min[b]);
   w.resize(ps.size());
+  if (min_log == max_log && std::isfinite(max_log)) {
+    // All equal (a resampled set, which the estimate and the next update's prior read): every
+    // weight exp(0) = 1 exactly, and n ones sum to n exactly in any order, so no expf pass.
+    std::fill(w.begin(), w.end(), 1.0);
+    return static_cast<double>(ps.size());
+  }
   forEachBlock(ps.size(), threads, [&](size_t b, size_t begin, size_t end) {
     auto it = ps.begin() + begin;
     double sum = 0;
@@ -364,6 +371,9 @@ int Localizer::resampleKld(double w_diff) {
   drawn.clear();
   size_t bound = max_n;
   int random = 0;
+  // A lost filter's bound reaches max_n after a few hundred draws: the rest need no bins.
+  const bool bound_only_grows = kldBoundGrowsWithBins(params_.kld_z);
+  bool binning = true;
   while (drawn.size() < max_n) {
     if (w_diff > 0 && u01(rng_) < w_diff) {
       drawn.push_back(randomFreePose());
@@ -372,8 +382,10 @@ int Localizer::resampleKld(double w_diff) {
       drawn.push_back(ps[resample_.sampler.draw(rng_)].d);
     }
     const TPose2D& d = drawn.back();
-    if (bins.insert(d.x, d.y, d.phi, params_.kld_bin_xy, params_.kld_bin_phi))
+    if (binning && bins.insert(d.x, d.y, d.phi, params_.kld_bin_xy, params_.kld_bin_phi)) {
       bound = kldParticleBound(bins.size(), params_.kld_err, params_.kld_z, max_n);
+      binning = !(bound_only_grows && bins.size() >= 2 && bound >= max_n);
+    }
     if (drawn.size() >= std::max(bound, min_n)) break;
   }
   // Into the particle deque in place: its blocks are reused when the count stays about the same.

@@ -57,3 +57,19 @@ TEST(KldParticleBound, FollowsFoxsFormulaAndItsLimits) {
   EXPECT_EQ(kldParticleBound(1, err, z, 777), 777u);    // one bin: no bound yet
   EXPECT_LT(kldParticleBound(10, err, z, 100000), kldParticleBound(1000, err, z, 100000));
 }
+
+// Resampling stops binning once the bound reaches max_particles, which is exact only while no
+// later bin can lower it: check the claim over the quantiles it is made for, and that it is
+// false beyond them (so the test can tell).
+TEST(KldParticleBound, GrowsWithTheBinsWhereResamplingReliesOnIt) {
+  const size_t no_cap = static_cast<size_t>(1e15);
+  for (const double z : {0.0, 0.99, 2.33, 3.0, 5.0, 6.1}) {
+    ASSERT_TRUE(kldBoundGrowsWithBins(z)) << "z " << z;
+    for (size_t k = 2; k < 200000; ++k)
+      ASSERT_LE(kldParticleBound(k, 0.01, z, no_cap), kldParticleBound(k + 1, 0.01, z, no_cap))
+          << "z " << z << ", k " << k;
+  }
+  EXPECT_FALSE(kldBoundGrowsWithBins(7.0));
+  EXPECT_FALSE(kldBoundGrowsWithBins(-1.0));
+  EXPECT_GT(kldParticleBound(2, 0.01, 7.0, no_cap), kldParticleBound(3, 0.01, 7.0, no_cap));
+}
