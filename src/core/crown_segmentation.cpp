@@ -238,6 +238,10 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
     relief = relief / std::max(sd[0], 1e-6) - p.shape_weight / radius * dist;
   }
   // Seeds: the relief's minima in the foreground, at most one within seed_separation radii.
+  // Outside the valid area nothing is known, and the blurs' extrapolation there must not
+  // outbid the minimum of a crown cut by the parcel's edge (it hid every such crown, whatever
+  // border_fraction said).
+  if (!all_valid) relief.setTo(std::numeric_limits<float>::max(), valid == 0);
   cv::Mat lowest, seeds, seed_labels;
   const int k = 2 * static_cast<int>(std::lround(p.seed_separation * radius)) + 1;
   cv::erode(relief, lowest, cv::getStructuringElement(cv::MORPH_RECT, {k, k}));

@@ -194,6 +194,29 @@ TEST(CanopyExtractor, AKnownValidAreaIsRespected) {
                std::invalid_argument);
 }
 
+// A parcel's edge cuts through crowns: one whose centre (its trunk) is inside shows at least
+// half of itself and is a tree of the parcel; a sliver of the next parcel's crown is not.
+TEST(CanopyExtractor, AutoModeKeepsACrownCutByTheParcelsEdgeWhenMostOfItIsInside) {
+  cv::Mat img = soil(600, 300);
+  for (int row : {80, 220})
+    for (int x : {100, 220, 340}) cv::circle(img, {x, row}, 40, kLeafBgr, cv::FILLED);
+  cv::circle(img, {515, 80}, 40, kLeafBgr, cv::FILLED);   // 65 of its 80 px inside the edge
+  cv::circle(img, {570, 220}, 40, kLeafBgr, cv::FILLED);  // 10 px inside: a sliver
+  cv::Mat valid(img.size(), CV_8UC1, cv::Scalar(255));
+  valid(cv::Rect(540, 0, 60, 300)).setTo(0);
+  const CanopyExtraction r = extractCanopies(img, 0.05, {}, valid);
+  ASSERT_EQ(r.canopies.size(), 7u);
+  int cut = 0;
+  for (const DetectedCanopy& c : r.canopies) {
+    EXPECT_LT(c.centroid_px.x, 540);
+    if (c.centroid_px.x > 440) {
+      ++cut;
+      EXPECT_NEAR(c.centroid_px.y, 80, 3.0) << "the sliver at row 220 is not a tree";
+    }
+  }
+  EXPECT_EQ(cut, 1);
+}
+
 TEST(CanopyExtractor, SeparatesTouchingCrownsOnRequest) {
   cv::Mat img = soil(500, 300);
   cv::circle(img, {150, 150}, 50, kLeafBgr, cv::FILLED);

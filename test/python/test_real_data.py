@@ -11,7 +11,7 @@ import pytest
 
 from canopy_mcl import _core
 from canopy_mcl.perception.evaluation import (label_offset, label_studio_polygons, mask_iou, other_light, polygon_bounds,
-                                              score_trees, total_score, yolo_polygons)
+                                              polygon_centroid, score_trees, total_score, yolo_polygons)
 from canopy_mcl.perception.imagery import read_top_view
 
 PUGLIA = (229, 6, 27, 59, 156, 501, 611)
@@ -62,6 +62,25 @@ def test_the_olive_groves_trees_are_found(real_data, record_property):
     print(f"Puglia, labels moved onto the image's edges (label_offset): {total_score(registered.values())}")
     assert total.f1 >= 0.85, str(total)
     assert min(s.f1 for s in scores.values()) >= 0.75, {n: round(s.f1, 3) for n, s in scores.items()}
+
+
+def test_crowns_cut_by_the_parcels_edge_are_trees_when_half_of_them_shows(real_data):
+    """The labelled crowns within 3 m of a parcel's no-data edge: found as a tree unless the edge
+    leaves less than half a crown (border_fraction). Until the relief outside the valid area was
+    masked, its extrapolation there hid such crowns: recall 0.597 of these 159, 0.654 since."""
+    scores = []
+    for n in PUGLIA:
+        view = read_top_view(os.path.join(real_data, f"olive_puglia_{n}.tif"))
+        h, w = view.bgr.shape[:2]
+        polygons = yolo_polygons(os.path.join(real_data, "olive_puglia_labels", f"olive_puglia_{n}.txt"), w, h)
+        to_edge = cv2.distanceTransform((view.valid > 0).astype(np.uint8), cv2.DIST_L2, 5) * view.resolution
+        centres = [np.clip(np.round(polygon_centroid(p)).astype(int), 0, [w - 1, h - 1]) for p in polygons]
+        at_edge = [p for p, (x, y) in zip(polygons, centres) if to_edge[y, x] < 3.0]
+        trees = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)["trees"]
+        scores.append(score_trees(trees, at_edge, view.resolution))
+    total = total_score(scores)
+    print(f"Puglia, labelled crowns within 3 m of the no-data edge: recall {total.recall:.3f} of {total.truths}")
+    assert total.recall >= 0.63, str(total)
 
 
 def test_another_flights_light_finds_the_same_trees_with_the_maps_soil_hue_decision(real_data):
