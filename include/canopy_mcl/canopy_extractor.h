@@ -74,8 +74,8 @@ struct CanopyExtractorParams {
   double noise_area_m2 = 0.5;          // crowns under this are noise...
   double min_area_fraction = 0.15;     // ... and under this fraction of the median crown
   double border_fraction = 0.5;        // at the valid area's edge, under this fraction of the
-                                       // median crown: the next parcel's trees, cut off (a
-                                       // crown whose centre, its trunk, is inside shows half)
+                                       // median crown: the next parcel's trees, not counted
+                                       // but canopy (a crown whose centre is inside shows half)
   // paper mode: split touching crowns (seeds at the distance transform's maxima, one per crown
   // of about the median canopy's size). Off by default: the paper maps merged crowns as one
   // contour. Auto mode always splits them.

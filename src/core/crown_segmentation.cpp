@@ -288,9 +288,10 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
   cv::Mat labels = seededWatershed(relief, seed_labels, fg, p.crown_reach * radius);
   cutBetweenLabels(labels);
 
-  // Drop fragments: crowns under min_area_fraction of the median (and under noise_area_m2),
-  // and slivers cut off by the valid area's edge (the next parcel's trees) under
-  // border_fraction of it.
+  // Fragments under min_area_fraction of the median crown (and under noise_area_m2) are noise.
+  // A crown that the valid area's edge cuts to under border_fraction of the median is the next
+  // parcel's tree: not counted, but canopy the robot sees, so it stays in the canopy area (a
+  // hedge along a parcel's edge is what the map has there).
   double max_label;
   cv::minMaxLoc(labels, nullptr, &max_label);
   const int n = static_cast<int>(max_label);
@@ -311,27 +312,27 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
   const double min_area = std::max(p.noise_area_m2 / (mpp * mpp), p.min_area_fraction * median);
   out.min_area_m2 = min_area * mpp * mpp;
   std::vector<int32_t> renumber(n + 1, 0);
+  std::vector<uint8_t> canopy_of(n + 1, 0);
   for (int i = 1; i <= n; ++i) {
-    const bool fragment = area[i] < min_area || (at_edge[i] && area[i] < p.border_fraction * median);
-    if (area[i] && !fragment) renumber[i] = ++out.crowns;
+    if (!area[i] || area[i] < min_area) continue;
+    canopy_of[i] = 1;
+    if (!(at_edge[i] && area[i] < p.border_fraction * median)) renumber[i] = ++out.crowns;
   }
-  for (int y = 0; y < labels.rows; ++y) {
-    int32_t* l = labels.ptr<int32_t>(y);
-    for (int x = 0; x < labels.cols; ++x) l[x] = renumber[l[x]];
-  }
-  out.labels = labels;
 
-  // Canopy area: the foreground's regions that hold a tree, whole; gaps in the foliage (holes
+  // Canopy area: the foreground's regions that hold a crown, whole; gaps in the foliage (holes
   // under a quarter of a typical crown) filled, the ground between crowns kept.
   cv::Mat regions;
   const int m = cv::connectedComponents(fg, regions, 8, CV_32S);
   std::vector<uint8_t> holds(m, 0);
   for (int y = 0; y < labels.rows; ++y) {
-    const int32_t* l = labels.ptr<int32_t>(y);
+    int32_t* l = labels.ptr<int32_t>(y);
     const int32_t* r = regions.ptr<int32_t>(y);
-    for (int x = 0; x < labels.cols; ++x)
-      if (l[x]) holds[r[x]] = 255;
+    for (int x = 0; x < labels.cols; ++x) {
+      if (canopy_of[l[x]]) holds[r[x]] = 255;
+      l[x] = renumber[l[x]];
+    }
   }
+  out.labels = labels;
   holds[0] = 0;
   for (int y = 0; y < labels.rows; ++y) {
     const int32_t* r = regions.ptr<int32_t>(y);

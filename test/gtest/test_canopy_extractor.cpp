@@ -195,13 +195,14 @@ TEST(CanopyExtractor, AKnownValidAreaIsRespected) {
 }
 
 // A parcel's edge cuts through crowns: one whose centre (its trunk) is inside shows at least
-// half of itself and is a tree of the parcel; a sliver of the next parcel's crown is not.
-TEST(CanopyExtractor, AutoModeKeepsACrownCutByTheParcelsEdgeWhenMostOfItIsInside) {
+// half of itself and is a tree of the parcel; a smaller piece is the next parcel's tree, not
+// counted, but still canopy that the robot sees (in the mask, which the map is built from).
+TEST(CanopyExtractor, AutoModeCountsACrownCutByTheParcelsEdgeWhenHalfOfItIsInside) {
   cv::Mat img = soil(600, 300);
   for (int row : {80, 220})
     for (int x : {100, 220, 340}) cv::circle(img, {x, row}, 40, kLeafBgr, cv::FILLED);
   cv::circle(img, {515, 80}, 40, kLeafBgr, cv::FILLED);   // 65 of its 80 px inside the edge
-  cv::circle(img, {570, 220}, 40, kLeafBgr, cv::FILLED);  // 10 px inside: a sliver
+  cv::circle(img, {555, 220}, 40, kLeafBgr, cv::FILLED);  // 25 px inside: about a quarter
   cv::Mat valid(img.size(), CV_8UC1, cv::Scalar(255));
   valid(cv::Rect(540, 0, 60, 300)).setTo(0);
   const CanopyExtraction r = extractCanopies(img, 0.05, {}, valid);
@@ -211,10 +212,13 @@ TEST(CanopyExtractor, AutoModeKeepsACrownCutByTheParcelsEdgeWhenMostOfItIsInside
     EXPECT_LT(c.centroid_px.x, 540);
     if (c.centroid_px.x > 440) {
       ++cut;
-      EXPECT_NEAR(c.centroid_px.y, 80, 3.0) << "the sliver at row 220 is not a tree";
+      EXPECT_NEAR(c.centroid_px.y, 80, 3.0) << "the quarter crown at row 220 is not counted";
     }
   }
   EXPECT_EQ(cut, 1);
+  EXPECT_EQ(r.mask.at<uint8_t>(220, 530), 255) << "... but it is canopy";
+  EXPECT_EQ(r.trees.at<uint8_t>(220, 530), 0);
+  EXPECT_EQ(r.mask.at<uint8_t>(220, 560), 0) << "nothing outside the valid area";
 }
 
 TEST(CanopyExtractor, SeparatesTouchingCrownsOnRequest) {
