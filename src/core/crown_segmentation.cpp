@@ -239,7 +239,7 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
   }
   // Seeds: the relief's minima in the foreground, at most one within seed_separation radii.
   // Outside the valid area nothing is known, and the blurs' extrapolation there must not
-  // outbid the minimum of a crown cut by the parcel's edge (it hid every such crown, whatever
+  // outbid the minimum of a crown cut by the parcel's edge (it hid nearly every such crown, whatever
   // border_fraction said).
   if (!all_valid) relief.setTo(std::numeric_limits<float>::max(), valid == 0);
   cv::Mat lowest, seeds, seed_labels;
