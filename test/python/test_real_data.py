@@ -3,6 +3,7 @@
 Scored as issue 12 states: one detection per connected component of the extraction's tree mask,
 a true positive when its centroid is within 1.5 m of a labelled crown's centroid that no nearer
 detection took; precision, recall and F1 over all crowns of a set."""
+import functools
 import os
 
 import cv2
@@ -24,15 +25,23 @@ def moved_onto_edges(bgr, polygons):
     return [p + shift for p in polygons]
 
 
-def puglia_scores(real_data):
-    """Each parcel's score against its labels, and against them moved onto the image's edges
-    (one extraction per parcel for both)."""
-    scores, registered = {}, {}
+@functools.lru_cache(maxsize=1)
+def puglia_parcels(real_data):
+    """{parcel: (view, labelled crown polygons, trees mask)}: each parcel read and extracted once
+    for all the tests that score it."""
+    parcels = {}
     for n in PUGLIA:
         view = read_top_view(os.path.join(real_data, f"olive_puglia_{n}.tif"))
         h, w = view.bgr.shape[:2]
         polygons = yolo_polygons(os.path.join(real_data, "olive_puglia_labels", f"olive_puglia_{n}.txt"), w, h)
-        trees = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)["trees"]
+        parcels[n] = (view, polygons, _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)["trees"])
+    return parcels
+
+
+def puglia_scores(real_data):
+    """Each parcel's score against its labels, and against them moved onto the image's edges."""
+    scores, registered = {}, {}
+    for n, (view, polygons, trees) in puglia_parcels(real_data).items():
         scores[n] = score_trees(trees, polygons, view.resolution)
         registered[n] = score_trees(trees, moved_onto_edges(view.bgr, polygons), view.resolution)
     return scores, registered
@@ -69,14 +78,11 @@ def test_crowns_cut_by_the_parcels_edge_are_trees_when_half_of_them_shows(real_d
     leaves less than half a crown (border_fraction). Until the relief outside the valid area was
     masked, its extrapolation there hid such crowns: recall 0.597 of these 159, 0.654 since."""
     scores = []
-    for n in PUGLIA:
-        view = read_top_view(os.path.join(real_data, f"olive_puglia_{n}.tif"))
+    for view, polygons, trees in puglia_parcels(real_data).values():
         h, w = view.bgr.shape[:2]
-        polygons = yolo_polygons(os.path.join(real_data, "olive_puglia_labels", f"olive_puglia_{n}.txt"), w, h)
         to_edge = cv2.distanceTransform((view.valid > 0).astype(np.uint8), cv2.DIST_L2, 5) * view.resolution
         centres = [np.clip(np.round(polygon_centroid(p)).astype(int), 0, [w - 1, h - 1]) for p in polygons]
         at_edge = [p for p, (x, y) in zip(polygons, centres) if to_edge[y, x] < 3.0]
-        trees = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)["trees"]
         scores.append(score_trees(trees, at_edge, view.resolution))
     total = total_score(scores)
     print(f"Puglia, labelled crowns within 3 m of the no-data edge: recall {total.recall:.3f} of {total.truths}")
