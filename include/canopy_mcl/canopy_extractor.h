@@ -51,8 +51,9 @@ struct CanopyExtractorParams {
   double min_canopy_area_m2 = kPaperMinAreaM2;
   // auto mode (crown_segmentation.h): lengths in metres, sizes in crown radii (the typical
   // radius is read off the image, not set):
-  double working_resolution_m = 0.13;  // finer images are segmented at this scale (crowns are
-                                       // metres wide), then outlined at their own
+  double working_resolution_m = 0.13;  // every image is segmented at about this scale (crowns
+                                       // are metres wide): finer ones averaged down by whole
+                                       // blocks, coarser ones brought up; trees at their pixels
   double vegetation_red_weight = 1.5;  // vegetation index: green - this * red
   double blur_m = 0.23;                // the index's blur (sigma) before Otsu's threshold
   double soil_hue_max = 20;            // not vegetation whatever the index: a red-orange-brown hue

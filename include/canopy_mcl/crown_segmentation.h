@@ -13,13 +13,15 @@
 namespace canopy_mcl {
 
 struct CrownSegmentation {
-  cv::Mat labels;            // CV_32SC1 at the working resolution: 0 = no tree, 1..crowns the
+  cv::Mat labels;            // CV_32SC1 at `scale`: 0 = no tree, 1..crowns the
                              // trees' crowns, no two 8-adjacent
-  cv::Mat canopy;            // CV_8UC1 at the working resolution, 255 = canopy area: the
+  cv::Mat canopy;            // CV_8UC1 at `scale`, 255 = canopy area: the
                              // vegetation regions that hold a tree, whole (what maps show)
-  cv::Mat valid;             // CV_8UC1 at the working resolution, 255 = valid area
+  cv::Mat valid;             // CV_8UC1 at `scale`, 255 = valid area
   int crowns = 0;
-  double scale = 1.0;        // working pixels per image pixel: 1 / an integer
+  double scale = 1.0;        // pixels of labels, canopy and valid per image pixel: 1 / an
+                             // integer (a finer image), or 1 (a coarser one: segmented above
+                             // its resolution and brought back to it)
   double threshold = 0;      // Otsu's threshold on the vegetation index (green - k * red)
   double median_saturation = 0;  // of the valid area (0-255): decides whether hue is used
   bool soil_hue_used = false;    // whether the soil-hue rule was applied

@@ -131,15 +131,12 @@ void smooth(const cv::Mat& src, cv::Mat& dst, double sigma) {
   }
 }
 
-CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, double metres_per_pixel,
-                                const CanopyExtractorParams& p) {
+namespace {
+
+// The segmentation itself, on an image at (about) the working resolution, mpp metres a pixel.
+CrownSegmentation segmentAtWorkingScale(const cv::Mat& img, const cv::Mat& known, double mpp,
+                                        const CanopyExtractorParams& p) {
   CrownSegmentation out;
-  // Work at about working_resolution_m: crowns are metres wide, finer pixels add cost, not trees.
-  const int factor = workingFactor(metres_per_pixel, p.working_resolution_m);
-  out.scale = 1.0 / factor;
-  cv::Mat img, known;
-  downsampleBlocks(bgr, known_valid, factor, cv::INTER_AREA, img, known);
-  const double mpp = metres_per_pixel * factor;
   cv::Mat valid = out.valid = validArea(img, known);
   out.labels = cv::Mat::zeros(img.size(), CV_32SC1);
   out.canopy = cv::Mat::zeros(img.size(), CV_8UC1);
@@ -355,6 +352,46 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
     for (int x = 0; x < holes.cols; ++x) c[x] |= fill[hl[x]];
   }
   out.canopy &= valid;
+  return out;
+}
+
+}  // namespace
+
+CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, double metres_per_pixel,
+                                const CanopyExtractorParams& p) {
+  // Work at about working_resolution_m whatever the image's scale. Finer pixels add cost, not
+  // trees: whole blocks are averaged. Coarser pixels (0.2-0.3 m orthophotos) leave the blurs, the
+  // opening and the seeds' spacing one to three pixels wide, rounded: the image is brought up
+  // to the working resolution (bilinear) and the trees taken back down to its pixels. On the
+  // shared Puglia parcels at 0.2, 0.25 and 0.3 m/px the trees then score alike (docs/perception.md).
+  if (!(metres_per_pixel > p.working_resolution_m)) {
+    const int factor = workingFactor(metres_per_pixel, p.working_resolution_m);
+    cv::Mat img, known;
+    downsampleBlocks(bgr, known_valid, factor, cv::INTER_AREA, img, known);
+    CrownSegmentation out = segmentAtWorkingScale(img, known, metres_per_pixel * factor, p);
+    out.scale = 1.0 / factor;
+    return out;
+  }
+  const double up = metres_per_pixel / p.working_resolution_m;
+  const cv::Size fine(static_cast<int>(std::lround(bgr.cols * up)), static_cast<int>(std::lround(bgr.rows * up)));
+  cv::Mat img, known;
+  cv::resize(bgr, img, fine, 0, 0, cv::INTER_LINEAR);
+  if (!known_valid.empty()) cv::resize(known_valid, known, fine, 0, 0, cv::INTER_NEAREST);
+  CrownSegmentation out = segmentAtWorkingScale(img, known, metres_per_pixel * bgr.cols / fine.width, p);
+  // Back to the image's pixels, where trees that were a pixel apart may touch: cut again.
+  auto down = [&](cv::Mat& m) {
+    cv::Mat small;
+    cv::resize(m, small, bgr.size(), 0, 0, cv::INTER_NEAREST);
+    m = small;
+  };
+  down(out.labels);
+  down(out.canopy);
+  down(out.valid);
+  if (!known_valid.empty()) out.valid.setTo(0, known_valid == 0);
+  out.labels.setTo(0, out.valid == 0);
+  out.canopy &= out.valid;
+  cutBetweenLabels(out.labels);
+  out.scale = 1.0;
   return out;
 }
 

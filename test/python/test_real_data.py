@@ -73,10 +73,30 @@ def test_the_olive_groves_trees_are_found(real_data, record_property):
     assert min(s.f1 for s in scores.values()) >= 0.75, {n: round(s.f1, 3) for n, s in scores.items()}
 
 
+def test_the_same_parcels_at_a_coarser_resolution_give_the_same_trees(real_data):
+    """A user's orthophoto may be 0.3 m/px where these are 0.2: the parcels averaged down to 0.3
+    m/px (labels scaled alike) score as they do at their own resolution. Segmented at the
+    image's own pixels, they lost 0.022 of F1 (0.878 -> 0.856): blurs, opening and seeds one to
+    three pixels wide, rounded. Every image is now segmented at about working_resolution_m."""
+    native, coarse = [], []
+    for view, polygons, trees in puglia_parcels(real_data).values():
+        native.append(score_trees(trees, polygons, view.resolution))
+        f = view.resolution / 0.3
+        bgr = cv2.resize(view.bgr, None, fx=f, fy=f, interpolation=cv2.INTER_AREA)
+        valid = cv2.resize(view.valid, (bgr.shape[1], bgr.shape[0]), interpolation=cv2.INTER_NEAREST)
+        res = view.resolution * view.bgr.shape[1] / bgr.shape[1]
+        found = _core.extract_canopies(bgr, res, valid=valid)["trees"]
+        coarse.append(score_trees(found, [p * bgr.shape[1] / view.bgr.shape[1] for p in polygons], res))
+    native, coarse = total_score(native), total_score(coarse)
+    print(f"Puglia at 0.2 m/px: {native}; averaged down to 0.3 m/px: {coarse}")
+    assert abs(coarse.f1 - native.f1) <= 0.01, (str(native), str(coarse))
+
+
 def test_crowns_cut_by_the_parcels_edge_are_trees_when_half_of_them_shows(real_data):
     """The labelled crowns within 3 m of a parcel's no-data edge: found as a tree unless the edge
     leaves less than half a crown (border_fraction). Until the relief outside the valid area was
-    masked, its extrapolation there hid such crowns: recall 0.597 of these 159, 0.654 since."""
+    masked, its extrapolation there hid such crowns: recall 0.597 of these 159, 0.654 after, 0.635
+    segmented at the working resolution (the parcels' F1 0.878 -> 0.890)."""
     scores = []
     for view, polygons, trees in puglia_parcels(real_data).values():
         h, w = view.bgr.shape[:2]
