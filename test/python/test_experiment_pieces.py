@@ -108,6 +108,30 @@ def test_waypoints_name_the_problem(map_scene):
         plan("zigzag", g, cost, res)
 
 
+def test_a_crown_leaning_into_the_aisle_does_not_drop_a_task(map_scene):
+    # A crown over one of the series of tasks' aisle points (the ground around it impassable,
+    # farther than the 1 m a user's waypoint may move, nearer than a quarter of the row spacing,
+    # as a crown leaning into a real orchard's aisle): the task moves to the aisle's open ground
+    # beside it instead of leaving the route; a waypoint the user names there is refused.
+    gt, _, g, cost, res = map_scene
+    before = plan("series_of_tasks", g, cost, res)
+    label, x, y = before.waypoints[1]
+    h, w = cost.shape
+    u, v = np.round(world_to_pixel(np.array([[x, y]]), res, h)[0]).astype(int)
+    reach = (1.0 + g.row_spacing / 4) / 2
+    assert reach > 1.2, g.row_spacing
+    r = int(round(reach / res))
+    leaning = cost.copy()
+    yy, xx = np.ogrid[:h, :w]
+    leaning[(xx - u) ** 2 + (yy - v) ** 2 <= r * r] = np.inf
+    after = plan("series_of_tasks", g, leaning, res)
+    assert [p[0] for p in after.waypoints] == [p[0] for p in before.waypoints]
+    moved = [p for p in after.waypoints if p[0] == label][0]
+    assert reach - res < np.hypot(moved[1] - x, moved[2] - y) < g.row_spacing / 4 + res
+    with pytest.raises(TrajectoryError, match=f"{label} is inside a canopy"):
+        plan("custom", g, leaning, res, waypoints=[before.waypoints[0][0], label])
+
+
 def test_an_unreachable_waypoint_is_named(map_scene):
     # a wall of impassable ground across the whole map: the far side cannot be reached
     gt, _, g, cost, res = map_scene

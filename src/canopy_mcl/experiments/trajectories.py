@@ -262,7 +262,8 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
          seed=1, waypoints=None, snap_m=1.0, smooth_m=0.3, under_canopy=None, no_rows_reason="") -> Trajectory:
     """Plan a named trajectory (or one through `waypoints`, a list of labels) on a traversal cost
     map (canopy_mcl._core.traversal_cost of the map's canopy mask). A waypoint on an impassable
-    pixel moves to the nearest passable one within snap_m; farther, TrajectoryError (a named
+    pixel moves to the nearest passable one within snap_m (a named trajectory's lattice points
+    within a quarter of the row spacing, if that is more); farther, TrajectoryError (a named
     trajectory leaves out its lattice points beyond the parcel instead).
 
     under_canopy: a callable giving a cost map on which the robot may pass under crowns (not at
@@ -294,6 +295,11 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
                                   f"({no_rows_reason or 'no planting lattice'}); 'coverage' and "
                                   "--waypoints in map metres (X:Y) work on any map")
         points = [(geometry.label(r, c), geometry.point(r, c)) for r, c in lattice_waypoints(name, geometry, seed)]
+    # A named trajectory's lattice points stand for an aisle (or a gap) at a tree: one under a
+    # crown that leans into the aisle moves to the aisle's open ground, up to a quarter of the row
+    # spacing (it stays in its own aisle). Points given by the user move snap_m at most.
+    if not waypoints and name != "coverage" and geometry is not None:
+        snap_m = max(snap_m, geometry.row_spacing / 4)
     pixels, named, skipped = [], [], []
     for label, xy in points:
         try:
