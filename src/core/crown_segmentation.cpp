@@ -372,7 +372,11 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
     out.scale = 1.0 / factor;
     return out;
   }
-  const double up = metres_per_pixel / p.working_resolution_m;
+  // At most 2.5 times finer (0.13 m reached up to 0.325 m/px; 6.25 times the pixels): a coarser
+  // image shows a crown a few pixels wide, which finer pixels do not sharpen, and a wrong
+  // --resolution (3 m/px on a 0.2 m image) asked for gigabytes.
+  constexpr double kMaxUpsampling = 2.5;
+  const double up = std::min(metres_per_pixel / p.working_resolution_m, kMaxUpsampling);
   const cv::Size fine(static_cast<int>(std::lround(bgr.cols * up)), static_cast<int>(std::lround(bgr.rows * up)));
   cv::Mat img, known;
   cv::resize(bgr, img, fine, 0, 0, cv::INTER_LINEAR);

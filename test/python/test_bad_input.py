@@ -155,6 +155,23 @@ def test_bad_input_is_refused_in_one_line(inputs, case, command, status, message
         assert not os.path.exists(os.path.join(d, a)), (case, a)
 
 
+def test_a_resolution_far_too_coarse_does_not_ask_for_gigabytes(inputs):
+    # 3 m/px on a 0.026 m/px snapshot: the auto mode brings coarse images up towards 0.13 m/px,
+    # at most 2.5 times; 23 times would want about 2 GB for this 400 x 400 crop. Under a 1.2 GB
+    # address-space limit the tool must still end as it does on any image without canopies.
+    import resource
+    d, jpg = inputs
+    crop = os.path.join(d, "crop_400.png")
+    cv2.imwrite(crop, cv2.imread(jpg)[:400, :400])
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (1200 * 2 ** 20, 1200 * 2 ** 20))
+    p = subprocess.run(["/usr/bin/python3", os.path.join(SCRIPTS, "extract_canopies"), crop, "--resolution", "3",
+                        "--out", os.path.join(d, "crop_mask.png")], capture_output=True, text=True, timeout=120,
+                       preexec_fn=limit)
+    assert p.returncode == 2 and "no canopies found" in p.stderr, p.stderr[-500:]
+
+
 def test_a_node_prints_its_help_without_a_master():
     p = tool("play_experiment", "--help", env=NO_MASTER)
     assert p.returncode == 0 and "usage: play_experiment" in p.stdout, p.stderr[-500:]
