@@ -295,10 +295,9 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
                                   f"({no_rows_reason or 'no planting lattice'}); 'coverage' and "
                                   "--waypoints in map metres (X:Y) work on any map")
         points = [(geometry.label(r, c), geometry.point(r, c)) for r, c in lattice_waypoints(name, geometry, seed)]
-    # A named trajectory's lattice points stand for an aisle (or a gap) at a tree: one under a
-    # crown that leans into the aisle moves to the aisle's open ground, up to a quarter of the row
-    # spacing (it stays in its own aisle). Points given by the user move snap_m at most.
-    if not waypoints and name != "coverage" and geometry is not None:
+        # A lattice point stands for an aisle (or a gap) at a tree: one under a crown that leans
+        # into the aisle moves to the aisle's open ground, up to a quarter of the row spacing (it
+        # stays in its own aisle). Points given by the user move snap_m at most.
         snap_m = max(snap_m, geometry.row_spacing / 4)
     pixels, named, skipped = [], [], []
     for label, xy in points:
