@@ -29,12 +29,19 @@ constexpr size_t kParticlesPerPlace = 4;
 // at amcl's bins), at most kStepsPerLevel moves at each.
 constexpr int kLevels = 5;
 constexpr int kStepsPerLevel = 8;
-// During the search (until the filter first settles) a scan with this many times the valid beams
-// of the scan last seeded from seeds half the particles again: a start at a headland sees a few
-// canopies, and a search seeded from 5 beams only may never hold the truth. Each new seed also
-// dilutes what the search has gathered; gains of 1.3 and 2 (and keeping 3/4) measured alike
-// within the seeds' spread (docs/localization.md).
-constexpr double kReseedBeamGain = 1.3;
+// During the search (until the filter first settles) a scan with this many times the reach of
+// the scan last seeded from (reach: the sum of its valid beams' ranges) seeds half the particles
+// again. A start at a headland sees a few canopies, and a start in a gap under a crown sees only
+// that crown, every beam a few centimetres long: a search seeded from either may never hold the
+// truth. Counting beams missed the second (all of laser_max_beams hit, so no later scan had 1.3
+// times as many). Each new seed also dilutes what the search has gathered; gains of 1.3 and 2
+// (and keeping 3/4) measured alike within the seeds' spread (docs/localization.md).
+constexpr double kReseedGain = 1.3;
+
+// A scan's reach (m): the sum of its valid beams' ranges.
+inline double reach(const ScanBeams& beams) {
+  return std::accumulate(beams.range.begin(), beams.range.end(), 0.0);
+}
 
 // Indices of the k heaviest of `w` (k <= w.size()), ties to the lower index: the same on every
 // run.

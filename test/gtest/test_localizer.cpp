@@ -319,7 +319,7 @@ TEST(Localizer, TheGlobalStartIsSeededByTheFirstScan) {
 
 TEST(Localizer, TheSearchSeedsAgainFromAScanThatSeesMoreCanopy) {
   // A start where the scan sees little (5 beams): the search seeds again from the first scan
-  // with kReseedBeamGain times as many, until the filter settles; never after an initial pose.
+  // with kReseedGain times its reach, until the filter settles; never after an initial pose.
   cv::Mat mask;
   const CanopyMap map = syntheticMap(mask);
   const VirtualScanner scanner;
@@ -355,6 +355,36 @@ TEST(Localizer, TheSearchSeedsAgainFromAScanThatSeesMoreCanopy) {
   tracking.update(truth, few);
   tracking.update(truth, full, true);
   EXPECT_EQ(within(tracking, 1.0, 0.5), static_cast<int>(tracking.particles().size()));
+}
+
+TEST(Localizer, TheSearchSeedsAgainAfterAStartInAGapUnderACrown) {
+  // A start in a gap under a crown (an olive grove's corner under other light): every beam
+  // hits that crown a few centimetres away, so the first scan pins no place, yet all
+  // laser_max_beams of its beams are valid and no later scan has more. The search must seed
+  // again from the first scan that reaches farther (counting beams, it never did: 501's wide
+  // passage under other light held a place 168 m off in 5 of 10 repetitions).
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  const VirtualScanner scanner;
+  const TPose2D truth(16.0, 8.6, 0.0);
+  const Scan full = castScan(mask, map, scanner, truth);
+  Scan enclosed = full;
+  for (float& r : enclosed.ranges) r = 0.1f;
+  const auto beams = [&](const Scan& s) {
+    return selectBeams(s.ranges, s.angle_min, s.angle_increment, s.range_max, 30);
+  };
+  ASSERT_EQ(beams(enclosed).size(), 30);  // as many as a scan can have
+  LocalizerParams p;
+  p.max_particles = 2000;
+  p.initial_heading_min = -M_PI, p.initial_heading_max = M_PI;
+  Localizer loc(map, p);
+  EXPECT_TRUE(loc.update(truth, enclosed).seeded);
+  EXPECT_FALSE(loc.update(truth, enclosed, true).seeded);  // the same reach: no new seed
+  EXPECT_TRUE(loc.update(truth, full, true).seeded);
+  int near = 0;
+  for (const TPose2D& q : loc.particles())
+    near += std::hypot(q.x - truth.x, q.y - truth.y) < 0.2 && std::abs(angleDiff(q.phi, truth.phi)) < 0.05;
+  EXPECT_GE(near, 4);  // a climbed place at the truth
 }
 
 // A robot with spare cores sets `threads`; its runs must not change with the count: every
