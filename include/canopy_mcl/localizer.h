@@ -163,8 +163,7 @@ class Localizer {
   size_t free_cells_ = 0;
   bool seed_pending_ = false;        // global localization waits for its first scan
   bool searching_ = false;           // a seeded global search, until the filter first settles
-  int seeded_beams_ = 0;             // valid beams of the scan the search was last seeded from
-  double seeded_reach_ = 0;          // and its reach (m): the sum of their ranges
+  double seeded_reach_ = 0;          // reach (m) of the scan the search was last seeded from
   CanopyMap map_info_;               // size, resolution, origin (image dropped)
   bool have_odom_ = false;
   mrpt::math::TPose2D last_odom_;

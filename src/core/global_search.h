@@ -29,14 +29,16 @@ constexpr size_t kParticlesPerPlace = 4;
 // at amcl's bins), at most kStepsPerLevel moves at each.
 constexpr int kLevels = 5;
 constexpr int kStepsPerLevel = 8;
-// During the search (until the filter first settles) a scan with this many times the valid beams
-// or the reach (the sum of its valid beams' ranges) of the scan last seeded from seeds half the
-// particles again. A start at a headland sees a few canopies, and a start in a gap under a crown
-// sees only that crown, every beam a few centimetres long: a search seeded from either may never
-// hold the truth. Beams alone missed the second (all of laser_max_beams hit, so no later scan had
-// 1.3 times as many); reach alone missed a start whose few beams reach far, before a narrow
-// passage of many short ones. Each new seed also dilutes what the search has gathered; gains of
-// 1.3 and 2 (and keeping 3/4) measured alike within the seeds' spread (docs/localization.md).
+// During the search (until the filter first settles) a scan with this many times the reach of
+// the scan last seeded from (reach: the sum of its valid beams' ranges) seeds half the particles
+// again. A start at a headland sees a few canopies, and a start in a gap under a crown sees only
+// that crown, every beam a few centimetres long: a search seeded from either may never hold the
+// truth. Counting beams missed the second (all of laser_max_beams hit, so no later scan had 1.3
+// times as many). Reach misses the opposite start, a few beams that reach far before many
+// short ones; seeding again on either gain cost a quarter more CPU in the default campaign and
+// raised its error after settling (docs/localization.md). Each new seed also dilutes what the
+// search has gathered; gains of 1.3 and 2 (and keeping 3/4) measured alike within the seeds'
+// spread.
 constexpr double kReseedGain = 1.3;
 
 // A scan's reach (m): the sum of its valid beams' ranges.

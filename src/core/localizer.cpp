@@ -204,7 +204,6 @@ void Localizer::globalLocalization() {
   updates_ = 0;
   seed_pending_ = params_.global_candidates_per_bin > 0;
   searching_ = seed_pending_;
-  seeded_beams_ = 0;
   seeded_reach_ = 0;
 }
 
@@ -251,7 +250,6 @@ double Localizer::seededPoses(const ScanBeams& beams, size_t count, std::vector<
     out[i] = TPose2D(c.x + last * step_xy * n01(rng_), c.y + last * step_xy * n01(rng_),
                      c.phi + last * step_phi * n01(rng_));
   }
-  seeded_beams_ = beams.size();
   seeded_reach_ = global_search::reach(beams);
   return fit / (static_cast<double>(n) * std::max(1, beams.size()));
 }
@@ -438,10 +436,8 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
     recovery_.observe(report.fit);
     report.w_slow = recovery_.slow();
     report.w_fast = recovery_.fast();
-  } else if (searching_ && (beams.size() >= global_search::kReseedGain * seeded_beams_ ||
-                             global_search::reach(beams) >= global_search::kReseedGain * seeded_reach_)) {
-    // the search sees more canopy, or farther, than where it was seeded: half the particles from
-    // this scan
+  } else if (searching_ && global_search::reach(beams) >= global_search::kReseedGain * seeded_reach_) {
+    // the search sees farther than where it was seeded: half the particles from this scan
     report.fit = seedFromScan(beams, params_.max_particles / 2);
     report.resampled = report.seeded = true;
     updates_ = 0;

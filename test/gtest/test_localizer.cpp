@@ -4,7 +4,6 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
-#include <numeric>
 #include <cstdio>
 #include <fstream>
 #include <stdexcept>
@@ -386,28 +385,6 @@ TEST(Localizer, TheSearchSeedsAgainAfterAStartInAGapUnderACrown) {
   for (const TPose2D& q : loc.particles())
     near += std::hypot(q.x - truth.x, q.y - truth.y) < 0.2 && std::abs(angleDiff(q.phi, truth.phi)) < 0.05;
   EXPECT_GE(near, 4);  // a climbed place at the truth
-
-  // And the other way round: a first scan of a few beams that reach far (a start facing an open
-  // headland) before a scan of many short ones (a narrow passage). Its reach is not 1.3 times
-  // the first's, its beams are: the search seeds again (by reach alone, plot_b 0-3's narrow
-  // passage at +-pi, seed 6, held a wrong place for 70 of its 79 s).
-  const auto reach = [&](const Scan& s) {
-    const ScanBeams b = beams(s);
-    return std::accumulate(b.range.begin(), b.range.end(), 0.0);
-  };
-  Scan far = full;
-  for (float& r : far.ranges) r = NAN;
-  const double stride = (far.ranges.size() - 1) / 29.0;  // the beams selectBeams takes of 30
-  for (size_t j = 0; j < 30; j += 3) far.ranges[static_cast<size_t>(j * stride)] = 0.99f * far.range_max;
-  ASSERT_LE(1.3 * beams(far).size(), beams(full).size());
-  ASSERT_LT(reach(full), 1.3 * reach(far));
-  // Beam skipping off: it weighs the second scan's beams by the particles' agreement, and the
-  // particles of this made-up first scan agree with none of them.
-  LocalizerParams q = p;
-  q.laser.do_beamskip = false;
-  Localizer headland(map, q);
-  EXPECT_TRUE(headland.update(truth, far).seeded);
-  EXPECT_TRUE(headland.update(truth, full, true).seeded);
 }
 
 // A robot with spare cores sets `threads`; its runs must not change with the count: every
