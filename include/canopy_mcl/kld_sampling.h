@@ -23,7 +23,8 @@ class AliasSampler {
  public:
   // Weights need not be normalized; all must be finite and >= 0 with a positive sum.
   void build(const std::vector<double>& weights);
-  std::size_t draw(std::mt19937_64& rng) const {
+  template <class Rng>  // a 64-bit generator: one draw each
+  std::size_t draw(Rng& rng) const {
     const double u = std::uniform_real_distribution<double>(0.0, 1.0)(rng) * prob_.size();
     const std::size_t i = std::min(static_cast<std::size_t>(u), prob_.size() - 1);
     return u - i < prob_[i] ? i : alias_[i];

@@ -67,6 +67,12 @@ struct PoseEstimate {
 struct UpdateReport {
   bool updated = false;      // motion (and, unless skipped, measurement) applied
   bool resampled = false;
+  // amcl's publication rule: a new estimate is due after an update that resampled, and after the
+  // first update following a start (global localization, restart, initial pose: amcl's
+  // force_publication). Between them the last estimate holds, composed with the odometry. The
+  // estimate clusters every particle: a lost filter's costliest step, so callers that publish
+  // (the nodelet, the offline runner) call estimate() only when this is set.
+  bool publish = false;
   bool seeded = false;       // the global search drew particles from this scan (its start or a reseed)
   bool scan_skipped = false; // every beam invalid (vehicle hidden): motion update only
   int valid_beams = 0;       // beams the laser model used
@@ -162,6 +168,7 @@ class Localizer {
   std::vector<uint64_t> free_bits_;  // one bit per cell, row-major (y up): 1 = free
   size_t free_cells_ = 0;
   bool seed_pending_ = false;        // global localization waits for its first scan
+  bool publish_pending_ = true;      // the first update after a start publishes (UpdateReport::publish)
   bool searching_ = false;           // a seeded global search, until the filter first settles
   double seeded_reach_ = 0;          // reach (m) of the scan the search was last seeded from
   CanopyMap map_info_;               // size, resolution, origin (image dropped)
@@ -184,7 +191,9 @@ class Localizer {
     std::vector<size_t> members, core_members;  // of the estimate's cluster and core
   };
   mutable std::unique_ptr<EstimateScratch> estimate_;
-  std::mt19937_64 rng_;               // draws made in order: resampling, random poses
+  // Draws made in order: resampling, random poses. PCG: a lost filter draws ~40000 numbers per
+  // resampling, and a Mersenne Twister's state refills were a tenth of its random poses' cost.
+  pcg64 rng_;
   std::vector<pcg64> motion_rngs_;    // the motion model's, one per particle block (stream = block)
 };
 

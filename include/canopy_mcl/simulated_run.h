@@ -24,11 +24,11 @@ struct SimulatedRunInput {
 };
 
 struct SimulatedStep {
-  bool updated = false;        // the filter updated at this step
+  bool updated = false;        // a new estimate at this step (UpdateReport::publish: amcl's rule)
   bool scan_valid = false;     // the vehicle is visible (its pixel not under a canopy, not on
                                // no-data)
   bool have_estimate = false;  // false before the first update
-  PoseEstimate estimate;       // after the last update (held between updates)
+  PoseEstimate estimate;       // the last one published (held between them)
   // The pose a robot would use at this step: the last estimate composed with the odometry since
   // that update (map -> odom -> base_link), valid when have_estimate.
   mrpt::math::TPose2D pose;

@@ -305,6 +305,7 @@ class PyLocalizer {
     py::dict d;
     d["updated"] = r.updated;
     d["resampled"] = r.resampled;
+    d["publish"] = r.publish;
     d["seeded"] = r.seeded;
     d["scan_skipped"] = r.scan_skipped;
     d["valid_beams"] = r.valid_beams;

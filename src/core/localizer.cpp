@@ -205,6 +205,7 @@ void Localizer::globalLocalization() {
   seed_pending_ = params_.global_candidates_per_bin > 0;
   searching_ = seed_pending_;
   seeded_reach_ = 0;
+  publish_pending_ = true;
 }
 
 size_t Localizer::globalCandidates() const {
@@ -312,6 +313,7 @@ void Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& cov) {
   }
   recovery_.reset();
   seed_pending_ = searching_ = false;
+  publish_pending_ = true;
 }
 
 TPose2D Localizer::randomFreePose() {
@@ -463,6 +465,8 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
     report.w_slow = recovery_.slow();
     report.w_fast = recovery_.fast();
   }
+  report.publish = report.resampled || publish_pending_;
+  publish_pending_ = false;
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return report;
 }

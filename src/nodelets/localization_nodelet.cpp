@@ -291,14 +291,14 @@ class LocalizationNodelet : public nodelet::Nodelet {
       return;
     }
     force_update_ = false;
-    if (r.updated) {
-      const PoseEstimate e = localizer_->estimate();  // clustering: once per update
-      publishPose(msg->header.stamp, e, *odom);
+    if (r.publish) {  // amcl's rule: after resampling (and the first update after a start)
+      last_estimate_ = localizer_->estimate();  // clustering: once per publication
+      publishPose(msg->header.stamp, last_estimate_, *odom);
       publishCloud(msg->header.stamp);
-      publishStats(msg->header.stamp, e, r);
     } else if (tf_broadcast_ && have_map_to_odom_) {
       sendMapToOdom(msg->header.stamp);
     }
+    if (r.updated) publishStats(msg->header.stamp, last_estimate_, r);  // every update: the held estimate's flag
   }
 
   void publishPose(const ros::Time& stamp, const PoseEstimate& e, const mrpt::math::TPose2D& odom) {
@@ -419,6 +419,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
   ros::Duration transform_tolerance_;
   bool use_odom_topic_ = false, tf_broadcast_ = true, force_update_ = false;
   bool have_map_to_odom_ = false;
+  PoseEstimate last_estimate_;  // the last published one: FilterStats between publications
   int scan_queue_size_ = 100;
   int expected_beams_ = 0;
   std::string last_refusal_;  // the core's last reason to ignore a scan, and when it was said

@@ -181,6 +181,42 @@ TEST(Localizer, AHiddenVehicleGetsTheMotionUpdateOnly) {
   EXPECT_EQ(loc.skippedScans(), 2);
 }
 
+// amcl publishes its pose after the updates that resample and after the first update that
+// follows a start (force_publication); a robot composes the held one with its odometry between.
+TEST(Localizer, AnEstimateIsDueAfterResamplingAndAfterAStart) {
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  LocalizerParams p;
+  p.seed = 4;
+  Localizer loc(map, p);
+  const VirtualScanner scanner;
+  auto drive = [&](double x0, int updates) {
+    std::vector<UpdateReport> out;
+    for (double x = x0; static_cast<int>(out.size()) < updates; x += 0.05) {
+      const UpdateReport r = loc.update({x - x0, 0, 0}, castScan(mask, map, scanner, TPose2D(x, 8.55, 0)));
+      if (r.updated) out.push_back(r);
+    }
+    return out;
+  };
+  auto check = [](const std::vector<UpdateReport>& rs, const char* start) {
+    ASSERT_FALSE(rs.empty());
+    EXPECT_TRUE(rs[0].publish) << start << ": the first update after it publishes";
+    int published = 0;
+    for (size_t k = 1; k < rs.size(); ++k) {
+      EXPECT_EQ(rs[k].publish, rs[k].resampled) << start << ", update " << k;
+      published += rs[k].publish;
+    }
+    EXPECT_GT(published, 0) << start;
+    EXPECT_LT(published, static_cast<int>(rs.size()) - 1) << start << ": some updates hold the estimate";
+  };
+  check(drive(5.0, 30), "global localization");
+  loc.restart(5);
+  check(drive(5.0, 12), "restart");
+  loc.setPose(TPose2D(20, 8.55, 0), Eigen::Vector3d(0.1, 0.1, 0.01).asDiagonal());
+  loc.resetOdometry();
+  check(drive(20.0, 12), "initial pose");
+}
+
 TEST(Localizer, BadInputIsRejectedAndTheStateKept) {
   cv::Mat mask;
   const CanopyMap map = syntheticMap(mask);

@@ -47,11 +47,11 @@ TEST(SimulatedRun, ThePoseFollowsTheOdometryBetweenUpdates) {
   for (size_t k = 1; k < steps.size(); ++k) {
     const SimulatedStep& s = steps[k];
     ASSERT_TRUE(s.have_estimate);
-    if (s.updated) {  // at an update the pose is the estimate
+    if (s.updated) {  // at a new estimate the pose is the estimate
       ++updates;
       EXPECT_DOUBLE_EQ(s.pose.x, s.estimate.mean.x);
       EXPECT_DOUBLE_EQ(s.pose.y, s.estimate.mean.y);
-    } else {          // between updates it moves as the odometry did (heading ~0 here)
+    } else {          // between estimates it moves as the odometry did (heading ~0 here)
       const double step = std::hypot(s.pose.x - steps[k - 1].pose.x, s.pose.y - steps[k - 1].pose.y);
       EXPECT_NEAR(step, 0.05, 0.01) << k;
     }
@@ -61,7 +61,10 @@ TEST(SimulatedRun, ThePoseFollowsTheOdometryBetweenUpdates) {
       ++n;
     }
   }
-  EXPECT_GT(updates, 50);
+  // 21 m at update_min_d 0.2 m: about 84 filter updates; amcl's rule publishes after every
+  // second (resample_interval 2), so about 42 new estimates
+  EXPECT_GT(updates, 35);
+  EXPECT_LT(updates, 50);
   // the confidence flag: not during the global search, nearly always once converged
   EXPECT_FALSE(steps[5].estimate.converged);
   int flagged = 0;

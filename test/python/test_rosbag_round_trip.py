@@ -98,7 +98,9 @@ def test_a_recorded_flight_is_localized_from_its_bag(default_orchard, roscore, t
     print(f"from the bag: settling {m['settling_time']:.1f} s, in-band rate {m['in_band_rate']:.2f}, "
           f"error after settling {m['error_after_settling']:.3f} m, final {m['final_error']:.3f} m")
     assert m["convergence_rate"] == 1.0 and m["settling_time"] < 25.0, m
-    assert m["final_error"] < 0.5 and m["error_after_settling"] < 0.4, m
+    # the held pose (the paper's final error) lags up to two updates behind (amcl publishes after
+    # every resample_interval = 2 updates of update_min_d = 0.2 m); the composed pose does not
+    assert m["final_error"] < 0.5 + 2 * 0.2 and m["error_after_settling"] < 0.4, m
     # with the odometry in the bag, the error is of the pose a robot would use (the last pose
     # composed with the odometry since): below the held pose's, which lags between updates
     print(f"held pose after settling {m['held_error_after_settling']:.3f} m")
@@ -107,6 +109,7 @@ def test_a_recorded_flight_is_localized_from_its_bag(default_orchard, roscore, t
     assert cv2.imread(str(out / "error.png")) is not None
     rep = np.genfromtxt(out / "canopies" / "repetition_00.csv", delimiter=",", names=True)
     assert len(rep) == 30 * SECONDS and rep["updated"].sum() > 50
+    assert np.hypot(rep["pose_x"][-1] - rep["true_x"][-1], rep["pose_y"][-1] - rep["true_y"][-1]) < 0.3
 
 
 def test_record_flight_and_bag_metrics_name_what_is_wrong(default_orchard, tmp_path):

@@ -78,7 +78,7 @@ class DriveRun:
     times: np.ndarray       # (N,) s
     errors: np.ndarray      # (N,) m, the estimate held between updates; NaN before the first
     pose_errors: np.ndarray  # (N,) m, the pose at every step (estimate + odometry since)
-    updated: np.ndarray     # (N,) bool
+    updated: np.ndarray     # (N,) bool: a new estimate at this step (amcl publication rule)
     converged: np.ndarray   # (N,) bool, the filter's confidence flag (held)
     update_seconds: np.ndarray  # CPU time of each filter update (wall time of the call), s
 
@@ -103,11 +103,12 @@ def run(localizer, drive: Drive) -> DriveRun:
         r = localizer.update(tuple(p), drive.ranges[i], drive.angle_min, drive.angle_increment,
                              drive.range_max)
         if r["updated"]:
+            seconds.append(r["seconds"])
+        if r["publish"]:   # amcl's rule (UpdateReport::publish): held and composed between
             e = localizer.estimate()
             est[i] = (e["x"], e["y"], e["yaw"])
             updated[i] = True
             flag = e["converged"]
-            seconds.append(r["seconds"])
         elif i:
             est[i] = est[i - 1]
         converged[i] = flag

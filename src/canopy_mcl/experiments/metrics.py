@@ -23,7 +23,7 @@ class Repetition:
     errors: np.ndarray          # (N,) m, NaN before the first estimate
     covariances: np.ndarray     # (N, 2, 2) m^2, NaN before the first estimate
     scan_valid: np.ndarray      # (N,) bool
-    updated: Optional[np.ndarray] = None  # (N,) bool: the filter updated at this step
+    updated: Optional[np.ndarray] = None  # (N,) bool: a new estimate at this step (amcl publication rule)
     pose_errors: Optional[np.ndarray] = None  # (N,) m: the pose at every step; NaN before the first
     converged: Optional[np.ndarray] = None    # (N,) bool: the filter's confidence flag
 

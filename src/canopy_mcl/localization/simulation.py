@@ -21,7 +21,7 @@ class RunResult:
     covariances: np.ndarray   # (N, 3, 3) x, y, yaw; NaN before the first update
     particles: np.ndarray     # (N,)
     scan_valid: np.ndarray    # (N,) the vehicle was visible (not under a canopy)
-    updated: np.ndarray       # (N,) the filter updated at this step
+    updated: np.ndarray       # (N,) a new estimate at this step (amcl: after resampling)
     # (N, 3) the pose a robot would use: the last estimate composed with the odometry since that
     # update (map -> odom -> base_link); NaN before the first update; None where not recorded
     poses: np.ndarray = None
