@@ -19,6 +19,7 @@ import fcntl
 import json
 import os
 import shutil
+import select
 import signal
 import time
 import traceback
@@ -237,17 +238,30 @@ def _child(run, ctx, scene, trajectory):
 
 def _wait(pid, limit):
     """The child's exit code (negative: the signal that killed it), or None once it has run
-    over `limit` seconds (it is then killed)."""
+    over `limit` seconds (it is then killed). Woken by the child's exit (a pidfd) where Linux
+    has them: polling every 20 ms left the worker's core idle 10 ms per run on average."""
     deadline = time.monotonic() + limit
-    while True:
-        done, status = os.waitpid(pid, os.WNOHANG)
-        if done:
-            return os.waitstatus_to_exitcode(status)
-        if time.monotonic() > deadline:
-            os.kill(pid, signal.SIGKILL)
-            os.waitpid(pid, 0)
-            return None
-        time.sleep(0.02)
+    try:
+        fd = os.pidfd_open(pid)
+    except (AttributeError, OSError):   # before Linux 5.3: poll
+        fd = None
+    try:
+        while True:
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                return os.waitstatus_to_exitcode(status)
+            left = deadline - time.monotonic()
+            if left <= 0:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+                return None
+            if fd is not None:
+                select.select([fd], [], [], left)
+            else:
+                time.sleep(min(0.02, left))
+    finally:
+        if fd is not None:
+            os.close(fd)
 
 
 def execute_run(run: Run, ctx: RunContext, prepared):
