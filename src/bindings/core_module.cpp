@@ -13,6 +13,7 @@
 #include "canopy_mcl/simulated_run.h"
 #include "canopy_mcl/vehicle_detector.h"
 #include "canopy_mcl/virtual_scanner.h"
+#include "columns_csv.h"
 #include "ndarray_mat.h"
 
 namespace py = pybind11;
@@ -494,6 +495,9 @@ PYBIND11_MODULE(_core, m) {
   const CanopyExtractorParams defaults;
   m.attr("PAPER_MIN_AREA_M2") = kPaperMinAreaM2;
   m.attr("scan_window_margin_m") = kScanWindowMarginM;
+  m.def("format_columns_csv", &formatColumnsCsv, py::arg("names"), py::arg("columns"),
+        "CSV text (bytes) of equal-length 1-D columns: floats as %.9g, NaN empty, integers and booleans as "
+        "integers (runner.write_columns_csv).");
   m.def("extract_canopies_around", &extractAround, py::arg("image"), py::arg("u"), py::arg("v"),
         py::arg("reach_px"), py::arg("metres_per_pixel"),
         "The live path's extraction (VirtualScanNodelet): extract_canopies' defaults on the window a scan "

@@ -175,16 +175,12 @@ def write_columns_csv(path, columns):
     coordinates of 100 m to 1 um, so that metrics recomputed from the CSV, as the report does, are
     those the run recorded), NaN as an empty field, integers and booleans as integers. What pandas'
     to_csv(float_format="%.9g", na_rep="") writes, in a third of its time (a campaign writes
-    millions of rows)."""
-    def text(values):
-        values = np.asarray(values)
-        if values.dtype.kind == "f":
-            return ["" if v != v else "%.9g" % v for v in values.tolist()]
-        return [str(int(v)) for v in values.tolist()]
-    fields = [text(v) for v in columns.values()]
-    with open(path, "w") as f:
-        f.write(",".join(columns) + "\n")
-        f.writelines(",".join(row) + "\n" for row in zip(*fields))
+    millions of rows); formatted by the core (std::to_chars): a 12312-step run's in 0.02 s,
+    against 0.06-0.07 s formatted in Python."""
+    from canopy_mcl import _core
+    text = _core.format_columns_csv(list(columns), [np.ascontiguousarray(v) for v in columns.values()])
+    with open(path, "wb") as f:
+        f.write(text)
 
 
 def read_repetition_csv(path, instance, repetition, seed=0) -> RepetitionResult:
