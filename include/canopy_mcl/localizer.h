@@ -69,9 +69,12 @@ struct UpdateReport {
   bool resampled = false;
   // amcl's publication rule: a new estimate is due after an update that resampled, and after the
   // first update following a start (global localization, restart, initial pose: amcl's
-  // force_publication). Between them the last estimate holds, composed with the odometry. The
-  // estimate clusters every particle: a lost filter's costliest step, so callers that publish
-  // (the nodelet, the offline runner) call estimate() only when this is set.
+  // force_publication). Also after a motion-only update (scan_skipped: the vehicle hidden), which
+  // never resamples here, while amcl would have weighed, resampled and published on its cadence:
+  // a hidden stretch of an orchard row is 10 s or more. Between them the last estimate holds,
+  // composed with the odometry. The estimate clusters every particle, a lost filter's costliest
+  // step, so callers that publish (the nodelet, the offline runner) call estimate() only when
+  // this is set.
   bool publish = false;
   bool seeded = false;       // the global search drew particles from this scan (its start or a reseed)
   bool scan_skipped = false; // every beam invalid (vehicle hidden): motion update only

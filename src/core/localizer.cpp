@@ -465,7 +465,7 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
     report.w_slow = recovery_.slow();
     report.w_fast = recovery_.fast();
   }
-  report.publish = report.resampled || publish_pending_;
+  report.publish = report.resampled || report.scan_skipped || publish_pending_;
   publish_pending_ = false;
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return report;

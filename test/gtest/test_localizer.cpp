@@ -182,7 +182,8 @@ TEST(Localizer, AHiddenVehicleGetsTheMotionUpdateOnly) {
 }
 
 // amcl publishes its pose after the updates that resample and after the first update that
-// follows a start (force_publication); a robot composes the held one with its odometry between.
+// follows a start (force_publication); we also after a hidden vehicle's motion-only update. A
+// robot composes the held one with its odometry between.
 TEST(Localizer, AnEstimateIsDueAfterResamplingAndAfterAStart) {
   cv::Mat mask;
   const CanopyMap map = syntheticMap(mask);
@@ -215,6 +216,13 @@ TEST(Localizer, AnEstimateIsDueAfterResamplingAndAfterAStart) {
   loc.setPose(TPose2D(20, 8.55, 0), Eigen::Vector3d(0.1, 0.1, 0.01).asDiagonal());
   loc.resetOdometry();
   check(drive(20.0, 12), "initial pose");
+  // a hidden vehicle's motion-only update does not resample, but the estimate moved with it
+  const Scan hidden{std::vector<float>(360, NAN), static_cast<float>(-M_PI + M_PI / 360),
+                    static_cast<float>(2 * M_PI / 360), 6.5f};
+  const UpdateReport r = loc.update({1.0, 0, 0}, hidden);
+  ASSERT_TRUE(r.updated && r.scan_skipped);
+  EXPECT_FALSE(r.resampled);
+  EXPECT_TRUE(r.publish);
 }
 
 TEST(Localizer, BadInputIsRejectedAndTheStateKept) {
