@@ -47,7 +47,7 @@ std::vector<SimulatedStep> simulateRun(Localizer& localizer, const cv::Mat& mask
           if (std::isfinite(r)) r = std::max(range_min, r + noise(rng));
       const UpdateReport r = localizer.update(
           in.odometry[k], Scan{std::move(scan.ranges), scan.angle_min, scan.angle_increment, scan.range_max});
-      if (r.publish) {  // amcl's rule: a new estimate after resampling; held (and composed) between
+      if (r.publish) {  // UpdateReport::publish (amcl's rule); held, and composed, between
         s.updated = true;
         last = localizer.estimate();
         odom_at_update = in.odometry[k];
