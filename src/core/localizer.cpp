@@ -2,6 +2,7 @@
 
 #include "global_search.h"
 #include "particle_blocks.h"
+#include "positive_log.h"
 
 #include <Eigen/Cholesky>
 #include <mrpt/bayes/CParticleFilter.h>
@@ -65,7 +66,7 @@ struct Localizer::Filter : public mrpt::slam::CMonteCarloLocalization2D {
     // Recovery compares fit quality, so it records the mean per-beam term: a robot that sees few
     // canopies (a headland) fits as well as one that sees many, while a kidnapped one fits badly.
     particle_fit = (p - 1.0) / std::max(1, beams->size());
-    return std::log(static_cast<float>(p));  // p has a float's precision (a float sum): logf, 2x faster
+    return logPositive(static_cast<float>(p));  // p has a float's precision (a float sum)
   }
 };
 
@@ -533,14 +534,27 @@ double Localizer::weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld)
     const double pow_factor = f.pf.m_options.powFactor;
     const size_t n = f.m_particles.size(), blocks = particleBlocks(n);
     std::vector<double> block_max(blocks), block_fit(blocks);
+    const int beam_count = std::max(1, beams.size());
     forEachBlock(n, params_.threads, [&](size_t b, size_t begin, size_t end) {
+      // The weights of a chunk of particles first, then their logs together (logPositive's
+      // vector version), then the log weights: the same values as logLikelihood's, one by one.
+      constexpr size_t kChunk = 128;
+      float weight[kChunk], log_weight[kChunk];
+      double m = -INFINITY, fit = 0;
       auto it = f.m_particles.begin() + begin;
-      double m = -INFINITY, fit = 0, particle_fit;
-      for (size_t i = begin; i < end; ++i, ++it) {
-        auto& p = *it;
-        p.log_w += f.logLikelihood(TPose2D(p.d.x, p.d.y, mrpt::math::wrapToPi(p.d.phi)), particle_fit) * pow_factor;
-        m = std::max(m, p.log_w);
-        fit += prior[i] * particle_fit;
+      for (size_t first = begin; first < end; first += kChunk) {
+        const size_t count = std::min(kChunk, end - first);
+        auto at = it;
+        for (size_t j = 0; j < count; ++j, ++at) {
+          const double p = f.field->weight(TPose2D(at->d.x, at->d.y, mrpt::math::wrapToPi(at->d.phi)), f.prepared);
+          weight[j] = static_cast<float>(p);
+          fit += prior[first + j] * ((p - 1.0) / beam_count);
+        }
+        logPositive(weight, log_weight, static_cast<int>(count));
+        for (size_t j = 0; j < count; ++j, ++it) {
+          it->log_w += static_cast<double>(log_weight[j]) * pow_factor;
+          m = std::max(m, it->log_w);
+        }
       }
       block_max[b] = m, block_fit[b] = fit;
     });

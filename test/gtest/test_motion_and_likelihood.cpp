@@ -12,6 +12,7 @@
 #include "canopy_mcl/motion_model.h"
 #include "canopy_mcl/ziggurat.h"
 #include "beam_sum.h"
+#include "positive_log.h"
 
 using namespace canopy_mcl;
 using mrpt::math::TPose2D;
@@ -173,6 +174,29 @@ TEST(LikelihoodField, PlainAndAvx2SumsGiveTheSameBits) {
     const double plain = f.weight(pose, beams);
     beam_sum::useAvx2(true);
     ASSERT_EQ(plain, f.weight(pose, beams)) << "pose " << k << ", " << beams.size() << " beams";
+  }
+}
+
+// The particles' log weights: within float rounding of std::log over the weights' whole range
+// (1 to 1 + the beams), and beyond it, and the vector version bit for bit the one-by-one one.
+TEST(LikelihoodField, TheLogOfAWeightIsStdLogToFloatPrecisionOnEveryCpu) {
+  std::vector<float> x;
+  for (float v = 1.0f; v < 3000.0f; v *= 1.0001f) x.push_back(v);
+  for (float v : {1e-30f, 1e-6f, 0.1f, 0.5f, 0.70710677f, 0.70710683f, 0.99999994f, 1.0000001f, 2.0f, 1e30f})
+    x.push_back(v);
+  std::vector<float> plain(x.size()), vector(x.size());
+  beam_sum::useAvx2(false);
+  logPositive(x.data(), plain.data(), static_cast<int>(x.size()));
+  const bool avx2 = beam_sum::useAvx2(true);
+  logPositive(x.data(), vector.data(), static_cast<int>(x.size()));
+  for (size_t i = 0; i < x.size(); ++i) {
+    const double exact = std::log(static_cast<double>(x[i]));
+    // 2 float roundings of the result, and an absolute 1e-7 where log x is near 0 (x near 1)
+    ASSERT_NEAR(plain[i], exact, 2.4e-7 * std::abs(exact) + 1e-7) << "x = " << x[i];
+    ASSERT_EQ(plain[i], logPositive(x[i])) << "x = " << x[i];
+    if (avx2) {
+      ASSERT_EQ(plain[i], vector[i]) << "x = " << x[i] << ", element " << i;
+    }
   }
 }
 
