@@ -162,7 +162,12 @@ class Localizer {
   // Their weighted mean alone (moments' own), and their summed weight into `total`.
   mrpt::math::TPose2D weightedMean(const std::vector<double>& w, const std::vector<size_t>* members,
                                    double& total) const;
-  mrpt::math::TPose2D randomFreePose();
+  // A pose uniform over the free cells, heading within the initial heading's range, from `rng`
+  // (rng_ or a FreeCellDraws over it: the same draws).
+  template <class Rng>
+  mrpt::math::TPose2D randomFreePose(Rng& rng) const;
+  mrpt::math::TPose2D randomFreePose() { return randomFreePose(rng_); }
+  class FreeCellDraws;
 
   LocalizerParams params_;
   std::unique_ptr<Filter> filter_;

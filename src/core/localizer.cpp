@@ -193,6 +193,38 @@ Localizer::Localizer(const CanopyMap& map, const LocalizerParams& params)
   globalLocalization();
 }
 
+// rng_'s draws, with the free-cell bitmap's word that each draw kAhead draws later would test
+// prefetched: a lost filter's random poses each tested a cell anywhere on the map, a cache miss
+// that was 93 % of randomFreePose's time (perf, a trunks run). A copy of the engine runs kAhead
+// draws ahead of it; every draw, whatever uses it (a random pose, a resampling draw, a coin
+// toss), steps both, so the draws themselves are rng_'s, unchanged.
+class Localizer::FreeCellDraws {
+ public:
+  using result_type = pcg64::result_type;
+  static constexpr result_type min() { return pcg64::min(); }
+  static constexpr result_type max() { return pcg64::max(); }
+
+  explicit FreeCellDraws(Localizer& l)
+      : rng_(l.rng_), ahead_(l.rng_), bits_(l.free_bits_.data()),
+        cells_(static_cast<uint64_t>(l.map_info_.width()) * l.map_info_.height()) {
+    for (int i = 0; i < kAhead; ++i) prefetch(ahead_());
+  }
+  result_type operator()() {
+    prefetch(ahead_());
+    return rng_();
+  }
+
+ private:
+  static constexpr int kAhead = 16;  // about 5 random poses (3-4 draws each)
+  void prefetch(uint64_t draw) const {
+    __builtin_prefetch(bits_ + static_cast<uint64_t>((static_cast<unsigned __int128>(draw) * cells_) >> 64) / 64);
+  }
+  pcg64& rng_;
+  pcg64 ahead_;
+  const uint64_t* bits_;
+  uint64_t cells_;
+};
+
 Localizer::~Localizer() = default;
 
 void Localizer::globalLocalization() {
@@ -200,7 +232,8 @@ void Localizer::globalLocalization() {
   // kept for recovery particles (the same distribution, ~300x faster on a 4000 x 3500 map).
   auto& ps = filter_->m_particles;
   ps.resize(params_.max_particles);
-  for (auto& p : ps) p.d = randomFreePose(), p.log_w = 0;
+  FreeCellDraws draws(*this);
+  for (auto& p : ps) p.d = randomFreePose(draws), p.log_w = 0;
   recovery_.reset();
   updates_ = 0;
   seed_pending_ = params_.global_candidates_per_bin > 0;
@@ -229,8 +262,9 @@ double Localizer::seededPoses(const ScanBeams& beams, size_t count, std::vector<
   std::vector<double> w(n);
   double fit = 0;
   const PreparedBeams prepared = field_->prepare(beams);
+  FreeCellDraws draws(*this);
   for (size_t i = 0; i < n; ++i) {
-    candidates[i] = randomFreePose();
+    candidates[i] = randomFreePose(draws);
     w[i] = field_->weight(candidates[i], prepared);
     fit += w[i] - 1.0;
   }
@@ -317,7 +351,8 @@ void Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& cov) {
   publish_pending_ = true;
 }
 
-TPose2D Localizer::randomFreePose() {
+template <class Rng>
+TPose2D Localizer::randomFreePose(Rng& rng) const {
   // A cell uniform over the map by a multiply-shift of one 64-bit draw (uniform to 1e-12), kept
   // when the free-cell bitmap says free (uniform over the free cells; 1 / free fraction draws on
   // average, ~1.5 on an orchard). The bitmap is 1/32 of a list of free cells: at 4000 x 3500 it
@@ -326,9 +361,9 @@ TPose2D Localizer::randomFreePose() {
   // draw.
   const uint64_t cells = static_cast<uint64_t>(map_info_.width()) * map_info_.height();
   uint64_t k;
-  do k = static_cast<uint64_t>((static_cast<unsigned __int128>(rng_()) * cells) >> 64);
+  do k = static_cast<uint64_t>((static_cast<unsigned __int128>(rng()) * cells) >> 64);
   while (!freeCell(k));
-  const uint64_t b = rng_();
+  const uint64_t b = rng();
   constexpr double kUnit = 1.0 / (1 << 21);
   const double fx = ((b & 0x1FFFFF) + 0.5) * kUnit, fy = (((b >> 21) & 0x1FFFFF) + 0.5) * kUnit;
   const double fh = (((b >> 42) & 0x1FFFFF) + 0.5) * kUnit;
@@ -350,9 +385,10 @@ int Localizer::addRecoveryParticles(double w_diff) {
   const size_t m = std::max<size_t>(1, static_cast<size_t>(std::ceil(w_diff * n)));
   if (w_diff >= 1.0) ps.clear();
   const double share = w_diff >= 1.0 ? 0.0 : std::log(w_diff * total / ((1.0 - w_diff) * m)) + max_log;
+  FreeCellDraws draws(*this);
   for (size_t i = 0; i < m; ++i) {
     ps.emplace_back();
-    ps.back().d = randomFreePose();
+    ps.back().d = randomFreePose(draws);
     ps.back().log_w = share;
   }
   return static_cast<int>(m);
@@ -377,12 +413,13 @@ int Localizer::resampleKld(double w_diff) {
   // A lost filter's bound reaches max_n after a few hundred draws: the rest need no bins.
   const bool bound_only_grows = kldBoundGrowsWithBins(params_.kld_z);
   bool binning = true;
+  FreeCellDraws draws(*this);
   while (drawn.size() < max_n) {
-    if (w_diff > 0 && u01(rng_) < w_diff) {
-      drawn.push_back(randomFreePose());
+    if (w_diff > 0 && u01(draws) < w_diff) {
+      drawn.push_back(randomFreePose(draws));
       ++random;
     } else {
-      drawn.push_back(ps[resample_.sampler.draw(rng_)].d);
+      drawn.push_back(ps[resample_.sampler.draw(draws)].d);
     }
     const TPose2D& d = drawn.back();
     if (binning && bins.insert(d.x, d.y, d.phi, params_.kld_bin_xy, params_.kld_bin_phi)) {
