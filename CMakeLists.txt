@@ -44,7 +44,7 @@ add_library(canopy_mcl_core
   src/core/canopy_map.cpp
   src/core/likelihood_field.cpp
   src/core/beam_sum.cpp
-  src/core/positive_log.cpp
+  src/core/float_math.cpp
   src/core/localizer.cpp
   src/core/localizer_params.cpp
   src/core/recovery.cpp
@@ -65,7 +65,7 @@ set_target_properties(canopy_mcl_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_options(canopy_mcl_core PRIVATE -O3 -fno-semantic-interposition)
 # The beam sum's and the log's two versions (plain and AVX2) give the same bits only without fused
 # multiply-adds.
-set_source_files_properties(src/core/beam_sum.cpp src/core/positive_log.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+set_source_files_properties(src/core/beam_sum.cpp src/core/float_math.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 # ---- Python bindings: canopy_mcl._core -----------------------------------------------------
 pybind11_add_module(_core src/bindings/core_module.cpp)

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <random>
 
+#include "canopy_mcl/float_math.h"
 #include "canopy_mcl/ziggurat.h"
 
 namespace canopy_mcl {
@@ -38,6 +39,12 @@ class OmniMotionModel {
   // `rng`, a 64-bit generator).
   template <class Rng>
   void sample(mrpt::math::TPose2D& particle, Rng& rng) const;
+  // The same, with s and c the sine and cosine of stepHeading(particle.phi), computed for many
+  // particles at once (float_math.h's sinCos: the same values as sample's own).
+  template <class Rng>
+  void sample(mrpt::math::TPose2D& particle, Rng& rng, float s, float c) const;
+  // The heading of a particle's step: its own plus the increment's bearing.
+  float stepHeading(double phi) const { return static_cast<float>(bearing_ + phi); }
 
   const OmniMotionParams& params() const { return params_; }
 
@@ -50,9 +57,14 @@ class OmniMotionModel {
 
 template <class Rng>
 void OmniMotionModel::sample(mrpt::math::TPose2D& p, Rng& rng) const {
-  // float sine and cosine: twice as fast, and their 1e-7 error moves a 0.2 m step by 20 nm
-  float sf, cf;
-  ::sincosf(static_cast<float>(bearing_ + p.phi), &sf, &cf);
+  // float sine and cosine: several times faster, and their 1e-7 error moves a 0.2 m step by 20 nm
+  float s, c;
+  sinCos(stepHeading(p.phi), s, c);
+  sample(p, rng, s, c);
+}
+
+template <class Rng>
+void OmniMotionModel::sample(mrpt::math::TPose2D& p, Rng& rng, float sf, float cf) const {
   const double c = cf, s = sf;
   const double trans = trans_ + trans_sd_ * n01_(rng);
   const double rot = rot_ + rot_sd_ * n01_(rng);

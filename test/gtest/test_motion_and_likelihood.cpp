@@ -8,11 +8,11 @@
 #include <stdexcept>
 #include <vector>
 
+#include "canopy_mcl/float_math.h"
 #include "canopy_mcl/likelihood_field.h"
 #include "canopy_mcl/motion_model.h"
 #include "canopy_mcl/ziggurat.h"
 #include "beam_sum.h"
-#include "positive_log.h"
 
 using namespace canopy_mcl;
 using mrpt::math::TPose2D;
@@ -198,6 +198,44 @@ TEST(LikelihoodField, TheLogOfAWeightIsStdLogToFloatPrecisionOnEveryCpu) {
       ASSERT_EQ(plain[i], vector[i]) << "x = " << x[i] << ", element " << i;
     }
   }
+}
+
+// The step headings' sines and cosines: within float rounding of the exact values over every
+// heading a step can have (a particle's, in (-pi, pi], plus the increment's bearing), the
+// vector version bit for bit the one-by-one one, and the particle moved by either the same.
+TEST(OmniMotionModel, TheStepHeadingsSineAndCosineAreExactToFloatPrecisionOnEveryCpu) {
+  std::vector<float> x;
+  for (float v = -8.0f; v <= 8.0f; v += 1.37e-4f) x.push_back(v);
+  for (float v : {0.0f, -0.0f, 1e-30f, -1e-30f, 0.78539819f, 1.5707964f, 3.1415927f, -3.1415927f, 4.712389f})
+    x.push_back(v);
+  std::vector<float> s(x.size()), c(x.size()), vs(x.size()), vc(x.size());
+  beam_sum::useAvx2(false);
+  sinCos(x.data(), s.data(), c.data(), static_cast<int>(x.size()));
+  const bool avx2 = beam_sum::useAvx2(true);
+  sinCos(x.data(), vs.data(), vc.data(), static_cast<int>(x.size()));
+  for (size_t i = 0; i < x.size(); ++i) {
+    ASSERT_NEAR(s[i], std::sin(static_cast<double>(x[i])), 1.2e-7) << "x = " << x[i];
+    ASSERT_NEAR(c[i], std::cos(static_cast<double>(x[i])), 1.2e-7) << "x = " << x[i];
+    float s1, c1;
+    sinCos(x[i], s1, c1);
+    ASSERT_EQ(s[i], s1) << "x = " << x[i];
+    ASSERT_EQ(c[i], c1) << "x = " << x[i];
+    if (avx2) {
+      ASSERT_EQ(s[i], vs[i]) << "x = " << x[i] << ", element " << i;
+      ASSERT_EQ(c[i], vc[i]) << "x = " << x[i] << ", element " << i;
+    }
+  }
+  OmniMotionModel m;
+  m.setIncrement({0, 0, 0.1}, {0.15, 0.1, 0.2});
+  TPose2D a{1, 2, 2.9}, b = a;
+  std::mt19937_64 ra(5), rb(5);
+  float sb, cb;
+  sinCos(m.stepHeading(b.phi), sb, cb);
+  m.sample(a, ra);
+  m.sample(b, rb, sb, cb);
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.y, b.y);
+  EXPECT_EQ(a.phi, b.phi);
 }
 
 TEST(LikelihoodField, SelectBeamsSkipsInvalidAndKeepsAtMostMaxBeams) {
