@@ -1,8 +1,11 @@
 """Registration of a tracking snapshot to the map snapshot (the original matched trunks by hand).
 
-ORB features on both images, brute-force Hamming matches with Lowe's ratio test, and a
-similarity transform (rotation, translation, uniform scale) fitted with RANSAC by OpenCV's
-estimateAffinePartial2D; found on a downscaled pair for speed, then scaled back.
+ORB features on both images, their two nearest Hamming neighbours from FLANN's LSH index with
+Lowe's ratio test, and a similarity transform (rotation, translation, uniform scale) fitted with
+RANSAC by OpenCV's estimateAffinePartial2D; found on a downscaled pair for speed, then scaled
+back. The LSH index (OpenCV's suggested parameters) finds the same transform as brute force, to
+0.3 px at the image corners on the default campaign's pairs, in a fifth of the time: brute force
+over 20000 x 20000 descriptors was two thirds of preparing a pair.
 """
 from dataclasses import dataclass
 
@@ -20,6 +23,10 @@ class Registration:
     inliers: int
     matches: int
     residual_px: float      # RMS reprojection error of the inliers, full-resolution pixels
+
+
+_FLANN_INDEX_LSH = 6
+_LSH_SEED = 1
 
 
 def _vegetation(img_small_bgr):
@@ -50,7 +57,12 @@ def register(map_bgr, tracking_bgr, work_px=2400, max_residual_px=3.0, min_inlie
     kp_t, des_t = orb.detectAndCompute(g_t, mask_t)
     if des_m is None or des_t is None or len(kp_m) < min_inliers or len(kp_t) < min_inliers:
         raise RegistrationError("too few image features to register (textureless or empty images?)")
-    pairs = cv2.BFMatcher(cv2.NORM_HAMMING).knnMatch(des_t, des_m, k=2)
+    # The index's hash functions are drawn from the thread's OpenCV RNG: seeded, so that a pair
+    # registers the same way whatever ran in the process before.
+    cv2.setRNGSeed(_LSH_SEED)
+    matcher = cv2.FlannBasedMatcher(dict(algorithm=_FLANN_INDEX_LSH, table_number=6, key_size=12,
+                                         multi_probe_level=1), dict(checks=32))
+    pairs = matcher.knnMatch(des_t, des_m, k=2)
     good = [p[0] for p in pairs if len(p) == 2 and p[0].distance < 0.8 * p[1].distance]
     if len(good) < min_inliers:
         raise RegistrationError(f"only {len(good)} feature matches between the images "
