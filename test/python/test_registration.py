@@ -29,3 +29,17 @@ def test_unrelated_images_do_not_register(default_orchard, tmp_path):
         register(first, noise)
     with pytest.raises(RegistrationError, match="features"):
         register(first, np.full((500, 500, 3), 128, np.uint8))
+
+
+def test_a_pair_the_approximate_index_cannot_match_registers_by_brute_force(default_orchard, monkeypatch):
+    from canopy_mcl.perception import registration
+
+    class NoMatches:   # an index that finds nothing, as LSH may on a hard pair
+        def knnMatch(self, query, train, k):
+            return []
+    monkeypatch.setattr(registration, "_lsh_matcher", NoMatches)
+    folder, gt = default_orchard
+    first = cv2.imread(os.path.join(folder, gt["snapshots"][0]["image"]))
+    snap = gt["snapshots"][1]
+    reg = register(first, cv2.imread(os.path.join(folder, snap["image"])))
+    assert transform_offsets(reg.transform, snap["to_first"], snap["trunks_px"]).max() < 1.0

@@ -5,7 +5,8 @@ Lowe's ratio test, and a similarity transform (rotation, translation, uniform sc
 RANSAC by OpenCV's estimateAffinePartial2D; found on a downscaled pair for speed, then scaled
 back. The LSH index (OpenCV's suggested parameters) finds the same transform as brute force, to
 0.3 px at the image corners on the default campaign's pairs, in a fifth of the time: brute force
-over 20000 x 20000 descriptors was two thirds of preparing a pair.
+over 20000 x 20000 descriptors was two thirds of preparing a pair. Where the index's matches do
+not make a transform, brute force's are tried before the pair is refused.
 """
 from dataclasses import dataclass
 
@@ -57,11 +58,25 @@ def register(map_bgr, tracking_bgr, work_px=2400, max_residual_px=3.0, min_inlie
     kp_t, des_t = orb.detectAndCompute(g_t, mask_t)
     if des_m is None or des_t is None or len(kp_m) < min_inliers or len(kp_t) < min_inliers:
         raise RegistrationError("too few image features to register (textureless or empty images?)")
+    try:
+        return _fit(kp_t, des_t, kp_m, des_m, _lsh_matcher(), scale, max_residual_px, min_inliers)
+    except RegistrationError:
+        # The index is approximate: where its matches do not make a transform, brute force's
+        # exact ones may (a hard pair costs a few seconds more; an unrelated one fails as before).
+        return _fit(kp_t, des_t, kp_m, des_m, cv2.BFMatcher(cv2.NORM_HAMMING), scale, max_residual_px,
+                    min_inliers)
+
+
+def _lsh_matcher():
     # The index's hash functions are drawn from the thread's OpenCV RNG: seeded, so that a pair
     # registers the same way whatever ran in the process before.
     cv2.setRNGSeed(_LSH_SEED)
-    matcher = cv2.FlannBasedMatcher(dict(algorithm=_FLANN_INDEX_LSH, table_number=6, key_size=12,
-                                         multi_probe_level=1), dict(checks=32))
+    return cv2.FlannBasedMatcher(dict(algorithm=_FLANN_INDEX_LSH, table_number=6, key_size=12,
+                                      multi_probe_level=1), dict(checks=32))
+
+
+def _fit(kp_t, des_t, kp_m, des_m, matcher, scale, max_residual_px, min_inliers) -> Registration:
+    """The similarity transform from the ratio-tested matches of `matcher`, at full resolution."""
     pairs = matcher.knnMatch(des_t, des_m, k=2)
     good = [p[0] for p in pairs if len(p) == 2 and p[0].distance < 0.8 * p[1].distance]
     if len(good) < min_inliers:
