@@ -43,3 +43,20 @@ def test_a_pair_the_approximate_index_cannot_match_registers_by_brute_force(defa
     snap = gt["snapshots"][1]
     reg = register(first, cv2.imread(os.path.join(folder, snap["image"])))
     assert transform_offsets(reg.transform, snap["to_first"], snap["trunks_px"]).max() < 1.0
+
+
+@pytest.mark.parametrize("image", ["olive_puglia_27", "geosam2_google_small_orchard"])
+def test_a_real_image_under_other_light_rotated_and_shifted_registers_within_a_pixel(real_data, image):
+    # A dense parcel (735 crowns) and a small grassy one; the LSH index's matches suffice on both.
+    from canopy_mcl.perception.evaluation import other_light
+    from canopy_mcl.perception.imagery import read_top_view
+    view = read_top_view(os.path.join(real_data, image + ".tif"))
+    h, w = view.bgr.shape[:2]
+    moved_by = cv2.getRotationMatrix2D((w / 2, h / 2), 3.0, 1.0)
+    moved_by[:, 2] += (25, -15)
+    tracking = cv2.warpAffine(other_light(view.bgr, view.valid), moved_by, (w, h))
+    reg = register(view.bgr, tracking)
+    back = cv2.invertAffineTransform(moved_by)
+    corners = np.array([[0, 0], [w, 0], [0, h], [w, h]], float)
+    error = np.abs(corners @ reg.transform[:, :2].T + reg.transform[:, 2] - (corners @ back[:, :2].T + back[:, 2]))
+    assert error.max() < 1.0, (reg.inliers, reg.matches, error.max())
