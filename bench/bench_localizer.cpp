@@ -12,7 +12,9 @@
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
+#include <cmath>
 #include <cstring>
 #include <iostream>
 #include <memory>
@@ -30,10 +32,10 @@
 using namespace canopy_mcl;
 
 namespace {
-CanopyMap g_map;
-cv::Mat g_mask;
+CanopyMap g_map, g_trunk_map;
+cv::Mat g_mask, g_trunk_mask;
 double g_resolution = 0.026;
-mrpt::math::TPose2D g_start;
+mrpt::math::TPose2D g_start, g_trunk_start;
 
 // A free pixel near the map's centre, clear of canopies by 1.5 m around.
 mrpt::math::TPose2D freeStart() {
@@ -45,6 +47,34 @@ mrpt::math::TPose2D freeStart() {
         return {(u + 0.5) * g_resolution, (g_mask.rows - v - 0.5) * g_resolution, 0.0};
     }
   return {g_mask.cols * g_resolution / 2, g_mask.rows * g_resolution / 2, 0};
+}
+
+// A free place near the map's centre from where a scan of `mask` hits at least `hits` of its
+// 360 beams (a campaign's trunks scans: 11-12, median).
+mrpt::math::TPose2D placeSeeing(const cv::Mat& mask, int hits) {
+  const VirtualScanner scanner;
+  for (int dy = 0; dy < mask.rows / 2; dy += 13)
+    for (int dx = 0; dx < mask.cols / 2; dx += 13) {
+      const int u = mask.cols / 2 + dx, v = mask.rows / 2 + dy;
+      if (g_mask.at<uint8_t>(v, u)) continue;
+      const VirtualScan s = scanner.scan(mask, {u + 0.0, v + 0.0}, g_resolution);
+      int n = 0;
+      for (float r : s.ranges) n += std::isfinite(r) && r < s.range_max;
+      if (n >= hits) return {(u + 0.5) * g_resolution, (mask.rows - v - 0.5) * g_resolution, 0.0};
+    }
+  return g_start;
+}
+
+// The trunks instance's kind of map: a disc of the paper's mean trunk radius (0.129 m,
+// experiments/trunks.py) at each canopy's centroid.
+cv::Mat trunkMask(const cv::Mat& canopies, double resolution) {
+  cv::Mat labels, stats, centroids, out = cv::Mat::zeros(canopies.size(), CV_8UC1);
+  const int n = cv::connectedComponentsWithStats(canopies, labels, stats, centroids);
+  const int radius = std::max(1, static_cast<int>(std::lround(0.129 / resolution)));
+  for (int i = 1; i < n; ++i)
+    cv::circle(out, {static_cast<int>(std::lround(centroids.at<double>(i, 0))),
+                     static_cast<int>(std::lround(centroids.at<double>(i, 1)))}, radius, 255, cv::FILLED);
+  return out;
 }
 }  // namespace
 
@@ -149,31 +179,42 @@ BENCHMARK(BM_Clusters)->Arg(1)->Arg(2)->Arg(0)->Unit(benchmark::kMicrosecond);
 // headings within the paper's +-0.087 rad. One iteration is what the offline runner does per
 // update: Localizer::update (motion, weights, KLD resampling with the random draws; while
 // searching it also reads the estimate, to see if the filter settled) and then estimate().
+// Arguments: the map (0 the canopies', 1 the trunks': a disc of the paper's trunk radius at each
+// canopy's centroid, scanned as the trunks instance is), and whether the likelihood sum skips
+// the cells of the field's far blocks (1, as the filter does where the map is sparse; 0, the
+// baseline: every beam reads its own cell; the same weights).
 static void BM_LostFilter(benchmark::State& state) {
+  const bool trunks = state.range(0) == 1;
+  beam_sum::useFarBlocks(state.range(1) == 1);
   LocalizerParams p;
   p.max_particles = 20000;
   p.laser.max_beams = 60;
   p.search_random_share = 0.98;
   p.recovery_start_std = 1e-9;  // never settled (a spread under 1 nm): the share stays
   p.initial_heading_min = -0.087, p.initial_heading_max = 0.087;
-  Localizer loc(g_map, p);
+  Localizer loc(trunks ? g_trunk_map : g_map, p);
   loc.restart(1);
   loc.globalLocalization();
   const VirtualScanner scanner;
-  const double u = g_start.x / g_resolution - 0.5, v = g_map.height() - g_start.y / g_resolution - 0.5;
-  const VirtualScan s = scanner.scan(g_mask, {u, v}, g_resolution);
+  const mrpt::math::TPose2D start = trunks ? g_trunk_start : g_start;
+  const double u = start.x / g_resolution - 0.5, v = g_map.height() - start.y / g_resolution - 0.5;
+  const VirtualScan s = scanner.scan(trunks ? g_trunk_mask : g_mask, {u, v}, g_resolution);
   const Scan scan{s.ranges, s.angle_min, s.angle_increment, s.range_max};
-  loc.update(g_start, scan, true);  // the global start's first scan
+  loc.update(start, scan, true);  // the global start's first scan
+  int beams = 0;
+  for (float r : s.ranges) beams += std::isfinite(r) && r < s.range_max;
   double dx = 0;
   int particles = 0;
   for (auto _ : state) {
     dx = dx > 0 ? 0 : 0.01;
-    benchmark::DoNotOptimize(loc.update({g_start.x + dx, g_start.y, 0}, scan, true));
+    benchmark::DoNotOptimize(loc.update({start.x + dx, start.y, 0}, scan, true));
     particles = loc.estimate().particles;
   }
-  state.SetLabel(std::to_string(particles) + " particles, 98 % drawn at random each update, update + estimate");
+  beam_sum::useFarBlocks(true);
+  state.SetLabel(std::string(trunks ? "trunks map" : "canopies map") + (state.range(1) ? "" : ", every cell read") +
+                 ", " + std::to_string(beams) + " beams hit: " + std::to_string(particles) + " particles, 98 % drawn at random each update, update + estimate");
 }
-BENCHMARK(BM_LostFilter)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_LostFilter)->Args({0, 1})->Args({1, 1})->Args({1, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 int main(int argc, char** argv) {
   bench::Input in;
@@ -182,6 +223,9 @@ int main(int argc, char** argv) {
   g_mask = extractCanopies(in.image, g_resolution).mask;
   g_map = buildCanopyMap(g_mask, g_resolution);
   g_start = freeStart();
+  g_trunk_mask = trunkMask(g_mask, g_resolution);
+  g_trunk_map = buildCanopyMap(g_trunk_mask, g_resolution);
+  g_trunk_start = placeSeeing(g_trunk_mask, 12);
   int n = static_cast<int>(in.benchmark_args.size());
   benchmark::Initialize(&n, in.benchmark_args.data());
   benchmark::RunSpecifiedBenchmarks();

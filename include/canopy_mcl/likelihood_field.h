@@ -98,10 +98,15 @@ class LikelihoodField {
 
   const LikelihoodFieldParams& params() const { return params_; }
 
+  // Whether the AVX2 sum skips the cells of blocks far from every canopy (a sparse map's field;
+  // the weights are the same bits either way).
+  bool usesFarBlocks() const { return !far_.empty(); }
+
  private:
   // The sensor at `pose` in cells of the padded field; whether every end point of `beams` lies
   // inside it (then no bounds check is needed).
   bool place(const mrpt::math::TPose2D& pose, const PreparedBeams& beams, beam_sum::Sensor& at) const;
+  void markFarBlocks();
 
   LikelihoodFieldParams params_;
   int width_ = 0, height_ = 0;
@@ -120,6 +125,11 @@ class LikelihoodField {
     void operator()(uint8_t* p) const { std::free(p); }
   };
   std::unique_ptr<uint8_t[], FreeBytes> dist_q_;
+  // One bit per 8 x 8 cells, set where all are at kOutside (beam_sum::Field::far); kept where
+  // at least kFarShareToUse of the blocks are (markFarBlocks says why).
+  std::vector<uint32_t> far_;
+  int far_stride_ = 0;
+  static constexpr double kFarShareToUse = 0.75;
   float hit_of_q_[256] = {};  // z_hit * exp(-d^2 / 2 sigma^2) of each step
   double step_ = 0;           // m per step
   static constexpr uint8_t kOutside = 255;  // beyond the map: d = max_dist

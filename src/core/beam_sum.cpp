@@ -80,12 +80,21 @@ __attribute__((target("avx2"))) float sumAvx2(const Field& f, const Beams& b, co
   Lanes lanes;
   const __m256 c = _mm256_set1_ps(at.c), s = _mm256_set1_ps(at.s);
   const __m256 pc = _mm256_set1_ps(at.pc), pr = _mm256_set1_ps(at.pr);
-  const __m256i stride = _mm256_set1_epi32(f.stride);
+  const __m256i stride = _mm256_set1_epi32(f.stride), far_stride = _mm256_set1_epi32(f.far_stride);
+  const __m256i low5 = _mm256_set1_epi32(31), one = _mm256_set1_epi32(1);
   for (int i = 0; i < b.n; i += 8) {
     const __m256 x = _mm256_loadu_ps(b.col + i), y = _mm256_loadu_ps(b.row + i);
     const __m256 fc = _mm256_add_ps(pc, _mm256_sub_ps(_mm256_mul_ps(c, x), _mm256_mul_ps(s, y)));
     const __m256 fr = _mm256_add_ps(pr, _mm256_add_ps(_mm256_mul_ps(s, x), _mm256_mul_ps(c, y)));
-    const __m256i v = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_cvttps_epi32(fr), stride), _mm256_cvttps_epi32(fc));
+    const __m256i ir = _mm256_cvttps_epi32(fr), ic = _mm256_cvttps_epi32(fc);
+    __m256i v = _mm256_add_epi32(_mm256_mullo_epi32(ir, stride), ic);
+    if (f.far) {  // the block's bit (one gather: faster here than 8 loads), and cell 0 where it is set
+      const __m256i bit = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_srli_epi32(ir, kFarShift), far_stride),
+                                           _mm256_srli_epi32(ic, kFarShift));
+      const __m256i word = _mm256_i32gather_epi32(reinterpret_cast<const int*>(f.far), _mm256_srli_epi32(bit, 5), 4);
+      const __m256i set = _mm256_and_si256(_mm256_srlv_epi32(word, _mm256_and_si256(bit, low5)), one);
+      v = _mm256_andnot_si256(_mm256_cmpeq_epi32(set, one), v);
+    }
     const __m128i lo = _mm256_castsi256_si128(v), hi = _mm256_extracti128_si256(v, 1);
     const uint64_t c01 = static_cast<uint64_t>(_mm_cvtsi128_si64(lo));
     const uint64_t c23 = static_cast<uint64_t>(_mm_extract_epi64(lo, 1));
@@ -114,9 +123,15 @@ std::atomic<bool> g_avx2{cpuHasAvx2()};
 std::atomic<bool> g_avx2{false};
 #endif
 
+std::atomic<bool> g_far_blocks{true};
+
 }  // namespace
 
 bool usesAvx2() { return g_avx2.load(std::memory_order_relaxed); }
+
+bool usesFarBlocks() { return g_far_blocks.load(std::memory_order_relaxed); }
+
+void useFarBlocks(bool yes) { g_far_blocks = yes; }
 
 bool useAvx2(bool yes) {
 #ifdef CANOPY_MCL_X86

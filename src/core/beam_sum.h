@@ -19,7 +19,16 @@ struct Field {
   const uint8_t* q;  // distance steps, row-major, `stride` cells a row
   int stride, rows;
   uint8_t outside;   // the step beyond the field
+  // Optional (null: unused): one bit per kFarBlock x kFarBlock cells, set where every cell of
+  // the block is at `outside`, row-major, `far_stride` blocks a row, with q[0] at `outside`
+  // too. The AVX2 sum reads a beam in such a block from q[0], a cell always in cache, instead
+  // of its own: the same value, but a lost filter's particles spread over a sparse map (the
+  // trunks') miss the cache on most of their cells otherwise.
+  const uint32_t* far = nullptr;
+  int far_stride = 0;
 };
+constexpr int kFarShift = 3;  // blocks of 8 x 8 cells: a 4000 x 3500 map's bits are 28 KiB
+constexpr int kFarBlock = 1 << kFarShift;
 
 // The sensor at (pc, pr) cells of the field with heading (c, s); beam i's end point is at
 //   col = pc + (c * col_i - s * row_i), row = pr + (s * col_i + c * row_i),
@@ -45,5 +54,10 @@ void cellsChecked(const Field& f, const Beams& b, const Sensor& at, int first, i
 // agree); returns whether the AVX2 version now runs.
 bool usesAvx2();
 bool useAvx2(bool yes);
+
+// Whether the AVX2 sum reads Field::far where it is given (by default yes); useFarBlocks(false)
+// is the benchmark's baseline. The weights are the same bits either way.
+bool usesFarBlocks();
+void useFarBlocks(bool yes);
 
 }  // namespace canopy_mcl::beam_sum

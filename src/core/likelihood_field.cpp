@@ -88,6 +88,35 @@ LikelihoodField::LikelihoodField(const CanopyMap& map, const LikelihoodFieldPara
     for (int col = 0; col < width_; ++col)
       out[col] = static_cast<uint8_t>(std::min(255.0, std::round(d[col] * per_step)));
   }
+  markFarBlocks();
+}
+
+void LikelihoodField::markFarBlocks() {
+  constexpr int kB = beam_sum::kFarBlock;
+  far_stride_ = (stride_ + kB - 1) / kB;
+  const int block_rows = (padded_rows_ + kB - 1) / kB;
+  const size_t blocks = static_cast<size_t>(far_stride_) * block_rows;
+  far_.assign(blocks / 32 + 2, 0u);  // and a word beyond the last: the gather reads whole words
+  size_t far_blocks = 0;
+  std::vector<uint8_t> near(far_stride_);
+  for (int br = 0; br < block_rows; ++br) {
+    std::fill(near.begin(), near.end(), 0);
+    for (int row = br * kB; row < std::min(padded_rows_, (br + 1) * kB); ++row) {
+      const uint8_t* q = &dist_q_[static_cast<size_t>(row) * stride_];
+      for (int col = 0; col < stride_; ++col) near[col / kB] |= q[col] != kOutside;
+    }
+    for (int bc = 0; bc < far_stride_; ++bc)
+      if (!near[bc]) {
+        const size_t bit = static_cast<size_t>(br) * far_stride_ + bc;
+        far_[bit / 32] |= 1u << (bit % 32);
+        ++far_blocks;
+      }
+  }
+  // The bits cost every beam a gather; they pay where most of the field is far from any
+  // canopy, so that a spread filter's beams mostly land there: a trunks map (0.86-0.88 of its
+  // blocks, the default campaign's), not a canopies map (0.66), where they made the update
+  // slower (docs/performance.md).
+  if (far_blocks < kFarShareToUse * blocks) far_.clear();
 }
 
 double LikelihoodField::distance(double x, double y) const {
@@ -127,7 +156,8 @@ inline bool LikelihoodField::place(const mrpt::math::TPose2D& pose, const Prepar
 double LikelihoodField::weight(const mrpt::math::TPose2D& pose, const PreparedBeams& beams) const {
   beam_sum::Sensor at;
   const bool inside = place(pose, beams, at);
-  const beam_sum::Field field{dist_q_.get(), stride_, padded_rows_, kOutside};
+  const beam_sum::Field field{dist_q_.get(), stride_, padded_rows_, kOutside,
+                               usesFarBlocks() && beam_sum::usesFarBlocks() ? far_.data() : nullptr, far_stride_};
   const beam_sum::Beams b{beams.col.data(), beams.row.data(), beams.size()};
   return 1.0 + (inside ? beam_sum::sumInside(field, b, at, beams.term_of_q)
                        : beam_sum::sumChecked(field, b, at, beams.term_of_q));

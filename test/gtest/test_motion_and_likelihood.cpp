@@ -165,6 +165,7 @@ TEST(LikelihoodField, WeightIsAmclsSumOfCubesAlsoForBeamsLeavingTheMap) {
 TEST(LikelihoodField, PlainAndAvx2SumsGiveTheSameBits) {
   if (!beam_sum::useAvx2(true)) GTEST_SKIP() << "this CPU has no AVX2";
   const LikelihoodField f(discMap());
+  EXPECT_TRUE(f.usesFarBlocks());  // mostly far from its one disc: the AVX2 sum's far blocks too
   std::mt19937_64 rng(4);
   std::uniform_real_distribution<double> x(-3, 23), y(-3, 13), phi(-M_PI, M_PI);
   for (int k = 0; k < 2000; ++k) {
@@ -175,6 +176,36 @@ TEST(LikelihoodField, PlainAndAvx2SumsGiveTheSameBits) {
     beam_sum::useAvx2(true);
     ASSERT_EQ(plain, f.weight(pose, beams)) << "pose " << k << ", " << beams.size() << " beams";
   }
+}
+
+// A trunks-like map (small discs 5 m apart, 0.2 m across, in 40 x 30 m) is mostly far from every
+// outline: the AVX2 sum reads such blocks' beams from one cell of the padding, and every weight
+// stays the same bits as the plain sum's, which reads each beam's own cell. A canopies-like map
+// (crowns 4 m across, 5 m apart) keeps its own cells.
+TEST(LikelihoodField, TheFarBlocksOfASparseMapLeaveEveryWeightAsItWas) {
+  if (!beam_sum::useAvx2(true)) GTEST_SKIP() << "this CPU has no AVX2";
+  auto grid = [](int radius_px) {
+    cv::Mat mask = cv::Mat::zeros(600, 800, CV_8UC1);
+    for (int r = 50; r < 600; r += 100)
+      for (int c = 50; c < 800; c += 100) cv::circle(mask, {c, r}, radius_px, 255, cv::FILLED);
+    return buildCanopyMap(mask, 0.05);
+  };
+  EXPECT_FALSE(LikelihoodField(grid(40)).usesFarBlocks());
+  const LikelihoodField f(grid(2));
+  ASSERT_TRUE(f.usesFarBlocks());
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> x(-3, 43), y(-3, 33), phi(-M_PI, M_PI);
+  int near = 0;
+  for (int k = 0; k < 3000; ++k) {
+    const PreparedBeams beams = f.prepare(randomBeams(1 + k % 70, rng));
+    const TPose2D pose{x(rng), y(rng), phi(rng)};
+    beam_sum::useAvx2(false);
+    const double plain = f.weight(pose, beams);
+    beam_sum::useAvx2(true);
+    ASSERT_EQ(plain, f.weight(pose, beams)) << "pose " << k << ", " << beams.size() << " beams";
+    near += plain > 1.0 + beams.size() * beams.term_of_q[255] + 1e-6;  // some beam near a disc
+  }
+  EXPECT_GT(near, 1000);  // the poses test both kinds of block
 }
 
 // The particles' log weights: within float rounding of std::log over the weights' whole range
