@@ -94,6 +94,27 @@ def test_to_first_maps_trunks_between_snapshots(default_orchard):
         assert 2.0 < shift.mean() < 4.0 / gt["resolution"], snap["name"]
 
 
+def test_crown_shift_is_how_far_a_flights_crowns_lean_from_the_trunks(default_orchard):
+    # bench/crown_frame_error.py reads it: the scene's share of a canopy map's error
+    folder, gt = default_orchard
+    snaps = gt["snapshots"]
+    assert snaps[0]["crown_shift_m"] == [0.0, 0.0]
+
+    def crown_centroids(mask):   # of the crown over each trunk, in the first snapshot's pixels
+        _, labels, _, centroids = cv2.connectedComponentsWithStats(mask.astype(np.uint8))
+        at = [labels[int(v), int(u)] for u, v in snaps[0]["trunks_px"]]
+        return np.array([centroids[k] if k else (np.nan, np.nan) for k in at])
+
+    ref = crown_centroids(cv2.imread(os.path.join(folder, snaps[0]["canopy_mask"]), cv2.IMREAD_GRAYSCALE) > 0)
+    w, h = snaps[0]["size_px"]
+    for s in snaps[1:]:
+        m = cv2.imread(os.path.join(folder, s["canopy_mask"]), cv2.IMREAD_GRAYSCALE)
+        warped = cv2.warpAffine(m, np.array(s["to_first"]), (w, h), flags=cv2.INTER_NEAREST) > 0
+        lean = np.nanmedian(crown_centroids(warped) - ref, axis=0) * gt["resolution"] * np.array([1, -1])  # y up
+        assert np.hypot(*s["crown_shift_m"]) > 0.01, s["name"]
+        assert lean == pytest.approx(s["crown_shift_m"], abs=0.01), s["name"]
+
+
 def test_snapshots_differ_in_light_season_and_canopy_shape(default_orchard):
     folder, gt = default_orchard
     snaps = gt["snapshots"]

@@ -42,6 +42,8 @@ class SnapshotCondition:
             "sun_azimuth_deg": round(self.sun_azimuth_deg, 3),
             "sun_elevation_deg": round(self.sun_elevation_deg, 3),
             "exposure": round(self.exposure, 4),
+            # every crown of this flight leans by this much (world metres); the trunks do not
+            "crown_shift_m": [round(float(w), 4) for w in self.wind_shift],
             "misregistration": {"rotation_deg": round(self.rotation_deg, 4),
                                 "translation_m": [round(t, 4) for t in self.translation],
                                 "scale": round(self.scale, 5)},
