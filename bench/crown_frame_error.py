@@ -14,6 +14,7 @@ frame), and |d|.
 The campaign's orchards must have been synthesized by a build that writes crown_shift_m.
 """
 import argparse
+import json
 import os
 import sys
 
@@ -53,8 +54,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     config = a.config
     if config is None:
-        import json
-        config = json.load(open(os.path.join(a.campaign_dir, "campaign.json")))["config"]
+        with open(os.path.join(a.campaign_dir, "campaign.json")) as f:
+            config = json.load(f)["config"]
     c = load(config)
     pairs = {p.name: p for p in c.pairs if p.orchard}
     rows = {}

@@ -116,7 +116,7 @@ void LikelihoodField::markFarBlocks() {
   // canopy, so that a spread filter's beams mostly land there: a trunks map (0.86-0.88 of its
   // blocks, the default campaign's), not a canopies map (0.66), where they made the update
   // slower (docs/performance.md).
-  if (far_blocks < kFarShareToUse * blocks) far_.clear();
+  if (far_blocks < kFarShareToUse * blocks) far_ = {};  // and its memory back
 }
 
 double LikelihoodField::distance(double x, double y) const {
