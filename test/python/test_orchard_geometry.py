@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from canopy_mcl.perception.geometry import GeometryError, find_rows
+from canopy_mcl.perception.geometry import GeometryError, find_rows, hedgerow_basis
 
 
 def planting(rows, trees, row_spacing, tree_spacing, angle_deg=0.0, offset=False, missing=0.0,
@@ -76,6 +76,21 @@ def test_a_hedgerow_is_rows_of_crown_pieces():
     # crowns merge along the row: the extraction cuts each row into crown-sized pieces 2.4 m apart
     g = find_rows(planting(7, 30, 4.0, 2.4, 5.0, jitter=0.3))
     assert g.rows == 7 and g.row_spacing == pytest.approx(4.0, rel=0.05)
+
+
+def test_hedges_cut_into_pieces_at_irregular_places_lie_on_lines():
+    # each hedge's pieces 2.5-5.5 m apart at random, rows 5.5 m apart: the lines' basis (the
+    # fallback of find_rows where no lattice of trees fits, test_run_experiment's hedgerow)
+    rng = np.random.default_rng(7)
+    a = np.radians(-20.0)
+    u, n = np.array([np.cos(a), np.sin(a)]), np.array([-np.sin(a), np.cos(a)])
+    pts = np.array([along * u + r * 5.5 * n + rng.normal(0, 0.2, 2)
+                    for r in range(6) for along in np.cumsum(rng.uniform(2.5, 5.5, 12))])
+    along, across = hedgerow_basis(pts)
+    assert abs(np.degrees(np.arctan2(along[1], along[0])) % 180 - 160.0) < 1.0
+    assert np.linalg.norm(across) == pytest.approx(5.5, rel=0.03)
+    assert 2.5 < np.linalg.norm(along) < 5.5
+    assert hedgerow_basis(rng.random((150, 2)) * 80) is None, "an irregular grove has no lines"
 
 
 def test_an_irregular_grove_is_refused_with_the_reason():

@@ -97,3 +97,35 @@ def test_bad_input_fails_with_a_message_and_leaves_nothing_behind(default_orchar
         assert __import__("re").search(message, p.stderr), (message, p.stderr)
         assert not out.exists(), f"half-written results left in {out}"
     assert not [f for f in os.listdir(tmp_path) if f.startswith(".out")]
+
+
+
+def test_a_hedgerow_orchard_maps_its_rows_whole_and_localizes(tmp_path):
+    # Crowns 3.2 m across, 2.2 m apart: each line is one long hedge (issue 12, item 4), made the
+    # way a user makes one (synthesize_orchard --canopy-radius).
+    import yaml
+    from canopy_mcl.experiments.runner import prepare_scene, run_experiment as run_offline
+    from canopy_mcl.experiments.trajectories import plan
+    folder = tmp_path / "hedgerow"
+    args = ["--out", folder, "--seed", 3, "--snapshots", 2, "--resolution", 0.2, "--rows", 6, "--trees", 24,
+            "--row-spacing", 5.5, "--tree-spacing", 2.2, "--canopy-radius", 1.6, "--row-angle", 8,
+            "--format", "png", "--quiet"]
+    p = subprocess.run(["/usr/bin/python3", os.path.join(SCRIPTS, "synthesize_orchard"), *map(str, args)],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    gt = yaml.safe_load((folder / "ground_truth.yaml").read_text())
+    assert gt["orchard"]["canopy_radius"] == 1.6
+    scene = prepare_scene(*(cv2.imread(str(folder / s["image"])) for s in gt["snapshots"]), 0.2)
+    g = scene.geometry
+    assert g is not None, scene.geometry_error
+    assert g.rows == 6 and abs(g.row_spacing - 5.5) < 0.3, (g.rows, g.row_spacing)
+    # rows along the hedges, 8 degrees from east
+    assert abs(np.dot(g.direction, [np.cos(np.deg2rad(8)), np.sin(np.deg2rad(8))])) > np.cos(np.deg2rad(2)), \
+        g.direction
+    # the map keeps each hedge as one canopy, cut only where trees are missing
+    canopies = cv2.connectedComponents((scene.canopy_mask > 0).astype(np.uint8))[0] - 1
+    assert canopies <= 6 * 4, canopies
+    trajectory = plan("narrow_passage", g, scene.cost, scene.resolution, seed=1)
+    m = run_offline(scene, trajectory, tmp_path / "out", instances=("canopies",), repetitions=3,
+                    progress=None)["canopies"]
+    assert m.convergence_rate == 1.0 and m.in_band_rate >= 0.9, m

@@ -46,6 +46,9 @@ def parser():
     p.add_argument("--trees", type=_positive(int), default=d.trees_per_row, help="trees per line")
     p.add_argument("--row-spacing", type=_positive(float), default=d.row_spacing, help="m")
     p.add_argument("--tree-spacing", type=_positive(float), default=d.tree_spacing, help="m")
+    p.add_argument("--canopy-radius", type=_positive(float), default=d.canopy_radius,
+                   help="m, mean radius of a mature crown (std %.2f m); above half the tree spacing "
+                        "the crowns of a line merge into a hedgerow" % d.canopy_radius_std)
     p.add_argument("--headland", type=float, default=d.headland, help="m of open ground around the block")
     p.add_argument("--row-angle", type=float, default=None,
                    help="row direction in degrees from the image x axis (default: drawn from the seed)")
@@ -64,7 +67,8 @@ def parser():
 def main(argv=None):
     args = parser().parse_args(argv)
     spec = OrchardSpec(rows=args.rows, trees_per_row=args.trees, row_spacing=args.row_spacing,
-                       tree_spacing=args.tree_spacing, headland=args.headland,
+                       tree_spacing=args.tree_spacing, canopy_radius=args.canopy_radius,
+                       headland=args.headland,
                        row_angle_deg=args.row_angle, missing_rate=args.missing_rate,
                        ground_cover=args.ground_cover)
     req = DatasetRequest(out_dir=args.out, seed=args.seed, snapshots=args.snapshots,

@@ -170,6 +170,51 @@ def lattice_basis(pts, neighbours=6, tolerance=0.15):
     return b1, b2, float(found.mean())
 
 
+def hedgerow_basis(pts, min_concentration=0.6, min_on_lines=0.75):
+    """Where the canopies are pieces of hedges (crowns merged along each row and cut apart at
+    irregular places, so no lattice of trees fits): the vector along the rows (its length the
+    pieces' median spacing along them) and the one across them (the rows' spacing), or None when
+    the canopies do not lie on equally spaced parallel lines.
+
+    The lines are the strongest wave of the centroids' Fourier transform: the wave vector k
+    (direction 0-180 degrees in 0.5 degree steps, wavelength 0.8-3 times the median
+    nearest-neighbour distance, finer waves being its harmonics) where |mean exp(i k.p)| is
+    largest. That concentration must reach `min_concentration` (points on lines: near 1; an
+    irregular grove: near 0), and `min_on_lines` of the canopies must lie within a quarter
+    spacing of the lines."""
+    from scipy.spatial import cKDTree
+    if len(pts) < 6:
+        return None
+    nn = float(np.median(cKDTree(pts).query(pts, 2)[0][:, 1]))
+    centred = pts - pts.mean(axis=0)
+    angles = np.radians(np.arange(0.0, 180.0, 0.5))
+    normals = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    wavelengths = nn * np.geomspace(0.8, 3.0, 120)
+    projections = centred @ normals.T                               # (N, angles)
+    best = (0.0, 0, 0)
+    for w in wavelengths:
+        phase = (2 * np.pi / w) * projections
+        r = np.hypot(np.cos(phase).mean(axis=0), np.sin(phase).mean(axis=0))
+        a = int(np.argmax(r))
+        if r[a] > best[0]:
+            best = (float(r[a]), a, w)
+    concentration, a, row_spacing = best
+    if concentration < min_concentration:
+        return None
+    n = normals[a]
+    u = np.array([-n[1], n[0]])
+    offsets = pts @ n
+    phase = _circular_phase(offsets, row_spacing)
+    row_of = np.round((offsets - phase) / row_spacing).astype(int)
+    if np.mean(np.abs(offsets - phase - row_of * row_spacing) < 0.25 * row_spacing) < min_on_lines:
+        return None
+    t = pts @ u
+    steps = np.concatenate([np.diff(np.sort(t[row_of == r])) for r in np.unique(row_of)])
+    steps = steps[steps > 0]
+    step = float(np.median(steps)) if len(steps) else nn
+    return _canonical(step * u)[0], _canonical(row_spacing * n)[0]
+
+
 def find_rows(centroids, min_trees_per_row=3, min_fit=0.5) -> OrchardGeometry:
     """Rows, columns and tree labels from canopy centroids ((N, 2) world metres)."""
     pts = np.asarray(centroids, float).reshape(-1, 2)
@@ -177,10 +222,16 @@ def find_rows(centroids, min_trees_per_row=3, min_fit=0.5) -> OrchardGeometry:
         raise GeometryError(f"{len(pts)} canopies: too few to find rows "
                             f"(at least {2 * min_trees_per_row} needed)")
     b1, b2, fit = lattice_basis(pts)
+    hedges = None
     if fit < min_fit:
-        raise GeometryError(f"no planting lattice, so no rows: only {fit:.0%} of the {len(pts)} canopies have a neighbour "
-                            f"where the best lattice ({np.linalg.norm(b1):.1f} m x {np.linalg.norm(b2):.1f} m) "
-                            f"puts one (at least {min_fit:.0%} in a planted orchard); an irregular grove")
+        # No lattice of trees; the pieces of hedges may still lie on equally spaced lines.
+        hedges = hedgerow_basis(pts)
+        if hedges is None:
+            raise GeometryError(f"no planting lattice, so no rows: only {fit:.0%} of the {len(pts)} canopies have a neighbour "
+                                f"where the best lattice ({np.linalg.norm(b1):.1f} m x {np.linalg.norm(b2):.1f} m) "
+                                f"puts one (at least {min_fit:.0%} in a planted orchard), and they do not line up "
+                                "in hedgerows either; an irregular grove")
+        b1, b2 = hedges
     cell = abs(b1[0] * b2[1] - b1[1] * b2[0])
 
     def lines_of(v):
@@ -192,6 +243,8 @@ def find_rows(centroids, min_trees_per_row=3, min_fit=0.5) -> OrchardGeometry:
     # short: along the one whose lines hold more trees (fewer lines), then the one nearer x.
     candidates = [_canonical(i * b1 + j * b2)[0] for i, j in ((1, 0), (0, 1), (1, 1), (1, -1))]
     candidates = [v for v in candidates if np.linalg.norm(v) <= 1.1 * np.linalg.norm(b1)]
+    if hedges is not None:
+        candidates = [b1]   # along the hedges, whatever the pieces' spacing
     candidates.sort(key=lambda v: (lines_of(v), -abs(v[0]) / np.linalg.norm(v)))
     along = candidates[0]
     square = len(candidates) > 1
