@@ -156,10 +156,15 @@ std::vector<std::vector<cv::Point>> scaledContours(const cv::Mat& mask, double s
 // Auto mode: trees found at the working resolution, outlined at the image's own.
 void extractAuto(const cv::Mat& bgr, const cv::Mat& known_valid, double metres_per_pixel,
                  const CanopyExtractorParams& params, CanopyExtraction& out) {
-  const CrownSegmentation crowns = segmentCrowns(bgr, known_valid, metres_per_pixel, params);
+  // The valid area once, at the image's own pixels: resampling to the working resolution
+  // smooths the texture that tells a flat fill of any colour from imagery (valid_area.h).
+  // An image valid throughout keeps no mask: nothing is then tested per pixel.
+  cv::Mat valid = validArea(bgr, known_valid);
+  if (cv::countNonZero(valid) == static_cast<int>(valid.total())) valid.release();
+  const CrownSegmentation crowns = segmentCrowns(bgr, valid, metres_per_pixel, params);
   out.valid_area_m2 = cv::countNonZero(crowns.valid) * metres_per_pixel * metres_per_pixel /
                       (crowns.scale * crowns.scale);
-  out.valid = fullSize(crowns.valid, bgr.size(), known_valid);
+  out.valid = fullSize(crowns.valid, bgr.size(), valid);
   out.vegetation_threshold = crowns.threshold;
   out.crown_radius_m = crowns.crown_radius_m;
   out.soil_hue_used = crowns.soil_hue_used;

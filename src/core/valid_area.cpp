@@ -2,6 +2,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
+#include <cstdlib>
 #include <stdexcept>
 #include <vector>
 
@@ -13,8 +15,6 @@ bool extreme(const cv::Vec3b& c) {
   return (c[0] >= 250 && c[1] >= 250 && c[2] >= 250) || (c[0] <= 5 && c[1] <= 5 && c[2] <= 5);
 }
 
-// No-data fill touches the border: an image whose border has none has none (the usual case,
-// and a scan of the border instead of the whole image).
 bool borderHasExtremes(const cv::Mat& bgr) {
   for (int x = 0; x < bgr.cols; ++x)
     if (extreme(bgr.at<cv::Vec3b>(0, x)) || extreme(bgr.at<cv::Vec3b>(bgr.rows - 1, x))) return true;
@@ -23,30 +23,101 @@ bool borderHasExtremes(const cv::Mat& bgr) {
   return false;
 }
 
-}  // namespace
+constexpr int kFlatTolerance = 3;  // a flat fill's pixels differ by at most this per channel
+constexpr double kTexturedShare = 0.2;  // imagery: at least this share of pixels textured (texturedShare)
 
-cv::Mat findValidArea(const cv::Mat& bgr) {
-  if (bgr.empty() || !borderHasExtremes(bgr)) return cv::Mat(bgr.size(), CV_8UC1, cv::Scalar(255));
-  cv::Mat white, black;
-  cv::inRange(bgr, cv::Scalar(250, 250, 250), cv::Scalar(255, 255, 255), white);
-  cv::inRange(bgr, cv::Scalar(0, 0, 0), cv::Scalar(5, 5, 5), black);
-  cv::Mat extreme = white | black, labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(extreme, labels, stats, centroids, 8, CV_32S);
-  std::vector<uint8_t> valid(n, 255);
-  const double min_area = 0.005 * static_cast<double>(bgr.total());
+int colourDistance(const cv::Vec3b& a, const cv::Vec3b& b) {
+  return std::max({std::abs(a[0] - b[0]), std::abs(a[1] - b[1]), std::abs(a[2] - b[2])});
+}
+
+// The colours of flat fill along the border: runs of at least min_run border pixels (walked
+// around the image) each within kFlatTolerance of the run's first. Ground, even bare soil, has
+// texture that breaks such runs within a few pixels.
+std::vector<cv::Vec3b> flatBorderColours(const cv::Mat& bgr, int min_run) {
+  std::vector<cv::Point> ring;
+  for (int x = 0; x < bgr.cols; ++x) ring.emplace_back(x, 0);
+  for (int y = 1; y < bgr.rows; ++y) ring.emplace_back(bgr.cols - 1, y);
+  for (int x = bgr.cols - 2; x >= 0 && bgr.rows > 1; --x) ring.emplace_back(x, bgr.rows - 1);
+  for (int y = bgr.rows - 2; y > 0 && bgr.cols > 1; --y) ring.emplace_back(0, y);
+  std::vector<cv::Vec3b> colours;
+  size_t start = 0;
+  for (size_t i = 1; i <= ring.size(); ++i) {
+    const cv::Vec3b first = bgr.at<cv::Vec3b>(ring[start]);
+    if (i < ring.size() && colourDistance(bgr.at<cv::Vec3b>(ring[i]), first) <= kFlatTolerance) continue;
+    const bool known = std::any_of(colours.begin(), colours.end(),
+                                   [&](const cv::Vec3b& c) { return colourDistance(c, first) <= kFlatTolerance; });
+    if (static_cast<int>(i - start) >= min_run && !known) colours.push_back(first);
+    start = i;
+  }
+  return colours;
+}
+
+// The share of pixels that differ from their right-hand neighbour by more than the flat fill's
+// tolerance, among those that `where` marks: imagery is textured, a drawn background is not.
+double texturedShare(const cv::Mat& bgr, const cv::Mat& where) {
+  size_t count = 0, textured = 0;
+  for (int y = 0; y < bgr.rows; y += 2) {
+    const cv::Vec3b* c = bgr.ptr<cv::Vec3b>(y);
+    const uint8_t* m = where.ptr<uint8_t>(y);
+    for (int x = 0; x + 1 < bgr.cols; x += 2)
+      if (m[x]) ++count, textured += colourDistance(c[x], c[x + 1]) > kFlatTolerance;
+  }
+  return count ? static_cast<double>(textured) / static_cast<double>(count) : 0.0;
+}
+
+// Components of `candidate` that touch the image border and cover at least min_area pixels.
+cv::Mat borderRegions(const cv::Mat& candidate, double min_area) {
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(candidate, labels, stats, centroids, 8, CV_32S);
+  std::vector<uint8_t> fill(n, 0);
   for (int i = 1; i < n; ++i) {
     const int x = stats.at<int>(i, cv::CC_STAT_LEFT), y = stats.at<int>(i, cv::CC_STAT_TOP);
     const int w = stats.at<int>(i, cv::CC_STAT_WIDTH), h = stats.at<int>(i, cv::CC_STAT_HEIGHT);
-    const bool touches = x == 0 || y == 0 || x + w == bgr.cols || y + h == bgr.rows;
-    if (touches && stats.at<int>(i, cv::CC_STAT_AREA) >= min_area) valid[i] = 0;
+    const bool touches = x == 0 || y == 0 || x + w == candidate.cols || y + h == candidate.rows;
+    if (touches && stats.at<int>(i, cv::CC_STAT_AREA) >= min_area) fill[i] = 255;
   }
-  cv::Mat out(bgr.size(), CV_8UC1);
+  cv::Mat out(candidate.size(), CV_8UC1);
   for (int y = 0; y < out.rows; ++y) {
     const int* l = labels.ptr<int>(y);
     uint8_t* o = out.ptr<uint8_t>(y);
-    for (int x = 0; x < out.cols; ++x) o[x] = valid[l[x]];
+    for (int x = 0; x < out.cols; ++x) o[x] = fill[l[x]];
   }
   return out;
+}
+
+}  // namespace
+
+cv::Mat findValidArea(const cv::Mat& bgr) {
+  if (bgr.empty()) return cv::Mat(bgr.size(), CV_8UC1, cv::Scalar(255));
+  // No-data fill touches the border: an image whose border shows none has none (the usual case,
+  // and a scan of the border instead of the whole image).
+  const int perimeter = 2 * (bgr.rows + bgr.cols);
+  const std::vector<cv::Vec3b> flat_colours = flatBorderColours(bgr, std::max(16, perimeter / 100));
+  const bool extremes = borderHasExtremes(bgr);
+  if (!extremes && flat_colours.empty()) return cv::Mat(bgr.size(), CV_8UC1, cv::Scalar(255));
+  cv::Mat nodata = cv::Mat::zeros(bgr.size(), CV_8UC1);
+  const double min_area = 0.005 * static_cast<double>(bgr.total());
+  if (extremes) {
+    cv::Mat white, black;
+    cv::inRange(bgr, cv::Scalar(250, 250, 250), cv::Scalar(255, 255, 255), white);
+    cv::inRange(bgr, cv::Scalar(0, 0, 0), cv::Scalar(5, 5, 5), black);
+    nodata = borderRegions(white | black, min_area);
+  }
+  // Fill of any other flat colour: a GIS export's grey, or white that a colour correction of
+  // the whole raster turned beige (its thresholds then took the fill for soil and every pixel
+  // inside for vegetation). Kept only where the image inside is textured: a drawn background
+  // of one colour is ground.
+  for (const cv::Vec3b& c : flat_colours) {
+    const cv::Scalar lo(std::max(0, c[0] - 2 * kFlatTolerance), std::max(0, c[1] - 2 * kFlatTolerance),
+                        std::max(0, c[2] - 2 * kFlatTolerance));
+    const cv::Scalar hi(std::min(255, c[0] + 2 * kFlatTolerance), std::min(255, c[1] + 2 * kFlatTolerance),
+                        std::min(255, c[2] + 2 * kFlatTolerance));
+    cv::Mat flat;
+    cv::inRange(bgr, lo, hi, flat);
+    const cv::Mat fill = borderRegions(flat & ~nodata, min_area);
+    if (cv::countNonZero(fill) && texturedShare(bgr, ~(nodata | fill)) >= kTexturedShare) nodata |= fill;
+  }
+  return ~nodata;
 }
 
 cv::Mat validArea(const cv::Mat& bgr, const cv::Mat& known) {

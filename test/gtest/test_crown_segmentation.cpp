@@ -25,6 +25,26 @@ TEST(ValidArea, WhiteOrBlackFillAtTheBorderIsNoData) {
   EXPECT_EQ(cv::countNonZero(findValidArea(cv::Mat(50, 50, CV_8UC3, cv::Scalar(90, 110, 130)))), 2500);
 }
 
+TEST(ValidArea, FillOfAnyFlatColourAroundImageryIsNoData) {
+  // Textured ground (as any photo), with the white fill of a rotated raster turned beige by a
+  // colour correction of the whole image, and a flat beige roof inside.
+  cv::Mat img(200, 300, CV_8UC3);
+  cv::randu(img, cv::Scalar(60, 70, 80), cv::Scalar(160, 170, 180));
+  std::vector<cv::Point> corner{{0, 0}, {120, 0}, {0, 80}};
+  cv::fillConvexPoly(img, corner, cv::Scalar(175, 191, 207));
+  cv::Mat fill = cv::Mat::zeros(img.size(), CV_8UC1);
+  cv::fillConvexPoly(fill, corner, cv::Scalar(255));
+  cv::rectangle(img, {200, 60}, {259, 119}, cv::Scalar(175, 191, 207), cv::FILLED);
+  const cv::Mat valid = findValidArea(img);
+  EXPECT_EQ(valid.at<uint8_t>(5, 5), 0);
+  EXPECT_EQ(valid.at<uint8_t>(90, 230), 255) << "a flat patch inside the image is not no-data";
+  EXPECT_EQ(cv::countNonZero(valid), 300 * 200 - cv::countNonZero(fill));
+  // A drawn background of one colour is ground, whatever else is flat at its border.
+  cv::Mat drawn(200, 300, CV_8UC3, cv::Scalar(90, 110, 130));
+  cv::fillConvexPoly(drawn, corner, cv::Scalar(175, 191, 207));
+  EXPECT_EQ(cv::countNonZero(findValidArea(drawn)), 300 * 200);
+}
+
 TEST(ValidArea, AKnownMaskIsCombinedAndChecked) {
   cv::Mat img(100, 100, CV_8UC3, cv::Scalar(90, 110, 130));
   cv::Mat known(img.size(), CV_8UC1, cv::Scalar(255));

@@ -48,3 +48,30 @@ def test_the_canopies_localize_on_a_real_parcel(real_data, tmp_path, parcel, lig
     assert m["convergence_rate"] == 1.0, m
     assert m["in_band_rate"] >= in_band, m
     assert m["error_after_settling"] < 0.3, m
+
+
+def test_a_rotated_parcel_whose_fill_a_colour_correction_darkened_localizes(real_data, tmp_path):
+    # The parcel turned 12 degrees in a larger raster with white fill, and the second flight's
+    # image colour-corrected whole, fill and all (beige, not white): the fill is still no-data
+    # (valid_area.h). Before, it counted as ground, moved the vegetation threshold from -30 to
+    # -74 and the canopies never converged (in-band 0.00).
+    import numpy as np
+    view = read_top_view(os.path.join(real_data, "olive_puglia_6.tif"))
+    bgr = view.bgr.copy()
+    bgr[view.valid == 0] = 255
+    h, w = bgr.shape[:2]
+    turn = cv2.getRotationMatrix2D((w / 2, h / 2), 12, 1.0)
+    size = (int(h * abs(turn[0, 1]) + w * abs(turn[0, 0])), int(h * abs(turn[0, 0]) + w * abs(turn[0, 1])))
+    turn[:, 2] += np.array(size) / 2 - np.array([w, h]) / 2
+    rotated = cv2.warpAffine(bgr, turn, size, flags=cv2.INTER_LINEAR, borderValue=(255, 255, 255))
+    map_image, tracking = str(tmp_path / "map.png"), str(tmp_path / "tracking.jpg")
+    cv2.imwrite(map_image, rotated)
+    darkened = other_light(rotated)
+    assert darkened[0, 0].tolist() != [255, 255, 255]
+    cv2.imwrite(tracking, darkened, [cv2.IMWRITE_JPEG_QUALITY, 95])
+    out = tmp_path / "narrow"
+    p = run_experiment("--map-image", map_image, "--tracking-image", tracking, "--resolution", view.resolution,
+                       "--trajectory", "narrow_passage", "--instance", "canopies", "--repetitions", 3, "--out", out)
+    assert p.returncode == 0, p.stderr[-2000:]
+    m = json.loads((out / "metrics.json").read_text())["canopies"]
+    assert m["convergence_rate"] == 1.0 and m["in_band_rate"] >= 0.9, m
