@@ -7,9 +7,13 @@
 
 namespace canopy_mcl {
 
-// No-data fill found in the image itself: white (all channels >= 250) or black (all <= 5)
-// regions that touch the image border and cover at least 0.5 % of it (outside a parcel, the
-// padding of a rotated raster). Dark shadows or bright roofs inside the image are not. Returns
+// No-data fill found in the image itself: regions that touch the image border and cover at
+// least 0.5 % of it (outside a parcel, the padding of a rotated raster), either white (all
+// channels >= 250) or black (all <= 5), or of any other one flat colour (within 6 per channel)
+// that runs along the border for at least 1 % of its length (a GIS export's grey, or white
+// that a colour correction of the whole image turned beige), the latter only where at least a
+// fifth of the pixels elsewhere differ from their neighbour (imagery; a drawn background of
+// one colour is ground). Dark shadows or bright roofs inside the image are not. Returns
 // CV_8UC1, 255 = valid. bgr: CV_8UC3.
 cv::Mat findValidArea(const cv::Mat& bgr);
 
