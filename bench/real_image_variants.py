@@ -1,0 +1,118 @@
+#!/usr/bin/env python3
+"""The shared real parcels as other imagery would show them (issue 12: imagery users bring), end
+to end through run_experiment as a user runs it (auto registration, defaults), canopies, N
+repetitions of one trajectory each:
+
+- rotated: the parcel turned in a larger raster with white fill, tracked in the same image under
+  other light applied to the whole raster, fill and all (the fill turns beige);
+- strip: a band three rows wide cut along the rows, tracked under other light;
+- coarse: averaged down to 0.3 m/px with black fill, tracked under other light;
+- cool / dark: tracked under a cooler, brighter light (exposure 1.2, white balance -10 %, blur 1
+  px, JPEG 50) or a darker, warmer one (0.6, +15 %, 1 px, JPEG 50);
+- rgba: the rotated parcel as a PNG whose fill is transparent (alpha 0) over green pixels.
+
+Prints a Markdown table (variant, image, trajectory, convergence, in-band rate, error after
+settling) and writes it with each experiment's results under OUT.
+
+    python3 bench/real_image_variants.py OUT [--repetitions 3] [--trajectory narrow_passage]
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REAL = os.path.join(HERE, "..", "..", "shared", "data", "real")
+RUN_EXPERIMENT = os.path.join(HERE, "..", "scripts", "run_experiment")
+
+
+def rotated(bgr, degrees):
+    h, w = bgr.shape[:2]
+    turn = cv2.getRotationMatrix2D((w / 2, h / 2), degrees, 1.0)
+    size = (int(h * abs(turn[0, 1]) + w * abs(turn[0, 0])), int(h * abs(turn[0, 0]) + w * abs(turn[0, 1])))
+    turn[:, 2] += np.array(size) / 2 - np.array([w, h]) / 2
+    return cv2.warpAffine(bgr, turn, size, flags=cv2.INTER_LINEAR, borderValue=(255, 255, 255))
+
+
+def variants(name, view):
+    """(variant, map image, tracking image, resolution or None to read it from the file)."""
+    from canopy_mcl.perception.evaluation import other_light
+    from canopy_mcl.perception.geometry import find_rows
+    from canopy_mcl import _core
+    white = view.bgr.copy()
+    white[view.valid == 0] = 255
+    turned = rotated(white, 12)
+    yield "rotated", turned, other_light(turned), view.resolution
+    # the strip: rows turned onto the image's x axis, a band of three row spacings
+    ex = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)
+    c = np.array([k["centroid_px"] for k in ex["canopies"]]) * view.resolution
+    g = find_rows(np.c_[c[:, 0], -c[:, 1]])
+    level = rotated(white, -np.degrees(np.arctan2(g.direction[1], g.direction[0])))
+    band = int(round(3 * g.row_spacing / view.resolution))
+    strip = level[level.shape[0] // 2 - band // 2: level.shape[0] // 2 + band // 2].copy()
+    yield "strip", strip, other_light(strip, (strip.min(axis=2) < 250).astype(np.uint8) * 255), view.resolution
+    black = view.bgr.copy()
+    black[view.valid == 0] = 0
+    coarse = cv2.resize(black, None, fx=view.resolution / 0.3, fy=view.resolution / 0.3, interpolation=cv2.INTER_AREA)
+    yield "coarse 0.3 m/px", coarse, other_light(coarse, (coarse.max(axis=2) > 5).astype(np.uint8) * 255), 0.3
+    yield "cool", None, other_light(view.bgr, view.valid, 1.2, -0.1, 1.0, 50), None
+    yield "dark", None, other_light(view.bgr, view.valid, 0.6, 0.15, 1.0, 50), None
+    rgba = np.dstack([turned, np.where(turned.min(axis=2) >= 250, 0, 255).astype(np.uint8)])
+    rgba[rgba[..., 3] == 0, :3] = (40, 90, 40)
+    yield "rgba", rgba, other_light(turned), view.resolution
+
+
+def main(argv=None):
+    from canopy_mcl.perception.imagery import read_top_view
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("out")
+    p.add_argument("--repetitions", type=int, default=3)
+    p.add_argument("--trajectory", default="narrow_passage")
+    p.add_argument("--images", default="olive_puglia_229,olive_puglia_6,olive_puglia_156,geosam2_google_small_orchard")
+    args = p.parse_args(argv)
+    if not os.path.isdir(REAL):
+        print(f"no real data at {REAL}", file=sys.stderr)
+        return 2
+    rows = ["| variant | image | trajectory | converged | in-band rate | error after settling m |",
+            "| --- | --- | --- | --- | --- | --- |"]
+    for name in args.images.split(","):
+        source = os.path.join(REAL, name + ".tif")
+        view = read_top_view(source)
+        for variant, map_bgr, tracking, resolution in variants(name, view):
+            folder = os.path.join(args.out, name, variant.split()[0])
+            os.makedirs(folder, exist_ok=True)
+            map_image = source
+            if map_bgr is not None:
+                map_image = os.path.join(folder, "map.png")
+                cv2.imwrite(map_image, map_bgr)
+            tracking_image = os.path.join(folder, "tracking.jpg")
+            cv2.imwrite(tracking_image, tracking, [cv2.IMWRITE_JPEG_QUALITY, 95])
+            cmd = ["/usr/bin/python3", RUN_EXPERIMENT, "--map-image", map_image, "--tracking-image", tracking_image,
+                   "--trajectory", args.trajectory, "--instance", "canopies", "--repetitions", str(args.repetitions),
+                   "--out", os.path.join(folder, "experiment"), "--overwrite"]
+            if resolution is not None:
+                cmd += ["--resolution", str(resolution)]
+            run = subprocess.run(cmd, capture_output=True, text=True)
+            if run.returncode != 0:
+                rows.append(f"| {variant} | {name} | {args.trajectory} | refused: {run.stderr.strip().splitlines()[-1]} | | |")
+            else:
+                with open(os.path.join(folder, "experiment", "metrics.json")) as f:
+                    m = json.load(f)["canopies"]
+                error = m["error_after_settling"]
+                rows.append(f"| {variant} | {name} | {args.trajectory} | "
+                            f"{round(m['convergence_rate'] * m['repetitions'])}/{m['repetitions']} | "
+                            f"{m['in_band_rate']:.3f} | {'-' if error is None else f'{error:.3f}'} |")
+            print(rows[-1], flush=True)
+    table = "\n".join(rows)
+    with open(os.path.join(args.out, "table.md"), "w") as f:
+        f.write(table + "\n")
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
