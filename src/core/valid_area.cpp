@@ -114,7 +114,7 @@ cv::Mat findValidArea(const cv::Mat& bgr) {
                         std::min(255, c[2] + 2 * kFlatTolerance));
     cv::Mat flat;
     cv::inRange(bgr, lo, hi, flat);
-    const cv::Mat fill = borderRegions(flat & ~nodata, min_area);
+    const cv::Mat fill = borderRegions(flat, min_area);  // whole: another colour's share may cut it up
     if (cv::countNonZero(fill) && texturedShare(bgr, ~(nodata | fill)) >= kTexturedShare) nodata |= fill;
   }
   return ~nodata;

@@ -39,6 +39,16 @@ TEST(ValidArea, FillOfAnyFlatColourAroundImageryIsNoData) {
   EXPECT_EQ(valid.at<uint8_t>(5, 5), 0);
   EXPECT_EQ(valid.at<uint8_t>(90, 230), 255) << "a flat patch inside the image is not no-data";
   EXPECT_EQ(cv::countNonZero(valid), 300 * 200 - cv::countNonZero(fill));
+  // A registration's warp blends its first row with the black beyond the image: two flat
+  // colours 6 apart, and JPEG's +-1 in the fill; the fill is still no-data, whole.
+  cv::Mat warped = img.clone();
+  warped(cv::Rect(0, 0, 300, 1)).setTo(cv::Scalar(170, 185, 201));
+  for (int y = 1; y < 80; y += 2)
+    for (int x = 0; x < 120; x += 3)
+      if (fill.at<uint8_t>(y, x)) warped.at<cv::Vec3b>(y, x) = {175, 192, 205};
+  const cv::Mat warped_valid = findValidArea(warped);
+  EXPECT_EQ(cv::countNonZero(warped_valid & fill), 0);
+  EXPECT_EQ(warped_valid.at<uint8_t>(90, 230), 255);
   // A drawn background of one colour is ground, whatever else is flat at its border.
   cv::Mat drawn(200, 300, CV_8UC3, cv::Scalar(90, 110, 130));
   cv::fillConvexPoly(drawn, corner, cv::Scalar(175, 191, 207));
