@@ -29,9 +29,9 @@ struct CrownSegmentation {
   double min_area_m2 = 0;    // crowns smaller than this were dropped
 };
 
-// bgr: CV_8UC3; known_valid: empty or CV_8UC1 of the same size, non-zero = valid (the no-data
-// fill found in the image is left out in any case, valid_area.h). Parameters and mask already
-// checked by extractCanopies.
+// bgr: CV_8UC3; known_valid: empty (all valid) or CV_8UC1 of the same size, non-zero = valid: the
+// valid area, no-data fill already left out (extractCanopies finds it with validArea at the
+// image's own pixels). Parameters and mask already checked by extractCanopies.
 CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, double metres_per_pixel,
                                 const CanopyExtractorParams& params);
 

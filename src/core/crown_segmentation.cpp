@@ -8,7 +8,6 @@
 #include <vector>
 
 #include "canopy_mcl/seeded_watershed.h"
-#include "canopy_mcl/valid_area.h"
 
 namespace canopy_mcl {
 namespace {
@@ -137,7 +136,9 @@ namespace {
 CrownSegmentation segmentAtWorkingScale(const cv::Mat& img, const cv::Mat& known, double mpp,
                                         const CanopyExtractorParams& p) {
   CrownSegmentation out;
-  cv::Mat valid = out.valid = validArea(img, known);
+  // The valid area as the caller found it at the image's own pixels (not found again here: at
+  // the working resolution a drawn background's averaged edges looked like imagery around flat fill).
+  cv::Mat valid = out.valid = known.empty() ? cv::Mat(img.size(), CV_8UC1, cv::Scalar(255)) : cv::Mat(known != 0);
   out.labels = cv::Mat::zeros(img.size(), CV_32SC1);
   out.canopy = cv::Mat::zeros(img.size(), CV_8UC1);
   const int valid_px = cv::countNonZero(valid);
