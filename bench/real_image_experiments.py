@@ -65,12 +65,17 @@ def main(argv=None):
                             f"{fmt(m.settling_time, '{:.1f}')} |")
                 print(rows[-1], flush=True)
             print(f"  ({name}, {condition}: {time.perf_counter() - t0:.0f} s)", flush=True)
+    write_table(args.out, rows)
+    return 0
+
+
+def write_table(out, rows):
+    """The Markdown table's rows into OUT/table.md, and printed whole."""
     table = "\n".join(rows)
-    os.makedirs(args.out, exist_ok=True)
-    with open(os.path.join(args.out, "table.md"), "w") as f:
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, "table.md"), "w") as f:
         f.write(table + "\n")
     print(table)
-    return 0
 
 
 if __name__ == "__main__":

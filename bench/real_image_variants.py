@@ -68,6 +68,7 @@ def variants(name, view):
 
 def main(argv=None):
     from canopy_mcl.perception.imagery import read_top_view
+    from real_image_experiments import write_table   # beside this script
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("out")
     p.add_argument("--repetitions", type=int, default=3)
@@ -107,10 +108,7 @@ def main(argv=None):
                             f"{round(m['convergence_rate'] * m['repetitions'])}/{m['repetitions']} | "
                             f"{m['in_band_rate']:.3f} | {'-' if error is None else f'{error:.3f}'} |")
             print(rows[-1], flush=True)
-    table = "\n".join(rows)
-    with open(os.path.join(args.out, "table.md"), "w") as f:
-        f.write(table + "\n")
-    print(table)
+    write_table(args.out, rows)
     return 0
 
 
