@@ -43,14 +43,14 @@ def variants(name, view):
     from canopy_mcl.perception.evaluation import other_light
     from canopy_mcl.perception.geometry import find_rows
     from canopy_mcl import _core
+    from canopy_mcl.experiments.runner import _centroids, pixel_to_world
     white = view.bgr.copy()
     white[view.valid == 0] = 255
     turned = rotated(white, 12)
     yield "rotated", turned, other_light(turned), view.resolution
     # the strip: rows turned onto the image's x axis, a band of three row spacings
     ex = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)
-    c = np.array([k["centroid_px"] for k in ex["canopies"]]) * view.resolution
-    g = find_rows(np.c_[c[:, 0], -c[:, 1]])
+    g = find_rows(pixel_to_world(_centroids(ex), view.resolution, view.bgr.shape[0]))
     level = rotated(white, -np.degrees(np.arctan2(g.direction[1], g.direction[0])))
     band = int(round(3 * g.row_spacing / view.resolution))
     strip = level[level.shape[0] // 2 - band // 2: level.shape[0] // 2 + band // 2].copy()

@@ -241,10 +241,11 @@ def find_rows(centroids, min_trees_per_row=3, min_fit=0.5) -> OrchardGeometry:
 
     # Rows run along the shortest lattice vector; on a square or triangular grid several are as
     # short: along the one whose lines hold more trees (fewer lines), then the one nearer x.
-    candidates = [_canonical(i * b1 + j * b2)[0] for i, j in ((1, 0), (0, 1), (1, 1), (1, -1))]
-    candidates = [v for v in candidates if np.linalg.norm(v) <= 1.1 * np.linalg.norm(b1)]
     if hedges is not None:
         candidates = [b1]   # along the hedges, whatever the pieces' spacing
+    else:
+        candidates = [_canonical(i * b1 + j * b2)[0] for i, j in ((1, 0), (0, 1), (1, 1), (1, -1))]
+        candidates = [v for v in candidates if np.linalg.norm(v) <= 1.1 * np.linalg.norm(b1)]
     candidates.sort(key=lambda v: (lines_of(v), -abs(v[0]) / np.linalg.norm(v)))
     along = candidates[0]
     square = len(candidates) > 1
