@@ -9,12 +9,15 @@ namespace canopy_mcl {
 
 // No-data fill found in the image itself: regions that touch the image border and cover at
 // least 0.5 % of it (outside a parcel, the padding of a rotated raster), either white (all
-// channels >= 250) or black (all <= 5), or of any other one flat colour (within 6 per channel)
-// that runs along the border for at least 1 % of its length (a GIS export's grey, or white
-// that a colour correction of the whole image turned beige), the latter only where at least a
-// fifth of the pixels elsewhere differ from their neighbour (imagery; a drawn background of
-// one colour is ground). Dark shadows or bright roofs inside the image are not. Returns
-// CV_8UC1, 255 = valid. bgr: CV_8UC3.
+// channels >= 250) or black (all <= 5), or of any other one flat colour that runs along the
+// border for at least 1 % of its length (a GIS export's grey, or white that a colour
+// correction of the whole image turned beige). Such a colour is flooded from its border runs
+// (within 6 per channel) and kept only where the flood is of one colour, at least half its
+// pixels within 1 of its modal colour (fill is; a smooth shadow or a gradient of soil that
+// passes the flood's tolerance is not), and only where at least a fifth of the pixels
+// elsewhere differ from their neighbour (imagery; a drawn background of one colour is
+// ground). Dark shadows or bright roofs inside the image are not. Returns CV_8UC1,
+// 255 = valid. bgr: CV_8UC3.
 cv::Mat findValidArea(const cv::Mat& bgr);
 
 // findValidArea, and also inside `known` when given (CV_8UC1, non-zero = valid: an alpha band or

@@ -30,23 +30,59 @@ int colourDistance(const cv::Vec3b& a, const cv::Vec3b& b) {
   return std::max({std::abs(a[0] - b[0]), std::abs(a[1] - b[1]), std::abs(a[2] - b[2])});
 }
 
+constexpr double kFillModalShare = 0.5;  // no-data: at least this share within 1 of its modal colour
+
+// Whether `colours` are one colour, give or take speckles: at least kFillModalShare of them
+// within 1 per channel of their modal colour. Fill is one colour (with JPEG's speckles, or a
+// warp's blended rows); a smooth shadow, above all in imagery resampled to a finer scale,
+// stays within kFlatTolerance of its neighbours but spreads over many colours. The colours lie
+// within 2 * kFlatTolerance of `centre` per channel (counted in a box around it).
+bool oneColour(const std::vector<cv::Vec3b>& colours, const cv::Vec3b& centre) {
+  constexpr int kSide = 4 * kFlatTolerance + 1;
+  std::vector<int> count(kSide * kSide * kSide, 0);
+  for (const cv::Vec3b& c : colours) {
+    int i = 0;
+    for (int ch = 0; ch < 3; ++ch) i = i * kSide + std::clamp(c[ch] - centre[ch] + 2 * kFlatTolerance, 0, kSide - 1);
+    ++count[i];
+  }
+  const int mode = static_cast<int>(std::max_element(count.begin(), count.end()) - count.begin());
+  const int offset[3] = {mode / (kSide * kSide), mode / kSide % kSide, mode % kSide};
+  int near = 0;
+  for (int b = 0; b < kSide; ++b)
+    for (int g = 0; g < kSide; ++g)
+      for (int r = 0; r < kSide; ++r)
+        if (std::abs(b - offset[0]) <= 1 && std::abs(g - offset[1]) <= 1 && std::abs(r - offset[2]) <= 1)
+          near += count[(b * kSide + g) * kSide + r];
+  return !colours.empty() && near >= kFillModalShare * static_cast<double>(colours.size());
+}
+
+// A flat colour along the border and where its runs start (to flood its fill from).
+struct FlatColour {
+  cv::Vec3b colour;
+  std::vector<cv::Point> seeds;
+};
+
 // The colours of flat fill along the border: runs of at least min_run border pixels (walked
 // around the image) each within kFlatTolerance of the run's first. Ground, even bare soil, has
 // texture that breaks such runs within a few pixels.
-std::vector<cv::Vec3b> flatBorderColours(const cv::Mat& bgr, int min_run) {
+std::vector<FlatColour> flatBorderColours(const cv::Mat& bgr, int min_run) {
   std::vector<cv::Point> ring;
   for (int x = 0; x < bgr.cols; ++x) ring.emplace_back(x, 0);
   for (int y = 1; y < bgr.rows; ++y) ring.emplace_back(bgr.cols - 1, y);
   for (int x = bgr.cols - 2; x >= 0 && bgr.rows > 1; --x) ring.emplace_back(x, bgr.rows - 1);
   for (int y = bgr.rows - 2; y > 0 && bgr.cols > 1; --y) ring.emplace_back(0, y);
-  std::vector<cv::Vec3b> colours;
+  std::vector<FlatColour> colours;
   size_t start = 0;
   for (size_t i = 1; i <= ring.size(); ++i) {
     const cv::Vec3b first = bgr.at<cv::Vec3b>(ring[start]);
     if (i < ring.size() && colourDistance(bgr.at<cv::Vec3b>(ring[i]), first) <= kFlatTolerance) continue;
-    const bool known = std::any_of(colours.begin(), colours.end(),
-                                   [&](const cv::Vec3b& c) { return colourDistance(c, first) <= kFlatTolerance; });
-    if (static_cast<int>(i - start) >= min_run && !known) colours.push_back(first);
+    if (static_cast<int>(i - start) >= min_run) {
+      auto known = std::find_if(colours.begin(), colours.end(), [&](const FlatColour& c) {
+        return colourDistance(c.colour, first) <= kFlatTolerance;
+      });
+      if (known == colours.end()) known = colours.insert(colours.end(), FlatColour{first, {}});
+      known->seeds.push_back(ring[start]);
+    }
     start = i;
   }
   return colours;
@@ -63,6 +99,18 @@ double texturedShare(const cv::Mat& bgr, const cv::Mat& where) {
       if (m[x]) ++count, textured += colourDistance(c[x], c[x + 1]) > kFlatTolerance;
   }
   return count ? static_cast<double>(textured) / static_cast<double>(count) : 0.0;
+}
+
+// The colours of the pixels that `where` marks, every second row and column.
+std::vector<cv::Vec3b> coloursIn(const cv::Mat& bgr, const cv::Mat& where) {
+  std::vector<cv::Vec3b> colours;
+  for (int y = 0; y < bgr.rows; y += 2) {
+    const cv::Vec3b* c = bgr.ptr<cv::Vec3b>(y);
+    const uint8_t* m = where.ptr<uint8_t>(y);
+    for (int x = 0; x < bgr.cols; x += 2)
+      if (m[x]) colours.push_back(c[x]);
+  }
+  return colours;
 }
 
 // Components of `candidate` that touch the image border and cover at least min_area pixels.
@@ -85,6 +133,27 @@ cv::Mat borderRegions(const cv::Mat& candidate, double min_area) {
   return out;
 }
 
+// The pixels within 2 * kFlatTolerance per channel of a seed's colour and connected to it,
+// in floods of at least min_area pixels: a flood costs the area it covers, not a labelling of
+// the whole image (a scan window of the live stream is searched every frame).
+cv::Mat floodedFrom(const cv::Mat& bgr, const std::vector<cv::Point>& seeds, double min_area) {
+  cv::Mat flooded = cv::Mat::zeros(bgr.rows + 2, bgr.cols + 2, CV_8UC1);  // floodFill's border
+  cv::Mat image = bgr;  // floodFill's signature; MASK_ONLY leaves the image as it is
+  std::vector<uint8_t> keep(256, 0);
+  int value = 0;
+  for (const cv::Point& seed : seeds) {
+    if (flooded.at<uint8_t>(seed.y + 1, seed.x + 1) || value == 255) continue;
+    ++value;
+    const int area = cv::floodFill(image, flooded, seed, cv::Scalar(), nullptr, cv::Scalar::all(2 * kFlatTolerance),
+                                   cv::Scalar::all(2 * kFlatTolerance),
+                                   8 | cv::FLOODFILL_FIXED_RANGE | cv::FLOODFILL_MASK_ONLY | (value << 8));
+    keep[value] = area >= min_area ? 255 : 0;
+  }
+  cv::Mat fill;
+  cv::LUT(flooded(cv::Rect(1, 1, bgr.cols, bgr.rows)), keep, fill);
+  return fill;
+}
+
 }  // namespace
 
 cv::Mat findValidArea(const cv::Mat& bgr) {
@@ -92,7 +161,7 @@ cv::Mat findValidArea(const cv::Mat& bgr) {
   // No-data fill touches the border: an image whose border shows none has none (the usual case,
   // and a scan of the border instead of the whole image).
   const int perimeter = 2 * (bgr.rows + bgr.cols);
-  const std::vector<cv::Vec3b> flat_colours = flatBorderColours(bgr, std::max(16, perimeter / 100));
+  const std::vector<FlatColour> flat_colours = flatBorderColours(bgr, std::max(16, perimeter / 100));
   const bool extremes = borderHasExtremes(bgr);
   if (!extremes && flat_colours.empty()) return cv::Mat(bgr.size(), CV_8UC1, cv::Scalar(255));
   cv::Mat nodata = cv::Mat::zeros(bgr.size(), CV_8UC1);
@@ -107,15 +176,11 @@ cv::Mat findValidArea(const cv::Mat& bgr) {
   // the whole raster turned beige (its thresholds then took the fill for soil and every pixel
   // inside for vegetation). Kept only where the image inside is textured: a drawn background
   // of one colour is ground.
-  for (const cv::Vec3b& c : flat_colours) {
-    const cv::Scalar lo(std::max(0, c[0] - 2 * kFlatTolerance), std::max(0, c[1] - 2 * kFlatTolerance),
-                        std::max(0, c[2] - 2 * kFlatTolerance));
-    const cv::Scalar hi(std::min(255, c[0] + 2 * kFlatTolerance), std::min(255, c[1] + 2 * kFlatTolerance),
-                        std::min(255, c[2] + 2 * kFlatTolerance));
-    cv::Mat flat;
-    cv::inRange(bgr, lo, hi, flat);
-    const cv::Mat fill = borderRegions(flat, min_area);  // whole: another colour's share may cut it up
-    if (cv::countNonZero(fill) && texturedShare(bgr, ~(nodata | fill)) >= kTexturedShare) nodata |= fill;
+  for (const FlatColour& flat : flat_colours) {
+    const cv::Mat fill = floodedFrom(bgr, flat.seeds, min_area);  // whole: another colour's share may cut it up
+    if (cv::countNonZero(fill) && oneColour(coloursIn(bgr, fill), flat.colour) &&
+        texturedShare(bgr, ~(nodata | fill)) >= kTexturedShare)
+      nodata |= fill;
   }
   return ~nodata;
 }

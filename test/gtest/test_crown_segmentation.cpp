@@ -55,6 +55,20 @@ TEST(ValidArea, FillOfAnyFlatColourAroundImageryIsNoData) {
   EXPECT_EQ(cv::countNonZero(findValidArea(drawn)), 300 * 200);
 }
 
+TEST(ValidArea, ASmoothShadowAtTheBorderIsGround) {
+  // A crown's shadow cut by the frame's edge, in imagery resampled to a finer scale (a scan
+  // window of the live stream): its colours change by a level or two per pixel, within a flat
+  // fill's tolerance, but spread over many colours where fill is one.
+  cv::Mat img(200, 300, CV_8UC3);
+  cv::randu(img, cv::Scalar(60, 70, 80), cv::Scalar(160, 170, 180));
+  for (int y = 0; y < 60; ++y)
+    for (int x = 0; x < 150; ++x) {
+      const int d = static_cast<int>(std::lround(3 * std::sin(x / 7.0) + 2 * std::cos(y / 5.0)));
+      img.at<cv::Vec3b>(y, x) = cv::Vec3b(47 + d, 49 + d, 59 + d);
+    }
+  EXPECT_EQ(cv::countNonZero(findValidArea(img)), 300 * 200);
+}
+
 TEST(ValidArea, AKnownMaskIsCombinedAndChecked) {
   cv::Mat img(100, 100, CV_8UC3, cv::Scalar(90, 110, 130));
   cv::Mat known(img.size(), CV_8UC1, cv::Scalar(255));
