@@ -4,6 +4,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <malloc.h>
+
 #include <cstring>
 #include <fstream>
 #include <iostream>
@@ -19,8 +21,13 @@ struct Input {
 };
 
 // Parses --image IMAGE [--resolution M_PER_PX]; prints a usage line and returns false when the
-// image is missing or unreadable. Sets OpenCV to one thread (the targets are single-thread) and
-// prints the image size and the machine's load average.
+// image is missing or unreadable. Sets OpenCV to one thread (the targets are single-thread),
+// keeps glibc's allocator thresholds fixed, and prints the image size and the machine's load
+// average. glibc maps a large buffer afresh (and faults in its pages) or reuses heap memory
+// depending on the largest buffer freed so far, so that whatever an earlier benchmark or
+// prepare step freed used to move a later one's time by up to 20 % (paper-mode extraction,
+// 83 or 98 ms, with code it does not run changed); with the thresholds fixed, large buffers
+// are reused as a long-running nodelet's are, and two builds compare.
 inline bool parseInput(int argc, char** argv, const char* tool, Input& in) {
   std::string path;
   in.benchmark_args = {argv[0]};
@@ -36,6 +43,8 @@ inline bool parseInput(int argc, char** argv, const char* tool, Input& in) {
     return false;
   }
   cv::setNumThreads(1);
+  mallopt(M_MMAP_THRESHOLD, 512 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1024 << 20);
   std::ifstream load("/proc/loadavg");
   std::string loadavg;
   std::getline(load, loadavg);

@@ -74,6 +74,9 @@ struct CanopyExtractorParams {
   double crown_reach = 1.3;            // a tree's crown ends this many radii from its seed
   double noise_area_m2 = 0.5;          // crowns under this are noise...
   double min_area_fraction = 0.15;     // ... and under this fraction of the median crown
+  double shade_fraction = 0.15;        // a tree shows its own shade: its darkest tenth below
+                                       // this fraction of the way from the trees' median
+                                       // luminance to the ground's (grass is evenly lit); 0: off
   double border_fraction = 0.5;        // at the valid area's edge, under this fraction of the
                                        // median crown: the next parcel's trees, not counted
                                        // but canopy (a crown whose centre is inside shows half)

@@ -49,6 +49,7 @@ void setAutoOptions(CanopyExtractorParams& p, const py::dict& options) {
       {"crown_reach", &CanopyExtractorParams::crown_reach},
       {"noise_area_m2", &CanopyExtractorParams::noise_area_m2},
       {"min_area_fraction", &CanopyExtractorParams::min_area_fraction},
+      {"shade_fraction", &CanopyExtractorParams::shade_fraction},
       {"border_fraction", &CanopyExtractorParams::border_fraction}};
   for (const auto& item : options) {
     const std::string name = py::str(item.first);

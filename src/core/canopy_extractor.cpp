@@ -68,6 +68,7 @@ void validate(const cv::Mat& bgr, double metres_per_pixel, const CanopyExtractor
   requireFinite(p.seed_depth_fraction, "seed_depth_fraction", false);
   requireFinite(p.crown_reach, "crown_reach", true);
   requireFinite(p.border_fraction, "border_fraction", false);
+  requireFinite(p.shade_fraction, "shade_fraction", false);
   if (p.radius_percentile > 1.0)
     throw std::invalid_argument("extractCanopies: radius_percentile must be in (0, 1], got " +
                                 std::to_string(p.radius_percentile));

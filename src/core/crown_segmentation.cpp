@@ -3,8 +3,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <vector>
 
 #include "canopy_mcl/seeded_watershed.h"
@@ -92,6 +94,50 @@ double typicalRadius(const cv::Mat& fg, double percentile_q, cv::Mat& dist) {
       if (d[x] > 2.0f && d[x] >= g[x]) maxima.push_back(d[x]);
   }
   return percentile(maxima, percentile_q);
+}
+
+// Which trees show a shade of their own: a crown seen from above has shaded leaves and gaps,
+// as dark as the crowns' typical pixel, while a patch of grass or pale weeds that the index
+// took for vegetation is evenly lit. A tree is shaded when its darkest tenth (luminance) lies
+// below `fraction` of the way from the trees' median luminance to the ground's. Only where the
+// ground is the brighter (bare soil, dry grass); elsewhere every tree counts as shaded.
+// area[i]: label i's pixel count.
+std::vector<uint8_t> ownShade(const cv::Mat& bgr, const cv::Mat& labels, const cv::Mat& valid,
+                              const std::vector<int>& area, double fraction) {
+  const size_t n = area.size() - 1;
+  std::vector<uint8_t> shaded(n + 1, 1);
+  if (fraction <= 0 || n == 0) return shaded;
+  // Luminance as cv::COLOR_BGR2GRAY computes it (its 14-bit fixed point).
+  auto grey = [](const uint8_t* c) { return (1868 * c[0] + 9617 * c[1] + 4899 * c[2] + 8192) >> 14; };
+  std::array<double, 256> tree_hist{}, ground_hist{};
+  for (int y = 0; y < labels.rows; ++y) {
+    const int32_t* l = labels.ptr<int32_t>(y);
+    const uint8_t* c = bgr.ptr<uint8_t>(y);
+    const uint8_t* v = valid.ptr<uint8_t>(y);
+    for (int x = 0; x < labels.cols; ++x)
+      if (l[x]) ++tree_hist[grey(c + 3 * x)];
+      else if (v[x]) ++ground_hist[grey(c + 3 * x)];
+  }
+  auto median = [](const std::array<double, 256>& h) {
+    const double half = 0.5 * std::accumulate(h.begin(), h.end(), 0.0);
+    double seen = 0;
+    for (int i = 0; i < 256; ++i)
+      if ((seen += h[i]) > half) return i;
+    return -1;  // empty
+  };
+  const int tree_level = median(tree_hist), ground_level = median(ground_hist);
+  if (tree_level < 0 || !(ground_level > tree_level)) return shaded;
+  const double darkest = tree_level + fraction * (ground_level - tree_level);
+  // The darkest tenth is below `darkest` when more than a tenth of the pixels are.
+  std::vector<int> dark(n + 1, 0);
+  for (int y = 0; y < labels.rows; ++y) {
+    const int32_t* l = labels.ptr<int32_t>(y);
+    const uint8_t* c = bgr.ptr<uint8_t>(y);
+    for (int x = 0; x < labels.cols; ++x)
+      if (l[x] && grey(c + 3 * x) < darkest) ++dark[l[x]];
+  }
+  for (size_t i = 1; i <= n; ++i) shaded[i] = dark[i] > area[i] / 10;
+  return shaded;
 }
 
 }  // namespace
@@ -309,10 +355,11 @@ CrownSegmentation segmentAtWorkingScale(const cv::Mat& img, const cv::Mat& known
   const double median = percentile(areas, 0.5);
   const double min_area = std::max(p.noise_area_m2 / (mpp * mpp), p.min_area_fraction * median);
   out.min_area_m2 = min_area * mpp * mpp;
+  const std::vector<uint8_t> shaded = ownShade(img, labels, valid, area, p.shade_fraction);
   std::vector<int32_t> renumber(n + 1, 0);
   std::vector<uint8_t> canopy_of(n + 1, 0);
   for (int i = 1; i <= n; ++i) {
-    if (!area[i] || area[i] < min_area) continue;
+    if (!area[i] || area[i] < min_area || !shaded[i]) continue;
     canopy_of[i] = 1;
     if (!(at_edge[i] && area[i] < p.border_fraction * median)) renumber[i] = ++out.crowns;
   }

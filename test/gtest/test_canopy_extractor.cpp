@@ -120,6 +120,27 @@ TEST(CanopyExtractor, AutoModeSeparatesDarkCanopiesFromGreenGrass) {
   EXPECT_NEAR(r.valid_area_m2, 400 * 279 * 0.05 * 0.05, 1.0) << "the white band is no-data";
 }
 
+// A grass strip or a patch of pale weeds passes the vegetation index but is evenly lit; a
+// crown seen from above shows shaded leaves and gaps as dark as the crowns' typical pixel.
+TEST(CanopyExtractor, AutoModeCountsOnlyTreesWithAShadeOfTheirOwn) {
+  cv::Mat img(300, 400, CV_8UC3, cv::Scalar(150, 165, 180));  // bare, bright soil
+  cv::RNG rng(7);
+  for (const cv::Point c : {cv::Point(70, 80), cv::Point(200, 80), cv::Point(330, 80)}) {
+    cv::circle(img, c, 25, cv::Scalar(40, 70, 45), cv::FILLED);
+    for (int k = 0; k < 40; ++k)  // shaded leaves and gaps
+      cv::circle(img, c + cv::Point(rng.uniform(-18, 19), rng.uniform(-18, 19)), 2, cv::Scalar(20, 35, 22), cv::FILLED);
+  }
+  cv::ellipse(img, {200, 220}, {15, 40}, 0, 0, 360, cv::Scalar(100, 130, 100), cv::FILLED);  // pale grass
+  const CanopyExtraction r = extractCanopies(img, 0.1);
+  EXPECT_EQ(r.canopies.size(), 3u);
+  EXPECT_EQ(r.trees.at<uint8_t>(220, 200), 0) << "evenly lit grass is not a tree";
+  EXPECT_EQ(r.mask.at<uint8_t>(220, 200), 0) << "... nor canopy";
+  EXPECT_EQ(r.trees.at<uint8_t>(80, 200), 255);
+  CanopyExtractorParams off;
+  off.shade_fraction = 0;  // the rule off: the grass counts
+  EXPECT_EQ(extractCanopies(img, 0.1, off).canopies.size(), 4u);
+}
+
 TEST(CanopyExtractor, AutoModeDropsWeedsAndFindsTheCrownSize) {
   cv::Mat img = soil();
   cv::circle(img, {100, 150}, 60, kLeafBgr, cv::FILLED);
