@@ -35,8 +35,9 @@ constexpr double kFillModalShare = 0.5;  // no-data: at least this share within 
 // Whether `colours` are one colour, give or take speckles: at least kFillModalShare of them
 // within 1 per channel of their modal colour. Fill is one colour (with JPEG's speckles, or a
 // warp's blended rows); a smooth shadow, above all in imagery resampled to a finer scale,
-// stays within kFlatTolerance of its neighbours but spreads over many colours. The colours lie
-// within 2 * kFlatTolerance of `centre` per channel (counted in a box around it).
+// stays within kFlatTolerance of its neighbours but spreads over many colours. The colours are
+// one flood's, within 2 * kFlatTolerance of its seed's colour `centre` per channel (its
+// FIXED_RANGE), so the box counted around `centre` holds every one of them.
 bool oneColour(const std::vector<cv::Vec3b>& colours, const cv::Vec3b& centre) {
   constexpr int kSide = 4 * kFlatTolerance + 1;
   std::vector<int> count(kSide * kSide * kSide, 0);
@@ -101,18 +102,6 @@ double texturedShare(const cv::Mat& bgr, const cv::Mat& where) {
   return count ? static_cast<double>(textured) / static_cast<double>(count) : 0.0;
 }
 
-// The colours of the pixels that `where` marks, every second row and column.
-std::vector<cv::Vec3b> coloursIn(const cv::Mat& bgr, const cv::Mat& where) {
-  std::vector<cv::Vec3b> colours;
-  for (int y = 0; y < bgr.rows; y += 2) {
-    const cv::Vec3b* c = bgr.ptr<cv::Vec3b>(y);
-    const uint8_t* m = where.ptr<uint8_t>(y);
-    for (int x = 0; x < bgr.cols; x += 2)
-      if (m[x]) colours.push_back(c[x]);
-  }
-  return colours;
-}
-
 // Components of `candidate` that touch the image border and cover at least min_area pixels.
 cv::Mat borderRegions(const cv::Mat& candidate, double min_area) {
   cv::Mat labels, stats, centroids;
@@ -133,9 +122,25 @@ cv::Mat borderRegions(const cv::Mat& candidate, double min_area) {
   return out;
 }
 
-// The pixels within 2 * kFlatTolerance per channel of a seed's colour and connected to it,
-// in floods of at least min_area pixels: a flood costs the area it covers, not a labelling of
-// the whole image (a scan window of the live stream is searched every frame).
+// The colours of one flood (mask value `value` in floodFill's mask, one pixel larger than the
+// image on each side) within its bounding box, every second row and column.
+std::vector<cv::Vec3b> floodColours(const cv::Mat& bgr, const cv::Mat& flooded, const cv::Rect& box, int value) {
+  std::vector<cv::Vec3b> colours;
+  for (int y = box.y; y < box.y + box.height; y += 2) {
+    const cv::Vec3b* c = bgr.ptr<cv::Vec3b>(y);
+    const uint8_t* m = flooded.ptr<uint8_t>(y + 1) + 1;
+    for (int x = box.x; x < box.x + box.width; x += 2)
+      if (m[x] == value) colours.push_back(c[x]);
+  }
+  return colours;
+}
+
+// No-data fill flooded from a flat colour's border runs: the pixels within 2 * kFlatTolerance
+// per channel of a seed's colour and connected to it, in floods of at least min_area pixels
+// that are of one colour (oneColour, each flood on its own: a true fill must not carry a
+// smooth shadow that its tolerance reaches from another run). A flood costs the area it
+// covers, not a labelling of the whole image (a scan window of the live stream is searched
+// every frame).
 cv::Mat floodedFrom(const cv::Mat& bgr, const std::vector<cv::Point>& seeds, double min_area) {
   cv::Mat flooded = cv::Mat::zeros(bgr.rows + 2, bgr.cols + 2, CV_8UC1);  // floodFill's border
   cv::Mat image = bgr;  // floodFill's signature; MASK_ONLY leaves the image as it is
@@ -144,10 +149,13 @@ cv::Mat floodedFrom(const cv::Mat& bgr, const std::vector<cv::Point>& seeds, dou
   for (const cv::Point& seed : seeds) {
     if (flooded.at<uint8_t>(seed.y + 1, seed.x + 1) || value == 255) continue;
     ++value;
-    const int area = cv::floodFill(image, flooded, seed, cv::Scalar(), nullptr, cv::Scalar::all(2 * kFlatTolerance),
+    cv::Rect box;
+    const int area = cv::floodFill(image, flooded, seed, cv::Scalar(), &box, cv::Scalar::all(2 * kFlatTolerance),
                                    cv::Scalar::all(2 * kFlatTolerance),
                                    8 | cv::FLOODFILL_FIXED_RANGE | cv::FLOODFILL_MASK_ONLY | (value << 8));
-    keep[value] = area >= min_area ? 255 : 0;
+    if (area < min_area) continue;
+    const cv::Rect even(cv::Point(box.x & ~1, box.y & ~1), box.br());  // the whole image's sampling grid
+    keep[value] = oneColour(floodColours(bgr, flooded, even, value), bgr.at<cv::Vec3b>(seed)) ? 255 : 0;
   }
   cv::Mat fill;
   cv::LUT(flooded(cv::Rect(1, 1, bgr.cols, bgr.rows)), keep, fill);
@@ -178,9 +186,7 @@ cv::Mat findValidArea(const cv::Mat& bgr) {
   // of one colour is ground.
   for (const FlatColour& flat : flat_colours) {
     const cv::Mat fill = floodedFrom(bgr, flat.seeds, min_area);  // whole: another colour's share may cut it up
-    if (cv::countNonZero(fill) && oneColour(coloursIn(bgr, fill), flat.colour) &&
-        texturedShare(bgr, ~(nodata | fill)) >= kTexturedShare)
-      nodata |= fill;
+    if (cv::countNonZero(fill) && texturedShare(bgr, ~(nodata | fill)) >= kTexturedShare) nodata |= fill;
   }
   return ~nodata;
 }

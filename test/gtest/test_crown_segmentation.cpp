@@ -69,6 +69,23 @@ TEST(ValidArea, ASmoothShadowAtTheBorderIsGround) {
   EXPECT_EQ(cv::countNonZero(findValidArea(img)), 300 * 200);
 }
 
+TEST(ValidArea, EachFloodOfFillIsJudgedOnItsOwn) {
+  // A true fill in one corner and, along the same border, a smooth gradient of about the same
+  // grey (7 levels): the fill is no-data, the gradient is ground, though the fill alone would
+  // outvote it and the gradient reaches farther from the first run's colour than the fill does.
+  for (const int first : {97, 103}) {
+    cv::Mat img(200, 300, CV_8UC3);
+    cv::theRNG().state = 1;
+    cv::randu(img, cv::Scalar(60, 70, 80), cv::Scalar(160, 170, 180));
+    img(cv::Rect(0, 0, 100, 80)).setTo(cv::Scalar(100, 100, 100));
+    for (int y = 0; y < 60; ++y)
+      for (int x = 150; x < 300; ++x) img.at<cv::Vec3b>(y, x) = cv::Vec3b(first + y * 7 / 60, 100, 100);
+    const cv::Mat valid = findValidArea(img);
+    EXPECT_EQ(valid.at<uint8_t>(40, 50), 0) << "the fill, gradient from " << first;
+    EXPECT_EQ(cv::countNonZero(valid(cv::Rect(150, 0, 150, 60))), 150 * 60) << "the gradient from " << first;
+  }
+}
+
 TEST(ValidArea, AKnownMaskIsCombinedAndChecked) {
   cv::Mat img(100, 100, CV_8UC3, cv::Scalar(90, 110, 130));
   cv::Mat known(img.size(), CV_8UC1, cv::Scalar(255));
