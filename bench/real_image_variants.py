@@ -30,17 +30,9 @@ REAL = os.path.join(HERE, "..", "..", "shared", "data", "real")
 RUN_EXPERIMENT = os.path.join(HERE, "..", "scripts", "run_experiment")
 
 
-def rotated(bgr, degrees):
-    h, w = bgr.shape[:2]
-    turn = cv2.getRotationMatrix2D((w / 2, h / 2), degrees, 1.0)
-    size = (int(h * abs(turn[0, 1]) + w * abs(turn[0, 0])), int(h * abs(turn[0, 0]) + w * abs(turn[0, 1])))
-    turn[:, 2] += np.array(size) / 2 - np.array([w, h]) / 2
-    return cv2.warpAffine(bgr, turn, size, flags=cv2.INTER_LINEAR, borderValue=(255, 255, 255))
-
-
 def variants(name, view):
     """(variant, map image, tracking image, resolution or None to read it from the file)."""
-    from canopy_mcl.perception.evaluation import other_light
+    from canopy_mcl.perception.evaluation import other_light, rotated_in_fill as rotated
     from canopy_mcl.perception.geometry import find_rows
     from canopy_mcl import _core
     from canopy_mcl.experiments.runner import _centroids, pixel_to_world

@@ -107,16 +107,16 @@ std::vector<uint8_t> ownShade(const cv::Mat& bgr, const cv::Mat& labels, const c
   const size_t n = area.size() - 1;
   std::vector<uint8_t> shaded(n + 1, 1);
   if (fraction <= 0 || n == 0) return shaded;
-  // Luminance as cv::COLOR_BGR2GRAY computes it (its 14-bit fixed point).
-  auto grey = [](const uint8_t* c) { return (1868 * c[0] + 9617 * c[1] + 4899 * c[2] + 8192) >> 14; };
+  cv::Mat grey;
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
   std::array<double, 256> tree_hist{}, ground_hist{};
   for (int y = 0; y < labels.rows; ++y) {
     const int32_t* l = labels.ptr<int32_t>(y);
-    const uint8_t* c = bgr.ptr<uint8_t>(y);
+    const uint8_t* g = grey.ptr<uint8_t>(y);
     const uint8_t* v = valid.ptr<uint8_t>(y);
     for (int x = 0; x < labels.cols; ++x)
-      if (l[x]) ++tree_hist[grey(c + 3 * x)];
-      else if (v[x]) ++ground_hist[grey(c + 3 * x)];
+      if (l[x]) ++tree_hist[g[x]];
+      else if (v[x]) ++ground_hist[g[x]];
   }
   auto median = [](const std::array<double, 256>& h) {
     const double half = 0.5 * std::accumulate(h.begin(), h.end(), 0.0);
@@ -132,9 +132,9 @@ std::vector<uint8_t> ownShade(const cv::Mat& bgr, const cv::Mat& labels, const c
   std::vector<int> dark(n + 1, 0);
   for (int y = 0; y < labels.rows; ++y) {
     const int32_t* l = labels.ptr<int32_t>(y);
-    const uint8_t* c = bgr.ptr<uint8_t>(y);
+    const uint8_t* g = grey.ptr<uint8_t>(y);
     for (int x = 0; x < labels.cols; ++x)
-      if (l[x] && grey(c + 3 * x) < darkest) ++dark[l[x]];
+      if (l[x] && g[x] < darkest) ++dark[l[x]];
   }
   for (size_t i = 1; i <= n; ++i) shaded[i] = dark[i] > area[i] / 10;
   return shaded;

@@ -48,12 +48,11 @@ bool oneColour(const std::vector<cv::Vec3b>& colours, const cv::Vec3b& centre) {
   }
   const int mode = static_cast<int>(std::max_element(count.begin(), count.end()) - count.begin());
   const int offset[3] = {mode / (kSide * kSide), mode / kSide % kSide, mode % kSide};
-  int near = 0;
-  for (int b = 0; b < kSide; ++b)
-    for (int g = 0; g < kSide; ++g)
-      for (int r = 0; r < kSide; ++r)
-        if (std::abs(b - offset[0]) <= 1 && std::abs(g - offset[1]) <= 1 && std::abs(r - offset[2]) <= 1)
-          near += count[(b * kSide + g) * kSide + r];
+  int near = 0;  // the 3 x 3 x 3 bins around the mode
+  for (int b = std::max(0, offset[0] - 1); b <= std::min(kSide - 1, offset[0] + 1); ++b)
+    for (int g = std::max(0, offset[1] - 1); g <= std::min(kSide - 1, offset[1] + 1); ++g)
+      for (int r = std::max(0, offset[2] - 1); r <= std::min(kSide - 1, offset[2] + 1); ++r)
+        near += count[(b * kSide + g) * kSide + r];
   return !colours.empty() && near >= kFillModalShare * static_cast<double>(colours.size());
 }
 

@@ -10,7 +10,7 @@ import subprocess
 import cv2
 import pytest
 
-from canopy_mcl.perception.evaluation import other_light
+from canopy_mcl.perception.evaluation import other_light, rotated_in_fill
 from canopy_mcl.perception.imagery import read_top_view
 
 SCRIPTS = os.path.join(os.path.dirname(__file__), "..", "..", "scripts")
@@ -55,15 +55,10 @@ def test_a_rotated_parcel_whose_fill_a_colour_correction_darkened_localizes(real
     # image colour-corrected whole, fill and all (beige, not white): the fill is still no-data
     # (valid_area.h). Before, it counted as ground, moved the vegetation threshold from -30 to
     # -74 and the canopies never converged (in-band 0.00).
-    import numpy as np
     view = read_top_view(os.path.join(real_data, "olive_puglia_6.tif"))
     bgr = view.bgr.copy()
     bgr[view.valid == 0] = 255
-    h, w = bgr.shape[:2]
-    turn = cv2.getRotationMatrix2D((w / 2, h / 2), 12, 1.0)
-    size = (int(h * abs(turn[0, 1]) + w * abs(turn[0, 0])), int(h * abs(turn[0, 0]) + w * abs(turn[0, 1])))
-    turn[:, 2] += np.array(size) / 2 - np.array([w, h]) / 2
-    rotated = cv2.warpAffine(bgr, turn, size, flags=cv2.INTER_LINEAR, borderValue=(255, 255, 255))
+    rotated = rotated_in_fill(bgr, 12)
     map_image, tracking = str(tmp_path / "map.png"), str(tmp_path / "tracking.jpg")
     cv2.imwrite(map_image, rotated)
     darkened = other_light(rotated)

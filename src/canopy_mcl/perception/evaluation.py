@@ -224,3 +224,14 @@ def other_light(bgr, valid=None, exposure=0.75, warmth=0.08, blur_px=0.7, jpeg_q
     if valid is not None:
         out[valid == 0] = bgr[valid == 0]
     return out
+
+
+def rotated_in_fill(bgr, degrees, fill=(255, 255, 255)):
+    """The image turned by `degrees` (counter-clockwise) inside a raster large enough to hold it
+    whole, the corners filled with `fill`: a parcel as a GIS export pads a rotated block."""
+    import cv2
+    h, w = bgr.shape[:2]
+    turn = cv2.getRotationMatrix2D((w / 2, h / 2), degrees, 1.0)
+    size = (int(h * abs(turn[0, 1]) + w * abs(turn[0, 0])), int(h * abs(turn[0, 0]) + w * abs(turn[0, 1])))
+    turn[:, 2] += np.array(size) / 2 - np.array([w, h]) / 2
+    return cv2.warpAffine(bgr, turn, size, flags=cv2.INTER_LINEAR, borderValue=fill)
