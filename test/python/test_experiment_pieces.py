@@ -143,6 +143,27 @@ def test_an_unreachable_waypoint_is_named(map_scene):
         plan("custom", g, walled, res, waypoints=[f"{a[0]:.2f}:{a[1]:.2f}", f"{b[0]:.2f}:{b[1]:.2f}"])
 
 
+def test_a_named_trajectory_leaves_out_a_start_that_canopies_close_off(map_scene):
+    # The narrow passage's first point in a pocket of open ground that canopies close off (as
+    # at a coarse image's border behind merged crowns): the trajectory starts from the next
+    # point instead of being refused; a user's waypoint there is refused, naming it.
+    gt, _, g, cost, res = map_scene
+    before = plan("narrow_passage", g, cost, res)
+    label, x, y = before.waypoints[0]
+    h, w = cost.shape
+    u, v = np.round(world_to_pixel(np.array([[x, y]]), res, h)[0]).astype(int)
+    pocket = cost.copy()
+    yy, xx = np.ogrid[:h, :w]
+    ring = (xx - u) ** 2 + (yy - v) ** 2
+    r = int(round(1.0 / res))
+    pocket[(ring > r * r) & (ring <= (r + 3) ** 2)] = np.inf
+    after = plan("narrow_passage", g, pocket, res)
+    assert [p[0] for p in after.waypoints] == [p[0] for p in before.waypoints][1:]
+    assert after.length > 0.8 * before.length
+    with pytest.raises(TrajectoryError, match="no passable way"):
+        plan("custom", g, pocket, res, waypoints=[label, before.waypoints[1][0]])
+
+
 def test_trajectory_csv_round_trip_and_bad_rows(map_scene, tmp_path):
     gt, _, g, cost, res = map_scene
     t = plan("wide_passage", g, cost, res)

@@ -10,6 +10,7 @@ import os
 import re
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from canopy_mcl import _core
@@ -208,6 +209,33 @@ def _waypoint_pixel(xy, label, passable, resolution, snap_m):
     return int(xs[k] + x0), int(ys[k] + y0)
 
 
+def _in_one_open_area(pixels, named, passable, under_canopy, skipped):
+    """A named trajectory's waypoints that the robot can reach from one another: those in the
+    open area (8-connected passable ground) that holds most of them. A point in a pocket that
+    canopies or the parcel's edge close off (a start at the image's border behind merged
+    crowns) would otherwise leave every segment from it unplannable. With under_canopy, the
+    areas are those of the cost on which the robot may pass under crowns. Returns the kept
+    pixels and names, and the under-canopy cost if it was computed (for plan() to reuse)."""
+    def areas(open_ground):
+        labels = cv2.connectedComponents(open_ground.astype(np.uint8), connectivity=8)[1]   # the A*'s moves
+        return [int(labels[v, u]) or -1 - k for k, (u, v) in enumerate(pixels)]   # 0: on no open ground
+
+    relaxed = None
+    at = areas(passable)
+    if len(set(at)) > 1 and under_canopy is not None:
+        relaxed = under_canopy()
+        at = areas(np.isfinite(relaxed))
+    if len(set(at)) == 1:
+        return pixels, named, relaxed
+    counts = {a: at.count(a) for a in at}
+    main = next(a for a in at if counts[a] == max(counts.values()))   # of the largest, the earliest point's
+    for label, a in zip(named, at):
+        if a != main:
+            skipped.append(f"waypoint {label} cannot be reached from the others: canopies close it off")
+    keep = [k for k, a in enumerate(at) if a == main]
+    return [pixels[k] for k in keep], [named[k] for k in keep], relaxed
+
+
 def coverage_waypoints(cost, resolution, direction=None, spacing_m=COVERAGE_SPACING_M, snap_m=3.0):
     """A lawnmower sweep of the map's open ground: lines spacing_m apart along `direction` (the
     rows', or else the open ground's long axis), on each a point every spacing_m / 2 that has
@@ -310,11 +338,13 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
             if waypoints:
                 raise
             skipped.append(str(e))
+    relaxed = None
+    if not waypoints and len(pixels) >= 2:
+        pixels, named, relaxed = _in_one_open_area(pixels, named, passable, under_canopy, skipped)
     if len(pixels) < 2:
         raise TrajectoryError(f"trajectory '{name}': {len(pixels)} of its {len(points)} waypoints lie on passable "
                               f"ground in the image ({'; '.join(skipped[:2])})")
     path = [np.array([pixels[0]])]
-    relaxed = None
     kept = [0]
     a, la = pixels[0], named[0]
     for k, (b, lb) in enumerate(zip(pixels[1:], named[1:]), start=1):
