@@ -87,16 +87,22 @@ def ground_resolution(dataset):
     raise ImageError(f"{name}: its CRS ({crs}) is neither projected nor geographic: no ground scale")
 
 
-def _to_uint8(band_data):
-    """One band as uint8: 8-bit as is, deeper data stretched from its 0.1 to 99.9 percentile."""
-    if band_data.dtype == np.uint8:
-        return band_data
-    a = band_data.astype(np.float64)
-    finite = np.isfinite(a)
-    if not finite.any():
-        return np.zeros(a.shape, np.uint8)
-    lo, hi = np.percentile(a[finite], [0.1, 99.9])
-    return np.clip((a - lo) / max(hi - lo, 1e-12) * 255.0, 0, 255).astype(np.uint8)
+def _to_uint8(bands, valid):
+    """Colour bands as uint8: 8-bit as they are; deeper data (12- or 16-bit cameras, float
+    reflectance) scaled by one factor for all bands, from 0 to the 99.9th percentile of the valid
+    pixels, so that the bands keep their ratios (the vegetation index weighs green against red)
+    and no-data values do not stretch the scale."""
+    if all(b.dtype == np.uint8 for b in bands):
+        return bands
+    data = [b.astype(np.float64) for b in bands]
+    sample = np.concatenate([d[valid & np.isfinite(d)] for d in data])
+    if not sample.size:
+        return [np.zeros(d.shape, np.uint8) for d in data]
+    if np.all(sample == np.round(sample)) and sample.min() >= 0 and sample.max() <= 255:
+        top = 255.0   # 8-bit values stored in a wider type
+    else:
+        top = max(float(np.percentile(sample, 99.9)), 1e-12)
+    return [np.clip(np.nan_to_num(d) * (255.0 / top), 0, 255).round().astype(np.uint8) for d in data]
 
 
 def _read_with_gdal(path):
@@ -110,12 +116,18 @@ def _read_with_gdal(path):
         return None
     if ds.GetGeoTransform(can_return_null=True) is None and not ds.GetProjection():
         return None   # a plain image: OpenCV reads it the same way
-    bands = [ds.GetRasterBand(i + 1) for i in range(ds.RasterCount)]
-    interp = [gdal.GetColorInterpretationName(b.GetColorInterpretation()).lower() for b in bands]
+    valid = np.ones((ds.RasterYSize, ds.RasterXSize), bool)
+    first, pixels = ds.GetRasterBand(1), ds
     try:
+        if first.GetColorTable() is not None:   # indices into a colour table: GDAL expands them
+            if first.GetNoDataValue() is not None:
+                valid &= first.ReadAsArray() != first.GetNoDataValue()
+            pixels = gdal.Translate("", ds, format="MEM", rgbExpand="rgba")
+        bands = [pixels.GetRasterBand(i + 1) for i in range(pixels.RasterCount)]
         data = [b.ReadAsArray() for b in bands]
     except RuntimeError as e:
         raise ImageError(f"{path}: cannot read its pixels ({e})") from None
+    interp = [gdal.GetColorInterpretationName(b.GetColorInterpretation()).lower() for b in bands]
     colour = {k: i for i, k in enumerate(interp) if k in ("red", "green", "blue")}
     if len(colour) == 3:
         order = [colour["blue"], colour["green"], colour["red"]]
@@ -123,18 +135,21 @@ def _read_with_gdal(path):
         order = [2, 1, 0]
     else:
         order = [0, 0, 0]
-    bgr = np.dstack([_to_uint8(data[i]) for i in order])
-    valid = np.ones(bgr.shape[:2], bool)
     if "alpha" in interp:
         valid &= data[interp.index("alpha")] > 0
     nodata = [b.GetNoDataValue() for b in bands]
     used = sorted(set(order))
     if all(nodata[i] is not None for i in used):
         # no-data where every colour band holds its nodata value
-        valid &= ~np.logical_and.reduce([data[i] == nodata[i] for i in used])
+        valid &= ~np.logical_and.reduce([np.isnan(data[i]) if math.isnan(nodata[i]) else data[i] == nodata[i]
+                                         for i in used])
+    for i in used:
+        if data[i].dtype.kind == "f":
+            valid &= np.isfinite(data[i])
     mask_flags = [b.GetMaskFlags() for b in bands]
     if any(f & gdal.GMF_PER_DATASET for f in mask_flags) and "alpha" not in interp:
         valid &= bands[0].GetMaskBand().ReadAsArray() > 0
+    bgr = np.dstack(_to_uint8([data[i] for i in order], valid))
     try:
         resolution, how = ground_resolution(ds)
         source = f"{how} -> {resolution:.4g} m/px"

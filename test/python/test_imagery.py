@@ -1,0 +1,122 @@
+"""Reading top views from GeoTIFFs as orthophoto tools write them (GDAL, in the test's own
+folder): the ground scale of each kind of CRS, the valid area from nodata and alpha, deeper
+samples and colour tables turned into the BGR the extraction weighs."""
+import math
+
+import numpy as np
+import pytest
+
+gdal = pytest.importorskip("osgeo.gdal")
+osr = pytest.importorskip("osgeo.osr")
+
+from canopy_mcl.perception.imagery import ImageError, read_top_view, resolution_of  # noqa: E402
+
+
+def orchard_rgb(h=60, w=80):
+    """RGB planes of a small scene: soil (R > G) with a green crown (G > R) in the middle."""
+    rgb = np.empty((3, h, w), np.uint8)
+    rgb[0], rgb[1], rgb[2] = 150, 130, 110
+    yy, xx = np.ogrid[:h, :w]
+    crown = (yy - h / 2) ** 2 + (xx - w / 2) ** 2 < 15 ** 2
+    rgb[0][crown], rgb[1][crown], rgb[2][crown] = 40, 90, 35
+    return rgb
+
+
+def write_geotiff(path, planes, epsg, geotransform, dtype=gdal.GDT_Byte, nodata=None, interp=None,
+                  colour_table=None):
+    bands, h, w = planes.shape
+    ds = gdal.GetDriverByName("GTiff").Create(str(path), w, h, bands, dtype)
+    ds.SetGeoTransform(geotransform)
+    srs = osr.SpatialReference()
+    srs.ImportFromEPSG(epsg)
+    ds.SetProjection(srs.ExportToWkt())
+    for i in range(bands):
+        band = ds.GetRasterBand(i + 1)
+        band.WriteArray(planes[i])
+        if nodata is not None:
+            band.SetNoDataValue(nodata)
+        if interp:
+            band.SetColorInterpretation(interp[i])
+        if colour_table is not None:
+            band.SetColorTable(colour_table)
+    ds.FlushCache()
+    ds = None
+    return str(path)
+
+
+def test_a_utm_orthophoto_gives_its_pixel_size_and_its_nodata_is_no_ground(tmp_path):
+    rgb = orchard_rgb()
+    rgb[:, :, :10] = 0   # outside the parcel
+    path = write_geotiff(tmp_path / "utm.tif", rgb, 32633, (600000.0, 0.2, 0, 4500000.0, 0, -0.2), nodata=0)
+    view = read_top_view(path)
+    assert view.resolution == pytest.approx(0.2) and "UTM zone 33N" in view.scale_source
+    assert view.valid is not None and (view.valid[:, :10] == 0).all() and (view.valid[:, 10:] == 255).all()
+    np.testing.assert_array_equal(view.bgr[..., ::-1], np.moveaxis(rgb, 0, -1))   # BGR of the RGB bands
+    assert resolution_of(view)[0] == pytest.approx(0.2)
+
+
+def test_web_mercator_units_shrink_to_ground_metres_at_the_images_latitude(tmp_path):
+    # 0.298 EPSG:3857 units a pixel at latitude 38.5 (geosam2's): 0.298 cos(38.5 deg) on the ground
+    lat = 38.5
+    y = 6378137.0 * math.log(math.tan(math.pi / 4 + math.radians(lat) / 2))
+    path = write_geotiff(tmp_path / "mercator.tif", orchard_rgb(), 3857, (1.0e6, 0.298, 0, y, 0, -0.298))
+    view = read_top_view(path)
+    assert view.resolution == pytest.approx(0.298 * math.cos(math.radians(lat)), rel=2e-3)
+    assert "latitude 38.50" in view.scale_source
+
+
+def test_a_geographic_crs_is_converted_from_degrees_at_the_images_latitude(tmp_path):
+    # 2e-6 degrees a pixel at latitude 45: 0.222 m north-south, 0.157 m east-west
+    path = write_geotiff(tmp_path / "wgs84.tif", orchard_rgb(), 4326, (9.0, 2e-6, 0, 45.0, 0, -2e-6))
+    view = read_top_view(path)
+    assert view.resolution == pytest.approx(math.sqrt(0.2223 * 0.1574), rel=3e-3)
+
+
+def test_a_crs_without_ground_scale_asks_for_the_resolution(tmp_path):
+    path = write_geotiff(tmp_path / "geocentric.tif", orchard_rgb(), 4978, (0.0, 1.0, 0, 0.0, 0, -1.0))
+    view = read_top_view(path)
+    assert view.resolution is None
+    with pytest.raises(ImageError, match="--resolution"):
+        resolution_of(view)
+
+
+def test_sixteen_bit_bands_keep_their_ratios_and_nodata_does_not_stretch_them(tmp_path):
+    # A 12-bit camera's values in 16-bit samples, the parcel's outside at 65535: one factor for
+    # all bands, so green against red (the vegetation index) is what the 8-bit image shows.
+    rgb = orchard_rgb()
+    deep = rgb.astype(np.uint16) * 16
+    deep[:, :5, :] = 65535
+    path = write_geotiff(tmp_path / "deep.tif", deep, 32633, (600000.0, 0.2, 0, 4500000.0, 0, -0.2),
+                         dtype=gdal.GDT_UInt16, nodata=65535)
+    view = read_top_view(path)
+    assert view.valid is not None and (view.valid[:5] == 0).all()
+    inside = view.bgr[5:].astype(float)[..., ::-1]            # RGB, valid rows
+    original = np.moveaxis(rgb, 0, -1)[5:].astype(float)
+    scale = inside / original
+    assert np.ptp(scale) < 0.05 and scale.mean() == pytest.approx(255 / 150, rel=0.02)
+
+
+def test_a_colour_table_is_expanded_and_its_nodata_index_is_no_ground(tmp_path):
+    table = gdal.ColorTable()
+    table.SetColorEntry(0, (0, 0, 0, 255))
+    table.SetColorEntry(1, (150, 130, 110, 255))
+    table.SetColorEntry(2, (40, 90, 35, 255))
+    index = np.ones((1, 60, 80), np.uint8)
+    index[0, 20:40, 30:50] = 2
+    index[0, :, :8] = 0
+    path = write_geotiff(tmp_path / "palette.tif", index, 32633, (600000.0, 0.2, 0, 4500000.0, 0, -0.2),
+                         nodata=0, interp=[gdal.GCI_PaletteIndex], colour_table=table)
+    view = read_top_view(path)
+    assert tuple(view.bgr[30, 40]) == (35, 90, 40) and tuple(view.bgr[5, 70]) == (110, 130, 150)
+    assert (view.valid[:, :8] == 0).all() and (view.valid[:, 8:] == 255).all()
+
+
+def test_an_alpha_band_marks_the_valid_area(tmp_path):
+    rgb = orchard_rgb()
+    alpha = np.full((1,) + rgb.shape[1:], 255, np.uint8)
+    alpha[0, -6:] = 0
+    path = write_geotiff(tmp_path / "rgba.tif", np.concatenate([rgb, alpha]), 32633,
+                         (600000.0, 0.2, 0, 4500000.0, 0, -0.2),
+                         interp=[gdal.GCI_RedBand, gdal.GCI_GreenBand, gdal.GCI_BlueBand, gdal.GCI_AlphaBand])
+    view = read_top_view(path)
+    assert (view.valid[-6:] == 0).all() and (view.valid[:-6] == 255).all()
