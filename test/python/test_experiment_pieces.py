@@ -108,6 +108,14 @@ def test_waypoints_name_the_problem(map_scene):
         plan("zigzag", g, cost, res)
 
 
+def squared_distance_px(cost, res, x, y):
+    """Each pixel's squared distance (px^2) to the map point (x, y) in metres."""
+    h, w = cost.shape
+    u, v = np.round(world_to_pixel(np.array([[x, y]]), res, h)[0]).astype(int)
+    yy, xx = np.ogrid[:h, :w]
+    return (xx - u) ** 2 + (yy - v) ** 2
+
+
 def test_a_crown_leaning_into_the_aisle_does_not_drop_a_task(map_scene):
     # A crown over one of the series of tasks' aisle points (the ground around it impassable,
     # farther than the 1 m a user's waypoint may move, nearer than a quarter of the row spacing,
@@ -116,14 +124,11 @@ def test_a_crown_leaning_into_the_aisle_does_not_drop_a_task(map_scene):
     gt, _, g, cost, res = map_scene
     before = plan("series_of_tasks", g, cost, res)
     label, x, y = before.waypoints[1]
-    h, w = cost.shape
-    u, v = np.round(world_to_pixel(np.array([[x, y]]), res, h)[0]).astype(int)
     reach = (1.0 + g.row_spacing / 4) / 2
     assert reach > 1.2, g.row_spacing
     r = int(round(reach / res))
     leaning = cost.copy()
-    yy, xx = np.ogrid[:h, :w]
-    leaning[(xx - u) ** 2 + (yy - v) ** 2 <= r * r] = np.inf
+    leaning[squared_distance_px(cost, res, x, y) <= r * r] = np.inf
     after = plan("series_of_tasks", g, leaning, res)
     assert [p[0] for p in after.waypoints] == [p[0] for p in before.waypoints]
     moved = [p for p in after.waypoints if p[0] == label][0]
@@ -150,11 +155,8 @@ def test_a_named_trajectory_leaves_out_a_start_that_canopies_close_off(map_scene
     gt, _, g, cost, res = map_scene
     before = plan("narrow_passage", g, cost, res)
     label, x, y = before.waypoints[0]
-    h, w = cost.shape
-    u, v = np.round(world_to_pixel(np.array([[x, y]]), res, h)[0]).astype(int)
     pocket = cost.copy()
-    yy, xx = np.ogrid[:h, :w]
-    ring = (xx - u) ** 2 + (yy - v) ** 2
+    ring = squared_distance_px(cost, res, x, y)
     r = int(round(1.0 / res))
     pocket[(ring > r * r) & (ring <= (r + 3) ** 2)] = np.inf
     after = plan("narrow_passage", g, pocket, res)
