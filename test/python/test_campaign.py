@@ -54,6 +54,10 @@ def test_a_campaign_on_a_local_dask_cluster_and_its_report(tmp_path):
     rep = tool("report", out)
     assert rep.returncode == 0, rep.stderr
     assert "| a_0-1 / wide_passage | 1.00 |" in rep.stdout and "convergence rate trunks" in rep.stdout
+    # each experiment in both of its noise setting's tables, neither wider than a screen's worth
+    rows = [line for line in rep.stdout.splitlines() if line.startswith("| a_0-1 / wide_passage |")]
+    assert len(rows) == 2 and all(row.count("|") - 1 <= 13 for row in rows), rows
+    assert "error after settling (m) canopies" in rep.stdout
     assert (out / "report" / "tables.md").exists() and (out / "report" / "experiments.csv").exists()
     assert cv2.imread(str(out / "report" / "figures" / "a_0-1__wide_passage__none.png")) is not None
     other = config(tmp_path, "other.yaml", repetitions=3)

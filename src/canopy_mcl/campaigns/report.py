@@ -20,6 +20,11 @@ from canopy_mcl.experiments.runner import read_repetition_csv
 
 # The experiment tables' metrics (final error only in the CSV: the paper's tables have none).
 COLUMNS = [(label.strip(), key, fmt) for label, key, fmt in metrics.TABLE_METRICS if key != "final_error"]
+# Printed as two tables a noise setting (canopies and trunks side by side, one table would be 23
+# columns wide): the paper's metrics, then the error of the pose a robot uses and the flag.
+PAPER_COLUMNS = [c for c in COLUMNS if c[1] in ("convergence_rate", "in_band_rate", "settling_time", "uncertainty",
+                                                 "variance", "valid_scan_rate")]
+POSE_COLUMNS = [c for c in COLUMNS if c not in PAPER_COLUMNS]
 
 
 @dataclass
@@ -51,15 +56,15 @@ def collect(c: Campaign, out_dir):
     return list(by_key.values())
 
 
-def markdown_table(experiments, instances):
-    head = ["experiment"] + [f"{label} {i}" for label, _, _ in COLUMNS for i in instances]
+def markdown_table(experiments, instances, columns=COLUMNS):
+    head = ["experiment"] + [f"{label} {i}" for label, _, _ in columns for i in instances]
     lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for e in experiments:
         name = f"{e.pair} / {e.trajectory}"
         missing = [f"{i} {d}/{p}" for i, (d, p) in e.repetitions.items() if d < p]
         if missing:
             name += f" (repetitions: {', '.join(missing)})"
-        cells = [metrics.format_value(e.metrics.get(i), key, fmt) for _, key, fmt in COLUMNS for i in instances]
+        cells = [metrics.format_value(e.metrics.get(i), key, fmt) for _, key, fmt in columns for i in instances]
         lines.append("| " + " | ".join([name] + cells) + " |")
     return "\n".join(lines)
 
@@ -115,7 +120,9 @@ def write_report(c: Campaign, out_dir, report_dir=None, figures=True, log=print)
     for k, n in enumerate(noises):
         group = [e for e in experiments if e.noise == n]
         parts += [f"## Noise: {n}" + (" (Table 6)" if k == 0 and len(noises) == 1 else ""), "",
-                  markdown_table(group, c.instances), ""]
+                  markdown_table(group, c.instances, PAPER_COLUMNS), "",
+                  "The pose a robot uses (the estimate composed with odometry) and the confidence flag:", "",
+                  markdown_table(group, c.instances, POSE_COLUMNS), ""]
     if len(noises) > 1:
         parts += ["## Means per noise setting (Tables 7-9)", "", noise_summary(experiments, noises, c.instances), ""]
     if {"canopies", "trunks"} <= set(c.instances):

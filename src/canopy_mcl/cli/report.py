@@ -1,7 +1,8 @@
 """report: a campaign's tables (as the paper's Tables 6-9) and figures (as its Figure 5).
 
 Reads the campaign folder run_campaign wrote (whatever has finished so far) and writes, into
-DIR/report (or --out): tables.md (a table per noise setting, canopies and trunks side by side),
+DIR/report (or --out): tables.md (two tables per noise setting, canopies and trunks side by side: the paper's
+metrics, then the pose error and the confidence flag),
 experiments.csv (the same, one row per experiment and instance) and figures/PAIR__TRAJECTORY__NOISE.png
 (each repetition's pose error and the mean +- std). Prints the tables.
 """
