@@ -84,3 +84,20 @@ def test_a_missing_image_is_named_with_its_path(tmp_path):
     (tmp_path / "bad.yaml").write_text("pairs: [\n")
     with pytest.raises(CampaignError, match="not valid YAML"):
         load(str(tmp_path / "bad.yaml"))
+
+
+def test_a_geotiff_pair_takes_its_scale_from_the_file_and_a_plain_image_must_give_one(tmp_path):
+    gdal, osr = pytest.importorskip("osgeo.gdal"), pytest.importorskip("osgeo.osr")
+    ds = gdal.GetDriverByName("GTiff").Create(str(tmp_path / "map.tif"), 40, 30, 3, gdal.GDT_Byte)
+    ds.SetGeoTransform((600000.0, 0.25, 0, 4500000.0, 0, -0.25))
+    srs = osr.SpatialReference()
+    srs.ImportFromEPSG(25830)   # ETRS89 / UTM 30N, as Spain's PNOA orthophotos
+    ds.SetProjection(srs.ExportToWkt())
+    ds = None
+    (tmp_path / "plain.jpg").write_bytes(b"")   # existence is all the config checks
+    c = parse(minimal(orchards=[], pairs=[{"map_image": "map.tif", "tracking_image": "plain.jpg"}]),
+              base_dir=str(tmp_path))
+    assert c.pairs[0].resolution == pytest.approx(0.25)
+    with pytest.raises(CampaignError, match=r"pairs\[0\]\.resolution: not given, and the map image gives none"):
+        parse(minimal(orchards=[], pairs=[{"map_image": "plain.jpg", "tracking_image": "map.tif"}]),
+              base_dir=str(tmp_path))

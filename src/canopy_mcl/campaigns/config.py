@@ -2,7 +2,8 @@
 
 A campaign is image pairs x trajectories x noise settings x instances x repetitions. Pairs come
 from synthetic orchards the campaign generates (`orchards`, then `{orchard, map, tracking}`
-snapshot indices) or from your own images (`{name, map_image, tracking_image, resolution}`).
+snapshot indices) or from your own images (`{name, map_image, tracking_image, resolution}`;
+resolution may be left out for a GeoTIFF map image, whose georeference gives it).
 Every key is checked: an unknown one, a missing file or a bad value is refused with the key's
 path (`pairs[2].tracking`) before any run starts.
 """
@@ -19,6 +20,7 @@ from canopy_mcl.experiments.runner import INSTANCES
 from canopy_mcl.experiments.noise import NoiseModel
 from canopy_mcl.synthetic.layout import OrchardSpec
 from canopy_mcl.experiments.trajectories import TRAJECTORIES
+from canopy_mcl.perception.imagery import ImageError, file_resolution
 
 
 class CampaignError(ValueError):
@@ -168,16 +170,22 @@ def parse(data, base_dir=".") -> Campaign:
                                         f"{o.snapshots} (0-{o.snapshots - 1})")
             pairs.append(Pair(str(p.get("name", f"{o.name}_{m}-{t}")), orchard=o.name, map=m, tracking=t))
         else:
-            _keys(p, PAIR_KEYS, where, required=("map_image", "tracking_image", "resolution"))
+            _keys(p, PAIR_KEYS, where, required=("map_image", "tracking_image"))
             images = {}
             for key in ("map_image", "tracking_image"):
                 path = os.path.join(base_dir, os.path.expanduser(str(p[key])))
                 if not os.path.isfile(path):
                     raise CampaignError(f"{where}.{key}: {path}: no such file")
                 images[key] = os.path.abspath(path)
-            res = _number(p, "resolution", where)
-            if not res > 0:
-                raise CampaignError(f"{where}.resolution: must be > 0 m/px, got {res}")
+            if "resolution" in p:
+                res = _number(p, "resolution", where)
+                if not res > 0:
+                    raise CampaignError(f"{where}.resolution: must be > 0 m/px, got {res}")
+            else:   # as run_experiment: a GeoTIFF's own scale
+                try:
+                    res = file_resolution(images["map_image"])[0]
+                except ImageError as e:
+                    raise CampaignError(f"{where}.resolution: not given, and the map image gives none: {e}") from None
             name = p.get("name", os.path.splitext(os.path.basename(images["tracking_image"]))[0])
             pairs.append(Pair(str(name), resolution=res, **images))
     _unique([p.name for p in pairs], "pairs")

@@ -195,6 +195,21 @@ def read_top_view(path) -> TopView:
     return view
 
 
+def file_resolution(path):
+    """(metres per pixel, how it was found) from a file's georeference, without reading its
+    pixels; ImageError when it has none or it gives no ground scale."""
+    from osgeo import gdal
+    gdal.UseExceptions()
+    try:
+        ds = gdal.Open(path)
+    except RuntimeError:
+        ds = None
+    if ds is None:
+        raise ImageError(f"{path}: no georeference (GDAL cannot open it)")
+    resolution, how = ground_resolution(ds)
+    return resolution, f"read from the file ({how} -> {resolution:.4g} m/px)"
+
+
 def resolution_of(view: TopView, given=None):
     """(metres per pixel, how it was found): `given` when set, else the image's georeference;
     ImageError when neither is there, saying how to give one."""
