@@ -9,18 +9,23 @@ repetitions of one trajectory each:
 - coarse: averaged down to 0.3 m/px with black fill, tracked under other light;
 - cool / dark: tracked under a cooler, brighter light (exposure 1.2, white balance -10 %, blur 1
   px, JPEG 50) or a darker, warmer one (0.6, +15 %, 1 px, JPEG 50);
-- rgba: the rotated parcel as a PNG whose fill is transparent (alpha 0) over green pixels.
+- rgba: the rotated parcel as a PNG whose fill is transparent (alpha 0) over green pixels;
+- left / bottom: the parcel's left or bottom three fifths as a parcel of its own (white fill,
+  no georeference), tracked under other light: parcels the tools have not seen, of the same
+  imagery.
 
 Prints a Markdown table (variant, image, trajectory, convergence, in-band rate, error after
 settling) and writes it with each experiment's results under OUT.
 
-    python3 bench/real_image_variants.py OUT [--repetitions 3] [--trajectory narrow_passage]
+    python3 bench/real_image_variants.py OUT [--repetitions 3] [--trajectory narrow_passage|all]
+        [--variants rotated,strip,...] [--images olive_puglia_229,...|all]
 """
 import argparse
 import json
 import os
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -56,6 +61,27 @@ def variants(name, view):
     rgba = np.dstack([turned, np.where(turned.min(axis=2) >= 250, 0, 255).astype(np.uint8)])
     rgba[rgba[..., 3] == 0, :3] = (40, 90, 40)
     yield "rgba", rgba, other_light(turned), view.resolution
+    h, w = white.shape[:2]
+    for part, crop in (("left", white[:, : w * 3 // 5]), ("bottom", white[h * 2 // 5:])):
+        crop = np.ascontiguousarray(crop)
+        yield part, crop, other_light(crop, (crop.min(axis=2) < 250).astype(np.uint8) * 255), view.resolution
+
+
+def run_one(map_image, tracking_image, resolution, trajectory, repetitions, out):
+    """One run_experiment, canopies; the table's last three cells (or the refusal)."""
+    cmd = ["/usr/bin/python3", RUN_EXPERIMENT, "--map-image", map_image, "--tracking-image", tracking_image,
+           "--trajectory", trajectory, "--instance", "canopies", "--repetitions", str(repetitions),
+           "--out", out, "--overwrite"]
+    if resolution is not None:
+        cmd += ["--resolution", str(resolution)]
+    run = subprocess.run(cmd, capture_output=True, text=True)
+    if run.returncode != 0:
+        return f"refused: {run.stderr.strip().splitlines()[-1]} | | |"
+    with open(os.path.join(out, "metrics.json")) as f:
+        m = json.load(f)["canopies"]
+    error = m["error_after_settling"]
+    return (f"{round(m['convergence_rate'] * m['repetitions'])}/{m['repetitions']} | "
+            f"{m['in_band_rate']:.3f} | {'-' if error is None else f'{error:.3f}'} |")
 
 
 def main(argv=None):
@@ -64,18 +90,30 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("out")
     p.add_argument("--repetitions", type=int, default=3)
-    p.add_argument("--trajectory", default="narrow_passage")
-    p.add_argument("--images", default="olive_puglia_229,olive_puglia_6,olive_puglia_156,geosam2_google_small_orchard")
+    p.add_argument("--jobs", type=int, default=1, help="experiments at a time")
+    p.add_argument("--trajectory", default="narrow_passage", help="a named trajectory, or 'all'")
+    p.add_argument("--variants", default="rotated,strip,coarse,cool,dark,rgba",
+                   help="comma-separated, of: rotated, strip, coarse, cool, dark, rgba, left, bottom")
+    p.add_argument("--images", default="olive_puglia_229,olive_puglia_6,olive_puglia_156,geosam2_google_small_orchard",
+                   help="comma-separated names of the shared real images, or 'all'")
     args = p.parse_args(argv)
     if not os.path.isdir(REAL):
         print(f"no real data at {REAL}", file=sys.stderr)
         return 2
+    from canopy_mcl.experiments.trajectories import TRAJECTORIES
+    trajectories = TRAJECTORIES if args.trajectory == "all" else args.trajectory.split(",")
+    wanted = set(args.variants.split(","))
+    if args.images == "all":
+        args.images = ",".join(sorted(os.path.splitext(f)[0] for f in os.listdir(REAL) if f.endswith(".tif")))
+    jobs = []   # (first cells, run_one's arguments)
     rows = ["| variant | image | trajectory | converged | in-band rate | error after settling m |",
             "| --- | --- | --- | --- | --- | --- |"]
     for name in args.images.split(","):
         source = os.path.join(REAL, name + ".tif")
         view = read_top_view(source)
         for variant, map_bgr, tracking, resolution in variants(name, view):
+            if variant.split()[0] not in wanted:
+                continue
             folder = os.path.join(args.out, name, variant.split()[0])
             os.makedirs(folder, exist_ok=True)
             map_image = source
@@ -84,21 +122,13 @@ def main(argv=None):
                 cv2.imwrite(map_image, map_bgr)
             tracking_image = os.path.join(folder, "tracking.jpg")
             cv2.imwrite(tracking_image, tracking, [cv2.IMWRITE_JPEG_QUALITY, 95])
-            cmd = ["/usr/bin/python3", RUN_EXPERIMENT, "--map-image", map_image, "--tracking-image", tracking_image,
-                   "--trajectory", args.trajectory, "--instance", "canopies", "--repetitions", str(args.repetitions),
-                   "--out", os.path.join(folder, "experiment"), "--overwrite"]
-            if resolution is not None:
-                cmd += ["--resolution", str(resolution)]
-            run = subprocess.run(cmd, capture_output=True, text=True)
-            if run.returncode != 0:
-                rows.append(f"| {variant} | {name} | {args.trajectory} | refused: {run.stderr.strip().splitlines()[-1]} | | |")
-            else:
-                with open(os.path.join(folder, "experiment", "metrics.json")) as f:
-                    m = json.load(f)["canopies"]
-                error = m["error_after_settling"]
-                rows.append(f"| {variant} | {name} | {args.trajectory} | "
-                            f"{round(m['convergence_rate'] * m['repetitions'])}/{m['repetitions']} | "
-                            f"{m['in_band_rate']:.3f} | {'-' if error is None else f'{error:.3f}'} |")
+            for trajectory in trajectories:
+                jobs.append((f"| {variant} | {name} | {trajectory} | ",
+                             (map_image, tracking_image, resolution, trajectory, args.repetitions,
+                              os.path.join(folder, "experiment" if len(trajectories) == 1 else trajectory))))
+    with ThreadPoolExecutor(args.jobs) as pool:   # each experiment is a process of its own
+        for (cells, _), result in zip(jobs, pool.map(lambda job: run_one(*job[1]), jobs)):
+            rows.append(cells + result)
             print(rows[-1], flush=True)
     write_table(args.out, rows)
     return 0
