@@ -35,36 +35,52 @@ REAL = os.path.join(HERE, "..", "..", "shared", "data", "real")
 RUN_EXPERIMENT = os.path.join(HERE, "..", "scripts", "run_experiment")
 
 
-def variants(name, view):
-    """(variant, map image, tracking image, resolution or None to read it from the file)."""
+VARIANTS = ("rotated", "strip", "coarse", "cool", "dark", "rgba", "left", "bottom")
+
+
+def variants(name, view, wanted=VARIANTS):
+    """(variant, map image, tracking image, resolution or None to read it from the file), of
+    those in `wanted`."""
+    from canopy_mcl.perception.evaluation import other_light, rotated_in_fill as rotated
+    white = view.bgr.copy()
+    white[view.valid == 0] = 255
+    turned = rotated(white, 12)
+    if "rotated" in wanted:
+        yield "rotated", turned, other_light(turned), view.resolution
+    if "strip" in wanted:
+        yield strip(view, white)
+    if "coarse" in wanted:
+        black = view.bgr.copy()
+        black[view.valid == 0] = 0
+        coarse = cv2.resize(black, None, fx=view.resolution / 0.3, fy=view.resolution / 0.3, interpolation=cv2.INTER_AREA)
+        yield "coarse 0.3 m/px", coarse, other_light(coarse, (coarse.max(axis=2) > 5).astype(np.uint8) * 255), 0.3
+    if "cool" in wanted:
+        yield "cool", None, other_light(view.bgr, view.valid, 1.2, -0.1, 1.0, 50), None
+    if "dark" in wanted:
+        yield "dark", None, other_light(view.bgr, view.valid, 0.6, 0.15, 1.0, 50), None
+    if "rgba" in wanted:
+        rgba = np.dstack([turned, np.where(turned.min(axis=2) >= 250, 0, 255).astype(np.uint8)])
+        rgba[rgba[..., 3] == 0, :3] = (40, 90, 40)
+        yield "rgba", rgba, other_light(turned), view.resolution
+    h, w = white.shape[:2]
+    for part, crop in (("left", white[:, : w * 3 // 5]), ("bottom", white[h * 2 // 5:])):
+        if part in wanted:
+            crop = np.ascontiguousarray(crop)
+            yield part, crop, other_light(crop, (crop.min(axis=2) < 250).astype(np.uint8) * 255), view.resolution
+
+
+def strip(view, white):
+    """A band three row spacings wide cut along the rows (turned onto the image's x axis)."""
     from canopy_mcl.perception.evaluation import other_light, rotated_in_fill as rotated
     from canopy_mcl.perception.geometry import find_rows
     from canopy_mcl import _core
     from canopy_mcl.experiments.runner import _centroids, pixel_to_world
-    white = view.bgr.copy()
-    white[view.valid == 0] = 255
-    turned = rotated(white, 12)
-    yield "rotated", turned, other_light(turned), view.resolution
-    # the strip: rows turned onto the image's x axis, a band of three row spacings
     ex = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)
     g = find_rows(pixel_to_world(_centroids(ex), view.resolution, view.bgr.shape[0]))
     level = rotated(white, -np.degrees(np.arctan2(g.direction[1], g.direction[0])))
     band = int(round(3 * g.row_spacing / view.resolution))
-    strip = level[level.shape[0] // 2 - band // 2: level.shape[0] // 2 + band // 2].copy()
-    yield "strip", strip, other_light(strip, (strip.min(axis=2) < 250).astype(np.uint8) * 255), view.resolution
-    black = view.bgr.copy()
-    black[view.valid == 0] = 0
-    coarse = cv2.resize(black, None, fx=view.resolution / 0.3, fy=view.resolution / 0.3, interpolation=cv2.INTER_AREA)
-    yield "coarse 0.3 m/px", coarse, other_light(coarse, (coarse.max(axis=2) > 5).astype(np.uint8) * 255), 0.3
-    yield "cool", None, other_light(view.bgr, view.valid, 1.2, -0.1, 1.0, 50), None
-    yield "dark", None, other_light(view.bgr, view.valid, 0.6, 0.15, 1.0, 50), None
-    rgba = np.dstack([turned, np.where(turned.min(axis=2) >= 250, 0, 255).astype(np.uint8)])
-    rgba[rgba[..., 3] == 0, :3] = (40, 90, 40)
-    yield "rgba", rgba, other_light(turned), view.resolution
-    h, w = white.shape[:2]
-    for part, crop in (("left", white[:, : w * 3 // 5]), ("bottom", white[h * 2 // 5:])):
-        crop = np.ascontiguousarray(crop)
-        yield part, crop, other_light(crop, (crop.min(axis=2) < 250).astype(np.uint8) * 255), view.resolution
+    band_px = level[level.shape[0] // 2 - band // 2: level.shape[0] // 2 + band // 2].copy()
+    return "strip", band_px, other_light(band_px, (band_px.min(axis=2) < 250).astype(np.uint8) * 255), view.resolution
 
 
 def run_one(map_image, tracking_image, resolution, trajectory, repetitions, out):
@@ -75,10 +91,13 @@ def run_one(map_image, tracking_image, resolution, trajectory, repetitions, out)
     if resolution is not None:
         cmd += ["--resolution", str(resolution)]
     run = subprocess.run(cmd, capture_output=True, text=True)
-    if run.returncode != 0:
-        return f"refused: {run.stderr.strip().splitlines()[-1]} | | |"
-    with open(os.path.join(out, "metrics.json")) as f:
-        m = json.load(f)["canopies"]
+    if run.returncode != 0:   # refused, or killed (no message): the table goes on
+        return f"refused: {(run.stderr.strip().splitlines() or [f'exit status {run.returncode}'])[-1]} | | |"
+    try:
+        with open(os.path.join(out, "metrics.json")) as f:
+            m = json.load(f)["canopies"]
+    except (OSError, ValueError, KeyError) as e:
+        return f"no metrics: {e} | | |"
     error = m["error_after_settling"]
     return (f"{round(m['convergence_rate'] * m['repetitions'])}/{m['repetitions']} | "
             f"{m['in_band_rate']:.3f} | {'-' if error is None else f'{error:.3f}'} |")
@@ -101,19 +120,23 @@ def main(argv=None):
         print(f"no real data at {REAL}", file=sys.stderr)
         return 2
     from canopy_mcl.experiments.trajectories import TRAJECTORIES
-    trajectories = TRAJECTORIES if args.trajectory == "all" else args.trajectory.split(",")
-    wanted = set(args.variants.split(","))
-    if args.images == "all":
-        args.images = ",".join(sorted(os.path.splitext(f)[0] for f in os.listdir(REAL) if f.endswith(".tif")))
+    trajectories = TRAJECTORIES if args.trajectory == "all" else [t.strip() for t in args.trajectory.split(",")]
+    wanted = {v.strip() for v in args.variants.split(",")}
+    images = sorted(os.path.splitext(f)[0] for f in os.listdir(REAL) if f.endswith(".tif"))
+    names = images if args.images == "all" else [n.strip() for n in args.images.split(",")]
+    for what, given, known in (("trajectory", trajectories, TRAJECTORIES), ("variant", wanted, VARIANTS),
+                               ("image", names, images)):
+        unknown = sorted(set(given) - set(known))
+        if unknown:
+            print(f"unknown {what} {', '.join(unknown)} (known: {', '.join(known)})", file=sys.stderr)
+            return 2
     jobs = []   # (first cells, run_one's arguments)
     rows = ["| variant | image | trajectory | converged | in-band rate | error after settling m |",
             "| --- | --- | --- | --- | --- | --- |"]
-    for name in args.images.split(","):
+    for name in names:
         source = os.path.join(REAL, name + ".tif")
         view = read_top_view(source)
-        for variant, map_bgr, tracking, resolution in variants(name, view):
-            if variant.split()[0] not in wanted:
-                continue
+        for variant, map_bgr, tracking, resolution in variants(name, view, wanted):
             folder = os.path.join(args.out, name, variant.split()[0])
             os.makedirs(folder, exist_ok=True)
             map_image = source

@@ -120,3 +120,44 @@ def test_an_alpha_band_marks_the_valid_area(tmp_path):
                          interp=[gdal.GCI_RedBand, gdal.GCI_GreenBand, gdal.GCI_BlueBand, gdal.GCI_AlphaBand])
     view = read_top_view(path)
     assert (view.valid[-6:] == 0).all() and (view.valid[:-6] == 255).all()
+
+
+def test_float_reflectance_is_scaled_and_its_nan_and_nodata_are_no_ground(tmp_path):
+    rgb = orchard_rgb().astype(np.float32) / 1000.0   # reflectance-like, 0.04-0.15
+    rgb[:, :4, :] = np.nan                            # no value at all
+    rgb[:, -4:, :] = -1.0                             # the file's nodata value
+    rgb[1, 10, 10] = np.inf                           # one broken sample
+    path = write_geotiff(tmp_path / "float.tif", rgb, 32633, (600000.0, 0.2, 0, 4500000.0, 0, -0.2),
+                         dtype=gdal.GDT_Float32, nodata=-1.0)
+    view = read_top_view(path)
+    assert (view.valid[:4] == 0).all() and (view.valid[-4:] == 0).all() and view.valid[10, 10] == 0
+    inside = view.bgr[4:-4].astype(float)[..., ::-1]
+    original = np.moveaxis(orchard_rgb(), 0, -1)[4:-4].astype(float)
+    keep = np.ones(inside.shape[:2], bool)
+    keep[10 - 4, 10] = False
+    scale = inside[keep] / original[keep]
+    assert np.ptp(scale) < 0.05 and scale.mean() == pytest.approx(255 / 150, rel=0.02)
+
+
+def test_eight_bit_values_in_sixteen_bit_samples_are_read_as_they_are(tmp_path):
+    rgb = orchard_rgb()
+    path = write_geotiff(tmp_path / "wide.tif", rgb.astype(np.uint16), 32633, (600000.0, 0.2, 0, 4500000.0, 0, -0.2),
+                         dtype=gdal.GDT_UInt16)
+    np.testing.assert_array_equal(read_top_view(path).bgr[..., ::-1], np.moveaxis(rgb, 0, -1))
+
+
+def test_a_colour_tables_mask_band_marks_the_valid_area(tmp_path):
+    table = gdal.ColorTable()
+    table.SetColorEntry(0, (150, 130, 110, 255))
+    table.SetColorEntry(1, (40, 90, 35, 255))
+    index = np.zeros((1, 60, 80), np.uint8)
+    path = write_geotiff(tmp_path / "masked.tif", index, 32633, (600000.0, 0.2, 0, 4500000.0, 0, -0.2),
+                         interp=[gdal.GCI_PaletteIndex], colour_table=table)
+    ds = gdal.Open(path, gdal.GA_Update)
+    ds.CreateMaskBand(gdal.GMF_PER_DATASET)
+    mask = np.full((60, 80), 255, np.uint8)
+    mask[:, :8] = 0
+    ds.GetRasterBand(1).GetMaskBand().WriteArray(mask)
+    ds = None
+    view = read_top_view(path)
+    assert (view.valid[:, :8] == 0).all() and (view.valid[:, 8:] == 255).all()

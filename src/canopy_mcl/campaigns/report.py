@@ -2,8 +2,9 @@
 
 One experiment is a (pair, trajectory, noise) of the campaign; its metrics per instance are
 computed over its finished repetitions from their per-step CSVs, exactly as run_experiment
-computes them. Tables, one per noise setting (Table 6 is the noise-free one; Tables 7-9 vary
-the noise): a row per experiment, canopies and trunks side by side. With several noise settings,
+computes them. Tables, two per noise setting (Table 6 is the noise-free one; Tables 7-9 vary
+the noise): a row per experiment, canopies and trunks side by side; the paper's metrics, then
+the errors after settling and the confidence flag. With several noise settings,
 also a table of the means per noise setting. Figures: per experiment, each repetition's error
 and the mean +- std over repetitions (as Figure 5).
 """
@@ -121,7 +122,8 @@ def write_report(c: Campaign, out_dir, report_dir=None, figures=True, log=print)
         group = [e for e in experiments if e.noise == n]
         parts += [f"## Noise: {n}" + (" (Table 6)" if k == 0 and len(noises) == 1 else ""), "",
                   markdown_table(group, c.instances, PAPER_COLUMNS), "",
-                  "The pose a robot uses (the estimate composed with odometry) and the confidence flag:", "",
+                  "Error after settling (of the pose a robot uses: the estimate composed with odometry; the "
+                  "held estimate's, as the paper; at filter updates) and the confidence flag:", "",
                   markdown_table(group, c.instances, POSE_COLUMNS), ""]
     if len(noises) > 1:
         parts += ["## Means per noise setting (Tables 7-9)", "", noise_summary(experiments, noises, c.instances), ""]

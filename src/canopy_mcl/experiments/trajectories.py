@@ -224,14 +224,15 @@ def _in_one_open_area(pixels, named, passable, under_canopy, skipped):
     at = areas(passable)
     if len(set(at)) > 1 and under_canopy is not None:
         relaxed = under_canopy()
-        at = areas(np.isfinite(relaxed))
+        at = areas(passable | np.isfinite(relaxed))
     if len(set(at)) == 1:
         return pixels, named, relaxed
     counts = {a: at.count(a) for a in at}
     main = next(a for a in at if counts[a] == max(counts.values()))   # of the largest, the earliest point's
     for label, a in zip(named, at):
         if a != main:
-            skipped.append(f"waypoint {label} cannot be reached from the others: canopies close it off")
+            skipped.insert(0, f"waypoint {label} cannot be reached from the others: canopies or the valid "
+                              "area's edge close it off")
     keep = [k for k, a in enumerate(at) if a == main]
     return [pixels[k] for k in keep], [named[k] for k in keep], relaxed
 
@@ -292,7 +293,8 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
     map (canopy_mcl._core.traversal_cost of the map's canopy mask). A waypoint on an impassable
     pixel moves to the nearest passable one within snap_m (a named trajectory's lattice points
     within a quarter of the row spacing, if that is more); farther, TrajectoryError (a named
-    trajectory leaves out its lattice points beyond the parcel instead).
+    trajectory leaves out its lattice points beyond the parcel instead, and those in open ground
+    closed off from the ground most of its points share).
 
     under_canopy: a callable giving a cost map on which the robot may pass under crowns (not at
     their trunks): a segment whose path would detour more than DETOUR_FACTOR times its straight
@@ -339,11 +341,14 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
                 raise
             skipped.append(str(e))
     relaxed = None
-    if not waypoints and len(pixels) >= 2:
-        pixels, named, relaxed = _in_one_open_area(pixels, named, passable, under_canopy, skipped)
     if len(pixels) < 2:
         raise TrajectoryError(f"trajectory '{name}': {len(pixels)} of its {len(points)} waypoints lie on passable "
                               f"ground in the image ({'; '.join(skipped[:2])})")
+    if not waypoints:
+        pixels, named, relaxed = _in_one_open_area(pixels, named, passable, under_canopy, skipped)
+        if len(pixels) < 2:
+            raise TrajectoryError(f"trajectory '{name}': no two of its waypoints can be reached from one another "
+                                  f"({'; '.join(skipped[:2])})")
     path = [np.array([pixels[0]])]
     kept = [0]
     a, la = pixels[0], named[0]

@@ -94,15 +94,25 @@ def _to_uint8(bands, valid):
     and no-data values do not stretch the scale."""
     if all(b.dtype == np.uint8 for b in bands):
         return bands
-    data = [b.astype(np.float64) for b in bands]
-    sample = np.concatenate([d[valid & np.isfinite(d)] for d in data])
+    # The scale from a sample in the bands' own type (a 100 MP orthophoto in float64 copies
+    # would take gigabytes); the bands then converted one at a time.
+    sample = np.concatenate([b[valid][::max(1, int(valid.sum()) // 200000)] for b in bands])
+    if sample.dtype.kind == "f":
+        sample = sample[np.isfinite(sample)]
     if not sample.size:
-        return [np.zeros(d.shape, np.uint8) for d in data]
-    if np.all(sample == np.round(sample)) and sample.min() >= 0 and sample.max() <= 255:
+        return [np.zeros(b.shape, np.uint8) for b in bands]
+    if sample.dtype.kind in "iu" and all(0 <= b[valid].min() and b[valid].max() <= 255 for b in bands):
         top = 255.0   # 8-bit values stored in a wider type
     else:
         top = max(float(np.percentile(sample, 99.9)), 1e-12)
-    return [np.clip(np.nan_to_num(d) * (255.0 / top), 0, 255).round().astype(np.uint8) for d in data]
+    out = []
+    for b in bands:
+        scaled = b.astype(np.float32) * np.float32(255.0 / top)
+        out.append(np.clip(np.nan_to_num(scaled, nan=0.0, posinf=0.0, neginf=0.0), 0, 255).round().astype(np.uint8))
+    return out
+
+
+GEOREFERENCED_SUFFIXES = (".tif", ".tiff", ".vrt", ".jp2", ".img")   # read with GDAL, for their georeference
 
 
 def _read_with_gdal(path):
@@ -122,6 +132,8 @@ def _read_with_gdal(path):
         if first.GetColorTable() is not None:   # indices into a colour table: GDAL expands them
             if first.GetNoDataValue() is not None:
                 valid &= first.ReadAsArray() != first.GetNoDataValue()
+            if first.GetMaskFlags() & gdal.GMF_PER_DATASET:   # the expansion's alpha does not carry it
+                valid &= first.GetMaskBand().ReadAsArray() > 0
             pixels = gdal.Translate("", ds, format="MEM", rgbExpand="rgba")
         bands = [pixels.GetRasterBand(i + 1) for i in range(pixels.RasterCount)]
         data = [b.ReadAsArray() for b in bands]
@@ -179,7 +191,7 @@ def read_top_view(path) -> TopView:
     """The image at `path` (any format OpenCV or GDAL reads); ImageError names the problem."""
     if not os.path.isfile(path):
         raise ImageError(f"{path}: no such file")
-    view = _read_with_gdal(path) if path.lower().endswith((".tif", ".tiff", ".vrt", ".jp2", ".img")) else None
+    view = _read_with_gdal(path) if path.lower().endswith(GEOREFERENCED_SUFFIXES) else None
     if view is None:
         _check_complete(path)
         bgr = cv2.imread(path, cv2.IMREAD_COLOR)
@@ -199,6 +211,8 @@ def file_resolution(path):
     """(metres per pixel, how it was found) from a file's georeference, without reading its
     pixels; ImageError when it has none or it gives no ground scale."""
     from osgeo import gdal
+    if not path.lower().endswith(GEOREFERENCED_SUFFIXES):   # as read_top_view: other images carry none
+        raise ImageError(f"{path}: no georeference (only {', '.join(GEOREFERENCED_SUFFIXES)} files carry one here)")
     gdal.UseExceptions()
     try:
         ds = gdal.Open(path)
