@@ -4,7 +4,8 @@ import sys
 
 from canopy_mcl import _core
 from canopy_mcl.perception.imagery import read_top_view
-from canopy_mcl.cli.common import add_scale_args, add_soil_hue_arg, extract_trees, run, scale_from, soil_hue_note, write_image
+from canopy_mcl.cli.common import (DefaultsHelpFormatter, add_scale_args, add_soil_hue_arg, extract_trees, run, scale_from,
+                                   soil_hue_note, write_image)
 from canopy_mcl.perception.drawing import draw_map_preview
 
 
@@ -14,7 +15,7 @@ def parser():
         description="Build the canopy map of a top-view orchard image: canopy outlines occupied "
                     "(a canopy's 3 edge pixels), interiors unknown, background free, as map_server YAML + PGM. The "
                     "map frame is y-up with its origin at the image's bottom-left corner.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=DefaultsHelpFormatter)
     p.add_argument("image", help="top-view image (GeoTIFF, or any format OpenCV reads)")
     add_scale_args(p)
     p.add_argument("--out", required=True, help="output prefix: writes PREFIX.yaml and PREFIX.pgm")

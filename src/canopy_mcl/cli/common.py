@@ -1,5 +1,6 @@
 """Shared bits of the command-line tools: reading images and their scale, reporting errors the
 same way."""
+import argparse
 import math
 import os
 import sys
@@ -7,6 +8,16 @@ import sys
 import cv2
 
 from canopy_mcl.perception.imagery import ImageError, TopView, resolution_of
+
+
+class DefaultsHelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows an option's default where it has one: not '(default: None)' after an option whose
+    help says what happens without it, nor after a required one or a flag."""
+
+    def _get_help_string(self, action):
+        if action.default is None or action.required or action.default is False or "(default" in (action.help or ""):
+            return action.help
+        return super()._get_help_string(action)
 
 
 class ToolError(Exception):

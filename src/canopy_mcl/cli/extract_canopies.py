@@ -3,8 +3,8 @@ import argparse
 import sys
 
 from canopy_mcl.perception.imagery import read_top_view
-from canopy_mcl.cli.common import (add_scale_args, add_soil_hue_arg, check_output, extract_trees, run, scale_from,
-                                   soil_hue_note, write_image)
+from canopy_mcl.cli.common import (DefaultsHelpFormatter, add_scale_args, add_soil_hue_arg, check_output, extract_trees,
+                                   run, scale_from, soil_hue_note, write_image)
 
 
 def parser():
@@ -13,7 +13,7 @@ def parser():
         description="Extract the canopies of a top-view orchard image and write a mask (255 = canopy): "
                     "by default the trees' crowns, one connected component per tree (count them), or "
                     "with --canopy-area the whole canopy area as the map uses it.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=DefaultsHelpFormatter)
     p.add_argument("image", help="top-view image (GeoTIFF, or any format OpenCV reads: JPEG, PNG...)")
     p.add_argument("--out", required=True, help="mask file to write (PNG)")
     add_scale_args(p)

@@ -4,6 +4,7 @@ import os
 import sys
 import time
 
+from canopy_mcl.cli.common import DefaultsHelpFormatter
 from canopy_mcl.synthetic import (MAP_RESOLUTION, STREAM_RESOLUTION, DatasetRequest, OrchardSpec,
                                   Vehicle, write_dataset)
 
@@ -34,7 +35,7 @@ def parser():
         description="Synthesize a top-view orchard: K UAV snapshots of the same block at "
                     "different hours and seasons, with canopy masks and ground truth "
                     "(ground_truth.yaml). Deterministic for a given seed.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=DefaultsHelpFormatter)
     p.add_argument("--out", required=True, help="output folder (created if missing)")
     p.add_argument("--seed", type=int, default=1, help="random seed: same seed, same orchard")
     p.add_argument("--snapshots", type=_positive(int), default=4,
