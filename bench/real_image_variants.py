@@ -44,7 +44,7 @@ def variants(name, view, wanted=VARIANTS):
     from canopy_mcl.perception.evaluation import other_light, rotated_in_fill as rotated
     white = view.bgr.copy()
     white[view.valid == 0] = 255
-    turned = rotated(white, 12)
+    turned = rotated(white, 12) if {"rotated", "rgba"} & set(wanted) else None
     if "rotated" in wanted:
         yield "rotated", turned, other_light(turned), view.resolution
     if "strip" in wanted:

@@ -30,6 +30,33 @@ def grass_orchard(tmp_path_factory):
 
 
 @pytest.fixture
+def write_geotiff():
+    """write(path, planes (bands, H, W), epsg, geotransform, dtype=GDT_Byte, nodata=None,
+    interp=None, colour_table=None) -> path: a GeoTIFF as orthophoto tools write one (GDAL)."""
+    gdal, osr = pytest.importorskip("osgeo.gdal"), pytest.importorskip("osgeo.osr")
+
+    def write(path, planes, epsg, geotransform, dtype=gdal.GDT_Byte, nodata=None, interp=None, colour_table=None):
+        bands, h, w = planes.shape
+        ds = gdal.GetDriverByName("GTiff").Create(str(path), w, h, bands, dtype)
+        ds.SetGeoTransform(geotransform)
+        srs = osr.SpatialReference()
+        srs.ImportFromEPSG(epsg)
+        ds.SetProjection(srs.ExportToWkt())
+        for i in range(bands):
+            band = ds.GetRasterBand(i + 1)
+            band.WriteArray(planes[i])
+            if nodata is not None:
+                band.SetNoDataValue(nodata)
+            if interp:
+                band.SetColorInterpretation(interp[i])
+            if colour_table is not None:
+                band.SetColorTable(colour_table)
+        ds.FlushCache()
+        return str(path)
+    return write
+
+
+@pytest.fixture
 def real_data():
     if not os.path.isdir(REAL_DATA):
         pytest.skip(f"real orchard data not found at {REAL_DATA} (only present in CI and on "

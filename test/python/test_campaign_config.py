@@ -2,6 +2,7 @@
 import math
 import os
 
+import numpy as np
 import pytest
 import yaml
 
@@ -86,14 +87,9 @@ def test_a_missing_image_is_named_with_its_path(tmp_path):
         load(str(tmp_path / "bad.yaml"))
 
 
-def test_a_geotiff_pair_takes_its_scale_from_the_file_and_a_plain_image_must_give_one(tmp_path):
-    gdal, osr = pytest.importorskip("osgeo.gdal"), pytest.importorskip("osgeo.osr")
-    ds = gdal.GetDriverByName("GTiff").Create(str(tmp_path / "map.tif"), 40, 30, 3, gdal.GDT_Byte)
-    ds.SetGeoTransform((600000.0, 0.25, 0, 4500000.0, 0, -0.25))
-    srs = osr.SpatialReference()
-    srs.ImportFromEPSG(25830)   # ETRS89 / UTM 30N, as Spain's PNOA orthophotos
-    ds.SetProjection(srs.ExportToWkt())
-    ds = None
+def test_a_geotiff_pair_takes_its_scale_from_the_file_and_a_plain_image_must_give_one(tmp_path, write_geotiff):
+    # ETRS89 / UTM 30N (EPSG:25830), as Spain's PNOA orthophotos
+    write_geotiff(tmp_path / "map.tif", np.zeros((3, 30, 40), np.uint8), 25830, (600000.0, 0.25, 0, 4500000.0, 0, -0.25))
     (tmp_path / "plain.jpg").write_bytes(b"")   # existence is all the config checks
     c = parse(minimal(orchards=[], pairs=[{"map_image": "map.tif", "tracking_image": "plain.jpg"}]),
               base_dir=str(tmp_path))

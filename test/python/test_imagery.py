@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 gdal = pytest.importorskip("osgeo.gdal")
-osr = pytest.importorskip("osgeo.osr")
 
 from canopy_mcl.perception.imagery import ImageError, read_top_view, resolution_of  # noqa: E402
 
@@ -22,29 +21,7 @@ def orchard_rgb(h=60, w=80):
     return rgb
 
 
-def write_geotiff(path, planes, epsg, geotransform, dtype=gdal.GDT_Byte, nodata=None, interp=None,
-                  colour_table=None):
-    bands, h, w = planes.shape
-    ds = gdal.GetDriverByName("GTiff").Create(str(path), w, h, bands, dtype)
-    ds.SetGeoTransform(geotransform)
-    srs = osr.SpatialReference()
-    srs.ImportFromEPSG(epsg)
-    ds.SetProjection(srs.ExportToWkt())
-    for i in range(bands):
-        band = ds.GetRasterBand(i + 1)
-        band.WriteArray(planes[i])
-        if nodata is not None:
-            band.SetNoDataValue(nodata)
-        if interp:
-            band.SetColorInterpretation(interp[i])
-        if colour_table is not None:
-            band.SetColorTable(colour_table)
-    ds.FlushCache()
-    ds = None
-    return str(path)
-
-
-def test_a_utm_orthophoto_gives_its_pixel_size_and_its_nodata_is_no_ground(tmp_path):
+def test_a_utm_orthophoto_gives_its_pixel_size_and_its_nodata_is_no_ground(tmp_path, write_geotiff):
     rgb = orchard_rgb()
     rgb[:, :, :10] = 0   # outside the parcel
     path = write_geotiff(tmp_path / "utm.tif", rgb, 32633, (600000.0, 0.2, 0, 4500000.0, 0, -0.2), nodata=0)
@@ -55,7 +32,7 @@ def test_a_utm_orthophoto_gives_its_pixel_size_and_its_nodata_is_no_ground(tmp_p
     assert resolution_of(view)[0] == pytest.approx(0.2)
 
 
-def test_web_mercator_units_shrink_to_ground_metres_at_the_images_latitude(tmp_path):
+def test_web_mercator_units_shrink_to_ground_metres_at_the_images_latitude(tmp_path, write_geotiff):
     # 0.298 EPSG:3857 units a pixel at latitude 38.5 (geosam2's): 0.298 cos(38.5 deg) on the ground
     lat = 38.5
     y = 6378137.0 * math.log(math.tan(math.pi / 4 + math.radians(lat) / 2))
@@ -65,14 +42,14 @@ def test_web_mercator_units_shrink_to_ground_metres_at_the_images_latitude(tmp_p
     assert "latitude 38.50" in view.scale_source
 
 
-def test_a_geographic_crs_is_converted_from_degrees_at_the_images_latitude(tmp_path):
+def test_a_geographic_crs_is_converted_from_degrees_at_the_images_latitude(tmp_path, write_geotiff):
     # 2e-6 degrees a pixel at latitude 45: 0.222 m north-south, 0.157 m east-west
     path = write_geotiff(tmp_path / "wgs84.tif", orchard_rgb(), 4326, (9.0, 2e-6, 0, 45.0, 0, -2e-6))
     view = read_top_view(path)
     assert view.resolution == pytest.approx(math.sqrt(0.2223 * 0.1574), rel=3e-3)
 
 
-def test_a_crs_without_ground_scale_asks_for_the_resolution(tmp_path):
+def test_a_crs_without_ground_scale_asks_for_the_resolution(tmp_path, write_geotiff):
     path = write_geotiff(tmp_path / "geocentric.tif", orchard_rgb(), 4978, (0.0, 1.0, 0, 0.0, 0, -1.0))
     view = read_top_view(path)
     assert view.resolution is None
@@ -80,7 +57,7 @@ def test_a_crs_without_ground_scale_asks_for_the_resolution(tmp_path):
         resolution_of(view)
 
 
-def test_sixteen_bit_bands_keep_their_ratios_and_nodata_does_not_stretch_them(tmp_path):
+def test_sixteen_bit_bands_keep_their_ratios_and_nodata_does_not_stretch_them(tmp_path, write_geotiff):
     # A 12-bit camera's values in 16-bit samples, the parcel's outside at 65535: one factor for
     # all bands, so green against red (the vegetation index) is what the 8-bit image shows.
     rgb = orchard_rgb()
@@ -96,7 +73,7 @@ def test_sixteen_bit_bands_keep_their_ratios_and_nodata_does_not_stretch_them(tm
     assert np.ptp(scale) < 0.05 and scale.mean() == pytest.approx(255 / 150, rel=0.02)
 
 
-def test_a_colour_table_is_expanded_and_its_nodata_index_is_no_ground(tmp_path):
+def test_a_colour_table_is_expanded_and_its_nodata_index_is_no_ground(tmp_path, write_geotiff):
     table = gdal.ColorTable()
     table.SetColorEntry(0, (0, 0, 0, 255))
     table.SetColorEntry(1, (150, 130, 110, 255))
@@ -111,7 +88,7 @@ def test_a_colour_table_is_expanded_and_its_nodata_index_is_no_ground(tmp_path):
     assert (view.valid[:, :8] == 0).all() and (view.valid[:, 8:] == 255).all()
 
 
-def test_an_alpha_band_marks_the_valid_area(tmp_path):
+def test_an_alpha_band_marks_the_valid_area(tmp_path, write_geotiff):
     rgb = orchard_rgb()
     alpha = np.full((1,) + rgb.shape[1:], 255, np.uint8)
     alpha[0, -6:] = 0
@@ -122,7 +99,7 @@ def test_an_alpha_band_marks_the_valid_area(tmp_path):
     assert (view.valid[-6:] == 0).all() and (view.valid[:-6] == 255).all()
 
 
-def test_float_reflectance_is_scaled_and_its_nan_and_nodata_are_no_ground(tmp_path):
+def test_float_reflectance_is_scaled_and_its_nan_and_nodata_are_no_ground(tmp_path, write_geotiff):
     rgb = orchard_rgb().astype(np.float32) / 1000.0   # reflectance-like, 0.04-0.15
     rgb[:, :4, :] = np.nan                            # no value at all
     rgb[:, -4:, :] = -1.0                             # the file's nodata value
@@ -139,14 +116,14 @@ def test_float_reflectance_is_scaled_and_its_nan_and_nodata_are_no_ground(tmp_pa
     assert np.ptp(scale) < 0.05 and scale.mean() == pytest.approx(255 / 150, rel=0.02)
 
 
-def test_eight_bit_values_in_sixteen_bit_samples_are_read_as_they_are(tmp_path):
+def test_eight_bit_values_in_sixteen_bit_samples_are_read_as_they_are(tmp_path, write_geotiff):
     rgb = orchard_rgb()
     path = write_geotiff(tmp_path / "wide.tif", rgb.astype(np.uint16), 32633, (600000.0, 0.2, 0, 4500000.0, 0, -0.2),
                          dtype=gdal.GDT_UInt16)
     np.testing.assert_array_equal(read_top_view(path).bgr[..., ::-1], np.moveaxis(rgb, 0, -1))
 
 
-def test_a_colour_tables_mask_band_marks_the_valid_area(tmp_path):
+def test_a_colour_tables_mask_band_marks_the_valid_area(tmp_path, write_geotiff):
     table = gdal.ColorTable()
     table.SetColorEntry(0, (150, 130, 110, 255))
     table.SetColorEntry(1, (40, 90, 35, 255))

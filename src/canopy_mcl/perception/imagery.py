@@ -96,15 +96,17 @@ def _to_uint8(bands, valid):
         return bands
     # The scale from a sample in the bands' own type (a 100 MP orthophoto in float64 copies
     # would take gigabytes); the bands then converted one at a time.
-    sample = np.concatenate([b[valid][::max(1, int(valid.sum()) // 200000)] for b in bands])
+    inside = [b[valid] for b in bands]
+    sample = np.concatenate([i[::max(1, i.size // 200000)] for i in inside])
     if sample.dtype.kind == "f":
         sample = sample[np.isfinite(sample)]
     if not sample.size:
         return [np.zeros(b.shape, np.uint8) for b in bands]
-    if sample.dtype.kind in "iu" and all(0 <= b[valid].min() and b[valid].max() <= 255 for b in bands):
+    if sample.dtype.kind in "iu" and all(i.min() >= 0 and i.max() <= 255 for i in inside):
         top = 255.0   # 8-bit values stored in a wider type
     else:
         top = max(float(np.percentile(sample, 99.9)), 1e-12)
+    del inside, sample   # before the float copies
     out = []
     for b in bands:
         scaled = b.astype(np.float32) * np.float32(255.0 / top)
@@ -115,13 +117,22 @@ def _to_uint8(bands, valid):
 GEOREFERENCED_SUFFIXES = (".tif", ".tiff", ".vrt", ".jp2", ".img")   # read with GDAL, for their georeference
 
 
-def _read_with_gdal(path):
+def _open_with_gdal(path):
+    """The GDAL dataset of `path`, or None when it carries no georeference GDAL can read: only
+    the suffixes in GEOREFERENCED_SUFFIXES are tried, other images are OpenCV's."""
+    if not path.lower().endswith(GEOREFERENCED_SUFFIXES):
+        return None
     from osgeo import gdal
     gdal.UseExceptions()
     try:
-        ds = gdal.Open(path)
+        return gdal.Open(path)
     except RuntimeError:
         return None
+
+
+def _read_with_gdal(path):
+    from osgeo import gdal
+    ds = _open_with_gdal(path)
     if ds is None or ds.RasterCount < 1:
         return None
     if ds.GetGeoTransform(can_return_null=True) is None and not ds.GetProjection():
@@ -191,7 +202,7 @@ def read_top_view(path) -> TopView:
     """The image at `path` (any format OpenCV or GDAL reads); ImageError names the problem."""
     if not os.path.isfile(path):
         raise ImageError(f"{path}: no such file")
-    view = _read_with_gdal(path) if path.lower().endswith(GEOREFERENCED_SUFFIXES) else None
+    view = _read_with_gdal(path)
     if view is None:
         _check_complete(path)
         bgr = cv2.imread(path, cv2.IMREAD_COLOR)
@@ -210,14 +221,9 @@ def read_top_view(path) -> TopView:
 def file_resolution(path):
     """(metres per pixel, how it was found) from a file's georeference, without reading its
     pixels; ImageError when it has none or it gives no ground scale."""
-    from osgeo import gdal
     if not path.lower().endswith(GEOREFERENCED_SUFFIXES):   # as read_top_view: other images carry none
         raise ImageError(f"{path}: no georeference (only {', '.join(GEOREFERENCED_SUFFIXES)} files carry one here)")
-    gdal.UseExceptions()
-    try:
-        ds = gdal.Open(path)
-    except RuntimeError:
-        ds = None
+    ds = _open_with_gdal(path)
     if ds is None:
         raise ImageError(f"{path}: no georeference (GDAL cannot open it)")
     resolution, how = ground_resolution(ds)
