@@ -45,31 +45,35 @@ def localization_demo(gt, orchard_dir, res, out):
     t0 = time.perf_counter()
     result = run(scene.maps["canopies"], scene.scan_masks["canopies"], res, poses, scan_valid=scene.scan_valid)
     elapsed = time.perf_counter() - t0
-    t, err = result.errors()
-    for k in range(0, len(t), 60):   # every 2 s
+    t, err = result.errors()          # the held estimate (the paper's): settling, as the metrics
+    _, pose_err = result.pose_errors()  # the pose at every step (what a robot uses)
+    for k in range(0, len(t), 150):   # every 5 s
         if not np.isnan(err[k]):
-            print(f"  t {t[k]:5.1f} s  error {err[k]:6.2f} m  particles {result.particles[k]:5d}")
+            print(f"  t {t[k]:5.1f} s  error {pose_err[k]:6.2f} m (held estimate {err[k]:6.2f} m)  "
+                  f"particles {result.particles[k]:5d}")
     settle = first_in_band(t, err)
     valid = np.mean(result.scan_valid)
     plot = os.path.join(out, "localization_error.png")
-    _plot_error(t, err, settle, plot)
+    _plot_error(t, pose_err, err, settle, plot)
     duration = t[-1]
     print(f"{duration:.0f} s of driving localized in {elapsed:.1f} s "
           f"({duration / elapsed:.0f}x real time); valid scans {valid:.0%}")
     if settle is None:
-        print(f"did NOT converge (final error {err[-1]:.2f} m) -> {plot}")
+        print(f"did NOT converge (final error {pose_err[-1]:.2f} m) -> {plot}")
     else:
-        after = err[t >= settle]
-        print(f"settling time {settle:.1f} s, mean error after settling {np.nanmean(after):.3f} m, "
-              f"final error {err[-1]:.3f} m -> {plot}")
+        after = t >= settle
+        print(f"settling time {settle:.1f} s, mean error after settling {np.nanmean(pose_err[after]):.3f} m "
+              f"(held estimate, as the paper: {np.nanmean(err[after]):.3f} m), final error {pose_err[-1]:.3f} m "
+              f"-> {plot}")
 
 
-def _plot_error(t, err, settle, path):
+def _plot_error(t, pose_err, held_err, settle, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(8, 3.5), dpi=110)
-    ax.plot(t, err, lw=1.2, label="position error")
+    ax.plot(t, held_err, lw=0.8, color="0.6", label="held estimate (the paper's)")
+    ax.plot(t, pose_err, lw=1.2, label="pose at every step")
     ax.axhline(1.0, color="grey", ls="--", lw=1, label="1 m band")
     if settle is not None:
         ax.axvline(settle, color="green", ls=":", lw=1, label=f"settling {settle:.1f} s")
