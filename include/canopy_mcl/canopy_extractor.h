@@ -71,7 +71,8 @@ struct CanopyExtractorParams {
                                        // radius, against the index in units of its spread
   double seed_separation = 0.8;        // seeds: the relief's minima, one within this many radii
   double seed_depth_fraction = 0.0;    // ... at least this fraction of the median seed's depth
-  double crown_reach = 1.3;            // a tree's crown ends this many radii from its seed
+  double crown_reach = 1.0;            // a tree's crown ends this many radii from its seed (the
+                                       // radius is a large crown's: farther is shadow or grass)
   double noise_area_m2 = 0.5;          // crowns under this are noise...
   double min_area_fraction = 0.15;     // ... and under this fraction of the median crown
   double shade_fraction = 0.15;        // a tree shows its own shade: its darkest tenth below

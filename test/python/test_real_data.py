@@ -136,11 +136,11 @@ def test_auto_mode_detects_the_trees_of_a_grassed_orchard(real_data, record_prop
           f"onto the image's edges (label_offset): {auto_registered}")
     for name, s in (("auto", auto), ("paper", paper)):
         record_property(f"geosam_{name}_f1", round(s.f1, 3))
-    # issue 12 asks for 0.95; the labels sit 0.26 m off the image's edges and their outlines
-    # reach further east than the crowns' dark part (docs/perception.md). 0.857 at the image's
-    # own pixels, 0.903 segmented at the working resolution, 0.925 since grass without a shade
-    # of its own is not a tree (0.961 against the labels moved onto the edges).
-    assert auto.f1 >= 0.91, str(auto)
+    # issue 12 asks for 0.95. 0.857 at the image's own pixels, 0.903 segmented at the working
+    # resolution, 0.925 since grass without a shade of its own is not a tree, 0.957 since a tree
+    # ends one crown radius from its seed (crown_reach 1.3 -> 1.0: the grass strip and shadow
+    # beside a crown no longer pull its centroid away from the label's).
+    assert auto.f1 >= 0.95, str(auto)
     assert auto_registered.f1 >= 0.95, str(auto_registered)
     # the paper's fixed band joins grass and trees into one region here
     assert paper.f1 < 0.2, str(paper)
