@@ -96,7 +96,7 @@ def test_crowns_cut_by_the_parcels_edge_are_trees_when_half_of_them_shows(real_d
     """The labelled crowns within 3 m of a parcel's no-data edge: found as a tree unless the edge
     leaves less than half a crown (border_fraction). Until the relief outside the valid area was
     masked, its extrapolation there hid such crowns: recall 0.597 of these 159, 0.654 after, 0.635
-    segmented at the working resolution (the parcels' F1 0.878 -> 0.890)."""
+    segmented at the working resolution (the parcels' F1 0.878 -> 0.890), 0.667 with crown_reach 1."""
     scores = []
     for view, polygons, trees in puglia_parcels(real_data).values():
         h, w = view.bgr.shape[:2]
