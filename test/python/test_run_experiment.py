@@ -65,10 +65,12 @@ def test_bad_input_fails_with_a_message_and_leaves_nothing_behind(default_orchar
     narrow.write_text("initial_heading_min: -0.1\ninitial_heading_max: 0.1\n")
     soil = tmp_path / "soil.png"
     cv2.imwrite(str(soil), np.full((400, 400, 3), (70, 95, 135), np.uint8))
-    scattered = tmp_path / "scattered.png"   # a few trees at random: no rows
+    # Trees at random: no rows. 25 of them: of 12 (as until commit 2caf2a8), 9 fell in two bands
+    # that the hedgerow fallback may take for rows or not by a few decimetres of one centroid.
+    scattered = tmp_path / "scattered.png"
     img = np.full((1500, 1500, 3), (70, 95, 135), np.uint8)
-    for x, y in rng.integers(100, 1400, (12, 2)):
-        cv2.circle(img, (int(x), int(y)), 60, (40, 120, 70), -1)
+    for x, y in rng.integers(100, 1400, (25, 2)):
+        cv2.circle(img, (int(x), int(y)), 40, (40, 120, 70), -1)
     cv2.imwrite(str(scattered), img)
     common = ["--resolution", res, "--repetitions", 1]
     cases = [
