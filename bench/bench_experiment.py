@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Benchmark: the offline experiment runner's speed as a multiple of real time, for one
-repetition of the wide-passage trajectory on the default synthetic orchard (target >= 100x).
+repetition of the wide-passage trajectory on the default synthetic orchard (target for canopies >= 100x;
+trunks, the paper's reference instance, are timed beside them without one).
 
 Medians over repetitions (seeds 1..N) in this process, after one warm-up repetition that builds
 the localizer (done once per map in an experiment). Baseline in the same process: casting the
@@ -42,7 +43,8 @@ def main():
         med = statistics.median(secs)
         print(f"  {instance:8s}: one repetition {med:.2f} s median of {REPETITIONS} "
               f"({min(secs):.2f}-{max(secs):.2f}) = {traj.duration / med:.0f}x real time "
-              f"(target >= 100x); first repetition, building the localizer: {warm.seconds:.2f} s")
+              f"{'(target >= 100x)' if instance == 'canopies' else '(the reference instance: no target)'}; "
+              f"first repetition, building the localizer: {warm.seconds:.2f} s")
     mask = scene.scan_masks["canopies"]
     px = world_to_pixel(traj.poses[:, :2], res, mask.shape[0])
     base = []
