@@ -99,3 +99,17 @@ def test_an_irregular_grove_is_refused_with_the_reason():
         find_rows(rng.random((150, 2)) * 80)
     with pytest.raises(GeometryError, match="too few"):
         find_rows(planting(1, 4, 7.0, 5.0))
+
+
+def test_a_few_trees_at_random_are_not_taken_for_hedges():
+    # Few points lie near some set of parallel lines by chance (11 at random: the best of the
+    # waves tried reaches a concentration of 0.76 in the median of 30 draws): the lines must beat
+    # what chance reaches with that many points. Points truly on lines still pass.
+    rng = np.random.default_rng(0)
+    taken = sum(hedgerow_basis(rng.random((n, 2)) * 40) is not None for n in (8, 11, 16, 25) for _ in range(10))
+    assert taken == 0, f"{taken} of 40 random groves taken for hedges"
+    a = np.radians(15.0)
+    u, n = np.array([np.cos(a), np.sin(a)]), np.array([-np.sin(a), np.cos(a)])
+    pts = np.array([t * u + r * 6.0 * n + rng.normal(0, 0.15, 2)
+                    for r in range(3) for t in np.cumsum(rng.uniform(2.5, 5.5, 5))])
+    assert hedgerow_basis(pts) is not None, "15 pieces on three lines are hedges"

@@ -180,7 +180,9 @@ def hedgerow_basis(pts, min_concentration=0.6, min_on_lines=0.75):
     (direction 0-180 degrees in 0.5 degree steps, wavelength 0.8-3 times the median
     nearest-neighbour distance, finer waves being its harmonics) where |mean exp(i k.p)| is
     largest. That concentration must reach `min_concentration` (points on lines: near 1; an
-    irregular grove: near 0), and `min_on_lines` of the canopies must lie within a quarter
+    irregular grove: near 0) and what chance alone reaches with this many canopies (the best of
+    the M waves tried over N random points: about sqrt(ln M / N), 0.99 for 11 points, 0.65 for
+    25, below 0.6 from 30 on), and `min_on_lines` of the canopies must lie within a quarter
     spacing of the lines."""
     from scipy.spatial import cKDTree
     if len(pts) < 6:
@@ -199,7 +201,9 @@ def hedgerow_basis(pts, min_concentration=0.6, min_on_lines=0.75):
         if r[a] > best[0]:
             best = (float(r[a]), a, w)
     concentration, a, row_spacing = best
-    if concentration < min_concentration:
+    # a few points lie near some set of lines by chance: of 11 at random, 9 in two bands
+    chance = np.sqrt(np.log(len(angles) * len(wavelengths)) / len(pts))
+    if concentration < max(min_concentration, chance):
         return None
     n = normals[a]
     u = np.array([-n[1], n[0]])
