@@ -73,6 +73,8 @@ struct CanopyExtractorParams {
   double seed_depth_fraction = 0.0;    // ... at least this fraction of the median seed's depth
   double crown_reach = 1.0;            // a tree's crown ends this many radii from its seed (the
                                        // radius is a large crown's: farther is shadow or grass)
+  double position_reach = 1.3;         // where a tree stands: the centroid of its crown grown
+                                       // this far, lobes and all (the trunk reference's trunks)
   double noise_area_m2 = 0.5;          // crowns under this are noise...
   double min_area_fraction = 0.15;     // ... and under this fraction of the median crown
   double shade_fraction = 0.15;        // a tree shows its own shade: its darkest tenth below
@@ -90,7 +92,10 @@ struct CanopyExtractorParams {
 struct DetectedCanopy {
   std::vector<cv::Point> contour;  // image pixels
   double area_m2 = 0.0;
-  cv::Point2d centroid_px;         // image pixels (x right, y down)
+  cv::Point2d centroid_px;         // image pixels (x right, y down): of `contour`
+  cv::Point2d position_px;         // image pixels: where the tree stands (auto mode: the centroid
+                                   // of its whole crown, CrownSegmentation::positions; paper
+                                   // mode: centroid_px)
 };
 
 struct CanopyExtraction {

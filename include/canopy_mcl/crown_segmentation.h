@@ -8,6 +8,8 @@
 
 #include <opencv2/core.hpp>
 
+#include <vector>
+
 #include "canopy_mcl/canopy_extractor.h"
 
 namespace canopy_mcl {
@@ -18,6 +20,9 @@ struct CrownSegmentation {
   cv::Mat canopy;            // CV_8UC1 at `scale`, 255 = canopy area: the
                              // vegetation regions that hold a tree, whole (what maps show)
   cv::Mat valid;             // CV_8UC1 at `scale`, 255 = valid area
+  std::vector<cv::Point2d> positions;  // [1..crowns], at `scale`: where each tree stands, the
+                                       // centroid of its crown grown to position_reach radii
+                                       // ((-1, -1) if it has no pixels there; [0] unused)
   int crowns = 0;
   double scale = 1.0;        // pixels of labels, canopy and valid per image pixel: 1 / an
                              // integer (a finer image), or 1 (a coarser one: segmented above

@@ -47,6 +47,7 @@ void setAutoOptions(CanopyExtractorParams& p, const py::dict& options) {
       {"seed_separation", &CanopyExtractorParams::seed_separation},
       {"seed_depth_fraction", &CanopyExtractorParams::seed_depth_fraction},
       {"crown_reach", &CanopyExtractorParams::crown_reach},
+      {"position_reach", &CanopyExtractorParams::position_reach},
       {"noise_area_m2", &CanopyExtractorParams::noise_area_m2},
       {"min_area_fraction", &CanopyExtractorParams::min_area_fraction},
       {"shade_fraction", &CanopyExtractorParams::shade_fraction},
@@ -76,6 +77,7 @@ py::dict extractionDict(const CanopyExtraction& result) {
     d["contour"] = contour;
     d["area_m2"] = c.area_m2;
     d["centroid_px"] = py::make_tuple(c.centroid_px.x, c.centroid_px.y);
+    d["position_px"] = py::make_tuple(c.position_px.x, c.position_px.y);
     canopies.append(d);
   }
   py::dict out;
@@ -515,7 +517,7 @@ PYBIND11_MODULE(_core, m) {
         py::arg("options") = py::dict(), py::arg("soil_hue") = std::string(toString(defaults.soil_hue)),
         "Canopy extraction (paper Algorithm 1 or the adaptive 'auto' mode) on a BGR uint8 image. "
         "Returns a dict: mask (uint8, 255 = canopy area), canopies (list of dicts: contour N x 2 "
-        "px, area_m2, centroid_px; in auto mode one per tree), trees (uint8, the canopies' crowns, "
+        "px, area_m2, centroid_px, position_px (where the tree stands: auto mode, its whole crown's centroid; paper mode, centroid_px); in auto mode one per tree), trees (uint8, the canopies' crowns, "
         "one 8-connected component each), valid (uint8, 255 = the image's valid area), "
         "vegetation_threshold, crown_radius_m, soil_hue_used (whether auto mode's soil-hue rule was "
         "applied), valid_area_m2, "

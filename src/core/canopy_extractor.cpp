@@ -67,6 +67,7 @@ void validate(const cv::Mat& bgr, double metres_per_pixel, const CanopyExtractor
   requireFinite(p.seed_separation, "seed_separation", true);
   requireFinite(p.seed_depth_fraction, "seed_depth_fraction", false);
   requireFinite(p.crown_reach, "crown_reach", true);
+  requireFinite(p.position_reach, "position_reach", true);
   requireFinite(p.border_fraction, "border_fraction", false);
   requireFinite(p.shade_fraction, "shade_fraction", false);
   if (p.radius_percentile > 1.0)
@@ -139,13 +140,21 @@ cv::Mat fullSize(const cv::Mat& small, cv::Size size, const cv::Mat& known) {
 
 // Contours of a working-resolution mask, at the image's resolution (pixel centres map to pixel
 // centres): the outer ones, or with `hierarchy` the outer ones and their holes.
+// With `labels`, `label_of` receives the label under each contour's first point (a pixel of
+// the region it outlines).
 std::vector<std::vector<cv::Point>> scaledContours(const cv::Mat& mask, double scale,
-                                                   std::vector<cv::Vec4i>* hierarchy = nullptr) {
+                                                   std::vector<cv::Vec4i>* hierarchy = nullptr,
+                                                   const cv::Mat* labels = nullptr,
+                                                   std::vector<int32_t>* label_of = nullptr) {
   std::vector<std::vector<cv::Point>> contours;
   if (hierarchy)
     cv::findContours(mask, contours, *hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_SIMPLE);
   else
     cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+  if (labels && label_of) {
+    label_of->clear();
+    for (const auto& c : contours) label_of->push_back(c.empty() ? 0 : labels->at<int32_t>(c[0]));
+  }
   if (scale == 1.0) return contours;
   const double k = 1.0 / scale;
   for (auto& c : contours)
@@ -171,14 +180,22 @@ void extractAuto(const cv::Mat& bgr, const cv::Mat& known_valid, double metres_p
   out.soil_hue_used = crowns.soil_hue_used;
   out.min_area_used_m2 = crowns.min_area_m2;
   // Trees are 8-separated, so each outer contour is one tree.
-  std::vector<std::vector<cv::Point>> contours = scaledContours(crowns.labels > 0, crowns.scale);
+  std::vector<int32_t> tree_of;
+  std::vector<std::vector<cv::Point>> contours =
+      scaledContours(crowns.labels > 0, crowns.scale, nullptr, &crowns.labels, &tree_of);
   const double px_area = metres_per_pixel * metres_per_pixel;
-  for (auto& c : contours) {
+  const double k = 1.0 / crowns.scale;
+  for (size_t i = 0; i < contours.size(); ++i) {
+    auto& c = contours[i];
     const cv::Moments m = cv::moments(c);
     if (m.m00 <= 0) continue;
     DetectedCanopy canopy;
     canopy.area_m2 = m.m00 * px_area;
     canopy.centroid_px = {m.m10 / m.m00, m.m01 / m.m00};
+    const int32_t t = tree_of[i];
+    const bool placed = t > 0 && static_cast<size_t>(t) < crowns.positions.size() && crowns.positions[t].x >= 0;
+    canopy.position_px = placed ? cv::Point2d((crowns.positions[t].x + 0.5) * k - 0.5, (crowns.positions[t].y + 0.5) * k - 0.5)
+                                : canopy.centroid_px;
     canopy.contour = std::move(c);
     out.canopies.push_back(std::move(canopy));
   }
@@ -228,6 +245,7 @@ void extractPaper(const cv::Mat& bgr, const cv::Mat& known_valid, double metres_
     DetectedCanopy canopy;
     canopy.area_m2 = areas[i] * px_area;
     canopy.centroid_px = {m.m10 / m.m00, m.m01 / m.m00};
+    canopy.position_px = canopy.centroid_px;
     canopy.contour = contours[i];
     out.canopies.push_back(std::move(canopy));
     kept.push_back(std::move(contours[i]));

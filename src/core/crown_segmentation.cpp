@@ -331,6 +331,22 @@ CrownSegmentation segmentAtWorkingScale(const cv::Mat& img, const cv::Mat& known
   // colour), which would pull a tree's outline and centre away.
   cv::Mat labels = seededWatershed(relief, seed_labels, fg, p.crown_reach * radius);
   cutBetweenLabels(labels);
+  // Where each tree stands: the centroid of its crown grown as far as position_reach radii, lobes
+  // and all (the counted crown above stops at crown_reach, where the shadow or grass beside it
+  // would pull its centroid; that cut is lopsided wherever the seed is off the crown's centre).
+  std::vector<cv::Point3d> grown_sums;  // per seed label: sum x, sum y, pixels
+  {
+    cv::Mat grown = seededWatershed(relief, seed_labels, fg, p.position_reach * radius);
+    cutBetweenLabels(grown);
+    double max_seed;
+    cv::minMaxLoc(seed_labels, nullptr, &max_seed);
+    grown_sums.assign(static_cast<size_t>(max_seed) + 1, cv::Point3d(0, 0, 0));
+    for (int y = 0; y < grown.rows; ++y) {
+      const int32_t* g = grown.ptr<int32_t>(y);
+      for (int x = 0; x < grown.cols; ++x)
+        if (g[x]) grown_sums[g[x]] += cv::Point3d(x, y, 1);
+    }
+  }
 
   // Fragments under min_area_fraction of the median crown (and under noise_area_m2) are noise.
   // A crown that the valid area's edge cuts to under border_fraction of the median is the next
@@ -358,10 +374,15 @@ CrownSegmentation segmentAtWorkingScale(const cv::Mat& img, const cv::Mat& known
   const std::vector<uint8_t> shaded = ownShade(img, labels, valid, area, p.shade_fraction);
   std::vector<int32_t> renumber(n + 1, 0);
   std::vector<uint8_t> canopy_of(n + 1, 0);
+  out.positions.assign(1, cv::Point2d(0, 0));
   for (int i = 1; i <= n; ++i) {
     if (!area[i] || area[i] < min_area || !shaded[i]) continue;
     canopy_of[i] = 1;
-    if (!(at_edge[i] && area[i] < p.border_fraction * median)) renumber[i] = ++out.crowns;
+    if (!(at_edge[i] && area[i] < p.border_fraction * median)) {
+      renumber[i] = ++out.crowns;
+      const cv::Point3d g = static_cast<size_t>(i) < grown_sums.size() ? grown_sums[i] : cv::Point3d(0, 0, 0);
+      out.positions.push_back(g.z > 0 ? cv::Point2d(g.x / g.z, g.y / g.z) : cv::Point2d(-1, -1));
+    }
   }
 
   // Canopy area: the foreground's regions that hold a crown, whole; gaps in the foliage (holes
@@ -439,6 +460,9 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
   down(out.labels);
   down(out.canopy);
   down(out.valid);
+  const double kx = static_cast<double>(bgr.cols) / fine.width, ky = static_cast<double>(bgr.rows) / fine.height;
+  for (size_t i = 1; i < out.positions.size(); ++i)
+    out.positions[i] = {(out.positions[i].x + 0.5) * kx - 0.5, (out.positions[i].y + 0.5) * ky - 0.5};
   if (!known_valid.empty()) out.valid.setTo(0, known_valid == 0);
   out.labels.setTo(0, out.valid == 0);
   out.canopy &= out.valid;

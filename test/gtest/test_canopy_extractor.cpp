@@ -176,6 +176,32 @@ TEST(CanopyExtractor, AutoModeSplitsTouchingCrownsIntoTrees) {
   EXPECT_LT(cv::countNonZero(r.trees(cv::Rect(118, 120, 15, 1))), 15) << "... but cut between two trees";
 }
 
+// Where a tree stands (position_px, the trunk reference's trunks) is its whole crown's centroid;
+// the counted crown stops one crown radius from its seed, so a lobe beyond that moves only the
+// position.
+TEST(CanopyExtractor, AutoModePlacesATreeAtItsWholeCrownsCentroid) {
+  const double res = 0.1;
+  cv::Mat img = soil(700, 300), lobed = cv::Mat::zeros(img.size(), CV_8UC1);
+  for (int k = 0; k < 5; ++k) cv::circle(img, {80 + 120 * k, 80}, 25, kLeafBgr, cv::FILLED);
+  cv::circle(lobed, {300, 210}, 25, cv::Scalar(255), cv::FILLED);
+  cv::rectangle(lobed, {315, 198}, {334, 222}, cv::Scalar(255), cv::FILLED);  // a lobe east, out to 1.35 radii
+  img.setTo(kLeafBgr, lobed);
+  const cv::Moments whole = cv::moments(lobed, true);
+  const cv::Point2d centre(whole.m10 / whole.m00, whole.m01 / whole.m00);
+  const CanopyExtraction r = extractCanopies(img, res);
+  ASSERT_EQ(r.canopies.size(), 6u);
+  for (const DetectedCanopy& c : r.canopies) {
+    if (c.centroid_px.y < 150) {  // round crowns: both at the centre
+      EXPECT_NEAR(c.position_px.x, c.centroid_px.x, 1.0);
+      EXPECT_NEAR(c.position_px.y, c.centroid_px.y, 1.0);
+      continue;
+    }
+    EXPECT_NEAR(c.position_px.x, centre.x, 0.5);
+    EXPECT_NEAR(c.position_px.y, centre.y, 0.5);
+    EXPECT_LT(c.centroid_px.x, centre.x - 1.0) << "the counted crown leaves the lobe's tip out";
+  }
+}
+
 TEST(CanopyExtractor, AutoModeIsTheSameAtAnyResolution) {
   // One orchard at 0.02 and 0.1 m/px: the same trees (the fine one is segmented at about
   // working_resolution_m and outlined at its own).

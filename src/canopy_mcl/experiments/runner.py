@@ -73,8 +73,10 @@ def check_extraction(result, what, resolution=None, need_ground=True):
                               "trees): no ground for a robot")
 
 
-def _centroids(extraction):
-    return np.array([c["centroid_px"] for c in extraction["canopies"]], float).reshape(-1, 2)
+def _centroids(extraction, key="centroid_px"):
+    """The canopies' centroid_px (their counted crowns'), or with key="position_px" where the
+    trees stand (their whole crowns' centroids: the trunk reference's trunks)."""
+    return np.array([c[key] for c in extraction["canopies"]], float).reshape(-1, 2)
 
 
 def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_radius=PLOT_A_RADIUS,
@@ -111,7 +113,7 @@ def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_
     # (a warmer light over grey crowns then split them into twice the trees).
     trk_ex = _core.extract_canopies(aligned, resolution, valid=aligned_valid,
                                     soil_hue="on" if map_ex["soil_hue_used"] else "off")
-    map_c, trk_c = _centroids(map_ex), _centroids(trk_ex)
+    map_c = _centroids(map_ex)
     check_extraction(map_ex, "map image")
     geometry, geometry_error = None, ""
     try:
@@ -120,7 +122,10 @@ def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_
         # Named trajectories that follow rows are refused later, with this reason; 'coverage'
         # and waypoints in metres still work.
         geometry_error = (f"{len(map_c)} canopies in the map image's valid area of {map_ex['valid_area_m2']:.0f} m^2: {e}")
-    trunk_map_mask, trunk_trk_mask = trunk_masks(map_c, trk_c, (h, w), resolution, trunk_radius, seed)
+    # Trunks where the trees stand: a counted crown stops one radius from its seed, which on a
+    # crown wider than that moves its centroid with the light of each flight.
+    trunk_map_mask, trunk_trk_mask = trunk_masks(_centroids(map_ex, "position_px"), _centroids(trk_ex, "position_px"),
+                                                 (h, w), resolution, trunk_radius, seed)
     maps = {"canopies": _core.build_canopy_map(map_ex["mask"], resolution, valid=map_ex["valid"])["image"],
             "trunks": _core.build_canopy_map(trunk_map_mask, resolution, valid=map_ex["valid"])["image"]}
     scale = min(1.0, 1600.0 / w)
