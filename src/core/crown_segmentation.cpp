@@ -334,17 +334,32 @@ CrownSegmentation segmentAtWorkingScale(const cv::Mat& img, const cv::Mat& known
   // Where each tree stands: the centroid of its crown grown as far as position_reach radii, lobes
   // and all (the counted crown above stops at crown_reach, where the shadow or grass beside it
   // would pull its centroid; that cut is lopsided wherever the seed is off the crown's centre).
-  std::vector<cv::Point3d> grown_sums;  // per seed label: sum x, sum y, pixels
+  // A centroid needs no fine outline: the crowns are grown over every other pixel of every
+  // other row, a quarter of the pixels (at all of them the bench image took 5-12 ms more).
+  std::vector<cv::Point3d> grown_sums;  // per seed label: sum x, sum y, pixels (working pixels)
   {
-    cv::Mat grown = seededWatershed(relief, seed_labels, fg, p.position_reach * radius);
-    cutBetweenLabels(grown);
+    const cv::Size half((relief.cols + 1) / 2, (relief.rows + 1) / 2);
+    cv::Mat relief_half(half, CV_32FC1), fg_half(half, CV_8UC1), seeds_half = cv::Mat::zeros(half, CV_32SC1);
+    for (int y = 0; y < half.height; ++y) {
+      const float* r = relief.ptr<float>(2 * y);
+      const uint8_t* f = fg.ptr<uint8_t>(2 * y);
+      float* rh = relief_half.ptr<float>(y);
+      uint8_t* fh = fg_half.ptr<uint8_t>(y);
+      for (int x = 0; x < half.width; ++x) rh[x] = r[2 * x], fh[x] = f[2 * x];
+    }
     double max_seed;
     cv::minMaxLoc(seed_labels, nullptr, &max_seed);
+    for (int y = 0; y < seed_labels.rows; ++y) {
+      const int32_t* sd = seed_labels.ptr<int32_t>(y);
+      for (int x = 0; x < seed_labels.cols; ++x)
+        if (sd[x] && fg_half.at<uint8_t>(y / 2, x / 2)) seeds_half.at<int32_t>(y / 2, x / 2) = sd[x];
+    }
+    cv::Mat grown = seededWatershed(relief_half, seeds_half, fg_half, 0.5 * p.position_reach * radius);
     grown_sums.assign(static_cast<size_t>(max_seed) + 1, cv::Point3d(0, 0, 0));
     for (int y = 0; y < grown.rows; ++y) {
       const int32_t* g = grown.ptr<int32_t>(y);
       for (int x = 0; x < grown.cols; ++x)
-        if (g[x]) grown_sums[g[x]] += cv::Point3d(x, y, 1);
+        if (g[x]) grown_sums[g[x]] += cv::Point3d(2 * x, 2 * y, 1);
     }
   }
 
