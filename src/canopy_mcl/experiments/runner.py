@@ -113,7 +113,9 @@ def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_
     # (a warmer light over grey crowns then split them into twice the trees).
     trk_ex = _core.extract_canopies(aligned, resolution, valid=aligned_valid,
                                     soil_hue="on" if map_ex["soil_hue_used"] else "off")
-    map_c = _centroids(map_ex)
+    # The rows are fitted to where the trees stand (their whole crowns), which moves less with
+    # the light than the counted crowns' centroids do.
+    map_c = _centroids(map_ex, "position_px")
     check_extraction(map_ex, "map image")
     geometry, geometry_error = None, ""
     try:
