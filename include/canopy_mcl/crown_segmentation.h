@@ -14,6 +14,12 @@
 
 namespace canopy_mcl {
 
+// A point in pixels of an image resampled by (kx, ky), in pixels of the original: pixel
+// centres onto pixel centres (cv::resize's convention; a pixel's centre is at its index).
+inline cv::Point2d centreAligned(const cv::Point2d& p, double kx, double ky) {
+  return {(p.x + 0.5) * kx - 0.5, (p.y + 0.5) * ky - 0.5};
+}
+
 struct CrownSegmentation {
   cv::Mat labels;            // CV_32SC1 at `scale`: 0 = no tree, 1..crowns the
                              // trees' crowns, no two 8-adjacent

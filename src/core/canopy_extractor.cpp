@@ -158,8 +158,10 @@ std::vector<std::vector<cv::Point>> scaledContours(const cv::Mat& mask, double s
   if (scale == 1.0) return contours;
   const double k = 1.0 / scale;
   for (auto& c : contours)
-    for (cv::Point& q : c)
-      q = {static_cast<int>(std::lround((q.x + 0.5) * k - 0.5)), static_cast<int>(std::lround((q.y + 0.5) * k - 0.5))};
+    for (cv::Point& q : c) {
+      const cv::Point2d p = centreAligned(q, k, k);
+      q = {static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y))};
+    }
   return contours;
 }
 
@@ -194,8 +196,7 @@ void extractAuto(const cv::Mat& bgr, const cv::Mat& known_valid, double metres_p
     canopy.centroid_px = {m.m10 / m.m00, m.m01 / m.m00};
     const int32_t t = tree_of[i];
     const bool placed = t > 0 && static_cast<size_t>(t) < crowns.positions.size() && crowns.positions[t].x >= 0;
-    canopy.position_px = placed ? cv::Point2d((crowns.positions[t].x + 0.5) * k - 0.5, (crowns.positions[t].y + 0.5) * k - 0.5)
-                                : canopy.centroid_px;
+    canopy.position_px = placed ? centreAligned(crowns.positions[t], k, k) : canopy.centroid_px;
     canopy.contour = std::move(c);
     out.canopies.push_back(std::move(canopy));
   }

@@ -477,7 +477,7 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
   down(out.valid);
   const double kx = static_cast<double>(bgr.cols) / fine.width, ky = static_cast<double>(bgr.rows) / fine.height;
   for (size_t i = 1; i < out.positions.size(); ++i)
-    out.positions[i] = {(out.positions[i].x + 0.5) * kx - 0.5, (out.positions[i].y + 0.5) * ky - 0.5};
+    out.positions[i] = centreAligned(out.positions[i], kx, ky);
   if (!known_valid.empty()) out.valid.setTo(0, known_valid == 0);
   out.labels.setTo(0, out.valid == 0);
   out.canopy &= out.valid;
