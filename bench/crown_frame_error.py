@@ -9,7 +9,11 @@ campaign (canopies, every noise model), the error after settling of the pose at 
 the report computes it (trunks' frame), the same against the truth moved by d (the crowns'
 frame), and |d|.
 
-    bench/crown_frame_error.py CAMPAIGN_DIR [--config config/campaign_table6.yaml]
+    bench/crown_frame_error.py CAMPAIGN_DIR [--config config/campaign_table6.yaml] [--plot PNG]
+
+The mean |crown shift| is the floor of the campaign's mean error after settling: what a filter
+that matched the crowns exactly would score. --plot draws each experiment's two errors against
+its |crown shift|, with that floor.
 
 The campaign's orchards must have been synthesized by a build that writes crown_shift_m.
 """
@@ -22,6 +26,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from canopy_mcl import atomic
 from canopy_mcl.campaigns import runner
 from canopy_mcl.campaigns.config import load, runs
 from canopy_mcl.experiments.metrics import first_in_band
@@ -51,6 +56,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("campaign_dir")
     ap.add_argument("--config", default=None, help="the campaign's config (default: the one it recorded)")
+    ap.add_argument("--plot", default=None, help="also draw the experiments' errors against their crown shift (PNG)")
     a = ap.parse_args(argv)
     config = a.config
     if config is None:
@@ -79,8 +85,34 @@ def main(argv=None):
     print(f"\n{len(table)} experiments; error after settling, mean (median): trunks' frame "
           f"{table.trunks_frame_m.mean():.3f} ({table.trunks_frame_m.median():.3f}) m, crowns' frame "
           f"{table.crowns_frame_m.mean():.3f} ({table.crowns_frame_m.median():.3f}) m; "
-          f"|crown shift| mean {table.crown_shift_m.mean():.3f} m")
+          f"|crown shift| mean {table.crown_shift_m.mean():.3f} m (the floor of the trunks' frame mean)")
+    if a.plot:
+        atomic.write(a.plot, lambda tmp: plot(table, tmp))
     return 0
+
+
+def plot(table, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 5))
+    top = max(0.3, table.crown_shift_m.max() * 1.6)
+    ax.plot([0, top], [0, top], color="0.6", lw=1, label="error = crown shift (a filter exact on the crowns)")
+    ax.scatter(table.crown_shift_m, table.trunks_frame_m.clip(upper=top), s=22, label="trunks' frame (the truth)")
+    ax.scatter(table.crown_shift_m, table.crowns_frame_m.clip(upper=top), s=22, marker="x",
+               label="crowns' frame (the filter's own)")
+    floor = table.crown_shift_m.mean()
+    ax.axhline(floor, color="C3", ls="--", lw=1, label=f"mean crown shift {floor:.3f} m: the floor of the mean")
+    ax.set_xlim(0, table.crown_shift_m.max() * 1.1)
+    ax.set_ylim(0, top)
+    ax.set_xlabel("|crown shift| between the map's flight and the tracking flight (m)")
+    ax.set_ylabel(f"error after settling (m; clipped at {top:.2f})")
+    ax.set_title(f"{len(table)} experiments, canopies: means {table.trunks_frame_m.mean():.3f} m (trunks), "
+                 f"{table.crowns_frame_m.mean():.3f} m (crowns)", fontsize=10)
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, format="png", dpi=110)
+    plt.close(fig)
 
 
 if __name__ == "__main__":
