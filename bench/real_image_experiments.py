@@ -6,11 +6,12 @@ resolution read from the GeoTIFF), the map image is the image itself and the tra
 (a) the image itself and (b) the image under other light (evaluation.other_light: 0.75 exposure,
 +-8 % warmer white balance, 0.7 px blur, JPEG quality 70). Every named trajectory that the
 image's geometry supports is planned and run: canopies instance, N seeded repetitions from global
-localization, the paper's parameters. Prints a Markdown table (image, tracking, trajectory,
+localization, the paper's parameters (with --heading full, an unknown heading: +-pi). Prints a Markdown table (image, tracking, trajectory,
 convergence, in-band rate, error after settling, settling time) and writes it, with each
 experiment's results and pictures, under OUT.
 
     python3 bench/real_image_experiments.py OUT [--repetitions 10] [--trajectories wide_passage,...]
+        [--images olive_puglia_229,...] [--heading narrow|full]
 """
 import argparse
 import os
@@ -27,11 +28,13 @@ def main(argv=None):
     from canopy_mcl.experiments.runner import ExperimentError, prepare_scene, run_experiment
     from canopy_mcl.perception.imagery import read_top_view
     from canopy_mcl.experiments.trajectories import TRAJECTORIES, TrajectoryError, plan
+    from canopy_mcl.localization.parameters import HEADINGS, heading
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("out")
     p.add_argument("--repetitions", type=int, default=10)
     p.add_argument("--trajectories", default=",".join(TRAJECTORIES))
     p.add_argument("--images", default=",".join(IMAGES))
+    p.add_argument("--heading", choices=HEADINGS, default="narrow", help="the start's heading range")
     args = p.parse_args(argv)
     if not os.path.isdir(REAL):
         print(f"no real data at {REAL}", file=sys.stderr)
@@ -57,7 +60,7 @@ def main(argv=None):
                     continue
                 out = os.path.join(args.out, name, condition.replace(" ", "_"), traj_name)
                 m = run_experiment(scene, traj, out, ("canopies",), args.repetitions, overwrite=True,
-                                   progress=None)["canopies"]
+                                   params=heading(args.heading), progress=None)["canopies"]
                 fmt = lambda v, f: "-" if v is None else f.format(v)
                 rows.append(f"| {name} | {condition} | {traj_name} | {traj.length:.0f} | "
                             f"{round(m.convergence_rate * args.repetitions)}/{args.repetitions} | "
