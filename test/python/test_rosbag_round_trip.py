@@ -100,14 +100,23 @@ def test_a_recorded_flight_is_localized_from_its_bag(default_orchard, roscore, t
     assert m["convergence_rate"] == 1.0 and m["settling_time"] < 25.0, m
     # the held pose (the paper's final error) lags up to two updates behind (amcl publishes after
     # every resample_interval = 2 updates of update_min_d = 0.2 m); the composed pose does not
-    assert m["final_error"] < 0.5 + 2 * 0.2 and m["error_after_settling"] < 0.4, m
+    assert m["final_error"] < 0.5 + 2 * 0.2, m
     # with the odometry in the bag, the error is of the pose a robot would use (the last pose
     # composed with the odometry since): below the held pose's, which lags between updates
     print(f"held pose after settling {m['held_error_after_settling']:.3f} m")
     assert m["error_after_settling"] < m["held_error_after_settling"], m
+    # the confidence flag comes through the bag (FilterStats): a robot trusts the pose while it
+    # is set. Settling is the first step in band, which the search can pass through while its
+    # heaviest cluster still holds a few percent of the weight and then show another place for
+    # a moment; the pose a robot acts on is the flagged one, and that is what must be accurate
+    assert m["trusted_in_band"] >= 0.99 and m["flagged_after_settling"] > 0.5, m
+    rep = np.genfromtxt(out / "canopies" / "repetition_00.csv", delimiter=",", names=True)
+    flagged = rep["converged"] > 0
+    flagged_error = np.hypot(rep["pose_x"] - rep["true_x"], rep["pose_y"] - rep["true_y"])[flagged]
+    print(f"flagged converged in {flagged.mean():.2f} of the steps, mean error then {flagged_error.mean():.3f} m")
+    assert flagged_error.mean() < 0.2
     assert 0.8 < m["valid_scan_rate"] <= 1.0
     assert cv2.imread(str(out / "error.png")) is not None
-    rep = np.genfromtxt(out / "canopies" / "repetition_00.csv", delimiter=",", names=True)
     assert len(rep) == 30 * SECONDS and rep["updated"].sum() > 50
     assert np.hypot(rep["pose_x"][-1] - rep["true_x"][-1], rep["pose_y"][-1] - rep["true_y"][-1]) < 0.3
 

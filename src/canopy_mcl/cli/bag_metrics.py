@@ -2,7 +2,8 @@
 
 The bag needs the localizer's poses (geometry_msgs/PoseWithCovarianceStamped, amcl_pose) and
 the ground truth (geometry_msgs/PoseStamped, as record_flight writes it); with the filter's
-statistics (canopy_mcl/FilterStats) it also has the valid-scan rate, over filter updates.
+statistics (canopy_mcl/FilterStats) it also has the valid-scan rate, over filter updates, and
+the confidence flag (converged, the heaviest cluster's weight) in the per-step CSV and metrics.
 Each pose is matched to the ground truth with the same stamp and held until the next one, as the
 offline runner does. With the odometry in the bag (tf odom -> base_link at the ground truth's
 stamps, as record_flight writes it), the error after settling is of the pose a robot would use:
@@ -49,7 +50,7 @@ def read_bag(path, pose_topic, truth_topic, stats_topic, odom_frame="odom", base
         for topic in (pose_topic, truth_topic):
             if topic not in topics:
                 raise ToolError(f"{path}: no messages on {topic} (topics in the bag: {', '.join(sorted(topics)) or 'none'})")
-        truth, poses, skipped, odometry = [], [], [], []
+        truth, poses, skipped, odometry, stats = [], [], [], [], []
         for topic, msg, _ in bag.read_messages(topics=[pose_topic, truth_topic, stats_topic, "/tf"]):
             if topic == "/tf":
                 for t in msg.transforms:
@@ -63,8 +64,9 @@ def read_bag(path, pose_topic, truth_topic, stats_topic, odom_frame="odom", base
                 poses.append(ros_messages.pose_record(msg))
             else:
                 skipped.append((msg.header.stamp.to_sec(), msg.scan_skipped))
-    return (np.array(sorted(truth)), sorted(poses, key=lambda r: r[0]), sorted(skipped), stats_topic in topics,
-            sorted(odometry))
+                stats.append((msg.header.stamp.to_sec(), msg.converged, msg.cluster_weight))
+    return (np.array(sorted(truth)), sorted(poses, key=lambda r: r[0]), sorted(skipped),
+            sorted(stats) if stats_topic in topics else None, sorted(odometry))
 
 
 def odometry_at(times, records, tolerance=1e-6):
@@ -90,19 +92,20 @@ def scan_validity(times, skipped):
 
 def main(argv=None):
     args = parser().parse_args(argv)
-    truth, poses, skipped, have_stats, odom_records = read_bag(args.bag, args.pose_topic, args.truth_topic,
+    truth, poses, skipped, stats, odom_records = read_bag(args.bag, args.pose_topic, args.truth_topic,
                                                                args.stats_topic, args.odom_frame, args.base_frame)
     times = truth[:, 0]
     odometry = odometry_at(times, odom_records)
-    run = run_from_poses(poses, times, truth[:, 1:], scan_validity(times, skipped), odometry=odometry)
+    run = run_from_poses(poses, times, truth[:, 1:], scan_validity(times, skipped), odometry=odometry,
+                         stats=stats)
     matched = int(run.updated.sum())
     if matched == 0:
         raise ToolError(f"{args.bag}: none of the {len(poses)} poses on {args.pose_topic} has the stamp of a "
                         f"message on {args.truth_topic}: not the same flight, or the clock was not the bag's "
                         f"(play it with --clock, the nodes with use_sim_time)")
     print(f"{args.bag}: {len(times)} ground-truth poses over {times[-1] - times[0]:.0f} s, {len(poses)} "
-          f"localizer poses ({matched} matched)" + ("" if have_stats else
-          f"; no {args.stats_topic}: valid-scan rate unknown, taken as 1")
+          f"localizer poses ({matched} matched)" + ("" if stats is not None else
+          f"; no {args.stats_topic}: valid-scan rate and confidence flag unknown, taken as 1 and none")
           + ("" if odometry is not None else f"; no tf {args.odom_frame} -> {args.base_frame} at the ground "
              "truth's stamps: errors are of the held pose only"))
     result = RepetitionResult(instance=args.instance, repetition=0, seed=0, run=run, seconds=0.0)
