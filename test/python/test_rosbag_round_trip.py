@@ -112,7 +112,7 @@ def test_a_recorded_flight_is_localized_from_its_bag(default_orchard, roscore, t
     assert m["trusted_in_band"] >= 0.99 and m["flagged_after_settling"] > 0.5, m
     rep = np.genfromtxt(out / "canopies" / "repetition_00.csv", delimiter=",", names=True)
     flagged = rep["converged"] > 0
-    flagged_error = np.hypot(rep["pose_x"] - rep["true_x"], rep["pose_y"] - rep["true_y"])[flagged]
+    flagged_error = rep["pose_error"][flagged]
     print(f"flagged converged in {flagged.mean():.2f} of the steps, mean error then {flagged_error.mean():.3f} m")
     assert flagged_error.mean() < 0.2
     assert 0.8 < m["valid_scan_rate"] <= 1.0

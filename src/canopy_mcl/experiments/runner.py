@@ -73,10 +73,11 @@ def check_extraction(result, what, resolution=None, need_ground=True):
                               "trees): no ground for a robot")
 
 
-def _centroids(extraction, key="centroid_px"):
-    """The canopies' centroid_px (their counted crowns'), or with key="position_px" where the
-    trees stand (their whole crowns' centroids: the trunk reference's trunks)."""
-    return np.array([c[key] for c in extraction["canopies"]], float).reshape(-1, 2)
+def tree_positions(extraction):
+    """Where the trees stand, in image pixels: their whole crowns' centroids (position_px). A
+    counted crown stops one radius from its seed, so its centroid moves with each flight's light;
+    the rows and the trunk reference's trunks are placed at these instead."""
+    return np.array([c["position_px"] for c in extraction["canopies"]], float).reshape(-1, 2)
 
 
 def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_radius=PLOT_A_RADIUS,
@@ -113,9 +114,7 @@ def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_
     # (a warmer light over grey crowns then split them into twice the trees).
     trk_ex = _core.extract_canopies(aligned, resolution, valid=aligned_valid,
                                     soil_hue="on" if map_ex["soil_hue_used"] else "off")
-    # The rows are fitted to where the trees stand (their whole crowns), which moves less with
-    # the light than the counted crowns' centroids do.
-    map_c = _centroids(map_ex, "position_px")
+    map_c = tree_positions(map_ex)
     check_extraction(map_ex, "map image")
     geometry, geometry_error = None, ""
     try:
@@ -124,10 +123,8 @@ def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_
         # Named trajectories that follow rows are refused later, with this reason; 'coverage'
         # and waypoints in metres still work.
         geometry_error = (f"{len(map_c)} canopies in the map image's valid area of {map_ex['valid_area_m2']:.0f} m^2: {e}")
-    # Trunks where the trees stand: a counted crown stops one radius from its seed, which on a
-    # crown wider than that moves its centroid with the light of each flight.
-    trunk_map_mask, trunk_trk_mask = trunk_masks(_centroids(map_ex, "position_px"), _centroids(trk_ex, "position_px"),
-                                                 (h, w), resolution, trunk_radius, seed)
+    trunk_map_mask, trunk_trk_mask = trunk_masks(map_c, tree_positions(trk_ex), (h, w), resolution,
+                                                 trunk_radius, seed)
     maps = {"canopies": _core.build_canopy_map(map_ex["mask"], resolution, valid=map_ex["valid"])["image"],
             "trunks": _core.build_canopy_map(trunk_map_mask, resolution, valid=map_ex["valid"])["image"]}
     scale = min(1.0, 1600.0 / w)
