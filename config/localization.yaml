@@ -46,7 +46,8 @@ beam_skip_distance: 0.5        # m
 beam_skip_threshold: 0.3
 beam_skip_error_threshold: 0.9
 
-# Odometry: amcl's omnidirectional model, omni-corrected semantics (the only one offered)
+# Odometry: amcl's motion models (diff, omni, diff-corrected, omni-corrected; alpha1-5 as amcl's);
+# the paper's vehicle is omnidirectional
 odom_model_type: omni-corrected
 odom_alpha1: 0.05
 odom_alpha2: 0.05

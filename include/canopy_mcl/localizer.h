@@ -1,8 +1,8 @@
 // Monte Carlo localization on a canopy map: MRPT's particle filter (CMonteCarloLocalization2D
 // with CParticleFilter, KLD adaptive sample size) driven the way ROS amcl drives its own.
 //
-// Per update: amcl's omni-corrected motion model moves the particles (ours: MRPT 2.5.8's mmThrun
-// is broken), then MRPT's filter weights them with the selected laser model and, every
+// Per update: one of amcl's motion models moves the particles (ours: MRPT 2.5.8's mmThrun is
+// broken), then MRPT's filter weights them with the selected laser model and, every
 // resample_interval updates, resamples with KLD sampling (pfStandardProposal, multinomial, with a
 // zero-noise action so that MRPT adds nothing to our motion). amcl's recovery (random particles
 // while the weights' fast average falls below the slow one) is mixed into the resampling, with
@@ -172,7 +172,7 @@ class Localizer {
   LocalizerParams params_;
   std::unique_ptr<Filter> filter_;
   std::unique_ptr<LikelihoodField> field_;
-  OmniMotionModel motion_;
+  MotionModel motion_;
   std::vector<uint64_t> free_bits_;  // one bit per cell, row-major (y up): 1 = free
   size_t free_cells_ = 0;
   bool seed_pending_ = false;        // global localization waits for its first scan

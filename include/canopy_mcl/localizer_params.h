@@ -67,7 +67,7 @@ struct LocalizerParams {
   KldResampler resampler = KldResampler::kAmcl;           // kld_resampler
   LikelihoodFieldParams laser;           // laser_z_hit, laser_z_rand, laser_sigma_hit, ...,
                                          // do_beamskip, beam_skip_*
-  OmniMotionParams odom;                 // odom_alpha1..5 (odom_model_type omni-corrected)
+  MotionParams odom;                     // odom_model_type, odom_alpha1..5
   uint64_t seed = 1;                     // seed of the filter's random draws
   // Not in amcl. Threads that move and weigh the particles (OpenMP); the result is the same bits
   // for any count (particle_blocks.h). Campaigns run one per Dask worker.
@@ -82,7 +82,7 @@ using ParamValue = std::variant<int64_t, double, std::string, bool>;
 
 struct LocalizerParamInfo {
   enum class Kind { kInteger, kReal, kChoice, kBool };
-  using Field = std::variant<int*, double*, uint64_t*, LaserModel*, KldResampler*, bool*>;
+  using Field = std::variant<int*, double*, uint64_t*, LaserModel*, KldResampler*, OdomModel*, bool*>;
 
   const char* name;         // ROS parameter and dict key: amcl's name where the meaning is amcl's
   Kind kind;

@@ -544,18 +544,9 @@ void Localizer::move(const TPose2D& odom) {
       motion_rngs_.emplace_back(params_.seed, b);
     forEachBlock(ps.size(), params_.threads, [&](size_t b, size_t begin, size_t end) {
       pcg64& rng = motion_rngs_[b];
-      // The step headings' sines and cosines a chunk at a time (sinCos's vector version), then
-      // the steps: the same values and draws as sample(particle, rng), one by one.
-      constexpr size_t kChunk = 128;
-      float heading[kChunk], s[kChunk], c[kChunk];
-      auto it = ps.begin() + begin;
-      for (size_t first = begin; first < end; first += kChunk) {
-        const size_t count = std::min(kChunk, end - first);
-        auto at = it;
-        for (size_t j = 0; j < count; ++j, ++at) heading[j] = motion_.stepHeading(at->d.phi);
-        sinCos(heading, s, c, static_cast<int>(count));
-        for (size_t j = 0; j < count; ++j, ++it) motion_.sample(it->d, rng, s[j], c[j]);
-      }
+      auto pose = [](auto& particle) -> TPose2D& { return particle.d; };
+      for (size_t first = begin; first < end; first += MotionModel::kChunk)
+        motion_.sampleChunk(ps.begin() + first, std::min(MotionModel::kChunk, end - first), pose, rng);
     });
   }
   have_odom_ = true;

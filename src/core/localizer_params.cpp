@@ -75,16 +75,19 @@ const std::vector<Info> kTable = {
      "Beam skipping: a beam is used when more than this share of the weight agrees with it."},
     {"beam_skip_error_threshold", Kind::kReal, CANOPY_FIELD(laser.beam_skip_error_threshold), 0, 1, false, false,
      {}, "", true, "Beam skipping: when this share of the beams or more would be left out, all are used."},
+    {"odom_model_type", Kind::kChoice, CANOPY_FIELD(odom.type), 0, 0, false, false,
+     {"diff", "omni", "diff-corrected", "omni-corrected"}, "", true,
+     "amcl's motion models: diff drive or omni; -corrected: alpha sums are variances (the paper: omni-corrected)."},
     {"odom_alpha1", Kind::kReal, CANOPY_FIELD(odom.alpha1), 0, kInf, false, false, {}, "", true,
-     "Omni model: translation and strafe noise from rotation."},
+     "diff: rotation noise from rotation; omni: translation and strafe noise from rotation."},
     {"odom_alpha2", Kind::kReal, CANOPY_FIELD(odom.alpha2), 0, kInf, false, false, {}, "", true,
-     "Omni model: rotation noise from translation."},
+     "Rotation noise from translation (both models)."},
     {"odom_alpha3", Kind::kReal, CANOPY_FIELD(odom.alpha3), 0, kInf, false, false, {}, "", true,
-     "Omni model: translation noise from translation."},
+     "Translation noise from translation (both models)."},
     {"odom_alpha4", Kind::kReal, CANOPY_FIELD(odom.alpha4), 0, kInf, false, false, {}, "", true,
-     "Omni model: rotation noise from rotation."},
+     "diff: translation noise from rotation; omni: rotation noise from rotation."},
     {"odom_alpha5", Kind::kReal, CANOPY_FIELD(odom.alpha5), 0, kInf, false, false, {}, "", true,
-     "Omni model: strafe noise from translation."},
+     "omni only: strafe noise from translation."},
     {"seed", Kind::kInteger, CANOPY_FIELD(seed), 0, 9223372036854775807.0, false, false, {}, "", false,
      "Seed of the filter's random draws: the same seed and input give the same run."},
     {"threads", Kind::kInteger, CANOPY_FIELD(threads), 1, 64, false, false, {}, "", false,
@@ -235,7 +238,7 @@ void validate(const LikelihoodFieldParams& laser) {
     throw std::invalid_argument("laser_z_hit and laser_z_rand must not both be 0");
 }
 
-void validate(const OmniMotionParams& odom) {
+void validate(const MotionParams& odom) {
   LocalizerParams all;
   all.odom = odom;
   checkRanges(all, all.odom);

@@ -90,11 +90,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
   }
 
   void readParams(ros::NodeHandle& pnh) {
-    params_ = readLocalizerParams(pnh);
-    std::string odom_model = "omni-corrected";
-    pnh.param("odom_model_type", odom_model, odom_model);
-    if (odom_model != "omni-corrected")
-      NODELET_ERROR("~odom_model_type '%s' is not supported; using omni-corrected", odom_model.c_str());
+    params_ = readLocalizerParams(pnh);  // odom_model_type included: amcl's four models
     pnh.param<std::string>("global_frame_id", global_frame_, "map");
     pnh.param<std::string>("odom_frame_id", odom_frame_, "odom");
     pnh.param<std::string>("base_frame_id", base_frame_, "base_link");

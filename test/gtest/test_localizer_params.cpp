@@ -42,7 +42,7 @@ const void* address(const LocalizerParamInfo& e, LocalizerParams& p) {
 TEST(LocalizerParamTable, HasOneEntryPerFieldOfLocalizerParams) {
   // LocalizerParams holds two parameter structs (laser, odom) besides its own fields.
   const size_t leaves = fieldCount<LocalizerParams>() - 2 + fieldCount<LikelihoodFieldParams>() +
-                        fieldCount<OmniMotionParams>();
+                        fieldCount<MotionParams>();
   EXPECT_EQ(localizerParamTable().size(), leaves)
       << "a field of LocalizerParams (or of its laser / odom structs) has no entry in "
          "localizerParamTable(), or an entry has no field";

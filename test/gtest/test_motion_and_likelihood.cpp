@@ -1,8 +1,9 @@
-// Motion model (amcl omni-corrected) and amcl-style likelihood field.
+// Motion models (amcl's four) and amcl-style likelihood field.
 #include <gtest/gtest.h>
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <stdexcept>
@@ -17,9 +18,15 @@
 using namespace canopy_mcl;
 using mrpt::math::TPose2D;
 
+MotionParams noiseless(OdomModel type) {
+  MotionParams p;
+  p.type = type;
+  p.alpha1 = p.alpha2 = p.alpha3 = p.alpha4 = p.alpha5 = 0;
+  return p;
+}
+
 TEST(OmniMotionModel, WithoutNoiseEveryParticleMovesByTheIncrementInItsOwnFrame) {
-  OmniMotionParams zero{0, 0, 0, 0, 0};
-  OmniMotionModel m(zero);
+  MotionModel m(noiseless(OdomModel::kOmniCorrected));
   m.setIncrement({1, 1, 0}, {2, 1, 0.1});  // 1 m forward in odom, +0.1 rad
   std::mt19937_64 rng(1);
   TPose2D a{0, 0, 0}, b{5, 5, M_PI / 2};
@@ -35,8 +42,8 @@ TEST(OmniMotionModel, WithoutNoiseEveryParticleMovesByTheIncrementInItsOwnFrame)
 }
 
 TEST(OmniMotionModel, NoiseSpreadMatchesTheAlphas) {
-  OmniMotionParams p;  // paper's alphas
-  OmniMotionModel m(p);
+  MotionParams p;  // paper's alphas, omni-corrected
+  MotionModel m(p);
   m.setIncrement({0, 0, 0}, {0.5, 0, 0});  // 0.5 m straight
   std::mt19937_64 rng(2);
   double sx = 0, sxx = 0, sy = 0, syy = 0, sp = 0, spp = 0;
@@ -71,12 +78,15 @@ TEST(StandardNormal, DrawsTheStandardNormalDistributionTailsIncluded) {
   EXPECT_NEAR(beyond_r / double(n), 5.763e-4, 0.8e-4);   // ~6 sigma of the count
 }
 
-TEST(OmniMotionModel, RejectsBadAlphas) {
-  OmniMotionParams p;
+TEST(MotionModel, RejectsBadAlphasAndModels) {
+  MotionParams p;
   p.alpha3 = -0.1;
-  EXPECT_THROW(OmniMotionModel{p}, std::invalid_argument);
+  EXPECT_THROW(MotionModel{p}, std::invalid_argument);
   p.alpha3 = NAN;
-  EXPECT_THROW(OmniMotionModel{p}, std::invalid_argument);
+  EXPECT_THROW(MotionModel{p}, std::invalid_argument);
+  p.alpha3 = 0.1;
+  p.type = static_cast<OdomModel>(7);
+  EXPECT_THROW(MotionModel{p}, std::invalid_argument);
   EXPECT_NEAR(angleDiff(M_PI - 0.1, -M_PI + 0.1), -0.2, 1e-12);
 }
 
@@ -256,17 +266,105 @@ TEST(OmniMotionModel, TheStepHeadingsSineAndCosineAreExactToFloatPrecisionOnEver
       ASSERT_EQ(c[i], vc[i]) << "x = " << x[i] << ", element " << i;
     }
   }
-  OmniMotionModel m;
-  m.setIncrement({0, 0, 0.1}, {0.15, 0.1, 0.2});
-  TPose2D a{1, 2, 2.9}, b = a;
-  std::mt19937_64 ra(5), rb(5);
-  float sb, cb;
-  sinCos(m.stepHeading(b.phi), sb, cb);
-  m.sample(a, ra);
-  m.sample(b, rb, sb, cb);
-  EXPECT_EQ(a.x, b.x);
-  EXPECT_EQ(a.y, b.y);
-  EXPECT_EQ(a.phi, b.phi);
+  // one particle at a time and a chunk at a time: the same draws and values, in every model
+  for (OdomModel type : {OdomModel::kDiff, OdomModel::kOmni, OdomModel::kDiffCorrected, OdomModel::kOmniCorrected}) {
+    MotionParams p;
+    p.type = type;
+    MotionModel m(p);
+    m.setIncrement({0, 0, 0.1}, {0.15, 0.1, 0.2});
+    std::vector<TPose2D> one(300), chunk;
+    for (size_t i = 0; i < one.size(); ++i) one[i] = TPose2D(0.01 * i, 2, -3.1 + 0.02 * i);
+    chunk = one;
+    std::mt19937_64 ra(5), rb(5);
+    for (auto& q : one) m.sample(q, ra);
+    for (size_t first = 0; first < chunk.size(); first += MotionModel::kChunk)
+      m.sampleChunk(chunk.begin() + first, std::min(MotionModel::kChunk, chunk.size() - first),
+                    [](TPose2D& q) -> TPose2D& { return q; }, rb);
+    for (size_t i = 0; i < one.size(); ++i) {
+      ASSERT_EQ(one[i].x, chunk[i].x) << "model " << static_cast<int>(type) << ", particle " << i;
+      ASSERT_EQ(one[i].y, chunk[i].y);
+      ASSERT_EQ(one[i].phi, chunk[i].phi);
+    }
+  }
+}
+
+// amcl's diff model: rotate, drive straight, rotate, in the particle's own frame.
+TEST(DiffMotionModel, WithoutNoiseEveryParticleTurnsDrivesAndTurnsInItsOwnFrame) {
+  MotionModel m(noiseless(OdomModel::kDiffCorrected));
+  m.setIncrement({1, 1, 0}, {2, 2, M_PI / 2});  // rot1 pi/4, sqrt(2) m, rot2 pi/4
+  std::mt19937_64 rng(1);
+  TPose2D a{0, 0, 0}, b{5, 5, M_PI / 2};
+  m.sample(a, rng);
+  m.sample(b, rng);
+  EXPECT_NEAR(a.x, 1, 1e-6);
+  EXPECT_NEAR(a.y, 1, 1e-6);
+  EXPECT_NEAR(a.phi, M_PI / 2, 1e-12);
+  EXPECT_NEAR(b.x, 4, 1e-6);  // facing +y, the step goes up and to the left
+  EXPECT_NEAR(b.y, 6, 1e-6);
+  EXPECT_NEAR(std::abs(b.phi), M_PI, 1e-12);
+  // a turn on the spot moves no particle; driving backwards moves it backwards
+  m.setIncrement({0, 0, 0}, {0.005, 0, 0.5});
+  TPose2D c{1, 1, 0.2};
+  m.sample(c, rng);
+  EXPECT_NEAR(c.x, 1 + 0.005 * std::cos(0.2), 1e-6);  // along its own heading
+  EXPECT_NEAR(c.y, 1 + 0.005 * std::sin(0.2), 1e-6);
+  EXPECT_NEAR(c.phi, 0.7, 1e-12);
+  m.setIncrement({0, 0, 0}, {-0.5, 0, 0});
+  TPose2D d{1, 1, M_PI / 2};
+  m.sample(d, rng);
+  EXPECT_NEAR(d.x, 1, 1e-6);
+  EXPECT_NEAR(d.y, 0.5, 1e-6);
+  EXPECT_NEAR(d.phi, M_PI / 2, 1e-12);
+}
+
+// Spread of 200000 particles after one increment: (mean, sd) of x, y and phi.
+struct Spread {
+  double mx, sx, sy, sphi;
+};
+Spread spreadAfter(const MotionParams& p, const TPose2D& to) {
+  MotionModel m(p);
+  m.setIncrement({0, 0, 0}, to);
+  std::mt19937_64 rng(2);
+  double sx = 0, sxx = 0, sy = 0, syy = 0, sp = 0, spp = 0;
+  const int n = 200000;
+  for (int i = 0; i < n; ++i) {
+    TPose2D q{0, 0, 0};
+    m.sample(q, rng);
+    sx += q.x, sxx += q.x * q.x, sy += q.y, syy += q.y * q.y, sp += q.phi, spp += q.phi * q.phi;
+  }
+  auto sd = [&](double s, double ss) { return std::sqrt(ss / n - (s / n) * (s / n)); };
+  return {sx / n, sd(sx, sxx), sd(sy, syy), sd(sp, spp)};
+}
+
+TEST(DiffMotionModel, NoiseSpreadMatchesAmclsAlphas) {
+  MotionParams p;
+  p.type = OdomModel::kDiffCorrected;
+  p.alpha1 = 0.2, p.alpha2 = 0.1, p.alpha3 = 0.3, p.alpha4 = 0.05, p.alpha5 = 5;  // alpha5: unused
+  // 0.5 m straight: translation sd sqrt(alpha3) * 0.5; each turn sqrt(alpha2) * 0.5, so the
+  // heading's sd is sqrt(2 alpha2) * 0.5, and the step goes along the first turn's noise
+  Spread s = spreadAfter(p, {0.5, 0, 0});
+  const double turn = std::sqrt(p.alpha2) * 0.5, trans = std::sqrt(p.alpha3) * 0.5;
+  EXPECT_NEAR(s.mx, 0.5 * std::exp(-turn * turn / 2), 0.003);  // E[cos] of the turn
+  EXPECT_NEAR(s.sphi, std::sqrt(2.0) * turn, 0.003);
+  EXPECT_NEAR(s.sy, std::sqrt((0.25 + trans * trans) * (1 - std::exp(-2 * turn * turn)) / 2), 0.003);
+  // a turn of 0.8 rad on the spot: the heading's sd from alpha1 (rot1 is 0 there)
+  s = spreadAfter(p, {0, 0, 0.8});
+  EXPECT_NEAR(s.sphi, std::sqrt(p.alpha1) * 0.8, 0.003);
+  EXPECT_NEAR(s.sx, std::sqrt(p.alpha4) * 0.8, 0.003);  // translation noise from rotation
+  // the plain model takes the sums as standard deviations, as amcl's does
+  p.type = OdomModel::kDiff;
+  s = spreadAfter(p, {0.5, 0, 0});
+  EXPECT_NEAR(s.sx, p.alpha3 * 0.25, 0.002);
+  EXPECT_NEAR(s.sphi, std::sqrt(2.0) * p.alpha2 * 0.25, 0.002);
+}
+
+TEST(OmniMotionModel, ThePlainModelTakesTheSumsAsStandardDeviations) {
+  MotionParams p;
+  p.type = OdomModel::kOmni;
+  const Spread s = spreadAfter(p, {0.5, 0, 0});
+  EXPECT_NEAR(s.sx, p.alpha3 * 0.25, 0.002);
+  EXPECT_NEAR(s.sy, p.alpha5 * 0.25, 0.002);
+  EXPECT_NEAR(s.sphi, p.alpha2 * 0.25, 0.002);
 }
 
 TEST(LikelihoodField, SelectBeamsSkipsInvalidAndKeepsAtMostMaxBeams) {
