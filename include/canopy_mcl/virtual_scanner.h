@@ -3,8 +3,10 @@
 //
 // Beams are evenly spread over the full circle and symmetric about the vehicle's forward axis
 // (angle_min = -angle_max), because mrpt::ros1bridge assumes that layout (reference section 2).
-// Angles are counter-clockwise in the map's y-up frame: beam angle a walks the image along
-// (cos a, -sin a), so a scan cast on the map image at a map pose lines up with the map.
+// Angles are counter-clockwise in the robot's frame (REP 103: x forward, y left), the robot
+// heading `heading` in the image's y-up frame: beam angle a walks the image along
+// (cos(a + heading), -sin(a + heading)), so a scan cast on the map image at a map pose is the
+// scan a lidar on the robot would give there. Heading 0: the image's own axes.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -43,14 +45,15 @@ class VirtualScanner {
   // ray entering no-data ends there as if it left the image (NaN), and a vehicle on no-data sees
   // nothing. Throws std::invalid_argument on an empty or non-8-bit mask, a valid mask of another
   // size, a non-positive scale or an origin outside the image.
+  // heading: the robot's, rad counter-clockwise from the image's x axis (y up).
   VirtualScan scan(const cv::Mat& mask, cv::Point2d origin_px, double metres_per_pixel,
-                   const cv::Mat& valid = cv::Mat()) const;
+                   const cv::Mat& valid = cv::Mat(), double heading = 0) const;
 
   // The scan of a vehicle that is not visible (hidden, not detected): every beam NaN.
   VirtualScan invalidScan() const;
 
   const VirtualScanParams& params() const { return params_; }
-  // Beam i's angle (rad, counter-clockwise, y-up).
+  // Beam i's angle (rad, counter-clockwise, in the robot's frame).
   double angle(int i) const { return angle_min_ + i * increment_; }
 
  private:

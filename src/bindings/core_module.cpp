@@ -134,7 +134,7 @@ py::dict extractAround(const py::array_t<uint8_t, py::array::c_style | py::array
 
 py::dict scan(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& mask,
               double origin_x, double origin_y, double metres_per_pixel, int beams,
-              double range_min, double range_max, const py::object& valid_arg) {
+              double range_min, double range_max, const py::object& valid_arg, double heading) {
   const cv::Mat m = matView(mask, "virtual_scan");
   if (m.channels() != 1) throw std::invalid_argument("virtual_scan: mask must be (H, W) uint8");
   cv::Mat valid;
@@ -150,7 +150,7 @@ py::dict scan(const py::array_t<uint8_t, py::array::c_style | py::array::forceca
   VirtualScan s;
   {
     py::gil_scoped_release release;
-    s = VirtualScanner(p).scan(m, {origin_x, origin_y}, metres_per_pixel, valid);
+    s = VirtualScanner(p).scan(m, {origin_x, origin_y}, metres_per_pixel, valid, heading);
   }
   py::dict out;
   out["ranges"] = py::array_t<float>(static_cast<py::ssize_t>(s.ranges.size()), s.ranges.data());
@@ -532,8 +532,10 @@ PYBIND11_MODULE(_core, m) {
         py::arg("metres_per_pixel"), py::arg("beams") = scan_defaults.beams,
         py::arg("range_min") = scan_defaults.range_min,
         py::arg("range_max") = scan_defaults.range_max, py::arg("valid") = py::none(),
+        py::arg("heading") = 0.0,
         "Paper Algorithm 2: virtual canopy scan from origin (pixels, x right, y down) over a "
-        "uint8 mask. Returns a dict with LaserScan fields: ranges (float32, m; inf no hit, NaN "
+        "uint8 mask, in the robot's frame: heading is the robot's (rad, counter-clockwise from "
+        "the image's x axis, y up; 0: the image's axes). Returns a dict with LaserScan fields: ranges (float32, m; inf no hit, NaN "
         "left the image or its valid area, or origin under a canopy or on no-data), "
         "angle_min/max/increment, range_min/max, valid_beams, origin_in_canopy. valid: optional "
         "(H, W) uint8 like mask, non-zero = valid area.");
@@ -585,7 +587,8 @@ PYBIND11_MODULE(_core, m) {
            py::arg("metres_per_pixel"), py::arg("scan_sigma") = 0.0, py::arg("noise_seed") = 1,
            py::arg("valid") = py::none(),
            "One offline run from the current state: per step of truth (N, 3 world poses), the "
-           "scan cast on scan_mask where the filter updates, with odometry (N, 3) and Gaussian "
+           "scan cast on scan_mask where the filter updates (in the robot's frame: turned by the "
+           "true heading), with odometry (N, 3) and Gaussian "
            "range noise; valid (H x W uint8, optional): the scan image's valid area (rays end at "
            "no-data). Returns a dict of per-step arrays: updated, scan_valid, have_estimate, "
            "estimate (N, 3; NaN before the first update, then held), pose (N, 3: the estimate "

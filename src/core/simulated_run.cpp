@@ -41,7 +41,7 @@ std::vector<SimulatedStep> simulateRun(Localizer& localizer, const cv::Mat& mask
     SimulatedStep& s = steps[k];
     s.scan_valid = mask.at<uint8_t>(v, u) == 0 && (in.valid.empty() || in.valid.at<uint8_t>(v, u) != 0);
     if (localizer.wouldUpdate(in.odometry[k])) {
-      VirtualScan scan = scanner.scan(mask, px, in.metres_per_pixel, in.valid);
+      VirtualScan scan = scanner.scan(mask, px, in.metres_per_pixel, in.valid, p.phi);  // the robot's frame
       if (in.scan_sigma > 0)
         for (float& r : scan.ranges)
           if (std::isfinite(r)) r = std::max(range_min, r + noise(rng));

@@ -40,7 +40,7 @@ VirtualScan VirtualScanner::invalidScan() const {
 }
 
 VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double mpp,
-                                 const cv::Mat& valid) const {
+                                 const cv::Mat& valid, double heading) const {
   if (mask.empty() || mask.type() != CV_8UC1)
     throw std::invalid_argument("VirtualScanner::scan: expected a non-empty 8-bit mask (CV_8UC1)");
   if (!valid.empty() && (valid.type() != CV_8UC1 || valid.size() != mask.size()))
@@ -54,6 +54,8 @@ VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double
     throw std::invalid_argument("VirtualScanner::scan: origin (" + std::to_string(origin.x) +
                                 ", " + std::to_string(origin.y) + ") is outside the " +
                                 std::to_string(w) + " x " + std::to_string(h) + " image");
+  if (!std::isfinite(heading))
+    throw std::invalid_argument("VirtualScanner::scan: the robot's heading is not finite");
 
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const float inf = std::numeric_limits<float>::infinity();
@@ -84,8 +86,11 @@ VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double
   const int n = params_.coarse_samples;
   const double step = (r1 - r0) / (n - 1);
   const double fine = params_.fine_step_px;
+  // The beams' image directions: the robot's frame turned by its heading (heading 0: exactly
+  // the tables, x * 1 + y * 0).
+  const double ch = std::cos(heading), sh = std::sin(heading);
   for (int b = 0; b < params_.beams; ++b) {
-    const double c = cos_[b], s = sin_[b];
+    const double c = cos_[b] * ch + sin_[b] * sh, s = sin_[b] * ch - cos_[b] * sh;
     double prev = -1;  // last coarse radius that was free
     float range = inf;
     for (int k = 0; k < n; ++k) {

@@ -119,6 +119,32 @@ TEST(VirtualScanner, BeamsAreSymmetricAndCounterClockwiseInAYUpFrame) {
   EXPECT_NEAR(nearest, 1.0, 0.02);
 }
 
+// A robot facing "north" (heading pi/2 in the image's y-up frame) sees the canopy north of it
+// straight ahead (beam angle 0), and one east of it on its right (-pi/2), as its own lidar would;
+// heading 0 gives the image's axes exactly.
+TEST(VirtualScanner, BeamsAreInTheRobotsFrameTurnedByItsHeading) {
+  const VirtualScanner scanner;
+  cv::Mat mask = cv::Mat::zeros(600, 600, CV_8UC1);
+  cv::rectangle(mask, {290, 100}, {310, 200}, 255, cv::FILLED);  // 1 m north of the origin
+  cv::rectangle(mask, {450, 295}, {470, 305}, 255, cv::FILLED);  // 1.5 m east
+  auto meanAngleNear = [&](const VirtualScan& s, double range) {
+    double sum_s = 0, sum_c = 0;
+    for (int i = 0; i < 360; ++i)
+      if (std::abs(s.ranges[i] - range) < 0.1) sum_s += std::sin(scanner.angle(i)), sum_c += std::cos(scanner.angle(i));
+    return std::atan2(sum_s, sum_c);
+  };
+  const VirtualScan facing_north = scanner.scan(mask, {300, 300}, 0.01, cv::Mat(), M_PI / 2);
+  EXPECT_NEAR(meanAngleNear(facing_north, 1.0), 0.0, 0.01);
+  EXPECT_NEAR(meanAngleNear(facing_north, 1.5), -M_PI / 2, 0.01);
+  const VirtualScan facing_west = scanner.scan(mask, {300, 300}, 0.01, cv::Mat(), M_PI + 2 * M_PI);
+  EXPECT_NEAR(meanAngleNear(facing_west, 1.0), -M_PI / 2, 0.01);
+  const VirtualScan axes = scanner.scan(mask, {300, 300}, 0.01), zero = scanner.scan(mask, {300, 300}, 0.01, cv::Mat(), 0.0);
+  for (int i = 0; i < 360; ++i)
+    if (!std::isnan(axes.ranges[i])) EXPECT_EQ(axes.ranges[i], zero.ranges[i]);
+  EXPECT_NEAR(meanAngleNear(axes, 1.5), 0.0, 0.01);
+  EXPECT_THROW(scanner.scan(mask, {300, 300}, 0.01, cv::Mat(), NAN), std::invalid_argument);
+}
+
 TEST(VirtualScanner, NoHitIsInfinityLeavingTheImageIsNaN) {
   const VirtualScanner scanner;
   const cv::Mat empty = cv::Mat::zeros(100, 1000, CV_8UC1);

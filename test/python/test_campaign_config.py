@@ -37,6 +37,20 @@ def test_the_full_heading_campaign_is_the_default_one_with_an_unknown_heading():
         assert getattr(full, key) == getattr(default, key), key
 
 
+def test_the_turning_campaign_is_the_default_one_with_diff_drive_robots_and_an_unknown_heading():
+    turning, default = (load(os.path.join(CONFIG, n)) for n in ("campaign_turning.yaml", "campaign_table6.yaml"))
+    assert turning.vehicle == "diff" and default.vehicle == "omni" and turning.heading == "full"
+    assert turning.params == {"initial_heading_min": -math.pi, "initial_heading_max": math.pi,
+                              "odom_model_type": "diff-corrected"}
+    assert runs(turning) == runs(default)
+    for key in ("orchards", "pairs", "trajectories", "noise", "instances", "repetitions", "seed", "time_limit"):
+        assert getattr(turning, key) == getattr(default, key), key
+    # an amcl YAML's own motion model is kept; an unknown vehicle is named
+    assert parse(minimal(vehicle="diff", params={"odom_model_type": "diff"})).params["odom_model_type"] == "diff"
+    with pytest.raises(CampaignError, match="vehicle: unknown vehicle 'tank'"):
+        parse(minimal(vehicle="tank"))
+
+
 def test_a_heading_and_parameters_that_disagree_are_refused():
     with pytest.raises(CampaignError, match="heading: heading full sets initial_heading_min"):
         parse(minimal(heading="full", params={"initial_heading_min": -0.5}))

@@ -66,11 +66,12 @@ class Campaign:
     params: Dict = field(default_factory=dict)   # localization parameters over the paper's
                                                  # (with the heading range of `heading`)
     heading: str = "narrow"                      # global start's heading range (parameters.HEADINGS)
+    vehicle: str = "omni"                        # how the robot drives (experiments.vehicles.VEHICLES)
     base_dir: str = "."                          # relative image paths are from the config's folder
 
 
 TOP_KEYS = {"name", "orchards", "pairs", "trajectories", "noise", "instances", "repetitions", "seed",
-            "time_limit", "params", "heading"}
+            "time_limit", "params", "heading", "vehicle"}
 ORCHARD_KEYS = {"name", "seed", "snapshots", "spec"}
 PAIR_KEYS = {"name", "orchard", "map", "tracking", "map_image", "tracking_image", "resolution"}
 NOISE_KEYS = {"name"} | {f.name for f in dataclasses.fields(NoiseModel)}
@@ -218,12 +219,17 @@ def parse(data, base_dir=".") -> Campaign:
         params = parameters.with_heading(params, heading) if "heading" in d else params
     except ValueError as e:
         raise CampaignError(f"heading: {e}") from None
+    vehicle = d.get("vehicle", "omni")
+    if vehicle not in parameters.VEHICLE_MODELS:
+        raise CampaignError(f"vehicle: unknown vehicle '{vehicle}' (known: {', '.join(parameters.VEHICLE_MODELS)})")
+    params = parameters.with_vehicle(params, vehicle) if "vehicle" in d else params
     return Campaign(name=str(d.get("name", "campaign")), orchards=orchards, pairs=pairs,
                     trajectories=trajectories, noise=noise, instances=instances,
                     repetitions=_number(d, "repetitions", "config", int, 1, 10),
                     seed=_number(d, "seed", "config", int, default=1),
                     time_limit=_number(d, "time_limit", "config", float, 1.0, 600.0),
-                    params=dict(params), heading=str(heading), base_dir=os.path.abspath(base_dir))
+                    params=dict(params), heading=str(heading), vehicle=str(vehicle),
+                    base_dir=os.path.abspath(base_dir))
 
 
 def _check_params(params):

@@ -129,6 +129,7 @@ class RunContext:
     params: dict
     scene_seed: int
     time_limit: float
+    vehicle: str = "omni"    # how the robot drives the planned trajectories
 
 
 def scene_dir(out_dir, pair):
@@ -174,14 +175,18 @@ def _planned(ctx: RunContext, scene, trajectory_names):
     import hashlib
     import pickle
     from canopy_mcl.experiments.trajectories import plan
-    key = hashlib.sha1(json.dumps([os.path.abspath(ctx.images[0]), float(ctx.images[2]), ctx.scene_seed,
-                                   sorted(trajectory_names)]).encode()).hexdigest()[:16]
+    from canopy_mcl.experiments.vehicles import drive
+    planned = [os.path.abspath(ctx.images[0]), float(ctx.images[2]), ctx.scene_seed, sorted(trajectory_names)]
+    if ctx.vehicle != "omni":   # the omni plans' keys as before: their folders resume
+        planned.append(ctx.vehicle)
+    key = hashlib.sha1(json.dumps(planned).encode()).hexdigest()[:16]
     path = os.path.join(ctx.out_dir, PLANS_DIR, key + ".pkl")
     if os.path.exists(path):
         with open(path, "rb") as f:
             return pickle.load(f)
-    trajectories = {name: plan(name, scene.geometry, scene.cost, scene.resolution, seed=ctx.scene_seed,
-                               under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error)
+    trajectories = {name: drive(plan(name, scene.geometry, scene.cost, scene.resolution, seed=ctx.scene_seed,
+                                     under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error),
+                                ctx.vehicle)
                     for name in trajectory_names}
 
     def writer(tmp):
@@ -327,7 +332,7 @@ class CampaignReport:
 def contexts(c: Campaign, out_dir, pair_images):
     noise = {n.name: n.model for n in c.noise}
     return {(p.name, n): RunContext(os.path.abspath(out_dir), tuple(pair_images[p.name]), asdict(noise[n]),
-                                    dict(c.params), c.seed, c.time_limit)
+                                    dict(c.params), c.seed, c.time_limit, c.vehicle)
             for p in c.pairs for n in noise}
 
 

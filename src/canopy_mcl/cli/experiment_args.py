@@ -9,6 +9,7 @@ from canopy_mcl.experiments.runner import ExperimentError, prepare_scene
 from canopy_mcl.experiments.noise import NoiseModel
 from canopy_mcl.experiments.trajectories import DEFAULT_RATE, DEFAULT_SPEED, TRAJECTORIES, TrajectoryError, plan, read_csv
 from canopy_mcl.experiments.trunks import PLOT_A_RADIUS
+from canopy_mcl.experiments.vehicles import DEFAULT_VEHICLE, VEHICLES, drive
 
 
 def add_scene_args(p):
@@ -42,6 +43,11 @@ def add_trajectory_args(p):
                         "or map metres X:Y (x right, y up from the image's bottom-left), e.g. '12:30,80:30'")
     p.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="m/s (planned trajectories)")
     p.add_argument("--rate", type=float, default=DEFAULT_RATE, help="steps (odometry, scans) per second")
+    p.add_argument("--vehicle", choices=VEHICLES, default=DEFAULT_VEHICLE,
+                   help="omni: the paper's vehicle, heading 0 throughout (default); diff: a differential-"
+                        "drive robot, its heading along the path, turning on the spot at sharp turns "
+                        "(planned trajectories; a CSV's yaw is its own), and the filter's motion model "
+                        "diff-corrected unless --params names one")
 
 
 def add_noise_args(p):
@@ -88,11 +94,11 @@ def trajectory_from(args, scene, log=print):
         if waypoints is not None and len(waypoints) < 2:
             raise TrajectoryError(f"--waypoints '{args.waypoints}': {len(waypoints)} waypoint(s), at least 2 needed "
                                   "(a start and a goal)")
-        trajectory = plan(args.trajectory or "waypoints", scene.geometry, scene.cost, args.resolution,
-                          args.speed, args.rate, args.seed, waypoints, under_canopy=scene.under_canopy_cost,
-                          no_rows_reason=scene.geometry_error)
+        trajectory = drive(plan(args.trajectory or "waypoints", scene.geometry, scene.cost, args.resolution,
+                                args.speed, args.rate, args.seed, waypoints, under_canopy=scene.under_canopy_cost,
+                                no_rows_reason=scene.geometry_error), args.vehicle)
     log(f"trajectory {trajectory.name}: {trajectory.length:.0f} m, {trajectory.duration:.0f} s at "
-        f"{trajectory.rate:g} Hz")
+        f"{trajectory.rate:g} Hz{', ' + args.vehicle + ' drive' if not args.trajectory_csv else ''}")
     return trajectory
 
 
@@ -100,4 +106,4 @@ def scene_inputs(args):
     """What experiment.json records about the inputs."""
     return {"map_image": os.path.abspath(args.map_image), "tracking_image": os.path.abspath(args.tracking_image),
             "resolution": args.resolution, "registration": args.registration,
-            "trunk_radius": list(args.trunk_radius)}
+            "trunk_radius": list(args.trunk_radius), "vehicle": args.vehicle}

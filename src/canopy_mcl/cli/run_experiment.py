@@ -63,6 +63,7 @@ def main(argv=None):
             params = parameters.with_heading(params, args.heading)
         except ValueError as e:
             raise ToolError(f"--heading: {e}") from None
+    params = parameters.with_vehicle(params, args.vehicle)
     scene = scene_from(args)
     trajectory = trajectory_from(args, scene)
     print(f"noise: {noise.describe()}")

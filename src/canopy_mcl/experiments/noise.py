@@ -24,14 +24,26 @@ class NoiseModel:
 
 
 def odometry(poses, noise: NoiseModel, rng):
-    """Odometry poses (N, 3) in an odom frame starting at (0, 0, 0): the sum of the true
-    increments plus N(mu, sigma) per step on x and y (the vehicle never turns)."""
+    """Wheel odometry poses (N, 3) in an odom frame that starts at the robot's first pose: each
+    step's true increment in the robot's frame (x forward, y left, as a wheel encoder measures
+    it), plus N(mu, sigma) on its x and y there, composed. For the paper's vehicle, which never
+    turns, the robot's frame is the world's."""
     poses = np.asarray(poses, float)
     inc = np.diff(poses, axis=0)
     n = len(inc)
-    inc[:, 0] += noise.odom_mu_x + noise.odom_sigma_x * rng.standard_normal(n)
-    inc[:, 1] += noise.odom_mu_y + noise.odom_sigma_y * rng.standard_normal(n)
-    return np.vstack([np.zeros((1, 3)), np.cumsum(inc, axis=0)])
+    yaw = poses[:-1, 2]
+    c, s = np.cos(yaw), np.sin(yaw)
+    forward = c * inc[:, 0] + s * inc[:, 1]
+    left = c * inc[:, 1] - s * inc[:, 0]
+    forward += noise.odom_mu_x + noise.odom_sigma_x * rng.standard_normal(n)
+    left += noise.odom_mu_y + noise.odom_sigma_y * rng.standard_normal(n)
+    turn = (inc[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    heading = np.concatenate([[0.0], np.cumsum(turn)])   # the odom frame's, 0 at the start
+    ch, sh = np.cos(heading[:-1]), np.sin(heading[:-1])
+    step = np.column_stack([ch * forward - sh * left, sh * forward + ch * left, turn])
+    out = np.vstack([np.zeros((1, 3)), np.cumsum(step, axis=0)])
+    out[:, 2] = (heading + np.pi) % (2 * np.pi) - np.pi
+    return out
 
 
 def noisy_ranges(ranges, sigma, rng, range_min=0.0):
