@@ -44,7 +44,8 @@ struct LikelihoodFieldParams {
 
 void validate(const LikelihoodFieldParams& p);
 
-// The beams of one scan that the model uses, in the sensor frame.
+// The beams of one scan that the model uses, in the sensor frame (selectBeams) or the robot's
+// (inRobotFrame): the frame whose pose the particles are.
 struct ScanBeams {
   std::vector<float> cos, sin, range;
   std::vector<float> end_x, end_y;  // beam end points in the sensor frame (range * cos, sin)
@@ -56,6 +57,10 @@ struct ScanBeams {
 // amcl's beam selection: every (N-1)/(max_beams-1)-th beam of the N, keeping the valid ones.
 ScanBeams selectBeams(const std::vector<float>& ranges, float angle_min, float angle_increment,
                       float range_max, int max_beams);
+
+// The beams seen from the robot's frame: end points and directions turned and moved by the
+// sensor's pose in it (the mounting; the identity leaves them as they are).
+ScanBeams inRobotFrame(ScanBeams beams, const mrpt::math::TPose2D& mounting);
 
 // The beams of `beams` at the indices `keep`, in that order.
 ScanBeams subsetOf(const ScanBeams& beams, const std::vector<int>& keep);

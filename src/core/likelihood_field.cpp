@@ -38,6 +38,19 @@ ScanBeams selectBeams(const std::vector<float>& ranges, float angle_min, float a
   return out;
 }
 
+ScanBeams inRobotFrame(ScanBeams beams, const mrpt::math::TPose2D& m) {
+  if (m.x == 0 && m.y == 0 && m.phi == 0) return beams;
+  const double c = std::cos(m.phi), s = std::sin(m.phi);
+  for (int i = 0; i < beams.size(); ++i) {
+    const double ex = beams.end_x[i], ey = beams.end_y[i], bc = beams.cos[i], bs = beams.sin[i];
+    beams.end_x[i] = static_cast<float>(m.x + c * ex - s * ey);
+    beams.end_y[i] = static_cast<float>(m.y + s * ex + c * ey);
+    beams.cos[i] = static_cast<float>(c * bc - s * bs);
+    beams.sin[i] = static_cast<float>(s * bc + c * bs);
+  }
+  return beams;
+}
+
 LikelihoodField::LikelihoodField(const CanopyMap& map, const LikelihoodFieldParams& params)
     : params_(params) {
   validate(params_);

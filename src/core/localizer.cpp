@@ -457,8 +457,11 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   if (have_odom_ && !force && !wouldUpdate(odom)) return report;
   move(odom);
   report.updated = true;
-  ScanBeams beams = selectBeams(scan.ranges, scan.angle_min, scan.angle_increment,
-                                scan.range_max, params_.laser.max_beams);
+  if (!std::isfinite(scan.mounting.x) || !std::isfinite(scan.mounting.y) || !std::isfinite(scan.mounting.phi))
+    throw std::invalid_argument("the scan's mounting (base -> sensor) is not finite: update ignored");
+  ScanBeams beams = inRobotFrame(selectBeams(scan.ranges, scan.angle_min, scan.angle_increment,
+                                             scan.range_max, params_.laser.max_beams),
+                                 scan.mounting);
   // The weights this scan updates (linear, the largest 1): for beam skipping and the fit.
   if (!seed_pending_) resample_.prior_total = linearWeights(filter_->m_particles, resample_.prior, params_.threads);
   // Beam skipping (not for the seeded start's candidates: there is no particle set to agree yet).
@@ -619,7 +622,8 @@ double Localizer::weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld)
       obs->aperture = static_cast<float>(scan.angle_increment * (n - 1));
       obs->rightToLeft = true;
       obs->maxRange = scan.range_max;
-      obs->sensorPose = mrpt::poses::CPose3D(0, 0, 0, scan.angle_min + 0.5 * obs->aperture, 0, 0);
+      obs->sensorPose = mrpt::poses::CPose3D(scan.mounting.x, scan.mounting.y, 0,
+                                             scan.mounting.phi + scan.angle_min + 0.5 * obs->aperture, 0, 0);
       f.grid->likelihoodOptions.LF_maxRange = scan.range_max;
       f.grid->likelihoodOptions.LF_decimation =
           std::max(1, static_cast<int>(std::lround(static_cast<double>(n) / params_.laser.max_beams)));

@@ -167,6 +167,54 @@ TEST(Localizer, AKidnappedRobotRelocalizes) {
   EXPECT_LE(relocalized_t - kidnap_t, 30.0);
 }
 
+// A diff-drive robot that turns: along the aisle y = 8.55 eastwards, a U-turn on the spot, back
+// west, its scans in the frame of a lidar mounted 0.3 m ahead and 0.1 m left of it and turned
+// by pi/2 (base_link -> laser). With the mounting given, the filter (diff-corrected, global start
+// over +-pi) tracks it through the turn; told the lidar is at the robot, it does not.
+TEST(Localizer, ATurningRobotWithAMountedLidarIsTracked) {
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  const VirtualScanner scanner;
+  const TPose2D mounting(0.3, 0.1, M_PI / 2);
+  std::vector<TPose2D> truth;
+  for (double x = 4; x < 34; x += 1.0 / 30) truth.emplace_back(x, 8.55, 0.0);
+  for (double a = 0; a < M_PI; a += 1.0 / 30) truth.emplace_back(34, 8.55, a);
+  for (double x = 34; x > 4; x -= 1.0 / 30) truth.emplace_back(x, 8.55, M_PI);
+  auto run = [&](const TPose2D& told) {
+    LocalizerParams p;
+    p.seed = 2;
+    p.odom.type = OdomModel::kDiffCorrected;
+    p.initial_heading_min = -M_PI, p.initial_heading_max = M_PI;
+    Localizer loc(map, p);
+    double sum = 0;
+    int n = 0;
+    for (size_t k = 0; k < truth.size(); ++k) {
+      const TPose2D& t = truth[k];
+      const double c = std::cos(t.phi), s = std::sin(t.phi);
+      const TPose2D laser(t.x + c * mounting.x - s * mounting.y, t.y + s * mounting.x + c * mounting.y,
+                          t.phi + mounting.phi);
+      const double u = (laser.x - map.origin_x) / map.resolution - 0.5;
+      const double v = map.height() - (laser.y - map.origin_y) / map.resolution - 0.5;
+      const VirtualScan vs = scanner.scan(mask, {u, v}, map.resolution, cv::Mat(), laser.phi);
+      Scan scan{vs.ranges, vs.angle_min, vs.angle_increment, vs.range_max};
+      scan.mounting = told;
+      if (!loc.update(t, scan).updated || k < truth.size() / 3) continue;
+      const PoseEstimate e = loc.estimate();
+      sum += std::hypot(e.mean.x - t.x, e.mean.y - t.y), ++n;
+    }
+    return sum / std::max(1, n);
+  };
+  const double mounted = run(mounting), at_the_robot = run(TPose2D(0, 0, 0));
+  std::printf("mean error over the last two thirds: %.3f m with the mounting, %.3f m without\n", mounted,
+              at_the_robot);
+  EXPECT_LT(mounted, 0.15);
+  EXPECT_GT(at_the_robot, 0.3);
+  Localizer loc(map, {});
+  Scan bad{std::vector<float>(360, 3.0f), static_cast<float>(-M_PI), static_cast<float>(2 * M_PI / 360), 6.5f};
+  bad.mounting.phi = NAN;
+  EXPECT_THROW(loc.update({0, 0, 0}, bad), std::invalid_argument);
+}
+
 TEST(Localizer, AHiddenVehicleGetsTheMotionUpdateOnly) {
   cv::Mat mask;
   const CanopyMap map = syntheticMap(mask);
