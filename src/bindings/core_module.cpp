@@ -207,7 +207,7 @@ py::dict scale(const std::vector<std::pair<double, double>>& centroids, double r
 py::object vehicle(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image) {
   const auto v = detectVehicle(matView(image, "detect_vehicle"));
   if (!v) return py::none();
-  return py::make_tuple(v->pixel.x, v->pixel.y);
+  return py::make_tuple(v->pixel.x, v->pixel.y, v->heading, v->axis);
 }
 
 // LocalizerParams from a dict of amcl-named keys; unknown keys are an error (typos must not be
@@ -552,7 +552,9 @@ PYBIND11_MODULE(_core, m) {
         "Metres per pixel from canopy centroids [(x, y) px] and the orchard's measured row and "
         "tree spacing (m): the mean of the two ratios, as the paper. Returns a dict.");
   m.def("detect_vehicle", &vehicle, py::arg("image"),
-        "The UGV's purple marker in a BGR image: (x, y) pixel of the largest blob, or None.");
+        "The UGV's purple marker in a BGR image: (x, y, heading, axis) of the largest blob, or "
+        "None: its pixel, and the vehicle's heading and the marker's long axis (rad, "
+        "counter-clockwise from the image's x axis, y up; NaN where the shape shows none).");
   const TraversalCostParams cost_defaults;
   m.def("traversal_cost", &cost, py::arg("mask"), py::arg("metres_per_pixel"),
         py::arg("clearance_m") = cost_defaults.clearance_m, py::arg("near_cost") = cost_defaults.near_cost,

@@ -11,13 +11,32 @@ namespace canopy_mcl {
 
 namespace {
 
+// The marker's axis and front from its own pixels (`marker`, non-zero, undilated), into `d`.
+void orient(const cv::Mat& marker, const VehicleDetectorParams& p, VehicleDetection& d) {
+  const cv::Moments m = cv::moments(marker, true);
+  if (m.m00 < p.min_orientation_area_px) return;
+  const double n = m.m00, xx = m.mu20 / n, yy = m.mu02 / n, xy = m.mu11 / n;
+  const double half = 0.5 * (xx + yy), diff = std::hypot(0.5 * (xx - yy), xy);
+  const double major = half + diff, minor = std::max(half - diff, 1e-12);
+  if (std::sqrt(major / minor) < p.min_elongation) return;
+  // the long axis in the image's axes (y down), then its skew along it
+  const double a = 0.5 * std::atan2(2 * xy, xx - yy), ux = std::cos(a), uy = std::sin(a);
+  const double third = (ux * ux * ux * m.mu30 + 3 * ux * ux * uy * m.mu21 + 3 * ux * uy * uy * m.mu12 +
+                        uy * uy * uy * m.mu03) / n;
+  const double skew = third / std::pow(major, 1.5);
+  const double up = std::atan2(-uy, ux);  // y up
+  d.axis = up < 0 ? up + M_PI : (up >= M_PI ? up - M_PI : up);
+  if (std::abs(skew) >= p.min_skew) d.heading = skew > 0 ? up : (up > 0 ? up - M_PI : up + M_PI);
+}
+
 // The detection itself, on the whole of `bgr`.
 std::optional<VehicleDetection> detectIn(const cv::Mat& bgr, const VehicleDetectorParams& p) {
-  cv::Mat hsv, mask;
+  cv::Mat hsv, marker, mask;
   cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
-  cv::inRange(hsv, p.hsv_lower, p.hsv_upper, mask);
+  cv::inRange(hsv, p.hsv_lower, p.hsv_upper, marker);
+  mask = marker;
   if (p.dilation_px > 1)
-    cv::dilate(mask, mask, cv::getStructuringElement(cv::MORPH_RECT, {p.dilation_px, p.dilation_px}));
+    cv::dilate(marker, mask, cv::getStructuringElement(cv::MORPH_RECT, {p.dilation_px, p.dilation_px}));
   std::vector<std::vector<cv::Point>> contours;
   cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
   double best_area = 0;
@@ -28,7 +47,13 @@ std::optional<VehicleDetection> detectIn(const cv::Mat& bgr, const VehicleDetect
   }
   if (!best || best_area < p.min_area_px) return std::nullopt;
   const cv::Moments m = cv::moments(*best);
-  return VehicleDetection{{m.m10 / m.m00, m.m01 / m.m00}, best_area, cv::boundingRect(*best)};
+  VehicleDetection d{{m.m10 / m.m00, m.m01 / m.m00}, best_area, cv::boundingRect(*best)};
+  // the marker's own pixels inside the blob (another marker's beside it left out)
+  cv::Mat blob = cv::Mat::zeros(d.box.size(), CV_8UC1);
+  cv::drawContours(blob, std::vector<std::vector<cv::Point>>{*best}, 0, 255, cv::FILLED, cv::LINE_8,
+                   cv::noArray(), 0, -d.box.tl());
+  orient(marker(d.box) & blob, p, d);
+  return d;
 }
 
 constexpr int kCoarse = 4;            // the coarse search's reduction

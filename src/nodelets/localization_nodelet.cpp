@@ -1,7 +1,8 @@
 // canopy_mcl/LocalizationNodelet: Monte Carlo localization on the canopy map, with ROS amcl's
 // interface where the meaning is the same (topics, services, parameter names, tf).
 //
-// Subscribes  scan (sensor_msgs/LaserScan), initialpose (PoseWithCovarianceStamped), map
+// Subscribes  scan (sensor_msgs/LaserScan, in any frame tf connects to base_frame_id: its mounting
+//             is looked up once per frame, as amcl does), initialpose (PoseWithCovarianceStamped), map
 //             (nav_msgs/OccupancyGrid, latched); odometry from tf odom_frame_id -> base_frame_id
 //             or, with ~use_odom_topic, nav_msgs/Odometry on odom
 // Publishes   amcl_pose (PoseWithCovarianceStamped, on filter updates), particlecloud
@@ -31,6 +32,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -206,6 +208,26 @@ class LocalizationNodelet : public nodelet::Nodelet {
     }
   }
 
+  // The scan's sensor in the robot's frame (base_frame_id -> the scan's frame), looked up once
+  // per frame, as amcl does: a lidar's mounting does not move.
+  std::optional<mrpt::math::TPose2D> mountingOf(const std::string& frame) {
+    if (frame == base_frame_) return mrpt::math::TPose2D(0, 0, 0);
+    const auto known = mountings_.find(frame);
+    if (known != mountings_.end()) return known->second;
+    try {
+      const auto t = tf_buffer_->lookupTransform(base_frame_, frame, ros::Time(0));
+      const mrpt::math::TPose2D m = toPose2D(t.transform);
+      mountings_[frame] = m;
+      NODELET_INFO("scans in %s: mounted at (%.3f, %.3f) m, %.3f rad in %s", frame.c_str(), m.x, m.y, m.phi,
+                   base_frame_.c_str());
+      return m;
+    } catch (const tf2::TransformException& e) {
+      NODELET_WARN_THROTTLE(5.0, "no transform %s -> %s (the scan's sensor mounting: %s); scan ignored",
+                            base_frame_.c_str(), frame.c_str(), e.what());
+      return std::nullopt;
+    }
+  }
+
   void onScanArrival(const sensor_msgs::LaserScanConstPtr& msg) {
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -272,7 +294,13 @@ class LocalizationNodelet : public nodelet::Nodelet {
       ++dropped_scans_;
       return;
     }
-    const Scan scan = toScan(*msg);
+    Scan scan = toScan(*msg);
+    const auto mounting = mountingOf(msg->header.frame_id);
+    if (!mounting) {
+      ++dropped_scans_;
+      return;
+    }
+    scan.mounting = *mounting;
     UpdateReport r;
     try {
       r = localizer_->update(*odom, scan, force_update_);
@@ -412,6 +440,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
   std::unique_ptr<Localizer> localizer_;
   std::optional<std::tuple<mrpt::math::TPose2D, Eigen::Vector3d>> initial_pose_;
   std::string global_frame_, odom_frame_, base_frame_;
+  std::map<std::string, mrpt::math::TPose2D> mountings_;  // base_frame_ -> each scan frame
   ros::Duration transform_tolerance_;
   bool use_odom_topic_ = false, tf_broadcast_ = true, force_update_ = false;
   bool have_map_to_odom_ = false;

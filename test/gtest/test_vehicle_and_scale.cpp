@@ -6,6 +6,7 @@
 #include <cmath>
 #include <random>
 #include <stdexcept>
+#include <vector>
 
 #include "canopy_mcl/scale_calibration.h"
 #include "canopy_mcl/vehicle_detector.h"
@@ -44,6 +45,41 @@ TEST(VehicleDetector, CoarseToFineOnAStreamFrameGivesTheFullResolutionPixel) {
   ASSERT_TRUE(t.has_value());
   EXPECT_NEAR(t->pixel.x, 701.5, 0.6);
   EXPECT_NEAR(t->pixel.y, 501.5, 0.6);
+}
+
+// A marker that points forward (a triangle, apex ahead) gives the vehicle's heading; a
+// rectangle its axis only (front or back unknown); a disc neither.
+TEST(VehicleDetector, TheMarkersShapeGivesTheVehiclesOrientation) {
+  const cv::Scalar ground(70, 95, 135), purple(217, 101, 43);
+  auto drawn = [&](double heading, const std::vector<cv::Point2d>& shape) {
+    cv::Mat img(300, 400, CV_8UC3, ground);
+    const double c = std::cos(heading), s = std::sin(heading);
+    std::vector<cv::Point> poly;
+    for (const auto& q : shape)  // shape in metres-like units, x forward, y left; image y down
+      poly.emplace_back(static_cast<int>(std::lround(200 + c * q.x - s * q.y)),
+                        static_cast<int>(std::lround(150 - (s * q.x + c * q.y))));
+    cv::fillPoly(img, std::vector<std::vector<cv::Point>>{poly}, purple, cv::LINE_8);
+    return img;
+  };
+  const std::vector<cv::Point2d> triangle{{16, 0}, {-8, 9}, {-8, -9}};  // centroid at 0
+  const std::vector<cv::Point2d> rectangle{{12, 8}, {-12, 8}, {-12, -8}, {12, -8}};
+  for (double h : {0.0, 0.7, 2.0, 3.1, -1.2, -2.6}) {
+    const auto t = detectVehicle(drawn(h, triangle));
+    ASSERT_TRUE(t.has_value());
+    EXPECT_NEAR(std::remainder(t->heading - h, 2 * M_PI), 0.0, 0.06) << "heading " << h;
+    const auto r = detectVehicle(drawn(h, rectangle));
+    ASSERT_TRUE(r.has_value());
+    EXPECT_TRUE(std::isnan(r->heading)) << "heading " << h;
+    EXPECT_NEAR(std::remainder(r->axis - h, M_PI), 0.0, 0.06) << "heading " << h;
+    EXPECT_GE(r->axis, 0.0);
+    EXPECT_LT(r->axis, M_PI);
+  }
+  cv::Mat disc(300, 400, CV_8UC3, ground);
+  cv::circle(disc, {200, 150}, 12, purple, cv::FILLED);
+  const auto d = detectVehicle(disc);
+  ASSERT_TRUE(d.has_value());
+  EXPECT_TRUE(std::isnan(d->axis));
+  EXPECT_TRUE(std::isnan(d->heading));
 }
 
 TEST(VehicleDetector, NotVisibleWithoutAMarker) {

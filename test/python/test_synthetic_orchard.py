@@ -243,3 +243,5 @@ def test_vehicle_detection_finds_the_synthetic_ugv(tmp_path):
         assert found is not None, snap["name"]
         u, v = snap["vehicle"]["pixel"]
         assert np.hypot(found[0] + 0.5 - u, found[1] + 0.5 - v) < 2.0  # pixel centres
+        # the marker points forward: the vehicle's heading (0.3 rad) is read from it
+        assert abs(found[2] - 0.3) < 0.1, snap["name"]

@@ -117,7 +117,7 @@ class PerceptionNodeletsTest(unittest.TestCase):
         self.assertEqual(scan.header.frame_id, "base_link")
         self.assertAlmostEqual(scan.angle_min, -scan.angle_max, places=6)
         self.assertEqual(len(scan.ranges), 360)
-        u, v = _core.detect_vehicle(self.tracking)
+        u, v = _core.detect_vehicle(self.tracking)[:2]
         self.assertLess(math.hypot(u + 0.5 - self.vehicle_px[0], v + 0.5 - self.vehicle_px[1]), 2.0)
         # the nodelet extracts where its scan reaches: the default 6.5 m and the window's margin
         mask = _core.extract_canopies_around(self.tracking, u, v, (6.5 + _core.scan_window_margin_m) / RES, RES)["mask"]
@@ -157,7 +157,7 @@ class PerceptionNodeletsTest(unittest.TestCase):
         self.assertEqual((img.height, img.width, img.encoding), self.tracking.shape[:2] + ("bgr8",))
         self.assertIsNotNone(arr, "no canopies")
         # those the scan's window holds (the nodelet extracts there only)
-        u, v = _core.detect_vehicle(self.tracking)
+        u, v = _core.detect_vehicle(self.tracking)[:2]
         around = _core.extract_canopies_around(self.tracking, u, v, (6.5 + _core.scan_window_margin_m) / RES, RES)
         self.assertEqual(len(arr.canopies), len(around["canopies"]))
         self.assertGreaterEqual(len(arr.canopies), 4)

@@ -37,7 +37,7 @@ STRIP_HALF_WIDTH = 0.9
 
 @dataclass
 class Vehicle:
-    """The ground vehicle (UGV) with its purple marker, world pose."""
+    """The ground vehicle (UGV) with its purple marker (a triangle pointing forward), world pose."""
     x: float
     y: float
     yaw: float = 0.0          # rad, from the world x axis
@@ -215,12 +215,20 @@ def _vehicle_body(v: Vehicle, length: float, width: float) -> np.ndarray:
     return np.array([v.x, v.y]) + corners @ np.array([[c, s], [-s, c]])
 
 
+def _marker(v: Vehicle) -> np.ndarray:
+    """The marker: a triangle pointing forward (its apex ahead: the detector reads the vehicle's
+    heading from it), its centroid at the vehicle's position."""
+    c, s = np.cos(v.yaw), np.sin(v.yaw)
+    length, width = v.marker_length, v.marker_width
+    corners = np.array([[2 * length / 3, 0.0], [-length / 3, width / 2], [-length / 3, -width / 2]])
+    return np.array([v.x, v.y]) + corners @ np.array([[c, s], [-s, c]])
+
+
 def _draw_vehicle(img: np.ndarray, vehicle: Vehicle, view: View) -> np.ndarray:
     """Draw the UGV on img (in place); return its marker's pixels as a mask."""
     body = _to_fixed(view.project(_vehicle_body(vehicle, vehicle.length, vehicle.width)))
     cv2.fillPoly(img, [body], (70.0, 72.0, 78.0), cv2.LINE_AA, SUBPIXEL_BITS)
-    marker = _to_fixed(view.project(
-        _vehicle_body(vehicle, vehicle.marker_length, vehicle.marker_width)))
+    marker = _to_fixed(view.project(_marker(vehicle)))
     cv2.fillPoly(img, [marker], MARKER_BGR, cv2.LINE_AA, SUBPIXEL_BITS)
     marker_mask = np.zeros((view.height, view.width), np.uint8)
     cv2.fillPoly(marker_mask, [marker], 255, cv2.LINE_8, SUBPIXEL_BITS)
