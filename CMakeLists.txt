@@ -54,7 +54,8 @@ add_library(canopy_mcl_core
   src/core/simulated_run.cpp
   src/core/motion_model.cpp
   src/core/scale_calibration.cpp
-  src/core/vehicle_detector.cpp)
+  src/core/vehicle_detector.cpp
+  src/core/scan_heading.cpp)
 target_include_directories(canopy_mcl_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(canopy_mcl_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen

@@ -102,7 +102,7 @@ def main(argv=None):
         try:
             launch = subprocess.Popen(
                 ["roslaunch", "-p", port, "canopy_mcl", "localization.launch", f"map_image:={map_img}",
-                 f"map_resolution:={res}", "image:=/uav/image", f"stream_resolution:={res}", "origin:=centre",
+                 f"map_resolution:={res}", "image:=/uav/image", f"stream_resolution:={res}", "origin:=centre", "robot_compass_frame:=odom", "camera_compass_frame:=uav_enu",
                  "use_sim_time:=true"], env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
             procs.append(launch)
             deadline = time.time() + 120

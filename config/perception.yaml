@@ -23,7 +23,23 @@ separate_touching: false     # split touching crowns (one canopy per crown)
 beams: 360
 range_min: 0.078             # m
 range_max: 6.5               # m
-frame_id: base_link          # frame of the published scan (REP 105)
+frame_id: base_link          # the robot's frame the scan is published in (REP 105); with a marker,
+                             # its x axis is the marker's forward
+
+# The robot's heading in the stream, which turns each scan from the image's axes into frame_id:
+# "auto" tries the marker (a marker that points forward; one that shows only its long axis, when
+# a heading from the last heading_hold seconds tells front from back), then tf; "marker" or "tf"
+# alone; "image_axes": the robot faces the image's x axis (the paper's vehicle, which never
+# turns). With no heading the scan is published without ranges (the filter moves the particles
+# by the odometry only) and a warning says why.
+heading_source: auto
+heading_hold: 1.0                    # s
+# tf: the robot's heading is frame_id's yaw in robot_compass_frame, the image's is the camera's
+# (the Image's frame_id, an optical frame) in camera_compass_frame; both frames ENU (REP 103),
+# e.g. odom when the odometry fuses a compass, the UAV's local ENU frame for the camera.
+robot_compass_frame: enu
+camera_compass_frame: ""             # empty: robot_compass_frame
+tf_wait: 0.2                         # s (wall clock) an image waits for the compasses at its stamp
 
 # Scan origin: "detect" the vehicle's marker in each frame (unless a vehicle_pixel message with
 # the frame's stamp arrives), or the image "centre" (simulated streams centred on the vehicle).

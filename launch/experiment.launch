@@ -15,6 +15,8 @@
   <arg name="instances" default="canopies,trunks" doc="the instances to play (both run regardless)"/>
   <arg name="out"/>
   <arg name="params" default="$(find canopy_mcl)/config/localization.yaml"/>
+  <arg name="vehicle" default="omni" doc="omni (the paper's, heading 0) or diff (a differential-drive robot that
+       turns; the filters' odom_model_type then diff-corrected)"/>
   <arg name="heading" default="" doc="narrow (the paper's +-0.087 rad) or full (+-pi, an unknown heading): the
        global start's heading range over the parameters' (empty: the parameters' own)"/>
 
@@ -28,6 +30,7 @@
       <param name="global_frame_id" value="canopies/map"/>
       <param name="tf_broadcast" value="false"/>
       <param name="seed" value="$(arg seed)"/>
+      <param if="$(eval vehicle == 'diff')" name="odom_model_type" value="diff-corrected"/>
     </node>
   </group>
   <group ns="trunks">
@@ -38,6 +41,7 @@
       <param name="global_frame_id" value="trunks/map"/>
       <param name="tf_broadcast" value="false"/>
       <param name="seed" value="$(arg seed)"/>
+      <param if="$(eval vehicle == 'diff')" name="odom_model_type" value="diff-corrected"/>
     </node>
   </group>
   <node pkg="canopy_mcl" type="play_experiment" name="player" output="screen" required="true">
@@ -45,6 +49,7 @@
     <param name="tracking_image" value="$(arg tracking_image)"/>
     <param name="resolution" value="$(arg resolution)"/>
     <param name="trajectory" value="$(arg trajectory)"/>
+    <param name="vehicle" value="$(arg vehicle)"/>
     <param name="repetitions" value="$(arg repetitions)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="rate_factor" value="$(arg rate_factor)"/>

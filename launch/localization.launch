@@ -10,6 +10,10 @@
   <arg name="image" default="image" doc="low-altitude sensor_msgs/Image stream"/>
   <arg name="stream_resolution" default="0.0157" doc="metres per pixel of the stream"/>
   <arg name="origin" default="detect" doc="scan origin: detect (the vehicle's marker) or centre"/>
+  <arg name="heading_source" default="auto" doc="the robot's heading in the stream: auto (marker, then tf),
+       marker, tf (the two compass frames) or image_axes (the paper's vehicle, which never turns)"/>
+  <arg name="robot_compass_frame" default="enu" doc="an ENU frame with the robot's frame under it in tf"/>
+  <arg name="camera_compass_frame" default="" doc="an ENU frame with the camera's under it (empty: robot_compass_frame)"/>
   <arg name="perception_params" default="$(find canopy_mcl)/config/perception.yaml"/>
   <arg name="localization_params" default="$(find canopy_mcl)/config/localization.yaml"/>
   <arg name="heading" default="" doc="narrow (the paper's +-0.087 rad) or full (+-pi, an unknown heading): the
@@ -28,6 +32,9 @@
     <arg name="image" value="$(arg image)"/>
     <arg name="stream_resolution" value="$(arg stream_resolution)"/>
     <arg name="origin" value="$(arg origin)"/>
+    <arg name="heading_source" value="$(arg heading_source)"/>
+    <arg name="robot_compass_frame" value="$(arg robot_compass_frame)"/>
+    <arg name="camera_compass_frame" value="$(arg camera_compass_frame)"/>
     <arg name="params" value="$(arg perception_params)"/>
     <arg name="manager" value="$(arg manager)"/>
     <arg name="map_nodelet" value="$(arg map_nodelet)"/>

@@ -11,6 +11,9 @@
   <arg name="stream_resolution" default="0.0157" doc="metres per pixel of the stream"/>
   <arg name="params" default="$(find canopy_mcl)/config/perception.yaml"/>
   <arg name="origin" default="detect" doc="detect (the vehicle's marker) or centre"/>
+  <arg name="heading_source" default="auto" doc="auto, marker, tf or image_axes (config/perception.yaml)"/>
+  <arg name="robot_compass_frame" default="enu" doc="an ENU frame with the robot's frame under it in tf"/>
+  <arg name="camera_compass_frame" default="" doc="an ENU frame with the camera's under it (empty: robot_compass_frame)"/>
   <arg name="manager" default="canopy_mcl_manager"/>
   <arg name="start_manager" default="true"/>
   <arg name="map_nodelet" default="true" doc="false: no CanopyMapNodelet, another node publishes map"/>
@@ -33,6 +36,9 @@
     <rosparam command="load" file="$(arg params)"/>
     <param name="resolution" value="$(arg stream_resolution)"/>
     <param name="origin" value="$(arg origin)"/>
+    <param name="heading_source" value="$(arg heading_source)"/>
+    <param name="robot_compass_frame" value="$(arg robot_compass_frame)"/>
+    <param name="camera_compass_frame" value="$(arg camera_compass_frame)"/>
     <remap from="image" to="$(arg image)"/>
   </node>
 </launch>

@@ -4,20 +4,29 @@
 //             vehicle_pixel  geometry_msgs/PointStamped, optional: the vehicle's pixel (x right,
 //                            y down), used for the image with the same stamp (or the latest one
 //                            within ~vehicle_pixel_tolerance seconds)
-// Publishes   scan           sensor_msgs/LaserScan, frame ~frame_id, the image's stamp; all NaN
-//                            when the vehicle is not visible (under a canopy, not detected)
+// Publishes   scan           sensor_msgs/LaserScan in the robot's frame ~frame_id (turned by the
+//                            robot's heading in the image, ~heading_source: scan_heading.h), the
+//                            image's stamp; all NaN when the vehicle is not visible (under a
+//                            canopy, not detected) or its heading is unknown
 //             debug_image    bgr8: mask, vehicle and beams drawn (only when subscribed)
 //             canopies       canopy_mcl/CanopyArray, metres in the scan's frame (only when
 //                            subscribed)
 // Canopies are extracted in the window the scan reaches (range_max and a 1 m margin around the
 // vehicle): the mask in debug_image and the canopies are that window's.
 // Parameters  see config/perception.yaml; ~resolution is required.
+// tf          ~heading_source tf or auto: ~robot_compass_frame -> ~frame_id and
+//             ~camera_compass_frame -> the image's frame, both compass frames ENU (REP 103)
 #include <geometry_msgs/PointStamped.h>
 #include <image_transport/image_transport.h>
 #include <nodelet/nodelet.h>
 #include <opencv2/imgproc.hpp>
 #include <pluginlib/class_list_macros.hpp>
 #include <ros/ros.h>
+#include <tf2/LinearMath/Matrix3x3.h>
+#include <tf2/LinearMath/Quaternion.h>
+#include <tf2_geometry_msgs/tf2_geometry_msgs.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
 
 #include <canopy_mcl/CanopyArray.h>
 
@@ -28,6 +37,7 @@
 #include <string>
 
 #include "canopy_mcl/canopy_extractor.h"
+#include "canopy_mcl/scan_heading.h"
 #include "canopy_mcl/vehicle_detector.h"
 #include "canopy_mcl/virtual_scanner.h"
 #include "ros_conversions.h"
@@ -70,6 +80,28 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     }
     pnh.param<std::string>("frame_id", frame_id_, "base_link");
     pnh.param("vehicle_pixel_tolerance", pixel_tolerance_, 0.05);
+    HeadingSource source = HeadingSource::kAuto;
+    readChoice(pnh, "heading_source", parseHeadingSource, source);
+    double hold = 1.0;
+    pnh.param("heading_hold", hold, hold);
+    try {
+      heading_.emplace(source, hold);
+    } catch (const std::invalid_argument& e) {
+      NODELET_ERROR("~heading_hold: %s; using 1 s", e.what());
+      heading_.emplace(source, 1.0);
+    }
+    pnh.param<std::string>("robot_compass_frame", robot_compass_, "enu");
+    pnh.param<std::string>("camera_compass_frame", camera_compass_, "");
+    if (camera_compass_.empty()) camera_compass_ = robot_compass_;
+    pnh.param("tf_wait", tf_wait_, tf_wait_);
+    if (!(tf_wait_ >= 0) || !std::isfinite(tf_wait_)) {
+      NODELET_ERROR("~tf_wait must be a number of seconds >= 0; using 0.2");
+      tf_wait_ = 0.2;
+    }
+    if (source == HeadingSource::kAuto || source == HeadingSource::kTf) {
+      tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
+      tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, nh);
+    }
 
     scan_pub_ = nh.advertise<sensor_msgs::LaserScan>("scan", 5);
     canopies_pub_ = nh.advertise<canopy_mcl::CanopyArray>("canopies", 2);
@@ -77,10 +109,11 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     debug_pub_ = it_->advertise("debug_image", 1);
     pixel_sub_ = nh.subscribe("vehicle_pixel", 10, &VirtualScanNodelet::onPixel, this);
     image_sub_ = it_->subscribe("image", 2, &VirtualScanNodelet::onImage, this);
-    NODELET_INFO("virtual scan: %s extraction, %.4f m/px, %d beams %.2f-%.2f m, origin %s",
+    NODELET_INFO("virtual scan: %s extraction, %.4f m/px, %d beams %.2f-%.2f m, origin %s, in %s (heading: %s)",
                  toString(extractor_.mode), resolution_, scanner_->params().beams,
                  scanner_->params().range_min, scanner_->params().range_max,
-                 origin_ == Origin::kCentre ? "image centre" : "detected vehicle (or topic)");
+                 origin_ == Origin::kCentre ? "image centre" : "detected vehicle (or topic)", frame_id_.c_str(),
+                 toString(source));
   }
 
   void onPixel(const geometry_msgs::PointStampedConstPtr& msg) {
@@ -109,19 +142,55 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     }
   }
 
+  // The robot's heading in the image from the compasses: its frame's yaw in the robot's compass
+  // frame less the image's x axis (the camera's optical x: the image's columns) in the camera's.
+  std::optional<double> compassHeading(const std_msgs::Header& image) {
+    if (!tf_buffer_ || image.frame_id.empty()) return std::nullopt;
+    // tf and images travel on separate connections: the compasses at the image's time may come a
+    // little after it. Waited for on the wall clock (a paused simulated clock must not hang this).
+    const ros::WallTime until = ros::WallTime::now() + ros::WallDuration(tf_wait_);
+    while (!(tf_buffer_->canTransform(robot_compass_, frame_id_, image.stamp) &&
+             tf_buffer_->canTransform(camera_compass_, image.frame_id, image.stamp)) &&
+           ros::WallTime::now() < until && ros::ok())
+      ros::WallDuration(0.002).sleep();
+    try {
+      const auto robot = tf_buffer_->lookupTransform(robot_compass_, frame_id_, image.stamp);
+      const auto camera = tf_buffer_->lookupTransform(camera_compass_, image.frame_id, image.stamp);
+      tf2::Quaternion qr, qc;
+      tf2::fromMsg(robot.transform.rotation, qr);
+      tf2::fromMsg(camera.transform.rotation, qc);
+      const tf2::Matrix3x3 rr(qr), rc(qc);
+      const double robot_yaw = std::atan2(rr[1][0], rr[0][0]);
+      const double image_x = std::atan2(rc[1][0], rc[0][0]);
+      return robot_yaw - image_x;
+    } catch (const tf2::TransformException& e) {
+      last_tf_error_ = e.what();
+      return std::nullopt;
+    }
+  }
+
   void process(const sensor_msgs::Image& msg, const cv::Mat& bgr) {
     std::optional<cv::Point2d> origin = pixelFromTopic(msg.header.stamp);
-    if (!origin) {
-      if (origin_ == Origin::kCentre) {
-        origin = cv::Point2d((bgr.cols - 1) / 2.0, (bgr.rows - 1) / 2.0);
-      } else if (auto v = detectVehicle(bgr, vehicle_)) {
-        origin = v->pixel;
-      }
+    std::optional<VehicleDetection> detected;
+    if (!origin && origin_ == Origin::kDetect) {
+      detected = detectVehicle(bgr, vehicle_);
+      if (detected) origin = detected->pixel;
+    } else if (heading_->source() == HeadingSource::kMarker) {
+      detected = detectVehicle(bgr, vehicle_);  // for its orientation
     }
+    if (!origin && origin_ == Origin::kCentre) origin = cv::Point2d((bgr.cols - 1) / 2.0, (bgr.rows - 1) / 2.0);
+    HeadingInputs in;
+    if (detected) in.marker_heading = detected->heading, in.marker_axis = detected->axis;
+    if (heading_->source() != HeadingSource::kMarker && heading_->source() != HeadingSource::kImageAxes)
+      in.tf = compassHeading(msg.header);
+    const auto heading = heading_->resolve(msg.header.stamp.toSec(), in);
+    if (origin && !heading)
+      NODELET_WARN_THROTTLE(5.0, "the robot's heading in the image is unknown (~heading_source %s: %s); its "
+                            "scan is published without ranges", toString(heading_->source()), why(in).c_str());
     std_msgs::Header header = msg.header;
     header.frame_id = frame_id_;
     VirtualScan scan;
-    const bool inside = origin && origin->x >= -0.5 && origin->y >= -0.5 &&
+    const bool inside = origin && heading && origin->x >= -0.5 && origin->y >= -0.5 &&
                         origin->x < bgr.cols - 0.5 && origin->y < bgr.rows - 0.5;
     // Canopies are extracted only where the scan reaches (extractCanopiesAround): on a 1920 x
     // 1080 frame that halves the extraction. The debug image shows that window.
@@ -129,28 +198,46 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     if (inside) {
       const double reach_px = (scanner_->params().range_max + kScanWindowMarginM) / resolution_;
       extraction = extractCanopiesAround(bgr, *origin, reach_px, resolution_, extractor_);
-      scan = scanner_->scan(extraction.mask, *origin, resolution_);
+      scan = scanner_->scan(extraction.mask, *origin, resolution_, cv::Mat(), heading->heading);
     } else {
-      // Not visible (hidden, not detected, or outside the frame): an all-invalid scan, so that
-      // the localizer applies the motion update only.
-      if (origin) NODELET_WARN_THROTTLE(5.0, "vehicle pixel (%.1f, %.1f) outside the image", origin->x, origin->y);
+      // Not visible (hidden, not detected, or outside the frame), or its heading unknown: an
+      // all-invalid scan, so that the localizer applies the motion update only.
+      if (origin && heading)
+        NODELET_WARN_THROTTLE(5.0, "vehicle pixel (%.1f, %.1f) outside the image", origin->x, origin->y);
       scan = scanner_->invalidScan();
     }
     scan_pub_.publish(toLaserScan(scan, header));
-    if (canopies_pub_.getNumSubscribers() > 0 && inside) publishCanopies(extraction, *origin, header);
+    const double yaw = heading ? heading->heading : 0.0;
+    if (canopies_pub_.getNumSubscribers() > 0 && inside) publishCanopies(extraction, *origin, yaw, header);
     if (debug_pub_.getNumSubscribers() > 0) {
       if (!inside) extraction = extractCanopies(bgr, resolution_, extractor_);
-      publishDebug(bgr, extraction, origin, scan, msg.header);
+      publishDebug(bgr, extraction, origin, scan, yaw, msg.header);
     }
   }
 
-  void publishCanopies(const CanopyExtraction& e, cv::Point2d o, const std_msgs::Header& header) {
+  // Why no source gave a heading, for the warning.
+  std::string why(const HeadingInputs& in) const {
+    std::string out;
+    const HeadingSource s = heading_->source();
+    if (s == HeadingSource::kAuto || s == HeadingSource::kMarker)
+      out += std::isfinite(in.marker_axis) ? "the marker shows its axis but not its front"
+                                           : "no marker that shows the vehicle's orientation";
+    if (s == HeadingSource::kAuto || s == HeadingSource::kTf)
+      out += (out.empty() ? "" : "; ") + std::string("no tf ") + robot_compass_ + " -> " + frame_id_ + " and " +
+             camera_compass_ + " -> the image's frame (" +
+             (last_tf_error_.empty() ? "the image has no frame_id" : last_tf_error_) + ")";
+    return out;
+  }
+
+  void publishCanopies(const CanopyExtraction& e, cv::Point2d o, double heading, const std_msgs::Header& header) {
     canopy_mcl::CanopyArray out;
     out.header = header;
-    auto metres = [&](double x, double y) {
+    const double c = std::cos(heading), s = std::sin(heading);
+    auto metres = [&](double x, double y) {  // in the robot's frame
+      const double right = (x - o.x) * resolution_, up = (o.y - y) * resolution_;  // image axes, y up
       geometry_msgs::Point32 p;
-      p.x = static_cast<float>((x - o.x) * resolution_);
-      p.y = static_cast<float>((o.y - y) * resolution_);  // y up
+      p.x = static_cast<float>(c * right + s * up);
+      p.y = static_cast<float>(-s * right + c * up);
       return p;
     };
     for (const DetectedCanopy& c : e.canopies) {
@@ -166,7 +253,7 @@ class VirtualScanNodelet : public nodelet::Nodelet {
   }
 
   void publishDebug(const cv::Mat& bgr, const CanopyExtraction& e,
-                    const std::optional<cv::Point2d>& origin, const VirtualScan& scan,
+                    const std::optional<cv::Point2d>& origin, const VirtualScan& scan, double heading,
                     const std_msgs::Header& header) {
     cv::Mat out = bgr.clone();
     cv::Mat green(bgr.size(), CV_8UC3, cv::Scalar(0, 160, 0));
@@ -178,7 +265,7 @@ class VirtualScanNodelet : public nodelet::Nodelet {
       for (size_t i = 0; i < scan.ranges.size(); ++i) {
         const float r = scan.ranges[i];
         if (std::isnan(r)) continue;
-        const double a = scan.angle_min + i * scan.angle_increment;
+        const double a = heading + scan.angle_min + i * scan.angle_increment;  // in the image
         const double len = std::isfinite(r) ? r / resolution_ : max_px;
         const cv::Point end(static_cast<int>(std::lround(origin->x + len * std::cos(a))),
                             static_cast<int>(std::lround(origin->y - len * std::sin(a))));
@@ -199,6 +286,11 @@ class VirtualScanNodelet : public nodelet::Nodelet {
   Origin origin_ = Origin::kDetect;
   std::string frame_id_;
   double pixel_tolerance_ = 0.05;
+  std::optional<ScanHeading> heading_;
+  std::string robot_compass_, camera_compass_, last_tf_error_;
+  double tf_wait_ = 0.2;  // s of wall time an image waits for the compasses at its stamp
+  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
   std::mutex pixel_mutex_;
   geometry_msgs::PointStampedConstPtr last_pixel_;
   ros::Publisher scan_pub_, canopies_pub_;

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "canopy_mcl/scan_heading.h"
 #include "canopy_mcl/virtual_scanner.h"
 
 using namespace canopy_mcl;
@@ -183,4 +184,48 @@ TEST(VirtualScanner, RejectsBadInput) {
   bad = {};
   bad.range_min = 7.0;  // above range_max
   EXPECT_THROW(VirtualScanner{bad}, std::invalid_argument);
+}
+
+// Which heading turns the scan into the robot's frame: the marker's when it points forward; its
+// axis only with a recent heading to tell front from back; else the compasses (tf); with none of
+// them, no heading (no scan in a frame that may be wrong); image_axes: always 0.
+TEST(ScanHeading, EachSourceInItsTurnAndNothingWhenNoneIsAvailable) {
+  ScanHeading automatic(HeadingSource::kAuto, 1.0);
+  HeadingInputs in;
+  EXPECT_FALSE(automatic.resolve(0.0, in).has_value());        // nothing: no heading
+  in.marker_axis = 0.2;
+  EXPECT_FALSE(automatic.resolve(0.1, in).has_value());        // an axis alone: front unknown
+  in.tf = 0.25 + M_PI;
+  auto r = automatic.resolve(0.2, in);
+  ASSERT_TRUE(r);
+  EXPECT_STREQ(r->source, "tf");
+  EXPECT_NEAR(r->heading, 0.25 - M_PI, 1e-12);                 // wrapped
+  in.tf.reset();
+  r = automatic.resolve(0.3, in);                              // the axis, turned by the last heading
+  ASSERT_TRUE(r);
+  EXPECT_STREQ(r->source, "marker axis");
+  EXPECT_NEAR(r->heading, 0.2 - M_PI, 1e-12);
+  in.marker_heading = 1.0;
+  in.tf = 2.0;
+  r = automatic.resolve(0.4, in);                              // a pointing marker comes first
+  ASSERT_TRUE(r);
+  EXPECT_STREQ(r->source, "marker");
+  EXPECT_NEAR(r->heading, 1.0, 1e-12);
+  in = HeadingInputs{};
+  in.marker_axis = 0.2;
+  EXPECT_FALSE(automatic.resolve(1.5, in).has_value());        // the last heading is too old
+  EXPECT_FALSE(automatic.resolve(0.2, in).has_value());        // time went back: forgotten
+
+  ScanHeading tf_only(HeadingSource::kTf);
+  HeadingInputs marker_only;
+  marker_only.marker_heading = 1.0;
+  EXPECT_FALSE(tf_only.resolve(0, marker_only).has_value());
+  ScanHeading marker(HeadingSource::kMarker);
+  HeadingInputs compass;
+  compass.tf = 1.0;
+  EXPECT_FALSE(marker.resolve(0, compass).has_value());
+  ScanHeading axes(HeadingSource::kImageAxes);
+  EXPECT_EQ(axes.resolve(0, compass)->heading, 0.0);
+  EXPECT_EQ(parseHeadingSource("image_axes"), HeadingSource::kImageAxes);
+  EXPECT_THROW(parseHeadingSource("compass"), std::invalid_argument);
 }

@@ -44,7 +44,7 @@ def start_localization(roscore, map_img, res):
     /global_localization (the map is built from the image first)."""
     launch = subprocess.Popen(
         ["roslaunch", "canopy_mcl", "localization.launch", f"map_image:={map_img}", f"map_resolution:={res}",
-         "image:=/uav/image", f"stream_resolution:={res}", "origin:=centre", "use_sim_time:=true"],
+         "image:=/uav/image", f"stream_resolution:={res}", "origin:=centre", "robot_compass_frame:=odom", "camera_compass_frame:=uav_enu", "use_sim_time:=true"],
         env=roscore, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     deadline = time.time() + 60
     while subprocess.run(["rosservice", "call", "/global_localization"], env=roscore,
@@ -63,7 +63,8 @@ def test_a_recorded_flight_is_localized_from_its_bag(default_orchard, roscore, t
     with rosbag.Bag(str(flight)) as bag:
         info = bag.get_type_and_topic_info().topics
     assert info["/uav/image"].msg_type == "sensor_msgs/Image" and info["/uav/image"].message_count == 5 * SECONDS
-    assert info["/tf"].message_count == info["/ground_truth"].message_count == 30 * SECONDS
+    assert info["/ground_truth"].message_count == 30 * SECONDS
+    assert info["/tf"].message_count == (30 + 5) * SECONDS   # odometry at 30 Hz, the camera's with each image
 
     launch = start_localization(roscore, map_img, res)
     record = None

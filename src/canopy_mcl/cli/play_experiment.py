@@ -11,6 +11,7 @@ runner's seed (service `NS/localization/restart`) and replays its odometry, so t
 the same experiment (test/python/test_live_experiment.py states how closely they agree).
 
 Private parameters: map_image, tracking_image, resolution, trajectory (default wide_passage),
+vehicle (omni: the paper's; diff: a differential-drive robot that turns, its scans in its frame),
 repetitions (3), seed (1), rate_factor (10), instances ("canopies,trunks"), registration
 (auto), scan_noise, odom_sigma_x/y, odom_mu_x/y, out.
 """
@@ -43,6 +44,7 @@ from canopy_mcl.frames import world_to_pixel
 from canopy_mcl.msg import FilterStats
 from canopy_mcl.srv import Restart
 from canopy_mcl.experiments.trajectories import plan
+from canopy_mcl.experiments.vehicles import DEFAULT_VEHICLE, VEHICLES, drive
 
 
 # Scans the player may run ahead of the filters (2 s of stream; the filters queue 100): faster
@@ -126,8 +128,11 @@ def main(argv=None):
     map_view, tracking_view = read_top_view(g("map_image")), read_top_view(g("tracking_image"))
     scene = prepare_scene(map_view.bgr, tracking_view.bgr, res, g("registration", "auto"), seed=seed,
                           map_valid=map_view.valid, tracking_valid=tracking_view.valid)
-    trajectory = plan(g("trajectory", "wide_passage"), scene.geometry, scene.cost, res, seed=seed,
-                      under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error)
+    vehicle = g("vehicle", DEFAULT_VEHICLE)
+    if vehicle not in VEHICLES:
+        raise ToolError(f"~vehicle must be one of {', '.join(VEHICLES)}, got '{vehicle}'")
+    trajectory = drive(plan(g("trajectory", "wide_passage"), scene.geometry, scene.cost, res, seed=seed,
+                            under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error), vehicle)
     rospy.loginfo(f"play_experiment: {trajectory.name}, {trajectory.duration:.0f} s x {repetitions} "
                   f"repetitions at {rate_factor:g}x real time, instances {instances}")
 
@@ -183,7 +188,8 @@ def main(argv=None):
             truth_pub.publish(ros_messages.ground_truth(stamp, pose))
             u, v = world_to_pixel(pose[:2], res, height)
             for ns in instances:
-                scan = _core.virtual_scan(scene.scan_masks[ns], u, v, res, valid=scene.scan_valid)
+                scan = _core.virtual_scan(scene.scan_masks[ns], u, v, res, valid=scene.scan_valid,
+                                          heading=pose[2])   # in the robot's frame, as a lidar's
                 ranges = sensor_noise.noisy_ranges(scan["ranges"], noise.scan_sigma, rng, scan["range_min"])
                 valid[ns].append(not scan["origin_in_canopy"])
                 scan_pubs[ns].publish(ros_messages.laser_scan(stamp, scan, ranges))

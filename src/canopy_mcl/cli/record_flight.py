@@ -1,13 +1,17 @@
 """record_flight: a simulated flight into a rosbag, for localization.launch + rosbag play.
 
 The robot drives a trajectory (one of the paper's, your own CSV or waypoints) over the orchard
-of an image pair; the bag holds what a real flight's bag would: the low-altitude image stream
-(the registered tracking image, cropped around the vehicle: it is the centre pixel), the
-odometry as tf odom -> base_link (with the noise asked for), and the ground truth
-(geometry_msgs/PoseStamped in map). Replay it into the pipeline:
+of an image pair, as --vehicle drives it (omni: the paper's, heading 0; diff: a differential-drive
+robot that turns); the bag holds what a real flight's bag would: the low-altitude image stream
+(the registered tracking image, north-up, cropped around the vehicle: it is the centre pixel),
+the UAV camera's orientation as tf uav_enu -> uav_camera (a nadir camera; uav_enu is ENU), the
+wheel odometry as tf odom -> base_link (with the noise asked for; odom's axes are ENU, as a
+robot's whose odometry fuses a compass), and the ground truth (geometry_msgs/PoseStamped in
+map). Replay it into the pipeline (the two compasses turn each scan into the robot's frame):
 
   roslaunch canopy_mcl localization.launch map_image:=MAP map_resolution:=R image:=/uav/image \\
-            stream_resolution:=R origin:=centre use_sim_time:=true
+            stream_resolution:=R origin:=centre robot_compass_frame:=odom \\
+            camera_compass_frame:=uav_enu use_sim_time:=true
   rosbag record -O result.bag /amcl_pose /ground_truth /localization/filter_stats
   rosbag play --clock FLIGHT.bag
   rosrun canopy_mcl bag_metrics result.bag --out DIR
@@ -42,10 +46,41 @@ def parser():
     p.add_argument("--crop", type=int, default=0, metavar="PX",
                    help="frame size in pixels (odd); default: the scan's reach (6.5 m) on each side")
     p.add_argument("--image-topic", default="/uav/image")
+    p.add_argument("--marker", action="store_true",
+                   help="draw the vehicle's marker (a purple triangle pointing forward) in each frame, where "
+                        "no canopy hides it: the VirtualScanNodelet can read the heading from it "
+                        "(heading_source marker or auto, origin detect)")
     p.add_argument("--start-time", type=float, default=1.0, help="s, the first stamp")
     p.add_argument("--out", required=True, help="the bag to write (FLIGHT.bag)")
     p.add_argument("--overwrite", action="store_true")
     return p
+
+
+def compass_aligned(odom, start_yaw):
+    """Odometry in a frame whose axes are the map's (ENU for a north-up map): the odometry,
+    which starts at (0, 0, 0), turned by the robot's start heading."""
+    c, s = np.cos(start_yaw), np.sin(start_yaw)
+    out = odom.copy()
+    out[:, 0], out[:, 1] = c * odom[:, 0] - s * odom[:, 1], s * odom[:, 0] + c * odom[:, 1]
+    out[:, 2] = (odom[:, 2] + start_yaw + np.pi) % (2 * np.pi) - np.pi
+    return out
+
+
+def draw_marker(frame, yaw, resolution, canopy, length=0.6, width=0.45):
+    """The vehicle's marker at the frame's centre (in place): a purple triangle pointing along
+    `yaw` (rad, counter-clockwise from the image's x axis), its centroid at the centre, not
+    drawn where `canopy` (the frame's canopy mask) hides it."""
+    import cv2
+    from canopy_mcl.synthetic.render import MARKER_BGR
+    h, w = frame.shape[:2]
+    c, s = np.cos(yaw), np.sin(yaw)
+    corners = np.array([[2 * length / 3, 0.0], [-length / 3, width / 2], [-length / 3, -width / 2]])
+    xy = corners @ np.array([[c, s], [-s, c]]) / resolution
+    poly = np.column_stack([(w - 1) / 2 + xy[:, 0], (h - 1) / 2 - xy[:, 1]])
+    drawn = np.zeros((h, w), np.uint8)
+    cv2.fillPoly(drawn, [np.round(poly * 16).astype(np.int32)], 255, cv2.LINE_8, 4)
+    drawn[canopy > 0] = 0
+    frame[drawn > 0] = MARKER_BGR
 
 
 def main(argv=None):
@@ -64,7 +99,8 @@ def main(argv=None):
     if crop % 2 != 1 or crop < 3:
         raise ToolError(f"--crop must be odd and >= 3 (the vehicle is the centre pixel), got {crop}")
     every = max(1, int(round(trajectory.rate / args.frame_rate)))
-    odom = sensor_noise.odometry(trajectory.poses, noise, np.random.default_rng(args.seed))
+    odom = compass_aligned(sensor_noise.odometry(trajectory.poses, noise, np.random.default_rng(args.seed)),
+                           trajectory.poses[0, 2])
     height = scene.shape[0]
     tmp = out + ".part"
     os.makedirs(os.path.dirname(out), exist_ok=True)
@@ -78,6 +114,9 @@ def main(argv=None):
                 if k % every == 0:
                     u, v = world_to_pixel(pose[:2], args.resolution, height)
                     frame = crop_around(scene.tracking_aligned, u, v, crop)
+                    if args.marker:
+                        draw_marker(frame, pose[2], args.resolution, crop_around(scene.scan_masks["canopies"], u, v, crop))
+                    bag.write("/tf", ros_messages.nadir_camera_tf(stamp, 0.0), stamp)
                     bag.write(args.image_topic, ros_messages.bgr_image(stamp, frame, "uav_camera"), stamp)
                     frames += 1
                 if k % int(10 * trajectory.rate) == 0:
@@ -91,4 +130,8 @@ def main(argv=None):
           f"{trajectory.rate / every:g} Hz on {args.image_topic}, odometry tf and /ground_truth at "
           f"{trajectory.rate:g} Hz; noise: {noise.describe()}")
     print(f"bag: {out} ({os.path.getsize(out) / 1e6:.0f} MB)")
+    print(f"replay: roslaunch canopy_mcl localization.launch map_image:={os.path.abspath(args.map_image)} "
+          f"map_resolution:={args.resolution:g} image:={args.image_topic} stream_resolution:={args.resolution:g} "
+          f"origin:={'detect' if args.marker else 'centre'} robot_compass_frame:=odom camera_compass_frame:=uav_enu "
+          f"use_sim_time:=true, then rosbag play --clock {out}")
     return 0

@@ -59,11 +59,11 @@ def run_from_poses(records, times, truth, scan_valid, tolerance=1e-6, odometry=N
                      converged=converged, cluster_weight=cluster_weight)
 
 
-def record_narrow_passage(folder, seconds, frame_rate):
+def record_narrow_passage(folder, seconds, frame_rate, vehicle="omni"):
     """A flight bag for the ROS tests and the soak: the default synthetic orchard (seed 1, two
-    snapshots) written into `folder`, and the first `seconds` of its narrow passage recorded with
-    `rosrun canopy_mcl record_flight` at `frame_rate` images per second. Returns (the bag, the
-    map image, the resolution)."""
+    snapshots) written into `folder`, and the first `seconds` of its narrow passage as `vehicle`
+    drives it (experiments.vehicles) recorded with `rosrun canopy_mcl record_flight` at
+    `frame_rate` images per second. Returns (the bag, the map image, the resolution)."""
     import os
     import subprocess
 
@@ -76,7 +76,8 @@ def record_narrow_passage(folder, seconds, frame_rate):
     map_img, trk = (os.path.join(folder, s["image"]) for s in gt["snapshots"])
     res = gt["resolution"]
     scene = prepare_scene(cv2.imread(map_img), cv2.imread(trk), res)
-    full = plan("narrow_passage", scene.geometry, scene.cost, res, seed=1)
+    from canopy_mcl.experiments.vehicles import drive
+    full = drive(plan("narrow_passage", scene.geometry, scene.cost, res, seed=1), vehicle)
     route = os.path.join(folder, "route.csv")
     Trajectory("narrow_passage_start", full.poses[:int(seconds * full.rate)], full.rate).write_csv(route)
     flight = os.path.join(folder, "flight.bag")

@@ -24,6 +24,20 @@ def odometry_tf(stamp, pose, odom_frame="odom", base_frame="base_link"):
     return TFMessage(transforms=[t])
 
 
+def nadir_camera_tf(stamp, image_yaw, compass_frame="uav_enu", camera_frame="uav_camera", height=25.0):
+    """TFMessage compass -> camera: a camera looking straight down, `height` m up, the image's x
+    axis (its columns) at `image_yaw` rad counter-clockwise from east (0: a north-up image), the
+    compass frame ENU (REP 103). The optical frame (x right, y down, z forward): turned by pi
+    about x, then by image_yaw about the vertical."""
+    t = TransformStamped()
+    t.header.stamp, t.header.frame_id, t.child_frame_id = stamp, compass_frame, camera_frame
+    t.transform.translation.z = float(height)
+    half = float(image_yaw) / 2   # q = q_z(yaw) * q_x(pi)
+    t.transform.rotation.x, t.transform.rotation.y = np.cos(half), np.sin(half)
+    t.transform.rotation.z = t.transform.rotation.w = 0.0
+    return TFMessage(transforms=[t])
+
+
 def ground_truth(stamp, pose, frame="map"):
     msg = PoseStamped(header=Header(stamp=stamp, frame_id=frame))
     msg.pose.position.x, msg.pose.position.y = float(pose[0]), float(pose[1])
