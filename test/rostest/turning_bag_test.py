@@ -1,0 +1,122 @@
+#!/usr/bin/python3
+"""rostest: a differential-drive robot's flight bag (record_flight --vehicle diff, the narrow
+passage, its heading following the path) localized by localization.launch with an amcl user's
+diff-drive settings and a full-heading global start. After settling, every step the filter
+flags converged is within 1 m of the truth (the pose a robot uses: the last estimate composed
+with the odometry since), and no scan goes without a heading."""
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+import numpy as np
+import rosbag
+import rospy
+import rostest
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from nodelet.srv import NodeletLoad
+from rosgraph_msgs.msg import Log
+from std_srvs.srv import Empty
+from tf2_msgs.msg import TFMessage
+
+from canopy_mcl.msg import FilterStats
+from canopy_mcl.cli.bag_metrics import odometry_at, read_bag, scan_validity
+from canopy_mcl.ros.flight import run_from_poses
+
+REAL = os.path.abspath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..", "..", "shared",
+                                    "data", "real"))
+PLAY_RATE = 4.0
+
+
+def record(folder, case):
+    """(flight bag, map image, resolution): the narrow passage as a diff-drive robot drives it."""
+    if case == "synthetic":
+        from canopy_mcl.ros.flight import record_narrow_passage
+        return record_narrow_passage(folder, 1e9, frame_rate=5, vehicle="diff")
+    image = os.path.join(REAL, f"{case}.tif")
+    flight = os.path.join(folder, "flight.bag")
+    subprocess.run(["rosrun", "canopy_mcl", "record_flight", "--map-image", image, "--tracking-image", image,
+                    "--registration", "none", "--trajectory", "narrow_passage", "--vehicle", "diff",
+                    "--frame-rate", "5", "--out", flight], check=True, stdout=subprocess.DEVNULL, timeout=600)
+    return flight, image, 0.2
+
+
+class TurningBagTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("turning_bag_test")
+        cls.case = rospy.get_param("~case", "synthetic")
+        cls.skip = None
+        if cls.case != "synthetic" and not os.path.isdir(REAL):
+            cls.skip = f"real orchard data not found at {REAL}"
+            return
+        cls.tmp = tempfile.TemporaryDirectory()
+        flight, map_img, res = record(cls.tmp.name, cls.case)
+        cls.log = []
+        rospy.Subscriber("/rosout", Log, cls.log.append)
+        rospy.set_param("/turning_map/image", map_img)
+        rospy.set_param("/turning_map/resolution", res)
+        rospy.wait_for_service("/canopy_mcl_manager/load_nodelet", 30)
+        assert rospy.ServiceProxy("/canopy_mcl_manager/load_nodelet", NodeletLoad)(
+            name="/turning_map", type="canopy_mcl/CanopyMapNodelet", remap_source_args=[], remap_target_args=[],
+            my_argv=[], bond_id="").success
+        rospy.wait_for_service("/global_localization", 30)
+        deadline = time.time() + 120
+        while True:   # refused until the localizer holds the map
+            try:
+                rospy.ServiceProxy("/global_localization", Empty)()
+                break
+            except rospy.ServiceException:
+                assert time.time() < deadline, "the localizer never got its map"
+                time.sleep(0.5)
+        # what a `rosbag record` of these topics would hold, kept here and written as one bag
+        # for bag_metrics' reader (the -d of the play lets these subscribers connect first)
+        kept = []
+        for topic, kind in (("/amcl_pose", PoseWithCovarianceStamped), ("/ground_truth", PoseStamped),
+                            ("/localization/filter_stats", FilterStats), ("/tf", TFMessage)):
+            rospy.Subscriber(topic, kind, lambda m, t=topic: kept.append((t, m)), queue_size=1000)
+        subprocess.run(["rosbag", "play", "--clock", "-q", "-d", "2", "-r", str(PLAY_RATE), flight],
+                       check=True, stdout=subprocess.DEVNULL, timeout=600)
+        time.sleep(2.0)   # the last scans reach the filter
+        result = os.path.join(cls.tmp.name, "result.bag")
+        with rosbag.Bag(result, "w") as bag:
+            for topic, msg in list(kept):
+                bag.write(topic, msg, rospy.Time(0) if topic == "/tf" else msg.header.stamp)
+        truth, poses, skipped, stats, odom = read_bag(result, "/amcl_pose", "/ground_truth",
+                                                      "/localization/filter_stats")
+        times = truth[:, 0]
+        cls.flight = run_from_poses(poses, times, truth[:, 1:], scan_validity(times, skipped),
+                                 odometry=odometry_at(times, odom), stats=stats)
+        cls.turned = float(np.abs(np.diff(np.unwrap(truth[:, 3]))).sum())
+
+    def setUp(self):
+        if self.skip:
+            self.skipTest(self.skip)
+
+    def test_1_every_step_flagged_converged_after_settling_is_within_a_metre(self):
+        r = self.flight
+        self.assertGreater(self.turned, 1.0, "the robot hardly turned: not the case under test")
+        _, err = r.pose_errors()
+        inside = np.nonzero(err < 1.0)[0]
+        self.assertTrue(len(inside), "never within 1 m")
+        settled = inside[0]
+        flagged = np.asarray(r.converged, bool).copy()
+        flagged[:settled] = False
+        worst = float(np.nanmax(err[flagged])) if flagged.any() else math.nan
+        print(f"{self.case}: turned {self.turned:.1f} rad; settled at {r.times[settled]:.1f} s; flagged converged "
+              f"after it in {flagged[settled:].mean():.2f} of the steps, worst error then {worst:.3f} m, mean error "
+              f"after settling {np.nanmean(err[settled:]):.3f} m", file=sys.stderr)
+        self.assertGreater(flagged[settled:].mean(), 0.5, "the flag is hardly ever set")
+        self.assertLess(worst, 1.0)
+
+    def test_2_every_scan_had_a_heading(self):
+        mine = [m.msg for m in self.log if m.name == "/canopy_mcl_manager" and m.level >= Log.WARN]
+        self.assertEqual([m for m in mine if "heading" in m or "transform" in m], [], mine)
+        self.assertGreater(self.flight.scan_valid.mean(), 0.5)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("canopy_mcl", "turning_bag", TurningBagTest)
