@@ -34,9 +34,10 @@ std::optional<VehicleDetection> detectIn(const cv::Mat& bgr, const VehicleDetect
   cv::Mat hsv, marker, mask;
   cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
   cv::inRange(hsv, p.hsv_lower, p.hsv_upper, marker);
-  mask = marker;
-  if (p.dilation_px > 1)
+  if (p.dilation_px > 1)  // into its own buffer: the marker's own pixels give its orientation
     cv::dilate(marker, mask, cv::getStructuringElement(cv::MORPH_RECT, {p.dilation_px, p.dilation_px}));
+  else
+    mask = marker.clone();
   std::vector<std::vector<cv::Point>> contours;
   cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
   double best_area = 0;

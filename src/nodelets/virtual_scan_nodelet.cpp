@@ -148,7 +148,10 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     if (!tf_buffer_ || image.frame_id.empty()) return std::nullopt;
     // tf and images travel on separate connections: the compasses at the image's time may come a
     // little after it. Waited for on the wall clock (a paused simulated clock must not hang this).
-    const ros::WallTime until = ros::WallTime::now() + ros::WallDuration(tf_wait_);
+    // Frames tf has never seen are not waited for (no compass on this robot or UAV).
+    const bool known = tf_buffer_->_frameExists(robot_compass_) && tf_buffer_->_frameExists(frame_id_) &&
+                       tf_buffer_->_frameExists(camera_compass_) && tf_buffer_->_frameExists(image.frame_id);
+    const ros::WallTime until = ros::WallTime::now() + ros::WallDuration(known ? tf_wait_ : 0.0);
     while (!(tf_buffer_->canTransform(robot_compass_, frame_id_, image.stamp) &&
              tf_buffer_->canTransform(camera_compass_, image.frame_id, image.stamp)) &&
            ros::WallTime::now() < until && ros::ok())
@@ -181,7 +184,9 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     if (!origin && origin_ == Origin::kCentre) origin = cv::Point2d((bgr.cols - 1) / 2.0, (bgr.rows - 1) / 2.0);
     HeadingInputs in;
     if (detected) in.marker_heading = detected->heading, in.marker_axis = detected->axis;
-    if (heading_->source() != HeadingSource::kMarker && heading_->source() != HeadingSource::kImageAxes)
+    // the compasses, unless the marker already gives the heading (auto tries it first)
+    if ((heading_->source() == HeadingSource::kAuto && !std::isfinite(in.marker_heading)) ||
+        heading_->source() == HeadingSource::kTf)
       in.tf = compassHeading(msg.header);
     const auto heading = heading_->resolve(msg.header.stamp.toSec(), in);
     if (origin && !heading)

@@ -74,6 +74,13 @@ TEST(VehicleDetector, TheMarkersShapeGivesTheVehiclesOrientation) {
     EXPECT_GE(r->axis, 0.0);
     EXPECT_LT(r->axis, M_PI);
   }
+  // a small marker (12 x 9 px, as the synthetic UGV's at 0.05 m/px) too
+  const std::vector<cv::Point2d> small{{8, 0}, {-4, 4.5}, {-4, -4.5}};
+  for (double h : {0.0, 1.0, -2.0}) {
+    const auto t = detectVehicle(drawn(h, small));
+    ASSERT_TRUE(t.has_value());
+    EXPECT_NEAR(std::remainder(t->heading - h, 2 * M_PI), 0.0, 0.15) << "small marker, heading " << h;
+  }
   cv::Mat disc(300, 400, CV_8UC3, ground);
   cv::circle(disc, {200, 150}, 12, purple, cv::FILLED);
   const auto d = detectVehicle(disc);

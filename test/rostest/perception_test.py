@@ -117,13 +117,85 @@ class PerceptionNodeletsTest(unittest.TestCase):
         self.assertEqual(scan.header.frame_id, "base_link")
         self.assertAlmostEqual(scan.angle_min, -scan.angle_max, places=6)
         self.assertEqual(len(scan.ranges), 360)
-        u, v = _core.detect_vehicle(self.tracking)[:2]
+        u, v, heading, _ = _core.detect_vehicle(self.tracking)
         self.assertLess(math.hypot(u + 0.5 - self.vehicle_px[0], v + 0.5 - self.vehicle_px[1]), 2.0)
+        # the vehicle faces the world's x axis, and the tracking view is turned a little: its small
+        # marker (12 x 9 px at 0.05 m/px) says so within 0.25 rad
+        view = np.array(self.gt["snapshots"][1]["to_first"])
+        self.assertLess(abs(heading + math.atan2(view[1, 0], view[0, 0])), 0.25)
         # the nodelet extracts where its scan reaches: the default 6.5 m and the window's margin
         mask = _core.extract_canopies_around(self.tracking, u, v, (6.5 + _core.scan_window_margin_m) / RES, RES)["mask"]
-        core = _core.virtual_scan(mask, u, v, RES)
+        core = _core.virtual_scan(mask, u, v, RES, heading=heading)
         np.testing.assert_array_equal(np.array(scan.ranges, np.float32), core["ranges"])
         self.assertGreater(core["valid_beams"], 100)
+
+    def turned(self, heading, shape="triangle"):
+        """The tracking image with the vehicle's marker facing `heading` (rad, y up), or a disc."""
+        img = self.tracking.copy()
+        u, v = self.vehicle_px[0] - 0.5, self.vehicle_px[1] - 0.5
+        img[int(v) - 12:int(v) + 13, int(u) - 12:int(u) + 13] = (70, 95, 135)   # soil over the marker
+        c, s = math.cos(heading), math.sin(heading)
+        if shape == "disc":
+            cv2.circle(img, (int(round(u)), int(round(v))), 5, (217, 101, 43), cv2.FILLED)
+            return img
+        tri = np.array([[0.4, 0.0], [-0.2, 0.225], [-0.2, -0.225]]) / RES   # 0.6 x 0.45 m, centroid at 0
+        pts = np.column_stack([u + c * tri[:, 0] - s * tri[:, 1], v - (s * tri[:, 0] + c * tri[:, 1])])
+        cv2.fillPoly(img, [np.round(pts * 16).astype(np.int32)], (217, 101, 43), cv2.LINE_8, 4)
+        return img
+
+    def test_a_turned_vehicle_gets_its_scan_in_its_own_frame(self):
+        img = self.turned(1.0)
+        scan = self.exchange(img)
+        self.assertIsNotNone(scan)
+        u, v, heading, _ = _core.detect_vehicle(img)
+        self.assertLess(abs(heading - 1.0), 0.06)
+        mask = _core.extract_canopies_around(img, u, v, (6.5 + _core.scan_window_margin_m) / RES, RES)["mask"]
+        np.testing.assert_array_equal(np.array(scan.ranges, np.float32),
+                                      _core.virtual_scan(mask, u, v, RES, heading=heading)["ranges"])
+        # the image's axes would be another scan: the robot's frame is turned by 1 rad
+        axes = _core.virtual_scan(mask, u, v, RES)["ranges"]
+        both = np.isfinite(axes) & np.isfinite(np.array(scan.ranges))
+        self.assertGreater(np.mean(np.abs(np.array(scan.ranges)[both] - axes[both])), 0.1)
+
+    def test_the_compasses_in_tf_turn_the_scan_and_without_a_heading_there_are_no_ranges(self):
+        from geometry_msgs.msg import TransformStamped
+        from rosgraph_msgs.msg import Log
+        from tf2_msgs.msg import TFMessage
+        log = Collector("/rosout", Log)
+        load("tf_scan", "canopy_mcl/VirtualScanNodelet",
+             {"resolution": RES, "origin": "detect", "frame_id": "robot", "heading_source": "tf",
+              "robot_compass_frame": "enu"}, remaps=[("/image", "/tf_test/image"), ("/scan", "/tf_test/scan")])
+        pub = rospy.Publisher("/tf_test/image", Image, queue_size=5)
+        scans = Collector("/tf_test/scan", LaserScan)
+        deadline = rospy.Time.now() + rospy.Duration(30)
+        while pub.get_num_connections() == 0 or scans.sub.get_num_connections() == 0:
+            self.assertLess(rospy.Time.now(), deadline, "the tf_scan nodelet never connected")
+            rospy.sleep(0.1)
+        img = self.turned(0.0, "disc")   # no orientation in the image: only the compasses can give it
+        pub.publish(to_msg(img))
+        nothing = scans.wait(1)
+        self.assertIsNotNone(nothing)
+        self.assertTrue(all(math.isnan(r) for r in nothing.ranges), "a scan without a heading")
+        rospy.sleep(0.5)
+        self.assertTrue(any("heading in the image is unknown" in m.msg and "no tf enu -> robot" in m.msg
+                            for m in log.msgs), [m.msg for m in log.msgs][-5:])
+        # the robot faces 0.7 rad in ENU, the image's x axis points 0.2 rad (a nadir camera)
+        static = rospy.Publisher("/tf_static", TFMessage, queue_size=1, latch=True)
+        robot, camera = TransformStamped(), TransformStamped()
+        for t, parent, child in ((robot, "enu", "robot"), (camera, "enu", "uav_camera")):
+            t.header.stamp, t.header.frame_id, t.child_frame_id = rospy.Time(0), parent, child
+        robot.transform.rotation.z, robot.transform.rotation.w = math.sin(0.35), math.cos(0.35)
+        camera.transform.rotation.x, camera.transform.rotation.y = math.cos(0.1), math.sin(0.1)
+        static.publish(TFMessage(transforms=[robot, camera]))
+        rospy.sleep(1.0)
+        pub.publish(to_msg(img))
+        scan = scans.wait(2)
+        self.assertIsNotNone(scan)
+        u, v = _core.detect_vehicle(img)[:2]
+        mask = _core.extract_canopies_around(img, u, v, (6.5 + _core.scan_window_margin_m) / RES, RES)["mask"]
+        expected = _core.virtual_scan(mask, u, v, RES, heading=0.5)["ranges"]
+        self.assertEqual(scan.header.frame_id, "robot")
+        np.testing.assert_allclose(np.array(scan.ranges, np.float32), expected, atol=0.02)
 
     def test_no_vehicle_in_view_gives_an_all_invalid_scan(self):
         hidden = self.tracking.copy()
