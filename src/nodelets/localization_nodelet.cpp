@@ -41,6 +41,7 @@
 #include "canopy_mcl/localizer.h"
 #include "ros_conversions.h"
 #include "ros_params.h"
+#include "tf_feed.h"
 
 namespace canopy_mcl {
 
@@ -51,12 +52,10 @@ class LocalizationNodelet : public nodelet::Nodelet {
     ros::NodeHandle& pnh = getPrivateNodeHandle();
     readParams(pnh);
     tf_buffer_ = std::make_unique<tf2_ros::Buffer>(ros::Duration(30.0));
-    // Our own tf listener: tf2_ros's clears its buffer when the clock jumps back, which is often
-    // after the first odometry of the new time has arrived (a bag loop would lose its first scan).
-    tf_sub_ = nh.subscribe<tf2_msgs::TFMessage>(
-        "/tf", 100, [this](const ros::MessageEvent<const tf2_msgs::TFMessage>& e) { onTf(e, false); });
-    tf_static_sub_ = nh.subscribe<tf2_msgs::TFMessage>(
-        "/tf_static", 100, [this](const ros::MessageEvent<const tf2_msgs::TFMessage>& e) { onTf(e, true); });
+    // map -> odom is ours, stamped ahead: it says nothing of the odometry's time (tf_feed.h)
+    tf_feed_ = std::make_unique<TfFeed>(nh, *tf_buffer_, [this](const geometry_msgs::TransformStamped& t) {
+      return t.child_frame_id != odom_frame_;
+    });
     pose_pub_ = nh.advertise<geometry_msgs::PoseWithCovarianceStamped>("amcl_pose", 10, true);
     cloud_pub_ = nh.advertise<geometry_msgs::PoseArray>("particlecloud", 2, true);
     stats_pub_ = pnh.advertise<canopy_mcl::FilterStats>("filter_stats", 10);
@@ -159,28 +158,6 @@ class LocalizationNodelet : public nodelet::Nodelet {
       }
     }
     if (restart) localizer_->globalLocalization();
-  }
-
-  // Odometry going back in time by more than a second (a bag looped, the clock was reset) clears
-  // the buffer before it is stored: the old time's newer stamps would make it "too old" to keep.
-  void onTf(const ros::MessageEvent<const tf2_msgs::TFMessage>& event, bool is_static) {
-    const std::string authority = event.getPublisherName();
-    std::lock_guard<std::mutex> lock(tf_mutex_);
-    for (const auto& t : event.getMessage()->transforms) {
-      // map -> odom is ours, stamped ahead: it says nothing of the odometry's time
-      const bool odometry = !is_static && t.child_frame_id != odom_frame_;
-      if (odometry && !last_tf_stamp_.isZero() && t.header.stamp + ros::Duration(1.0) < last_tf_stamp_) {
-        tf_buffer_->clear();
-        NODELET_DEBUG("odometry went back in time (%.3f -> %.3f): tf buffer cleared", last_tf_stamp_.toSec(),
-                      t.header.stamp.toSec());
-      }
-      if (odometry) last_tf_stamp_ = t.header.stamp;
-      try {
-        tf_buffer_->setTransform(t, authority, is_static);
-      } catch (const tf2::TransformException& e) {
-        NODELET_WARN_THROTTLE(5.0, "tf from %s ignored: %s", authority.c_str(), e.what());
-      }
-    }
   }
 
   void onOdom(const nav_msgs::OdometryConstPtr& msg) {
@@ -456,9 +433,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
   std::mutex mutex_, odom_mutex_;
   nav_msgs::OdometryConstPtr last_odom_msg_;
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
-  ros::Subscriber tf_sub_, tf_static_sub_;
-  std::mutex tf_mutex_;
-  ros::Time last_tf_stamp_;  // of the odometry (tf without ours and the static ones)
+  std::unique_ptr<TfFeed> tf_feed_;
   // Declared after the buffer: the filter goes first.
   std::unique_ptr<tf2_ros::MessageFilter<sensor_msgs::LaserScan>> scan_filter_;
   tf2_ros::TransformBroadcaster tf_broadcaster_;

@@ -26,7 +26,6 @@
 #include <tf2/LinearMath/Quaternion.h>
 #include <tf2_geometry_msgs/tf2_geometry_msgs.h>
 #include <tf2_ros/buffer.h>
-#include <tf2_ros/transform_listener.h>
 
 #include <canopy_mcl/CanopyArray.h>
 
@@ -42,6 +41,7 @@
 #include "canopy_mcl/virtual_scanner.h"
 #include "ros_conversions.h"
 #include "ros_params.h"
+#include "tf_feed.h"
 
 namespace canopy_mcl {
 
@@ -100,7 +100,7 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     }
     if (source == HeadingSource::kAuto || source == HeadingSource::kTf) {
       tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
-      tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, nh);
+      tf_feed_ = std::make_unique<TfFeed>(nh, *tf_buffer_, [](const geometry_msgs::TransformStamped&) { return true; });
     }
 
     scan_pub_ = nh.advertise<sensor_msgs::LaserScan>("scan", 5);
@@ -295,7 +295,7 @@ class VirtualScanNodelet : public nodelet::Nodelet {
   std::string robot_compass_, camera_compass_, last_tf_error_;
   double tf_wait_ = 0.2;  // s of wall time an image waits for the compasses at its stamp
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
-  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  std::unique_ptr<TfFeed> tf_feed_;  // after the buffer: it goes first
   std::mutex pixel_mutex_;
   geometry_msgs::PointStampedConstPtr last_pixel_;
   ros::Publisher scan_pub_, canopies_pub_;
