@@ -82,6 +82,7 @@ def diff_drive_poses(path, speed, rate, model=DiffDrive):
     out = [(x, y, theta)]
     for begin, end in legs:
         pts = path[begin:end + 1]
+        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])   # arc length
         j = 0                         # progress: the path point nearest the robot, never back
         last = len(pts) - 1
         # progress looks as far ahead as the lookahead point: where the arc cuts a corner or a
@@ -101,12 +102,11 @@ def diff_drive_poses(path, speed, rate, model=DiffDrive):
             goal_dist = math.hypot(pts[last, 0] - x, pts[last, 1] - y)
             if j >= last - 1 and goal_dist <= step:
                 break
-            # the lookahead point: the first point ahead at least lookahead_m away, or the leg's end
-            target, at_end = pts[last], True
-            for m in range(j, last + 1):
-                if math.hypot(pts[m, 0] - x, pts[m, 1] - y) >= model.lookahead_m:
-                    target, at_end = pts[m], False
-                    break
+            # the lookahead point: lookahead_m along the path from the progress point, or the
+            # leg's end (along the path, not by distance from the robot: a robot off the path
+            # near a curl would otherwise turn between two such points for ever)
+            m = min(last, int(np.searchsorted(along, along[j] + model.lookahead_m)))
+            target, at_end = pts[m], m == last
             alpha = _wrap(math.atan2(target[1] - y, target[0] - x) - theta)
             spinning = abs(alpha) > (model.aligned if spinning else model.turn_on_spot)
             if spinning:
