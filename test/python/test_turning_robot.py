@@ -111,3 +111,14 @@ def test_a_diff_drive_robot_that_turns_localizes_from_an_unknown_heading(default
     assert m["convergence_rate"] == 1.0 and m["in_band_rate"] > 0.9
     assert m["error_after_settling"] < 0.2
     assert json.loads((out / "experiment.json").read_text())["inputs"]["vehicle"] == "diff"
+
+
+def test_a_path_that_curls_tighter_than_the_robot_turns_is_still_followed_to_its_end():
+    # a coverage sweep's kink: east, a loop of 0.4 m radius, then on east (an arc of lookahead
+    # 1 m cuts across the loop and leaves the robot off the path next to it)
+    a = np.linspace(0, 2 * np.pi, int(2 * np.pi * 0.4 * RATE), endpoint=False)
+    loop = np.column_stack([5 + 0.4 * np.sin(a), 0.4 - 0.4 * np.cos(a)])
+    path = np.vstack([_line((0, 0), (5, 0)), loop, _line((5, 0), (12, 0)), [(12, 0)]])
+    poses = diff_drive_poses(path, 1.0, RATE)
+    assert math.dist(poses[-1, :2], (12, 0)) < 0.05
+    assert len(poses) < 2 * len(path)
