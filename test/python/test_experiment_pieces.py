@@ -212,6 +212,17 @@ def test_odometry_noise_is_the_drift_plus_the_slippage_per_step():
     assert np.all(np.diff(odom[:, 1]) == 0)
     clean = sensor_noise.odometry(poses, sensor_noise.NoiseModel(), np.random.default_rng(1))
     np.testing.assert_allclose(clean, poses - poses[0], atol=1e-9)
+    # the paper's vehicle (heading 0): the robot's frame is the map's, and the odometry is, bit
+    # for bit, the sum of the map-frame increments with the noise added there (its runs unchanged)
+    wander = np.column_stack([np.cumsum(np.random.default_rng(2).random(500)),
+                              np.cumsum(np.random.default_rng(3).random(500) - 0.5), np.zeros(500)])
+    both = sensor_noise.NoiseModel(odom_sigma_x=0.02, odom_sigma_y=0.01, odom_mu_x=0.003, odom_mu_y=0.001)
+    rng = np.random.default_rng(5)
+    inc = np.diff(wander, axis=0)
+    inc[:, 0] += both.odom_mu_x + both.odom_sigma_x * rng.standard_normal(len(inc))
+    inc[:, 1] += both.odom_mu_y + both.odom_sigma_y * rng.standard_normal(len(inc))
+    world_frame = np.vstack([np.zeros((1, 3)), np.cumsum(inc, axis=0)])
+    assert np.array_equal(sensor_noise.odometry(wander, both, np.random.default_rng(5)), world_frame)
     with pytest.raises(ValueError, match="odom_sigma_x"):
         sensor_noise.NoiseModel(odom_sigma_x=-1)
 
