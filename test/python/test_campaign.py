@@ -114,9 +114,13 @@ def test_failed_runs_are_recorded_listed_and_retried(tmp_path):
     noise = tmp_path / "noise.png"
     rng = np.random.default_rng(0)
     cv2.imwrite(str(noise), cv2.GaussianBlur(rng.integers(0, 255, (900, 900, 3), dtype=np.uint8), (0, 0), 2))
-    cfg = config(tmp_path, pairs=[{"orchard": "a", "map": 0, "tracking": 1},
-                                  {"name": "unregistrable", "map_image": "noise.png", "tracking_image": "noise.png",
-                                   "resolution": 0.026}],
+    # an orchard whose s patrol keeps the trunk reference busy well over the 1 s limit (2-3 s on
+    # a quiet machine; the small orchard's took 0.9-1.1 s, and a fast machine finished it in time)
+    long_rows = {**SMALL_ORCHARD, "spec": {"rows": 8, "trees_per_row": 16}}
+    cfg = config(tmp_path, orchards=[long_rows],
+                 pairs=[{"orchard": "a", "map": 0, "tracking": 1},
+                        {"name": "unregistrable", "map_image": "noise.png", "tracking_image": "noise.png",
+                         "resolution": 0.026}],
                  trajectories=["s_patrol"], repetitions=1, time_limit=1)
     out = tmp_path / "out"
     p = tool("run_campaign", cfg, "--out", out, "--workers", 2, "--no-progress")
