@@ -41,10 +41,13 @@ TEST(OmniMotionModel, WithoutNoiseEveryParticleMovesByTheIncrementInItsOwnFrame)
   EXPECT_NEAR(b.phi, M_PI / 2 + 0.1, 1e-12);
 }
 
-TEST(OmniMotionModel, NoiseSpreadMatchesTheAlphas) {
-  MotionParams p;  // paper's alphas, omni-corrected
+// Spread of 200000 particles after one increment: (mean, sd) of x, y and phi.
+struct Spread {
+  double mx, sx, sy, sphi;
+};
+Spread spreadAfter(const MotionParams& p, const TPose2D& to) {
   MotionModel m(p);
-  m.setIncrement({0, 0, 0}, {0.5, 0, 0});  // 0.5 m straight
+  m.setIncrement({0, 0, 0}, to);
   std::mt19937_64 rng(2);
   double sx = 0, sxx = 0, sy = 0, syy = 0, sp = 0, spp = 0;
   const int n = 200000;
@@ -54,10 +57,16 @@ TEST(OmniMotionModel, NoiseSpreadMatchesTheAlphas) {
     sx += q.x, sxx += q.x * q.x, sy += q.y, syy += q.y * q.y, sp += q.phi, spp += q.phi * q.phi;
   }
   auto sd = [&](double s, double ss) { return std::sqrt(ss / n - (s / n) * (s / n)); };
-  EXPECT_NEAR(sx / n, 0.5, 0.002);
-  EXPECT_NEAR(sd(sx, sxx), std::sqrt(p.alpha3) * 0.5, 0.003);  // translation
-  EXPECT_NEAR(sd(sy, syy), std::sqrt(p.alpha5) * 0.5, 0.003);  // strafe
-  EXPECT_NEAR(sd(sp, spp), std::sqrt(p.alpha2) * 0.5, 0.003);  // rotation from translation
+  return {sx / n, sd(sx, sxx), sd(sy, syy), sd(sp, spp)};
+}
+
+TEST(OmniMotionModel, NoiseSpreadMatchesTheAlphas) {
+  MotionParams p;  // paper's alphas, omni-corrected
+  const Spread s = spreadAfter(p, {0.5, 0, 0});  // 0.5 m straight
+  EXPECT_NEAR(s.mx, 0.5, 0.002);
+  EXPECT_NEAR(s.sx, std::sqrt(p.alpha3) * 0.5, 0.003);    // translation
+  EXPECT_NEAR(s.sy, std::sqrt(p.alpha5) * 0.5, 0.003);    // strafe
+  EXPECT_NEAR(s.sphi, std::sqrt(p.alpha2) * 0.5, 0.003);  // rotation from translation
 }
 
 TEST(StandardNormal, DrawsTheStandardNormalDistributionTailsIncluded) {
@@ -315,25 +324,6 @@ TEST(DiffMotionModel, WithoutNoiseEveryParticleTurnsDrivesAndTurnsInItsOwnFrame)
   EXPECT_NEAR(d.x, 1, 1e-6);
   EXPECT_NEAR(d.y, 0.5, 1e-6);
   EXPECT_NEAR(d.phi, M_PI / 2, 1e-12);
-}
-
-// Spread of 200000 particles after one increment: (mean, sd) of x, y and phi.
-struct Spread {
-  double mx, sx, sy, sphi;
-};
-Spread spreadAfter(const MotionParams& p, const TPose2D& to) {
-  MotionModel m(p);
-  m.setIncrement({0, 0, 0}, to);
-  std::mt19937_64 rng(2);
-  double sx = 0, sxx = 0, sy = 0, syy = 0, sp = 0, spp = 0;
-  const int n = 200000;
-  for (int i = 0; i < n; ++i) {
-    TPose2D q{0, 0, 0};
-    m.sample(q, rng);
-    sx += q.x, sxx += q.x * q.x, sy += q.y, syy += q.y * q.y, sp += q.phi, spp += q.phi * q.phi;
-  }
-  auto sd = [&](double s, double ss) { return std::sqrt(ss / n - (s / n) * (s / n)); };
-  return {sx / n, sd(sx, sxx), sd(sy, syy), sd(sp, spp)};
 }
 
 TEST(DiffMotionModel, NoiseSpreadMatchesAmclsAlphas) {

@@ -13,11 +13,10 @@ import unittest
 import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
-from nodelet.srv import NodeletLoad
 from rosgraph_msgs.msg import Log
-from std_srvs.srv import Empty
 
 from canopy_mcl.msg import FilterStats
+from pipeline_setup import load_map
 from canopy_mcl.ros.flight import record_narrow_passage
 
 LOOPS = 3
@@ -54,21 +53,7 @@ class BagLoopTest(unittest.TestCase):
         cls.log = []
         rospy.Subscriber("/rosout", Log, cls.log.append)
 
-        rospy.set_param("/loop_map/image", map_img)
-        rospy.set_param("/loop_map/resolution", res)
-        rospy.wait_for_service("/canopy_mcl_manager/load_nodelet", 30)
-        assert rospy.ServiceProxy("/canopy_mcl_manager/load_nodelet", NodeletLoad)(
-            name="/loop_map", type="canopy_mcl/CanopyMapNodelet", remap_source_args=[], remap_target_args=[],
-            my_argv=[], bond_id="").success
-        rospy.wait_for_service("/global_localization", 30)
-        deadline = time.time() + 60
-        while True:   # refused until the localizer holds the map
-            try:
-                rospy.ServiceProxy("/global_localization", Empty)()
-                break
-            except rospy.ServiceException:
-                assert time.time() < deadline, "the localizer never got its map"
-                time.sleep(0.5)
+        load_map("loop_map", map_img, res)
 
         # -d: the subscribers connect before the first message
         play = subprocess.Popen(["rosbag", "play", "--clock", "--loop", "-q", "-d", "2", "-r", str(PLAY_RATE),

@@ -17,12 +17,11 @@ import rosbag
 import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
-from nodelet.srv import NodeletLoad
 from rosgraph_msgs.msg import Log
-from std_srvs.srv import Empty
 from tf2_msgs.msg import TFMessage
 
 from canopy_mcl.msg import FilterStats
+from pipeline_setup import load_map
 from canopy_mcl.cli.bag_metrics import odometry_at, read_bag, scan_validity
 from canopy_mcl.ros.flight import run_from_poses
 
@@ -57,21 +56,7 @@ class TurningBagTest(unittest.TestCase):
         flight, map_img, res = record(cls.tmp.name, cls.case)
         cls.log = []
         rospy.Subscriber("/rosout", Log, cls.log.append)
-        rospy.set_param("/turning_map/image", map_img)
-        rospy.set_param("/turning_map/resolution", res)
-        rospy.wait_for_service("/canopy_mcl_manager/load_nodelet", 30)
-        assert rospy.ServiceProxy("/canopy_mcl_manager/load_nodelet", NodeletLoad)(
-            name="/turning_map", type="canopy_mcl/CanopyMapNodelet", remap_source_args=[], remap_target_args=[],
-            my_argv=[], bond_id="").success
-        rospy.wait_for_service("/global_localization", 30)
-        deadline = time.time() + 120
-        while True:   # refused until the localizer holds the map
-            try:
-                rospy.ServiceProxy("/global_localization", Empty)()
-                break
-            except rospy.ServiceException:
-                assert time.time() < deadline, "the localizer never got its map"
-                time.sleep(0.5)
+        load_map("turning_map", map_img, res, timeout=120.0)
         # what a `rosbag record` of these topics would hold, kept here and written as one bag
         # for bag_metrics' reader (the -d of the play lets these subscribers connect first)
         kept = []

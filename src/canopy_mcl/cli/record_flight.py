@@ -71,11 +71,9 @@ def draw_marker(frame, yaw, resolution, canopy, length=0.6, width=0.45):
     `yaw` (rad, counter-clockwise from the image's x axis), its centroid at the centre, not
     drawn where `canopy` (the frame's canopy mask) hides it."""
     import cv2
-    from canopy_mcl.synthetic.render import MARKER_BGR
+    from canopy_mcl.synthetic.render import MARKER_BGR, marker_outline
     h, w = frame.shape[:2]
-    c, s = np.cos(yaw), np.sin(yaw)
-    corners = np.array([[2 * length / 3, 0.0], [-length / 3, width / 2], [-length / 3, -width / 2]])
-    xy = corners @ np.array([[c, s], [-s, c]]) / resolution
+    xy = marker_outline(0.0, 0.0, yaw, length, width) / resolution
     poly = np.column_stack([(w - 1) / 2 + xy[:, 0], (h - 1) / 2 - xy[:, 1]])
     drawn = np.zeros((h, w), np.uint8)
     cv2.fillPoly(drawn, [np.round(poly * 16).astype(np.int32)], 255, cv2.LINE_8, 4)

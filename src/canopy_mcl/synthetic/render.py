@@ -215,13 +215,16 @@ def _vehicle_body(v: Vehicle, length: float, width: float) -> np.ndarray:
     return np.array([v.x, v.y]) + corners @ np.array([[c, s], [-s, c]])
 
 
-def _marker(v: Vehicle) -> np.ndarray:
-    """The marker: a triangle pointing forward (its apex ahead: the detector reads the vehicle's
-    heading from it), its centroid at the vehicle's position."""
-    c, s = np.cos(v.yaw), np.sin(v.yaw)
-    length, width = v.marker_length, v.marker_width
+def marker_outline(x, y, yaw, length, width) -> np.ndarray:
+    """The vehicle's marker, (3, 2) world metres: a triangle pointing along `yaw` (its apex ahead:
+    the detector reads the vehicle's heading from it), its centroid at (x, y)."""
+    c, s = np.cos(yaw), np.sin(yaw)
     corners = np.array([[2 * length / 3, 0.0], [-length / 3, width / 2], [-length / 3, -width / 2]])
-    return np.array([v.x, v.y]) + corners @ np.array([[c, s], [-s, c]])
+    return np.array([x, y]) + corners @ np.array([[c, s], [-s, c]])
+
+
+def _marker(v: Vehicle) -> np.ndarray:
+    return marker_outline(v.x, v.y, v.yaw, v.marker_length, v.marker_width)
 
 
 def _draw_vehicle(img: np.ndarray, vehicle: Vehicle, view: View) -> np.ndarray:
