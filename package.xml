@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <package format="3">
   <name>canopy_mcl</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>
     Canopy-based Monte Carlo localization of ground robots in orchards from top-view imagery
     (Shalev and Degani): a high-altitude UAV snapshot becomes a canopy map, a low-altitude video
