@@ -216,6 +216,32 @@ static void BM_LostFilter(benchmark::State& state) {
 }
 BENCHMARK(BM_LostFilter)->Args({0, 1})->Args({1, 1})->Args({1, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The global start's first scan: the candidates weighed with it, the heaviest climbed, the
+// particles drawn (Localizer::seededPoses), at the default 20000 particles (1 M candidates at
+// most). Heading +-0.087 rad (arg 0: the paper's; candidates as dense as
+// global_candidates_per_bin asks on this map, the fine weight alone) or +-pi (arg 1: capped,
+// weighed coarse to fine, the fine weight too for the fit).
+static void BM_GlobalStart(benchmark::State& state) {
+  LocalizerParams p;
+  const double heading = state.range(0) == 1 ? M_PI : 0.087;
+  p.initial_heading_min = -heading, p.initial_heading_max = heading;
+  Localizer loc(g_map, p);
+  const VirtualScanner scanner;
+  const double u = g_start.x / g_resolution - 0.5, v = g_map.height() - g_start.y / g_resolution - 0.5;
+  const VirtualScan s = scanner.scan(g_mask, {u, v}, g_resolution);
+  const Scan scan{s.ranges, s.angle_min, s.angle_increment, s.range_max};
+  uint64_t seed = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    loc.restart(++seed);
+    state.ResumeTiming();
+    benchmark::DoNotOptimize(loc.update(g_start, scan, true));
+  }
+  state.SetLabel(std::string("heading +-") + (state.range(0) == 1 ? "pi" : "0.087") + ", " +
+                 std::to_string(p.max_particles) + " particles");
+}
+BENCHMARK(BM_GlobalStart)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 int main(int argc, char** argv) {
   bench::Input in;
   if (!bench::parseInput(argc, argv, "bench_localizer", in)) return 2;

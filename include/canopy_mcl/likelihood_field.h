@@ -84,6 +84,9 @@ class LikelihoodField {
 
   // `beams` ready for weight(pose, prepared): once per scan, for all the particles.
   PreparedBeams prepare(const ScanBeams& beams) const;
+  // The same with another sigma than sigma_hit: a smoother weight, for the global search's
+  // coarse stages (global_search.h). Throws std::invalid_argument unless sigma > 0.
+  PreparedBeams prepare(const ScanBeams& beams, double sigma) const;
 
   // amcl's (unnormalized) weight of the beams seen from `pose` (map frame). The sum runs in a
   // fixed order of 8 lanes (AVX2 where the CPU has it), the same bits on every CPU.
@@ -112,6 +115,9 @@ class LikelihoodField {
   // inside it (then no bounds check is needed).
   bool place(const mrpt::math::TPose2D& pose, const PreparedBeams& beams, beam_sum::Sensor& at) const;
   void markFarBlocks();
+  // z_hit * exp(-d^2 / 2 sigma^2) at each of the field's distance steps.
+  void hitOfSteps(double sigma, float (&hit)[256]) const;
+  PreparedBeams prepare(const ScanBeams& beams, const float (&hit_of_q)[256]) const;
 
   LikelihoodFieldParams params_;
   int width_ = 0, height_ = 0;

@@ -148,6 +148,7 @@ class Localizer {
   double seedFromScan(const ScanBeams& beams, size_t kept);
   bool isFree(double x, double y) const;  // a map point on a free cell
   bool freeCell(uint64_t k) const { return free_bits_[k / 64] >> (k % 64) & 1; }  // row-major index
+  double globalCandidatesWanted() const;  // global_candidates_per_bin's count, before the caps
   size_t globalCandidates() const;
   // amcl's beam skipping (LikelihoodFieldParams::do_beamskip): removes from `beams` those that
   // too little of the particles' weight agrees with; returns how many.

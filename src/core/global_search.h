@@ -7,11 +7,19 @@
 // went mostly to mediocre poses, and in most failed full-heading starts none stood where the
 // robot was (docs/localization.md). Climbed, the candidates near the truth reach its full fit
 // before the places compete.
+//
+// Why coarse to fine: on a large map with every heading the candidates are capped
+// (kMaxGlobalCandidatesFactor), and the nearest to the truth lies a metre and ten degrees from
+// it, where sigma_hit's weight says nothing. Which candidates were climbed then depended on how
+// the scan's few beams fell on the rows: a robot facing down its aisle found itself less often
+// than one facing across (docs/localization.md). The candidates are weighed, and the climb starts,
+// with a sigma that grows with their spacing; each level of the climb halves it to sigma_hit.
 #pragma once
 
 #include <mrpt/math/TPose2D.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <numeric>
 #include <vector>
@@ -41,6 +49,17 @@ constexpr int kStepsPerLevel = 8;
 // spread.
 constexpr double kReseedGain = 1.3;
 
+// The sigma (m) of the climb's levels. Capped, the candidates are `thinning` times fewer than
+// global_candidates_per_bin asks, and their spacing in position and heading grows by its cube
+// root; so does the first level's sigma, from sigma_hit (where the candidates are as dense as
+// asked, the fine weight alone). It halves at each level, never below sigma_hit.
+inline std::vector<double> levelSigmas(double thinning, double sigma_hit) {
+  std::vector<double> sigmas(kLevels);
+  double sigma = sigma_hit * std::cbrt(std::max(1.0, thinning));
+  for (int level = 0; level < kLevels; ++level, sigma *= 0.5) sigmas[level] = std::max(sigma, sigma_hit);
+  return sigmas;
+}
+
 // A scan's reach (m): the sum of its valid beams' ranges.
 inline double reach(const ScanBeams& beams) {
   return std::accumulate(beams.range.begin(), beams.range.end(), 0.0);
@@ -58,13 +77,16 @@ inline std::vector<size_t> heaviest(const std::vector<double>& w, size_t k) {
   return order;
 }
 
-// Coordinate ascent of `pose` on the scan's weight, starting from `weight` (its weight): at each
-// level the best of the six moves by +-step along x, y and heading while one is heavier, then the
-// steps halve. `allowed(x, y)` says where a pose may go (free space). Returns the weight reached.
+// Coordinate ascent of `pose` on the scan's weight, starting from `weight` (its weight on
+// levels[0]): at each level the best of the six moves by +-step along x, y and heading while one
+// is heavier, then the steps halve and the next level's beams (levelSigmas) weigh. `allowed(x, y)`
+// says where a pose may go (free space). Returns the weight reached on the last level's beams.
 template <class Allowed>
-double climb(const LikelihoodField& field, const PreparedBeams& beams, mrpt::math::TPose2D& pose,
-             double weight, double step_xy, double step_phi, const Allowed& allowed) {
+double climb(const LikelihoodField& field, const std::vector<const PreparedBeams*>& levels,
+             mrpt::math::TPose2D& pose, double weight, double step_xy, double step_phi, const Allowed& allowed) {
   for (int level = 0; level < kLevels; ++level, step_xy *= 0.5, step_phi *= 0.5) {
+    const PreparedBeams& beams = *levels[level];
+    if (level > 0 && levels[level] != levels[level - 1]) weight = field.weight(pose, beams);
     for (int step = 0; step < kStepsPerLevel; ++step) {
       const mrpt::math::TPose2D moves[6] = {
           {pose.x + step_xy, pose.y, pose.phi}, {pose.x - step_xy, pose.y, pose.phi},

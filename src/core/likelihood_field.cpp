@@ -77,12 +77,8 @@ LikelihoodField::LikelihoodField(const CanopyMap& map, const LikelihoodFieldPara
   cv::distanceTransform(not_free, depth, cv::DIST_L2, cv::DIST_MASK_PRECISE);
   depth.copyTo(dist_px, not_free);
   dist_px = cv::max(dist_px - 0.5f, 0.0f);
-  const double k = 1.0 / (2 * params_.sigma_hit * params_.sigma_hit);
   step_ = params_.max_dist / 255.0;
-  for (int q = 0; q < 256; ++q) {
-    const double m = q * step_;
-    hit_of_q_[q] = static_cast<float>(params_.z_hit * std::exp(-m * m * k));
-  }
+  hitOfSteps(params_.sigma_hit, hit_of_q_);
   stride_ = width_ + 2 * kPad;
   padded_rows_ = height_ + 2 * kPad;
   const size_t bytes = static_cast<size_t>(stride_) * padded_rows_;
@@ -139,7 +135,25 @@ double LikelihoodField::distance(double x, double y) const {
   return dist_q_[static_cast<size_t>(row + kPad) * stride_ + col + kPad] * step_;
 }
 
-PreparedBeams LikelihoodField::prepare(const ScanBeams& beams) const {
+void LikelihoodField::hitOfSteps(double sigma, float (&hit)[256]) const {
+  const double k = 1.0 / (2 * sigma * sigma);
+  for (int q = 0; q < 256; ++q) {
+    const double m = q * step_;
+    hit[q] = static_cast<float>(params_.z_hit * std::exp(-m * m * k));
+  }
+}
+
+PreparedBeams LikelihoodField::prepare(const ScanBeams& beams, double sigma) const {
+  if (!(sigma > 0) || !std::isfinite(sigma))
+    throw std::invalid_argument("likelihood field: sigma must be positive and finite, got " + std::to_string(sigma));
+  float hit[256];
+  hitOfSteps(sigma, hit);
+  return prepare(beams, hit);
+}
+
+PreparedBeams LikelihoodField::prepare(const ScanBeams& beams) const { return prepare(beams, hit_of_q_); }
+
+PreparedBeams LikelihoodField::prepare(const ScanBeams& beams, const float (&hit_of_q)[256]) const {
   PreparedBeams out;
   const float inv_res = static_cast<float>(1.0 / resolution_);
   out.beams = beams.size();
@@ -151,7 +165,7 @@ PreparedBeams LikelihoodField::prepare(const ScanBeams& beams) const {
   }
   const float rand = static_cast<float>(params_.z_rand / beams.range_max);
   for (int q = 0; q < 256; ++q) {
-    const float pz = hit_of_q_[q] + rand;
+    const float pz = hit_of_q[q] + rand;
     out.term_of_q[q] = pz * pz * pz;
   }
   return out;

@@ -242,13 +242,17 @@ void Localizer::globalLocalization() {
   publish_pending_ = true;
 }
 
-size_t Localizer::globalCandidates() const {
+double Localizer::globalCandidatesWanted() const {
   const double res = map_info_.resolution, bin = params_.kld_bin_xy;
   const double heading_bins =
       std::max(1.0, (params_.initial_heading_max - params_.initial_heading_min) / params_.kld_bin_phi);
-  const double n = params_.global_candidates_per_bin * free_cells_ * res * res / (bin * bin) * heading_bins;
+  return params_.global_candidates_per_bin * free_cells_ * res * res / (bin * bin) * heading_bins;
+}
+
+size_t Localizer::globalCandidates() const {
   const double most = static_cast<double>(kMaxGlobalCandidatesFactor) * params_.max_particles;
-  return static_cast<size_t>(std::clamp(std::ceil(n), static_cast<double>(params_.max_particles), most));
+  return static_cast<size_t>(
+      std::clamp(std::ceil(globalCandidatesWanted()), static_cast<double>(params_.max_particles), most));
 }
 
 // The global start's importance sampling: the scan's likelihood is the proposal's weight, so
@@ -258,15 +262,25 @@ size_t Localizer::globalCandidates() const {
 // (global_search.h) and share the particles equally: the places then compete on the next scans.
 double Localizer::seededPoses(const ScanBeams& beams, size_t count, std::vector<TPose2D>& out) {
   const size_t n = globalCandidates();
+  const double thinning = globalCandidatesWanted() / static_cast<double>(n);  // > 1: capped
+  const std::vector<double> sigmas = global_search::levelSigmas(thinning, params_.laser.sigma_hit);
+  const PreparedBeams prepared = field_->prepare(beams);  // sigma_hit: the fit, the last levels
+  std::vector<PreparedBeams> coarse;
+  coarse.reserve(sigmas.size());
+  std::vector<const PreparedBeams*> levels;
+  for (double sigma : sigmas) {
+    if (sigma == params_.laser.sigma_hit) levels.push_back(&prepared);
+    else if (!levels.empty() && sigma == sigmas[levels.size() - 1]) levels.push_back(levels.back());
+    else coarse.push_back(field_->prepare(beams, sigma)), levels.push_back(&coarse.back());
+  }
   std::vector<TPose2D> candidates(n);
   std::vector<double> w(n);
   double fit = 0;
-  const PreparedBeams prepared = field_->prepare(beams);
   FreeCellDraws draws(*this);
   for (size_t i = 0; i < n; ++i) {
     candidates[i] = randomFreePose(draws);
-    w[i] = field_->weight(candidates[i], prepared);
-    fit += w[i] - 1.0;
+    w[i] = field_->weight(candidates[i], *levels[0]);
+    fit += (levels[0] == &prepared ? w[i] : field_->weight(candidates[i], prepared)) - 1.0;
   }
   const size_t places = std::clamp<size_t>(count / global_search::kParticlesPerPlace, 1, n);
   const std::vector<size_t> top = global_search::heaviest(w, places);
@@ -275,7 +289,7 @@ double Localizer::seededPoses(const ScanBeams& beams, size_t count, std::vector<
   const auto on_free = [this](double x, double y) { return isFree(x, y); };
   for (size_t j = 0; j < places; ++j) {
     climbed[j] = candidates[top[j]];
-    global_search::climb(*field_, prepared, climbed[j], w[top[j]], step_xy, step_phi, on_free);
+    global_search::climb(*field_, levels, climbed[j], w[top[j]], step_xy, step_phi, on_free);
   }
   // Each place's particles spread over the climb's last step, which resolves no finer.
   const double last = std::ldexp(1.0, 1 - global_search::kLevels);

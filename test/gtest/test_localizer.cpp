@@ -23,12 +23,12 @@ const char* kRealMap = CANOPY_MCL_SHARED_DATA "/real/cearlab_maps/map_canopies.y
 
 bool exists(const std::string& path) { return std::ifstream(path).good(); }
 
-// A scan cast on the map's canopies (interior or outline) at a map pose.
+// A scan cast on the map's canopies (interior or outline) at a map pose, in the robot's frame.
 Scan castScan(const cv::Mat& canopy_mask, const CanopyMap& map, const VirtualScanner& scanner,
               const TPose2D& pose) {
   const double u = (pose.x - map.origin_x) / map.resolution - 0.5;
   const double v = map.height() - (pose.y - map.origin_y) / map.resolution - 0.5;
-  const VirtualScan s = scanner.scan(canopy_mask, {u, v}, map.resolution);
+  const VirtualScan s = scanner.scan(canopy_mask, {u, v}, map.resolution, cv::Mat(), pose.phi);
   return Scan{s.ranges, s.angle_min, s.angle_increment, s.range_max};
 }
 
@@ -367,7 +367,7 @@ TEST(Localizer, TheGlobalStartIsSeededByTheFirstScan) {
   const CanopyMap map = syntheticMap(mask);
   const VirtualScanner scanner;
   const LikelihoodField field(map);
-  const TPose2D truth(16.0, 8.6, 0.0);  // castScan casts in the map's axes: heading 0
+  const TPose2D truth(16.0, 8.6, 0.0);
   const Scan scan = castScan(mask, map, scanner, truth);
   const ScanBeams beams = selectBeams(scan.ranges, scan.angle_min, scan.angle_increment, scan.range_max, 30);
   auto meanFit = [&](const Localizer& loc) {
@@ -409,13 +409,43 @@ TEST(Localizer, TheGlobalStartIsSeededByTheFirstScan) {
   EXPECT_EQ(plain_at_truth, 0);
 }
 
+TEST(Localizer, TheGlobalStartFindsTheRobotWhicheverWayItFaces) {
+  // With every heading the candidates are capped (kMaxGlobalCandidatesFactor) and lie far apart:
+  // at 500 particles, 25000 candidates where global_candidates_per_bin asks for 2 M, as thin as
+  // the default's million on a 4 ha parcel. Weighed with sigma_hit alone, which were climbed
+  // depended on how the scan's 30 beams fell on the rows; coarse to fine (global_search.h), the
+  // first scan's search holds the truth at every heading.
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  const VirtualScanner scanner;
+  for (const double heading : {0.0, 0.5, M_PI / 2, M_PI, -2.0}) {  // 0: down the aisle
+    const TPose2D truth(16.0, 8.6, heading);
+    const Scan scan = castScan(mask, map, scanner, truth);
+    int found = 0;
+    for (uint64_t seed = 1; seed <= 8; ++seed) {
+      LocalizerParams p;
+      p.seed = seed;
+      p.max_particles = p.min_particles = 500;
+      p.initial_heading_min = -M_PI, p.initial_heading_max = M_PI;
+      Localizer loc(map, p);
+      loc.update(truth, scan);
+      bool at_truth = false;
+      for (const TPose2D& q : loc.particles())
+        at_truth |= std::hypot(q.x - truth.x, q.y - truth.y) < 0.1 && std::abs(angleDiff(q.phi, truth.phi)) < 0.02;
+      found += at_truth;
+    }
+    EXPECT_GE(found, 7) << "heading " << heading << ": the first scan's search held the truth in " << found
+                        << " of 8 seeds";
+  }
+}
+
 TEST(Localizer, TheSearchSeedsAgainFromAScanThatSeesMoreCanopy) {
   // A start where the scan sees little (5 beams): the search seeds again from the first scan
   // with kReseedGain times its reach, until the filter settles; never after an initial pose.
   cv::Mat mask;
   const CanopyMap map = syntheticMap(mask);
   const VirtualScanner scanner;
-  const TPose2D truth(16.0, 8.6, 0.0);  // castScan casts in the map's axes: heading 0
+  const TPose2D truth(16.0, 8.6, 0.0);
   const Scan full = castScan(mask, map, scanner, truth);
   // 5 of the beams the filter uses (laser_max_beams of them, evenly spaced) see a canopy
   const auto valid = [&](const Scan& s) {

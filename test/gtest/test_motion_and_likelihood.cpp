@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <stdexcept>
 #include <vector>
@@ -149,6 +150,35 @@ TEST(LikelihoodField, TheTruePoseOutweighsAShiftedOne) {
   EXPECT_GT(at_truth, f.weight({7, 5.5, 0}, beams));
   EXPECT_GT(at_truth, f.weight({7, 5, 0.3}, beams));
   EXPECT_NEAR(at_truth, 1.0 + beams.size() * std::pow(0.95 + 0.05 / 6.5, 3), 0.25 * beams.size());
+}
+
+TEST(LikelihoodField, AWiderSigmaStillPeaksAtTheTruthAndReachesFarther) {
+  // The global search's coarse levels weigh with a wider sigma (global_search::levelSigmas): at
+  // sigma_hit the same bits as the plain prepare; wider, a pose 0.6 m off still scores well
+  // above a scan that fits nowhere, while the truth stays the heaviest.
+  const LikelihoodField f(discMap());
+  std::vector<float> ranges(360, INFINITY);
+  const double inc = 2 * M_PI / 360, amin = -M_PI + inc / 2;
+  for (int i = 0; i < 360; ++i) {
+    const double a = amin + i * inc, dx = std::cos(a), dy = std::sin(a);
+    const double fx = 7 - 10, b = fx * dx, c = fx * fx - 1.0;
+    if (b * b - c >= 0 && -b - std::sqrt(b * b - c) > 0) ranges[i] = -b - std::sqrt(b * b - c);
+  }
+  const ScanBeams beams = selectBeams(ranges, amin, inc, 6.5f, 360);
+  const PreparedBeams fine = f.prepare(beams), same = f.prepare(beams, f.params().sigma_hit);
+  const PreparedBeams coarse = f.prepare(beams, 0.8);
+  for (const mrpt::math::TPose2D& q : {mrpt::math::TPose2D(7, 5, 0), mrpt::math::TPose2D(7.6, 5.3, 0.1)})
+    EXPECT_EQ(f.weight(q, fine), f.weight(q, same));
+  const mrpt::math::TPose2D truth(7, 5, 0), off(7, 5.6, 0), nowhere(2, 8, 0);
+  // the share of the truth's fit (above a pose where the scan fits nowhere) that `off` keeps
+  const auto kept = [&](const PreparedBeams& b) {
+    return (f.weight(off, b) - f.weight(nowhere, b)) / (f.weight(truth, b) - f.weight(nowhere, b));
+  };
+  std::printf("fit kept 0.6 m off: %.2f at sigma_hit, %.2f at 0.8 m\n", kept(fine), kept(coarse));
+  EXPECT_GT(f.weight(truth, coarse), f.weight(off, coarse));
+  EXPECT_GT(kept(coarse), kept(fine) + 0.3);
+  EXPECT_THROW(f.prepare(beams, 0.0), std::invalid_argument);
+  EXPECT_THROW(f.prepare(beams, NAN), std::invalid_argument);
 }
 
 namespace {
