@@ -60,6 +60,30 @@ inline std::vector<double> levelSigmas(double thinning, double sigma_hit) {
   return sigmas;
 }
 
+// One scan's beams prepared for each level of the climb (levelSigmas): sigma_hit's, and one set
+// for each coarser sigma.
+class LevelBeams {
+ public:
+  LevelBeams(const LikelihoodField& field, const ScanBeams& beams, double thinning) {
+    const double sigma_hit = field.params().sigma_hit;
+    prepared_.push_back(field.prepare(beams));
+    std::vector<double> sigmas = levelSigmas(thinning, sigma_hit);
+    for (int level = 0; level < kLevels; ++level) {
+      if (sigmas[level] == sigma_hit) index_[level] = 0;
+      else if (level > 0 && sigmas[level] == sigmas[level - 1]) index_[level] = index_[level - 1];
+      else index_[level] = static_cast<int>(prepared_.size()), prepared_.push_back(field.prepare(beams, sigmas[level]));
+    }
+  }
+  const PreparedBeams& fine() const { return prepared_[0]; }
+  const PreparedBeams& level(int level) const { return prepared_[index_[level]]; }
+  // Whether `level` weighs as the one before it (then a weight carries over).
+  bool asBefore(int level) const { return level > 0 && index_[level] == index_[level - 1]; }
+
+ private:
+  std::vector<PreparedBeams> prepared_;
+  int index_[kLevels] = {};
+};
+
 // A scan's reach (m): the sum of its valid beams' ranges.
 inline double reach(const ScanBeams& beams) {
   return std::accumulate(beams.range.begin(), beams.range.end(), 0.0);
@@ -78,15 +102,15 @@ inline std::vector<size_t> heaviest(const std::vector<double>& w, size_t k) {
 }
 
 // Coordinate ascent of `pose` on the scan's weight, starting from `weight` (its weight on
-// levels[0]): at each level the best of the six moves by +-step along x, y and heading while one
+// level 0): at each level the best of the six moves by +-step along x, y and heading while one
 // is heavier, then the steps halve and the next level's beams (levelSigmas) weigh. `allowed(x, y)`
 // says where a pose may go (free space). Returns the weight reached on the last level's beams.
 template <class Allowed>
-double climb(const LikelihoodField& field, const std::vector<const PreparedBeams*>& levels,
-             mrpt::math::TPose2D& pose, double weight, double step_xy, double step_phi, const Allowed& allowed) {
+double climb(const LikelihoodField& field, const LevelBeams& levels, mrpt::math::TPose2D& pose, double weight,
+             double step_xy, double step_phi, const Allowed& allowed) {
   for (int level = 0; level < kLevels; ++level, step_xy *= 0.5, step_phi *= 0.5) {
-    const PreparedBeams& beams = *levels[level];
-    if (level > 0 && levels[level] != levels[level - 1]) weight = field.weight(pose, beams);
+    const PreparedBeams& beams = levels.level(level);
+    if (level > 0 && !levels.asBefore(level)) weight = field.weight(pose, beams);
     for (int step = 0; step < kStepsPerLevel; ++step) {
       const mrpt::math::TPose2D moves[6] = {
           {pose.x + step_xy, pose.y, pose.phi}, {pose.x - step_xy, pose.y, pose.phi},

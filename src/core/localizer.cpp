@@ -263,24 +263,16 @@ size_t Localizer::globalCandidates() const {
 double Localizer::seededPoses(const ScanBeams& beams, size_t count, std::vector<TPose2D>& out) {
   const size_t n = globalCandidates();
   const double thinning = globalCandidatesWanted() / static_cast<double>(n);  // > 1: capped
-  const std::vector<double> sigmas = global_search::levelSigmas(thinning, params_.laser.sigma_hit);
-  const PreparedBeams prepared = field_->prepare(beams);  // sigma_hit: the fit, the last levels
-  std::vector<PreparedBeams> coarse;
-  coarse.reserve(sigmas.size());
-  std::vector<const PreparedBeams*> levels;
-  for (double sigma : sigmas) {
-    if (sigma == params_.laser.sigma_hit) levels.push_back(&prepared);
-    else if (!levels.empty() && sigma == sigmas[levels.size() - 1]) levels.push_back(levels.back());
-    else coarse.push_back(field_->prepare(beams, sigma)), levels.push_back(&coarse.back());
-  }
+  const global_search::LevelBeams levels(*field_, beams, thinning);
+  const bool coarse = &levels.level(0) != &levels.fine();  // capped: level 0 wider than sigma_hit
   std::vector<TPose2D> candidates(n);
   std::vector<double> w(n);
   double fit = 0;
   FreeCellDraws draws(*this);
   for (size_t i = 0; i < n; ++i) {
     candidates[i] = randomFreePose(draws);
-    w[i] = field_->weight(candidates[i], *levels[0]);
-    fit += (levels[0] == &prepared ? w[i] : field_->weight(candidates[i], prepared)) - 1.0;
+    w[i] = field_->weight(candidates[i], levels.level(0));
+    fit += (coarse ? field_->weight(candidates[i], levels.fine()) : w[i]) - 1.0;  // the fit: sigma_hit's
   }
   const size_t places = std::clamp<size_t>(count / global_search::kParticlesPerPlace, 1, n);
   const std::vector<size_t> top = global_search::heaviest(w, places);
