@@ -107,6 +107,17 @@ CanopyMap discMap() {
   cv::circle(mask, {200, 100}, 20, 255, cv::FILLED);
   return buildCanopyMap(mask, 0.05);
 }
+
+// A 360-beam scan from (7, 5) facing +x: it sees discMap's near side at 2 m.
+ScanBeams discScanFrom7() {
+  std::vector<float> ranges(360, INFINITY);
+  const double inc = 2 * M_PI / 360, amin = -M_PI + inc / 2;
+  for (int i = 0; i < 360; ++i) {
+    const double a = amin + i * inc, b = (7 - 10) * std::cos(a), c = (7 - 10) * (7 - 10) - 1.0;
+    if (b * b - c >= 0 && -b - std::sqrt(b * b - c) > 0) ranges[i] = -b - std::sqrt(b * b - c);
+  }
+  return selectBeams(ranges, amin, inc, 6.5f, 360);
+}
 }  // namespace
 
 TEST(LikelihoodField, DistanceIsToTheCanopiesEdge) {
@@ -135,15 +146,7 @@ TEST(LikelihoodField, AnEndPointInsideACanopyIsOffAsMuchAsOneOutside) {
 
 TEST(LikelihoodField, TheTruePoseOutweighsAShiftedOne) {
   const LikelihoodField f(discMap());
-  // A scan from (7, 5) facing +x sees the disc's near side at 2 m.
-  std::vector<float> ranges(360, INFINITY);
-  const double inc = 2 * M_PI / 360, amin = -M_PI + inc / 2;
-  for (int i = 0; i < 360; ++i) {
-    const double a = amin + i * inc, dx = std::cos(a), dy = std::sin(a);
-    const double fx = 7 - 10, fy = 0, b = fx * dx + fy * dy, c = fx * fx - 1.0;
-    if (b * b - c >= 0 && -b - std::sqrt(b * b - c) > 0) ranges[i] = -b - std::sqrt(b * b - c);
-  }
-  const ScanBeams beams = selectBeams(ranges, amin, inc, 6.5f, 360);
+  const ScanBeams beams = discScanFrom7();
   EXPECT_GT(beams.size(), 5);
   const double at_truth = f.weight({7, 5, 0}, beams);
   EXPECT_GT(at_truth, f.weight({7.5, 5, 0}, beams));
@@ -157,14 +160,7 @@ TEST(LikelihoodField, AWiderSigmaStillPeaksAtTheTruthAndReachesFarther) {
   // sigma_hit the same bits as the plain prepare; wider, a pose 0.6 m off still scores well
   // above a scan that fits nowhere, while the truth stays the heaviest.
   const LikelihoodField f(discMap());
-  std::vector<float> ranges(360, INFINITY);
-  const double inc = 2 * M_PI / 360, amin = -M_PI + inc / 2;
-  for (int i = 0; i < 360; ++i) {
-    const double a = amin + i * inc, dx = std::cos(a), dy = std::sin(a);
-    const double fx = 7 - 10, b = fx * dx, c = fx * fx - 1.0;
-    if (b * b - c >= 0 && -b - std::sqrt(b * b - c) > 0) ranges[i] = -b - std::sqrt(b * b - c);
-  }
-  const ScanBeams beams = selectBeams(ranges, amin, inc, 6.5f, 360);
+  const ScanBeams beams = discScanFrom7();
   const PreparedBeams fine = f.prepare(beams), same = f.prepare(beams, f.params().sigma_hit);
   const PreparedBeams coarse = f.prepare(beams, 0.8);
   for (const mrpt::math::TPose2D& q : {mrpt::math::TPose2D(7, 5, 0), mrpt::math::TPose2D(7.6, 5.3, 0.1)})
