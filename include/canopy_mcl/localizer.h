@@ -42,6 +42,10 @@
 
 namespace canopy_mcl {
 
+namespace global_search {
+class LevelBeams;
+}
+
 struct Scan {
   std::vector<float> ranges;         // m; NaN/inf/>= range_max are no return
   float angle_min = 0, angle_increment = 0, range_max = 0;
@@ -140,9 +144,17 @@ class Localizer {
   // resamples first); returns the fit for recovery.
   double weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld);
   // The scan-seeded global start (global_candidates_per_bin): candidates weighed with the scan,
-  // the heaviest climbed to the place each stands for, `count` poses around them (into `out`);
-  // returns the candidates' mean per-beam fit.
+  // the `places` heaviest climbed to the place each stands for; their mean per-beam fit into
+  // `fit` when given.
+  std::vector<mrpt::math::TPose2D> climbedPlaces(const ScanBeams& beams, size_t places, double* fit);
+  // global_search::climb in free space with the KLD bins' steps; returns the weight reached.
+  double climb(const global_search::LevelBeams& levels, mrpt::math::TPose2D& pose, double weight) const;
+  // `count` poses around the climbed places (into `out`); returns the candidates' fit.
   double seededPoses(const ScanBeams& beams, size_t count, std::vector<mrpt::math::TPose2D>& out);
+  // Recovery's start once the filter settles; a seeded search that settled where a fresh search
+  // of the scan finds a better place (betterPlaceElsewhere) is seeded again instead.
+  void endSearchIfSettled(const ScanBeams& beams, UpdateReport& report);
+  bool betterPlaceElsewhere(const ScanBeams& beams);
   // The search's particles: `kept` drawn by weight from the current set (0 at the start; half
   // when a scan sees more canopy), the rest seeded poses.
   double seedFromScan(const ScanBeams& beams, size_t kept);
@@ -150,6 +162,7 @@ class Localizer {
   bool freeCell(uint64_t k) const { return free_bits_[k / 64] >> (k % 64) & 1; }  // row-major index
   double globalCandidatesWanted() const;  // global_candidates_per_bin's count, before the caps
   size_t globalCandidates() const;
+  double thinning() const;  // wanted / drawn candidates: > 1 when capped
   // amcl's beam skipping (LikelihoodFieldParams::do_beamskip): removes from `beams` those that
   // too little of the particles' weight agrees with; returns how many.
   int skipBeams(ScanBeams& beams) const;
@@ -183,6 +196,7 @@ class Localizer {
   bool publish_pending_ = true;      // the first update after a start publishes (UpdateReport::publish)
   bool searching_ = false;           // a seeded global search, until the filter first settles
   double seeded_reach_ = 0;          // reach (m) of the scan the search was last seeded from
+  int settle_checks_ = 0;            // betterPlaceElsewhere's checks in this search
   CanopyMap map_info_;               // size, resolution, origin (image dropped)
   bool have_odom_ = false;
   mrpt::math::TPose2D last_odom_;

@@ -49,6 +49,15 @@ constexpr int kStepsPerLevel = 8;
 // spread.
 constexpr double kReseedGain = 1.3;
 
+// A thinned search's first settle is checked against a fresh search of the scan (at most
+// kSettleChecks times in a search: a scan can fit a place elsewhere better than the robot's, and
+// the search must end). Places closer than kSamePlaceXy (m) and kSamePlacePhi (rad) to the settled
+// one are taken for it: a settled cluster spreads over up to recovery_start_std, and a climb
+// ends up to its first step away from the peak it climbs.
+constexpr int kSettleChecks = 3;
+constexpr double kSamePlaceXy = 1.0;
+constexpr double kSamePlacePhi = 0.3;
+
 // The sigma (m) of the climb's levels. Capped, the candidates are `thinning` times fewer than
 // global_candidates_per_bin asks, and their spacing in position and heading grows by its cube
 // root; so does the first level's sigma, from sigma_hit (where the candidates are as dense as

@@ -239,8 +239,11 @@ void Localizer::globalLocalization() {
   seed_pending_ = params_.global_candidates_per_bin > 0;
   searching_ = seed_pending_;
   seeded_reach_ = 0;
+  settle_checks_ = 0;
   publish_pending_ = true;
 }
+
+double Localizer::thinning() const { return globalCandidatesWanted() / static_cast<double>(globalCandidates()); }
 
 double Localizer::globalCandidatesWanted() const {
   const double res = map_info_.resolution, bin = params_.kld_bin_xy;
@@ -259,41 +262,87 @@ size_t Localizer::globalCandidates() const {
 // the particles start where the scan fits, and a pose near the truth is among the candidates even
 // when max_particles uniform poses would leave none within the likelihood's reach (amcl's
 // full-heading failure). The heaviest candidates are climbed to the place each stands for
-// (global_search.h) and share the particles equally: the places then compete on the next scans.
-double Localizer::seededPoses(const ScanBeams& beams, size_t count, std::vector<TPose2D>& out) {
+// (global_search.h).
+std::vector<TPose2D> Localizer::climbedPlaces(const ScanBeams& beams, size_t places, double* fit) {
   const size_t n = globalCandidates();
-  const double thinning = globalCandidatesWanted() / static_cast<double>(n);  // > 1: capped
-  const global_search::LevelBeams levels(*field_, beams, thinning);
+  const global_search::LevelBeams levels(*field_, beams, thinning());
   const bool coarse = &levels.level(0) != &levels.fine();  // capped: level 0 wider than sigma_hit
   std::vector<TPose2D> candidates(n);
   std::vector<double> w(n);
-  double fit = 0;
+  double fit_sum = 0;
   FreeCellDraws draws(*this);
   for (size_t i = 0; i < n; ++i) {
     candidates[i] = randomFreePose(draws);
     w[i] = field_->weight(candidates[i], levels.level(0));
-    fit += (coarse ? field_->weight(candidates[i], levels.fine()) : w[i]) - 1.0;  // the fit: sigma_hit's
+    if (fit) fit_sum += (coarse ? field_->weight(candidates[i], levels.fine()) : w[i]) - 1.0;  // sigma_hit's
   }
-  const size_t places = std::clamp<size_t>(count / global_search::kParticlesPerPlace, 1, n);
+  if (fit) *fit = fit_sum / (static_cast<double>(n) * std::max(1, beams.size()));
+  places = std::clamp<size_t>(places, 1, n);
   const std::vector<size_t> top = global_search::heaviest(w, places);
   std::vector<TPose2D> climbed(places);
-  const double step_xy = 0.5 * params_.kld_bin_xy, step_phi = 0.5 * params_.kld_bin_phi;
-  const auto on_free = [this](double x, double y) { return isFree(x, y); };
   for (size_t j = 0; j < places; ++j) {
     climbed[j] = candidates[top[j]];
-    global_search::climb(*field_, levels, climbed[j], w[top[j]], step_xy, step_phi, on_free);
+    climb(levels, climbed[j], w[top[j]]);
   }
+  return climbed;
+}
+
+double Localizer::climb(const global_search::LevelBeams& levels, TPose2D& pose, double weight) const {
+  const double step_xy = 0.5 * params_.kld_bin_xy, step_phi = 0.5 * params_.kld_bin_phi;
+  const auto on_free = [this](double x, double y) { return isFree(x, y); };
+  return global_search::climb(*field_, levels, pose, weight, step_xy, step_phi, on_free);
+}
+
+// The climbed places share the particles equally: the places then compete on the next scans.
+double Localizer::seededPoses(const ScanBeams& beams, size_t count, std::vector<TPose2D>& out) {
+  double fit = 0;
+  const std::vector<TPose2D> climbed = climbedPlaces(beams, count / global_search::kParticlesPerPlace, &fit);
   // Each place's particles spread over the climb's last step, which resolves no finer.
   const double last = std::ldexp(1.0, 1 - global_search::kLevels);
+  const double step_xy = 0.5 * params_.kld_bin_xy, step_phi = 0.5 * params_.kld_bin_phi;
   std::normal_distribution<double> n01(0, 1);
   out.resize(count);
   for (size_t i = 0; i < count; ++i) {
-    const TPose2D& c = climbed[i % places];
+    const TPose2D& c = climbed[i % climbed.size()];
     out[i] = TPose2D(c.x + last * step_xy * n01(rng_), c.y + last * step_xy * n01(rng_),
                      c.phi + last * step_phi * n01(rng_));
   }
   seeded_reach_ = global_search::reach(beams);
-  return fit / (static_cast<double>(n) * std::max(1, beams.size()));
+  return fit;
+}
+
+// The search ends when the filter first settles (recovery's averages start), unless a thinned
+// search settled elsewhere than the best place the scan has: then half the particles are seeded
+// from this scan and the search goes on.
+void Localizer::endSearchIfSettled(const ScanBeams& beams, UpdateReport& report) {
+  const double spread = settledSpread();
+  const bool settled = spread < params_.recovery_start_std;
+  if (settled && searching_ && thinning() > 1 && settle_checks_ < global_search::kSettleChecks) {
+    ++settle_checks_;
+    if (betterPlaceElsewhere(beams)) {
+      seedFromScan(beams, params_.max_particles / 2);
+      report.resampled = report.seeded = true;
+      updates_ = 0;
+      return;
+    }
+  }
+  recovery_.startIfSettled(spread);
+}
+
+// A thinned search can settle on a place next to a row like the robot's: the scan fits there
+// nearly as well, and the place nearer the truth was never among the climbed candidates. When
+// it first settles, a fresh search of this scan asks whether a place elsewhere fits better than
+// the settled one, each climbed to its best fit on sigma_hit's weight.
+bool Localizer::betterPlaceElsewhere(const ScanBeams& beams) {
+  const global_search::LevelBeams fine(*field_, beams, 1.0);
+  TPose2D settled = estimate().mean;
+  const double settled_fit = climb(fine, settled, field_->weight(settled, fine.fine()));
+  for (TPose2D place : climbedPlaces(beams, params_.max_particles / global_search::kParticlesPerPlace, nullptr)) {
+    const bool same = std::hypot(place.x - settled.x, place.y - settled.y) < global_search::kSamePlaceXy &&
+                      std::abs(angleDiff(place.phi, settled.phi)) < global_search::kSamePlacePhi;
+    if (!same && field_->weight(place, fine.fine()) > settled_fit) return true;
+  }
+  return false;
 }
 
 double Localizer::seedFromScan(const ScanBeams& beams, size_t kept) {
@@ -499,12 +548,11 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
     // join before. Otherwise MRPT weights only and we resample afterwards (amcl's order).
     const bool mrpt_kld = report.resampled && params_.resampler == KldResampler::kMrpt;
     if (mrpt_kld) report.random_particles = addRecoveryParticles(recovery_.randomShare());
-    const double fit = weigh(scan, beams, mrpt_kld);
-    report.fit = fit;
-    if (!recovery_.started()) recovery_.startIfSettled(settledSpread());
+    report.fit = weigh(scan, beams, mrpt_kld);
+    if (!recovery_.started()) endSearchIfSettled(beams, report);
     if (recovery_.started()) searching_ = false;
-    recovery_.observe(fit);
-    if (report.resampled && !mrpt_kld) {
+    recovery_.observe(report.fit);
+    if (report.resampled && !report.seeded && !mrpt_kld) {
       const double share = recovery_.started() ? recovery_.randomShare()
                                                : std::max(recovery_.randomShare(), params_.search_random_share);
       report.random_particles = resampleKld(share);

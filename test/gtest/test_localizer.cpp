@@ -439,6 +439,33 @@ TEST(Localizer, TheGlobalStartFindsTheRobotWhicheverWayItFaces) {
   }
 }
 
+TEST(Localizer, AThinnedSearchDoesNotEndWhereAnotherPlaceFitsBetter) {
+  // 300 particles with every heading: the candidates are thinned some 70-fold, and the search can
+  // settle on a place beside the robot's. When it first settles, a fresh search of the scan
+  // finds the better place and the search goes on (without that check: 74 of 80 runs).
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  const VirtualScanner scanner;
+  int found = 0, runs = 0;
+  for (const double heading : {0.0, 0.5, M_PI / 2, M_PI, -2.0}) {
+    for (uint64_t seed = 1; seed <= 16; ++seed, ++runs) {
+      LocalizerParams p;
+      p.seed = seed;
+      p.max_particles = 300, p.min_particles = 100;
+      p.initial_heading_min = -M_PI, p.initial_heading_max = M_PI;
+      Localizer loc(map, p);
+      TPose2D truth;
+      for (double t = 0; t < 10; t += 0.1) {  // east along the aisle y = 8.55 at 1 m/s, facing `heading`
+        truth = TPose2D(6 + t, 8.55, heading);
+        loc.update(truth, castScan(mask, map, scanner, truth), true);
+      }
+      const TPose2D e = loc.estimate().mean;
+      found += std::hypot(e.x - truth.x, e.y - truth.y) < 0.5;
+    }
+  }
+  EXPECT_GE(found, 77) << "the estimate ended within 0.5 m of the robot in " << found << " of " << runs << " runs";
+}
+
 TEST(Localizer, TheSearchSeedsAgainFromAScanThatSeesMoreCanopy) {
   // A start where the scan sees little (5 beams): the search seeds again from the first scan
   // with kReseedGain times its reach, until the filter settles; never after an initial pose.
