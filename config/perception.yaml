@@ -1,10 +1,10 @@
 # Perception parameters: canopy_mcl/VirtualScanNodelet (the low-altitude stream) and, for the
-# extraction keys, canopy_mcl/CanopyMapNodelet (the map image). Defaults: the paper's values
+# extraction keys, canopy_map_server (the map image). Defaults: the paper's values
 # (reference section 1) where the paper had one.
 
-# Metres per pixel of the images. Required. The paper: 0.026 for its 80 m snapshots (map),
-# 0.0157 for its 20 m video (stream).
-resolution: 0.0157
+# Metres per pixel: not set here. The map image's comes from its GeoTIFF georeference or the
+# launch's map_resolution; the stream's from stream_resolution, else the map's (an orthophoto
+# stream at the map's scale). The paper: 0.026 for its 80 m snapshots, 0.0157 for its 20 m video.
 
 # Canopy extraction. "auto" (default): settings derived from the image and its scale (a
 # vegetation index split inside the valid area, crowns split into trees by a seeded watershed;

@@ -1,14 +1,17 @@
 <launch>
-  <!-- The whole pipeline in one nodelet manager: the canopy map (from a top-view image or a
-       map_server YAML), the virtual scan of the low-altitude stream, and the localization.
-         roslaunch canopy_mcl localization.launch map_image:=MAP.jpg map_resolution:=0.026 \
-                   image:=/uav/image stream_resolution:=0.0157
-       then play a flight:  rosbag play FLIGHT.bag  (image stream + odometry tf) -->
+  <!-- The whole pipeline: the canopy map (from a top-view image or a map_server YAML), the
+       virtual scan of the low-altitude stream and the localization, in one nodelet manager.
+         roslaunch canopy_mcl localization.launch map_image:=MAP.tif image:=/uav/image
+       (a GeoTIFF carries its scale; another image takes map_resolution:=0.026, and a stream at
+       another scale than the map's stream_resolution:=0.0157), then play a flight:
+         rosbag play FLIGHT.bag  (image stream + odometry tf) -->
   <arg name="map_yaml" default="" doc="map_server YAML; leave empty to build the map from map_image"/>
   <arg name="map_image" default="" doc="top-view image to build the map from"/>
-  <arg name="map_resolution" default="0.026" doc="metres per pixel of map_image"/>
+  <arg name="map_resolution" default="" doc="metres per pixel of map_image (empty: from its GeoTIFF georeference;
+       an image without one is refused)"/>
   <arg name="image" default="image" doc="low-altitude sensor_msgs/Image stream"/>
-  <arg name="stream_resolution" default="0.0157" doc="metres per pixel of the stream"/>
+  <arg name="stream_resolution" default="" doc="metres per pixel of the stream (empty: the map's, for an
+       orthophoto stream at the map's scale)"/>
   <arg name="origin" default="detect" doc="scan origin: detect (the vehicle's marker) or centre"/>
   <arg name="heading_source" default="auto" doc="the robot's heading in the stream: auto (marker, then tf),
        marker, tf (the two compass frames) or image_axes (the paper's vehicle, which never turns)"/>

@@ -1,14 +1,16 @@
 <launch>
-  <!-- Perception in one nodelet manager: the canopy map (latched map + static_map, from a
-       top-view image or a map_server YAML) and the virtual canopy scan of an image stream.
+  <!-- Perception: the canopy map (latched map + static_map, from a top-view image or a
+       map_server YAML) and the virtual canopy scan of an image stream (a nodelet).
          roslaunch canopy_mcl perception.launch map_image:=snapshot_00.jpg map_resolution:=0.026 \
                    image:=/uav/image stream_resolution:=0.0157
        or with a map YAML:  map_yaml:=canopy_map.yaml -->
   <arg name="map_yaml" default="" doc="map_server YAML; leave empty to build the map from map_image"/>
   <arg name="map_image" default="" doc="top-view image to build the map from"/>
-  <arg name="map_resolution" default="0.026" doc="metres per pixel of map_image"/>
+  <arg name="map_resolution" default="" doc="metres per pixel of map_image (empty: from its GeoTIFF georeference;
+       an image without one is refused)"/>
   <arg name="image" default="image" doc="low-altitude sensor_msgs/Image stream"/>
-  <arg name="stream_resolution" default="0.0157" doc="metres per pixel of the stream"/>
+  <arg name="stream_resolution" default="" doc="metres per pixel of the stream (empty: the map's, for an
+       orthophoto stream at the map's scale)"/>
   <arg name="params" default="$(find canopy_mcl)/config/perception.yaml"/>
   <arg name="origin" default="detect" doc="detect (the vehicle's marker) or centre"/>
   <arg name="heading_source" default="auto" doc="auto, marker, tf or image_axes (config/perception.yaml)"/>
@@ -21,20 +23,26 @@
   <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)"
         args="manager" output="screen"/>
 
-  <!-- required: a map that cannot be loaded ends the launch with the error, as map_server's does -->
-  <node if="$(arg map_nodelet)" pkg="nodelet" type="nodelet" name="canopy_map" required="true"
+  <!-- required: a map that cannot be loaded ends the launch with the error, as map_server's does.
+       A map YAML is served by the nodelet; an image by canopy_map_server, which reads it as
+       build_canopy_map does (a GeoTIFF's scale and no-data). -->
+  <node if="$(eval map_nodelet and map_yaml != '')" pkg="nodelet" type="nodelet" name="canopy_map" required="true"
         args="load canopy_mcl/CanopyMapNodelet $(arg manager)" output="screen">
-    <rosparam command="load" file="$(arg params)"/>
     <param name="map_yaml" value="$(arg map_yaml)"/>
+    <param name="frame_id" value="map"/>
+  </node>
+  <node if="$(eval map_nodelet and map_yaml == '')" pkg="canopy_mcl" type="canopy_map_server" name="canopy_map"
+        required="true" output="screen">
+    <rosparam command="load" file="$(arg params)"/>
     <param name="image" value="$(arg map_image)"/>
-    <param name="resolution" value="$(arg map_resolution)"/>
+    <param if="$(eval map_resolution != '')" name="resolution" value="$(arg map_resolution)"/>
     <param name="frame_id" value="map"/>
   </node>
 
   <node pkg="nodelet" type="nodelet" name="virtual_scan"
         args="load canopy_mcl/VirtualScanNodelet $(arg manager)" output="screen">
     <rosparam command="load" file="$(arg params)"/>
-    <param name="resolution" value="$(arg stream_resolution)"/>
+    <param if="$(eval stream_resolution != '')" name="resolution" value="$(arg stream_resolution)"/>
     <param name="origin" value="$(arg origin)"/>
     <param name="heading_source" value="$(arg heading_source)"/>
     <param name="robot_compass_frame" value="$(arg robot_compass_frame)"/>

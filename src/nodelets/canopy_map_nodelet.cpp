@@ -1,27 +1,23 @@
-// canopy_mcl/CanopyMapNodelet: the canopy map, as map_server would serve it (Debian has none).
+// canopy_mcl/CanopyMapNodelet: a map_server map (ours from build_canopy_map, or map_saver's),
+// served as map_server serves it (Debian has none). A top-view image is served by
+// canopy_map_server instead, which reads it as build_canopy_map does.
 //
-// Parameters  ~map_yaml     a map_server YAML (ours or map_saver's); or else
-//             ~image        a top-view image, with
-//             ~resolution   its metres per pixel, and the extraction parameters (~mode,
-//                           ~hsv_lower, ~hsv_upper, ~min_canopy_area, ~separate_touching)
+// Parameters  ~map_yaml     the map_server YAML
 //             ~frame_id     default "map"
 // Publishes   map           nav_msgs/OccupancyGrid, latched
 //             map_metadata  nav_msgs/MapMetaData, latched
 // Services    static_map    nav_msgs/GetMap
-// A bad file or parameter is logged; the nodelet keeps running without a map.
+// A map that cannot be loaded fails the nodelet's load with the reason, as map_server exits.
 #include <nav_msgs/GetMap.h>
 #include <nav_msgs/MapMetaData.h>
 #include <nodelet/nodelet.h>
-#include <opencv2/imgcodecs.hpp>
 #include <pluginlib/class_list_macros.hpp>
 #include <ros/ros.h>
 
 #include <string>
 
-#include "canopy_mcl/canopy_extractor.h"
 #include "canopy_mcl/canopy_map.h"
 #include "ros_conversions.h"
-#include "ros_params.h"
 
 namespace canopy_mcl {
 
@@ -31,29 +27,16 @@ class CanopyMapNodelet : public nodelet::Nodelet {
     ros::NodeHandle& nh = getNodeHandle();
     ros::NodeHandle& pnh = getPrivateNodeHandle();
     pnh.param<std::string>("frame_id", frame_id_, "map");
-    std::string yaml, image;
+    std::string yaml;
     pnh.param<std::string>("map_yaml", yaml, "");
-    pnh.param<std::string>("image", image, "");
     try {
-      CanopyMap map;
-      if (!yaml.empty()) {
-        map = loadMapServerFiles(yaml);
-        NODELET_INFO("canopy map: %d x %d cells at %.4f m from %s", map.width(), map.height(),
-                     map.resolution, yaml.c_str());
-      } else if (!image.empty()) {
-        double resolution = 0;
-        if (!pnh.getParam("resolution", resolution))
-          throw std::invalid_argument("~resolution (metres per pixel) is required with ~image");
-        const cv::Mat bgr = cv::imread(image, cv::IMREAD_COLOR);
-        if (bgr.empty()) throw std::runtime_error("cannot read image " + image);
-        const CanopyExtractorParams params = readExtractorParams(pnh);
-        map = buildCanopyMap(extractCanopies(bgr, resolution, params).mask, resolution);
-        NODELET_INFO("canopy map: %d canopies, %d x %d cells at %.4f m from %s (%s mode)",
-                     map.canopies, map.width(), map.height(), map.resolution, image.c_str(),
-                     toString(params.mode));
-      } else {
-        throw std::invalid_argument("set ~map_yaml, or ~image and ~resolution");
-      }
+      if (!pnh.hasParam("map_yaml") && pnh.hasParam("image"))
+        throw std::invalid_argument("~image is served by canopy_map_server (rosrun canopy_mcl canopy_map_server "
+                                    "_image:=IMAGE), which reads GeoTIFFs; this nodelet serves a ~map_yaml");
+      if (yaml.empty()) throw std::invalid_argument("~map_yaml (a map_server YAML) is not set");
+      const CanopyMap map = loadMapServerFiles(yaml);
+      NODELET_INFO("canopy map: %d x %d cells at %.4f m from %s", map.width(), map.height(), map.resolution,
+                   yaml.c_str());
       grid_ = toOccupancyGrid(map, frame_id_, ros::Time::now());
     } catch (const std::exception& e) {
       // As map_server: no map, no node. The loader then exits with the error, which ends a

@@ -1,6 +1,7 @@
 // canopy_mcl/VirtualScanNodelet: low-altitude image stream in, virtual canopy scan out.
 //
 // Subscribes  image          sensor_msgs/Image (bgr8, rgb8, bgra8, rgba8)
+//             map_metadata   nav_msgs/MapMetaData, only without ~resolution
 //             vehicle_pixel  geometry_msgs/PointStamped, optional: the vehicle's pixel (x right,
 //                            y down), used for the image with the same stamp (or the latest one
 //                            within ~vehicle_pixel_tolerance seconds)
@@ -13,11 +14,13 @@
 //                            subscribed)
 // Canopies are extracted in the window the scan reaches (range_max and a 1 m margin around the
 // vehicle): the mask in debug_image and the canopies are that window's.
-// Parameters  see config/perception.yaml; ~resolution is required.
+// Parameters  see config/perception.yaml. ~resolution: the stream's metres per pixel; unset, the
+//             map's (map_metadata: an orthophoto stream at the map's scale), with a warning.
 // tf          ~heading_source tf or auto: ~robot_compass_frame -> ~frame_id and
 //             ~camera_compass_frame -> the image's frame, both compass frames ENU (REP 103)
 #include <geometry_msgs/PointStamped.h>
 #include <image_transport/image_transport.h>
+#include <nav_msgs/MapMetaData.h>
 #include <nodelet/nodelet.h>
 #include <opencv2/imgproc.hpp>
 #include <pluginlib/class_list_macros.hpp>
@@ -29,7 +32,9 @@
 
 #include <canopy_mcl/CanopyArray.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -52,11 +57,15 @@ class VirtualScanNodelet : public nodelet::Nodelet {
   void onInit() override {
     ros::NodeHandle& nh = getNodeHandle();
     ros::NodeHandle& pnh = getPrivateNodeHandle();
-    if (!pnh.getParam("resolution", resolution_) || !std::isfinite(resolution_) ||
-        !(resolution_ > 0.0)) {
-      NODELET_ERROR("~resolution (metres per pixel of the image stream, > 0) is required; no "
-                    "scans will be published");
-      return;
+    if (pnh.hasParam("resolution")) {
+      double resolution = 0;
+      if (!pnh.getParam("resolution", resolution) || !std::isfinite(resolution) || !(resolution > 0.0)) {
+        NODELET_ERROR("~resolution must be the image stream's metres per pixel (> 0); no scans will be published");
+        return;
+      }
+      resolution_ = resolution;
+    } else {  // an orthophoto stream at the map's own scale (record_flight's)
+      map_metadata_sub_ = nh.subscribe("map_metadata", 1, &VirtualScanNodelet::onMapMetadata, this);
     }
     extractor_ = readExtractorParams(pnh);
     VirtualScanParams sp;
@@ -109,11 +118,21 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     debug_pub_ = it_->advertise("debug_image", 1);
     pixel_sub_ = nh.subscribe("vehicle_pixel", 10, &VirtualScanNodelet::onPixel, this);
     image_sub_ = it_->subscribe("image", 2, &VirtualScanNodelet::onImage, this);
-    NODELET_INFO("virtual scan: %s extraction, %.4f m/px, %d beams %.2f-%.2f m, origin %s, in %s (heading: %s)",
-                 toString(extractor_.mode), resolution_, scanner_->params().beams,
+    char scale[32] = "the map's m/px";
+    if (resolution_ > 0) std::snprintf(scale, sizeof scale, "%.4g m/px", resolution_.load());
+    NODELET_INFO("virtual scan: %s extraction, %s, %d beams %.2f-%.2f m, origin %s, in %s (heading: %s)",
+                 toString(extractor_.mode), scale, scanner_->params().beams,
                  scanner_->params().range_min, scanner_->params().range_max,
                  origin_ == Origin::kCentre ? "image centre" : "detected vehicle (or topic)", frame_id_.c_str(),
                  toString(source));
+  }
+
+  void onMapMetadata(const nav_msgs::MapMetaDataConstPtr& msg) {
+    const double r = msg->resolution;
+    if (!(r > 0) || !std::isfinite(r) || r == resolution_) return;
+    resolution_ = r;
+    NODELET_WARN("~resolution not set: the stream is taken at the map's scale, %.4g m/px (map_metadata); set "
+                 "stream_resolution:= for a stream at another scale", r);
   }
 
   void onPixel(const geometry_msgs::PointStampedConstPtr& msg) {
@@ -135,8 +154,14 @@ class VirtualScanNodelet : public nodelet::Nodelet {
       NODELET_ERROR_THROTTLE(5.0, "%s; image dropped", error.c_str());
       return;
     }
+    const double resolution = resolution_;
+    if (!(resolution > 0)) {
+      NODELET_WARN_THROTTLE(5.0, "no scale for the stream yet (~resolution not set, no map_metadata received); "
+                            "image dropped");
+      return;
+    }
     try {
-      process(*msg, bgr);
+      process(*msg, bgr, resolution);
     } catch (const std::exception& e) {
       NODELET_ERROR_THROTTLE(5.0, "virtual scan failed: %s; image dropped", e.what());
     }
@@ -172,7 +197,7 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     }
   }
 
-  void process(const sensor_msgs::Image& msg, const cv::Mat& bgr) {
+  void process(const sensor_msgs::Image& msg, const cv::Mat& bgr, double res) {
     std::optional<cv::Point2d> origin = pixelFromTopic(msg.header.stamp);
     std::optional<VehicleDetection> detected;
     if (!origin && origin_ == Origin::kDetect) {
@@ -201,9 +226,9 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     // 1080 frame that halves the extraction. The debug image shows that window.
     CanopyExtraction extraction;
     if (inside) {
-      const double reach_px = (scanner_->params().range_max + kScanWindowMarginM) / resolution_;
-      extraction = extractCanopiesAround(bgr, *origin, reach_px, resolution_, extractor_);
-      scan = scanner_->scan(extraction.mask, *origin, resolution_, cv::Mat(), heading->heading);
+      const double reach_px = (scanner_->params().range_max + kScanWindowMarginM) / res;
+      extraction = extractCanopiesAround(bgr, *origin, reach_px, res, extractor_);
+      scan = scanner_->scan(extraction.mask, *origin, res, cv::Mat(), heading->heading);
     } else {
       // Not visible (hidden, not detected, or outside the frame), or its heading unknown: an
       // all-invalid scan, so that the localizer applies the motion update only.
@@ -213,10 +238,10 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     }
     scan_pub_.publish(toLaserScan(scan, header));
     const double yaw = heading ? heading->heading : 0.0;
-    if (canopies_pub_.getNumSubscribers() > 0 && inside) publishCanopies(extraction, *origin, yaw, header);
+    if (canopies_pub_.getNumSubscribers() > 0 && inside) publishCanopies(extraction, *origin, yaw, header, res);
     if (debug_pub_.getNumSubscribers() > 0) {
-      if (!inside) extraction = extractCanopies(bgr, resolution_, extractor_);
-      publishDebug(bgr, extraction, origin, scan, yaw, msg.header);
+      if (!inside) extraction = extractCanopies(bgr, res, extractor_);
+      publishDebug(bgr, extraction, origin, scan, yaw, msg.header, res);
     }
   }
 
@@ -234,12 +259,13 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     return out;
   }
 
-  void publishCanopies(const CanopyExtraction& e, cv::Point2d o, double heading, const std_msgs::Header& header) {
+  void publishCanopies(const CanopyExtraction& e, cv::Point2d o, double heading, const std_msgs::Header& header,
+                       double res) {
     canopy_mcl::CanopyArray out;
     out.header = header;
     const double c = std::cos(heading), s = std::sin(heading);
     auto metres = [&](double x, double y) {  // in the robot's frame
-      const double right = (x - o.x) * resolution_, up = (o.y - y) * resolution_;  // image axes, y up
+      const double right = (x - o.x) * res, up = (o.y - y) * res;  // image axes, y up
       geometry_msgs::Point32 p;
       p.x = static_cast<float>(c * right + s * up);
       p.y = static_cast<float>(-s * right + c * up);
@@ -259,19 +285,19 @@ class VirtualScanNodelet : public nodelet::Nodelet {
 
   void publishDebug(const cv::Mat& bgr, const CanopyExtraction& e,
                     const std::optional<cv::Point2d>& origin, const VirtualScan& scan, double heading,
-                    const std_msgs::Header& header) {
+                    const std_msgs::Header& header, double res) {
     cv::Mat out = bgr.clone();
     cv::Mat green(bgr.size(), CV_8UC3, cv::Scalar(0, 160, 0));
     cv::Mat blended;
     cv::addWeighted(bgr, 0.6, green, 0.4, 0, blended);
     blended.copyTo(out, e.mask);
     if (origin) {
-      const double max_px = scan.range_max / resolution_;
+      const double max_px = scan.range_max / res;
       for (size_t i = 0; i < scan.ranges.size(); ++i) {
         const float r = scan.ranges[i];
         if (std::isnan(r)) continue;
         const double a = heading + scan.angle_min + i * scan.angle_increment;  // in the image
-        const double len = std::isfinite(r) ? r / resolution_ : max_px;
+        const double len = std::isfinite(r) ? r / res : max_px;
         const cv::Point end(static_cast<int>(std::lround(origin->x + len * std::cos(a))),
                             static_cast<int>(std::lround(origin->y - len * std::sin(a))));
         cv::line(out, cv::Point(std::lround(origin->x), std::lround(origin->y)), end,
@@ -284,7 +310,7 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     debug_pub_.publish(cv_bridge::CvImage(header, sensor_msgs::image_encodings::BGR8, out).toImageMsg());
   }
 
-  double resolution_ = 0;
+  std::atomic<double> resolution_{0};  // m/px: ~resolution, or map_metadata's
   CanopyExtractorParams extractor_;
   VehicleDetectorParams vehicle_;
   std::optional<VirtualScanner> scanner_;
@@ -302,7 +328,7 @@ class VirtualScanNodelet : public nodelet::Nodelet {
   std::unique_ptr<image_transport::ImageTransport> it_;
   image_transport::Publisher debug_pub_;
   image_transport::Subscriber image_sub_;
-  ros::Subscriber pixel_sub_;
+  ros::Subscriber pixel_sub_, map_metadata_sub_;
 };
 
 }  // namespace canopy_mcl

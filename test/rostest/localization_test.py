@@ -12,12 +12,12 @@ import rospy
 import rostest
 from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid
-from nodelet.srv import NodeletLoad
 from rosgraph_msgs.msg import Clock, Log
 from sensor_msgs.msg import Image, LaserScan
 from std_srvs.srv import Empty
 from tf2_msgs.msg import TFMessage
 
+from pipeline_setup import start_map_server
 from canopy_mcl.ros.flight import crop_around
 from canopy_mcl.msg import FilterStats
 from canopy_mcl.synthetic import DatasetRequest, OrchardSpec, aisle_ends, write_dataset
@@ -58,17 +58,12 @@ class LocalizationPipelineTest(unittest.TestCase):
         rospy.Subscriber("/rosout", Log, cls.log.append)
         cls.now = 1.0
         cls.tick()
-        rospy.wait_for_service("/canopy_mcl_manager/load_nodelet", 30)
-        for key, value in {"image": os.path.join(cls.tmp.name, snap0["image"]), "resolution": RES}.items():
-            rospy.set_param(f"/test_map/{key}", value)
-        ok = rospy.ServiceProxy("/canopy_mcl_manager/load_nodelet", NodeletLoad)(
-            name="/test_map", type="canopy_mcl/CanopyMapNodelet", remap_source_args=[],
-            remap_target_args=[], my_argv=[], bond_id="")
-        assert ok.success
+        start_map_server("test_map", os.path.join(cls.tmp.name, snap0["image"]), RES)
+        rospy.wait_for_message("map", OccupancyGrid, 60)
         deadline = time.time() + 30
         while cls.image_pub.get_num_connections() == 0 and time.time() < deadline:
             time.sleep(0.1)
-        time.sleep(2.0)  # the localizer receives the latched map
+        time.sleep(1.0)  # the localizer receives the latched map
         cls.truth = {}
         cls.drive()
 

@@ -1,7 +1,9 @@
 #!/usr/bin/python3
-"""rostest: CanopyMapNodelet and VirtualScanNodelet on a synthetic orchard, against the core."""
+"""rostest: the map node (canopy_map_server), CanopyMapNodelet and VirtualScanNodelet on a synthetic
+orchard, against the core."""
 import math
 import os
+import subprocess
 import tempfile
 import unittest
 
@@ -14,11 +16,14 @@ from nav_msgs.srv import GetMap
 from nodelet.srv import NodeletLoad
 from sensor_msgs.msg import Image, LaserScan
 
+from pipeline_setup import start_map_server
 from canopy_mcl import _core
 from canopy_mcl.msg import CanopyArray
 from canopy_mcl.synthetic import DatasetRequest, OrchardSpec, Vehicle, make_orchard, write_dataset
 
 RES = 0.05
+REAL = os.path.abspath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..", "..", "shared",
+                                    "data", "real"))
 
 
 def to_msg(img, encoding="bgr8", stamp=None):
@@ -75,8 +80,7 @@ class PerceptionNodeletsTest(unittest.TestCase):
         cls.tracking = cv2.imread(os.path.join(cls.tmp.name, snaps[1]["image"]))
         cls.vehicle_px = snaps[1]["vehicle"]["pixel"]
         cls.map_sub = Collector("map", OccupancyGrid)
-        load("canopy_map", "canopy_mcl/CanopyMapNodelet",
-             {"image": cls.map_path, "resolution": RES, "frame_id": "map"})
+        start_map_server("canopy_map", cls.map_path, RES, frame_id="map")
         load("virtual_scan", "canopy_mcl/VirtualScanNodelet",
              {"resolution": RES, "origin": "detect", "frame_id": "base_link"},
              remaps=[("/image", "/camera/image")])
@@ -106,10 +110,44 @@ class PerceptionNodeletsTest(unittest.TestCase):
         self.assertEqual((grid.info.height, grid.info.width), img.shape[:2])
         self.assertAlmostEqual(grid.info.resolution, RES, places=6)
         self.assertEqual(grid.header.frame_id, "map")
-        core = _core.build_canopy_map(_core.extract_canopies(img, RES)["mask"], RES)["image"]
+        extraction = _core.extract_canopies(img, RES)
+        core = _core.build_canopy_map(extraction["mask"], RES, valid=extraction["valid"])["image"]
         expected = np.where(core == 255, 100, np.where(core == 0, 0, -1))[::-1].ravel()
         np.testing.assert_array_equal(np.array(grid.data, np.int8), expected.astype(np.int8))
         np.testing.assert_array_equal(np.array(served.data, np.int8), expected.astype(np.int8))
+
+    def test_a_geotiff_map_takes_its_scale_and_no_data_from_the_file(self):
+        tif = os.path.join(REAL, "olive_puglia_6.tif")
+        if not os.path.exists(tif):
+            self.skipTest(f"no shared data at {REAL}")
+        sub = Collector("/geotiff/map", OccupancyGrid)
+        start_map_server("geotiff_map", tif, remaps=["map:=/geotiff/map", "map_metadata:=/geotiff/map_metadata",
+                                                     "static_map:=/geotiff/static_map"])   # no resolution given
+        grid = sub.wait(timeout=120.0)
+        self.assertIsNotNone(grid, "no map from the GeoTIFF")
+        self.assertAlmostEqual(grid.info.resolution, 0.2, places=6)
+        # the map build_canopy_map writes: the no-data area unknown, not free
+        out = os.path.join(self.tmp.name, "puglia_6")
+        subprocess.run(["rosrun", "canopy_mcl", "build_canopy_map", tif, "--out", out, "--no-preview"], check=True,
+                       stdout=subprocess.DEVNULL)
+        pgm = cv2.imread(out + ".pgm", cv2.IMREAD_GRAYSCALE)
+        data = np.array(grid.data, np.int8)
+        self.assertEqual(data.size, pgm.size)
+        # its PGM (negate: 1): 0 free, 128 unknown (crown interiors and no-data), 255 occupied
+        self.assertEqual(int((data == 0).sum()), int((pgm == 0).sum()))
+        self.assertEqual(int((data == -1).sum()), int((pgm == 128).sum()))
+        self.assertLess(int((data == 0).sum()), data.size // 2)   # the no-data surround is not free
+
+    def test_an_image_without_a_scale_is_refused_with_the_hint(self):
+        plain = os.path.join(self.tmp.name, "plain.jpg")
+        cv2.imwrite(plain, cv2.imread(self.map_path))
+        rospy.set_param("/plain_map/image", plain)
+        done = subprocess.run(["rosrun", "canopy_mcl", "canopy_map_server", "__name:=plain_map", "map:=/plain/map",
+                               "map_metadata:=/plain/map_metadata", "static_map:=/plain/static_map"],
+                              capture_output=True, text=True, timeout=120)
+        self.assertEqual(done.returncode, 1)
+        self.assertIn("no ground scale", done.stderr)
+        self.assertIn("map_resolution:=", done.stderr)
 
     def test_scan_from_the_detected_vehicle_equals_the_core_scan(self):
         scan = self.exchange(self.tracking)

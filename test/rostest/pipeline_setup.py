@@ -1,20 +1,41 @@
-"""Shared by the rostests that drive localization.launch: its map nodelet loaded with an image."""
+"""Shared by the rostests that drive localization.launch: its map node started on an image."""
+import atexit
+import os
+import signal
+import subprocess
 import time
 
 import rospy
-from nodelet.srv import NodeletLoad
 from std_srvs.srv import Empty
 
 
-def load_map(name, image, resolution, timeout=60.0):
-    """A CanopyMapNodelet `/name` on `image` in the launch's manager; returns once the localizer
-    holds its map (global_localization is refused until then)."""
+def _stop(process):
+    if process.poll() is None:
+        os.killpg(process.pid, signal.SIGINT)
+        try:
+            process.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+
+
+def start_map_server(name, image, resolution=None, remaps=(), **params):
+    """canopy_map_server `/name` on `image` (the launch files' map node for an image), its
+    private parameters set first, `remaps` as "from:=to"; stopped when the test process exits."""
     rospy.set_param(f"/{name}/image", image)
-    rospy.set_param(f"/{name}/resolution", resolution)
-    rospy.wait_for_service("/canopy_mcl_manager/load_nodelet", 30)
-    assert rospy.ServiceProxy("/canopy_mcl_manager/load_nodelet", NodeletLoad)(
-        name=f"/{name}", type="canopy_mcl/CanopyMapNodelet", remap_source_args=[], remap_target_args=[],
-        my_argv=[], bond_id="").success
+    if resolution is not None:
+        rospy.set_param(f"/{name}/resolution", resolution)
+    for key, value in params.items():
+        rospy.set_param(f"/{name}/{key}", value)
+    process = subprocess.Popen(["rosrun", "canopy_mcl", "canopy_map_server", f"__name:={name}", *remaps],
+                               start_new_session=True)
+    atexit.register(_stop, process)
+    return process
+
+
+def load_map(name, image, resolution, timeout=60.0):
+    """The map node `/name` on `image`; returns once the localizer holds its map
+    (global_localization is refused until then)."""
+    process = start_map_server(name, image, resolution)
     rospy.wait_for_service("/global_localization", 30)
     deadline = time.time() + timeout
     while True:
@@ -22,5 +43,6 @@ def load_map(name, image, resolution, timeout=60.0):
             rospy.ServiceProxy("/global_localization", Empty)()
             return
         except rospy.ServiceException:
+            assert process.poll() is None, f"the map node on {image} exited with status {process.returncode}"
             assert time.time() < deadline, "the localizer never got its map"
             time.sleep(0.5)

@@ -1,13 +1,12 @@
 """Shared bits of the command-line tools: reading images and their scale, reporting errors the
 same way."""
 import argparse
-import math
 import os
 import sys
 
 import cv2
 
-from canopy_mcl.perception.imagery import ImageError, TopView, resolution_of
+from canopy_mcl.perception.imagery import ImageError, TopView, scale_of
 
 
 class DefaultsHelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -36,25 +35,10 @@ def add_scale_args(p, what="the image"):
 
 
 def scale_from(args, view: TopView, log=print):
-    """Metres per pixel of `view`: --resolution, else the file's georeference, else calibrated
-    from --row-spacing and --tree-spacing; printed with how it was found."""
-    if args.resolution is None and (args.row_spacing is not None or args.tree_spacing is not None):
-        if args.row_spacing is None or args.tree_spacing is None:
-            raise ToolError("--row-spacing and --tree-spacing go together (both measured on the ground, in metres)")
-        for name, v in (("--row-spacing", args.row_spacing), ("--tree-spacing", args.tree_spacing)):
-            if not (v > 0 and math.isfinite(v)):
-                raise ToolError(f"{name} must be a positive number of metres, got {v}")
-        from canopy_mcl.perception.calibration import calibrate_scale
-        try:
-            est = calibrate_scale(view.bgr, args.row_spacing, args.tree_spacing, guess=0.1)
-        except ValueError as e:
-            raise ToolError(f"{view.path}: cannot calibrate the scale from the trees: {e}") from None
-        resolution = est["metres_per_pixel"]
-        log(f"resolution {resolution:.4g} m/px calibrated from the spacings (rows {est['row_spacing_px']:.0f} px, "
-            f"trees {est['tree_spacing_px']:.0f} px apart)")
-        return resolution
+    """Metres per pixel of `view`: --resolution, else calibrated from --row-spacing and
+    --tree-spacing, else the file's georeference; printed with how it was found."""
     try:
-        resolution, how = resolution_of(view, args.resolution)
+        resolution, how = scale_of(view, args.resolution, args.row_spacing, args.tree_spacing)
     except ImageError as e:
         raise ToolError(str(e)) from None
     if how != "given":

@@ -9,12 +9,15 @@ wheel odometry as tf odom -> base_link (with the noise asked for; odom's axes ar
 robot's whose odometry fuses a compass), and the ground truth (geometry_msgs/PoseStamped in
 map). Replay it into the pipeline (the two compasses turn each scan into the robot's frame):
 
-  roslaunch canopy_mcl localization.launch map_image:=MAP map_resolution:=R image:=/uav/image \\
-            stream_resolution:=R origin:=centre robot_compass_frame:=odom \\
-            camera_compass_frame:=uav_enu use_sim_time:=true
-  rosbag record -O result.bag /amcl_pose /ground_truth /localization/filter_stats
+  roslaunch canopy_mcl localization.launch map_image:=MAP [map_resolution:=R] image:=/uav/image \\
+            origin:=centre robot_compass_frame:=odom camera_compass_frame:=uav_enu use_sim_time:=true
+  rosbag record -O result.bag /amcl_pose /ground_truth /localization/filter_stats /tf
   rosbag play --clock FLIGHT.bag
   rosrun canopy_mcl bag_metrics result.bag --out DIR
+
+map_resolution is the map image's metres per pixel (not needed for a GeoTIFF); the stream is at
+the map's scale, which the virtual scan takes from the map. /tf in the recording holds the filter's
+map -> odom, without which bag_metrics scores the held estimate only.
 
 The bag appears only once complete (written as FLIGHT.bag.part, then renamed).
 """

@@ -230,15 +230,39 @@ def file_resolution(path):
     return resolution, f"read from the file ({how} -> {resolution:.4g} m/px)"
 
 
-def resolution_of(view: TopView, given=None):
+TOOL_SCALE_NAMES = ("--resolution", "--row-spacing", "--tree-spacing")
+
+
+def resolution_of(view: TopView, given=None, names=TOOL_SCALE_NAMES):
     """(metres per pixel, how it was found): `given` when set, else the image's georeference;
-    ImageError when neither is there, saying how to give one."""
+    ImageError when neither is there, saying how to give one (`names`: the options or
+    parameters that give the scale, the resolution's and the two spacings')."""
     if given is not None:
         if not (given > 0 and math.isfinite(given)):
-            raise ImageError(f"--resolution must be a positive number of metres per pixel, got {given}")
+            raise ImageError(f"{names[0]} must be a positive number of metres per pixel, got {given}")
         return float(given), "given"
     if view.resolution is not None:
         return view.resolution, f"read from the file ({view.scale_source})"
     raise ImageError(f"{view.path}: the image carries no ground scale ({view.scale_source.split(': ', 1)[-1]}); "
-                     "give --resolution M_PER_PX, or --row-spacing M and --tree-spacing M (the orchard's "
+                     f"give {names[0]} M_PER_PX, or {names[1]} M and {names[2]} M (the orchard's "
                      "spacings measured on the ground) to calibrate it from the trees")
+
+
+def scale_of(view: TopView, resolution=None, row_spacing=None, tree_spacing=None, names=TOOL_SCALE_NAMES):
+    """(metres per pixel, how it was found) of `view`: `resolution` when given, else calibrated
+    from the orchard's row and tree spacings (metres on the ground) when given, else the file's
+    georeference; ImageError names what is missing or wrong."""
+    if resolution is None and (row_spacing is not None or tree_spacing is not None):
+        if row_spacing is None or tree_spacing is None:
+            raise ImageError(f"{names[1]} and {names[2]} go together (both measured on the ground, in metres)")
+        for name, v in ((names[1], row_spacing), (names[2], tree_spacing)):
+            if not (v > 0 and math.isfinite(v)):
+                raise ImageError(f"{name} must be a positive number of metres, got {v}")
+        from canopy_mcl.perception.calibration import calibrate_scale
+        try:
+            est = calibrate_scale(view.bgr, row_spacing, tree_spacing, guess=0.1)
+        except ValueError as e:
+            raise ImageError(f"{view.path}: cannot calibrate the scale from the trees: {e}") from None
+        return est["metres_per_pixel"], (f"calibrated from the spacings (rows {est['row_spacing_px']:.0f} px, "
+                                         f"trees {est['tree_spacing_px']:.0f} px apart)")
+    return resolution_of(view, resolution, names)

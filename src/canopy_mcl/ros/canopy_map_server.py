@@ -1,0 +1,87 @@
+"""canopy_map_server: the canopy map of a top-view image, served as map_server serves a map.
+
+The image is read as build_canopy_map reads it (perception.imagery): a GeoTIFF's ground scale and
+no-data area (no-data cells are unknown in the map), any other image with its scale given. The
+extraction is the core's, with the perception parameters (config/perception.yaml).
+
+Parameters  ~image        the top-view image (GeoTIFF, or any format OpenCV reads)
+            ~resolution   its metres per pixel; unset: the GeoTIFF's georeference, or
+            ~row_spacing, ~tree_spacing  the orchard's spacings (m) to calibrate it from the trees
+            ~frame_id     default "map"
+            ~mode, ~soil_hue, ~hsv_lower, ~hsv_upper, ~min_canopy_area, ~separate_touching
+Publishes   map           nav_msgs/OccupancyGrid, latched
+            map_metadata  nav_msgs/MapMetaData, latched
+Services    static_map    nav_msgs/GetMap
+An image that cannot be read or has no scale ends the node with the reason (exit status 1),
+as map_server does with a bad map: the launch files mark it required.
+"""
+import sys
+
+import rospy
+from nav_msgs.msg import MapMetaData, OccupancyGrid
+from nav_msgs.srv import GetMap, GetMapResponse
+
+from canopy_mcl import _core
+from canopy_mcl.experiments.runner import check_extraction
+from canopy_mcl.perception.imagery import ImageError, read_top_view, scale_of
+from canopy_mcl.ros.messages import occupancy_grid
+
+SCALE_NAMES = ("map_resolution:= (the node's ~resolution)", "~row_spacing", "~tree_spacing")
+EXTRACTION_KEYS = {"mode": "mode", "soil_hue": "soil_hue", "hsv_lower": "hsv_lower", "hsv_upper": "hsv_upper",
+                   "min_canopy_area": "min_canopy_area_m2", "separate_touching": "separate_touching"}
+
+
+def _optional_float(name):
+    """A private parameter as a float; None when unset or empty (a launch argument left empty)."""
+    value = rospy.get_param(name, "")
+    if value == "" or value is None:
+        return None
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ImageError(f"{name} must be a number, got {value!r}") from None
+
+
+def build_grid(image, resolution=None, row_spacing=None, tree_spacing=None, frame_id="map", extraction=None):
+    """(OccupancyGrid, a line saying what was built) for `image`; ImageError (unreadable, no
+    scale) or ExperimentError (no canopies, no ground) names the problem."""
+    view = read_top_view(image)
+    resolution, how = scale_of(view, resolution, row_spacing, tree_spacing, SCALE_NAMES)
+    result = _core.extract_canopies(view.bgr, resolution, valid=view.valid, **(extraction or {}))
+    check_extraction(result, image, resolution, need_ground=True)
+    built = _core.build_canopy_map(result["mask"], resolution, valid=result["valid"])
+    grid = occupancy_grid(built["image"], resolution, frame_id, rospy.Time.now())
+    unknown_outside = 0 if view.valid is None else int((view.valid == 0).sum())
+    h, w = built["image"].shape
+    line = (f"canopy map: {len(result['canopies'])} canopies, {w} x {h} cells at {resolution:.4g} m "
+            f"({how}) from {image}" + (f"; {unknown_outside} no-data cells unknown" if unknown_outside else ""))
+    return grid, line
+
+
+def main():
+    rospy.init_node("canopy_map")
+    extraction = {}
+    for key, arg in EXTRACTION_KEYS.items():
+        if rospy.has_param("~" + key):
+            extraction[arg] = rospy.get_param("~" + key)
+    try:
+        image = rospy.get_param("~image", "")
+        if not image:
+            raise ImageError("~image (the top-view image to build the map from) is not set")
+        grid, line = build_grid(image, _optional_float("~resolution"), _optional_float("~row_spacing"),
+                                _optional_float("~tree_spacing"), rospy.get_param("~frame_id", "map"), extraction)
+    except (ValueError, OSError, RuntimeError) as e:  # ImageError, ExperimentError: the input's
+        rospy.logfatal(f"no canopy map: {e}")
+        return 1
+    rospy.loginfo(line)
+    map_pub = rospy.Publisher("map", OccupancyGrid, queue_size=1, latch=True)
+    meta_pub = rospy.Publisher("map_metadata", MapMetaData, queue_size=1, latch=True)
+    map_pub.publish(grid)
+    meta_pub.publish(grid.info)
+    rospy.Service("static_map", GetMap, lambda _req: GetMapResponse(map=grid))
+    rospy.spin()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
