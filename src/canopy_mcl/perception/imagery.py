@@ -243,9 +243,11 @@ def resolution_of(view: TopView, given=None, names=TOOL_SCALE_NAMES):
         return float(given), "given"
     if view.resolution is not None:
         return view.resolution, f"read from the file ({view.scale_source})"
+    def value(name, placeholder):  # "--resolution M_PER_PX", "map_resolution:=M_PER_PX"
+        return name + ("" if name.endswith("=") else " ") + placeholder
     raise ImageError(f"{view.path}: the image carries no ground scale ({view.scale_source.split(': ', 1)[-1]}); "
-                     f"give {names[0]} M_PER_PX, or {names[1]} M and {names[2]} M (the orchard's "
-                     "spacings measured on the ground) to calibrate it from the trees")
+                     f"give {value(names[0], 'M_PER_PX')}, or {value(names[1], 'M')} and {value(names[2], 'M')} "
+                     "(the orchard's spacings measured on the ground) to calibrate it from the trees")
 
 
 def scale_of(view: TopView, resolution=None, row_spacing=None, tree_spacing=None, names=TOOL_SCALE_NAMES):

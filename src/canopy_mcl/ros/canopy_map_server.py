@@ -26,7 +26,7 @@ from canopy_mcl.experiments.runner import check_extraction
 from canopy_mcl.perception.imagery import ImageError, read_top_view, scale_of
 from canopy_mcl.ros.messages import occupancy_grid
 
-SCALE_NAMES = ("map_resolution:= (the node's ~resolution)", "~row_spacing", "~tree_spacing")
+SCALE_NAMES = ("map_resolution:=", "~row_spacing", "~tree_spacing")  # the launch argument, the node's parameters
 EXTRACTION_KEYS = {"mode": "mode", "soil_hue": "soil_hue", "hsv_lower": "hsv_lower", "hsv_upper": "hsv_upper",
                    "min_canopy_area": "min_canopy_area_m2", "separate_touching": "separate_touching"}
 
