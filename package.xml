@@ -56,6 +56,8 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-gdal</exec_depend>
+  <exec_depend>python3-pyproj</exec_depend>
+  <test_depend>gdal-bin</test_depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>

@@ -21,6 +21,7 @@
   <arg name="localization_params" default="$(find canopy_mcl)/config/localization.yaml"/>
   <arg name="heading" default="" doc="narrow (the paper's +-0.087 rad) or full (+-pi, an unknown heading): the
        global start's heading range over the parameters' (empty: the parameters' own)"/>
+  <arg name="fix" default="true" doc="publish amcl_fix (sensor_msgs/NavSatFix) for a georeferenced map"/>
   <arg name="use_sim_time" default="false"/>
   <arg name="rviz" default="false"/>
   <arg name="manager" default="canopy_mcl_manager"/>
@@ -48,6 +49,9 @@
     <rosparam command="load" file="$(arg localization_params)"/>
       <rosparam if="$(eval heading != '')" command="load" file="$(find canopy_mcl)/config/heading_$(arg heading).yaml"/>
   </node>
+
+  <!-- the pose on the Earth (NavSatFix) once the map node gives a georeference (a GeoTIFF's) -->
+  <node if="$(arg fix)" pkg="canopy_mcl" type="pose_to_fix" name="pose_to_fix" output="screen"/>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find canopy_mcl)/config/localization.rviz"/>

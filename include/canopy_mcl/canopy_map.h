@@ -21,10 +21,21 @@ inline constexpr uint8_t kMapFree = 0;
 inline constexpr uint8_t kMapInterior = 128;
 inline constexpr uint8_t kMapOutline = 255;
 
+// Where the map frame lies on the Earth (REP 105's utm -> map): its origin's easting and
+// northing in a UTM zone's CRS and its x axis from grid east, counter-clockwise. From a GeoTIFF
+// (canopy_mcl.perception.georeference); kept in the map YAML as a `georeference` block, which
+// map_server ignores.
+struct Georeference {
+  std::string crs;           // "EPSG:32633"; empty: the map is not georeferenced
+  double easting = 0.0, northing = 0.0, yaw = 0.0;
+  bool valid() const { return !crs.empty(); }
+};
+
 struct CanopyMap {
   cv::Mat image;             // CV_8UC1 in the encoding above, row 0 at the top (north)
   double resolution = 0.0;   // metres per pixel
   double origin_x = 0.0, origin_y = 0.0, origin_yaw = 0.0;  // map_server's origin
+  Georeference georeference;
 
   int width() const { return image.cols; }
   int height() const { return image.rows; }

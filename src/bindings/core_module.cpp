@@ -164,8 +164,33 @@ py::dict scan(const py::array_t<uint8_t, py::array::c_style | py::array::forceca
   return out;
 }
 
+Georeference toGeoreference(const py::object& g) {
+  if (g.is_none()) return {};
+  const py::dict d = py::cast<py::dict>(g);
+  return {py::cast<std::string>(d["crs"]), py::cast<double>(d["easting"]), py::cast<double>(d["northing"]),
+          d.contains("yaw") ? py::cast<double>(d["yaw"]) : 0.0};
+}
+
+py::object fromGeoreference(const Georeference& g) {
+  if (!g.valid()) return py::none();
+  py::dict d;
+  d["crs"] = g.crs, d["easting"] = g.easting, d["northing"] = g.northing, d["yaw"] = g.yaw;
+  return std::move(d);
+}
+
+py::dict loadMap(const std::string& yaml) {
+  const CanopyMap map = loadMapServerFiles(yaml);
+  py::dict out;
+  out["image"] = toArray(map.image);
+  out["resolution"] = map.resolution;
+  out["origin"] = py::make_tuple(map.origin_x, map.origin_y, map.origin_yaw);
+  out["georeference"] = fromGeoreference(map.georeference);
+  return out;
+}
+
 py::dict buildMap(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& mask,
-                  double metres_per_pixel, const std::string& prefix, const py::object& valid_arg) {
+                  double metres_per_pixel, const std::string& prefix, const py::object& valid_arg,
+                  const py::object& georeference) {
   const cv::Mat m = matView(mask, "build_canopy_map");
   if (m.channels() != 1) throw std::invalid_argument("build_canopy_map: mask must be (H, W) uint8");
   cv::Mat valid;
@@ -174,7 +199,8 @@ py::dict buildMap(const py::array_t<uint8_t, py::array::c_style | py::array::for
     valid_array = py::cast<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>>(valid_arg);
     valid = matView(valid_array, "build_canopy_map valid");
   }
-  const CanopyMap map = buildCanopyMap(m, metres_per_pixel, 3, valid);
+  CanopyMap map = buildCanopyMap(m, metres_per_pixel, 3, valid);
+  map.georeference = toGeoreference(georeference);
   if (!prefix.empty()) writeMapServerFiles(map, prefix);
   py::dict out;
   out["image"] = toArray(map.image);
@@ -540,10 +566,14 @@ PYBIND11_MODULE(_core, m) {
         "angle_min/max/increment, range_min/max, valid_beams, origin_in_canopy. valid: optional "
         "(H, W) uint8 like mask, non-zero = valid area.");
   m.def("build_canopy_map", &buildMap, py::arg("mask"), py::arg("metres_per_pixel"),
-        py::arg("prefix") = std::string(), py::arg("valid") = py::none(),
+        py::arg("prefix") = std::string(), py::arg("valid") = py::none(), py::arg("georeference") = py::none(),
         "Canopy map (paper encoding) from a uint8 mask; writes PREFIX.pgm + PREFIX.yaml when "
         "prefix is given; valid (optional (H, W) uint8, non-zero = valid area): outside it the "
-        "map is unknown, not free. Returns a dict: image, resolution, canopies.");
+        "map is unknown, not free; georeference (optional dict crs, easting, northing, yaw): kept "
+        "in the YAML. Returns a dict: image, resolution, canopies.");
+  m.def("load_canopy_map", &loadMap, py::arg("yaml"),
+        "A map_server YAML and its image as the nodelets load them: a dict image (paper encoding), "
+        "resolution, origin (x, y, yaw), georeference (a dict, or None).");
   m.def("occupancy_data", &occupancy, py::arg("map_image"),
         "nav_msgs/OccupancyGrid data (int8, row 0 at the bottom: 0 free, 100 outline, -1 interior) "
         "of a canopy map image, as the CanopyMapNodelet publishes it.");

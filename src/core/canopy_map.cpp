@@ -82,6 +82,13 @@ void writeMapServerFiles(const CanopyMap& map, const std::string& prefix) {
       << "resolution: " << map.resolution << "\n"
       << "origin: [" << map.origin_x << ", " << map.origin_y << ", " << map.origin_yaw << "]\n"
       << "negate: 1\noccupied_thresh: 0.9\nfree_thresh: 0.1\n";
+  const Georeference& g = map.georeference;
+  if (g.valid()) {
+    out.precision(12);
+    out << "georeference:  # canopy_mcl: the map frame in a UTM zone (utm -> map)\n"
+        << "  crs: \"" << g.crs << "\"\n  easting: " << g.easting << "\n  northing: " << g.northing
+        << "\n  yaw: " << g.yaw << "\n";
+  }
   if (!out) throw FileError("cannot write " + yaml);
 }
 
@@ -122,6 +129,17 @@ CanopyMap loadMapServerFiles(const std::string& yaml_path) {
   if (image.empty() || image[0] != '/') {
     const auto slash = yaml_path.find_last_of('/');
     if (slash != std::string::npos) image = yaml_path.substr(0, slash + 1) + image;
+  }
+  if (const YAML::Node g = doc["georeference"]) {
+    try {
+      map.georeference = {g["crs"].as<std::string>(), g["easting"].as<double>(), g["northing"].as<double>(),
+                          g["yaw"] ? g["yaw"].as<double>() : 0.0};
+    } catch (const YAML::Exception& e) {
+      throw std::invalid_argument(yaml_path + ": georeference needs crs, easting, northing (and yaw): " + e.what());
+    }
+    const Georeference& r = map.georeference;
+    if (r.crs.empty() || !std::isfinite(r.easting) || !std::isfinite(r.northing) || !std::isfinite(r.yaw))
+      throw std::invalid_argument(yaml_path + ": georeference: crs must be named and easting, northing, yaw finite");
   }
   const cv::Mat raw = cv::imread(image, cv::IMREAD_GRAYSCALE);
   if (raw.empty()) throw FileError(yaml_path + ": cannot read map image " + image);

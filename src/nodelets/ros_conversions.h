@@ -10,6 +10,7 @@
 #include <cv_bridge/cv_bridge.h>
 #include <geometry_msgs/Pose.h>
 #include <geometry_msgs/Transform.h>
+#include <geometry_msgs/TransformStamped.h>
 #include <mrpt/math/TPose2D.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <ros/ros.h>
@@ -125,6 +126,21 @@ inline tf2::Transform toTransform(const mrpt::math::TPose2D& p) {
   tf2::Quaternion q;
   q.setRPY(0, 0, p.phi);
   return tf2::Transform(q, tf2::Vector3(p.x, p.y, 0));
+}
+
+// The map's place on the Earth as tf: `utm_frame` -> the map's frame (REP 105), the map frame's
+// origin at (easting, northing) and turned by yaw.
+inline geometry_msgs::TransformStamped toTransform(const Georeference& g, const std::string& utm_frame,
+                                                   const std::string& map_frame, const ros::Time& stamp) {
+  geometry_msgs::TransformStamped t;
+  t.header.stamp = stamp;
+  t.header.frame_id = utm_frame;
+  t.child_frame_id = map_frame;
+  t.transform.translation.x = g.easting;
+  t.transform.translation.y = g.northing;
+  t.transform.rotation.z = std::sin(g.yaw / 2);
+  t.transform.rotation.w = std::cos(g.yaw / 2);
+  return t;
 }
 
 // The (x, y, yaw) block of a 6 x 6 row-major pose covariance (x y z roll pitch yaw).

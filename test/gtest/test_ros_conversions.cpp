@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include <tf2_geometry_msgs/tf2_geometry_msgs.h>
+
 #include "../../src/nodelets/ros_conversions.h"
 
 using namespace canopy_mcl;
@@ -77,6 +79,21 @@ TEST(RosConversions, PosesAndTransformsKeepTheHeading) {
   const tf2::Vector3 base = map_odom * tf2::Vector3(odom_base.x, odom_base.y, 0);
   EXPECT_NEAR(base.x(), 10, 1e-12);
   EXPECT_NEAR(base.y(), 5, 1e-12);
+}
+
+TEST(RosConversions, AGeoreferenceIsTheUtmToMapTransform) {
+  const Georeference g{"EPSG:32633", 601594.8, 4568241.2, 0.3};
+  const geometry_msgs::TransformStamped t = toTransform(g, "utm", "map", ros::Time(5));
+  EXPECT_EQ(t.header.frame_id, "utm");
+  EXPECT_EQ(t.child_frame_id, "map");
+  EXPECT_EQ(t.header.stamp, ros::Time(5));
+  // a map point 10 m along the map's x axis lies 10 m along yaw from the origin in UTM
+  tf2::Transform tf;
+  tf2::fromMsg(t.transform, tf);
+  const tf2::Vector3 p = tf * tf2::Vector3(10, 0, 0);
+  EXPECT_NEAR(p.x(), 601594.8 + 10 * std::cos(0.3), 1e-6);
+  EXPECT_NEAR(p.y(), 4568241.2 + 10 * std::sin(0.3), 1e-6);
+  EXPECT_NEAR(p.z(), 0, 1e-12);
 }
 
 TEST(RosConversions, CovarianceUsesTheXYYawBlock) {

@@ -18,6 +18,7 @@ import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from rosgraph_msgs.msg import Log
+from sensor_msgs.msg import NavSatFix
 from tf2_msgs.msg import TFMessage
 
 from canopy_mcl.msg import FilterStats
@@ -56,17 +57,21 @@ class TurningBagTest(unittest.TestCase):
         flight, map_img, res = record(cls.tmp.name, cls.case)
         cls.log = []
         rospy.Subscriber("/rosout", Log, cls.log.append)
-        load_map("turning_map", map_img, res, timeout=120.0)
+        load_map("canopy_map", map_img, res, timeout=120.0)   # the launch's name: pose_to_fix reads its georeference
         # what a `rosbag record` of these topics would hold, kept here and written as one bag
         # for bag_metrics' reader (the -d of the play lets these subscribers connect first)
         kept = []
+        cls.map_image = map_img
         for topic, kind in (("/amcl_pose", PoseWithCovarianceStamped), ("/ground_truth", PoseStamped),
-                            ("/localization/filter_stats", FilterStats), ("/tf", TFMessage)):
+                            ("/localization/filter_stats", FilterStats), ("/tf", TFMessage), ("/amcl_fix", NavSatFix)):
             rospy.Subscriber(topic, kind, lambda m, t=topic: kept.append((t, m)), queue_size=1000)
         subprocess.run(["rosbag", "play", "--clock", "-q", "-d", "2", "-r", str(PLAY_RATE), flight],
                        check=True, stdout=subprocess.DEVNULL, timeout=600)
         time.sleep(2.0)   # the last scans reach the filter
         result = os.path.join(cls.tmp.name, "result.bag")
+        cls.fixes = [m for t, m in kept if t == "/amcl_fix"]
+        cls.poses = {m.header.stamp.to_nsec(): m for t, m in kept if t == "/amcl_pose"}
+        cls.truths = {m.header.stamp.to_nsec(): m for t, m in kept if t == "/ground_truth"}
         with rosbag.Bag(result, "w") as bag:
             for topic, msg in list(kept):
                 bag.write(topic, msg, rospy.Time(0) if topic == "/tf" else msg.header.stamp)
@@ -101,6 +106,37 @@ class TurningBagTest(unittest.TestCase):
         mine = [m.msg for m in self.log if m.name == "/canopy_mcl_manager" and m.level >= Log.WARN]
         self.assertEqual([m for m in mine if "heading" in m or "transform" in m], [], mine)
         self.assertGreater(self.flight.scan_valid.mean(), 0.5)
+
+    def test_3_on_a_geotiff_the_fix_is_the_pose_on_the_earth(self):
+        """amcl_fix (pose_to_fix) taken back to the GeoTIFF's UTM zone by pyproj, against the
+        truth placed there by the file's own geotransform: as far from it as the pose is from the
+        truth in the map, at every fix."""
+        if self.case == "synthetic":
+            self.skipTest("the synthetic orchard has no georeference")
+        import pyproj
+        from osgeo import gdal
+        ds = gdal.Open(self.map_image)
+        gt, height = ds.GetGeoTransform(), ds.RasterYSize
+        to_utm = pyproj.Transformer.from_crs("EPSG:4326", pyproj.CRS.from_wkt(ds.GetProjection()), always_xy=True)
+        self.assertGreater(len(self.fixes), 0.5 * len(self.poses), "few or no fixes")
+        differences, pose_errors = [], []
+        for fix in self.fixes:
+            stamp = fix.header.stamp.to_nsec()
+            pose, truth = self.poses.get(stamp), self.truths.get(stamp)
+            if pose is None or truth is None:
+                continue
+            e, n = to_utm.transform(fix.longitude, fix.latitude)
+            # the map frame's origin is the image's bottom-left corner (a north-up GeoTIFF here)
+            te, tn = gt[0] + truth.pose.position.x, gt[3] + height * gt[5] + truth.pose.position.y
+            fix_error = math.hypot(e - te, n - tn)
+            p = pose.pose.pose.position
+            pose_error = math.hypot(p.x - truth.pose.position.x, p.y - truth.pose.position.y)
+            differences.append(abs(fix_error - pose_error))
+            pose_errors.append(pose_error)
+        self.assertGreater(len(differences), 10)
+        print(f"{self.case}: {len(differences)} fixes; |fix error - pose error| at most {max(differences):.4f} m "
+              f"(pose errors median {np.median(pose_errors):.3f} m)", file=sys.stderr)
+        self.assertLess(max(differences), 0.01)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,8 @@ def parser():
         prog="build_canopy_map",
         description="Build the canopy map of a top-view orchard image: canopy outlines occupied "
                     "(a canopy's 3 edge pixels), interiors unknown, background free, as map_server YAML + PGM. The "
-                    "map frame is y-up with its origin at the image's bottom-left corner.",
+                    "map frame is y-up with its origin at the image's bottom-left corner; a GeoTIFF's map "
+                    "keeps its place on the Earth in the YAML (georeference: a UTM zone).",
         formatter_class=DefaultsHelpFormatter)
     p.add_argument("image", help="top-view image (GeoTIFF, or any format OpenCV reads)")
     add_scale_args(p)
@@ -33,10 +34,17 @@ def main(argv=None):
     view = read_top_view(args.image)
     resolution = scale_from(args, view)
     result = extract_trees(args, view, resolution, need_ground=True)
-    built = _core.build_canopy_map(result["mask"], resolution, args.out, valid=result["valid"])
+    geo = view.georeference
+    built = _core.build_canopy_map(result["mask"], resolution, args.out, valid=result["valid"],
+                                   georeference=geo.as_dict() if geo else None)
     img = view.bgr
     print(f"{len(result['canopies'])} canopies (trees), {built['canopies']} outlines in the map, {img.shape[1]} x {img.shape[0]} px "
           f"at {resolution:.4g} m/px -> {args.out}.yaml, {args.out}.pgm")
+    if geo:
+        print(f"georeferenced: the map frame's origin at easting {geo.easting:.2f}, northing {geo.northing:.2f} "
+              f"in {geo.crs}, its x axis {geo.yaw:+.4f} rad from grid east (utm -> map)")
+    elif view.georeference_note:
+        print(f"not georeferenced: {view.georeference_note}")
     if args.mode == "auto":
         print(f"{soil_hue_note(result)}: give the scans' extraction the same (VirtualScanNodelet "
               f"~soil_hue: {'on' if result['soil_hue_used'] else 'off'})")

@@ -14,6 +14,8 @@ from typing import Optional
 import cv2
 import numpy as np
 
+from canopy_mcl.perception.georeference import Georeference, GeoreferenceError, of_dataset
+
 
 class ImageError(ValueError):
     """An image cannot be read, or its scale cannot be known: the message names the file."""
@@ -26,6 +28,8 @@ class TopView:
     valid: Optional[np.ndarray] = None  # (H, W) uint8, 255 = covered; None: the whole image
     resolution: Optional[float] = None  # ground metres per pixel, from the georeference
     scale_source: str = ""              # how the resolution was found (for messages)
+    georeference: Optional[Georeference] = None  # the map frame in a UTM zone (GeoTIFFs)
+    georeference_note: str = ""         # why a georeferenced file has none here
 
 
 # WGS 84 ellipsoid: metres per degree of latitude and longitude at latitude phi (the series of
@@ -178,9 +182,14 @@ def _read_with_gdal(path):
         source = f"{how} -> {resolution:.4g} m/px"
     except ImageError as e:
         resolution, source = None, str(e)
+    georeference, note = None, ""
+    try:
+        georeference = of_dataset(ds)
+    except GeoreferenceError as e:
+        note = str(e)
     return TopView(path=path, bgr=np.ascontiguousarray(bgr),
                    valid=None if valid.all() else valid.astype(np.uint8) * 255,
-                   resolution=resolution, scale_source=source)
+                   resolution=resolution, scale_source=source, georeference=georeference, georeference_note=note)
 
 
 def _check_complete(path):

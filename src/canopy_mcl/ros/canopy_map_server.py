@@ -8,6 +8,9 @@ Parameters  ~image        the top-view image (GeoTIFF, or any format OpenCV read
             ~resolution   its metres per pixel; unset: the GeoTIFF's georeference, or
             ~row_spacing, ~tree_spacing  the orchard's spacings (m) to calibrate it from the trees
             ~frame_id     default "map"
+            ~utm_frame_id default "utm": for a GeoTIFF, the static ~utm_frame_id -> ~frame_id
+                          transform (the map's place in a UTM zone) and ~georeference/{crs,
+                          easting, northing, yaw}
             ~mode, ~soil_hue, ~hsv_lower, ~hsv_upper, ~min_canopy_area, ~separate_touching
 Publishes   map           nav_msgs/OccupancyGrid, latched
             map_metadata  nav_msgs/MapMetaData, latched
@@ -20,11 +23,12 @@ import sys
 import rospy
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 from nav_msgs.srv import GetMap, GetMapResponse
+from tf2_msgs.msg import TFMessage
 
 from canopy_mcl import _core
 from canopy_mcl.experiments.runner import check_extraction
 from canopy_mcl.perception.imagery import ImageError, read_top_view, scale_of
-from canopy_mcl.ros.messages import occupancy_grid
+from canopy_mcl.ros.messages import georeference_tf, occupancy_grid
 
 SCALE_NAMES = ("map_resolution:=", "~row_spacing", "~tree_spacing")  # the launch argument, the node's parameters
 EXTRACTION_KEYS = {"mode": "mode", "soil_hue": "soil_hue", "hsv_lower": "hsv_lower", "hsv_upper": "hsv_upper",
@@ -43,8 +47,9 @@ def _optional_float(name):
 
 
 def build_grid(image, resolution=None, row_spacing=None, tree_spacing=None, frame_id="map", extraction=None):
-    """(OccupancyGrid, a line saying what was built) for `image`; ImageError (unreadable, no
-    scale) or ExperimentError (no canopies, no ground) names the problem."""
+    """(OccupancyGrid, its Georeference or None, a line saying what was built) for `image`;
+    ImageError (unreadable, no scale) or ExperimentError (no canopies, no ground) names the
+    problem."""
     view = read_top_view(image)
     resolution, how = scale_of(view, resolution, row_spacing, tree_spacing, SCALE_NAMES)
     result = _core.extract_canopies(view.bgr, resolution, valid=view.valid, **(extraction or {}))
@@ -55,7 +60,20 @@ def build_grid(image, resolution=None, row_spacing=None, tree_spacing=None, fram
     h, w = built["image"].shape
     line = (f"canopy map: {len(result['canopies'])} canopies, {w} x {h} cells at {resolution:.4g} m "
             f"({how}) from {image}" + (f"; {unknown_outside} no-data cells unknown" if unknown_outside else ""))
-    return grid, line
+    if view.georeference_note:
+        line += f"; not georeferenced: {view.georeference_note}"
+    return grid, view.georeference, line
+
+
+def publish_georeference(georeference, utm_frame, map_frame):
+    """The static utm -> map transform (latched on /tf_static, as tf2_ros's static broadcaster
+    does), and the georeference as ~georeference/{crs,easting,northing,yaw} for pose_to_fix."""
+    rospy.set_param("~georeference", georeference.as_dict())
+    publisher = rospy.Publisher("/tf_static", TFMessage, queue_size=1, latch=True)
+    publisher.publish(georeference_tf(georeference, utm_frame, map_frame, rospy.Time.now()))
+    rospy.loginfo(f"georeferenced: {utm_frame} -> {map_frame}, the map's origin at easting {georeference.easting:.2f}, "
+                  f"northing {georeference.northing:.2f} in {georeference.crs}, yaw {georeference.yaw:.4f} rad")
+    return publisher
 
 
 def main():
@@ -68,8 +86,9 @@ def main():
         image = rospy.get_param("~image", "")
         if not image:
             raise ImageError("~image (the top-view image to build the map from) is not set")
-        grid, line = build_grid(image, _optional_float("~resolution"), _optional_float("~row_spacing"),
-                                _optional_float("~tree_spacing"), rospy.get_param("~frame_id", "map"), extraction)
+        frame_id = rospy.get_param("~frame_id", "map")
+        grid, georeference, line = build_grid(image, _optional_float("~resolution"), _optional_float("~row_spacing"),
+                                              _optional_float("~tree_spacing"), frame_id, extraction)
     except (ValueError, OSError, RuntimeError) as e:  # ImageError, ExperimentError: the input's
         rospy.logfatal(f"no canopy map: {e}")
         return 1
@@ -79,6 +98,8 @@ def main():
     map_pub.publish(grid)
     meta_pub.publish(grid.info)
     rospy.Service("static_map", GetMap, lambda _req: GetMapResponse(map=grid))
+    if georeference is not None:
+        tf_static = publish_georeference(georeference, rospy.get_param("~utm_frame_id", "utm"), frame_id)  # kept while the node runs
     rospy.spin()
     return 0
 

@@ -4,7 +4,7 @@ Only these tools import rospy's message modules; the rest of the package stays R
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid
-from sensor_msgs.msg import Image, LaserScan
+from sensor_msgs.msg import Image, LaserScan, NavSatFix, NavSatStatus
 from std_msgs.msg import Header
 from tf2_msgs.msg import TFMessage
 
@@ -38,6 +38,17 @@ def nadir_camera_tf(stamp, image_yaw, compass_frame="uav_enu", camera_frame="uav
     return TFMessage(transforms=[t])
 
 
+def georeference_tf(georeference, utm_frame="utm", map_frame="map", stamp=None):
+    """TFMessage utm -> map (REP 105) of a perception.georeference.Georeference, for /tf_static."""
+    t = TransformStamped()
+    if stamp is not None:
+        t.header.stamp = stamp
+    t.header.frame_id, t.child_frame_id = utm_frame, map_frame
+    t.transform.translation.x, t.transform.translation.y = georeference.easting, georeference.northing
+    _yaw_quaternion(t.transform.rotation, georeference.yaw)
+    return TFMessage(transforms=[t])
+
+
 def ground_truth(stamp, pose, frame="map"):
     msg = PoseStamped(header=Header(stamp=stamp, frame_id=frame))
     msg.pose.position.x, msg.pose.position.y = float(pose[0]), float(pose[1])
@@ -63,6 +74,19 @@ def occupancy_grid(map_image, resolution, frame, stamp=None):
     msg.info.resolution, msg.info.width, msg.info.height = resolution, w, h
     msg.info.origin.orientation.w = 1.0
     msg.data = _core.occupancy_data(map_image).tolist()
+    return msg
+
+
+def nav_sat_fix(stamp, frame, latitude, longitude, covariance_en=None):
+    """sensor_msgs/NavSatFix of a position given by latitude and longitude (degrees), without
+    altitude; covariance_en: its 2 x 2 covariance east-north (m^2), approximated (grid axes)."""
+    msg = NavSatFix(header=Header(stamp=stamp, frame_id=frame), latitude=float(latitude), longitude=float(longitude),
+                    altitude=float("nan"))
+    msg.status.status, msg.status.service = NavSatStatus.STATUS_FIX, 0
+    if covariance_en is not None:
+        c = np.asarray(covariance_en, float)
+        msg.position_covariance = [c[0, 0], c[0, 1], 0.0, c[1, 0], c[1, 1], 0.0, 0.0, 0.0, 0.0]
+        msg.position_covariance_type = NavSatFix.COVARIANCE_TYPE_APPROXIMATED
     return msg
 
 
