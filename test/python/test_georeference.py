@@ -114,3 +114,106 @@ def test_a_malformed_georeference_is_refused_naming_it(tmp_path):
         f.write("georeference:\n  crs: EPSG:32633\n  easting: .nan\n  northing: 1\n")
     with pytest.raises(ValueError, match="georeference"):
         _core.load_canopy_map(prefix + ".yaml")
+
+
+def _geotiff_of(image_path, out, resolution, corner=(601000.0, 4569000.0)):
+    """The synthetic orchard's snapshot as a north-up GeoTIFF in UTM 33N, its top-left corner at `corner`."""
+    import cv2
+    bgr = cv2.imread(image_path)
+    h, w = bgr.shape[:2]
+    ds = gdal.GetDriverByName("GTiff").Create(str(out), w, h, 3, gdal.GDT_Byte)
+    ds.SetGeoTransform((corner[0], resolution, 0, corner[1], 0, -resolution))
+    srs = osr.SpatialReference()
+    srs.ImportFromEPSG(32633)
+    ds.SetProjection(srs.ExportToWkt())
+    for b, c in enumerate((2, 1, 0)):   # RGB bands from BGR
+        ds.GetRasterBand(b + 1).WriteArray(bgr[:, :, c])
+    ds = None
+    return str(out), h
+
+
+def test_run_experiment_takes_an_rtk_track_in_wgs84_and_writes_its_tracks_as_geojson(default_orchard, tmp_path):
+    import json
+    import shutil
+    import subprocess
+
+    import pandas as pd
+    folder, gt = default_orchard
+    res = gt["resolution"]
+    map_tif, h = _geotiff_of(os.path.join(folder, gt["snapshots"][0]["image"]), tmp_path / "map.tif", res)
+    trk_tif, _ = _geotiff_of(os.path.join(folder, gt["snapshots"][1]["image"]), tmp_path / "trk.tif", res)
+    script = os.path.join(os.path.dirname(__file__), "..", "..", "scripts", "run_experiment")
+
+    def run(*args):
+        p = subprocess.run(["/usr/bin/python3", script, "--map-image", map_tif, "--tracking-image", trk_tif,
+                            "--repetitions", "1", "--instance", "canopies", *map(str, args)],
+                           capture_output=True, text=True, timeout=600)
+        assert p.returncode == 0, p.stderr
+        return p
+    run("--trajectory", "narrow_passage", "--out", tmp_path / "planned")
+    planned = pd.read_csv(tmp_path / "planned" / "trajectory.csv")
+    # the same track as an RTK receiver would give it: longitude, latitude (yaw from grid east)
+    to_wgs84 = pyproj.Transformer.from_crs("EPSG:32633", "EPSG:4326", always_xy=True)
+    lon, lat = to_wgs84.transform(601000.0 + planned["x"], 4569000.0 - h * res + planned["y"])
+    track = tmp_path / "rtk.csv"
+    pd.DataFrame({"t": planned["t"], "x": lon, "y": lat, "yaw": planned["yaw"]}).to_csv(track, index=False)
+    run("--trajectory-csv", track, "--trajectory-crs", "EPSG:4326", "--out", tmp_path / "rtk")
+    placed = pd.read_csv(tmp_path / "rtk" / "trajectory.csv")
+    np.testing.assert_allclose(placed[["x", "y"]], planned[["x", "y"]], atol=1e-3)
+    np.testing.assert_allclose(placed["yaw"], planned["yaw"], atol=1e-9)
+    # the tracks: a truth and an estimate line, the truth starting where the track does
+    tracks = json.loads((tmp_path / "rtk" / "tracks.geojson").read_text())
+    lines = {f["properties"]["track"]: f["geometry"]["coordinates"] for f in tracks["features"]}
+    assert set(lines) == {"truth", "estimate"}
+    assert lines["truth"][0] == pytest.approx([lon[0], lat[0]], abs=1e-7)
+    if shutil.which("ogrinfo"):
+        info = subprocess.run(["ogrinfo", "-so", "-al", str(tmp_path / "rtk" / "tracks.geojson")],
+                              capture_output=True, text=True)
+        assert info.returncode == 0 and "Feature Count: 2" in info.stdout, info.stdout + info.stderr
+
+
+def test_bag_metrics_scores_a_navsatfix_ground_truth_through_the_maps_georeference(default_orchard, tmp_path):
+    import json
+    import subprocess
+
+    import rosbag
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    folder, gt = default_orchard
+    res = gt["resolution"]
+    map_tif, _ = _geotiff_of(os.path.join(folder, gt["snapshots"][0]["image"]), tmp_path / "map.tif", res)
+    scripts = os.path.join(os.path.dirname(__file__), "..", "..", "scripts")
+
+    def tool(name, *args):
+        return subprocess.run(["/usr/bin/python3", os.path.join(scripts, name), *map(str, args)],
+                              capture_output=True, text=True, timeout=600)
+    # 20 s of a passage; the map image as the stream (aligned): only the truth matters here
+    rtk = tmp_path / "route.csv"
+    with open(rtk, "w") as f:
+        f.write("t,x,y,yaw\n")
+        for k in range(200):
+            f.write(f"{k / 10:.1f},{10 + 0.1 * k:.3f},20.0,0.0\n")
+    flight = tmp_path / "flight.bag"
+    p = tool("record_flight", "--map-image", map_tif, "--tracking-image", map_tif, "--registration", "none",
+             "--trajectory-csv", rtk, "--rate", 10, "--frame-rate", 1, "--out", flight)
+    assert p.returncode == 0, p.stderr
+    assert "/ground_truth_fix" in p.stdout
+    # a localizer 0.3 m east of the truth at every step
+    result = tmp_path / "result.bag"
+    with rosbag.Bag(str(flight)) as bag, rosbag.Bag(str(result), "w") as out:
+        for topic, msg, t in bag.read_messages(topics=["/ground_truth", "/ground_truth_fix"]):
+            if topic == "/ground_truth_fix":
+                out.write(topic, msg, t)
+            else:
+                pose = PoseWithCovarianceStamped(header=msg.header)
+                pose.pose.pose = msg.pose
+                pose.pose.pose.position.x += 0.3
+                pose.pose.covariance = [0.01 if i in (0, 7, 35) else 0.0 for i in range(36)]
+                out.write("/amcl_pose", pose, t)
+    p = tool("bag_metrics", result, "--truth-topic", "/ground_truth_fix", "--out", tmp_path / "nomap")
+    assert p.returncode == 2 and "give --map" in p.stderr
+    p = tool("bag_metrics", result, "--truth-topic", "/ground_truth_fix", "--map", map_tif, "--out", tmp_path / "m")
+    assert p.returncode == 0, p.stderr
+    m = json.loads((tmp_path / "m" / "metrics.json").read_text())["canopies"]
+    assert m["error_after_settling"] == pytest.approx(0.3, abs=0.01)
+    tracks = json.loads((tmp_path / "m" / "tracks.geojson").read_text())
+    assert {f["properties"]["track"] for f in tracks["features"]} == {"truth", "estimate"}

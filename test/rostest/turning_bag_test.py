@@ -75,7 +75,7 @@ class TurningBagTest(unittest.TestCase):
         with rosbag.Bag(result, "w") as bag:
             for topic, msg in list(kept):
                 bag.write(topic, msg, rospy.Time(0) if topic == "/tf" else msg.header.stamp)
-        truth, poses, skipped, stats, odom = read_bag(result, "/amcl_pose", "/ground_truth",
+        truth, poses, skipped, stats, odom, _ = read_bag(result, "/amcl_pose", "/ground_truth",
                                                       "/localization/filter_stats")
         times = truth[:, 0]
         cls.flight = run_from_poses(poses, times, truth[:, 1:], scan_validity(times, skipped),

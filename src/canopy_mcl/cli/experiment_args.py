@@ -2,7 +2,11 @@
 image pair, the trajectory, the noise, and the Scene and Trajectory they describe."""
 import os
 import time
+from dataclasses import replace
 
+import numpy as np
+
+from canopy_mcl.perception.georeference import GeoreferenceError
 from canopy_mcl.perception.imagery import read_top_view
 from canopy_mcl.cli.common import ToolError, scale_from
 from canopy_mcl.experiments.runner import ExperimentError, prepare_scene
@@ -37,10 +41,14 @@ def add_trajectory_args(p):
     t.add_argument("--trajectory", choices=TRAJECTORIES,
                    help="one of the paper's trajectories (they follow the rows), or 'coverage': a lawnmower "
                         "sweep of the open ground, on any map")
-    t.add_argument("--trajectory-csv", metavar="FILE", help="your own: t,x,y,yaw per step (map metres)")
+    t.add_argument("--trajectory-csv", metavar="FILE", help="your own: t,x,y,yaw per step (map metres; or in "
+                   "--trajectory-crs)")
     t.add_argument("--waypoints", metavar="LIST",
                    help="your own, planned through comma-separated tree labels, e.g. '4-5/start,4-5/F,3-4/F', "
                         "or map metres X:Y (x right, y up from the image's bottom-left), e.g. '12:30,80:30'")
+    p.add_argument("--trajectory-crs", metavar="CRS",
+                   help="the CSV's x, y in this CRS (e.g. EPSG:32633: easting, northing; EPSG:4326: longitude, "
+                        "latitude), yaw from grid east: an RTK track, placed by the map image's georeference")
     p.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="m/s (planned trajectories)")
     p.add_argument("--rate", type=float, default=DEFAULT_RATE, help="steps (odometry, scans) per second")
     p.add_argument("--vehicle", choices=VEHICLES, default=DEFAULT_VEHICLE,
@@ -65,10 +73,12 @@ def noise_from(args):
 
 def scene_from(args, log=print):
     """The Scene of the image pair (registration, masks, maps, geometry), with a one-line report.
-    Sets args.resolution when it was read from the map image or calibrated."""
+    Sets args.resolution when it was read from the map image or calibrated, and
+    args.georeference (the map image's, or None)."""
     t0 = time.perf_counter()
     map_view, tracking_view = read_top_view(args.map_image), read_top_view(args.tracking_image)
     args.resolution = scale_from(args, map_view, log)
+    args.georeference = map_view.georeference   # the map frame on the Earth, or None
     try:
         scene = prepare_scene(map_view.bgr, tracking_view.bgr, args.resolution, args.registration,
                               tuple(args.trunk_radius), args.seed, map_view.valid, tracking_view.valid)
@@ -89,6 +99,11 @@ def scene_from(args, log=print):
 def trajectory_from(args, scene, log=print):
     if args.trajectory_csv:
         trajectory = read_csv(args.trajectory_csv)
+        if args.trajectory_crs:
+            trajectory = _from_crs(trajectory, args.trajectory_crs, getattr(args, "georeference", None),
+                                   args.map_image)
+    elif args.trajectory_crs:
+        raise ToolError("--trajectory-crs goes with --trajectory-csv")
     else:
         waypoints = [w for w in args.waypoints.split(",") if w.strip()] if args.waypoints is not None else None
         if waypoints is not None and len(waypoints) < 2:
@@ -100,6 +115,21 @@ def trajectory_from(args, scene, log=print):
     log(f"trajectory {trajectory.name}: {trajectory.length:.0f} m, {trajectory.duration:.0f} s at "
         f"{trajectory.rate:g} Hz{', ' + args.vehicle + ' drive' if not args.trajectory_csv else ''}")
     return trajectory
+
+
+def _from_crs(trajectory, crs, georeference, map_image):
+    """A trajectory read in `crs` (x easting or longitude, y northing or latitude, yaw from grid
+    east) in map coordinates, through the map image's georeference."""
+    if georeference is None:
+        raise ToolError(f"--trajectory-crs {crs}: the map image {map_image} has no georeference to place it with")
+    try:
+        x, y = georeference.from_other(crs, trajectory.poses[:, 0], trajectory.poses[:, 1])
+    except GeoreferenceError as e:
+        raise ToolError(f"--trajectory-crs: {e}") from None
+    poses = np.column_stack([x, y, georeference.heading_from_grid(trajectory.poses[:, 2])])
+    if not np.isfinite(poses).all():
+        raise ToolError(f"--trajectory-csv: some poses do not project from {crs} (are they in that CRS?)")
+    return replace(trajectory, poses=poses)
 
 
 def scene_inputs(args):

@@ -7,7 +7,7 @@ robot that turns); the bag holds what a real flight's bag would: the low-altitud
 the UAV camera's orientation as tf uav_enu -> uav_camera (a nadir camera; uav_enu is ENU), the
 wheel odometry as tf odom -> base_link (with the noise asked for; odom's axes are ENU, as a
 robot's whose odometry fuses a compass), and the ground truth (geometry_msgs/PoseStamped in
-map). Replay it into the pipeline (the two compasses turn each scan into the robot's frame):
+map; on a georeferenced map image, a GeoTIFF, also sensor_msgs/NavSatFix on /ground_truth_fix). Replay it into the pipeline (the two compasses turn each scan into the robot's frame):
 
   roslaunch canopy_mcl localization.launch map_image:=MAP [map_resolution:=R] image:=/uav/image \\
             origin:=centre robot_compass_frame:=odom camera_compass_frame:=uav_enu use_sim_time:=true
@@ -103,6 +103,10 @@ def main(argv=None):
     odom = compass_aligned(sensor_noise.odometry(trajectory.poses, noise, np.random.default_rng(args.seed)),
                            trajectory.poses[0, 2])
     height = scene.shape[0]
+    fixes = None
+    if args.georeference is not None:
+        lat, lon = args.georeference.to_wgs84(trajectory.poses[:, 0], trajectory.poses[:, 1])
+        fixes = np.column_stack([lat, lon])
     tmp = out + ".part"
     os.makedirs(os.path.dirname(out), exist_ok=True)
     frames = 0
@@ -112,6 +116,8 @@ def main(argv=None):
                 stamp = rospy.Time.from_sec(args.start_time + k / trajectory.rate)
                 bag.write("/tf", ros_messages.odometry_tf(stamp, od), stamp)
                 bag.write("/ground_truth", ros_messages.ground_truth(stamp, pose), stamp)
+                if fixes is not None:   # the truth as an RTK receiver at the robot would give it
+                    bag.write("/ground_truth_fix", ros_messages.nav_sat_fix(stamp, "base_link", *fixes[k]), stamp)
                 if k % every == 0:
                     u, v = world_to_pixel(pose[:2], args.resolution, height)
                     frame = crop_around(scene.tracking_aligned, u, v, crop)
@@ -128,8 +134,9 @@ def main(argv=None):
             os.remove(tmp)
         raise
     print(f"flight: {trajectory.duration:.0f} s, {frames} frames of {crop} x {crop} px at "
-          f"{trajectory.rate / every:g} Hz on {args.image_topic}, odometry tf and /ground_truth at "
-          f"{trajectory.rate:g} Hz; noise: {noise.describe()}")
+          f"{trajectory.rate / every:g} Hz on {args.image_topic}, odometry tf and /ground_truth"
+          f"{' (and /ground_truth_fix)' if fixes is not None else ''} at {trajectory.rate:g} Hz; "
+          f"noise: {noise.describe()}")
     print(f"bag: {out} ({os.path.getsize(out) / 1e6:.0f} MB)")
     print(f"replay: roslaunch canopy_mcl localization.launch map_image:={os.path.abspath(args.map_image)} "
           f"map_resolution:={args.resolution:g} image:={args.image_topic} stream_resolution:={args.resolution:g} "

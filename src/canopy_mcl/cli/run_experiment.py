@@ -69,8 +69,9 @@ def main(argv=None):
     print(f"noise: {noise.describe()}")
     instances = INSTANCES if args.instance == "both" else (args.instance,)
     results = run_experiment(scene, trajectory, out, instances, args.repetitions, noise, args.seed,
-                             params, args.overwrite, inputs=scene_inputs(args))
+                             params, args.overwrite, inputs=scene_inputs(args), georeference=args.georeference)
     print(metrics.format_table(results))
     print(f"results in {out}: metrics.json, <instance>/repetition_NN.csv; pictures "
-          f"{os.path.join(out, 'trajectory.png')}, {os.path.join(out, 'error.png')}")
+          f"{os.path.join(out, 'trajectory.png')}, {os.path.join(out, 'error.png')}"
+          + (f"; tracks {os.path.join(out, 'tracks.geojson')}" if args.georeference else ""))
     return 0

@@ -225,9 +225,9 @@ def run_repetition(scene: Scene, instance, trajectory, noise: sensor_noise.Noise
 
 def run_experiment(scene: Scene, trajectory, out_dir, instances=INSTANCES, repetitions=10,
                    noise=sensor_noise.NoiseModel(), seed=1, params=None, overwrite=False,
-                   inputs=None, progress=print):
-    """All repetitions of both instances, offline; results written by write_experiment.
-    Returns {instance: Metrics}."""
+                   inputs=None, progress=print, georeference=None):
+    """All repetitions of both instances, offline; results written by write_experiment (with
+    tracks.geojson when the map image's georeference is given). Returns {instance: Metrics}."""
     _check_out(out_dir, overwrite)
     results = {}
     for instance in instances:
@@ -244,7 +244,8 @@ def run_experiment(scene: Scene, trajectory, out_dir, instances=INSTANCES, repet
                          f"({r.seconds:.1f} s, {trajectory.duration / r.seconds:.0f}x real time)")
             reps.append(r)
         results[instance] = reps
-    return write_experiment(scene, trajectory, out_dir, results, noise, seed, params, overwrite, inputs)
+    return write_experiment(scene, trajectory, out_dir, results, noise, seed, params, overwrite, inputs,
+                            georeference)
 
 
 def _check_out(out_dir, overwrite):
@@ -254,7 +255,7 @@ def _check_out(out_dir, overwrite):
 
 
 def write_experiment(scene: Scene, trajectory, out_dir, results, noise, seed, params=None,
-                     overwrite=False, inputs=None):
+                     overwrite=False, inputs=None, georeference=None):
     """The results of an experiment ({instance: [RepetitionResult]}, from the offline runner or
     the live ROS player) into out_dir, which appears only once complete (built in a sibling
     temporary folder, then renamed). Returns {instance: Metrics}."""
@@ -269,13 +270,13 @@ def write_experiment(scene: Scene, trajectory, out_dir, results, noise, seed, pa
                                                    "waypoints": trajectory.waypoints},
             "noise": asdict(noise), "seed": seed, "repetitions": repetitions,
             "registration": scene.registration, "params": params or {}})
-    return write_results(out_dir, results, trajectory.name, overwrite, extra)
+    return write_results(out_dir, results, trajectory.name, overwrite, extra, georeference)
 
 
-def write_results(out_dir, results, title="", overwrite=False, extra=None):
-    """Per-repetition CSVs, metrics.json (per instance and together) and error.png into out_dir,
-    atomically: built in a sibling temporary folder (`extra(folder)` adds more), then renamed.
-    Returns {instance: Metrics}."""
+def write_results(out_dir, results, title="", overwrite=False, extra=None, georeference=None):
+    """Per-repetition CSVs, metrics.json (per instance and together), error.png and, with a
+    georeference (perception.georeference), tracks.geojson into out_dir, atomically: built in a
+    sibling temporary folder (`extra(folder)` adds more), then renamed. Returns {instance: Metrics}."""
     out_dir = os.path.abspath(out_dir)
     _check_out(out_dir, overwrite)
     with atomic.folder(out_dir) as work:
@@ -288,6 +289,9 @@ def write_results(out_dir, results, title="", overwrite=False, extra=None):
             atomic.write_json(os.path.join(work, instance, "metrics.json"), all_metrics[instance].as_dict())
         from canopy_mcl.experiments.plots import plot_errors
         plot_errors(results, os.path.join(work, "error.png"), title=title)
+        if georeference is not None:
+            from canopy_mcl.experiments.tracks import write_geojson
+            write_geojson(os.path.join(work, "tracks.geojson"), results, georeference)
         if extra:
             extra(work)
         atomic.write_json(os.path.join(work, "metrics.json"), {k: v.as_dict() for k, v in all_metrics.items()})

@@ -8,6 +8,7 @@ map -> UTM transform is rigid (a rotation and a translation), as tf needs. The p
 pyproj's. Map metres and UTM metres differ by the zone's scale factor (at most 0.1 % inside a
 zone), which this ignores.
 """
+import functools
 import math
 from dataclasses import asdict, dataclass
 from typing import Optional
@@ -53,18 +54,32 @@ class Georeference:
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         return c * dx + s * dy, -s * dx + c * dy
 
+    def to_other(self, crs, x, y):
+        """Map coordinates (m) -> coordinates in `crs` (any CRS pyproj knows; easting or
+        longitude first)."""
+        return _transformer(self.crs, crs).transform(*self.to_crs(x, y))
+
+    def from_other(self, crs, a, b):
+        """Coordinates in `crs` (easting or longitude first) -> map coordinates (m)."""
+        return self.from_crs(*_transformer(crs, self.crs).transform(a, b))
+
     def to_wgs84(self, x, y):
         """Map coordinates (m) -> (latitude, longitude) in degrees."""
-        lon, lat = _transformer(self.crs, "EPSG:4326").transform(*self.to_crs(x, y))
+        lon, lat = self.to_other("EPSG:4326", x, y)
         return lat, lon
 
     def from_wgs84(self, latitude, longitude):
         """(latitude, longitude) in degrees -> map coordinates (m)."""
-        return self.from_crs(*_transformer("EPSG:4326", self.crs).transform(longitude, latitude))
+        return self.from_other("EPSG:4326", longitude, latitude)
 
     def heading_to_grid(self, yaw):
         """A heading in the map frame -> from grid east in self.crs (rad)."""
         return yaw + self.yaw
+
+    def heading_from_grid(self, yaw):
+        """A heading from grid east (self.crs's, or any grid's to within its convergence) -> the
+        map frame's (rad)."""
+        return yaw - self.yaw
 
 
 def _crs(text):
@@ -75,6 +90,7 @@ def _crs(text):
         raise GeoreferenceError(f"georeference: unknown CRS {text!r} ({e})") from None
 
 
+@functools.lru_cache(maxsize=32)
 def _transformer(source, target):
     import pyproj
     return pyproj.Transformer.from_crs(_crs(source), _crs(target), always_xy=True)

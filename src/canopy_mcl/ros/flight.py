@@ -19,10 +19,11 @@ def crop_around(image, u, v, size):
     return crop
 
 
-def run_from_poses(records, times, truth, scan_valid, tolerance=1e-6, odometry=None, stats=None):
+def run_from_poses(records, times, truth, scan_valid, tolerance=1e-6, odometry=None, stats=None, match="stamp"):
     """Per-step RunResult from published poses [(stamp, x, y, yaw, cov 3x3)]: each pose lands on
-    the step with its stamp (`times`, the steps' stamps), and is held until the next one, as the
-    offline runner holds the estimate between filter updates. Poses outside the steps are
+    the step with its stamp (`times`, the steps' stamps; match "at_or_after": on the first step
+    at or after it, for a ground truth on its own clock, a GNSS receiver's), and is held until the
+    next one, as the offline runner holds the estimate between filter updates. Other poses are
     ignored. With `odometry` ((N, 3) odom -> base_link at each step), also the pose a robot would
     use at each step (the core's composition, as the offline runner's). With `stats`
     [(stamp, converged, cluster_weight)] from FilterStats, the confidence flag, held likewise."""
@@ -31,9 +32,11 @@ def run_from_poses(records, times, truth, scan_valid, tolerance=1e-6, odometry=N
     est = np.full((n, 3), np.nan)
     cov = np.full((n, 3, 3), np.nan)
     updated = np.zeros(n, bool)
+    if match not in ("stamp", "at_or_after"):
+        raise ValueError(f"match must be 'stamp' or 'at_or_after', got {match!r}")
     for r in records:
         i = int(np.searchsorted(times, r[0] - tolerance))
-        if i < n and abs(times[i] - r[0]) <= tolerance:
+        if i < n and (match == "at_or_after" or abs(times[i] - r[0]) <= tolerance):
             est[i], cov[i], updated[i] = r[1:4], r[4], True
     for i in range(1, n):
         if not updated[i] and not np.isnan(est[i - 1, 0]):
