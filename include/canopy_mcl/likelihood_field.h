@@ -31,6 +31,10 @@ struct LikelihoodFieldParams {
   double sigma_hit = 0.2;    // laser_sigma_hit, m
   double max_dist = 2.0;     // laser_likelihood_max_dist, m
   int max_beams = 30;        // laser_max_beams: beams used per scan, evenly spread
+  // laser_min_range, laser_max_range (m): readings below the one and at or beyond the other are
+  // no return; -1 (amcl's default): the scan's own range_min and range_max.
+  double min_range = -1.0;
+  double max_range = -1.0;
   // amcl's beam skipping (do_beamskip; amcl has it in likelihood_field_prob only, default off):
   // a beam whose end point lies within beam_skip_distance of an outline for less than
   // beam_skip_threshold of the particles' weight sees something the map lacks (a tree planted
@@ -55,8 +59,9 @@ struct ScanBeams {
 };
 
 // amcl's beam selection: every (N-1)/(max_beams-1)-th beam of the N, keeping the valid ones.
+// Readings below range_min or at or beyond range_max are no return.
 ScanBeams selectBeams(const std::vector<float>& ranges, float angle_min, float angle_increment,
-                      float range_max, int max_beams);
+                      float range_max, int max_beams, float range_min = 0);
 
 // The beams seen from the robot's frame: end points and directions turned and moved by the
 // sensor's pose in it (the mounting; the identity leaves them as they are).

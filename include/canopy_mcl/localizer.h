@@ -49,6 +49,7 @@ class LevelBeams;
 struct Scan {
   std::vector<float> ranges;         // m; NaN/inf/>= range_max are no return
   float angle_min = 0, angle_increment = 0, range_max = 0;
+  float range_min = 0;               // m; readings below it are no return
   // The sensor's pose in the robot's frame (base_link -> the scan's frame, as amcl looks it up):
   // beam angles are in the sensor's frame, the particles are the robot's poses.
   mrpt::math::TPose2D mounting{0, 0, 0};

@@ -16,7 +16,7 @@ namespace canopy_mcl {
 // validate(LikelihoodFieldParams): localizer_params.cpp, from the parameter table.
 
 ScanBeams selectBeams(const std::vector<float>& ranges, float angle_min, float angle_increment,
-                      float range_max, int max_beams) {
+                      float range_max, int max_beams, float range_min) {
   ScanBeams out;
   out.total = static_cast<int>(ranges.size());
   out.range_max = range_max;
@@ -27,7 +27,7 @@ ScanBeams selectBeams(const std::vector<float>& ranges, float angle_min, float a
   for (double k = 0; k < n; k += stride) {
     const int i = static_cast<int>(k);
     const float r = ranges[i];
-    if (!std::isfinite(r) || r >= range_max || r <= 0) continue;
+    if (!std::isfinite(r) || r >= range_max || r <= 0 || r < range_min) continue;
     const double a = angle_min + i * angle_increment;
     out.cos.push_back(static_cast<float>(std::cos(a)));
     out.sin.push_back(static_cast<float>(std::sin(a)));

@@ -514,8 +514,11 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   report.updated = true;
   if (!std::isfinite(scan.mounting.x) || !std::isfinite(scan.mounting.y) || !std::isfinite(scan.mounting.phi))
     throw std::invalid_argument("the scan's mounting (base -> sensor) is not finite: update ignored");
-  ScanBeams beams = inRobotFrame(selectBeams(scan.ranges, scan.angle_min, scan.angle_increment,
-                                             scan.range_max, params_.laser.max_beams),
+  // laser_min_range / laser_max_range over the scan's own, as amcl (-1: the scan's)
+  const float range_max = params_.laser.max_range > 0 ? static_cast<float>(params_.laser.max_range) : scan.range_max;
+  const float range_min = params_.laser.min_range >= 0 ? static_cast<float>(params_.laser.min_range) : scan.range_min;
+  ScanBeams beams = inRobotFrame(selectBeams(scan.ranges, scan.angle_min, scan.angle_increment, range_max,
+                                             params_.laser.max_beams, range_min),
                                  scan.mounting);
   // The weights this scan updates (linear, the largest 1): for beam skipping and the fit.
   if (!seed_pending_) resample_.prior_total = linearWeights(filter_->m_particles, resample_.prior, params_.threads);

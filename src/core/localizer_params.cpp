@@ -59,6 +59,10 @@ const std::vector<Info> kTable = {
      "likelihood_field: amcl's (1 + sum of p^3); mrpt_likelihood_field: MRPT's product of beams."},
     {"laser_max_beams", Kind::kInteger, CANOPY_FIELD(laser.max_beams), 2, kInf, false, false, {}, "", true,
      "Beams of each scan the laser model uses, evenly spread."},
+    {"laser_min_range", Kind::kReal, CANOPY_FIELD(laser.min_range), -1, kInf, false, false, {}, "m", true,
+     "Readings below this are no return; -1: the scan's range_min."},
+    {"laser_max_range", Kind::kReal, CANOPY_FIELD(laser.max_range), -1, kInf, false, false, {}, "m", true,
+     "Readings at or beyond this are no return (z_rand's range); -1: the scan's range_max."},
     {"laser_z_hit", Kind::kReal, CANOPY_FIELD(laser.z_hit), 0, 1, false, false, {}, "", true,
      "Weight of the Gaussian hit term."},
     {"laser_z_rand", Kind::kReal, CANOPY_FIELD(laser.z_rand), 0, 1, false, false, {}, "", true,
@@ -236,6 +240,12 @@ void validate(const LikelihoodFieldParams& laser) {
   checkRanges(all, all.laser);
   if (laser.z_hit + laser.z_rand <= 0)
     throw std::invalid_argument("laser_z_hit and laser_z_rand must not both be 0");
+  if (laser.min_range != -1 && laser.min_range < 0)
+    throw std::invalid_argument("laser_min_range must be -1 (the scan's) or >= 0");
+  if (laser.max_range != -1 && !(laser.max_range > 0))
+    throw std::invalid_argument("laser_max_range must be -1 (the scan's) or > 0");
+  if (laser.max_range > 0 && laser.min_range >= laser.max_range)
+    throw std::invalid_argument("laser_min_range must be below laser_max_range");
 }
 
 void validate(const MotionParams& odom) {

@@ -46,7 +46,7 @@ std::vector<SimulatedStep> simulateRun(Localizer& localizer, const cv::Mat& mask
         for (float& r : scan.ranges)
           if (std::isfinite(r)) r = std::max(range_min, r + noise(rng));
       const UpdateReport r = localizer.update(
-          in.odometry[k], Scan{std::move(scan.ranges), scan.angle_min, scan.angle_increment, scan.range_max});
+          in.odometry[k], Scan{std::move(scan.ranges), scan.angle_min, scan.angle_increment, scan.range_max, scan.range_min});
       if (r.publish) {  // UpdateReport::publish (amcl's rule); held, and composed, between
         s.updated = true;
         last = localizer.estimate();

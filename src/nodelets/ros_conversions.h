@@ -102,7 +102,7 @@ inline CanopyMap toCanopyMap(const nav_msgs::OccupancyGrid& grid) {
 
 // The fields the filter uses; the beam count is checked by the caller.
 inline Scan toScan(const sensor_msgs::LaserScan& msg) {
-  return Scan{msg.ranges, msg.angle_min, msg.angle_increment, msg.range_max};
+  return Scan{msg.ranges, msg.angle_min, msg.angle_increment, msg.range_max, msg.range_min};
 }
 
 inline mrpt::math::TPose2D toPose2D(const geometry_msgs::Pose& p) {

@@ -439,6 +439,34 @@ TEST(Localizer, TheGlobalStartFindsTheRobotWhicheverWayItFaces) {
   }
 }
 
+TEST(Localizer, LaserMinAndMaxRangeLeaveOutReadingsAsAmclDoes) {
+  // amcl's laser_min_range / laser_max_range: -1 takes the scan's own; set, readings below the
+  // one or at or beyond the other are no return.
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  const VirtualScanner scanner;
+  const TPose2D truth(16.0, 8.6, 0.0);
+  const Scan scan = castScan(mask, map, scanner, truth);
+  auto validBeams = [&](double min_range, double max_range) {
+    LocalizerParams p;
+    p.laser.max_beams = 360;
+    p.laser.min_range = min_range, p.laser.max_range = max_range;
+    Localizer loc(map, p);
+    return loc.update(truth, scan).valid_beams;
+  };
+  int near = 0, far = 0, all = 0;
+  for (float r : scan.ranges)
+    if (std::isfinite(r) && r < scan.range_max) ++all, near += r < 3.0f, far += r >= 2.0f;
+  ASSERT_GT(near, 10);
+  ASSERT_GT(far, 10);
+  EXPECT_EQ(validBeams(-1, -1), all);
+  EXPECT_EQ(validBeams(-1, 3.0), near);
+  EXPECT_EQ(validBeams(2.0, -1), far);
+  LocalizerParams bad;
+  bad.laser.min_range = 4.0, bad.laser.max_range = 3.0;
+  EXPECT_THROW(Localizer(map, bad), std::invalid_argument);
+}
+
 TEST(Localizer, AThinnedSearchDoesNotEndWhereAnotherPlaceFitsBetter) {
   // 300 particles with every heading: the candidates are thinned some 70-fold, and the search can
   // settle on a place beside the robot's. When it first settles, a fresh search of the scan
