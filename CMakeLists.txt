@@ -47,6 +47,7 @@ add_library(canopy_mcl_core
   src/core/float_math.cpp
   src/core/localizer.cpp
   src/core/localizer_params.cpp
+  src/core/amcl_interface.cpp
   src/core/recovery.cpp
   src/core/kld_sampling.cpp
   src/core/particle_clusters.cpp
@@ -156,4 +157,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/bag_loop.test)
   add_rostest(test/rostest/turning_bag.test)
   add_rostest(test/rostest/turning_bag_real.test)
+  add_rostest(test/rostest/amcl_params.test)
 endif()

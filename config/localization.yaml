@@ -35,6 +35,8 @@ initial_heading_max: 0.087
 # README) or mrpt_likelihood_field (MRPT's lmLikelihoodField_Thrun: product of beam likelihoods)
 laser_model_type: likelihood_field
 laser_max_beams: 30
+laser_min_range: -1            # m; -1: the scan's range_min (as amcl)
+laser_max_range: -1            # m; -1: the scan's range_max
 laser_z_hit: 0.95
 laser_z_rand: 0.05
 laser_sigma_hit: 0.2           # m
@@ -64,6 +66,16 @@ tf_broadcast: true
 
 # Odometry source: tf odom_frame_id -> base_frame_id (default), or nav_msgs/Odometry on "odom"
 use_odom_topic: false
+
+# The map: from the map topic, each new map restarting the filter (amcl's default, false: once
+# from the static_map service); first_map_only: true keeps the first.
+use_map_topic: true
+first_map_only: false
+# amcl's save_pose_rate (0.5 Hz) stores the last estimate as initial_pose_* on the parameter
+# server, so that a restart in the same roscore resumes there; the package's start is global
+# localization (the kidnapped robot), so -1: never.
+save_pose_rate: -1
+gui_publish_rate: -1           # Hz: particlecloud at most this often; -1: at every resampling
 
 # Beams per scan: scans with another count are refused; 0 takes any count (each scan checked on its own)
 expected_beams: 0

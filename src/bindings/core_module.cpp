@@ -4,6 +4,7 @@
 #include <limits>
 #include <pybind11/stl.h>
 
+#include "canopy_mcl/amcl_interface.h"
 #include "canopy_mcl/canopy_extractor.h"
 #include "canopy_mcl/canopy_map.h"
 #include "canopy_mcl/errors.h"
@@ -297,6 +298,28 @@ py::list localizerParameters() {
     d["unit"] = e.unit;
     d["amcl"] = e.amcl;
     d["description"] = e.description;
+    out.append(d);
+  }
+  return out;
+}
+
+// The LocalizationNodelet's own parameters and ROS amcl's (amcl_interface.h), for the docs.
+py::list nodeParameterList() {
+  py::list out;
+  for (const auto& e : nodeParameters()) {
+    py::dict d;
+    d["name"] = e.name, d["default"] = toPython(e.default_value), d["unit"] = e.unit, d["amcl"] = e.amcl;
+    d["description"] = e.description;
+    out.append(d);
+  }
+  return out;
+}
+
+py::list amclParameterList() {
+  py::list out;
+  for (const auto& e : amclParameters()) {
+    py::dict d;
+    d["name"] = e.name, d["amcl_default"] = e.amcl_default, d["status"] = toString(e.status), d["note"] = e.note;
     out.append(d);
   }
   return out;
@@ -604,6 +627,12 @@ PYBIND11_MODULE(_core, m) {
         "estimates, odometry (N, 3) x, y, yaw; updated (N,) bool. NaN before the first estimate.");
   m.def("check_localizer_params", [](const py::dict& d) { validate(localizerParams(d)); }, py::arg("params"),
         "Raises ValueError naming the first unknown name or bad value of a Localizer parameter dict.");
+  m.def("node_parameters", &nodeParameterList,
+        "The LocalizationNodelet's own parameters (frames, tf, map, start): dicts name, default, unit, amcl, "
+        "description.");
+  m.def("amcl_parameters", &amclParameterList,
+        "Every ROS amcl parameter with what it means here: dicts name, status (same, different, not applicable), "
+        "note (how it differs or why it does not apply).");
   m.def("localizer_parameters", &localizerParameters,
         "The Localizer's parameter table: a list of dicts (name, kind int/float/choice/bool, default, "
         "min/max/min_open/max_open or choices, unit, amcl: whether ROS amcl has it, description).");

@@ -14,6 +14,7 @@
 #include <canopy_mcl/Restart.h>
 #include <geometry_msgs/PoseArray.h>
 #include <geometry_msgs/PoseWithCovarianceStamped.h>
+#include <nav_msgs/GetMap.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <nav_msgs/Odometry.h>
 #include <nodelet/nodelet.h>
@@ -59,7 +60,15 @@ class LocalizationNodelet : public nodelet::Nodelet {
     pose_pub_ = nh.advertise<geometry_msgs::PoseWithCovarianceStamped>("amcl_pose", 10, true);
     cloud_pub_ = nh.advertise<geometry_msgs::PoseArray>("particlecloud", 2, true);
     stats_pub_ = pnh.advertise<canopy_mcl::FilterStats>("filter_stats", 10);
-    map_sub_ = nh.subscribe("map", 1, &LocalizationNodelet::onMap, this);
+    if (use_map_topic_) {
+      map_sub_ = nh.subscribe("map", 1, &LocalizationNodelet::onMap, this);
+    } else {  // as amcl: the map once from the static_map service (asked until it answers)
+      map_timer_ = nh.createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { requestMap(); });
+      requestMap();
+    }
+    if (save_pose_rate_ > 0)
+      save_timer_ = nh.createWallTimer(ros::WallDuration(1.0 / save_pose_rate_),
+                                       [this](const ros::WallTimerEvent&) { savePose(); });
     // amcl queues 100 scans; a stream played faster than real time may need more (~scan_queue_size).
     // Every scan arrives in onScanArrival first (time jumps and lost scans are seen in arrival
     // order, before anything holds the scan), then waits in the tf filter for its odometry.
@@ -91,35 +100,70 @@ class LocalizationNodelet : public nodelet::Nodelet {
   }
 
   void readParams(ros::NodeHandle& pnh) {
+    warnUnknownParams(pnh, "canopy_mcl/LocalizationNodelet");
     params_ = readLocalizerParams(pnh);  // odom_model_type included: amcl's four models
-    pnh.param<std::string>("global_frame_id", global_frame_, "map");
-    pnh.param<std::string>("odom_frame_id", odom_frame_, "odom");
-    pnh.param<std::string>("base_frame_id", base_frame_, "base_link");
-    double tolerance = 0.1;
-    pnh.param("transform_tolerance", tolerance, tolerance);
-    transform_tolerance_ = ros::Duration(tolerance);
-    pnh.param("use_odom_topic", use_odom_topic_, false);
-    pnh.param("tf_broadcast", tf_broadcast_, true);
-    pnh.param("expected_beams", expected_beams_, 0);  // 0: any count
-    pnh.param("scan_queue_size", scan_queue_size_, 100);
+    global_frame_ = readNodeParam<std::string>(pnh, "global_frame_id");
+    odom_frame_ = readNodeParam<std::string>(pnh, "odom_frame_id");
+    base_frame_ = readNodeParam<std::string>(pnh, "base_frame_id");
+    transform_tolerance_ = ros::Duration(readNodeParam<double>(pnh, "transform_tolerance"));
+    use_odom_topic_ = readNodeParam<bool>(pnh, "use_odom_topic");
+    tf_broadcast_ = readNodeParam<bool>(pnh, "tf_broadcast");
+    use_map_topic_ = readNodeParam<bool>(pnh, "use_map_topic");
+    first_map_only_ = readNodeParam<bool>(pnh, "first_map_only");
+    save_pose_rate_ = readNodeParam<double>(pnh, "save_pose_rate");
+    gui_publish_rate_ = readNodeParam<double>(pnh, "gui_publish_rate");
+    expected_beams_ = readNodeParam<int>(pnh, "expected_beams");  // 0: any count
+    scan_queue_size_ = readNodeParam<int>(pnh, "scan_queue_size");
     if (scan_queue_size_ < 1) {
       NODELET_ERROR("~scan_queue_size must be >= 1, got %d; using 100", scan_queue_size_);
       scan_queue_size_ = 100;
     }
     if (pnh.hasParam("initial_pose_x")) {
-      double x = 0, y = 0, a = 0, cxx = 0.25, cyy = 0.25, caa = 0.0076;
-      pnh.getParam("initial_pose_x", x);
-      pnh.param("initial_pose_y", y, y);
-      pnh.param("initial_pose_a", a, a);
-      pnh.param("initial_cov_xx", cxx, cxx);
-      pnh.param("initial_cov_yy", cyy, cyy);
-      pnh.param("initial_cov_aa", caa, caa);
-      initial_pose_ = std::make_tuple(mrpt::math::TPose2D(x, y, a), Eigen::Vector3d(cxx, cyy, caa));
+      double x = readNodeParam<double>(pnh, "initial_pose_x"), y = readNodeParam<double>(pnh, "initial_pose_y");
+      double a = readNodeParam<double>(pnh, "initial_pose_a");
+      if (std::isnan(y)) y = 0;
+      if (std::isnan(a)) a = 0;
+      const Eigen::Vector3d var(readNodeParam<double>(pnh, "initial_cov_xx"), readNodeParam<double>(pnh, "initial_cov_yy"),
+                                readNodeParam<double>(pnh, "initial_cov_aa"));
+      initial_pose_ = std::make_tuple(mrpt::math::TPose2D(x, y, a), var);
+      NODELET_INFO("start pose from ~initial_pose_x/y/a (%.2f, %.2f, %.2f)%s", x, y, a,
+                   save_pose_rate_ > 0 ? ": the last run's saved pose if it set them (save_pose_rate); "
+                                         "delete them or call global_localization for a global start" : "");
     }
+  }
+
+  void requestMap() {
+    if (have_map_) return;
+    nav_msgs::GetMap srv;
+    if (!ros::service::exists("static_map", false) || !ros::service::call("static_map", srv)) {
+      NODELET_INFO_ONCE("waiting for the map from the static_map service (use_map_topic: false, as amcl)");
+      return;
+    }
+    map_timer_.stop();
+    onMap(boost::make_shared<nav_msgs::OccupancyGrid>(srv.response.map));
+  }
+
+  // amcl's save_pose_rate: the last estimate as ~initial_pose_* and ~initial_cov_*, so that a
+  // restart resumes there.
+  void savePose() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!localizer_ || !have_map_to_odom_) return;
+    ros::NodeHandle& pnh = getPrivateNodeHandle();
+    const PoseEstimate& e = last_estimate_;
+    pnh.setParam("initial_pose_x", e.mean.x);
+    pnh.setParam("initial_pose_y", e.mean.y);
+    pnh.setParam("initial_pose_a", e.mean.phi);
+    pnh.setParam("initial_cov_xx", e.covariance(0, 0));
+    pnh.setParam("initial_cov_yy", e.covariance(1, 1));
+    pnh.setParam("initial_cov_aa", e.covariance(2, 2));
   }
 
   void onMap(const nav_msgs::OccupancyGridConstPtr& msg) {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (first_map_only_ && have_map_) {
+      NODELET_INFO_ONCE("a new map ignored: first_map_only");
+      return;
+    }
     if (msg->info.width == 0 || msg->info.height == 0 ||
         msg->data.size() != static_cast<size_t>(msg->info.width) * msg->info.height ||
         !(msg->info.resolution > 0)) {
@@ -137,6 +181,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
                     localizer_ ? "keeping the previous map and filter" : "waiting for another map");
       return;
     }
+    have_map_ = true;
     startFilter();
     last_stamp_ = ros::Time(0);
     NODELET_INFO("localizing on a %u x %u map at %.4f m (%d particles, %s)", msg->info.width,
@@ -294,12 +339,26 @@ class LocalizationNodelet : public nodelet::Nodelet {
     force_update_ = false;
     if (r.publish) {  // amcl's rule: after resampling (and the first update after a start)
       last_estimate_ = localizer_->estimate();  // clustering: once per publication
+      logConfidence(last_estimate_);
       publishPose(msg->header.stamp, last_estimate_, *odom);
-      publishCloud(msg->header.stamp);
+      publishCloud(msg->header.stamp, true);
     } else if (tf_broadcast_ && have_map_to_odom_) {
       sendMapToOdom(msg->header.stamp);
     }
     if (r.updated) publishStats(msg->header.stamp, last_estimate_, r);  // every update: the held estimate's flag
+  }
+
+  // A line when the estimate becomes trusted (converged) or stops being trusted.
+  void logConfidence(const PoseEstimate& e) {
+    if (e.converged == converged_) return;
+    converged_ = e.converged;
+    if (e.converged)
+      NODELET_INFO("converged at (%.2f, %.2f, %.2f): one cluster holds %.0f %% of the weight, position std %.2f m",
+                   e.mean.x, e.mean.y, e.mean.phi, 100 * e.cluster_weight,
+                   std::sqrt(std::max(0.0, e.covariance(0, 0) + e.covariance(1, 1))));
+    else  // a state, not a fault: a restart or a hidden stretch also clears the flag
+      NODELET_INFO("no longer converged: %d cluster%s, the heaviest %.0f %% of the weight", e.clusters,
+                   e.clusters == 1 ? "" : "s", 100 * e.cluster_weight);
   }
 
   void publishPose(const ros::Time& stamp, const PoseEstimate& e, const mrpt::math::TPose2D& odom) {
@@ -324,8 +383,13 @@ class LocalizationNodelet : public nodelet::Nodelet {
     tf_broadcaster_.sendTransform(t);
   }
 
-  void publishCloud(const ros::Time& stamp) {
+  void publishCloud(const ros::Time& stamp, bool throttled = false) {
     if (cloud_pub_.getNumSubscribers() == 0 && !cloud_pub_.isLatched()) return;
+    if (throttled && gui_publish_rate_ > 0) {  // amcl's gui_publish_rate, on the wall clock as amcl's
+      const ros::WallTime now = ros::WallTime::now();
+      if (now < last_cloud_ + ros::WallDuration(1.0 / gui_publish_rate_)) return;
+      last_cloud_ = now;
+    }
     geometry_msgs::PoseArray cloud;
     cloud.header.stamp = stamp;
     cloud.header.frame_id = global_frame_;
@@ -420,6 +484,11 @@ class LocalizationNodelet : public nodelet::Nodelet {
   std::map<std::string, mrpt::math::TPose2D> mountings_;  // base_frame_ -> each scan frame
   ros::Duration transform_tolerance_;
   bool use_odom_topic_ = false, tf_broadcast_ = true, force_update_ = false;
+  bool use_map_topic_ = false, first_map_only_ = false, converged_ = false;
+  std::atomic<bool> have_map_{false};
+  double save_pose_rate_ = 0.5, gui_publish_rate_ = -1;
+  ros::WallTime last_cloud_;
+  ros::WallTimer map_timer_, save_timer_;
   bool have_map_to_odom_ = false;
   PoseEstimate last_estimate_;  // the last published one: FilterStats between publications
   int scan_queue_size_ = 100;

@@ -5,9 +5,13 @@
 #include <ros/ros.h>
 
 #include <cmath>
+#include <set>
 #include <string>
+#include <type_traits>
+#include <variant>
 #include <vector>
 
+#include "canopy_mcl/amcl_interface.h"
 #include "canopy_mcl/canopy_extractor.h"
 #include "canopy_mcl/localizer_params.h"
 
@@ -65,6 +69,18 @@ inline LocalizerParams readLocalizerParams(const ros::NodeHandle& pnh) {
   for (const auto& e : localizerParamTable()) {
     XmlRpc::XmlRpcValue v;
     if (!pnh.getParam(e.name, v)) continue;
+    if (std::string(e.name) == "laser_model_type" && v.getType() == XmlRpc::XmlRpcValue::TypeString) {
+      const std::string model = v;
+      if (model == "likelihood_field_prob") {  // amcl's likelihood field with beam skipping: ours has both
+        ROS_INFO("~laser_model_type likelihood_field_prob: taken as likelihood_field, whose beam skipping is "
+                 "~do_beamskip here");
+        v = std::string("likelihood_field");
+      } else if (model == "beam") {
+        ROS_ERROR("~laser_model_type beam: not implemented (a virtual canopy scan has no short readings or "
+                  "max-range returns for the beam model to weigh); using likelihood_field");
+        continue;
+      }
+    }
     try {
       switch (v.getType()) {
         case XmlRpc::XmlRpcValue::TypeInt: setParam(p, e.name, static_cast<int64_t>(static_cast<int>(v))); break;
@@ -84,6 +100,45 @@ inline LocalizerParams readLocalizerParams(const ros::NodeHandle& pnh) {
     p = LocalizerParams{};
   }
   return p;
+}
+
+// A parameter of the nodelet's own table (amcl_interface.h), its default from the table.
+template <class T>
+T readNodeParam(const ros::NodeHandle& pnh, const char* name) {
+  const ParamValue& d = nodeParameter(name).default_value;
+  T value{};
+  if constexpr (std::is_same_v<T, std::string>) value = std::get<std::string>(d);
+  else if constexpr (std::is_same_v<T, bool>) value = std::get<bool>(d);
+  else if constexpr (std::is_same_v<T, int>) value = static_cast<int>(std::get<int64_t>(d));
+  else value = std::get<double>(d);
+  pnh.param(name, value, value);
+  return value;
+}
+
+// Each key in the nodelet's namespace that is neither its parameter nor amcl's is warned about
+// once, by name (a typo, or a parameter of another package); amcl's that do not apply are said
+// once at debug level, as amcl ignores the beam model's when it uses the likelihood field.
+inline void warnUnknownParams(const ros::NodeHandle& pnh, const char* node) {
+  std::vector<std::string> names;
+  if (!ros::param::getParamNames(names)) return;
+  const std::string prefix = pnh.getNamespace() + "/";
+  std::set<std::string> seen;
+  for (const std::string& full : names) {
+    if (full.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string key = full.substr(prefix.size());
+    const std::string top = key.substr(0, key.find('/'));
+    if (!seen.insert(top).second) continue;
+    switch (ownerOf(top)) {
+      case ParamOwner::kUnknown:
+        ROS_WARN("~%s is not a parameter of %s (nor of amcl): ignored", top.c_str(), node);
+        break;
+      case ParamOwner::kAmclOnly:
+        ROS_DEBUG("~%s: amcl's, not used here", top.c_str());
+        break;
+      default:
+        break;
+    }
+  }
 }
 
 }  // namespace canopy_mcl

@@ -1,0 +1,80 @@
+#!/usr/bin/python3
+"""rostest: an amcl user's YAML loads into the LocalizationNodelet without a word about any of its
+keys (amcl's own beam-model keys included), a key that is neither ours nor amcl's is warned
+about once by name, and with use_map_topic false the map comes from the static_map service."""
+import os
+import time
+import unittest
+
+import rospy
+import rostest
+import yaml
+from nav_msgs.msg import OccupancyGrid
+from nav_msgs.srv import GetMap, GetMapResponse
+from nodelet.srv import NodeletLoad
+from rosgraph_msgs.msg import Log
+
+YAML = os.path.join(os.path.dirname(os.path.realpath(__file__)), "config", "amcl_diff_robot.yaml")
+
+
+def small_map():
+    grid = OccupancyGrid()
+    grid.header.frame_id = "map"
+    grid.info.width, grid.info.height, grid.info.resolution = 60, 40, 0.1
+    grid.info.origin.orientation.w = 1.0
+    data = [0] * (60 * 40)
+    for r in range(15, 25):        # one block of canopy outline in free space
+        for c in range(25, 35):
+            data[r * 60 + c] = 100
+    grid.data = data
+    return grid
+
+
+class AmclParamsTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("amcl_params_test")
+        cls.log = []
+        rospy.Subscriber("/rosout", Log, cls.log.append)
+        cls.map_requests = 0
+
+        def serve(_):
+            cls.map_requests += 1
+            return GetMapResponse(map=small_map())
+        rospy.Service("static_map", GetMap, serve)
+        with open(YAML) as f:
+            params = yaml.safe_load(f)
+        params["laser_z_hitt"] = 0.5          # a typo
+        for key, value in params.items():
+            rospy.set_param(f"/amcl_user/{key}", value)
+        time.sleep(1.0)   # the /rosout subscription connects
+        rospy.wait_for_service("/manager/load_nodelet", 30)
+        assert rospy.ServiceProxy("/manager/load_nodelet", NodeletLoad)(
+            name="/amcl_user", type="canopy_mcl/LocalizationNodelet", remap_source_args=[], remap_target_args=[],
+            my_argv=[], bond_id="").success
+        deadline = time.time() + 30
+        while time.time() < deadline and not any("localizing on" in m.msg for m in cls.log):
+            time.sleep(0.2)
+        time.sleep(1.0)
+
+    def messages(self, level):
+        return [m.msg for m in self.log if m.name == "/manager" and m.level >= level]
+
+    def test_only_the_typo_is_warned_about(self):
+        warnings = self.messages(Log.WARN)
+        about_keys = [m for m in warnings if "is not a parameter" in m]
+        self.assertEqual(len(about_keys), 1, warnings)
+        self.assertIn("~laser_z_hitt", about_keys[0])
+        self.assertEqual([m for m in self.messages(Log.ERROR)], [])
+
+    def test_the_map_comes_from_the_static_map_service(self):
+        self.assertGreaterEqual(self.map_requests, 1)
+        self.assertTrue(any("localizing on a 60 x 40 map" in m for m in self.messages(Log.INFO)), self.messages(Log.INFO))
+
+    def test_the_yamls_values_are_taken(self):
+        # the start pose of the YAML (amcl's habit), not a global start
+        self.assertTrue(any("initial pose" in m for m in self.messages(Log.INFO)), self.messages(Log.INFO))
+
+
+if __name__ == "__main__":
+    rostest.rosrun("canopy_mcl", "amcl_params", AmclParamsTest)
