@@ -87,7 +87,7 @@ add_dependencies(canopy_mcl_nodelets ${PROJECT_NAME}_generate_messages_cpp)
 
 # ---- Executables ---------------------------------------------------------------------------
 catkin_install_python(PROGRAMS scripts/synthesize_orchard scripts/extract_canopies scripts/build_canopy_map
-  scripts/canopy_map_server scripts/pose_to_fix scripts/run_demo scripts/run_experiment scripts/play_experiment scripts/record_flight scripts/bag_metrics scripts/run_campaign scripts/report
+  scripts/canopy_map_server scripts/pose_to_fix scripts/rviz_on_map scripts/run_demo scripts/run_experiment scripts/play_experiment scripts/record_flight scripts/bag_metrics scripts/run_campaign scripts/report
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # ---- Install -------------------------------------------------------------------------------

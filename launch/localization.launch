@@ -10,6 +10,8 @@
   <arg name="map_resolution" default="" doc="metres per pixel of map_image (empty: from its GeoTIFF georeference;
        an image without one is refused)"/>
   <arg name="image" default="image" doc="low-altitude sensor_msgs/Image stream"/>
+  <arg name="scan_topic" default="scan" doc="the virtual canopy scan (rename it beside a real lidar's scan)"/>
+  <arg name="map_topic" default="map" doc="the canopy map (rename it beside a navigation map); its metadata on MAP_TOPIC_metadata"/>
   <arg name="stream_resolution" default="" doc="metres per pixel of the stream (empty: the map's, for an
        orthophoto stream at the map's scale)"/>
   <arg name="origin" default="detect" doc="scan origin: detect (the vehicle's marker) or centre"/>
@@ -34,6 +36,8 @@
     <arg name="map_image" value="$(arg map_image)"/>
     <arg name="map_resolution" value="$(arg map_resolution)"/>
     <arg name="image" value="$(arg image)"/>
+    <arg name="scan_topic" value="$(arg scan_topic)"/>
+    <arg name="map_topic" value="$(arg map_topic)"/>
     <arg name="stream_resolution" value="$(arg stream_resolution)"/>
     <arg name="origin" value="$(arg origin)"/>
     <arg name="heading_source" value="$(arg heading_source)"/>
@@ -48,11 +52,17 @@
         args="load canopy_mcl/LocalizationNodelet $(arg manager)" output="screen">
     <rosparam command="load" file="$(arg localization_params)"/>
       <rosparam if="$(eval heading != '')" command="load" file="$(find canopy_mcl)/config/heading_$(arg heading).yaml"/>
+    <remap from="scan" to="$(arg scan_topic)"/>
+    <remap from="map" to="$(arg map_topic)"/>
   </node>
 
   <!-- the pose on the Earth (NavSatFix) once the map node gives a georeference (a GeoTIFF's) -->
   <node if="$(arg fix)" pkg="canopy_mcl" type="pose_to_fix" name="pose_to_fix" output="screen"/>
 
-  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
-        args="-d $(find canopy_mcl)/config/localization.rviz"/>
+  <!-- rviz on the map: the package's config with the view centred on the map, in this namespace -->
+  <node if="$(arg rviz)" pkg="canopy_mcl" type="rviz_on_map" name="rviz">
+    <remap from="map" to="$(arg map_topic)"/>
+    <remap from="map_metadata" to="$(arg map_topic)_metadata"/>
+    <remap from="scan" to="$(arg scan_topic)"/>
+  </node>
 </launch>

@@ -9,6 +9,8 @@
   <arg name="map_resolution" default="" doc="metres per pixel of map_image (empty: from its GeoTIFF georeference;
        an image without one is refused)"/>
   <arg name="image" default="image" doc="low-altitude sensor_msgs/Image stream"/>
+  <arg name="scan_topic" default="scan" doc="the virtual canopy scan (rename it beside a real lidar's scan)"/>
+  <arg name="map_topic" default="map" doc="the canopy map (rename it beside a navigation map); its metadata on MAP_TOPIC_metadata"/>
   <arg name="stream_resolution" default="" doc="metres per pixel of the stream (empty: the map's, for an
        orthophoto stream at the map's scale)"/>
   <arg name="params" default="$(find canopy_mcl)/config/perception.yaml"/>
@@ -30,6 +32,8 @@
         args="load canopy_mcl/CanopyMapNodelet $(arg manager)" output="screen">
     <param name="map_yaml" value="$(arg map_yaml)"/>
     <param name="frame_id" value="map"/>
+    <remap from="map" to="$(arg map_topic)"/>
+    <remap from="map_metadata" to="$(arg map_topic)_metadata"/>
   </node>
   <node if="$(eval map_nodelet and map_yaml == '')" pkg="canopy_mcl" type="canopy_map_server" name="canopy_map"
         required="true" output="screen">
@@ -37,6 +41,8 @@
     <param name="image" value="$(arg map_image)"/>
     <param if="$(eval map_resolution != '')" name="resolution" value="$(arg map_resolution)"/>
     <param name="frame_id" value="map"/>
+    <remap from="map" to="$(arg map_topic)"/>
+    <remap from="map_metadata" to="$(arg map_topic)_metadata"/>
   </node>
 
   <node pkg="nodelet" type="nodelet" name="virtual_scan"
@@ -48,5 +54,7 @@
     <param name="robot_compass_frame" value="$(arg robot_compass_frame)"/>
     <param name="camera_compass_frame" value="$(arg camera_compass_frame)"/>
     <remap from="image" to="$(arg image)"/>
+    <remap from="scan" to="$(arg scan_topic)"/>
+    <remap from="map_metadata" to="$(arg map_topic)_metadata"/>
   </node>
 </launch>
