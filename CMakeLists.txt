@@ -28,11 +28,47 @@ add_message_files(FILES Canopy.msg CanopyArray.msg FilterStats.msg)
 add_service_files(FILES Restart.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
+# The exported headers include Eigen and MRPT's pose types (localizer.h), and the core links
+# MRPT publicly: a package that depends on this one gets their include directories and
+# libraries, as the plain paths catkin_package exports (MRPT gives imported targets only).
+function(imported_closure target includes libraries)
+  set(queue ${target})
+  set(seen)
+  set(inc)
+  set(lib)
+  while(queue)
+    list(POP_FRONT queue t)
+    if(NOT TARGET ${t} OR t IN_LIST seen)
+      continue()
+    endif()
+    list(APPEND seen ${t})
+    get_target_property(dirs ${t} INTERFACE_INCLUDE_DIRECTORIES)
+    foreach(d IN LISTS dirs)
+      if(d AND NOT d MATCHES "\\$<")
+        list(APPEND inc ${d})
+      endif()
+    endforeach()
+    get_target_property(location ${t} IMPORTED_LOCATION_NONE)
+    if(location)
+      list(APPEND lib ${location})
+    endif()
+    get_target_property(deps ${t} INTERFACE_LINK_LIBRARIES)
+    if(deps)
+      list(APPEND queue ${deps})
+    endif()
+  endwhile()
+  list(REMOVE_DUPLICATES inc)
+  list(REMOVE_DUPLICATES lib)
+  set(${includes} ${inc} PARENT_SCOPE)
+  set(${libraries} ${lib} PARENT_SCOPE)
+endfunction()
+imported_closure(mrpt::slam MRPT_INCLUDE_DIRS MRPT_LIBRARIES)
+
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES canopy_mcl_core
   CATKIN_DEPENDS roscpp nodelet std_msgs sensor_msgs nav_msgs geometry_msgs message_runtime
-  DEPENDS OpenCV)
+  DEPENDS OpenCV EIGEN3 MRPT)
 
 # ---- Core library: no ROS ----------------------------------------------------------------
 add_library(canopy_mcl_core
