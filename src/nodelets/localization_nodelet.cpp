@@ -182,27 +182,29 @@ class LocalizationNodelet : public nodelet::Nodelet {
       return;
     }
     have_map_ = true;
-    startFilter();
+    const bool from_pose = startFilter();
     last_stamp_ = ros::Time(0);
     NODELET_INFO("localizing on a %u x %u map at %.4f m (%d particles, %s)", msg->info.width,
                  msg->info.height, msg->info.resolution, localizer_->estimate().particles,
-                 initial_pose_ ? "initial pose" : "global localization");
+                 from_pose ? "initial pose" : "global localization");
     publishCloud(ros::Time::now());
   }
 
-  // The filter's start on a new map and after time went backwards: ~initial_pose when set, else
-  // global localization (the localizer as built, or globalLocalization()).
-  void startFilter(bool restart = false) {
+  // The filter's start on a new map and after time went backwards: ~initial_pose_x/y/a when set,
+  // else global localization (the localizer as built, or globalLocalization()). Returns whether
+  // it started from the pose.
+  bool startFilter(bool restart = false) {
     if (initial_pose_) {
       const auto& [pose, var] = *initial_pose_;
       try {
         localizer_->setPose(pose, var.asDiagonal());
-        return;
+        return true;
       } catch (const std::invalid_argument& e) {
-        NODELET_ERROR("~initial_pose: %s; starting with global localization", e.what());
+        NODELET_ERROR("~initial_pose_x/y/a: %s; starting with global localization", e.what());
       }
     }
     if (restart) localizer_->globalLocalization();
+    return false;
   }
 
   void onOdom(const nav_msgs::OdometryConstPtr& msg) {
@@ -281,16 +283,17 @@ class LocalizationNodelet : public nodelet::Nodelet {
   // the filter starts afresh as on a new map: the robot is back where the recording began, which
   // the particles of its end know nothing of (to them it is a kidnapping).
   void restartTime(const ros::Time& stamp) {
+    bool from_pose = false;
     if (scan_filter_) scan_filter_->clear();  // scans waiting for the old time's odometry
     if (localizer_) {
       localizer_->resetOdometry();
-      startFilter(true);
+      from_pose = startFilter(true);
       force_update_ = false;  // the next scan is the new filter's odometry reference
     }
     last_stamp_ = ros::Time(0);
     last_seq_ = 0;  // a replay numbers its messages afresh: not lost scans
     NODELET_WARN("time went backwards (%.3f -> %.3f): filter restarted (%s)", last_arrival_.toSec(),
-                 stamp.toSec(), initial_pose_ ? "~initial_pose" : "global localization");
+                 stamp.toSec(), from_pose ? "~initial_pose_x/y/a" : "global localization");
   }
 
   void onScan(const sensor_msgs::LaserScanConstPtr& msg) {
