@@ -7,10 +7,12 @@
 //             or, with ~use_odom_topic, nav_msgs/Odometry on odom
 // Publishes   amcl_pose (PoseWithCovarianceStamped, on filter updates), particlecloud
 //             (PoseArray), tf global_frame_id -> odom_frame_id, ~filter_stats (FilterStats)
+//             /diagnostics (diagnostic_msgs/DiagnosticArray, once a second)
 // Services    global_localization, request_nomotion_update (std_srvs/Empty), ~restart
 //             (canopy_mcl/Restart: a fresh filter with a given seed, for seeded experiments)
 // Parameters  see config/localization.yaml (amcl's names and the paper's values).
 #include <canopy_mcl/FilterStats.h>
+#include <diagnostic_updater/diagnostic_updater.h>
 #include <canopy_mcl/Restart.h>
 #include <geometry_msgs/PoseArray.h>
 #include <geometry_msgs/PoseWithCovarianceStamped.h>
@@ -97,6 +99,40 @@ class LocalizationNodelet : public nodelet::Nodelet {
     global_srv_ = nh.advertiseService("global_localization", &LocalizationNodelet::onGlobal, this);
     nomotion_srv_ = nh.advertiseService("request_nomotion_update", &LocalizationNodelet::onNoMotion, this);
     restart_srv_ = pnh.advertiseService("restart", &LocalizationNodelet::onRestart, this);
+    diagnostics_ = std::make_unique<diagnostic_updater::Updater>(nh, pnh, getName());
+    diagnostics_->setHardwareID("none");
+    diagnostics_->add("localization", this, &LocalizationNodelet::diagnose);
+    diagnostics_timer_ = nh.createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) {
+      diagnostics_->update();
+    });
+  }
+
+  // /diagnostics (diagnostic_updater, once a second): OK while converged, WARN while searching
+  // or without scans for 5 s, ERROR without a map; the scan rate, update time and the counts.
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& s) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const ros::WallTime now = ros::WallTime::now();
+    const double window = (now - diagnostics_since_).toSec();
+    const double rate = window > 0 ? scans_since_ / window : 0.0;
+    const double update_ms = updates_since_ ? 1e3 * update_seconds_since_ / updates_since_ : 0.0;
+    if (!localizer_)
+      s.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "no map");
+    else if (scans_since_ == 0 && (now - last_scan_wall_).toSec() > 5.0)
+      s.summary(diagnostic_msgs::DiagnosticStatus::WARN, "no scans for 5 s");
+    else if (!last_estimate_.converged)
+      s.summary(diagnostic_msgs::DiagnosticStatus::WARN, "searching: not converged");
+    else
+      s.summary(diagnostic_msgs::DiagnosticStatus::OK, "converged");
+    s.add("converged", last_estimate_.converged);
+    s.add("cluster weight", last_estimate_.cluster_weight);
+    s.add("particles", last_estimate_.particles);
+    s.add("scan rate (Hz)", rate);
+    s.add("mean update time (ms)", update_ms);
+    s.add("dropped scans", static_cast<uint32_t>(dropped_scans_));
+    s.add("lost scans", lost_scans_);
+    scans_since_ = updates_since_ = 0;
+    update_seconds_since_ = 0;
+    diagnostics_since_ = now;
   }
 
   void readParams(ros::NodeHandle& pnh) {
@@ -302,6 +338,8 @@ class LocalizationNodelet : public nodelet::Nodelet {
       NODELET_WARN_THROTTLE(5.0, "no usable map yet; scan ignored");
       return;
     }
+    ++scans_since_;
+    last_scan_wall_ = ros::WallTime::now();
     if (msg->header.stamp < last_stamp_) {  // out of order: older than the scan updated on
       ++dropped_scans_;
       return;
@@ -340,6 +378,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
       return;
     }
     force_update_ = false;
+    if (r.updated) ++updates_since_, update_seconds_since_ += r.seconds;
     if (r.publish) {  // amcl's rule: after resampling (and the first update after a start)
       last_estimate_ = localizer_->estimate();  // clustering: once per publication
       logConfidence(last_estimate_);
@@ -491,7 +530,11 @@ class LocalizationNodelet : public nodelet::Nodelet {
   std::atomic<bool> have_map_{false};
   double save_pose_rate_ = 0.5, gui_publish_rate_ = -1;
   ros::WallTime last_cloud_;
-  ros::WallTimer map_timer_, save_timer_;
+  ros::WallTimer map_timer_, save_timer_, diagnostics_timer_;
+  std::unique_ptr<diagnostic_updater::Updater> diagnostics_;
+  ros::WallTime diagnostics_since_ = ros::WallTime::now(), last_scan_wall_ = ros::WallTime::now();
+  uint32_t scans_since_ = 0, updates_since_ = 0;  // since the last diagnostics
+  double update_seconds_since_ = 0;
   bool have_map_to_odom_ = false;
   PoseEstimate last_estimate_;  // the last published one: FilterStats between publications
   int scan_queue_size_ = 100;

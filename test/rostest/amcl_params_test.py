@@ -71,6 +71,21 @@ class AmclParamsTest(unittest.TestCase):
         self.assertGreaterEqual(self.map_requests, 1)
         self.assertTrue(any("localizing on a 60 x 40 map" in m for m in self.messages(Log.INFO)), self.messages(Log.INFO))
 
+    def test_diagnostics_say_no_scans_come(self):
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+        deadline, mine = time.time() + 15, None
+        while time.time() < deadline:
+            msg = rospy.wait_for_message("/diagnostics", DiagnosticArray, timeout=10)
+            mine = [s for s in msg.status if s.name.lstrip("/").startswith("amcl_user")]
+            self.assertEqual(len(mine), 1, [s.name for s in msg.status])
+            if mine[0].message == "no scans for 5 s":
+                break
+        self.assertEqual(mine[0].message, "no scans for 5 s")
+        self.assertEqual(mine[0].level, DiagnosticStatus.WARN)
+        values = {v.key: v.value for v in mine[0].values}
+        self.assertEqual(values["scan rate (Hz)"], "0")
+        self.assertEqual(values["converged"], "False")
+
     def test_the_yamls_values_are_taken(self):
         # the start pose of the YAML (amcl's habit), not a global start
         self.assertTrue(any("initial pose" in m for m in self.messages(Log.INFO)), self.messages(Log.INFO))
