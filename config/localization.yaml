@@ -25,6 +25,7 @@ global_candidates_per_bin: 10  # global start: candidates per KLD bin weighed wi
 
 # KLD resampling: amcl (ours, amcl's order and draw; default) or mrpt (MRPT's KLD step, slower)
 kld_resampler: amcl
+selective_resampling: false    # true: resample only when the effective sample size is below half (amcl's)
 
 # Heading of global-localization and recovery particles. The paper narrowed amcl's +-pi to
 # +-5 deg (+-0.087 rad); set -3.1416 / 3.1416 to estimate the heading too.

@@ -170,6 +170,8 @@ class Localizer {
   // Recovery's random particles (MRPT's KLD step) or draws (ours), w_diff of them.
   int addRecoveryParticles(double w_diff);
   int resampleKld(double w_diff);
+  // amcl's test for selective resampling: the effective sample size below half the particles.
+  bool weightsDegenerate() const;
   // The spread that says the filter has settled (recovery's start rule), m.
   double settledSpread() const;
   // The whole set's position standard deviation, sqrt(var x + var y), m.

@@ -65,6 +65,7 @@ struct LocalizerParams {
   double initial_heading_max = 0.087;    // paper's change to amcl, whose range is +-pi)
   LaserModel laser_model = LaserModel::kLikelihoodField;  // laser_model_type
   KldResampler resampler = KldResampler::kAmcl;           // kld_resampler
+  bool selective_resampling = false;     // selective_resampling: resample only when N_eff < N / 2
   LikelihoodFieldParams laser;           // laser_z_hit, laser_z_rand, laser_sigma_hit, ...,
                                          // do_beamskip, beam_skip_*
   MotionParams odom;                     // odom_model_type, odom_alpha1..5

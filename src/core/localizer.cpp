@@ -552,6 +552,8 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
     const bool mrpt_kld = report.resampled && params_.resampler == KldResampler::kMrpt;
     if (mrpt_kld) report.random_particles = addRecoveryParticles(recovery_.randomShare());
     report.fit = weigh(scan, beams, mrpt_kld);
+    // amcl's selective_resampling: only when the weights have degenerated (N_eff < N / 2)
+    if (report.resampled && !mrpt_kld && params_.selective_resampling && !weightsDegenerate()) report.resampled = false;
     if (!recovery_.started()) endSearchIfSettled(beams, report);
     if (recovery_.started()) searching_ = false;
     recovery_.observe(report.fit);
@@ -693,6 +695,14 @@ double Localizer::weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld)
   for (size_t i = 0; i < n; ++i)
     fit += (mrpt_kld ? 1.0 / n : resample_.prior_total > 0 ? prior[i] / resample_.prior_total : 0.0) * f.fit[i];
   return fit;
+}
+
+bool Localizer::weightsDegenerate() const {
+  std::vector<double>& w = estimate_->weights;
+  linearWeights(filter_->m_particles, w);
+  double sum = 0, sum_sq = 0;
+  for (double v : w) sum += v, sum_sq += v * v;
+  return sum_sq > 0 && sum * sum / sum_sq < 0.5 * static_cast<double>(w.size());
 }
 
 double Localizer::settledSpread() const {

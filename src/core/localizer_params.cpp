@@ -54,6 +54,8 @@ const std::vector<Info> kTable = {
      {}, "rad", false, "Highest heading of global-localization and recovery particles (amcl: pi)."},
     {"kld_resampler", Kind::kChoice, CANOPY_FIELD(resampler), 0, 0, false, false, {"amcl", "mrpt"}, "", false,
      "amcl: amcl's order and draw (weight, then resample); mrpt: MRPT's KLD step, the reference."},
+    {"selective_resampling", Kind::kBool, CANOPY_FIELD(selective_resampling), 0, 0, false, false, {}, "", true,
+     "Resample only when the effective sample size is below half the particles (kld_resampler amcl)."},
     {"laser_model_type", Kind::kChoice, CANOPY_FIELD(laser_model), 0, 0, false, false,
      {"likelihood_field", "mrpt_likelihood_field"}, "", true,
      "likelihood_field: amcl's (1 + sum of p^3); mrpt_likelihood_field: MRPT's product of beams."},

@@ -467,6 +467,31 @@ TEST(Localizer, LaserMinAndMaxRangeLeaveOutReadingsAsAmclDoes) {
   EXPECT_THROW(Localizer(map, bad), std::invalid_argument);
 }
 
+TEST(Localizer, SelectiveResamplingResamplesOnlyDegenerateWeights) {
+  // amcl's selective_resampling: a filter tracking the robot with a wide laser sigma keeps its
+  // weights even, so it resamples far less often than every resample_interval updates.
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  const VirtualScanner scanner;
+  auto resamplings = [&](bool selective) {
+    LocalizerParams p;
+    p.selective_resampling = selective;
+    p.laser.sigma_hit = 1.0;  // flat weights once converged
+    Localizer loc(map, p);
+    loc.setPose(TPose2D(8.0, 8.55, 0.0), Eigen::Vector3d(0.01, 0.01, 0.001).asDiagonal());
+    int n = 0, updates = 0;
+    for (double x = 8.0; x < 30.0; x += 0.05) {
+      const TPose2D truth(x, 8.55, 0.0);
+      const UpdateReport r = loc.update(truth, castScan(mask, map, scanner, truth));
+      updates += r.updated, n += r.resampled;
+    }
+    EXPECT_GT(updates, 50);
+    return n;
+  };
+  const int every = resamplings(false), selective = resamplings(true);
+  EXPECT_LT(selective, every / 2) << "every " << every << ", selective " << selective;
+}
+
 TEST(Localizer, AThinnedSearchDoesNotEndWhereAnotherPlaceFitsBetter) {
   // 300 particles with every heading: the candidates are thinned some 70-fold, and the search can
   // settle on a place beside the robot's. When it first settles, a fresh search of the scan
