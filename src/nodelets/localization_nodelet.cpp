@@ -8,7 +8,8 @@
 // Publishes   amcl_pose (PoseWithCovarianceStamped, on filter updates), particlecloud
 //             (PoseArray), tf global_frame_id -> odom_frame_id, ~filter_stats (FilterStats)
 //             /diagnostics (diagnostic_msgs/DiagnosticArray, once a second)
-// Services    global_localization, request_nomotion_update (std_srvs/Empty), ~restart
+// Services    global_localization, request_nomotion_update (std_srvs/Empty), set_map
+//             (nav_msgs/SetMap, amcl's), ~restart
 //             (canopy_mcl/Restart: a fresh filter with a given seed, for seeded experiments)
 // Parameters  see config/localization.yaml (amcl's names and the paper's values).
 #include <canopy_mcl/FilterStats.h>
@@ -17,6 +18,7 @@
 #include <geometry_msgs/PoseArray.h>
 #include <geometry_msgs/PoseWithCovarianceStamped.h>
 #include <nav_msgs/GetMap.h>
+#include <nav_msgs/SetMap.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <nav_msgs/Odometry.h>
 #include <nodelet/nodelet.h>
@@ -98,6 +100,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     if (use_odom_topic_) odom_sub_ = nh.subscribe("odom", 50, &LocalizationNodelet::onOdom, this);
     global_srv_ = nh.advertiseService("global_localization", &LocalizationNodelet::onGlobal, this);
     nomotion_srv_ = nh.advertiseService("request_nomotion_update", &LocalizationNodelet::onNoMotion, this);
+    set_map_srv_ = nh.advertiseService("set_map", &LocalizationNodelet::onSetMap, this);
     restart_srv_ = pnh.advertiseService("restart", &LocalizationNodelet::onRestart, this);
     diagnostics_ = std::make_unique<diagnostic_updater::Updater>(nh, pnh, getName());
     diagnostics_->setHardwareID("none");
@@ -200,30 +203,59 @@ class LocalizationNodelet : public nodelet::Nodelet {
       NODELET_INFO_ONCE("a new map ignored: first_map_only");
       return;
     }
-    if (msg->info.width == 0 || msg->info.height == 0 ||
-        msg->data.size() != static_cast<size_t>(msg->info.width) * msg->info.height ||
-        !(msg->info.resolution > 0)) {
-      NODELET_ERROR("map rejected: empty, or data size does not match width x height");
-      return;
-    }
-    if (std::abs(tf2::getYaw(msg->info.origin.orientation)) > 1e-6)
-      NODELET_WARN("map origin has a yaw: ignored, as map_server ignores it");
-    try {
-      // Built aside first: a rejected map must not cost the filter it replaces.
-      auto next = std::make_unique<Localizer>(toCanopyMap(*msg), params_);
-      localizer_ = std::move(next);
-    } catch (const std::exception& e) {
-      NODELET_ERROR("cannot localize on this map: %s; %s", e.what(),
-                    localizer_ ? "keeping the previous map and filter" : "waiting for another map");
-      return;
-    }
-    have_map_ = true;
+    if (!loadMap(*msg)) return;
     const bool from_pose = startFilter();
-    last_stamp_ = ros::Time(0);
     NODELET_INFO("localizing on a %u x %u map at %.4f m (%d particles, %s)", msg->info.width,
                  msg->info.height, msg->info.resolution, localizer_->estimate().particles,
                  from_pose ? "initial pose" : "global localization");
     publishCloud(ros::Time::now());
+  }
+
+  // A new filter on this map; false (logged) when the map is refused, the filter it would have
+  // replaced kept.
+  bool loadMap(const nav_msgs::OccupancyGrid& map) {
+    if (map.info.width == 0 || map.info.height == 0 ||
+        map.data.size() != static_cast<size_t>(map.info.width) * map.info.height || !(map.info.resolution > 0)) {
+      NODELET_ERROR("map rejected: empty, or data size does not match width x height");
+      return false;
+    }
+    if (std::abs(tf2::getYaw(map.info.origin.orientation)) > 1e-6)
+      NODELET_WARN("map origin has a yaw: ignored, as map_server ignores it");
+    try {
+      // Built aside first: a rejected map must not cost the filter it replaces.
+      auto next = std::make_unique<Localizer>(toCanopyMap(map), params_);
+      localizer_ = std::move(next);
+    } catch (const std::exception& e) {
+      NODELET_ERROR("cannot localize on this map: %s; %s", e.what(),
+                    localizer_ ? "keeping the previous map and filter" : "waiting for another map");
+      return false;
+    }
+    have_map_ = true;
+    last_stamp_ = ros::Time(0);
+    return true;
+  }
+
+  // amcl's set_map: a new map and a pose on it, whatever use_map_topic and first_map_only say.
+  bool onSetMap(nav_msgs::SetMap::Request& req, nav_msgs::SetMap::Response& res) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    res.success = false;
+    if (!req.initial_pose.header.frame_id.empty() && req.initial_pose.header.frame_id != global_frame_) {
+      NODELET_WARN("set_map: initial pose in frame '%s', expected '%s'; refused",
+                   req.initial_pose.header.frame_id.c_str(), global_frame_.c_str());
+      return true;
+    }
+    if (!loadMap(req.map)) return true;
+    const mrpt::math::TPose2D pose = toPose2D(req.initial_pose.pose.pose);
+    try {
+      localizer_->setPose(pose, toCovariance3(req.initial_pose.pose.covariance));
+      res.success = true;
+      NODELET_INFO("set_map: a %u x %u map at %.4f m, pose (%.2f, %.2f, %.2f)", req.map.info.width,
+                   req.map.info.height, req.map.info.resolution, pose.x, pose.y, pose.phi);
+    } catch (const std::invalid_argument& e) {
+      NODELET_WARN("set_map: the map is taken, its initial pose is not (%s): global localization", e.what());
+    }
+    publishCloud(ros::Time::now());
+    return true;
   }
 
   // The filter's start on a new map and after time went backwards: ~initial_pose_x/y/a when set,
@@ -554,7 +586,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
   tf2_ros::TransformBroadcaster tf_broadcaster_;
   ros::Publisher pose_pub_, cloud_pub_, stats_pub_;
   ros::Subscriber map_sub_, scan_sub_, pose_sub_, odom_sub_;
-  ros::ServiceServer global_srv_, nomotion_srv_, restart_srv_;
+  ros::ServiceServer global_srv_, nomotion_srv_, restart_srv_, set_map_srv_;
 };
 
 }  // namespace canopy_mcl

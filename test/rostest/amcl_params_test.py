@@ -86,6 +86,26 @@ class AmclParamsTest(unittest.TestCase):
         self.assertEqual(values["scan rate (Hz)"], "0")
         self.assertEqual(values["converged"], "False")
 
+    def test_set_map_takes_a_new_map_and_a_pose_on_it(self):
+        from geometry_msgs.msg import PoseWithCovarianceStamped
+        from nav_msgs.srv import SetMap
+        rospy.wait_for_service("set_map", 10)
+        grid = small_map()
+        grid.info.width, grid.data = 61, [0] * (61 * 40)
+        grid.data[20 * 61 + 30] = 100
+        pose = PoseWithCovarianceStamped()
+        pose.header.frame_id = "map"
+        pose.pose.pose.position.x, pose.pose.pose.position.y = 2.0, 2.0
+        pose.pose.pose.orientation.w = 1.0
+        pose.pose.covariance = [0.1 if i in (0, 7, 35) else 0.0 for i in range(36)]
+        self.assertTrue(rospy.ServiceProxy("set_map", SetMap)(map=grid, initial_pose=pose).success)
+        outside = PoseWithCovarianceStamped()
+        outside.header.frame_id = "map"
+        outside.pose.pose.position.x, outside.pose.pose.orientation.w = 100.0, 1.0
+        self.assertFalse(rospy.ServiceProxy("set_map", SetMap)(map=grid, initial_pose=outside).success)
+        time.sleep(0.5)
+        self.assertTrue(any("set_map: a 61 x 40 map" in m for m in self.messages(Log.INFO)))
+
     def test_the_yamls_values_are_taken(self):
         # the start pose of the YAML (amcl's habit), not a global start
         self.assertTrue(any("initial pose" in m for m in self.messages(Log.INFO)), self.messages(Log.INFO))
