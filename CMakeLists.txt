@@ -11,7 +11,7 @@ add_compile_options(-Wall -Wextra)
 find_package(catkin REQUIRED COMPONENTS
   roscpp nodelet pluginlib std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs
   tf2 tf2_ros tf2_msgs tf2_geometry_msgs message_filters cv_bridge image_transport message_generation
-  diagnostic_updater)
+  diagnostic_updater dynamic_reconfigure)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Eigen3 REQUIRED)
 find_package(OpenMP REQUIRED)  # the filter's threads (LocalizerParams::threads)

@@ -35,7 +35,8 @@ DEBIAN_PACKAGES := \
   libgtest-dev libgmock-dev googletest libbenchmark-dev \
   python3-numpy python3-yaml python3-matplotlib python3-pil python3-pandas python3-dask python3-distributed \
   python3-tqdm python3-pytest python3-roslz4 python3-scipy python3-gdal python3-pyproj gdal-bin \
-  libdiagnostic-updater-dev python3-diagnostic-msgs
+  libdiagnostic-updater-dev python3-diagnostic-msgs libdynamic-reconfigure-config-init-mutex-dev \
+  python3-dynamic-reconfigure
 
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 ENV := source $(DEVEL)/setup.bash &&

@@ -31,6 +31,7 @@
   <depend>cv_bridge</depend>
   <depend>image_transport</depend>
   <depend>diagnostic_updater</depend>
+  <depend>dynamic_reconfigure</depend>
   <depend>libopencv-dev</depend>
   <depend>eigen</depend>
   <depend>yaml-cpp</depend>

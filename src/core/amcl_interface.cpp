@@ -87,7 +87,8 @@ const std::vector<AmclParamInfo> kAmclTable = {
     {"base_frame_id", "base_link", S::kSame, ""},
     {"global_frame_id", "map", S::kSame, ""},
     {"tf_broadcast", "true", S::kSame, ""},
-    {"restore_defaults", "false", S::kNotApplicable, "dynamic_reconfigure's: not offered"},
+    {"restore_defaults", "false", S::kNotApplicable,
+     "amcl's dynamic_reconfigure switch: every parameter here is reconfigurable, set the defaults' values instead"},
 };
 
 }  // namespace

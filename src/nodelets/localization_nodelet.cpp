@@ -8,6 +8,7 @@
 // Publishes   amcl_pose (PoseWithCovarianceStamped, on filter updates), particlecloud
 //             (PoseArray), tf global_frame_id -> odom_frame_id, ~filter_stats (FilterStats)
 //             /diagnostics (diagnostic_msgs/DiagnosticArray, once a second)
+// dynamic_reconfigure  every localizer parameter (reconfigure_server.h)
 // Services    global_localization, request_nomotion_update (std_srvs/Empty), set_map
 //             (nav_msgs/SetMap, amcl's), ~restart
 //             (canopy_mcl/Restart: a fresh filter with a given seed, for seeded experiments)
@@ -45,6 +46,7 @@
 
 #include "canopy_mcl/localizer.h"
 #include "ros_conversions.h"
+#include "reconfigure_server.h"
 #include "ros_params.h"
 #include "tf_feed.h"
 
@@ -102,6 +104,10 @@ class LocalizationNodelet : public nodelet::Nodelet {
     nomotion_srv_ = nh.advertiseService("request_nomotion_update", &LocalizationNodelet::onNoMotion, this);
     set_map_srv_ = nh.advertiseService("set_map", &LocalizationNodelet::onSetMap, this);
     restart_srv_ = pnh.advertiseService("restart", &LocalizationNodelet::onRestart, this);
+    reconfigure_ = std::make_unique<ReconfigureServer>(pnh, params_, [this](const LocalizerParams& next,
+                                                                            std::string& error) {
+      return applyParams(next, error);
+    });
     diagnostics_ = std::make_unique<diagnostic_updater::Updater>(nh, pnh, getName());
     diagnostics_->setHardwareID("none");
     diagnostics_->add("localization", this, &LocalizationNodelet::diagnose);
@@ -231,8 +237,34 @@ class LocalizationNodelet : public nodelet::Nodelet {
       return false;
     }
     have_map_ = true;
+    last_map_ = boost::make_shared<nav_msgs::OccupancyGrid>(map);  // for a reconfigure
     last_stamp_ = ros::Time(0);
     return true;
+  }
+
+  // dynamic_reconfigure: the filter restarts with the new parameters on the same map, from its
+  // last estimate when that was converged (as amcl keeps its pose), else with a global search.
+  bool applyParams(const LocalizerParams& next, std::string& error) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!last_map_) {
+      params_ = next;
+      NODELET_INFO("reconfigured (no map yet)");
+      return true;
+    }
+    try {
+      auto fresh = std::make_unique<Localizer>(toCanopyMap(*last_map_), next);
+      const bool keep = last_estimate_.converged;
+      if (keep) fresh->setPose(last_estimate_.mean, last_estimate_.covariance);
+      localizer_ = std::move(fresh);
+      params_ = next;
+      force_update_ = false;
+      NODELET_INFO("reconfigured: the filter restarted %s",
+                   keep ? "from its last estimate" : "with global localization (it had not converged)");
+      return true;
+    } catch (const std::exception& e) {
+      error = e.what();
+      return false;
+    }
   }
 
   // amcl's set_map: a new map and a pose on it, whatever use_map_topic and first_map_only say.
@@ -564,6 +596,8 @@ class LocalizationNodelet : public nodelet::Nodelet {
   ros::WallTime last_cloud_;
   ros::WallTimer map_timer_, save_timer_, diagnostics_timer_;
   std::unique_ptr<diagnostic_updater::Updater> diagnostics_;
+  std::unique_ptr<ReconfigureServer> reconfigure_;
+  nav_msgs::OccupancyGridConstPtr last_map_;
   ros::WallTime diagnostics_since_ = ros::WallTime::now(), last_scan_wall_ = ros::WallTime::now();
   uint32_t scans_since_ = 0, updates_since_ = 0;  // since the last diagnostics
   double update_seconds_since_ = 0;

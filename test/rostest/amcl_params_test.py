@@ -106,6 +106,20 @@ class AmclParamsTest(unittest.TestCase):
         time.sleep(0.5)
         self.assertTrue(any("set_map: a 61 x 40 map" in m for m in self.messages(Log.INFO)))
 
+    def test_the_filter_parameters_are_reconfigurable(self):
+        from dynamic_reconfigure.client import Client
+        client = Client("/amcl_user", timeout=10)
+        config = client.update_configuration({"laser_sigma_hit": 0.3, "odom_model_type": "diff-corrected"})
+        self.assertAlmostEqual(config["laser_sigma_hit"], 0.3)
+        self.assertEqual(config["odom_model_type"], "diff-corrected")
+        self.assertEqual(config["max_particles"], 3000)   # the YAML's, kept
+        # a value the table refuses leaves the parameters as they were
+        config = client.update_configuration({"laser_sigma_hit": -1.0})
+        self.assertAlmostEqual(config["laser_sigma_hit"], 0.3)
+        time.sleep(0.5)
+        self.assertTrue(any("reconfigure refused" in m and "laser_sigma_hit" in m for m in self.messages(Log.ERROR)))
+        self.assertTrue(any("reconfigured:" in m for m in self.messages(Log.INFO)))
+
     def test_the_yamls_values_are_taken(self):
         # the start pose of the YAML (amcl's habit), not a global start
         self.assertTrue(any("initial pose" in m for m in self.messages(Log.INFO)), self.messages(Log.INFO))
