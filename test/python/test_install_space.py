@@ -2,6 +2,7 @@
 tool, a launch file, and a downstream catkin package that includes the core's headers and links
 the core, with nothing of the source or devel space on the paths."""
 import os
+import shutil
 import subprocess
 
 import cv2
@@ -15,13 +16,21 @@ DEVEL_VARS = ("ROS_PACKAGE_PATH", "PYTHONPATH", "CMAKE_PREFIX_PATH", "LD_LIBRARY
 
 @pytest.fixture(scope="module")
 def install_space():
+    """The build installed into its configured prefix (the Makefile's: build/install), removed
+    afterwards: a second copy of the launch files under the source tree would make
+    `roslaunch canopy_mcl X.launch` ambiguous for the tests that follow."""
     cache = os.path.join(BUILD, "CMakeCache.txt")
     if not os.path.isfile(cache):
         pytest.skip(f"no build at {BUILD}")
     prefix = next(line.split("=", 1)[1].strip() for line in open(cache) if line.startswith("CMAKE_INSTALL_PREFIX:"))
+    if not os.path.realpath(prefix).startswith(os.path.realpath(BUILD) + os.sep):
+        pytest.skip(f"the install prefix {prefix} is not the build's own (build/install): not installing there")
     done = subprocess.run(["cmake", "--install", BUILD], capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
-    return prefix
+    try:
+        assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+        yield prefix
+    finally:
+        shutil.rmtree(prefix, ignore_errors=True)
 
 
 def in_install(prefix, command, env=None, timeout=600, **kwargs):
