@@ -118,27 +118,30 @@ class LocalizationNodelet : public nodelet::Nodelet {
 
   // /diagnostics (diagnostic_updater, once a second): OK while converged, WARN while searching
   // or without scans for 5 s, ERROR without a map; the scan rate, update time and the counts.
+  // Timers read what onScan left in the snapshot (snapshot_mutex_), never the filter's mutex: a
+  // timer waiting out a long update would hold one of the manager's threads, and tf behind it.
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& s) {
-    std::lock_guard<std::mutex> lock(mutex_);
+    std::lock_guard<std::mutex> lock(snapshot_mutex_);
     const ros::WallTime now = ros::WallTime::now();
     const double window = (now - diagnostics_since_).toSec();
     const double rate = window > 0 ? scans_since_ / window : 0.0;
     const double update_ms = updates_since_ ? 1e3 * update_seconds_since_ / updates_since_ : 0.0;
-    if (!localizer_)
+    const PoseEstimate& e = snapshot_estimate_;
+    if (!have_map_)
       s.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "no map");
     else if (scans_since_ == 0 && (now - last_scan_wall_).toSec() > 5.0)
       s.summary(diagnostic_msgs::DiagnosticStatus::WARN, "no scans for 5 s");
-    else if (!last_estimate_.converged)
+    else if (!e.converged)
       s.summary(diagnostic_msgs::DiagnosticStatus::WARN, "searching: not converged");
     else
       s.summary(diagnostic_msgs::DiagnosticStatus::OK, "converged");
-    s.add("converged", last_estimate_.converged);
-    s.add("cluster weight", last_estimate_.cluster_weight);
-    s.add("particles", last_estimate_.particles);
+    s.add("converged", e.converged);
+    s.add("cluster weight", e.cluster_weight);
+    s.add("particles", e.particles);
     s.add("scan rate (Hz)", rate);
     s.add("mean update time (ms)", update_ms);
     s.add("dropped scans", static_cast<uint32_t>(dropped_scans_));
-    s.add("lost scans", lost_scans_);
+    s.add("lost scans", static_cast<uint32_t>(lost_scans_));
     scans_since_ = updates_since_ = 0;
     update_seconds_since_ = 0;
     diagnostics_since_ = now;
@@ -191,10 +194,13 @@ class LocalizationNodelet : public nodelet::Nodelet {
   // amcl's save_pose_rate: the last estimate as ~initial_pose_* and ~initial_cov_*, so that a
   // restart resumes there.
   void savePose() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (!localizer_ || !have_map_to_odom_) return;
+    PoseEstimate e;
+    {
+      std::lock_guard<std::mutex> lock(snapshot_mutex_);
+      if (!snapshot_published_) return;
+      e = snapshot_estimate_;
+    }
     ros::NodeHandle& pnh = getPrivateNodeHandle();
-    const PoseEstimate& e = last_estimate_;
     pnh.setParam("initial_pose_x", e.mean.x);
     pnh.setParam("initial_pose_y", e.mean.y);
     pnh.setParam("initial_pose_a", e.mean.phi);
@@ -402,8 +408,11 @@ class LocalizationNodelet : public nodelet::Nodelet {
       NODELET_WARN_THROTTLE(5.0, "no usable map yet; scan ignored");
       return;
     }
-    ++scans_since_;
-    last_scan_wall_ = ros::WallTime::now();
+    {
+      std::lock_guard<std::mutex> snapshot(snapshot_mutex_);
+      ++scans_since_;
+      last_scan_wall_ = ros::WallTime::now();
+    }
     if (msg->header.stamp < last_stamp_) {  // out of order: older than the scan updated on
       ++dropped_scans_;
       return;
@@ -442,7 +451,6 @@ class LocalizationNodelet : public nodelet::Nodelet {
       return;
     }
     force_update_ = false;
-    if (r.updated) ++updates_since_, update_seconds_since_ += r.seconds;
     if (r.publish) {  // amcl's rule: after resampling (and the first update after a start)
       last_estimate_ = localizer_->estimate();  // clustering: once per publication
       logConfidence(last_estimate_);
@@ -450,6 +458,12 @@ class LocalizationNodelet : public nodelet::Nodelet {
       publishCloud(msg->header.stamp, true);
     } else if (tf_broadcast_ && have_map_to_odom_) {
       sendMapToOdom(msg->header.stamp);
+    }
+    {
+      std::lock_guard<std::mutex> snapshot(snapshot_mutex_);
+      if (r.updated) ++updates_since_, update_seconds_since_ += r.seconds;
+      snapshot_estimate_ = last_estimate_;
+      snapshot_published_ = have_map_to_odom_;
     }
     if (r.updated) publishStats(msg->header.stamp, last_estimate_, r);  // every update: the held estimate's flag
   }
@@ -509,7 +523,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     if (last_seq_ != 0 && seq > last_seq_ + 1) {
       lost_scans_ += seq - last_seq_ - 1;
       NODELET_WARN_THROTTLE(5.0, "%u scans lost so far (gaps in header.seq): the stream outruns the "
-                            "filter; raise ~scan_queue_size or slow the stream", lost_scans_);
+                            "filter; raise ~scan_queue_size or slow the stream", lost_scans_.load());
     }
     last_seq_ = seq;
   }
@@ -599,8 +613,12 @@ class LocalizationNodelet : public nodelet::Nodelet {
   std::unique_ptr<ReconfigureServer> reconfigure_;
   nav_msgs::OccupancyGridConstPtr last_map_;
   ros::WallTime diagnostics_since_ = ros::WallTime::now(), last_scan_wall_ = ros::WallTime::now();
+  // What the timers read (diagnostics, save_pose_rate), under snapshot_mutex_.
+  std::mutex snapshot_mutex_;
   uint32_t scans_since_ = 0, updates_since_ = 0;  // since the last diagnostics
   double update_seconds_since_ = 0;
+  PoseEstimate snapshot_estimate_;
+  bool snapshot_published_ = false;
   bool have_map_to_odom_ = false;
   PoseEstimate last_estimate_;  // the last published one: FilterStats between publications
   int scan_queue_size_ = 100;
@@ -608,7 +626,8 @@ class LocalizationNodelet : public nodelet::Nodelet {
   std::string last_refusal_;  // the core's last reason to ignore a scan, and when it was said
   ros::WallTime last_refusal_time_;
   ros::Time last_stamp_, last_arrival_;  // of the last scan updated on, and of the last arrived
-  uint32_t last_seq_ = 0, lost_scans_ = 0;
+  uint32_t last_seq_ = 0;
+  std::atomic<uint32_t> lost_scans_{0};
   std::atomic<uint32_t> dropped_scans_{0};  // also counted by the tf filter's failure callback
   tf2::Transform map_to_odom_;
   std::mutex mutex_, odom_mutex_;
