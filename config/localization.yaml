@@ -27,10 +27,10 @@ global_candidates_per_bin: 10  # global start: candidates per KLD bin weighed wi
 kld_resampler: amcl
 selective_resampling: false    # true: resample only when the effective sample size is below half (amcl's)
 
-# Heading of global-localization and recovery particles. The paper narrowed amcl's +-pi to
-# +-5 deg (+-0.087 rad); set -3.1416 / 3.1416 to estimate the heading too.
-initial_heading_min: -0.087
-initial_heading_max: 0.087
+# Heading of global-localization and recovery particles: amcl's +-pi (an unknown heading). The
+# paper narrowed it to +-5 deg for a vehicle that never turns: heading:=narrow (heading_narrow.yaml).
+initial_heading_min: -3.141592653589793
+initial_heading_max: 3.141592653589793
 
 # Laser model: likelihood_field (amcl's: 1 + sum p^3, the default, converges better here, see
 # README) or mrpt_likelihood_field (MRPT's lmLikelihoodField_Thrun: product of beam likelihoods)

@@ -17,8 +17,8 @@
   <arg name="params" default="$(find canopy_mcl)/config/localization.yaml"/>
   <arg name="vehicle" default="omni" doc="omni (the paper's, heading 0) or diff (a differential-drive robot that
        turns; the filters' odom_model_type then diff-corrected)"/>
-  <arg name="heading" default="" doc="narrow (the paper's +-0.087 rad) or full (+-pi, an unknown heading): the
-       global start's heading range over the parameters' (empty: the parameters' own)"/>
+  <arg name="heading" default="narrow" doc="narrow (the paper's +-0.087 rad, as run_experiment) or full (+-pi,
+       amcl's: an unknown heading): the global start's heading range over the parameters' (empty: the parameters' own)"/>
 
   <param name="/use_sim_time" value="true"/>
   <node pkg="nodelet" type="nodelet" name="experiment_manager" args="manager" output="screen"/>

@@ -21,8 +21,9 @@
   <arg name="camera_compass_frame" default="" doc="an ENU frame with the camera's under it (empty: robot_compass_frame)"/>
   <arg name="perception_params" default="$(find canopy_mcl)/config/perception.yaml"/>
   <arg name="localization_params" default="$(find canopy_mcl)/config/localization.yaml"/>
-  <arg name="heading" default="" doc="narrow (the paper's +-0.087 rad) or full (+-pi, an unknown heading): the
-       global start's heading range over the parameters' (empty: the parameters' own)"/>
+  <arg name="heading" default="" doc="narrow (the paper's +-0.087 rad: a robot that starts facing the image's
+       x axis) or full (+-pi, amcl's: an unknown heading): the global start's heading range over the parameters'
+       (empty: the parameters' own; localization.yaml's is amcl's)"/>
   <arg name="fix" default="true" doc="publish amcl_fix (sensor_msgs/NavSatFix) for a georeferenced map"/>
   <arg name="use_sim_time" default="false"/>
   <arg name="rviz" default="false"/>

@@ -28,6 +28,11 @@ enum class LaserModel {
   kMrptLikelihoodField,  // MRPT's lmLikelihoodField_Thrun: product of beam likelihoods
 };
 
+// The paper's one change to amcl's defaults: global-localization and recovery particles take
+// headings within +-5 deg (its vehicle never turns and the UAV images are north-up). The
+// "paper" preset (heading "narrow" in the tools and launch files); amcl's +-pi is the default.
+inline constexpr double kPaperHeadingRange = 0.087;  // rad
+
 struct LocalizerParams {
   int min_particles = 1000;              // also known as amcl's min_particles
   int max_particles = 20000;             // max_particles
@@ -61,8 +66,8 @@ struct LocalizerParams {
   // often none (bench/global_start_diagnosis.py). 10 leaves a bin without a candidate with
   // probability e^-10; 0: amcl's start.
   double global_candidates_per_bin = 10;
-  double initial_heading_min = -0.087;   // rad: global/recovery particles' heading range (the
-  double initial_heading_max = 0.087;    // paper's change to amcl, whose range is +-pi)
+  double initial_heading_min = -M_PI;    // rad: global/recovery particles' heading range
+  double initial_heading_max = M_PI;     // (amcl's; the paper narrowed it: kPaperHeadingRange)
   LaserModel laser_model = LaserModel::kLikelihoodField;  // laser_model_type
   KldResampler resampler = KldResampler::kAmcl;           // kld_resampler
   bool selective_resampling = false;     // selective_resampling: resample only when N_eff < N / 2

@@ -546,6 +546,7 @@ PYBIND11_MODULE(_core, m) {
   m.doc() = "canopy_mcl C++ core: perception, virtual scans, planning, localization";
   const CanopyExtractorParams defaults;
   m.attr("PAPER_MIN_AREA_M2") = kPaperMinAreaM2;
+  m.attr("PAPER_HEADING_RANGE") = kPaperHeadingRange;
   m.attr("scan_window_margin_m") = kScanWindowMarginM;
   m.def("format_columns_csv", &formatColumnsCsv, py::arg("names"), py::arg("columns"),
         "CSV text (bytes) of equal-length 1-D columns: floats as %.9g, NaN empty, integers and booleans as "

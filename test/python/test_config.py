@@ -53,7 +53,10 @@ def test_the_launch_files_heading_ranges_are_the_packages(name):
 
 
 def test_presets_and_refusals():
-    assert parameters.preset("paper") == parameters.defaults()
+    # The paper's parameters are the defaults (amcl's) with its narrow heading range.
+    assert parameters.preset("paper") == {**parameters.defaults(), **parameters.heading("narrow")}
+    assert parameters.heading("full") == {k: parameters.defaults()[k] for k in parameters.HEADING_KEYS}
+    assert parameters.heading("full")["initial_heading_max"] == pytest.approx(math.pi)
     with pytest.raises(ValueError, match="unknown localizer preset"):
         parameters.preset("fastest")
     with pytest.raises(ValueError, match="laser_sigma_hit: must be in"):

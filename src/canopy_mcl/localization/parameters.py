@@ -8,25 +8,27 @@ import sys
 
 from canopy_mcl import _core
 
-# Named presets: overrides of the table's defaults (the defaults are the paper's amcl.launch).
-PRESETS = {
-    "paper": {},
-}
-
-# The heading range of global localization and recovery: the paper's +-0.087 rad (the table's
-# default) or amcl's full circle. A robot that starts with an unknown heading needs "full".
+# The heading range of global localization and recovery: amcl's full circle (the table's
+# default: a robot whose heading is unknown) or the paper's +-0.087 rad (its vehicle never turns).
 HEADING_KEYS = ("initial_heading_min", "initial_heading_max")
 HEADINGS = ("narrow", "full")
+PAPER_HEADING = {"initial_heading_min": -_core.PAPER_HEADING_RANGE, "initial_heading_max": _core.PAPER_HEADING_RANGE}
+
+# Named presets: overrides of the table's defaults (the defaults are the paper's amcl.launch but
+# for the heading range, which the paper narrowed from amcl's).
+PRESETS = {
+    "paper": dict(PAPER_HEADING),
+}
 
 
 def heading(name):
     """{initial_heading_min, initial_heading_max} of a named heading range: narrow (the
-    paper's, the defaults) or full (-pi, pi)."""
+    paper's preset) or full (-pi, pi: the defaults, amcl's)."""
     if name == "narrow":
+        return dict(PAPER_HEADING)
+    if name == "full":
         d = defaults()
         return {k: d[k] for k in HEADING_KEYS}
-    if name == "full":
-        return {"initial_heading_min": -math.pi, "initial_heading_max": math.pi}
     raise ValueError(f"unknown heading '{name}' (known: {', '.join(HEADINGS)})")
 
 
