@@ -85,6 +85,8 @@ struct UpdateReport {
   // this is set.
   bool publish = false;
   bool seeded = false;       // the global search drew particles from this scan (its start or a reseed)
+  bool start_pose_refused = false;  // a remembered start pose that this scan fits worse than a
+                                    // place elsewhere: a global search started from the scan
   bool scan_skipped = false; // every beam invalid (vehicle hidden): motion update only
   int valid_beams = 0;       // beams the laser model used
   int skipped_beams = 0;     // valid beams left out by beam skipping (do_beamskip)
@@ -93,6 +95,12 @@ struct UpdateReport {
   double fit = 0;            // this update's expected per-beam fit under the prior weights
   double seconds = 0;        // time spent in the update
 };
+
+// What a start pose is: given by a person (initialpose: kept whatever the scans say, as amcl
+// does), or remembered (initial_pose_* parameters, perhaps saved by an earlier run of a robot
+// that has moved since): the first scans check a remembered pose, and where a place elsewhere
+// fits those scans better, a global search starts instead.
+enum class StartPose { kGiven, kRemembered };
 
 class Localizer {
  public:
@@ -107,9 +115,11 @@ class Localizer {
   // A new run on the same map, as if constructed with this seed (global localization, no
   // odometry reference), without rebuilding the likelihood field and free-cell list.
   void restart(uint64_t seed);
-  // Particles drawn around a pose (initialpose). Throws std::invalid_argument for a pose outside
-  // the map or a covariance that is not finite and positive semi-definite; the state is kept.
-  void setPose(const mrpt::math::TPose2D& mean, const Eigen::Matrix3d& covariance);
+  // Particles drawn around a pose (initialpose, or a remembered one: StartPose). Throws
+  // std::invalid_argument for a pose outside the map or a covariance that is not finite and
+  // positive semi-definite; the state is kept.
+  void setPose(const mrpt::math::TPose2D& mean, const Eigen::Matrix3d& covariance,
+               StartPose kind = StartPose::kGiven);
 
   // One odometry pose (odom frame) and the scan taken there. The filter updates when the
   // odometry moved more than update_min_d / update_min_a since the last update (or `force`,
@@ -156,6 +166,10 @@ class Localizer {
   // of the scan finds a better place (betterPlaceElsewhere) is seeded again instead.
   void endSearchIfSettled(const ScanBeams& beams, UpdateReport& report);
   bool betterPlaceElsewhere(const ScanBeams& beams);
+  // A remembered start pose's check at one of its first scans (StartPose::kRemembered,
+  // global_search::kStartPoseChecks); returns whether it was refused, the global search then
+  // waiting for this scan.
+  bool refuseStartPose(const ScanBeams& beams);
   // The search's particles: `kept` drawn by weight from the current set (0 at the start; half
   // when a scan sees more canopy), the rest seeded poses.
   double seedFromScan(const ScanBeams& beams, size_t kept);
@@ -198,6 +212,8 @@ class Localizer {
   bool seed_pending_ = false;        // global localization waits for its first scan
   bool publish_pending_ = true;      // the first update after a start publishes (UpdateReport::publish)
   bool searching_ = false;           // a seeded global search, until the filter first settles
+  bool check_start_pose_ = false;    // a remembered start pose, until its scans have checked it
+  int start_pose_checks_ = 0, start_pose_contradictions_ = 0;  // its checks, and those that refused it
   double seeded_reach_ = 0;          // reach (m) of the scan the search was last seeded from
   int settle_checks_ = 0;            // betterPlaceElsewhere's checks in this search
   CanopyMap map_info_;               // size, resolution, origin (image dropped)

@@ -58,6 +58,13 @@ constexpr int kSettleChecks = 3;
 constexpr double kSamePlaceXy = 1.0;
 constexpr double kSamePlacePhi = 0.3;
 
+// A remembered start pose (StartPose::kRemembered) is checked the same way on its first
+// kStartPoseChecks scans, and refused when at least kStartPoseRefusals of them fit a place
+// elsewhere better: one scan can fit another place a little better than the robot's (alike rows),
+// a robot carried elsewhere does so scan after scan.
+constexpr int kStartPoseChecks = 3;
+constexpr int kStartPoseRefusals = 2;
+
 // The sigma (m) of the climb's levels. Capped, the candidates are `thinning` times fewer than
 // global_candidates_per_bin asks, and their spacing in position and heading grows by its cube
 // root; so does the first level's sigma, from sigma_hit (where the candidates are as dense as

@@ -240,6 +240,7 @@ void Localizer::globalLocalization() {
   searching_ = seed_pending_;
   seeded_reach_ = 0;
   settle_checks_ = 0;
+  check_start_pose_ = false;
   publish_pending_ = true;
 }
 
@@ -333,6 +334,21 @@ void Localizer::endSearchIfSettled(const ScanBeams& beams, UpdateReport& report)
 // nearly as well, and the place nearer the truth was never among the climbed candidates. When
 // it first settles, a fresh search of this scan asks whether a place elsewhere fits better than
 // the settled one, each climbed to its best fit on sigma_hit's weight.
+// The settle check's question, asked of a remembered pose: a robot switched off and carried
+// elsewhere, or parameters left on the server by an earlier launch, leave a pose the filter
+// would otherwise hold on to (its recovery starts only once it settles, and it settles there).
+bool Localizer::refuseStartPose(const ScanBeams& beams) {
+  ++start_pose_checks_;
+  start_pose_contradictions_ += betterPlaceElsewhere(beams);
+  if (start_pose_contradictions_ >= global_search::kStartPoseRefusals) {
+    globalLocalization();
+    return true;
+  }
+  const int left = global_search::kStartPoseChecks - start_pose_checks_;
+  if (start_pose_contradictions_ + left < global_search::kStartPoseRefusals) check_start_pose_ = false;  // kept
+  return false;
+}
+
 bool Localizer::betterPlaceElsewhere(const ScanBeams& beams) {
   const global_search::LevelBeams fine(*field_, beams, 1.0);
   TPose2D settled = estimate().mean;
@@ -377,7 +393,7 @@ void Localizer::restart(uint64_t seed) {
   globalLocalization();
 }
 
-void Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& cov) {
+void Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& cov, StartPose kind) {
   const double x0 = map_info_.origin_x, y0 = map_info_.origin_y;
   const double x1 = x0 + map_info_.width() * map_info_.resolution;
   const double y1 = y0 + map_info_.height() * map_info_.resolution;
@@ -403,6 +419,8 @@ void Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& cov) {
   }
   recovery_.reset();
   seed_pending_ = searching_ = false;
+  check_start_pose_ = kind == StartPose::kRemembered;
+  start_pose_checks_ = start_pose_contradictions_ = 0;
   publish_pending_ = true;
 }
 
@@ -520,6 +538,7 @@ UpdateReport Localizer::update(const TPose2D& odom, const Scan& scan, bool force
   ScanBeams beams = inRobotFrame(selectBeams(scan.ranges, scan.angle_min, scan.angle_increment, range_max,
                                              params_.laser.max_beams, range_min),
                                  scan.mounting);
+  if (check_start_pose_ && beams.size() > 0) report.start_pose_refused = refuseStartPose(beams);
   // The weights this scan updates (linear, the largest 1): for beam skipping and the fit.
   if (!seed_pending_) resample_.prior_total = linearWeights(filter_->m_particles, resample_.prior, params_.threads);
   // Beam skipping (not for the seeded start's candidates: there is no particle set to agree yet).

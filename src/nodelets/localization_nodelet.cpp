@@ -175,7 +175,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
                                 readNodeParam<double>(pnh, "initial_cov_aa"));
       initial_pose_ = std::make_tuple(mrpt::math::TPose2D(x, y, a), var);
       NODELET_INFO("start pose from ~initial_pose_x/y/a (%.2f, %.2f, %.2f)%s", x, y, a,
-                   save_pose_rate_ > 0 ? ": the last run's saved pose if it set them (save_pose_rate); "
+                   save_pose_rate_ > 0 ? ": the last run's saved pose if it set them (save_pose_rate), checked by the first scans; "
                                          "delete them or call global_localization for a global start" : "");
     }
   }
@@ -303,7 +303,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     if (initial_pose_) {
       const auto& [pose, var] = *initial_pose_;
       try {
-        localizer_->setPose(pose, var.asDiagonal());
+        localizer_->setPose(pose, var.asDiagonal(), StartPose::kRemembered);  // its first scans check it
         return true;
       } catch (const std::invalid_argument& e) {
         NODELET_ERROR("~initial_pose_x/y/a: %s; starting with global localization", e.what());
@@ -451,6 +451,9 @@ class LocalizationNodelet : public nodelet::Nodelet {
       return;
     }
     force_update_ = false;
+    if (r.start_pose_refused)
+      NODELET_WARN("~initial_pose_x/y/a: the first scans fit a place elsewhere better than this pose (a saved pose "
+                   "of a robot moved since, or parameters of an earlier launch?); global localization");
     if (r.publish) {  // amcl's rule: after resampling (and the first update after a start)
       last_estimate_ = localizer_->estimate();  // clustering: once per publication
       logConfidence(last_estimate_);

@@ -519,6 +519,48 @@ TEST(Localizer, AThinnedSearchDoesNotEndWhereAnotherPlaceFitsBetter) {
   EXPECT_GE(found, 77) << "the estimate ended within 0.5 m of the robot in " << found << " of " << runs << " runs";
 }
 
+// A restart resumes from the pose an earlier run saved (save_pose_rate), unless the robot has
+// been carried elsewhere since: then the first scan fits another place better, and a global
+// search starts from it. A pose a person gives (initialpose) is kept, as amcl keeps it.
+TEST(Localizer, ARememberedStartPoseThatTheScanContradictsStartsAGlobalSearch) {
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  const VirtualScanner scanner;
+  const Eigen::Matrix3d cov = Eigen::Vector3d(0.1, 0.1, 0.01).asDiagonal();
+  struct Outcome {
+    bool refused = false;
+    double final_error = 0;
+  };
+  const auto run = [&](const TPose2D& start, StartPose kind, uint64_t seed) {
+    LocalizerParams p;
+    p.seed = seed;
+    Localizer loc(map, p);
+    loc.setPose(start, cov, kind);
+    Outcome o;
+    TPose2D truth;
+    for (double t = 0; t < 15; t += 0.1) {  // east along the aisle y = 8.55 at 1 m/s
+      truth = TPose2D(6 + t, 8.55, 0.0);
+      o.refused |= loc.update(truth, castScan(mask, map, scanner, truth), true).start_pose_refused;
+    }
+    const TPose2D e = loc.estimate().mean;
+    o.final_error = std::hypot(e.x - truth.x, e.y - truth.y);
+    return o;
+  };
+  const TPose2D where_it_is(6, 8.55, 0), elsewhere(20, 15.65, 0);  // elsewhere: the next aisle, 14 m on
+  int kept = 0, refused = 0, found = 0;
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    const Outcome resumed = run(where_it_is, StartPose::kRemembered, seed);
+    kept += !resumed.refused && resumed.final_error < 0.5;
+    const Outcome moved = run(elsewhere, StartPose::kRemembered, seed);
+    refused += moved.refused;
+    found += moved.final_error < 0.5;
+    EXPECT_FALSE(run(elsewhere, StartPose::kGiven, seed).refused) << "seed " << seed << ": a given pose is kept";
+  }
+  EXPECT_EQ(kept, 8) << "a restart where the robot is resumed there in " << kept << " of 8 seeds";
+  EXPECT_GE(refused, 7) << "a pose 14 m off was refused in " << refused << " of 8 seeds";
+  EXPECT_GE(found, 7) << "and the search found the robot in " << found << " of 8";
+}
+
 TEST(Localizer, TheSearchSeedsAgainFromAScanThatSeesMoreCanopy) {
   // A start where the scan sees little (5 beams): the search seeds again from the first scan
   // with kReseedGain times its reach, until the filter settles; never after an initial pose.
