@@ -12,7 +12,7 @@ find_package(catkin REQUIRED COMPONENTS
   roscpp nodelet pluginlib std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs
   tf2 tf2_ros tf2_msgs tf2_geometry_msgs message_filters cv_bridge image_transport message_generation
   diagnostic_updater dynamic_reconfigure)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(Eigen3 REQUIRED)
 find_package(OpenMP REQUIRED)  # the filter's threads (LocalizerParams::threads)
 find_package(yaml-cpp REQUIRED)
@@ -75,6 +75,7 @@ catkin_package(
 add_library(canopy_mcl_core
   src/core/canopy_extractor.cpp
   src/core/crown_segmentation.cpp
+  src/core/camera_ground.cpp
   src/core/seeded_watershed.cpp
   src/core/valid_area.cpp
   src/core/virtual_scanner.cpp
@@ -158,6 +159,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_canopy_extractor canopy_mcl_core gtest_main)
   catkin_add_gtest(test_crown_segmentation test/gtest/test_crown_segmentation.cpp)
   target_link_libraries(test_crown_segmentation canopy_mcl_core gtest_main)
+  catkin_add_gtest(test_camera_ground test/gtest/test_camera_ground.cpp)
+  target_link_libraries(test_camera_ground canopy_mcl_core gtest_main)
   catkin_add_gtest(test_virtual_scanner test/gtest/test_virtual_scanner.cpp)
   target_link_libraries(test_virtual_scanner canopy_mcl_core gtest_main)
   catkin_add_gtest(test_canopy_map test/gtest/test_canopy_map.cpp)

@@ -1,0 +1,107 @@
+// A camera above the ground: where its pixels fall on a horizontal plane, the image resampled onto
+// that plane (a ground patch at a chosen scale), and the view such a camera has of a top-view
+// world whose crowns stand above the ground (for flights rendered as a UAV records them).
+//
+// Frames: the world is gravity-aligned, x east, y north, z up (REP 103's ENU), the ground the
+// plane z = 0; the camera's optical frame is REP 103's (x right, y down, z forward along the axis).
+// Intrinsics are sensor_msgs/CameraInfo's: K, and plumb_bob's D (k1, k2, p1, p2, k3), OpenCV's model.
+//
+// Why planes above the ground: a crown's outline is at its top, h above the ground. Projected onto
+// z = 0 through a camera at height H, a point of it at horizontal distance d from the nadir lands
+// d * h / (H - h) farther out than it stands (relief displacement: 1.6 m for a 4 m crown 10 m off
+// nadir from 25 m, eight times the likelihood's sigma). Projected onto z = h, it lands where it
+// stands, as an orthophoto map shows it.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <optional>
+#include <vector>
+
+namespace canopy_mcl {
+
+struct PinholeCamera {
+  int width = 0, height = 0;       // pixels
+  cv::Matx33d K = cv::Matx33d::eye();
+  std::vector<double> D;           // plumb_bob (k1, k2, p1, p2[, k3]); empty: no distortion
+
+  // A camera whose horizontal field of view is `horizontal_fov` (rad), square pixels, the
+  // principal point at the image's centre.
+  static PinholeCamera withFieldOfView(int width, int height, double horizontal_fov, std::vector<double> D = {});
+  // Throws std::invalid_argument naming the problem: a non-positive size or focal length,
+  // non-finite values, or D of another length than 0, 4 or 5.
+  void check() const;
+};
+
+struct CameraPose {
+  cv::Matx33d rotation = cv::Matx33d::eye();  // world from optical frame (its columns: the optical
+                                              // x, y, z axes in the world)
+  cv::Vec3d position;                         // m, world; position[2]: the height above the ground
+};
+
+// A camera at (x, y, height) looking down: with no tilt its optical axis points at the nadir and
+// the image's x axis (its columns) along the world heading `yaw` (rad, counter-clockwise from
+// east), so the image's top looks along yaw + pi/2. Tilt: the camera turned about its own x axis
+// by `tilt_x` (the image's top away from the nadir for positive values) and then about its y axis
+// by `tilt_y` (rad).
+CameraPose nadirCamera(double x, double y, double height, double yaw, double tilt_x = 0, double tilt_y = 0);
+
+// The world point (x, y) where pixel `px`'s ray meets the plane z = plane_z; none when the ray
+// does not descend to it (a pixel above the horizon, or a camera below the plane).
+std::optional<cv::Point2d> groundPoint(const PinholeCamera& camera, const CameraPose& pose, cv::Point2d px,
+                                       double plane_z = 0);
+
+// The pixel (distorted: where the image shows it) that sees the world point; none behind the camera.
+std::optional<cv::Point2d> imagePoint(const PinholeCamera& camera, const CameraPose& pose, const cv::Point3d& world);
+
+// A north-up patch of a plane (rows go south): cell (col, row) has its centre at world
+// (corner.x + col * metres_per_pixel, corner.y - row * metres_per_pixel).
+struct GroundPatch {
+  cv::Mat image;                // the camera's image resampled onto the plane (the image's type)
+  cv::Mat valid;                // CV_8UC1, 255 where the camera sees the cell
+  cv::Point2d corner;           // world x, y of the top-left cell's centre
+  double metres_per_pixel = 0;
+  // The patch's pixel coordinates (x right, y down) of a world point.
+  cv::Point2d pixelOf(cv::Point2d world) const {
+    return {(world.x - corner.x) / metres_per_pixel, (corner.y - world.y) / metres_per_pixel};
+  }
+};
+
+// The image resampled onto the plane z = plane_z, over the square of half-width `half_width_m`
+// around `centre` (world x, y), at `metres_per_pixel`: each cell takes the image at the pixel that
+// sees its centre (`interpolation`: cv::INTER_LINEAR for colour, cv::INTER_NEAREST for masks).
+// Throws std::invalid_argument on an image of another size than the camera's, a bad camera, or a
+// non-positive or non-finite scale or half-width.
+GroundPatch projectToGround(const cv::Mat& image, const PinholeCamera& camera, const CameraPose& pose,
+                            cv::Point2d centre, double half_width_m, double metres_per_pixel, double plane_z = 0,
+                            int interpolation = 1 /* cv::INTER_LINEAR */);
+
+// A top-view world to render: an orthophoto (north-up, as GroundPatch's grid) and the height above
+// the ground of what each of its pixels shows (crowns; 0: the ground).
+struct TopViewWorld {
+  cv::Mat bgr;                  // CV_8UC3
+  cv::Mat height;               // CV_32FC1 of bgr's size, m
+  cv::Point2d corner;           // world x, y of the top-left pixel's centre
+  double metres_per_pixel = 0;
+};
+
+// The camera's view of a top-view world, each pixel's ray marched down through the height field
+// (in steps of the world's pixels): it shows the first pixel of the world whose surface it passes
+// beneath, or the ground where it reaches it. A crown seen obliquely then stands out of the ground
+// as it does in a low flight's frame (its top shifted outward, the ground behind it hidden); its
+// sides take its top's colours. Rays that leave the world show `fill`. Rays are computed once per
+// camera.
+class ViewRenderer {
+ public:
+  explicit ViewRenderer(const PinholeCamera& camera);  // throws as PinholeCamera::check
+  // Throws std::invalid_argument on an empty or non-BGR world, a height field of another size or
+  // type, a non-positive scale, or a camera not above the world's highest point.
+  cv::Mat render(const TopViewWorld& world, const CameraPose& pose, const cv::Scalar& fill = {}) const;
+  const PinholeCamera& camera() const { return camera_; }
+
+ private:
+  PinholeCamera camera_;
+  std::vector<cv::Vec3f> rays_;  // per pixel, row-major: the ray's direction in the optical frame (z = 1)
+};
+
+}  // namespace canopy_mcl

@@ -1,0 +1,135 @@
+// The camera above the ground: pixels to the ground and back, a rendered view projected back onto
+// the ground it shows, and the relief displacement of crowns and what projecting at their height undoes.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "canopy_mcl/camera_ground.h"
+
+using namespace canopy_mcl;
+
+namespace {
+
+// The default flight profile's camera: 1920 x 1080 at 80 degrees, k1 = -0.1.
+PinholeCamera flightCamera(int width = 1920, int height = 1080) {
+  return PinholeCamera::withFieldOfView(width, height, 80 * M_PI / 180, {-0.1, 0, 0, 0, 0});
+}
+
+// A flat world textured with smooth noise (features at every scale a pixel or more), 0.026 m/px.
+TopViewWorld noiseWorld(int size, cv::Point2d corner) {
+  TopViewWorld w;
+  w.metres_per_pixel = 0.026;
+  w.corner = corner;
+  cv::Mat noise(size, size, CV_8UC3);
+  cv::RNG rng(7);
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
+  cv::GaussianBlur(noise, w.bgr, cv::Size(), 2.0);
+  cv::normalize(w.bgr, w.bgr, 0, 255, cv::NORM_MINMAX);
+  w.height = cv::Mat::zeros(size, size, CV_32FC1);
+  return w;
+}
+
+}  // namespace
+
+TEST(CameraGround, APixelsGroundPointProjectsBackToIt) {
+  const PinholeCamera camera = flightCamera();
+  const CameraPose pose = nadirCamera(10, 20, 25, 0.7, 0.05, -0.03);
+  for (double u = 0; u < camera.width; u += 191)
+    for (double v = 0; v < camera.height; v += 107) {
+      const auto g = groundPoint(camera, pose, {u, v}, 1.5);
+      ASSERT_TRUE(g) << u << ", " << v;
+      const auto px = imagePoint(camera, pose, {g->x, g->y, 1.5});
+      ASSERT_TRUE(px);
+      EXPECT_NEAR(px->x, u, 1e-3);
+      EXPECT_NEAR(px->y, v, 1e-3);
+    }
+}
+
+TEST(CameraGround, ANadirCameraSeesTheGroundAtItsScaleAndHeading) {
+  const PinholeCamera camera = PinholeCamera::withFieldOfView(1920, 1080, 80 * M_PI / 180);
+  const double yaw = 0.7, height = 25;
+  const CameraPose pose = nadirCamera(10, 20, height, yaw);
+  const cv::Point2d c(camera.K(0, 2), camera.K(1, 2));
+  const auto at = [&](double du, double dv) { return *groundPoint(camera, pose, {c.x + du, c.y + dv}); };
+  EXPECT_NEAR(at(0, 0).x, 10, 1e-9);
+  EXPECT_NEAR(at(0, 0).y, 20, 1e-9);
+  const cv::Point2d right = at(100, 0) - at(0, 0), up = at(0, -100) - at(0, 0);
+  EXPECT_NEAR(std::hypot(right.x, right.y), 100 * height / camera.K(0, 0), 1e-9);  // the ground sampling distance
+  EXPECT_NEAR(std::atan2(right.y, right.x), yaw, 1e-9);                           // the image's x along yaw
+  EXPECT_NEAR(std::atan2(up.y, up.x), yaw + M_PI / 2, 1e-9);                      // its top to the left of it
+  EXPECT_FALSE(groundPoint(camera, nadirCamera(0, 0, 25, 0, M_PI * 0.6), c));      // looking above the horizon
+}
+
+TEST(CameraGround, ARenderedViewProjectsBackOntoTheGroundItShows) {
+  // A tilted, distorted camera over a flat world: the ground patch projected from its view is the
+  // world's texture where the camera sees it.
+  const PinholeCamera camera = flightCamera(960, 540);
+  const TopViewWorld world = noiseWorld(1600, {0, 41.6});
+  const CameraPose pose = nadirCamera(20, 20, 25, 0.4, 0.06, -0.04);
+  const cv::Mat view = ViewRenderer(camera).render(world, pose);
+  const GroundPatch patch = projectToGround(view, camera, pose, {21, 19}, 6, world.metres_per_pixel);
+  ASSERT_GT(cv::countNonZero(patch.valid), 0.9 * patch.valid.total());
+  const cv::Point2d corner = patch.corner;
+  const cv::Rect cells(static_cast<int>(std::lround((corner.x - world.corner.x) / world.metres_per_pixel)),
+                       static_cast<int>(std::lround((world.corner.y - corner.y) / world.metres_per_pixel)),
+                       patch.image.cols, patch.image.rows);
+  cv::Mat diff;
+  cv::absdiff(patch.image, world.bgr(cells), diff);
+  const cv::Scalar mean = cv::mean(diff, patch.valid);
+  EXPECT_LT((mean[0] + mean[1] + mean[2]) / 3, 8.0) << "the texture's range is 0-255";
+}
+
+TEST(CameraGround, ACrownsTopIsDisplacedOutwardUnlessProjectedAtItsHeight) {
+  // A 2 m square crown, 4 m high, its centre 10 m east of the nadir of a camera 25 m up: the
+  // outline of its top in the view (its far edges: the near ones are its sides' feet), projected
+  // onto the ground, lies H / (H - h) times as far from the nadir (its east edge 2.1 m farther
+  // east); projected onto z = 4 m, where it stands.
+  const double H = 25, h = 4, d = 10;
+  const PinholeCamera camera = PinholeCamera::withFieldOfView(1280, 960, 80 * M_PI / 180);
+  TopViewWorld world;
+  world.metres_per_pixel = 0.026;
+  world.corner = {-20, 20};
+  world.bgr = cv::Mat(1540, 1540, CV_8UC3, cv::Scalar(120, 120, 120));
+  world.height = cv::Mat::zeros(world.bgr.size(), CV_32FC1);
+  const cv::Rect top(static_cast<int>((d - 1 - world.corner.x) / 0.026), static_cast<int>((world.corner.y - 1) / 0.026),
+                     static_cast<int>(2 / 0.026), static_cast<int>(2 / 0.026));
+  world.bgr(top).setTo(cv::Scalar(0, 200, 0));
+  // its east and north edges as the world's pixels place them (the nadir at 0, 0)
+  const double top_east = world.corner.x + (top.x + top.width - 0.5) * 0.026;
+  const double top_north = world.corner.y - (top.y - 0.5) * 0.026;
+  world.height(top).setTo(h);
+  const CameraPose pose = nadirCamera(0, 0, H, 0);
+  const cv::Mat view = ViewRenderer(camera).render(world, pose);
+  cv::Mat green;
+  cv::inRange(view, cv::Scalar(0, 150, 0), cv::Scalar(60, 255, 60), green);
+  ASSERT_GT(cv::countNonZero(green), 100);
+  for (const double plane : {0.0, h}) {
+    const GroundPatch patch = projectToGround(green, camera, pose, {d, 0}, 6, 0.026, plane, cv::INTER_NEAREST);
+    const cv::Rect box = cv::boundingRect(patch.image);
+    const double east = patch.corner.x + (box.x + box.width - 0.5) * patch.metres_per_pixel;
+    const double north = patch.corner.y - (box.y - 0.5) * patch.metres_per_pixel;
+    const double scale = plane == 0 ? H / (H - h) : 1.0;
+    EXPECT_NEAR(east, top_east * scale, 0.03) << "projected onto z = " << plane;
+    EXPECT_NEAR(north, top_north * scale, 0.03) << "projected onto z = " << plane;
+  }
+}
+
+TEST(CameraGround, BadInputIsRefusedByName) {
+  EXPECT_THROW(PinholeCamera::withFieldOfView(0, 10, 1.0), std::invalid_argument);
+  PinholeCamera c = PinholeCamera::withFieldOfView(64, 48, 1.0);
+  c.D = {0.1, 0.0};
+  EXPECT_THROW(c.check(), std::invalid_argument);
+  c.D.clear();
+  const cv::Mat wrong(10, 10, CV_8UC1, cv::Scalar(0));
+  EXPECT_THROW(projectToGround(wrong, c, nadirCamera(0, 0, 10, 0), {0, 0}, 1, 0.1), std::invalid_argument);
+  const cv::Mat image(48, 64, CV_8UC1, cv::Scalar(0));
+  EXPECT_THROW(projectToGround(image, c, nadirCamera(0, 0, 10, 0), {0, 0}, 1, 0), std::invalid_argument);
+  TopViewWorld world;
+  world.bgr = cv::Mat(10, 10, CV_8UC3, cv::Scalar(0));
+  world.height = cv::Mat(10, 10, CV_32FC1, cv::Scalar(12));
+  world.metres_per_pixel = 0.1;
+  EXPECT_THROW(ViewRenderer(c).render(world, nadirCamera(0, 0, 10, 0)), std::invalid_argument);  // below the crowns
+}
