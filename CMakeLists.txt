@@ -108,7 +108,7 @@ target_compile_options(canopy_mcl_core PRIVATE -O3 -fno-semantic-interposition)
 set_source_files_properties(src/core/beam_sum.cpp src/core/float_math.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 # ---- Python bindings: canopy_mcl._core -----------------------------------------------------
-pybind11_add_module(_core src/bindings/core_module.cpp)
+pybind11_add_module(_core src/bindings/core_module.cpp src/bindings/camera_bindings.cpp)
 target_link_libraries(_core PRIVATE canopy_mcl_core)
 set_target_properties(_core PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})

@@ -14,6 +14,7 @@
 #include "canopy_mcl/simulated_run.h"
 #include "canopy_mcl/vehicle_detector.h"
 #include "canopy_mcl/virtual_scanner.h"
+#include "camera_bindings.h"
 #include "columns_csv.h"
 #include "ndarray_mat.h"
 
@@ -543,6 +544,7 @@ py::array_t<int32_t> path(const py::array_t<float, py::array::c_style | py::arra
 }  // namespace
 
 PYBIND11_MODULE(_core, m) {
+  bindings::bindCamera(m);
   m.doc() = "canopy_mcl C++ core: perception, virtual scans, planning, localization";
   const CanopyExtractorParams defaults;
   m.attr("PAPER_MIN_AREA_M2") = kPaperMinAreaM2;

@@ -1,0 +1,146 @@
+#include "camera_bindings.h"
+
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "canopy_mcl/camera_ground.h"
+#include "ndarray_mat.h"
+
+namespace py = pybind11;
+
+namespace canopy_mcl::bindings {
+namespace {
+
+using FloatArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using ImageArray = py::array_t<uint8_t, py::array::c_style | py::array::forcecast>;
+
+cv::Matx33d toMatx(const FloatArray& a, const char* what) {
+  if (a.ndim() != 2 || a.shape(0) != 3 || a.shape(1) != 3)
+    throw std::invalid_argument(std::string(what) + " must be 3 x 3");
+  cv::Matx33d m;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) m(i, j) = a.at(i, j);
+  return m;
+}
+
+FloatArray fromMatx(const cv::Matx33d& m) {
+  FloatArray a({3, 3});
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) a.mutable_at(i, j) = m(i, j);
+  return a;
+}
+
+py::object optionalPoint(const std::optional<cv::Point2d>& p) {
+  return p ? py::object(py::make_tuple(p->x, p->y)) : py::object(py::none());
+}
+
+}  // namespace
+
+void bindCamera(py::module_& m) {
+  py::class_<PinholeCamera>(m, "PinholeCamera",
+                            "A pinhole camera with plumb_bob distortion (sensor_msgs/CameraInfo's K and D).")
+      .def(py::init([](int width, int height, const FloatArray& K, std::vector<double> D) {
+             PinholeCamera c;
+             c.width = width, c.height = height, c.K = toMatx(K, "K"), c.D = std::move(D);
+             c.check();
+             return c;
+           }),
+           py::arg("width"), py::arg("height"), py::arg("K"), py::arg("D") = std::vector<double>{})
+      .def_static("with_field_of_view", &PinholeCamera::withFieldOfView, py::arg("width"), py::arg("height"),
+                  py::arg("horizontal_fov"), py::arg("D") = std::vector<double>{},
+                  "Square pixels, the principal point at the centre, horizontal_fov in rad.")
+      .def_readonly("width", &PinholeCamera::width)
+      .def_readonly("height", &PinholeCamera::height)
+      .def_property_readonly("K", [](const PinholeCamera& c) { return fromMatx(c.K); })
+      .def_readonly("D", &PinholeCamera::D);
+  py::class_<CameraPose>(m, "CameraPose", "A camera's pose in the world (ENU, the ground at z = 0).")
+      .def(py::init([](const FloatArray& rotation, const std::vector<double>& position) {
+             if (position.size() != 3) throw std::invalid_argument("position must have 3 values");
+             CameraPose p;
+             p.rotation = toMatx(rotation, "rotation");
+             p.position = cv::Vec3d(position[0], position[1], position[2]);
+             return p;
+           }),
+           py::arg("rotation"), py::arg("position"))
+      .def_property_readonly("rotation", [](const CameraPose& p) { return fromMatx(p.rotation); },
+                             "world from the optical frame (x right, y down, z along the axis)")
+      .def_property_readonly("position", [](const CameraPose& p) {
+        return std::vector<double>{p.position[0], p.position[1], p.position[2]};
+      });
+  m.def("nadir_camera", &nadirCamera, py::arg("x"), py::arg("y"), py::arg("height"), py::arg("yaw"),
+        py::arg("tilt_x") = 0.0, py::arg("tilt_y") = 0.0,
+        "A camera at (x, y, height) looking down, the image's x axis along yaw (rad from east), turned by "
+        "tilt_x about its x axis and then tilt_y about its y axis.");
+  m.def(
+      "ground_point",
+      [](const PinholeCamera& c, const CameraPose& p, std::pair<double, double> px, double plane_z) {
+        return optionalPoint(groundPoint(c, p, {px.first, px.second}, plane_z));
+      },
+      py::arg("camera"), py::arg("pose"), py::arg("pixel"), py::arg("plane_z") = 0.0,
+      "World (x, y) where the pixel's ray meets the plane z = plane_z, or None.");
+  m.def(
+      "image_point",
+      [](const PinholeCamera& c, const CameraPose& p, std::tuple<double, double, double> w) {
+        return optionalPoint(imagePoint(c, p, {std::get<0>(w), std::get<1>(w), std::get<2>(w)}));
+      },
+      py::arg("camera"), py::arg("pose"), py::arg("world"), "The pixel (u, v) that sees the world point, or None.");
+  m.def(
+      "project_to_ground",
+      [](const ImageArray& image, const PinholeCamera& c, const CameraPose& p, std::pair<double, double> centre,
+         double half_width_m, double metres_per_pixel, double plane_z, bool nearest) {
+        const cv::Mat img = matView(image, "project_to_ground");
+        GroundPatch patch;
+        {
+          py::gil_scoped_release release;
+          patch = projectToGround(img, c, p, {centre.first, centre.second}, half_width_m, metres_per_pixel, plane_z,
+                                  nearest ? cv::INTER_NEAREST : cv::INTER_LINEAR);
+        }
+        py::dict d;
+        d["image"] = toArray(patch.image);
+        d["valid"] = toArray(patch.valid);
+        d["corner"] = py::make_tuple(patch.corner.x, patch.corner.y);
+        d["metres_per_pixel"] = patch.metres_per_pixel;
+        return d;
+      },
+      py::arg("image"), py::arg("camera"), py::arg("pose"), py::arg("centre"), py::arg("half_width_m"),
+      py::arg("metres_per_pixel"), py::arg("plane_z") = 0.0, py::arg("nearest") = false,
+      "The image resampled onto the plane z = plane_z: a north-up square around centre (world x, y). Returns a "
+      "dict: image, valid (uint8, 255 where the camera sees the cell), corner (world x, y of the top-left cell's "
+      "centre), metres_per_pixel. nearest: for masks.");
+  py::class_<ViewRenderer>(m, "ViewRenderer", "A camera's view of a top-view world whose crowns stand above the ground.")
+      .def(py::init<const PinholeCamera&>(), py::arg("camera"))
+      .def(
+          "render",
+          [](const ViewRenderer& r, const ImageArray& bgr,
+             const py::array_t<float, py::array::c_style | py::array::forcecast>& height,
+             std::pair<double, double> corner, double metres_per_pixel, const CameraPose& pose,
+             std::vector<double> fill) {
+            TopViewWorld w;
+            w.bgr = matView(bgr, "ViewRenderer.render bgr");
+            const auto info = height.request();
+            if (info.ndim != 2) throw std::invalid_argument("ViewRenderer.render: height must be (H, W) float32");
+            w.height = cv::Mat(static_cast<int>(info.shape[0]), static_cast<int>(info.shape[1]), CV_32FC1, info.ptr);
+            w.corner = {corner.first, corner.second};
+            w.metres_per_pixel = metres_per_pixel;
+            fill.resize(3, 0.0);
+            cv::Mat out;
+            {
+              py::gil_scoped_release release;
+              out = r.render(w, pose, cv::Scalar(fill[0], fill[1], fill[2]));
+            }
+            return toArray(out);
+          },
+          py::arg("bgr"), py::arg("height"), py::arg("corner"), py::arg("metres_per_pixel"), py::arg("pose"),
+          py::arg("fill") = std::vector<double>{0, 0, 0},
+          "The view (BGR uint8, the camera's size) of the world: bgr (H, W, 3) north-up at metres_per_pixel, "
+          "its top-left pixel's centre at corner (world x, y), height (H, W) float32 m above the ground.");
+}
+
+}  // namespace canopy_mcl::bindings
