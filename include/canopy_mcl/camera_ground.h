@@ -83,11 +83,16 @@ struct TopViewWorld {
   cv::Mat height;               // CV_32FC1 of bgr's size, m
   cv::Point2d corner;           // world x, y of the top-left pixel's centre
   double metres_per_pixel = 0;
+  cv::Mat clearance;            // CV_32FC1: pixels to the nearest pixel above the ground, which a
+                                // ray may cross in one step (prepareWorld; the renderer's)
 };
+
+// The world's clearance, once: a ray over open ground then crosses it in a few steps.
+void prepareWorld(TopViewWorld& world);
 
 // The camera's view of a top-view world, each pixel's ray marched down through the height field
 // (in steps of the world's pixels): it shows the first pixel of the world whose surface it passes
-// beneath, or the ground where it reaches it. A crown seen obliquely then stands out of the ground
+// beneath, or the ground where it reaches it (over open ground a step crosses its clearance). A crown seen obliquely then stands out of the ground
 // as it does in a low flight's frame (its top shifted outward, the ground behind it hidden); its
 // sides take its top's colours. Rays that leave the world show `fill`. Rays are computed once per
 // camera.
@@ -95,7 +100,7 @@ class ViewRenderer {
  public:
   explicit ViewRenderer(const PinholeCamera& camera);  // throws as PinholeCamera::check
   // Throws std::invalid_argument on an empty or non-BGR world, a height field of another size or
-  // type, a non-positive scale, or a camera not above the world's highest point.
+  // type, a non-positive scale, a world not prepared, or a camera not above its highest point.
   cv::Mat render(const TopViewWorld& world, const CameraPose& pose, const cv::Scalar& fill = {}) const;
   const PinholeCamera& camera() const { return camera_; }
 

@@ -114,33 +114,39 @@ void bindCamera(py::module_& m) {
       "The image resampled onto the plane z = plane_z: a north-up square around centre (world x, y). Returns a "
       "dict: image, valid (uint8, 255 where the camera sees the cell), corner (world x, y of the top-left cell's "
       "centre), metres_per_pixel. nearest: for masks.");
+  py::class_<TopViewWorld>(m, "TopViewWorld",
+                           "A top-view world to render: an orthophoto, north-up, and the height above the ground of "
+                           "what each pixel shows.")
+      .def(py::init([](const ImageArray& bgr, const py::array_t<float, py::array::c_style | py::array::forcecast>& height,
+                       std::pair<double, double> corner, double metres_per_pixel) {
+             TopViewWorld w;
+             w.bgr = matView(bgr, "TopViewWorld bgr").clone();
+             const auto info = height.request();
+             if (info.ndim != 2) throw std::invalid_argument("TopViewWorld: height must be (H, W) float32");
+             w.height = cv::Mat(static_cast<int>(info.shape[0]), static_cast<int>(info.shape[1]), CV_32FC1, info.ptr).clone();
+             w.corner = {corner.first, corner.second};
+             w.metres_per_pixel = metres_per_pixel;
+             prepareWorld(w);
+             return w;
+           }),
+           py::arg("bgr"), py::arg("height"), py::arg("corner"), py::arg("metres_per_pixel"),
+           "bgr (H, W, 3) uint8 at metres_per_pixel, its top-left pixel's centre at corner (world x, y); height "
+           "(H, W) float32, m above the ground.");
   py::class_<ViewRenderer>(m, "ViewRenderer", "A camera's view of a top-view world whose crowns stand above the ground.")
       .def(py::init<const PinholeCamera&>(), py::arg("camera"))
       .def(
           "render",
-          [](const ViewRenderer& r, const ImageArray& bgr,
-             const py::array_t<float, py::array::c_style | py::array::forcecast>& height,
-             std::pair<double, double> corner, double metres_per_pixel, const CameraPose& pose,
-             std::vector<double> fill) {
-            TopViewWorld w;
-            w.bgr = matView(bgr, "ViewRenderer.render bgr");
-            const auto info = height.request();
-            if (info.ndim != 2) throw std::invalid_argument("ViewRenderer.render: height must be (H, W) float32");
-            w.height = cv::Mat(static_cast<int>(info.shape[0]), static_cast<int>(info.shape[1]), CV_32FC1, info.ptr);
-            w.corner = {corner.first, corner.second};
-            w.metres_per_pixel = metres_per_pixel;
+          [](const ViewRenderer& r, const TopViewWorld& world, const CameraPose& pose, std::vector<double> fill) {
             fill.resize(3, 0.0);
             cv::Mat out;
             {
               py::gil_scoped_release release;
-              out = r.render(w, pose, cv::Scalar(fill[0], fill[1], fill[2]));
+              out = r.render(world, pose, cv::Scalar(fill[0], fill[1], fill[2]));
             }
             return toArray(out);
           },
-          py::arg("bgr"), py::arg("height"), py::arg("corner"), py::arg("metres_per_pixel"), py::arg("pose"),
-          py::arg("fill") = std::vector<double>{0, 0, 0},
-          "The view (BGR uint8, the camera's size) of the world: bgr (H, W, 3) north-up at metres_per_pixel, "
-          "its top-left pixel's centre at corner (world x, y), height (H, W) float32 m above the ground.");
+          py::arg("world"), py::arg("pose"), py::arg("fill") = std::vector<double>{0, 0, 0},
+          "The camera's view (BGR uint8, its size) of the world; rays that leave it show fill.");
 }
 
 }  // namespace canopy_mcl::bindings

@@ -190,6 +190,12 @@ GroundPatch projectToGround(const cv::Mat& image, const PinholeCamera& camera, c
   return patch;
 }
 
+void prepareWorld(TopViewWorld& world) {
+  if (world.height.empty() || world.height.type() != CV_32FC1)
+    throw std::invalid_argument("prepareWorld: the world's heights must be CV_32FC1");
+  cv::distanceTransform(world.height <= 0.0f, world.clearance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+}
+
 ViewRenderer::ViewRenderer(const PinholeCamera& camera) : camera_(camera) {
   camera_.check();
   std::vector<cv::Point2f> pixels;
@@ -208,6 +214,8 @@ cv::Mat ViewRenderer::render(const TopViewWorld& world, const CameraPose& pose, 
   if (world.height.type() != CV_32FC1 || world.height.size() != world.bgr.size())
     throw std::invalid_argument("ViewRenderer: the world's heights must be CV_32FC1 of its image's size");
   requirePositive(world.metres_per_pixel, "ViewRenderer: the world's scale");
+  if (world.clearance.size() != world.height.size() || world.clearance.type() != CV_32FC1)
+    throw std::invalid_argument("ViewRenderer: the world is not prepared (prepareWorld)");
   double lowest, highest;
   cv::minMaxLoc(world.height, &lowest, &highest);
   highest = std::max(highest, 0.0);
@@ -232,7 +240,7 @@ cv::Mat ViewRenderer::render(const TopViewWorld& world, const CameraPose& pose, 
       const double across = std::hypot(d[0], d[1]);
       // one world pixel across per step (at the nadir: straight from the top to the ground)
       const double dt = across > 0 ? std::min(mpp / across, t_ground - t_top) : t_ground - t_top;
-      for (double t = t_top;; t += dt) {
+      for (double t = t_top, step = dt;; t += step) {
         const bool last = t >= t_ground;
         if (last) t = t_ground;
         const double x = c[0] + t * d[0], y = c[1] + t * d[1], z = c[2] + t * d[2];
@@ -241,12 +249,15 @@ cv::Mat ViewRenderer::render(const TopViewWorld& world, const CameraPose& pose, 
         const bool inside = ix >= 0 && iy >= 0 && ix < world.bgr.cols && iy < world.bgr.rows;
         if (!inside) {  // outside the world nothing stands: on to where the ray may enter it
           if (last) break;
+          step = dt;
           continue;
         }
         if (last || z <= world.height.at<float>(iy, ix)) {
           sampleBgr(world.bgr, px, py, row[u]);
           break;
         }
+        // nothing stands within the clearance: cross it (less the cell's own half-diagonal)
+        step = dt * std::max(1.0, static_cast<double>(world.clearance.at<float>(iy, ix)) - 1.0);
       }
     }
   }

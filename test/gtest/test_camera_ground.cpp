@@ -29,6 +29,7 @@ TopViewWorld noiseWorld(int size, cv::Point2d corner) {
   cv::GaussianBlur(noise, w.bgr, cv::Size(), 2.0);
   cv::normalize(w.bgr, w.bgr, 0, 255, cv::NORM_MINMAX);
   w.height = cv::Mat::zeros(size, size, CV_32FC1);
+  prepareWorld(w);
   return w;
 }
 
@@ -101,6 +102,7 @@ TEST(CameraGround, ACrownsTopIsDisplacedOutwardUnlessProjectedAtItsHeight) {
   const double top_east = world.corner.x + (top.x + top.width - 0.5) * 0.026;
   const double top_north = world.corner.y - (top.y - 0.5) * 0.026;
   world.height(top).setTo(h);
+  prepareWorld(world);
   const CameraPose pose = nadirCamera(0, 0, H, 0);
   const cv::Mat view = ViewRenderer(camera).render(world, pose);
   cv::Mat green;
@@ -131,5 +133,7 @@ TEST(CameraGround, BadInputIsRefusedByName) {
   world.bgr = cv::Mat(10, 10, CV_8UC3, cv::Scalar(0));
   world.height = cv::Mat(10, 10, CV_32FC1, cv::Scalar(12));
   world.metres_per_pixel = 0.1;
+  EXPECT_THROW(ViewRenderer(c).render(world, nadirCamera(0, 0, 20, 0)), std::invalid_argument);  // not prepared
+  prepareWorld(world);
   EXPECT_THROW(ViewRenderer(c).render(world, nadirCamera(0, 0, 10, 0)), std::invalid_argument);  // below the crowns
 }
