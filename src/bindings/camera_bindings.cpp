@@ -131,7 +131,13 @@ void bindCamera(py::module_& m) {
            }),
            py::arg("bgr"), py::arg("height"), py::arg("corner"), py::arg("metres_per_pixel"),
            "bgr (H, W, 3) uint8 at metres_per_pixel, its top-left pixel's centre at corner (world x, y); height "
-           "(H, W) float32, m above the ground.");
+           "(H, W) float32, m above the ground.")
+      .def_property_readonly("height", [](const TopViewWorld& w) {
+        py::array_t<float> a({w.height.rows, w.height.cols});
+        for (int r = 0; r < w.height.rows; ++r)
+          std::copy(w.height.ptr<float>(r), w.height.ptr<float>(r) + w.height.cols, a.mutable_data(r, 0));
+        return a;
+      }, "the heights (a copy)");
   py::class_<ViewRenderer>(m, "ViewRenderer", "A camera's view of a top-view world whose crowns stand above the ground.")
       .def(py::init<const PinholeCamera&>(), py::arg("camera"))
       .def(

@@ -23,6 +23,7 @@ The bag appears only once complete (written as FLIGHT.bag.part, then renamed).
 """
 import argparse
 import os
+import posixpath
 
 import numpy as np
 import rosbag
@@ -44,8 +45,16 @@ def parser():
     add_scene_args(p)
     add_trajectory_args(p)
     add_noise_args(p)
-    p.add_argument("--frame-rate", type=float, default=10.0,
-                   help="image frames per second (odometry and ground truth come at --rate)")
+    p.add_argument("--camera", choices=("ortho", "perspective"), default="ortho",
+                   help="ortho: north-up crops of the tracking image at its scale, the vehicle the centre pixel; "
+                        "perspective: frames through a pinhole camera on a UAV that follows the robot (--flight), "
+                        "with sensor_msgs/CameraInfo, the camera's pose in tf and the vehicle's pixel")
+    p.add_argument("--flight", metavar="PROFILE.yaml",
+                   help="the UAV's flight and camera (--camera perspective; default config/flight_default.yaml's "
+                        "values: every key is documented there)")
+    p.add_argument("--frame-rate", type=float, default=None,
+                   help="image frames per second, --camera ortho (default 10; odometry and ground truth come at "
+                        "--rate); a perspective flight's is its profile's frame_rate_hz")
     p.add_argument("--crop", type=int, default=0, metavar="PX",
                    help="frame size in pixels (odd); default: the scan's reach (6.5 m) on each side")
     p.add_argument("--image-topic", default="/uav/image")
@@ -84,25 +93,90 @@ def draw_marker(frame, yaw, resolution, canopy, length=0.6, width=0.45):
     frame[drawn > 0] = MARKER_BGR
 
 
+class OrthoFrames:
+    """--camera ortho: north-up crops of the tracking image around the vehicle (its centre pixel),
+    the camera's orientation as a nadir camera's tf."""
+
+    def __init__(self, args, scene, trajectory):
+        if args.flight:
+            raise ToolError("--flight applies to --camera perspective")
+        rate = 10.0 if args.frame_rate is None else args.frame_rate
+        if not rate > 0:
+            raise ToolError(f"--frame-rate must be > 0, got {rate}")
+        self.crop = args.crop or 2 * int(np.ceil(6.5 / args.resolution)) + 1
+        if self.crop % 2 != 1 or self.crop < 3:
+            raise ToolError(f"--crop must be odd and >= 3 (the vehicle is the centre pixel), got {self.crop}")
+        self.every = max(1, int(round(trajectory.rate / rate)))
+        self.args, self.scene, self.height = args, scene, scene.shape[0]
+        self.size = f"{self.crop} x {self.crop} px"
+
+    def messages(self, k, stamp, pose):
+        if k % self.every:
+            return []
+        args, scene = self.args, self.scene
+        u, v = world_to_pixel(pose[:2], args.resolution, self.height)
+        frame = crop_around(scene.tracking_aligned, u, v, self.crop)
+        if args.marker:
+            draw_marker(frame, pose[2], args.resolution, crop_around(scene.scan_masks["canopies"], u, v, self.crop))
+        return [("/tf", ros_messages.nadir_camera_tf(stamp, 0.0)),
+                (args.image_topic, ros_messages.bgr_image(stamp, frame, "uav_camera"))]
+
+
+class PerspectiveFrames:
+    """--camera perspective: frames through the flight profile's camera on a UAV that follows the
+    robot (experiments.camera_flight), over the tracking image with its crowns raised; each with
+    its CameraInfo, the camera's pose as tf uav_enu -> uav_camera (uav_enu: ENU, on the ground
+    under the UAV) and the vehicle's pixel."""
+
+    def __init__(self, args, scene, trajectory):
+        from canopy_mcl import _core
+        from canopy_mcl.experiments import camera_flight
+        if args.frame_rate is not None:
+            raise ToolError("--frame-rate applies to --camera ortho: a perspective flight's is its profile's "
+                            "frame_rate_hz (--flight)")
+        if args.crop or args.marker:
+            raise ToolError("--crop and --marker apply to --camera ortho")
+        try:
+            self.profile = (camera_flight.FlightProfile.load(args.flight) if args.flight
+                            else camera_flight.FlightProfile())
+        except (OSError, ValueError) as e:
+            raise ToolError(f"--flight: {e}") from None
+        self.camera = self.profile.camera()
+        self.renderer = _core.ViewRenderer(self.camera)
+        self.world = camera_flight.top_view_world(scene.tracking_aligned, scene.scan_masks["canopies"],
+                                                  args.resolution, self.profile)
+        self.frames = {f.step: f for f in camera_flight.flight_frames(trajectory.poses, trajectory.rate, self.profile)}
+        self.args, self.render = args, camera_flight.render_frame
+        self.size = f"{self.profile.width_px} x {self.profile.height_px} px"
+        # beside the image, as image_transport's camera topics are
+        self.info_topic = posixpath.join(posixpath.dirname(args.image_topic), "camera_info")
+        self.pixel_topic = posixpath.join(posixpath.dirname(args.image_topic), "vehicle_pixel")
+
+    def messages(self, k, stamp, pose):
+        frame = self.frames.get(k)
+        if frame is None:
+            return []
+        image = self.render(self.renderer, self.world, frame)
+        r = np.asarray(frame.pose.rotation)
+        return [("/tf", ros_messages.camera_tf(stamp, r, frame.pose.position[2])),
+                (self.info_topic, ros_messages.camera_info(stamp, self.camera, "uav_camera")),
+                (self.args.image_topic, ros_messages.bgr_image(stamp, image, "uav_camera")),
+                (self.pixel_topic, ros_messages.pixel_point(stamp, frame.vehicle_px, "uav_camera"))]
+
+
 def main(argv=None):
     args = parser().parse_args(argv)
     out = os.path.abspath(args.out)
     if os.path.exists(out) and not args.overwrite:
         raise ToolError(f"{out} exists (use --overwrite to replace it)")
-    if not args.frame_rate > 0:
-        raise ToolError(f"--frame-rate must be > 0, got {args.frame_rate}")
     noise = noise_from(args)
     if noise.scan_sigma:
         raise ToolError("--scan-noise does not apply to an image stream (the scans are made when it is played)")
     scene = scene_from(args)
     trajectory = trajectory_from(args, scene)
-    crop = args.crop or 2 * int(np.ceil(6.5 / args.resolution)) + 1
-    if crop % 2 != 1 or crop < 3:
-        raise ToolError(f"--crop must be odd and >= 3 (the vehicle is the centre pixel), got {crop}")
-    every = max(1, int(round(trajectory.rate / args.frame_rate)))
+    frames_of = (PerspectiveFrames if args.camera == "perspective" else OrthoFrames)(args, scene, trajectory)
     odom = compass_aligned(sensor_noise.odometry(trajectory.poses, noise, np.random.default_rng(args.seed)),
                            trajectory.poses[0, 2])
-    height = scene.shape[0]
     fixes = None
     if args.georeference is not None:
         lat, lon = args.georeference.to_wgs84(trajectory.poses[:, 0], trajectory.poses[:, 1])
@@ -118,14 +192,10 @@ def main(argv=None):
                 bag.write("/ground_truth", ros_messages.ground_truth(stamp, pose), stamp)
                 if fixes is not None:   # the truth as an RTK receiver at the robot would give it
                     bag.write("/ground_truth_fix", ros_messages.nav_sat_fix(stamp, "base_link", *fixes[k]), stamp)
-                if k % every == 0:
-                    u, v = world_to_pixel(pose[:2], args.resolution, height)
-                    frame = crop_around(scene.tracking_aligned, u, v, crop)
-                    if args.marker:
-                        draw_marker(frame, pose[2], args.resolution, crop_around(scene.scan_masks["canopies"], u, v, crop))
-                    bag.write("/tf", ros_messages.nadir_camera_tf(stamp, 0.0), stamp)
-                    bag.write(args.image_topic, ros_messages.bgr_image(stamp, frame, "uav_camera"), stamp)
-                    frames += 1
+                messages = frames_of.messages(k, stamp, pose)
+                for topic, msg in messages:
+                    bag.write(topic, msg, stamp)
+                frames += bool(messages)
                 if k % int(10 * trajectory.rate) == 0:
                     print(f"  {k / trajectory.rate:5.0f} / {trajectory.duration:.0f} s", flush=True)
         os.replace(tmp, out)
@@ -133,13 +203,15 @@ def main(argv=None):
         if os.path.exists(tmp):
             os.remove(tmp)
         raise
-    print(f"flight: {trajectory.duration:.0f} s, {frames} frames of {crop} x {crop} px at "
-          f"{trajectory.rate / every:g} Hz on {args.image_topic}, odometry tf and /ground_truth"
+    print(f"flight: {trajectory.duration:.0f} s, {frames} frames of {frames_of.size} ({args.camera}) on "
+          f"{args.image_topic}, odometry tf and /ground_truth"
           f"{' (and /ground_truth_fix)' if fixes is not None else ''} at {trajectory.rate:g} Hz; "
           f"noise: {noise.describe()}")
     print(f"bag: {out} ({os.path.getsize(out) / 1e6:.0f} MB)")
+    origin = "detect" if args.marker else "centre"
+    stream = (f"stream_resolution:={args.resolution:g} origin:={origin}" if args.camera == "ortho"
+              else "camera:=true")
     print(f"replay: roslaunch canopy_mcl localization.launch map_image:={os.path.abspath(args.map_image)} "
-          f"map_resolution:={args.resolution:g} image:={args.image_topic} stream_resolution:={args.resolution:g} "
-          f"origin:={'detect' if args.marker else 'centre'} robot_compass_frame:=odom camera_compass_frame:=uav_enu "
-          f"use_sim_time:=true, then rosbag play --clock {out}")
+          f"map_resolution:={args.resolution:g} image:={args.image_topic} {stream} robot_compass_frame:=odom "
+          f"camera_compass_frame:=uav_enu use_sim_time:=true, then rosbag play --clock {out}")
     return 0

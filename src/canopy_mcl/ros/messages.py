@@ -2,9 +2,9 @@
 tf, ground truth, virtual scans, maps and image frames out; amcl_pose records back in.
 Only these tools import rospy's message modules; the rest of the package stays ROS-free."""
 import numpy as np
-from geometry_msgs.msg import PoseStamped, TransformStamped
+from geometry_msgs.msg import PointStamped, PoseStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid
-from sensor_msgs.msg import Image, LaserScan, NavSatFix, NavSatStatus
+from sensor_msgs.msg import CameraInfo, Image, LaserScan, NavSatFix, NavSatStatus
 from std_msgs.msg import Header
 from tf2_msgs.msg import TFMessage
 
@@ -36,6 +36,46 @@ def nadir_camera_tf(stamp, image_yaw, compass_frame="uav_enu", camera_frame="uav
     t.transform.rotation.x, t.transform.rotation.y = np.cos(half), np.sin(half)
     t.transform.rotation.z = t.transform.rotation.w = 0.0
     return TFMessage(transforms=[t])
+
+
+def _matrix_quaternion(q, r):
+    """q (geometry_msgs/Quaternion) of the rotation matrix r (3 x 3, proper)."""
+    r = np.asarray(r, float)
+    w = np.sqrt(max(0.0, 1.0 + r[0, 0] + r[1, 1] + r[2, 2])) / 2
+    x = np.copysign(np.sqrt(max(0.0, 1.0 + r[0, 0] - r[1, 1] - r[2, 2])) / 2, r[2, 1] - r[1, 2])
+    y = np.copysign(np.sqrt(max(0.0, 1.0 - r[0, 0] + r[1, 1] - r[2, 2])) / 2, r[0, 2] - r[2, 0])
+    z = np.copysign(np.sqrt(max(0.0, 1.0 - r[0, 0] - r[1, 1] + r[2, 2])) / 2, r[1, 0] - r[0, 1])
+    n = np.sqrt(w * w + x * x + y * y + z * z)
+    q.w, q.x, q.y, q.z = w / n, x / n, y / n, z / n
+
+
+def camera_tf(stamp, rotation, height, compass_frame="uav_enu", camera_frame="uav_camera"):
+    """TFMessage compass -> camera: the camera `height` m above the ground under it, turned by
+    `rotation` (3 x 3, the compass frame's axes from the optical frame's: x right, y down, z
+    along the axis); the compass frame ENU (REP 103) on the ground."""
+    t = TransformStamped()
+    t.header.stamp, t.header.frame_id, t.child_frame_id = stamp, compass_frame, camera_frame
+    t.transform.translation.z = float(height)
+    _matrix_quaternion(t.transform.rotation, rotation)
+    return TFMessage(transforms=[t])
+
+
+def camera_info(stamp, camera, frame):
+    """sensor_msgs/CameraInfo of a _core.PinholeCamera (plumb_bob)."""
+    k = np.asarray(camera.K, float)
+    d = list(camera.D) + [0.0] * (5 - len(camera.D)) if camera.D else [0.0] * 5
+    p = np.zeros((3, 4))
+    p[:, :3] = k
+    return CameraInfo(header=Header(stamp=stamp, frame_id=frame), width=camera.width, height=camera.height,
+                      distortion_model="plumb_bob", D=d, K=k.ravel().tolist(),
+                      R=np.eye(3).ravel().tolist(), P=p.ravel().tolist())
+
+
+def pixel_point(stamp, pixel, frame):
+    """geometry_msgs/PointStamped of an image pixel (x right, y down)."""
+    out = PointStamped(header=Header(stamp=stamp, frame_id=frame))
+    out.point.x, out.point.y = float(pixel[0]), float(pixel[1])
+    return out
 
 
 def georeference_tf(georeference, utm_frame="utm", map_frame="map", stamp=None):
