@@ -41,6 +41,13 @@ robot_compass_frame: enu
 camera_compass_frame: ""             # empty: robot_compass_frame
 tf_wait: 0.2                         # s (wall clock) an image waits for the compasses at its stamp
 
+# A camera that flies: "camera: true" takes the stream as a camera's (image + camera_info beside it,
+# the camera's pose from tf camera_compass_frame -> the image's frame, that compass frame on the
+# ground). Each frame is resampled onto the plane canopy_height above the ground around the
+# vehicle, north-up at the stream's scale (stream_resolution, else the map's), and scanned there.
+camera: false
+canopy_height: 1.5                   # m: the crowns' widest part (their outline in the map)
+
 # Scan origin: "detect" the vehicle's marker in each frame (unless a vehicle_pixel message with
 # the frame's stamp arrives), or the image "centre" (simulated streams centred on the vehicle).
 origin: detect

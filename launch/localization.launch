@@ -15,6 +15,8 @@
   <arg name="stream_resolution" default="" doc="metres per pixel of the stream (empty: the map's, for an
        orthophoto stream at the map's scale)"/>
   <arg name="origin" default="detect" doc="scan origin: detect (the vehicle's marker) or centre"/>
+  <arg name="vehicle_pixel" default="vehicle_pixel" doc="the vehicle's pixel, where another node finds it"/>
+  <arg name="camera" default="false" doc="true: the stream is a camera's (image + camera_info, its pose in tf)"/>
   <arg name="heading_source" default="auto" doc="the robot's heading in the stream: auto (marker, then tf),
        marker, tf (the two compass frames) or image_axes (the paper's vehicle, which never turns)"/>
   <arg name="robot_compass_frame" default="enu" doc="an ENU frame with the robot's frame under it in tf"/>
@@ -41,6 +43,8 @@
     <arg name="map_topic" value="$(arg map_topic)"/>
     <arg name="stream_resolution" value="$(arg stream_resolution)"/>
     <arg name="origin" value="$(arg origin)"/>
+    <arg name="camera" value="$(arg camera)"/>
+    <arg name="vehicle_pixel" value="$(arg vehicle_pixel)"/>
     <arg name="heading_source" value="$(arg heading_source)"/>
     <arg name="robot_compass_frame" value="$(arg robot_compass_frame)"/>
     <arg name="camera_compass_frame" value="$(arg camera_compass_frame)"/>

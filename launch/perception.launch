@@ -15,6 +15,10 @@
        orthophoto stream at the map's scale)"/>
   <arg name="params" default="$(find canopy_mcl)/config/perception.yaml"/>
   <arg name="origin" default="detect" doc="detect (the vehicle's marker) or centre"/>
+  <arg name="vehicle_pixel" default="vehicle_pixel" doc="geometry_msgs/PointStamped: the vehicle's pixel, where
+       another node finds it (over origin detection)"/>
+  <arg name="camera" default="false" doc="true: the stream is a camera's (image + camera_info, its pose in tf
+       camera_compass_frame -> the image's frame), resampled onto the crowns' plane around the vehicle"/>
   <arg name="heading_source" default="auto" doc="auto, marker, tf or image_axes (config/perception.yaml)"/>
   <arg name="robot_compass_frame" default="enu" doc="an ENU frame with the robot's frame under it in tf"/>
   <arg name="camera_compass_frame" default="" doc="an ENU frame with the camera's under it (empty: robot_compass_frame)"/>
@@ -50,10 +54,12 @@
     <rosparam command="load" file="$(arg params)"/>
     <param if="$(eval stream_resolution != '')" name="resolution" value="$(arg stream_resolution)"/>
     <param name="origin" value="$(arg origin)"/>
+    <param name="camera" value="$(arg camera)"/>
     <param name="heading_source" value="$(arg heading_source)"/>
     <param name="robot_compass_frame" value="$(arg robot_compass_frame)"/>
     <param name="camera_compass_frame" value="$(arg camera_compass_frame)"/>
     <remap from="image" to="$(arg image)"/>
+    <remap from="vehicle_pixel" to="$(arg vehicle_pixel)"/>
     <remap from="scan" to="$(arg scan_topic)"/>
     <remap from="map_metadata" to="$(arg map_topic)_metadata"/>
   </node>

@@ -76,6 +76,23 @@ GroundPatch projectToGround(const cv::Mat& image, const PinholeCamera& camera, c
                             cv::Point2d centre, double half_width_m, double metres_per_pixel, double plane_z = 0,
                             int interpolation = 1 /* cv::INTER_LINEAR */);
 
+// What a scan needs of a camera's frame: the frame resampled onto the plane of the crowns'
+// outline (z = canopy_height) around the vehicle's ground point, north-up at the scan's scale,
+// reaching `reach_m` on each side, and the vehicle's pixel in it. None when the vehicle pixel's
+// ray does not reach the ground.
+// The plane a camera's frames are resampled onto by default (m above the ground): the height of
+// a crown's widest part, whose outline both the UAV's silhouette and the orthophoto map show
+// (an olive's: 1-2 m; bench/camera_relief.py measures the choice).
+inline constexpr double kDefaultCanopyHeight = 1.5;
+
+struct VehicleGroundView {
+  GroundPatch patch;
+  cv::Point2d vehicle_px;  // in patch's pixels
+};
+std::optional<VehicleGroundView> groundViewAround(const cv::Mat& image, const PinholeCamera& camera,
+                                                  const CameraPose& pose, cv::Point2d vehicle_pixel, double reach_m,
+                                                  double metres_per_pixel, double canopy_height);
+
 // A top-view world to render: an orthophoto (north-up, as GroundPatch's grid) and the height above
 // the ground of what each of its pixels shows (crowns; 0: the ground).
 struct TopViewWorld {

@@ -190,6 +190,17 @@ GroundPatch projectToGround(const cv::Mat& image, const PinholeCamera& camera, c
   return patch;
 }
 
+std::optional<VehicleGroundView> groundViewAround(const cv::Mat& image, const PinholeCamera& camera,
+                                                  const CameraPose& pose, cv::Point2d vehicle_pixel, double reach_m,
+                                                  double metres_per_pixel, double canopy_height) {
+  const auto ground = groundPoint(camera, pose, vehicle_pixel, 0.0);  // the vehicle stands on the ground
+  if (!ground) return std::nullopt;
+  VehicleGroundView view;
+  view.patch = projectToGround(image, camera, pose, *ground, reach_m, metres_per_pixel, canopy_height);
+  view.vehicle_px = view.patch.pixelOf(*ground);
+  return view;
+}
+
 void prepareWorld(TopViewWorld& world) {
   if (world.height.empty() || world.height.type() != CV_32FC1)
     throw std::invalid_argument("prepareWorld: the world's heights must be CV_32FC1");

@@ -14,6 +14,7 @@
 #include <mrpt/math/TPose2D.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <ros/ros.h>
+#include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/LaserScan.h>
 #include <sensor_msgs/image_encodings.h>
@@ -24,11 +25,50 @@
 #include <cmath>
 #include <string>
 
+#include "canopy_mcl/camera_ground.h"
 #include "canopy_mcl/canopy_map.h"
 #include "canopy_mcl/localizer.h"
 #include "canopy_mcl/virtual_scanner.h"
 
 namespace canopy_mcl {
+
+// CameraInfo (plumb_bob, or no distortion) -> PinholeCamera. Returns false and sets `error` for
+// another distortion model, a bad K or D, or a size of 0; binning and ROI are not supported
+// (refused when set).
+inline bool toPinholeCamera(const sensor_msgs::CameraInfo& msg, PinholeCamera& out, std::string& error) {
+  if (!msg.distortion_model.empty() && msg.distortion_model != "plumb_bob") {
+    error = "camera_info's distortion model '" + msg.distortion_model + "' is not supported (plumb_bob only)";
+    return false;
+  }
+  if (msg.binning_x > 1 || msg.binning_y > 1 || msg.roi.width > 0 || msg.roi.height > 0) {
+    error = "camera_info with binning or a region of interest is not supported";
+    return false;
+  }
+  PinholeCamera c;
+  c.width = static_cast<int>(msg.width);
+  c.height = static_cast<int>(msg.height);
+  for (int i = 0; i < 9; ++i) c.K.val[i] = msg.K[i];
+  c.D.assign(msg.D.begin(), msg.D.end());
+  if (c.D.size() > 5) c.D.resize(5);
+  try {
+    c.check();
+  } catch (const std::invalid_argument& e) {
+    error = std::string("camera_info: ") + e.what();
+    return false;
+  }
+  out = c;
+  return true;
+}
+
+// A camera's pose from tf (its optical frame in a gravity-aligned ENU frame on the ground).
+inline CameraPose toCameraPose(const geometry_msgs::Transform& t) {
+  const tf2::Matrix3x3 r(tf2::Quaternion(t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w));
+  CameraPose p;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) p.rotation(i, j) = r[i][j];
+  p.position = cv::Vec3d(t.translation.x, t.translation.y, t.translation.z);
+  return p;
+}
 
 // bgr8, rgb8, bgra8 or rgba8 -> BGR. Returns false and sets `error` for anything else.
 inline bool imageToBgr(const sensor_msgs::Image& msg, cv::Mat& out, std::string& error) {

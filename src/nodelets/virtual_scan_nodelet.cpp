@@ -1,6 +1,8 @@
 // canopy_mcl/VirtualScanNodelet: low-altitude image stream in, virtual canopy scan out.
 //
-// Subscribes  image          sensor_msgs/Image (bgr8, rgb8, bgra8, rgba8)
+// Subscribes  image          sensor_msgs/Image (bgr8, rgb8, bgra8, rgba8); with ~camera, through
+//                            image_transport's camera subscriber with camera_info beside it
+//                            (sensor_msgs/CameraInfo, plumb_bob)
 //             map_metadata   nav_msgs/MapMetaData, only without ~resolution
 //             vehicle_pixel  geometry_msgs/PointStamped, optional: the vehicle's pixel (x right,
 //                            y down), used for the image with the same stamp (or the latest one
@@ -18,6 +20,10 @@
 //             map's (map_metadata: an orthophoto stream at the map's scale), with a warning.
 // tf          ~heading_source tf or auto: ~robot_compass_frame -> ~frame_id and
 //             ~camera_compass_frame -> the image's frame, both compass frames ENU (REP 103)
+//             ~camera: ~camera_compass_frame -> the image's frame is the camera's pose, the compass
+//             frame on the ground (its z the camera's height above it): each frame is resampled
+//             onto the plane ~canopy_height above the ground around the vehicle, north-up at the
+//             stream's scale (~resolution, else the map's), and scanned there
 #include <geometry_msgs/PointStamped.h>
 #include <image_transport/image_transport.h>
 #include <nav_msgs/MapMetaData.h>
@@ -35,11 +41,13 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
 
+#include "canopy_mcl/camera_ground.h"
 #include "canopy_mcl/canopy_extractor.h"
 #include "canopy_mcl/scan_heading.h"
 #include "canopy_mcl/vehicle_detector.h"
@@ -68,6 +76,12 @@ class VirtualScanNodelet : public nodelet::Nodelet {
       map_metadata_sub_ = nh.subscribe("map_metadata", 1, &VirtualScanNodelet::onMapMetadata, this);
     }
     extractor_ = readExtractorParams(pnh);
+    pnh.param("camera", camera_mode_, false);
+    pnh.param("canopy_height", canopy_height_, canopy_height_);
+    if (!(canopy_height_ >= 0) || !std::isfinite(canopy_height_)) {
+      NODELET_ERROR("~canopy_height must be metres >= 0; using 0 (the ground plane)");
+      canopy_height_ = 0;
+    }
     VirtualScanParams sp;
     pnh.param("beams", sp.beams, sp.beams);
     pnh.param("range_min", sp.range_min, sp.range_min);
@@ -107,7 +121,7 @@ class VirtualScanNodelet : public nodelet::Nodelet {
       NODELET_ERROR("~tf_wait must be a number of seconds >= 0; using 0.2");
       tf_wait_ = 0.2;
     }
-    if (source == HeadingSource::kAuto || source == HeadingSource::kTf) {
+    if (camera_mode_ || source == HeadingSource::kAuto || source == HeadingSource::kTf) {
       tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
       tf_feed_ = std::make_unique<TfFeed>(nh, *tf_buffer_, [](const geometry_msgs::TransformStamped&) { return true; });
     }
@@ -117,14 +131,17 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     it_ = std::make_unique<image_transport::ImageTransport>(nh);
     debug_pub_ = it_->advertise("debug_image", 1);
     pixel_sub_ = nh.subscribe("vehicle_pixel", 10, &VirtualScanNodelet::onPixel, this);
-    image_sub_ = it_->subscribe("image", 2, &VirtualScanNodelet::onImage, this);
+    if (camera_mode_)
+      camera_sub_ = it_->subscribeCamera("image", 2, &VirtualScanNodelet::onCamera, this);
+    else
+      image_sub_ = it_->subscribe("image", 2, &VirtualScanNodelet::onImage, this);
     char scale[32] = "the map's m/px";
     if (resolution_ > 0) std::snprintf(scale, sizeof scale, "%.4g m/px", resolution_.load());
-    NODELET_INFO("virtual scan: %s extraction, %s, %d beams %.2f-%.2f m, origin %s, in %s (heading: %s)",
+    NODELET_INFO("virtual scan: %s extraction, %s, %d beams %.2f-%.2f m, origin %s, in %s (heading: %s)%s",
                  toString(extractor_.mode), scale, scanner_->params().beams,
                  scanner_->params().range_min, scanner_->params().range_max,
                  origin_ == Origin::kCentre ? "image centre" : "detected vehicle (or topic)", frame_id_.c_str(),
-                 toString(source));
+                 toString(source), camera_mode_ ? ", a camera's frames projected onto the crowns' plane" : "");
   }
 
   void onMapMetadata(const nav_msgs::MapMetaDataConstPtr& msg) {
@@ -137,14 +154,30 @@ class VirtualScanNodelet : public nodelet::Nodelet {
 
   void onPixel(const geometry_msgs::PointStampedConstPtr& msg) {
     std::lock_guard<std::mutex> lock(pixel_mutex_);
-    last_pixel_ = msg;
+    pixels_.push_back(msg);
+    if (pixels_.size() > kPixelsKept) pixels_.pop_front();
   }
 
+  // The vehicle_pixel for an image's stamp. Once the topic has spoken, a pixel that has not
+  // arrived yet (it travels on its own connection) is waited for up to ~tf_wait (wall clock).
   std::optional<cv::Point2d> pixelFromTopic(const ros::Time& stamp) {
-    std::lock_guard<std::mutex> lock(pixel_mutex_);
-    if (!last_pixel_) return std::nullopt;
-    if (std::abs((last_pixel_->header.stamp - stamp).toSec()) > pixel_tolerance_) return std::nullopt;
-    return cv::Point2d(last_pixel_->point.x, last_pixel_->point.y);
+    const ros::WallTime until = ros::WallTime::now() + ros::WallDuration(tf_wait_);
+    while (true) {
+      {
+        std::lock_guard<std::mutex> lock(pixel_mutex_);
+        if (pixels_.empty()) return std::nullopt;
+        // the nearest in time of the pixels kept (an image may wait while later pixels arrive)
+        geometry_msgs::PointStampedConstPtr best;
+        for (const auto& p : pixels_)
+          if (!best || std::abs((p->header.stamp - stamp).toSec()) < std::abs((best->header.stamp - stamp).toSec()))
+            best = p;
+        if (std::abs((best->header.stamp - stamp).toSec()) <= pixel_tolerance_)
+          return cv::Point2d(best->point.x, best->point.y);
+        if (pixels_.back()->header.stamp > stamp) return std::nullopt;  // the topic is past this image
+      }
+      if (ros::WallTime::now() >= until || !ros::ok()) return std::nullopt;
+      ros::WallDuration(0.002).sleep();
+    }
   }
 
   void onImage(const sensor_msgs::ImageConstPtr& msg) {
@@ -165,6 +198,113 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     } catch (const std::exception& e) {
       NODELET_ERROR_THROTTLE(5.0, "virtual scan failed: %s; image dropped", e.what());
     }
+  }
+
+  // A frame's transform from a compass frame at an image's stamp: tf and images travel on separate
+  // connections, so it may come a little after the image. Waited for on the wall clock (a paused
+  // simulated clock must not hang this); frames tf has never seen are not waited for.
+  std::optional<geometry_msgs::TransformStamped> lookup(const std::string& compass, const std::string& frame,
+                                                        const ros::Time& stamp) {
+    if (!tf_buffer_ || frame.empty()) return std::nullopt;
+    const bool known = tf_buffer_->_frameExists(compass) && tf_buffer_->_frameExists(frame);
+    const ros::WallTime until = ros::WallTime::now() + ros::WallDuration(known ? tf_wait_ : 0.0);
+    while (!tf_buffer_->canTransform(compass, frame, stamp) && ros::WallTime::now() < until && ros::ok())
+      ros::WallDuration(0.002).sleep();
+    try {
+      return tf_buffer_->lookupTransform(compass, frame, stamp);
+    } catch (const tf2::TransformException& e) {
+      last_tf_error_ = e.what();
+      return std::nullopt;
+    }
+  }
+
+  // The robot's heading in its compass frame (ENU): its frame's yaw there.
+  std::optional<double> robotCompassYaw(const ros::Time& stamp) {
+    const auto robot = lookup(robot_compass_, frame_id_, stamp);
+    if (!robot) return std::nullopt;
+    tf2::Quaternion q;
+    tf2::fromMsg(robot->transform.rotation, q);
+    const tf2::Matrix3x3 r(q);
+    return std::atan2(r[1][0], r[0][0]);
+  }
+
+  void onCamera(const sensor_msgs::ImageConstPtr& msg, const sensor_msgs::CameraInfoConstPtr& info) {
+    cv::Mat bgr;
+    std::string error;
+    PinholeCamera camera;
+    if (!imageToBgr(*msg, bgr, error) || !toPinholeCamera(*info, camera, error)) {
+      NODELET_ERROR_THROTTLE(5.0, "%s; image dropped", error.c_str());
+      return;
+    }
+    if (bgr.cols != camera.width || bgr.rows != camera.height) {
+      NODELET_ERROR_THROTTLE(5.0, "the image is %d x %d, its camera_info %d x %d; image dropped", bgr.cols, bgr.rows,
+                             camera.width, camera.height);
+      return;
+    }
+    const double resolution = resolution_;
+    if (!(resolution > 0)) {
+      NODELET_WARN_THROTTLE(5.0, "no scale for the ground patch yet (~resolution not set, no map_metadata "
+                            "received); image dropped");
+      return;
+    }
+    std_msgs::Header header = msg->header;
+    header.frame_id = frame_id_;
+    const auto pose = lookup(camera_compass_, msg->header.frame_id, msg->header.stamp);
+    if (!pose) {
+      NODELET_WARN_THROTTLE(5.0, "no tf %s -> %s (the camera's pose above the ground: %s); the scan is published "
+                            "without ranges", camera_compass_.c_str(), msg->header.frame_id.c_str(),
+                            last_tf_error_.c_str());
+      scan_pub_.publish(toLaserScan(scanner_->invalidScan(), header));
+      return;
+    }
+    try {
+      processCamera(*msg, bgr, camera, toCameraPose(pose->transform), resolution);
+    } catch (const std::exception& e) {
+      NODELET_ERROR_THROTTLE(5.0, "virtual scan failed: %s; image dropped", e.what());
+    }
+  }
+
+  // A camera's frame: the vehicle's pixel (the topic, else detected, else the centre) gives its
+  // ground point; the frame resampled onto the crowns' plane around it (north-up, the camera
+  // compass's axes) is scanned as an orthophoto frame, the robot's heading its compass yaw (or its
+  // marker's in the resampled patch).
+  void processCamera(const sensor_msgs::Image& msg, const cv::Mat& bgr, const PinholeCamera& camera,
+                     const CameraPose& pose, double res) {
+    std::optional<cv::Point2d> pixel = pixelFromTopic(msg.header.stamp);
+    if (!pixel && origin_ == Origin::kDetect) {
+      const auto detected = detectVehicle(bgr, vehicle_);
+      if (detected) pixel = detected->pixel;
+    }
+    if (!pixel && origin_ == Origin::kCentre) pixel = cv::Point2d((bgr.cols - 1) / 2.0, (bgr.rows - 1) / 2.0);
+    const double reach = scanner_->params().range_max + kScanWindowMarginM;
+    std::optional<VehicleGroundView> view;
+    if (pixel) view = groundViewAround(bgr, camera, pose, *pixel, reach, res, canopy_height_);
+    HeadingInputs in;
+    if (view && (heading_->source() == HeadingSource::kMarker || heading_->source() == HeadingSource::kAuto)) {
+      const auto marker = detectVehicle(view->patch.image, vehicle_);
+      if (marker) in.marker_heading = marker->heading, in.marker_axis = marker->axis;
+    }
+    if ((heading_->source() == HeadingSource::kAuto && !std::isfinite(in.marker_heading)) ||
+        heading_->source() == HeadingSource::kTf)
+      in.tf = robotCompassYaw(msg.header.stamp);  // the patch's axes are the compass's
+    const auto heading = heading_->resolve(msg.header.stamp.toSec(), in);
+    std_msgs::Header header = msg.header;
+    header.frame_id = frame_id_;
+    if (!view || !heading) {
+      if (!pixel) NODELET_WARN_THROTTLE(5.0, "no vehicle pixel for the frame (~origin %s)", origin_ == Origin::kDetect ? "detect" : "centre");
+      else if (!view) NODELET_WARN_THROTTLE(5.0, "the vehicle's pixel (%.1f, %.1f) does not look at the ground", pixel->x, pixel->y);
+      else NODELET_WARN_THROTTLE(5.0, "the robot's heading is unknown (~heading_source %s: %s); its scan is published "
+                                 "without ranges", toString(heading_->source()), why(in).c_str());
+      scan_pub_.publish(toLaserScan(scanner_->invalidScan(), header));
+      return;
+    }
+    const GroundPatch& patch = view->patch;
+    const CanopyExtraction extraction = extractCanopies(patch.image, res, extractor_, patch.valid);
+    const VirtualScan scan = scanner_->scan(extraction.mask, view->vehicle_px, res, patch.valid, heading->heading);
+    scan_pub_.publish(toLaserScan(scan, header));
+    if (canopies_pub_.getNumSubscribers() > 0) publishCanopies(extraction, view->vehicle_px, heading->heading, header, res);
+    if (debug_pub_.getNumSubscribers() > 0)
+      publishDebug(patch.image, extraction, view->vehicle_px, scan, heading->heading, msg.header, res);
   }
 
   // The robot's heading in the image from the compasses: its frame's yaw in the robot's compass
@@ -323,11 +463,15 @@ class VirtualScanNodelet : public nodelet::Nodelet {
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<TfFeed> tf_feed_;  // after the buffer: it goes first
   std::mutex pixel_mutex_;
-  geometry_msgs::PointStampedConstPtr last_pixel_;
+  static constexpr size_t kPixelsKept = 32;  // vehicle_pixel messages kept for the images behind them
+  std::deque<geometry_msgs::PointStampedConstPtr> pixels_;
   ros::Publisher scan_pub_, canopies_pub_;
   std::unique_ptr<image_transport::ImageTransport> it_;
   image_transport::Publisher debug_pub_;
   image_transport::Subscriber image_sub_;
+  image_transport::CameraSubscriber camera_sub_;
+  bool camera_mode_ = false;   // ~camera: a camera's frames (camera_info, its pose in tf)
+  double canopy_height_ = kDefaultCanopyHeight;  // m: the plane a camera's frames are resampled onto
   ros::Subscriber pixel_sub_, map_metadata_sub_;
 };
 

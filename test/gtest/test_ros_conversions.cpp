@@ -125,3 +125,35 @@ TEST(RosConversions, ImagesOfOtherEncodingsAreRefused) {
   ASSERT_TRUE(imageToBgr(msg, out, error)) << error;
   EXPECT_EQ(out.at<cv::Vec3b>(0, 0), cv::Vec3b(0, 0, 255));  // red, as BGR
 }
+
+TEST(RosConversions, CameraInfoAndTheCamerasTfGiveItsModelAndPose) {
+  sensor_msgs::CameraInfo info;
+  info.width = 640, info.height = 360;
+  info.distortion_model = "plumb_bob";
+  info.D = {-0.1, 0.01, 0, 0, 0};
+  info.K = {400, 0, 319.5, 0, 400, 179.5, 0, 0, 1};
+  PinholeCamera camera;
+  std::string error;
+  ASSERT_TRUE(toPinholeCamera(info, camera, error)) << error;
+  EXPECT_EQ(camera.width, 640);
+  EXPECT_DOUBLE_EQ(camera.K(0, 2), 319.5);
+  EXPECT_DOUBLE_EQ(camera.D[1], 0.01);
+  info.distortion_model = "equidistant";
+  EXPECT_FALSE(toPinholeCamera(info, camera, error));
+  EXPECT_NE(error.find("equidistant"), std::string::npos);
+  info.distortion_model = "plumb_bob";
+  info.K[0] = 0;
+  EXPECT_FALSE(toPinholeCamera(info, camera, error));
+  // a nadir camera 25 m up, its image's x axis to the north: the tf's rotation is the pose's
+  const CameraPose nadir = nadirCamera(0, 0, 25, M_PI / 2);
+  tf2::Matrix3x3 m;
+  for (int i = 0; i < 3; ++i) m[i].setValue(nadir.rotation(i, 0), nadir.rotation(i, 1), nadir.rotation(i, 2));
+  tf2::Quaternion q;
+  m.getRotation(q);
+  geometry_msgs::Transform t;
+  t.translation.z = 25;
+  t.rotation.x = q.x(), t.rotation.y = q.y(), t.rotation.z = q.z(), t.rotation.w = q.w();
+  const CameraPose back = toCameraPose(t);
+  for (int i = 0; i < 9; ++i) EXPECT_NEAR(back.rotation.val[i], nadir.rotation.val[i], 1e-9);
+  EXPECT_DOUBLE_EQ(back.position[2], 25);
+}

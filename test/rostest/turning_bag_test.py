@@ -31,11 +31,12 @@ REAL = os.path.abspath(os.path.join(os.path.dirname(os.path.realpath(__file__)),
 PLAY_RATE = 4.0
 
 
-def record(folder, case):
-    """(flight bag, map image, resolution): the narrow passage as a diff-drive robot drives it."""
+def record(folder, case, flight_profile):
+    """(flight bag, map image, resolution): the narrow passage as a diff-drive robot drives it
+    (through a flying camera with a flight profile)."""
     if case == "synthetic":
         from canopy_mcl.ros.flight import record_narrow_passage
-        return record_narrow_passage(folder, 1e9, frame_rate=5, vehicle="diff")
+        return record_narrow_passage(folder, 1e9, frame_rate=5, vehicle="diff", flight_profile=flight_profile)
     image = os.path.join(REAL, f"{case}.tif")
     flight = os.path.join(folder, "flight.bag")
     subprocess.run(["rosrun", "canopy_mcl", "record_flight", "--map-image", image, "--tracking-image", image,
@@ -49,12 +50,15 @@ class TurningBagTest(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node("turning_bag_test")
         cls.case = rospy.get_param("~case", "synthetic")
+        cls.flight_profile = rospy.get_param("~flight", None)   # a camera that flies (camera_bag.test)
+        cls.min_flagged = rospy.get_param("~min_flagged", 0.5)
+        play_rate = rospy.get_param("~play_rate", PLAY_RATE)
         cls.skip = None
         if cls.case != "synthetic" and not os.path.isdir(REAL):
             cls.skip = f"real orchard data not found at {REAL}"
             return
         cls.tmp = tempfile.TemporaryDirectory()
-        flight, map_img, res = record(cls.tmp.name, cls.case)
+        flight, map_img, res = record(cls.tmp.name, cls.case, cls.flight_profile)
         cls.log = []
         rospy.Subscriber("/rosout", Log, cls.log.append)
         load_map("canopy_map", map_img, res, timeout=120.0)   # the launch's name: pose_to_fix reads its georeference
@@ -65,7 +69,7 @@ class TurningBagTest(unittest.TestCase):
         for topic, kind in (("/amcl_pose", PoseWithCovarianceStamped), ("/ground_truth", PoseStamped),
                             ("/localization/filter_stats", FilterStats), ("/tf", TFMessage), ("/amcl_fix", NavSatFix)):
             rospy.Subscriber(topic, kind, lambda m, t=topic: kept.append((t, m)), queue_size=1000)
-        subprocess.run(["rosbag", "play", "--clock", "-q", "-d", "2", "-r", str(PLAY_RATE), flight],
+        subprocess.run(["rosbag", "play", "--clock", "-q", "-d", "2", "-r", str(play_rate), flight],
                        check=True, stdout=subprocess.DEVNULL, timeout=600)
         time.sleep(2.0)   # the last scans reach the filter
         result = os.path.join(cls.tmp.name, "result.bag")
@@ -99,8 +103,9 @@ class TurningBagTest(unittest.TestCase):
         print(f"{self.case}: turned {self.turned:.1f} rad; settled at {r.times[settled]:.1f} s; flagged converged "
               f"after it in {flagged[settled:].mean():.2f} of the steps, worst error then {worst:.3f} m, mean error "
               f"after settling {np.nanmean(err[settled:]):.3f} m", file=sys.stderr)
-        self.assertGreater(flagged[settled:].mean(), 0.5, "the flag is hardly ever set")
+        self.assertGreater(flagged[settled:].mean(), self.min_flagged, "the flag is hardly ever set")
         self.assertLess(worst, 1.0)
+        self.assertLess(np.nanmean(err[settled:]), 0.5, "the error after settling")
 
     def test_2_every_scan_had_a_heading(self):
         mine = [m.msg for m in self.log if m.name == "/canopy_mcl_manager" and m.level >= Log.WARN]

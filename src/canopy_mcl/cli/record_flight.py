@@ -158,10 +158,11 @@ class PerspectiveFrames:
             return []
         image = self.render(self.renderer, self.world, frame)
         r = np.asarray(frame.pose.rotation)
+        # the pixel before the image: the nodelet takes the latest pixel when the image arrives
         return [("/tf", ros_messages.camera_tf(stamp, r, frame.pose.position[2])),
+                (self.pixel_topic, ros_messages.pixel_point(stamp, frame.vehicle_px, "uav_camera")),
                 (self.info_topic, ros_messages.camera_info(stamp, self.camera, "uav_camera")),
-                (self.args.image_topic, ros_messages.bgr_image(stamp, image, "uav_camera")),
-                (self.pixel_topic, ros_messages.pixel_point(stamp, frame.vehicle_px, "uav_camera"))]
+                (self.args.image_topic, ros_messages.bgr_image(stamp, image, "uav_camera"))]
 
 
 def main(argv=None):
@@ -210,7 +211,7 @@ def main(argv=None):
     print(f"bag: {out} ({os.path.getsize(out) / 1e6:.0f} MB)")
     origin = "detect" if args.marker else "centre"
     stream = (f"stream_resolution:={args.resolution:g} origin:={origin}" if args.camera == "ortho"
-              else "camera:=true")
+              else f"camera:=true vehicle_pixel:={frames_of.pixel_topic} heading:=full")
     print(f"replay: roslaunch canopy_mcl localization.launch map_image:={os.path.abspath(args.map_image)} "
           f"map_resolution:={args.resolution:g} image:={args.image_topic} {stream} robot_compass_frame:=odom "
           f"camera_compass_frame:=uav_enu use_sim_time:=true, then rosbag play --clock {out}")

@@ -62,11 +62,13 @@ def run_from_poses(records, times, truth, scan_valid, tolerance=1e-6, odometry=N
                      converged=converged, cluster_weight=cluster_weight)
 
 
-def record_narrow_passage(folder, seconds, frame_rate, vehicle="omni"):
+def record_narrow_passage(folder, seconds, frame_rate, vehicle="omni", flight_profile=None):
     """A flight bag for the ROS tests and the soak: the default synthetic orchard (seed 1, two
     snapshots) written into `folder`, and the first `seconds` of its narrow passage as `vehicle`
     drives it (experiments.vehicles) recorded with `rosrun canopy_mcl record_flight` at
-    `frame_rate` images per second. Returns (the bag, the map image, the resolution)."""
+    `frame_rate` images per second, or with `flight_profile` (a profile YAML) through its camera
+    (--camera perspective, the profile's frame rate). Returns (the bag, the map image, the
+    resolution)."""
     import os
     import subprocess
 
@@ -84,7 +86,9 @@ def record_narrow_passage(folder, seconds, frame_rate, vehicle="omni"):
     route = os.path.join(folder, "route.csv")
     Trajectory("narrow_passage_start", full.poses[:int(seconds * full.rate)], full.rate).write_csv(route)
     flight = os.path.join(folder, "flight.bag")
+    stream = (["--frame-rate", str(frame_rate)] if flight_profile is None
+              else ["--camera", "perspective", "--flight", flight_profile])
     subprocess.run(["rosrun", "canopy_mcl", "record_flight", "--map-image", map_img, "--tracking-image", trk,
-                    "--resolution", str(res), "--trajectory-csv", route, "--frame-rate", str(frame_rate),
+                    "--resolution", str(res), "--trajectory-csv", route, *stream,
                     "--out", flight], check=True, stdout=subprocess.DEVNULL, timeout=600)
     return flight, map_img, res
