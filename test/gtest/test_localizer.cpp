@@ -313,9 +313,10 @@ TEST(Localizer, BadInputIsRejectedAndTheStateKept) {
 TEST(Localizer, GlobalInitialisationHonoursTheHeadingRange) {
   cv::Mat mask;
   const CanopyMap map = syntheticMap(mask);
-  LocalizerParams p;
+  LocalizerParams p;  // the paper's narrow range; the default is amcl's +-pi
+  p.initial_heading_min = -kPaperHeadingRange, p.initial_heading_max = kPaperHeadingRange;
   Localizer narrow(map, p);
-  for (const TPose2D& q : narrow.particles()) ASSERT_LE(std::abs(q.phi), 0.087 + 1e-9);
+  for (const TPose2D& q : narrow.particles()) ASSERT_LE(std::abs(q.phi), kPaperHeadingRange + 1e-9);
   p.initial_heading_min = -M_PI;
   p.initial_heading_max = M_PI;
   Localizer wide(map, p);
@@ -643,6 +644,7 @@ TEST(Localizer, AnyThreadCountGivesTheSameRunBitForBit) {
     p.seed = 11;
     p.threads = threads;
     p.max_particles = 20000;
+    p.initial_heading_min = -kPaperHeadingRange, p.initial_heading_max = kPaperHeadingRange;  // settles in 3 s
     Localizer loc(map, p);
     for (int k = 0; k < 90; ++k) {  // 3 s east along the aisle y = 8.55 at 1 m/s
       const TPose2D truth(6 + k / 30.0, 8.55, 0.0);

@@ -34,6 +34,7 @@ TEST(SimulatedRun, ThePoseFollowsTheOdometryBetweenUpdates) {
   LocalizerParams p;
   p.max_particles = 5000;
   p.seed = 7;
+  p.initial_heading_min = -kPaperHeadingRange, p.initial_heading_max = kPaperHeadingRange;  // the paper's start
   Localizer loc(buildCanopyMap(mask, 0.1), p);
   SimulatedRunInput in;
   in.metres_per_pixel = 0.1;
