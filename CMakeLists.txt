@@ -76,6 +76,7 @@ add_library(canopy_mcl_core
   src/core/canopy_extractor.cpp
   src/core/crown_segmentation.cpp
   src/core/camera_ground.cpp
+  src/core/camera_scan.cpp
   src/core/seeded_watershed.cpp
   src/core/valid_area.cpp
   src/core/virtual_scanner.cpp

@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "canopy_mcl/localizer.h"
@@ -21,12 +22,16 @@ struct SimulatedRunInput {
   uint64_t noise_seed = 1;
   cv::Mat valid;                              // optional, CV_8UC1 like the mask: the tracking
                                               // image's valid area (rays end at no-data)
+  // A camera's scans instead of the mask's (camera_scan.h), one per step: none where no frame
+  // arrived (the filter is then not updated, as no scan message would update it). Given, the
+  // mask is not cast on (it may be empty).
+  std::vector<std::optional<VirtualScan>> frames;
 };
 
 struct SimulatedStep {
   bool updated = false;        // a new estimate at this step (UpdateReport::publish: amcl's rule)
   bool scan_valid = false;     // the vehicle is visible (its pixel not under a canopy, not on
-                               // no-data)
+                               // no-data; with frames: the last frame's scan has a valid beam)
   bool have_estimate = false;  // false before the first update
   PoseEstimate estimate;       // the last one published (held between them)
   // The pose a robot would use at this step: the last estimate composed with the odometry since

@@ -398,11 +398,11 @@ class PyLocalizer {
   }
   int skipped() const { return loc_->skippedScans(); }
 
-  py::dict simulate(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& scan_mask,
+  py::dict simulate(const py::object& scan_mask_arg,
                     const py::array_t<double, py::array::c_style | py::array::forcecast>& truth,
                     const py::array_t<double, py::array::c_style | py::array::forcecast>& odometry,
                     double metres_per_pixel, double scan_sigma, uint64_t noise_seed,
-                    const py::object& valid_arg) {
+                    const py::object& valid_arg, const py::object& frames_arg) {
     auto poses = [](const py::array_t<double, py::array::c_style | py::array::forcecast>& a, const char* what) {
       if (a.ndim() != 2 || a.shape(1) != 3)
         throw std::invalid_argument(std::string("simulate: ") + what + " must be an (N, 3) array of x, y, yaw");
@@ -417,7 +417,32 @@ class PyLocalizer {
     in.metres_per_pixel = metres_per_pixel;
     in.scan_sigma = scan_sigma;
     in.noise_seed = noise_seed;
-    const cv::Mat mask = matView(scan_mask, "simulate");
+    py::array_t<uint8_t, py::array::c_style | py::array::forcecast> mask_array;
+    cv::Mat mask;
+    if (!scan_mask_arg.is_none()) {
+      mask_array = py::cast<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>>(scan_mask_arg);
+      mask = matView(mask_array, "simulate");
+    }
+    if (!frames_arg.is_none()) {  // a camera's scans: ranges per step, None where no frame arrived
+      const VirtualScanner scanner;
+      for (const py::handle& f : py::cast<py::list>(frames_arg)) {
+        if (f.is_none()) {
+          in.frames.emplace_back();
+          continue;
+        }
+        const auto ranges = py::cast<py::array_t<float, py::array::c_style | py::array::forcecast>>(f);
+        VirtualScan scan = scanner.invalidScan();
+        if (static_cast<size_t>(ranges.size()) != scan.ranges.size())
+          throw std::invalid_argument("simulate: a frame's scan has " + std::to_string(ranges.size()) +
+                                      " ranges, the scanner's " + std::to_string(scan.ranges.size()));
+        scan.ranges.assign(ranges.data(), ranges.data() + ranges.size());
+        scan.valid_beams = 0;
+        for (float r : scan.ranges) scan.valid_beams += std::isfinite(r);
+        in.frames.push_back(std::move(scan));
+      }
+    } else if (mask.empty()) {
+      throw std::invalid_argument("simulate: give scan_mask or frames");
+    }
     py::array_t<uint8_t, py::array::c_style | py::array::forcecast> valid_array;
     if (!valid_arg.is_none()) {
       valid_array = py::cast<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>>(valid_arg);
@@ -649,12 +674,13 @@ PYBIND11_MODULE(_core, m) {
       .def("global_localization", &PyLocalizer::global)
       .def("simulate", &PyLocalizer::simulate, py::arg("scan_mask"), py::arg("truth"), py::arg("odometry"),
            py::arg("metres_per_pixel"), py::arg("scan_sigma") = 0.0, py::arg("noise_seed") = 1,
-           py::arg("valid") = py::none(),
+           py::arg("valid") = py::none(), py::arg("frames") = py::none(),
            "One offline run from the current state: per step of truth (N, 3 world poses), the "
            "scan cast on scan_mask where the filter updates (in the robot's frame: turned by the "
            "true heading), with odometry (N, 3) and Gaussian "
            "range noise; valid (H x W uint8, optional): the scan image's valid area (rays end at "
-           "no-data). Returns a dict of per-step arrays: updated, scan_valid, have_estimate, "
+           "no-data); frames (optional, scan_mask then None): a camera's scans instead, per step the "
+           "ranges (camera_scan's) or None where no frame arrived. Returns a dict of per-step arrays: updated, scan_valid, have_estimate, "
            "estimate (N, 3; NaN before the first update, then held), pose (N, 3: the estimate "
            "composed with the odometry since its update, the pose a robot would use), covariance "
            "(N, 3, 3), particles, and the confidence of the held estimate: cluster_weight (the "

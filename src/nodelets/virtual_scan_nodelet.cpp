@@ -48,6 +48,7 @@
 #include <string>
 
 #include "canopy_mcl/camera_ground.h"
+#include "canopy_mcl/camera_scan.h"
 #include "canopy_mcl/canopy_extractor.h"
 #include "canopy_mcl/scan_heading.h"
 #include "canopy_mcl/vehicle_detector.h"
@@ -298,13 +299,12 @@ class VirtualScanNodelet : public nodelet::Nodelet {
       scan_pub_.publish(toLaserScan(scanner_->invalidScan(), header));
       return;
     }
-    const GroundPatch& patch = view->patch;
-    const CanopyExtraction extraction = extractCanopies(patch.image, res, extractor_, patch.valid);
-    const VirtualScan scan = scanner_->scan(extraction.mask, view->vehicle_px, res, patch.valid, heading->heading);
-    scan_pub_.publish(toLaserScan(scan, header));
-    if (canopies_pub_.getNumSubscribers() > 0) publishCanopies(extraction, view->vehicle_px, heading->heading, header, res);
+    const GroundViewScan scanned = scanGroundView(*view, heading->heading, extractor_, *scanner_);
+    scan_pub_.publish(toLaserScan(scanned.scan, header));
+    if (canopies_pub_.getNumSubscribers() > 0)
+      publishCanopies(scanned.extraction, view->vehicle_px, heading->heading, header, res);
     if (debug_pub_.getNumSubscribers() > 0)
-      publishDebug(patch.image, extraction, view->vehicle_px, scan, heading->heading, msg.header, res);
+      publishDebug(view->patch.image, scanned.extraction, view->vehicle_px, scanned.scan, heading->heading, msg.header, res);
   }
 
   // The robot's heading in the image from the compasses: its frame's yaw in the robot's compass

@@ -82,3 +82,29 @@ def test_the_world_raises_each_canopy_to_a_dome():
                          type("F", (), {"pose": _core.nadir_camera(5, 5, 20, 0), "blur": (0, 0), "exposure": 1.0})())
     assert frame.shape == (240, 320, 3)
     assert np.abs(frame[100:140, 140:180].astype(int) - 128).max() <= 1
+
+
+def test_a_runs_scans_given_as_frames_localize_as_the_scans_cast_on_the_mask():
+    """The offline runner's camera path: the same scans given per step as frames give the same
+    run, bit for bit, as when the runner casts them on the mask itself; steps without a frame
+    leave the filter as no scan message would."""
+    from canopy_mcl.localization import simulation
+    yy, xx = np.mgrid[:400, :600]
+    mask = np.zeros((400, 600), np.uint8)
+    for cx in range(60, 600, 120):
+        for cy in (80, 200, 320):
+            mask[(xx - cx) ** 2 + (yy - cy) ** 2 <= 35 ** 2] = 255
+    res = 0.05
+    canopy_map = _core.build_canopy_map(mask, res)["image"]
+    t = np.arange(0, 8, 1 / 30.0)
+    poses = np.column_stack([3.0 + 1.0 * t, np.full_like(t, 7.0), np.zeros_like(t)])
+    scans = [np.asarray(_core.virtual_scan(mask, x / res - 0.5, 400 - y / res - 0.5, res, heading=yaw)["ranges"],
+                        np.float32) for x, y, yaw in poses]
+    cast = simulation.run(canopy_map, mask, res, poses, params={"max_particles": 2000}, seed=3)
+    given = simulation.run(canopy_map, None, res, poses, params={"max_particles": 2000}, seed=3, frames=scans)
+    assert np.array_equal(cast.estimates, given.estimates, equal_nan=True)
+    sparse = [s if k % 3 == 0 else None for k, s in enumerate(scans)]
+    third = simulation.run(canopy_map, None, res, poses, params={"max_particles": 2000}, seed=3, frames=sparse)
+    assert not third.updated[[k for k in range(len(poses)) if k % 3]].any()  # no frame, no update
+    with pytest.raises(ValueError, match="frames"):
+        simulation.run(canopy_map, None, res, poses, frames=sparse[:-1])

@@ -208,16 +208,18 @@ def read_repetition_csv(path, instance, repetition, seed=0) -> RepetitionResult:
 
 
 def run_repetition(scene: Scene, instance, trajectory, noise: sensor_noise.NoiseModel, seed,
-                   params=None) -> RepetitionResult:
+                   params=None, frames=None) -> RepetitionResult:
     """One seeded repetition: global initialisation, the whole trajectory. The seed drives the
-    filter and the noise alike."""
+    filter and the noise alike. frames: the canopies' scans from a camera that flies
+    (camera_flight.frame_scans), for the canopies instance."""
     if instance not in INSTANCES:
         raise ExperimentError(f"unknown instance '{instance}' (known: {', '.join(INSTANCES)})")
     odom = sensor_noise.odometry(trajectory.poses, noise, np.random.default_rng(seed))
     t0 = time.perf_counter()
     result = run(scene.maps[instance], scene.scan_masks[instance], scene.resolution, trajectory.poses,
                  rate=trajectory.rate, params=params, seed=seed, odometry=odom,
-                 scan_sigma=noise.scan_sigma, cache=scene.localizers, scan_valid=scene.scan_valid)
+                 scan_sigma=noise.scan_sigma, cache=scene.localizers, scan_valid=scene.scan_valid,
+                 frames=frames if instance == "canopies" else None)
     return RepetitionResult(instance=instance, repetition=0, seed=seed, run=result,
                             seconds=time.perf_counter() - t0)
 
@@ -225,15 +227,17 @@ def run_repetition(scene: Scene, instance, trajectory, noise: sensor_noise.Noise
 
 def run_experiment(scene: Scene, trajectory, out_dir, instances=INSTANCES, repetitions=10,
                    noise=sensor_noise.NoiseModel(), seed=1, params=None, overwrite=False,
-                   inputs=None, progress=print, georeference=None):
+                   inputs=None, progress=print, georeference=None, frames=None):
     """All repetitions of both instances, offline; results written by write_experiment (with
-    tracks.geojson when the map image's georeference is given). Returns {instance: Metrics}."""
+    tracks.geojson when the map image's georeference is given). frames: the canopies' scans from
+    a camera that flies (camera_flight.frame_scans; the trunks instance is the paper's reference
+    and keeps its cast scans). Returns {instance: Metrics}."""
     _check_out(out_dir, overwrite)
     results = {}
     for instance in instances:
         reps = []
         for k in range(repetitions):
-            r = run_repetition(scene, instance, trajectory, noise, seed + k, params)
+            r = run_repetition(scene, instance, trajectory, noise, seed + k, params, frames)
             r.repetition = k
             if progress:
                 m = metrics.compute([r.as_metrics_input()])

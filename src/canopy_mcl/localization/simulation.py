@@ -64,19 +64,21 @@ def localizer(map_image, resolution, params=None, seed=1, cache=None):
 
 
 def run(map_image, scan_mask, resolution, poses, rate=30.0, params=None, seed=1,
-        odometry=None, scan_sigma=0.0, cache=None, scan_valid=None) -> RunResult:
+        odometry=None, scan_sigma=0.0, cache=None, scan_valid=None, frames=None) -> RunResult:
     """Localize along `poses` ((N, 3) world x, y, yaw at `rate` Hz) with global initialisation.
 
     map_image: the map (paper encoding); scan_mask: mask in the same pixel frame (the tracking
     image, registered to the map) on which each step's scan is cast; odometry: (N, 3) odometry
     poses (default: the true poses, i.e. odometry without noise); scan_sigma: Gaussian range
     noise (m), seeded by `seed`; cache: see localizer(); scan_valid: the scan image's valid area
-    (uint8, non-zero = valid; rays end at no-data), or None.
+    (uint8, non-zero = valid; rays end at no-data), or None; frames: a camera's scans instead of
+    the mask's, per step the ranges or None where no frame arrived (camera_flight.frame_scans).
     """
     poses = np.asarray(poses, float)
     odometry = poses if odometry is None else np.asarray(odometry, float)
     loc = localizer(map_image, resolution, params, seed, cache)
-    r = loc.simulate(scan_mask, poses, odometry, resolution, scan_sigma, seed, valid=scan_valid)
+    r = loc.simulate(None if frames is not None else scan_mask, poses, odometry, resolution, scan_sigma, seed,
+                     valid=None if frames is not None else scan_valid, frames=frames)
     return RunResult(times=np.arange(len(poses)) / rate, truth=poses, estimates=r["estimate"],
                      covariances=r["covariance"], particles=r["particles"],
                      scan_valid=r["scan_valid"], updated=r["updated"], poses=r["pose"],
