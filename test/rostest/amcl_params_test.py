@@ -120,6 +120,25 @@ class AmclParamsTest(unittest.TestCase):
         self.assertTrue(any("reconfigure refused" in m and "laser_sigma_hit" in m for m in self.messages(Log.ERROR)))
         self.assertTrue(any("reconfigured:" in m for m in self.messages(Log.INFO)))
 
+    def test_global_localization_spreads_headings_over_the_full_circle(self):
+        # amcl's default: the YAML (amcl's keys only) sets no heading range
+        import math
+        from geometry_msgs.msg import PoseArray
+        from std_srvs.srv import Empty
+        clouds = []
+        rospy.Subscriber("/particlecloud", PoseArray, clouds.append)
+        time.sleep(1.0)   # the subscription connects (and the latched cloud of the YAML's pose comes)
+        before = len(clouds)
+        rospy.wait_for_service("/global_localization", 10)
+        rospy.ServiceProxy("/global_localization", Empty)()
+        deadline = time.time() + 10
+        while time.time() < deadline and len(clouds) == before:
+            time.sleep(0.1)
+        self.assertGreater(len(clouds), before, "no particlecloud after global_localization")
+        yaws = [2 * math.atan2(p.orientation.z, p.orientation.w) for p in clouds[-1].poses]
+        wide = sum(abs(math.remainder(y, 2 * math.pi)) > 1.0 for y in yaws)
+        self.assertGreater(wide, len(yaws) / 3, "headings within +-1 rad: not amcl's +-pi")
+
     def test_the_yamls_values_are_taken(self):
         # the start pose of the YAML (amcl's habit), not a global start
         self.assertTrue(any("initial pose" in m for m in self.messages(Log.INFO)), self.messages(Log.INFO))
