@@ -131,3 +131,27 @@ def test_a_hedgerow_orchard_maps_its_rows_whole_and_localizes(tmp_path):
     m = run_offline(scene, trajectory, tmp_path / "out", instances=("canopies",), repetitions=3,
                     progress=None)["canopies"]
     assert m.convergence_rate == 1.0 and m.in_band_rate >= 0.9, m
+
+
+def test_a_camera_that_flies_is_rendered_scanned_and_localized(default_orchard, tmp_path):
+    """--camera perspective: the frames of a flight profile rendered, scanned as the nodelet's
+    camera front end scans them, and localized; a bad profile is refused by name."""
+    (map_img, trk, *_), res = images(default_orchard)
+    profile = tmp_path / "small.yaml"
+    profile.write_text("width_px: 480\nheight_px: 270\nframe_rate_hz: 5\n")
+    waypoints = "20:45,60:45"   # 40 m east across the middle of the orchard
+    out = tmp_path / "camera"
+    p = run_experiment("--map-image", map_img, "--tracking-image", trk, "--resolution", res, "--waypoints", waypoints,
+                       "--camera", "perspective", "--flight", profile, "--repetitions", 1, "--instance", "canopies",
+                       "--out", out)
+    assert p.returncode == 0, p.stderr
+    assert "camera: rendering" in p.stdout
+    rep = pd.read_csv(out / "canopies" / "repetition_00.csv")
+    assert rep["updated"].sum() > 10                      # the filter ran on the frames' scans
+    assert rep["scan_valid"].mean() > 0.5
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("altitude: 30\n")
+    p = run_experiment("--map-image", map_img, "--tracking-image", trk, "--resolution", res, "--waypoints", waypoints,
+                       "--camera", "perspective", "--flight", bad, "--out", tmp_path / "never")
+    assert p.returncode != 0 and "unknown keys altitude" in p.stderr
+    assert not (tmp_path / "never").exists()

@@ -67,6 +67,28 @@ def add_noise_args(p):
     n.add_argument("--odom-mu-y", type=float, default=0.0, help="m, drift")
 
 
+def add_camera_args(p):
+    p.add_argument("--camera", choices=("ortho", "perspective"), default="ortho",
+                   help="ortho: north-up crops of the tracking image at its scale, the vehicle the centre pixel; "
+                        "perspective: frames through a pinhole camera on a UAV that follows the robot (--flight)")
+    p.add_argument("--flight", metavar="PROFILE.yaml",
+                   help="the UAV's flight and camera (--camera perspective; default config/flight_default.yaml's "
+                        "values: every key is documented there)")
+
+
+def camera_from(args):
+    """The flight profile of --camera perspective (None for ortho); ToolError on a bad one."""
+    from canopy_mcl.experiments import camera_flight
+    if args.camera != "perspective":
+        if args.flight:
+            raise ToolError("--flight applies to --camera perspective")
+        return None
+    try:
+        return camera_flight.FlightProfile.load(args.flight) if args.flight else camera_flight.FlightProfile()
+    except (OSError, ValueError) as e:
+        raise ToolError(f"--flight: {e}") from None
+
+
 def noise_from(args):
     return NoiseModel(args.scan_noise, args.odom_sigma_x, args.odom_sigma_y, args.odom_mu_x, args.odom_mu_y)
 

@@ -33,8 +33,8 @@ from canopy_mcl.ros import messages as ros_messages
 
 from canopy_mcl.experiments import noise as sensor_noise
 from canopy_mcl.cli.common import ToolError
-from canopy_mcl.cli.experiment_args import (add_noise_args, add_scene_args, add_trajectory_args, noise_from,
-                                            scene_from, trajectory_from)
+from canopy_mcl.cli.experiment_args import (add_camera_args, add_noise_args, add_scene_args, add_trajectory_args,
+                                            camera_from, noise_from, scene_from, trajectory_from)
 from canopy_mcl.ros.flight import crop_around
 from canopy_mcl.frames import world_to_pixel
 
@@ -45,13 +45,7 @@ def parser():
     add_scene_args(p)
     add_trajectory_args(p)
     add_noise_args(p)
-    p.add_argument("--camera", choices=("ortho", "perspective"), default="ortho",
-                   help="ortho: north-up crops of the tracking image at its scale, the vehicle the centre pixel; "
-                        "perspective: frames through a pinhole camera on a UAV that follows the robot (--flight), "
-                        "with sensor_msgs/CameraInfo, the camera's pose in tf and the vehicle's pixel")
-    p.add_argument("--flight", metavar="PROFILE.yaml",
-                   help="the UAV's flight and camera (--camera perspective; default config/flight_default.yaml's "
-                        "values: every key is documented there)")
+    add_camera_args(p)   # perspective: with sensor_msgs/CameraInfo, the camera's pose in tf and the vehicle's pixel
     p.add_argument("--frame-rate", type=float, default=None,
                    help="image frames per second, --camera ortho (default 10; odometry and ground truth come at "
                         "--rate); a perspective flight's is its profile's frame_rate_hz")
@@ -98,8 +92,6 @@ class OrthoFrames:
     the camera's orientation as a nadir camera's tf."""
 
     def __init__(self, args, scene, trajectory):
-        if args.flight:
-            raise ToolError("--flight applies to --camera perspective")
         rate = 10.0 if args.frame_rate is None else args.frame_rate
         if not rate > 0:
             raise ToolError(f"--frame-rate must be > 0, got {rate}")
@@ -136,11 +128,7 @@ class PerspectiveFrames:
                             "frame_rate_hz (--flight)")
         if args.crop or args.marker:
             raise ToolError("--crop and --marker apply to --camera ortho")
-        try:
-            self.profile = (camera_flight.FlightProfile.load(args.flight) if args.flight
-                            else camera_flight.FlightProfile())
-        except (OSError, ValueError) as e:
-            raise ToolError(f"--flight: {e}") from None
+        self.profile = camera_from(args)
         self.camera = self.profile.camera()
         self.renderer = _core.ViewRenderer(self.camera)
         self.world = camera_flight.top_view_world(scene.tracking_aligned, scene.scan_masks["canopies"],
@@ -173,6 +161,7 @@ def main(argv=None):
     noise = noise_from(args)
     if noise.scan_sigma:
         raise ToolError("--scan-noise does not apply to an image stream (the scans are made when it is played)")
+    camera_from(args)   # a bad --flight is refused before the scene is built
     scene = scene_from(args)
     trajectory = trajectory_from(args, scene)
     frames_of = (PerspectiveFrames if args.camera == "perspective" else OrthoFrames)(args, scene, trajectory)

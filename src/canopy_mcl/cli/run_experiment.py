@@ -12,8 +12,8 @@ import os
 import yaml
 
 from canopy_mcl.cli.common import ToolError
-from canopy_mcl.cli.experiment_args import (add_noise_args, add_scene_args, add_trajectory_args, noise_from,
-                                            scene_from, scene_inputs, trajectory_from)
+from canopy_mcl.cli.experiment_args import (add_camera_args, add_noise_args, add_scene_args, add_trajectory_args,
+                                            camera_from, noise_from, scene_from, scene_inputs, trajectory_from)
 from canopy_mcl.experiments import metrics
 from canopy_mcl.localization import parameters
 from canopy_mcl.experiments.runner import INSTANCES, run_experiment
@@ -27,6 +27,10 @@ def parser():
     p.add_argument("--instance", choices=INSTANCES + ("both",), default="both")
     p.add_argument("--repetitions", type=int, default=10)
     add_noise_args(p)
+    add_camera_args(p)
+    p.add_argument("--canopy-height", type=float, default=None, metavar="M",
+                   help="--camera perspective: the plane the frames are resampled onto, as the VirtualScanNodelet's "
+                        "~canopy_height (default its default)")
     p.add_argument("--params", metavar="YAML",
                    help="localization parameters overriding the paper's (amcl names, as config/localization.yaml)")
     p.add_argument("--heading", choices=("narrow", "full"), default=None,
@@ -64,12 +68,23 @@ def main(argv=None):
         except ValueError as e:
             raise ToolError(f"--heading: {e}") from None
     params = parameters.with_vehicle(params, args.vehicle)
+    profile = camera_from(args)
+    if args.canopy_height is not None and (profile is None or not args.canopy_height >= 0):
+        raise ToolError("--canopy-height: metres >= 0, with --camera perspective")
     scene = scene_from(args)
     trajectory = trajectory_from(args, scene)
     print(f"noise: {noise.describe()}")
+    frames = None
+    if profile is not None:   # the same frames for every repetition: the filter's seeds differ
+        from canopy_mcl.experiments.camera_flight import frame_scans
+        print(f"camera: rendering {trajectory.duration * profile.frame_rate_hz:.0f} frames of "
+              f"{profile.width_px} x {profile.height_px} px")
+        frames = frame_scans(scene.tracking_aligned, scene.scan_masks["canopies"], scene.resolution,
+                             trajectory.poses, trajectory.rate, profile, args.canopy_height, progress=print)
     instances = INSTANCES if args.instance == "both" else (args.instance,)
     results = run_experiment(scene, trajectory, out, instances, args.repetitions, noise, args.seed,
-                             params, args.overwrite, inputs=scene_inputs(args), georeference=args.georeference)
+                             params, args.overwrite, inputs=scene_inputs(args), georeference=args.georeference,
+                             frames=frames)
     print(metrics.format_table(results))
     print(f"results in {out}: metrics.json, <instance>/repetition_NN.csv; pictures "
           f"{os.path.join(out, 'trajectory.png')}, {os.path.join(out, 'error.png')}"
