@@ -25,6 +25,8 @@ def test_a_profile_refuses_unknown_keys_and_bad_values_by_name(tmp_path):
         FlightProfile.from_dict({"altitude": 30})
     with pytest.raises(ValueError, match="frame_middle"):
         FlightProfile.from_dict({"frame_middle": 1.5})
+    with pytest.raises(ValueError, match="turn_with_robot is true or false"):
+        FlightProfile.from_dict({"turn_with_robot": "no"})
     with pytest.raises(ValueError, match="above the crowns"):
         FlightProfile.from_dict({"altitude_m": 5})
     bad = tmp_path / "p.yaml"

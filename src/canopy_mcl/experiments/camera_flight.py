@@ -18,9 +18,9 @@ import numpy as np
 
 from canopy_mcl import _core
 
-# The middle of the exposure and altitude wanderings' periods, s: each is the sum of three sines of
-# periods around `drift_period_s`, their phases drawn from the seed (bounded and smooth, the same
-# on every run of a seed).
+# Each wandering (height, tilt, exposure, the vehicle's place) is the sum of three sines whose
+# periods are these fractions of `drift_period_s` (incommensurate: no visible repeat), their
+# phases drawn from the seed: bounded, smooth, the same on every run of a seed.
 _WANDER_PERIODS = (1.0, 0.61, 0.37)
 
 
@@ -59,7 +59,14 @@ class FlightProfile:
             if f.name not in values:
                 continue
             v = values[f.name]
-            out[f.name] = tuple(float(x) for x in v) if f.name == "distortion" else type(f.default)(v)
+            if isinstance(f.default, bool):
+                if not isinstance(v, bool):
+                    raise ValueError(f"flight profile: {f.name} is true or false, got {v!r}")
+                out[f.name] = v
+            elif f.name == "distortion":
+                out[f.name] = tuple(float(x) for x in v)
+            else:
+                out[f.name] = type(f.default)(v)
         profile = cls(**out)
         profile.check()
         return profile
