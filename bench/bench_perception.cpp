@@ -112,7 +112,7 @@ static void BM_CameraScan_1920x1080(benchmark::State& state) {
   for (auto _ : state) {
     const CameraFrame& f = g_frames[i++ % g_frames.size()];
     VirtualScan s = cameraScan(f.bgr, flightCamera(), f.pose, f.vehicle_px, f.heading, g_resolution,
-                               kDefaultCanopyHeight, extractor, scanner);
+                               ReliefPlanes{}, extractor, scanner);
     benchmark::DoNotOptimize(s.ranges.data());
   }
 }

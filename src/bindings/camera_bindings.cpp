@@ -116,25 +116,28 @@ void bindCamera(py::module_& m) {
       "dict: image, valid (uint8, 255 where the camera sees the cell), corner (world x, y of the top-left cell's "
       "centre), metres_per_pixel. nearest: for masks.");
   m.attr("DEFAULT_CANOPY_HEIGHT") = kDefaultCanopyHeight;
+  m.attr("DEFAULT_CANOPY_RELIEF") = kDefaultCanopyRelief;
   m.def(
       "camera_scan",
       [](const ImageArray& image, const PinholeCamera& c, const CameraPose& p, std::pair<double, double> vehicle_px,
-         double heading, double metres_per_pixel, double canopy_height) {
+         double heading, double metres_per_pixel, double canopy_height, double canopy_relief) {
         const cv::Mat bgr = matView(image, "camera_scan");
         VirtualScan scan;
         {
           py::gil_scoped_release release;
-          scan = cameraScan(bgr, c, p, {vehicle_px.first, vehicle_px.second}, heading, metres_per_pixel, canopy_height,
-                            CanopyExtractorParams{}, VirtualScanner{});
+          scan = cameraScan(bgr, c, p, {vehicle_px.first, vehicle_px.second}, heading, metres_per_pixel,
+                            ReliefPlanes{canopy_height, canopy_relief}, CanopyExtractorParams{}, VirtualScanner{});
         }
         return py::array_t<float>(static_cast<py::ssize_t>(scan.ranges.size()), scan.ranges.data());
       },
       py::arg("image"), py::arg("camera"), py::arg("pose"), py::arg("vehicle_px"), py::arg("heading"),
-      py::arg("metres_per_pixel"), py::arg("canopy_height"),
+      py::arg("metres_per_pixel"), py::arg("canopy_height") = kDefaultCanopyHeight,
+      py::arg("canopy_relief") = kDefaultCanopyRelief,
       "A camera frame's virtual scan (the VirtualScanNodelet's camera front end, its defaults): the frame "
-      "resampled onto the plane canopy_height around the vehicle's ground point, at metres_per_pixel, its "
-      "canopies extracted and scanned from the vehicle heading `heading` (rad, ENU). The ranges (float32; "
-      "all NaN when the pixel's ray misses the ground).");
+      "resampled around the vehicle's ground point, at metres_per_pixel, onto the planes canopy_height and "
+      "+- canopy_relief (each beam from the plane of the crown side it meets: camera_scan.h), its canopies "
+      "extracted and scanned from the vehicle heading `heading` (rad, ENU). The ranges (float32; all NaN when "
+      "the pixel's ray misses the ground).");
   py::class_<TopViewWorld>(m, "TopViewWorld",
                            "A top-view world to render: an orthophoto, north-up, and the height above the ground of "
                            "what each pixel shows.")

@@ -1,23 +1,69 @@
 #include "canopy_mcl/camera_scan.h"
 
-namespace canopy_mcl {
+#include <cmath>
+#include <stdexcept>
+#include <string>
 
-GroundViewScan scanGroundView(const VehicleGroundView& view, double heading, const CanopyExtractorParams& extractor,
-                              const VirtualScanner& scanner) {
-  const GroundPatch& patch = view.patch;
+namespace canopy_mcl {
+namespace {
+
+// Beams within this of the bearing to the nadir meet a far side; within it of the opposite, a
+// near side (a third of the circle each way; across in between).
+constexpr double kSideCos = 0.5;
+// Nearer than this to the nadir the sides are seen from above: every beam from `across`.
+constexpr double kNadirM = 1.0;
+
+}  // namespace
+
+std::optional<CameraViews> cameraViews(const cv::Mat& bgr, const PinholeCamera& camera, const CameraPose& pose,
+                                       cv::Point2d vehicle_pixel, double reach_m, double metres_per_pixel,
+                                       const ReliefPlanes& planes) {
+  if (!(planes.height - planes.relief >= 0) || !(planes.relief >= 0) || !std::isfinite(planes.height + planes.relief))
+    throw std::invalid_argument("camera scan: canopy_height - canopy_relief must be >= 0 and both finite, got " +
+                                std::to_string(planes.height) + " and " + std::to_string(planes.relief));
+  const auto across = groundViewAround(bgr, camera, pose, vehicle_pixel, reach_m, metres_per_pixel, planes.height);
+  if (!across) return std::nullopt;
+  CameraViews views;
+  views.across = *across;
+  views.towards = *groundViewAround(bgr, camera, pose, vehicle_pixel, reach_m, metres_per_pixel,
+                                    planes.height + planes.relief);
+  views.away = *groundViewAround(bgr, camera, pose, vehicle_pixel, reach_m, metres_per_pixel,
+                                 planes.height - planes.relief);
+  const auto ground = *groundPoint(camera, pose, vehicle_pixel, 0.0);
+  views.nadir_bearing = std::atan2(pose.position[1] - ground.y, pose.position[0] - ground.x);
+  views.nadir_distance = std::hypot(pose.position[0] - ground.x, pose.position[1] - ground.y);
+  return views;
+}
+
+GroundViewScan scanCameraViews(const CameraViews& views, double heading, const CanopyExtractorParams& extractor,
+                               const VirtualScanner& scanner) {
+  const auto scan = [&](const VehicleGroundView& v, CanopyExtraction* keep) {
+    CanopyExtraction e = extractCanopies(v.patch.image, v.patch.metres_per_pixel, extractor, v.patch.valid);
+    VirtualScan s = scanner.scan(e.mask, v.vehicle_px, v.patch.metres_per_pixel, v.patch.valid, heading);
+    if (keep) *keep = std::move(e);
+    return s;
+  };
   GroundViewScan out;
-  out.extraction = extractCanopies(patch.image, patch.metres_per_pixel, extractor, patch.valid);
-  out.scan = scanner.scan(out.extraction.mask, view.vehicle_px, patch.metres_per_pixel, patch.valid, heading);
+  out.scan = scan(views.across, &out.extraction);
+  if (views.nadir_distance < kNadirM || out.scan.origin_in_canopy) return out;
+  const VirtualScan towards = scan(views.towards, nullptr), away = scan(views.away, nullptr);
+  out.scan.valid_beams = 0;
+  for (size_t i = 0; i < out.scan.ranges.size(); ++i) {
+    const double c = std::cos(heading + scanner.angle(static_cast<int>(i)) - views.nadir_bearing);
+    if (c > kSideCos) out.scan.ranges[i] = towards.ranges[i];
+    else if (c < -kSideCos) out.scan.ranges[i] = away.ranges[i];
+    out.scan.valid_beams += std::isfinite(out.scan.ranges[i]);
+  }
   return out;
 }
 
 VirtualScan cameraScan(const cv::Mat& bgr, const PinholeCamera& camera, const CameraPose& pose,
-                       cv::Point2d vehicle_pixel, double heading, double metres_per_pixel, double canopy_height,
+                       cv::Point2d vehicle_pixel, double heading, double metres_per_pixel, const ReliefPlanes& planes,
                        const CanopyExtractorParams& extractor, const VirtualScanner& scanner) {
   const double reach = scanner.params().range_max + kScanWindowMarginM;
-  const auto view = groundViewAround(bgr, camera, pose, vehicle_pixel, reach, metres_per_pixel, canopy_height);
-  if (!view) return scanner.invalidScan();
-  return scanGroundView(*view, heading, extractor, scanner).scan;
+  const auto views = cameraViews(bgr, camera, pose, vehicle_pixel, reach, metres_per_pixel, planes);
+  if (!views) return scanner.invalidScan();
+  return scanCameraViews(*views, heading, extractor, scanner).scan;
 }
 
 }  // namespace canopy_mcl

@@ -22,8 +22,9 @@
 //             ~camera_compass_frame -> the image's frame, both compass frames ENU (REP 103)
 //             ~camera: ~camera_compass_frame -> the image's frame is the camera's pose, the compass
 //             frame on the ground (its z the camera's height above it): each frame is resampled
-//             onto the plane ~canopy_height above the ground around the vehicle, north-up at the
-//             stream's scale (~resolution, else the map's), and scanned there
+//             onto planes above the ground around the vehicle (~canopy_height, +- ~canopy_relief:
+//             camera_scan.h), north-up at the stream's scale (~resolution, else the map's), and
+//             scanned there
 #include <geometry_msgs/PointStamped.h>
 #include <image_transport/image_transport.h>
 #include <nav_msgs/MapMetaData.h>
@@ -78,10 +79,13 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     }
     extractor_ = readExtractorParams(pnh);
     pnh.param("camera", camera_mode_, false);
-    pnh.param("canopy_height", canopy_height_, canopy_height_);
-    if (!(canopy_height_ >= 0) || !std::isfinite(canopy_height_)) {
-      NODELET_ERROR("~canopy_height must be metres >= 0; using 0 (the ground plane)");
-      canopy_height_ = 0;
+    pnh.param("canopy_height", planes_.height, planes_.height);
+    pnh.param("canopy_relief", planes_.relief, planes_.relief);
+    if (!(planes_.relief >= 0) || !(planes_.height - planes_.relief >= 0) ||
+        !std::isfinite(planes_.height + planes_.relief)) {
+      NODELET_ERROR("~canopy_height and ~canopy_relief must be metres with canopy_height - canopy_relief >= 0; "
+                    "using %.1f and %.1f", kDefaultCanopyHeight, kDefaultCanopyRelief);
+      planes_ = ReliefPlanes{};
     }
     VirtualScanParams sp;
     pnh.param("beams", sp.beams, sp.beams);
@@ -278,33 +282,34 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     }
     if (!pixel && origin_ == Origin::kCentre) pixel = cv::Point2d((bgr.cols - 1) / 2.0, (bgr.rows - 1) / 2.0);
     const double reach = scanner_->params().range_max + kScanWindowMarginM;
-    std::optional<VehicleGroundView> view;
-    if (pixel) view = groundViewAround(bgr, camera, pose, *pixel, reach, res, canopy_height_);
+    std::optional<CameraViews> views;
+    if (pixel) views = cameraViews(bgr, camera, pose, *pixel, reach, res, planes_);
     HeadingInputs in;
-    if (view && (heading_->source() == HeadingSource::kMarker || heading_->source() == HeadingSource::kAuto)) {
-      const auto marker = detectVehicle(view->patch.image, vehicle_);
+    if (views && (heading_->source() == HeadingSource::kMarker || heading_->source() == HeadingSource::kAuto)) {
+      const auto marker = detectVehicle(views->across.patch.image, vehicle_);
       if (marker) in.marker_heading = marker->heading, in.marker_axis = marker->axis;
     }
     if ((heading_->source() == HeadingSource::kAuto && !std::isfinite(in.marker_heading)) ||
         heading_->source() == HeadingSource::kTf)
-      in.tf = robotCompassYaw(msg.header.stamp);  // the patch's axes are the compass's
+      in.tf = robotCompassYaw(msg.header.stamp);  // the patches' axes are the compass's
     const auto heading = heading_->resolve(msg.header.stamp.toSec(), in);
     std_msgs::Header header = msg.header;
     header.frame_id = frame_id_;
-    if (!view || !heading) {
+    if (!views || !heading) {
       if (!pixel) NODELET_WARN_THROTTLE(5.0, "no vehicle pixel for the frame (~origin %s)", origin_ == Origin::kDetect ? "detect" : "centre");
-      else if (!view) NODELET_WARN_THROTTLE(5.0, "the vehicle's pixel (%.1f, %.1f) does not look at the ground", pixel->x, pixel->y);
+      else if (!views) NODELET_WARN_THROTTLE(5.0, "the vehicle's pixel (%.1f, %.1f) does not look at the ground", pixel->x, pixel->y);
       else NODELET_WARN_THROTTLE(5.0, "the robot's heading is unknown (~heading_source %s: %s); its scan is published "
                                  "without ranges", toString(heading_->source()), why(in).c_str());
       scan_pub_.publish(toLaserScan(scanner_->invalidScan(), header));
       return;
     }
-    const GroundViewScan scanned = scanGroundView(*view, heading->heading, extractor_, *scanner_);
+    const GroundViewScan scanned = scanCameraViews(*views, heading->heading, extractor_, *scanner_);
+    const VehicleGroundView& view = views->across;
     scan_pub_.publish(toLaserScan(scanned.scan, header));
     if (canopies_pub_.getNumSubscribers() > 0)
-      publishCanopies(scanned.extraction, view->vehicle_px, heading->heading, header, res);
+      publishCanopies(scanned.extraction, view.vehicle_px, heading->heading, header, res);
     if (debug_pub_.getNumSubscribers() > 0)
-      publishDebug(view->patch.image, scanned.extraction, view->vehicle_px, scanned.scan, heading->heading, msg.header, res);
+      publishDebug(view.patch.image, scanned.extraction, view.vehicle_px, scanned.scan, heading->heading, msg.header, res);
   }
 
   // The robot's heading in the image from the compasses: its frame's yaw in the robot's compass
@@ -471,7 +476,7 @@ class VirtualScanNodelet : public nodelet::Nodelet {
   image_transport::Subscriber image_sub_;
   image_transport::CameraSubscriber camera_sub_;
   bool camera_mode_ = false;   // ~camera: a camera's frames (camera_info, its pose in tf)
-  double canopy_height_ = kDefaultCanopyHeight;  // m: the plane a camera's frames are resampled onto
+  ReliefPlanes planes_;        // ~canopy_height, ~canopy_relief: the planes a camera's frames are resampled onto
   ros::Subscriber pixel_sub_, map_metadata_sub_;
 };
 

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "canopy_mcl/camera_ground.h"
+#include "canopy_mcl/camera_scan.h"
 
 using namespace canopy_mcl;
 
@@ -136,4 +137,41 @@ TEST(CameraGround, BadInputIsRefusedByName) {
   EXPECT_THROW(ViewRenderer(c).render(world, nadirCamera(0, 0, 20, 0)), std::invalid_argument);  // not prepared
   prepareWorld(world);
   EXPECT_THROW(ViewRenderer(c).render(world, nadirCamera(0, 0, 10, 0)), std::invalid_argument);  // below the crowns
+}
+
+TEST(CameraScan, ABeamTowardsTheNadirMeetsACrownsFarSideWhereItStands) {
+  // A crown 2.5 m high, 2 m wide, between the camera's nadir (x = 0) and the vehicle (x = 11 m):
+  // its far side, which the camera sees over its top, is at x = 8 m. The beam towards the nadir
+  // measures 3 m when it is taken from the plane of that side (2.5 m: canopy_height 1.5 +
+  // canopy_relief 1); from one plane at 1.5 m the side leans out towards the vehicle.
+  const PinholeCamera camera = PinholeCamera::withFieldOfView(1280, 960, 80 * M_PI / 180);
+  TopViewWorld world;
+  world.metres_per_pixel = 0.026;
+  world.corner = {-10, 12};
+  world.bgr = cv::Mat(924, 1154, CV_8UC3, cv::Scalar(120, 120, 120));
+  world.height = cv::Mat::zeros(world.bgr.size(), CV_32FC1);
+  const cv::Rect crown(static_cast<int>(std::lround(16 / 0.026)), static_cast<int>(std::lround(10 / 0.026)),
+                       static_cast<int>(std::lround(2 / 0.026)), static_cast<int>(std::lround(4 / 0.026)));
+  world.bgr(crown).setTo(cv::Scalar(0, 200, 0));
+  world.height(crown).setTo(2.5f);
+  prepareWorld(world);
+  const double far_edge = world.corner.x + (crown.x + crown.width - 0.5) * 0.026;
+  const CameraPose pose = nadirCamera(0, 0, 25, 0);
+  const cv::Mat view = ViewRenderer(camera).render(world, pose);
+  const auto vehicle_px = imagePoint(camera, pose, {11.0, 0.0, 0.0});
+  ASSERT_TRUE(vehicle_px);
+  const VirtualScanner scanner;
+  const CanopyExtractorParams extractor;
+  const auto towards_nadir = [&](const ReliefPlanes& planes) {
+    const VirtualScan s = cameraScan(view, camera, pose, *vehicle_px, 0.0, 0.026, planes, extractor, scanner);
+    float best = NAN;  // the beam nearest to west (the robot faces east)
+    double nearest = 10;
+    for (size_t i = 0; i < s.ranges.size(); ++i) {
+      const double off = std::abs(std::remainder(scanner.angle(static_cast<int>(i)) - M_PI, 2 * M_PI));
+      if (off < nearest) nearest = off, best = s.ranges[i];
+    }
+    return best;
+  };
+  EXPECT_NEAR(towards_nadir(ReliefPlanes{1.5, 1.0}), 11.0 - far_edge, 0.06);
+  EXPECT_LT(towards_nadir(ReliefPlanes{1.5, 0.0}), 11.0 - far_edge - 0.25);  // one plane: leaning out
 }

@@ -29,8 +29,11 @@ def parser():
     add_noise_args(p)
     add_camera_args(p)
     p.add_argument("--canopy-height", type=float, default=None, metavar="M",
-                   help="--camera perspective: the plane the frames are resampled onto, as the VirtualScanNodelet's "
-                        "~canopy_height (default its default)")
+                   help="--camera perspective: the crowns' widest part, as the VirtualScanNodelet's ~canopy_height "
+                        "(default its default)")
+    p.add_argument("--canopy-relief", type=float, default=None, metavar="M",
+                   help="--camera perspective: how much higher the crowns' far sides and lower their near sides are "
+                        "seen, as ~canopy_relief (default its default)")
     p.add_argument("--params", metavar="YAML",
                    help="localization parameters overriding the paper's (amcl names, as config/localization.yaml)")
     p.add_argument("--heading", choices=("narrow", "full"), default=None,
@@ -69,8 +72,9 @@ def main(argv=None):
             raise ToolError(f"--heading: {e}") from None
     params = parameters.with_vehicle(params, args.vehicle)
     profile = camera_from(args)
-    if args.canopy_height is not None and (profile is None or not args.canopy_height >= 0):
-        raise ToolError("--canopy-height: metres >= 0, with --camera perspective")
+    for name, value in (("--canopy-height", args.canopy_height), ("--canopy-relief", args.canopy_relief)):
+        if value is not None and (profile is None or not value >= 0):
+            raise ToolError(f"{name}: metres >= 0, with --camera perspective")
     scene = scene_from(args)
     trajectory = trajectory_from(args, scene)
     print(f"noise: {noise.describe()}")
@@ -80,7 +84,8 @@ def main(argv=None):
         print(f"camera: rendering {trajectory.duration * profile.frame_rate_hz:.0f} frames of "
               f"{profile.width_px} x {profile.height_px} px")
         frames = frame_scans(scene.tracking_aligned, scene.scan_masks["canopies"], scene.resolution,
-                             trajectory.poses, trajectory.rate, profile, args.canopy_height, progress=print)
+                             trajectory.poses, trajectory.rate, profile, args.canopy_height, args.canopy_relief,
+                             progress=print)
     instances = INSTANCES if args.instance == "both" else (args.instance,)
     results = run_experiment(scene, trajectory, out, instances, args.repetitions, noise, args.seed,
                              params, args.overwrite, inputs=scene_inputs(args), georeference=args.georeference,

@@ -218,13 +218,16 @@ def render_frame(renderer, world, frame):
     return view
 
 
-def frame_scans(tracking_bgr, canopy_mask, resolution, poses, rate, profile, canopy_height=None, progress=None):
+def frame_scans(tracking_bgr, canopy_mask, resolution, poses, rate, profile, canopy_height=None, canopy_relief=None,
+                progress=None):
     """The scans a camera flying `profile` gives the filter along `poses` ((N, 3) at `rate` Hz):
     per step the ranges of the frame's scan (_core.camera_scan: the VirtualScanNodelet's camera
     front end), or None where no frame arrived. Each frame is rendered over the tracking image with
     its crowns raised (top_view_world), the robot's heading its true yaw (its compass).
-    canopy_height: the front end's plane (default _core.DEFAULT_CANOPY_HEIGHT)."""
+    canopy_height, canopy_relief: the front end's planes (defaults _core.DEFAULT_CANOPY_HEIGHT and
+    _core.DEFAULT_CANOPY_RELIEF, as the nodelet's)."""
     height = _core.DEFAULT_CANOPY_HEIGHT if canopy_height is None else float(canopy_height)
+    relief = _core.DEFAULT_CANOPY_RELIEF if canopy_relief is None else float(canopy_relief)
     camera = profile.camera()
     renderer = _core.ViewRenderer(camera)
     world = top_view_world(tracking_bgr, canopy_mask, resolution, profile)
@@ -233,7 +236,7 @@ def frame_scans(tracking_bgr, canopy_mask, resolution, poses, rate, profile, can
     for i, f in enumerate(frames):
         view = render_frame(renderer, world, f)
         scans[f.step] = _core.camera_scan(view, camera, f.pose, f.vehicle_px, float(poses[f.step, 2]), resolution,
-                                          height)
+                                          height, relief)
         if progress and (i + 1) % max(1, len(frames) // 10) == 0:
             progress(f"  camera: {i + 1}/{len(frames)} frames")
     return scans
