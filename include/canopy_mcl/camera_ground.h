@@ -92,6 +92,9 @@ struct VehicleGroundView {
 std::optional<VehicleGroundView> groundViewAround(const cv::Mat& image, const PinholeCamera& camera,
                                                   const CameraPose& pose, cv::Point2d vehicle_pixel, double reach_m,
                                                   double metres_per_pixel, double canopy_height);
+// The same around a vehicle whose ground point (world x, y) is known.
+VehicleGroundView groundViewAt(const cv::Mat& image, const PinholeCamera& camera, const CameraPose& pose,
+                               cv::Point2d vehicle_ground, double reach_m, double metres_per_pixel, double canopy_height);
 
 // A top-view world to render: an orthophoto (north-up, as GroundPatch's grid) and the height above
 // the ground of what each of its pixels shows (crowns; 0: the ground).

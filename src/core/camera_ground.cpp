@@ -195,9 +195,14 @@ std::optional<VehicleGroundView> groundViewAround(const cv::Mat& image, const Pi
                                                   double metres_per_pixel, double canopy_height) {
   const auto ground = groundPoint(camera, pose, vehicle_pixel, 0.0);  // the vehicle stands on the ground
   if (!ground) return std::nullopt;
+  return groundViewAt(image, camera, pose, *ground, reach_m, metres_per_pixel, canopy_height);
+}
+
+VehicleGroundView groundViewAt(const cv::Mat& image, const PinholeCamera& camera, const CameraPose& pose,
+                               cv::Point2d vehicle_ground, double reach_m, double metres_per_pixel, double canopy_height) {
   VehicleGroundView view;
-  view.patch = projectToGround(image, camera, pose, *ground, reach_m, metres_per_pixel, canopy_height);
-  view.vehicle_px = view.patch.pixelOf(*ground);
+  view.patch = projectToGround(image, camera, pose, vehicle_ground, reach_m, metres_per_pixel, canopy_height);
+  view.vehicle_px = view.patch.pixelOf(vehicle_ground);
   return view;
 }
 

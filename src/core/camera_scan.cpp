@@ -21,17 +21,17 @@ std::optional<CameraViews> cameraViews(const cv::Mat& bgr, const PinholeCamera& 
   if (!(planes.height - planes.relief >= 0) || !(planes.relief >= 0) || !std::isfinite(planes.height + planes.relief))
     throw std::invalid_argument("camera scan: canopy_height - canopy_relief must be >= 0 and both finite, got " +
                                 std::to_string(planes.height) + " and " + std::to_string(planes.relief));
-  const auto across = groundViewAround(bgr, camera, pose, vehicle_pixel, reach_m, metres_per_pixel, planes.height);
-  if (!across) return std::nullopt;
+  const auto ground = groundPoint(camera, pose, vehicle_pixel, 0.0);  // the vehicle stands on the ground
+  if (!ground) return std::nullopt;
+  const auto view = [&](double plane) {
+    return groundViewAt(bgr, camera, pose, *ground, reach_m, metres_per_pixel, plane);
+  };
   CameraViews views;
-  views.across = *across;
-  views.towards = *groundViewAround(bgr, camera, pose, vehicle_pixel, reach_m, metres_per_pixel,
-                                    planes.height + planes.relief);
-  views.away = *groundViewAround(bgr, camera, pose, vehicle_pixel, reach_m, metres_per_pixel,
-                                 planes.height - planes.relief);
-  const auto ground = *groundPoint(camera, pose, vehicle_pixel, 0.0);
-  views.nadir_bearing = std::atan2(pose.position[1] - ground.y, pose.position[0] - ground.x);
-  views.nadir_distance = std::hypot(pose.position[0] - ground.x, pose.position[1] - ground.y);
+  views.across = view(planes.height);
+  views.towards = view(planes.height + planes.relief);
+  views.away = view(planes.height - planes.relief);
+  views.nadir_bearing = std::atan2(pose.position[1] - ground->y, pose.position[0] - ground->x);
+  views.nadir_distance = std::hypot(pose.position[0] - ground->x, pose.position[1] - ground->y);
   return views;
 }
 

@@ -223,14 +223,19 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     }
   }
 
+  // The yaw of a transform's x axis in its parent frame.
+  static double yawOf(const geometry_msgs::Transform& t) {
+    tf2::Quaternion q;
+    tf2::fromMsg(t.rotation, q);
+    const tf2::Matrix3x3 r(q);
+    return std::atan2(r[1][0], r[0][0]);
+  }
+
   // The robot's heading in its compass frame (ENU): its frame's yaw there.
   std::optional<double> robotCompassYaw(const ros::Time& stamp) {
     const auto robot = lookup(robot_compass_, frame_id_, stamp);
     if (!robot) return std::nullopt;
-    tf2::Quaternion q;
-    tf2::fromMsg(robot->transform.rotation, q);
-    const tf2::Matrix3x3 r(q);
-    return std::atan2(r[1][0], r[0][0]);
+    return yawOf(robot->transform);
   }
 
   void onCamera(const sensor_msgs::ImageConstPtr& msg, const sensor_msgs::CameraInfoConstPtr& info) {
@@ -315,31 +320,11 @@ class VirtualScanNodelet : public nodelet::Nodelet {
   // The robot's heading in the image from the compasses: its frame's yaw in the robot's compass
   // frame less the image's x axis (the camera's optical x: the image's columns) in the camera's.
   std::optional<double> compassHeading(const std_msgs::Header& image) {
-    if (!tf_buffer_ || image.frame_id.empty()) return std::nullopt;
-    // tf and images travel on separate connections: the compasses at the image's time may come a
-    // little after it. Waited for on the wall clock (a paused simulated clock must not hang this).
-    // Frames tf has never seen are not waited for (no compass on this robot or UAV).
-    const bool known = tf_buffer_->_frameExists(robot_compass_) && tf_buffer_->_frameExists(frame_id_) &&
-                       tf_buffer_->_frameExists(camera_compass_) && tf_buffer_->_frameExists(image.frame_id);
-    const ros::WallTime until = ros::WallTime::now() + ros::WallDuration(known ? tf_wait_ : 0.0);
-    while (!(tf_buffer_->canTransform(robot_compass_, frame_id_, image.stamp) &&
-             tf_buffer_->canTransform(camera_compass_, image.frame_id, image.stamp)) &&
-           ros::WallTime::now() < until && ros::ok())
-      ros::WallDuration(0.002).sleep();
-    try {
-      const auto robot = tf_buffer_->lookupTransform(robot_compass_, frame_id_, image.stamp);
-      const auto camera = tf_buffer_->lookupTransform(camera_compass_, image.frame_id, image.stamp);
-      tf2::Quaternion qr, qc;
-      tf2::fromMsg(robot.transform.rotation, qr);
-      tf2::fromMsg(camera.transform.rotation, qc);
-      const tf2::Matrix3x3 rr(qr), rc(qc);
-      const double robot_yaw = std::atan2(rr[1][0], rr[0][0]);
-      const double image_x = std::atan2(rc[1][0], rc[0][0]);
-      return robot_yaw - image_x;
-    } catch (const tf2::TransformException& e) {
-      last_tf_error_ = e.what();
-      return std::nullopt;
-    }
+    const auto robot_yaw = robotCompassYaw(image.stamp);
+    if (!robot_yaw) return std::nullopt;
+    const auto camera = lookup(camera_compass_, image.frame_id, image.stamp);
+    if (!camera) return std::nullopt;
+    return *robot_yaw - yawOf(camera->transform);
   }
 
   void process(const sensor_msgs::Image& msg, const cv::Mat& bgr, double res) {

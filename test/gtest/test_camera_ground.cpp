@@ -34,6 +34,20 @@ TopViewWorld noiseWorld(int size, cv::Point2d corner) {
   return w;
 }
 
+// Grey ground at 0.026 m/px, its top-left pixel's centre at `corner`, and one green box (a crown
+// with a flat top) `height` m high over `box` (pixels).
+TopViewWorld boxWorld(cv::Point2d corner, cv::Size size, const cv::Rect& box, float height) {
+  TopViewWorld w;
+  w.metres_per_pixel = 0.026;
+  w.corner = corner;
+  w.bgr = cv::Mat(size, CV_8UC3, cv::Scalar(120, 120, 120));
+  w.height = cv::Mat::zeros(size, CV_32FC1);
+  w.bgr(box).setTo(cv::Scalar(0, 200, 0));
+  w.height(box).setTo(height);
+  prepareWorld(w);
+  return w;
+}
+
 }  // namespace
 
 TEST(CameraGround, APixelsGroundPointProjectsBackToIt) {
@@ -91,19 +105,13 @@ TEST(CameraGround, ACrownsTopIsDisplacedOutwardUnlessProjectedAtItsHeight) {
   // east); projected onto z = 4 m, where it stands.
   const double H = 25, h = 4, d = 10;
   const PinholeCamera camera = PinholeCamera::withFieldOfView(1280, 960, 80 * M_PI / 180);
-  TopViewWorld world;
-  world.metres_per_pixel = 0.026;
-  world.corner = {-20, 20};
-  world.bgr = cv::Mat(1540, 1540, CV_8UC3, cv::Scalar(120, 120, 120));
-  world.height = cv::Mat::zeros(world.bgr.size(), CV_32FC1);
-  const cv::Rect top(static_cast<int>((d - 1 - world.corner.x) / 0.026), static_cast<int>((world.corner.y - 1) / 0.026),
+  const cv::Point2d corner(-20, 20);
+  const cv::Rect top(static_cast<int>((d - 1 - corner.x) / 0.026), static_cast<int>((corner.y - 1) / 0.026),
                      static_cast<int>(2 / 0.026), static_cast<int>(2 / 0.026));
-  world.bgr(top).setTo(cv::Scalar(0, 200, 0));
+  const TopViewWorld world = boxWorld(corner, {1540, 1540}, top, static_cast<float>(h));
   // its east and north edges as the world's pixels place them (the nadir at 0, 0)
   const double top_east = world.corner.x + (top.x + top.width - 0.5) * 0.026;
   const double top_north = world.corner.y - (top.y - 0.5) * 0.026;
-  world.height(top).setTo(h);
-  prepareWorld(world);
   const CameraPose pose = nadirCamera(0, 0, H, 0);
   const cv::Mat view = ViewRenderer(camera).render(world, pose);
   cv::Mat green;
@@ -145,16 +153,9 @@ TEST(CameraScan, ABeamTowardsTheNadirMeetsACrownsFarSideWhereItStands) {
   // measures 3 m when it is taken from the plane of that side (2.5 m: canopy_height 1.5 +
   // canopy_relief 1); from one plane at 1.5 m the side leans out towards the vehicle.
   const PinholeCamera camera = PinholeCamera::withFieldOfView(1280, 960, 80 * M_PI / 180);
-  TopViewWorld world;
-  world.metres_per_pixel = 0.026;
-  world.corner = {-10, 12};
-  world.bgr = cv::Mat(924, 1154, CV_8UC3, cv::Scalar(120, 120, 120));
-  world.height = cv::Mat::zeros(world.bgr.size(), CV_32FC1);
   const cv::Rect crown(static_cast<int>(std::lround(16 / 0.026)), static_cast<int>(std::lround(10 / 0.026)),
                        static_cast<int>(std::lround(2 / 0.026)), static_cast<int>(std::lround(4 / 0.026)));
-  world.bgr(crown).setTo(cv::Scalar(0, 200, 0));
-  world.height(crown).setTo(2.5f);
-  prepareWorld(world);
+  const TopViewWorld world = boxWorld({-10, 12}, {1154, 924}, crown, 2.5f);
   const double far_edge = world.corner.x + (crown.x + crown.width - 0.5) * 0.026;
   const CameraPose pose = nadirCamera(0, 0, 25, 0);
   const cv::Mat view = ViewRenderer(camera).render(world, pose);
