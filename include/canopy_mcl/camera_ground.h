@@ -121,7 +121,9 @@ class ViewRenderer {
   explicit ViewRenderer(const PinholeCamera& camera);  // throws as PinholeCamera::check
   // Throws std::invalid_argument on an empty or non-BGR world, a height field of another size or
   // type, a non-positive scale, a world not prepared, or a camera not above its highest point.
-  cv::Mat render(const TopViewWorld& world, const CameraPose& pose, const cv::Scalar& fill = {}) const;
+  // Only the pixels inside `window` are rendered (all of them when it is empty); the others show `fill`.
+  cv::Mat render(const TopViewWorld& world, const CameraPose& pose, const cv::Scalar& fill = {},
+                 const cv::Rect& window = {}) const;
   const PinholeCamera& camera() const { return camera_; }
 
  private:

@@ -49,6 +49,12 @@ struct GroundViewScan {
 GroundViewScan scanCameraViews(const CameraViews& views, double heading, const CanopyExtractorParams& extractor,
                                const VirtualScanner& scanner);
 
+// The pixels of a frame that its scan reads (the three planes' patches around the vehicle, a
+// margin for interpolation; clipped to the frame; empty when the vehicle pixel's ray misses the
+// ground): a renderer or a cropper need make no more of the frame than this.
+cv::Rect cameraScanWindow(const PinholeCamera& camera, const CameraPose& pose, cv::Point2d vehicle_pixel,
+                          double reach_m, const ReliefPlanes& planes);
+
 // Both: the scan of a frame; every beam NaN when the vehicle pixel's ray misses the ground.
 VirtualScan cameraScan(const cv::Mat& bgr, const PinholeCamera& camera, const CameraPose& pose,
                        cv::Point2d vehicle_pixel, double heading, double metres_per_pixel, const ReliefPlanes& planes,

@@ -8,6 +8,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "canopy_mcl/camera_ground.h"
@@ -118,6 +119,19 @@ void bindCamera(py::module_& m) {
   m.attr("DEFAULT_CANOPY_HEIGHT") = kDefaultCanopyHeight;
   m.attr("DEFAULT_CANOPY_RELIEF") = kDefaultCanopyRelief;
   m.def(
+      "camera_scan_window",
+      [](const PinholeCamera& c, const CameraPose& p, std::pair<double, double> vehicle_px, double canopy_height,
+         double canopy_relief) {
+        const cv::Rect w = cameraScanWindow(c, p, {vehicle_px.first, vehicle_px.second},
+                                            VirtualScanner{}.params().range_max + kScanWindowMarginM,
+                                            ReliefPlanes{canopy_height, canopy_relief});
+        return w.empty() ? py::object(py::none()) : py::object(py::make_tuple(w.x, w.y, w.width, w.height));
+      },
+      py::arg("camera"), py::arg("pose"), py::arg("vehicle_px"), py::arg("canopy_height") = kDefaultCanopyHeight,
+      py::arg("canopy_relief") = kDefaultCanopyRelief,
+      "The pixels (x, y, width, height) of a frame that camera_scan reads (its planes' patches around the "
+      "vehicle), or None when the vehicle pixel's ray misses the ground.");
+  m.def(
       "camera_scan",
       [](const ImageArray& image, const PinholeCamera& c, const CameraPose& p, std::pair<double, double> vehicle_px,
          double heading, double metres_per_pixel, double canopy_height, double canopy_relief) {
@@ -166,17 +180,26 @@ void bindCamera(py::module_& m) {
       .def(py::init<const PinholeCamera&>(), py::arg("camera"))
       .def(
           "render",
-          [](const ViewRenderer& r, const TopViewWorld& world, const CameraPose& pose, std::vector<double> fill) {
+          [](const ViewRenderer& r, const TopViewWorld& world, const CameraPose& pose, std::vector<double> fill,
+             std::optional<std::tuple<int, int, int, int>> window) {
             fill.resize(3, 0.0);
+            cv::Rect drawn;
+            if (window) {
+              const auto [x, y, w, h] = *window;
+              if (w <= 0 || h <= 0) throw std::invalid_argument("render: the window's width and height must be > 0");
+              drawn = cv::Rect(x, y, w, h);
+            }
             cv::Mat out;
             {
               py::gil_scoped_release release;
-              out = r.render(world, pose, cv::Scalar(fill[0], fill[1], fill[2]));
+              out = r.render(world, pose, cv::Scalar(fill[0], fill[1], fill[2]), drawn);
             }
             return toArray(out);
           },
           py::arg("world"), py::arg("pose"), py::arg("fill") = std::vector<double>{0, 0, 0},
-          "The camera's view (BGR uint8, its size) of the world; rays that leave it show fill.");
+          py::arg("window") = py::none(),
+          "The camera's view (BGR uint8, its size) of the world; rays that leave it show fill. window "
+          "(x, y, width, height): only those pixels are rendered, the others show fill.");
 }
 
 }  // namespace canopy_mcl::bindings

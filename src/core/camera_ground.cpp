@@ -223,7 +223,8 @@ ViewRenderer::ViewRenderer(const PinholeCamera& camera) : camera_(camera) {
   for (size_t i = 0; i < normal.size(); ++i) rays_[i] = cv::Vec3f(normal[i].x, normal[i].y, 1.0f);
 }
 
-cv::Mat ViewRenderer::render(const TopViewWorld& world, const CameraPose& pose, const cv::Scalar& fill) const {
+cv::Mat ViewRenderer::render(const TopViewWorld& world, const CameraPose& pose, const cv::Scalar& fill,
+                             const cv::Rect& window) const {
   checkPose(pose);
   if (world.bgr.empty() || world.bgr.type() != CV_8UC3)
     throw std::invalid_argument("ViewRenderer: the world's image must be 8-bit BGR (CV_8UC3)");
@@ -238,19 +239,20 @@ cv::Mat ViewRenderer::render(const TopViewWorld& world, const CameraPose& pose, 
   if (!(pose.position[2] > highest))
     throw std::invalid_argument("ViewRenderer: the camera (" + std::to_string(pose.position[2]) +
                                 " m) is not above the world's highest point (" + std::to_string(highest) + " m)");
-  cv::Mat out(camera_.height, camera_.width, CV_8UC3);
   const cv::Vec3b background(cv::saturate_cast<uint8_t>(fill[0]), cv::saturate_cast<uint8_t>(fill[1]),
                              cv::saturate_cast<uint8_t>(fill[2]));
+  cv::Mat out(camera_.height, camera_.width, CV_8UC3, cv::Scalar(background[0], background[1], background[2]));
+  const cv::Rect all(0, 0, camera_.width, camera_.height);
+  const cv::Rect drawn = window.empty() ? all : (window & all);
   const double mpp = world.metres_per_pixel;
   const cv::Vec3d c = pose.position;
   const cv::Matx33d r = pose.rotation;
 #pragma omp parallel for schedule(dynamic, 16)
-  for (int v = 0; v < camera_.height; ++v) {
+  for (int v = drawn.y; v < drawn.y + drawn.height; ++v) {
     cv::Vec3b* row = out.ptr<cv::Vec3b>(v);
-    for (int u = 0; u < camera_.width; ++u) {
+    for (int u = drawn.x; u < drawn.x + drawn.width; ++u) {
       const cv::Vec3f& ray = rays_[static_cast<size_t>(v) * camera_.width + u];
       const cv::Vec3d d = r * cv::Vec3d(ray[0], ray[1], ray[2]);
-      row[u] = background;
       if (!(d[2] < 0)) continue;
       const double t_top = (highest - c[2]) / d[2], t_ground = -c[2] / d[2];
       const double across = std::hypot(d[0], d[1]);

@@ -1,5 +1,6 @@
 #include "canopy_mcl/camera_scan.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -55,6 +56,31 @@ GroundViewScan scanCameraViews(const CameraViews& views, double heading, const C
     out.scan.valid_beams += std::isfinite(out.scan.ranges[i]);
   }
   return out;
+}
+
+cv::Rect cameraScanWindow(const PinholeCamera& camera, const CameraPose& pose, cv::Point2d vehicle_pixel,
+                          double reach_m, const ReliefPlanes& planes) {
+  const auto ground = groundPoint(camera, pose, vehicle_pixel, 0.0);
+  if (!ground) return {};
+  // The patches' outlines through the lens: a distorted image of a square's boundary bounds the
+  // image of the square.
+  constexpr int kPerSide = 32;
+  constexpr int kMarginPx = 3;  // bilinear sampling's neighbours, and rounding
+  double x0 = camera.width, y0 = camera.height, x1 = -1, y1 = -1;
+  for (const double z : {planes.height - planes.relief, planes.height, planes.height + planes.relief}) {
+    for (int i = 0; i <= 4 * kPerSide; ++i) {
+      const int side = i / kPerSide;
+      const double f = 2.0 * (i % kPerSide) / kPerSide - 1.0;  // -1 .. 1 along the side
+      const double dx = side == 0 ? f : side == 1 ? 1.0 : side == 2 ? -f : -1.0;
+      const double dy = side == 0 ? -1.0 : side == 1 ? f : side == 2 ? 1.0 : -f;
+      const auto px = imagePoint(camera, pose, {ground->x + dx * reach_m, ground->y + dy * reach_m, z});
+      if (!px) return {0, 0, camera.width, camera.height};  // behind the camera: all of it
+      x0 = std::min(x0, px->x), y0 = std::min(y0, px->y), x1 = std::max(x1, px->x), y1 = std::max(y1, px->y);
+    }
+  }
+  const cv::Rect window(cv::Point(static_cast<int>(std::floor(x0)) - kMarginPx, static_cast<int>(std::floor(y0)) - kMarginPx),
+                        cv::Point(static_cast<int>(std::ceil(x1)) + kMarginPx + 1, static_cast<int>(std::ceil(y1)) + kMarginPx + 1));
+  return window & cv::Rect(0, 0, camera.width, camera.height);
 }
 
 VirtualScan cameraScan(const cv::Mat& bgr, const PinholeCamera& camera, const CameraPose& pose,

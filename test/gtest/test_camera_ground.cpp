@@ -176,3 +176,40 @@ TEST(CameraScan, ABeamTowardsTheNadirMeetsACrownsFarSideWhereItStands) {
   EXPECT_NEAR(towards_nadir(ReliefPlanes{1.5, 1.0}), 11.0 - far_edge, 0.06);
   EXPECT_LT(towards_nadir(ReliefPlanes{1.5, 0.0}), 11.0 - far_edge - 0.25);  // one plane: leaning out
 }
+
+TEST(CameraScan, AFrameRenderedOnlyInItsScanWindowScansAsTheWholeFrame) {
+  // The offline flights render only the window a scan reads: the scan must not change.
+  const PinholeCamera camera = flightCamera();
+  const CameraPose pose = nadirCamera(3, -2, 25, 0.4, 0.04, -0.05);
+  const cv::Point2d vehicle_px(1350, 400);  // off-centre, the vehicle ahead of the lagging UAV
+  const auto ground = groundPoint(camera, pose, vehicle_px);
+  ASSERT_TRUE(ground);
+  // textured ground and four crowns of 2 m around the vehicle, 3-4 m from it
+  TopViewWorld world = noiseWorld(1800, {-23.4, 23.4});
+  for (const cv::Point2d off : {cv::Point2d(3.5, 0), cv::Point2d(0, 4), cv::Point2d(-3, -1), cv::Point2d(1, -3.5)}) {
+    const cv::Point2d c((ground->x + off.x - world.corner.x) / 0.026, (world.corner.y - ground->y - off.y) / 0.026);
+    const cv::Rect crown(static_cast<int>(c.x) - 38, static_cast<int>(c.y) - 38, 77, 77);
+    world.bgr(crown).setTo(cv::Scalar(0, 200, 0));
+    world.height(crown).setTo(2.5f);
+  }
+  prepareWorld(world);
+  const ReliefPlanes planes;
+  const VirtualScanner scanner;
+  const double reach = scanner.params().range_max + kScanWindowMarginM;
+  const cv::Rect window = cameraScanWindow(camera, pose, vehicle_px, reach, planes);
+  ASSERT_FALSE(window.empty());
+  EXPECT_LT(window.area(), camera.width * camera.height / 2);  // the point of it
+  const ViewRenderer renderer(camera);
+  const cv::Mat whole = renderer.render(world, pose), part = renderer.render(world, pose, {}, window);
+  EXPECT_EQ(cv::norm(whole(window), part(window), cv::NORM_INF), 0.0);
+  const auto scan = [&](const cv::Mat& frame) {
+    return cameraScan(frame, camera, pose, vehicle_px, 0.3, 0.026, planes, CanopyExtractorParams{}, scanner);
+  };
+  const VirtualScan a = scan(whole), b = scan(part);
+  EXPECT_GT(a.valid_beams, 20);  // the crowns are seen
+  ASSERT_EQ(a.ranges.size(), b.ranges.size());
+  for (size_t i = 0; i < a.ranges.size(); ++i)
+    EXPECT_TRUE(a.ranges[i] == b.ranges[i] || (std::isnan(a.ranges[i]) && std::isnan(b.ranges[i]))) << i;
+  // a ray that misses the ground: no window
+  EXPECT_TRUE(cameraScanWindow(camera, nadirCamera(0, 0, 25, 0, 1.4, 0), {960, 0}, reach, planes).empty());
+}

@@ -200,11 +200,21 @@ def top_view_world(bgr, canopy_mask, resolution, profile):
     return _core.TopViewWorld(np.ascontiguousarray(bgr), height.astype(np.float32), corner, resolution)
 
 
-def render_frame(renderer, world, frame):
+def render_frame(renderer, world, frame, window=None):
     """A frame as the camera records it: the view of the world, with the frame's exposure and
-    motion blur (BGR uint8)."""
+    motion blur (BGR uint8). window (x, y, width, height): only those pixels are made (the rest
+    is white), as camera_scan_window gives the part a scan reads."""
+    full = renderer.render(world, frame.pose, [255, 255, 255], window)
+    if window is None:
+        return _recorded(full, frame)
+    x, y, w, h = window
+    full[y:y + h, x:x + w] = _recorded(full[y:y + h, x:x + w], frame)
+    return full
+
+
+def _recorded(view, frame):
+    """The camera's own effects on a rendered view: motion blur, then exposure."""
     import cv2
-    view = renderer.render(world, frame.pose, [255, 255, 255])
     dx, dy = frame.blur
     length = int(round(math.hypot(dx, dy)))
     if length >= 2:
@@ -234,9 +244,23 @@ def frame_scans(tracking_bgr, canopy_mask, resolution, poses, rate, profile, can
     frames = flight_frames(poses, rate, profile)
     scans = [None] * len(poses)
     for i, f in enumerate(frames):
-        view = render_frame(renderer, world, f)
+        window = _core.camera_scan_window(camera, f.pose, f.vehicle_px, height, relief)
+        if window is None:   # the vehicle's pixel sees no ground: nothing to scan
+            scans[f.step] = _core.camera_scan(np.zeros((camera.height, camera.width, 3), np.uint8), camera, f.pose,
+                                              f.vehicle_px, float(poses[f.step, 2]), resolution, height, relief)
+            continue
+        # the scan reads a window of the frame: the rest is not rendered (the blur's kernel
+        # reaches past the window's edge by a pixel or two, within its margin)
+        view = render_frame(renderer, world, f, _grown(window, camera, 2))
         scans[f.step] = _core.camera_scan(view, camera, f.pose, f.vehicle_px, float(poses[f.step, 2]), resolution,
                                           height, relief)
         if progress and (i + 1) % max(1, len(frames) // 10) == 0:
             progress(f"  camera: {i + 1}/{len(frames)} frames")
     return scans
+
+
+def _grown(window, camera, px):
+    x, y, w, h = window
+    x0, y0 = max(0, x - px), max(0, y - px)
+    x1, y1 = min(camera.width, x + w + px), min(camera.height, y + h + px)
+    return (x0, y0, x1 - x0, y1 - y0)
