@@ -95,6 +95,33 @@ def test_a_killed_campaign_resumes_and_loses_only_the_runs_in_flight(tmp_path):
     assert not [f for _, _, files in os.walk(out / "runs") for f in files if ".part" in f]
 
 
+def test_a_camera_campaign_renders_each_flight_once_for_its_repetitions(tmp_path):
+    small_flight = {"width_px": 640, "height_px": 360, "frame_rate_hz": 5.0}
+    cfg = config(tmp_path, instances=["canopies"], camera="perspective", flight=small_flight, heading="full",
+                 vehicle="diff")
+    out = tmp_path / "out"
+    p = tool("run_campaign", cfg, "--out", out, "--workers", 2, "--no-progress")
+    assert p.returncode == 0, p.stdout + p.stderr
+    frames = out / "frames" / "a_0-1" / "wide_passage.npz"
+    with np.load(frames) as z:
+        arrived, ranges = z["arrived"], z["ranges"]
+    c = load(str(cfg))
+    steps = json.loads(open(run_path(str(out), runs(c)[0], "json")).read())["steps"]
+    # a frame every sixth step of the 30 Hz trajectory (5 Hz), less the dropped ones, each scanned
+    assert len(arrived) == steps and 0.9 * steps / 6 < arrived.sum() <= steps / 6 + 1
+    assert np.isfinite(ranges[arrived]).any(axis=1).mean() > 0.8
+    for r in runs(c):
+        m = json.loads(open(run_path(str(out), r, "json")).read())["metrics"]
+        assert m["convergence_rate"] == 1.0 and m["error_after_settling"] < 0.5, (r.id, m)
+    rendered_at = os.path.getmtime(frames)
+    more = config(tmp_path, instances=["canopies"], camera="perspective", flight=small_flight, heading="full",
+                  vehicle="diff", repetitions=3)
+    os.remove(out / "campaign.yaml")   # the same flights, one repetition more
+    p = tool("run_campaign", more, "--out", out, "--workers", 1, "--no-progress")
+    assert p.returncode == 0 and "2 already done, 1 to run" in p.stdout, p.stdout + p.stderr
+    assert os.path.getmtime(frames) == rendered_at   # not rendered again
+
+
 def test_pairs_that_share_a_map_share_its_planned_trajectories(tmp_path):
     import pickle
     orchard = dict(SMALL_ORCHARD, snapshots=3)

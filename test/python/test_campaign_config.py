@@ -51,6 +51,45 @@ def test_the_turning_campaign_is_the_default_one_with_diff_drive_robots_and_an_u
         parse(minimal(vehicle="tank"))
 
 
+def test_the_camera_campaign_is_the_turning_one_seen_by_the_default_flight_profile():
+    from canopy_mcl.experiments.camera_flight import FlightProfile
+    camera, turning = (load(os.path.join(CONFIG, n)) for n in ("campaign_camera.yaml", "campaign_turning.yaml"))
+    assert camera.camera == "perspective" and turning.camera == "ortho" and turning.flight is None
+    assert FlightProfile(**camera.flight) == FlightProfile.load(os.path.join(CONFIG, "flight_default.yaml"))
+    assert camera.instances == ["canopies"] and len(camera.pairs) * len(camera.trajectories) == 40
+    assert [r for r in runs(turning) if r.instance == "canopies"] == runs(camera)
+    for key in ("orchards", "pairs", "trajectories", "noise", "repetitions", "seed", "time_limit", "params",
+                "heading", "vehicle"):
+        assert getattr(camera, key) == getattr(turning, key), key
+
+
+def test_a_camera_is_checked_as_run_experiment_checks_it(tmp_path):
+    c = parse(minimal(camera="perspective", instances=["canopies"], flight={"altitude_m": 30},
+                      canopy_height=1.0, canopy_relief=0.5))
+    assert c.flight["altitude_m"] == 30 and c.flight["width_px"] == 1920
+    assert (c.canopy_height, c.canopy_relief) == (1.0, 0.5)
+    (tmp_path / "f.yaml").write_text("tilt_max_deg: 2\n")
+    assert parse(minimal(camera="perspective", instances=["canopies"], flight="f.yaml"),
+                 str(tmp_path)).flight["tilt_max_deg"] == 2
+    refused = [
+        (dict(camera="fisheye"), "camera: unknown camera 'fisheye' (known: ortho, perspective)"),
+        (dict(flight={"altitude_m": 30}), "flight: applies to camera: perspective"),
+        (dict(camera="perspective"), "instances: camera: perspective scans the canopies"),
+        (dict(camera="perspective", instances=["canopies"], flight="none.yaml"), "none.yaml: no such flight profile"),
+        (dict(camera="perspective", instances=["canopies"], flight={"altitude": 30}),
+         "flight: flight profile: unknown keys altitude"),
+        (dict(camera="perspective", instances=["canopies"], flight={"frame_rate_hz": 0}),
+         "flight: flight profile: frame_rate_hz must be > 0"),
+        (dict(camera="perspective", instances=["canopies"], canopy_height=-1), "config.canopy_height: must be >= 0"),
+        (dict(camera="perspective", instances=["canopies"], canopy_height=0.5),
+         "canopy_relief: at most canopy_height (0.5 m), got 1 m"),
+    ]
+    for change, message in refused:
+        with pytest.raises(CampaignError) as e:
+            parse(minimal(**change), str(tmp_path))
+        assert message in str(e.value), (change, str(e.value))
+
+
 def test_a_heading_and_parameters_that_disagree_are_refused():
     with pytest.raises(CampaignError, match="heading: heading full sets initial_heading_min"):
         parse(minimal(heading="full", params={"initial_heading_min": -0.5}))

@@ -67,11 +67,16 @@ class Campaign:
                                                  # (with the heading range of `heading`)
     heading: str = "narrow"                      # global start's heading range (parameters.HEADINGS)
     vehicle: str = "omni"                        # how the robot drives (experiments.vehicles.VEHICLES)
+    camera: str = "ortho"                        # the low-altitude stream: orthophoto crops or a flying camera
+    flight: Optional[Dict] = None                # camera perspective: the flight profile's fields (all of them)
+    canopy_height: Optional[float] = None        # camera perspective: the front end's planes (None: its defaults)
+    canopy_relief: Optional[float] = None
     base_dir: str = "."                          # relative image paths are from the config's folder
 
 
 TOP_KEYS = {"name", "orchards", "pairs", "trajectories", "noise", "instances", "repetitions", "seed",
-            "time_limit", "params", "heading", "vehicle"}
+            "time_limit", "params", "heading", "vehicle", "camera", "flight", "canopy_height", "canopy_relief"}
+CAMERAS = ("ortho", "perspective")
 ORCHARD_KEYS = {"name", "seed", "snapshots", "spec"}
 PAIR_KEYS = {"name", "orchard", "map", "tracking", "map_image", "tracking_image", "resolution"}
 NOISE_KEYS = {"name"} | {f.name for f in dataclasses.fields(NoiseModel)}
@@ -223,13 +228,53 @@ def parse(data, base_dir=".") -> Campaign:
     if vehicle not in parameters.VEHICLE_MODELS:
         raise CampaignError(f"vehicle: unknown vehicle '{vehicle}' (known: {', '.join(parameters.VEHICLE_MODELS)})")
     params = parameters.with_vehicle(params, vehicle) if "vehicle" in d else params
+    camera, flight, planes = _camera(d, instances, base_dir)
     return Campaign(name=str(d.get("name", "campaign")), orchards=orchards, pairs=pairs,
                     trajectories=trajectories, noise=noise, instances=instances,
                     repetitions=_number(d, "repetitions", "config", int, 1, 10),
                     seed=_number(d, "seed", "config", int, default=1),
                     time_limit=_number(d, "time_limit", "config", float, 1.0, 600.0),
                     params=dict(params), heading=str(heading), vehicle=str(vehicle),
+                    camera=camera, flight=flight, canopy_height=planes[0], canopy_relief=planes[1],
                     base_dir=os.path.abspath(base_dir))
+
+
+def _camera(d, instances, base_dir):
+    """camera, the flight profile's fields (None for ortho) and the front end's planes, as
+    run_experiment's --camera, --flight, --canopy-height and --canopy-relief take them."""
+    from canopy_mcl.experiments.camera_flight import FlightProfile, relief_planes
+    camera = d.get("camera", "ortho")
+    if camera not in CAMERAS:
+        raise CampaignError(f"camera: unknown camera '{camera}' (known: {', '.join(CAMERAS)})")
+    given = [k for k in ("flight", "canopy_height", "canopy_relief") if k in d]
+    if camera == "ortho":
+        if given:
+            raise CampaignError(f"{given[0]}: applies to camera: perspective")
+        return camera, None, (None, None)
+    if "trunks" in instances:
+        raise CampaignError("instances: camera: perspective scans the canopies a camera sees; the trunk "
+                            "reference has no camera (instances: [canopies])")
+    flight = d.get("flight", {})
+    try:
+        if isinstance(flight, str):   # a profile file, relative to the config's folder
+            path = os.path.join(base_dir, os.path.expanduser(flight))
+            if not os.path.isfile(path):
+                raise CampaignError(f"flight: {path}: no such flight profile")
+            profile = FlightProfile.load(path)
+        else:
+            profile = FlightProfile.from_dict(_mapping(flight, "flight"))
+        profile.check()
+    except CampaignError:
+        raise
+    except ValueError as e:
+        raise CampaignError(f"flight: {e}") from None
+    height, relief = (_number(d, key, "config", minimum=0.0) if key in d else None
+                      for key in ("canopy_height", "canopy_relief"))
+    try:
+        relief_planes(height, relief)
+    except ValueError as e:
+        raise CampaignError(str(e)) from None
+    return camera, dataclasses.asdict(profile), (height, relief)
 
 
 def _check_params(params):

@@ -8,6 +8,8 @@ Layout of the output folder:
                                    trajectories (trajectories.pkl)
   plans/KEY.pkl                    the trajectories planned on one map image, shared by the pairs
                                    that have it as map (they depend on the map alone)
+  frames/PAIR/TRAJECTORY.npz       camera: perspective: the scans of the flight's frames along the
+                                   trajectory, rendered once for its repetitions
   runs/PAIR/TRAJECTORY/NOISE/INSTANCE/NN.csv   per step, as run_experiment's repetition_NN.csv
   runs/.../NN.json                 the run's summary; written last: its presence marks the run done
   failed/ID.json                   a run that failed (error, traceback or time limit); retried
@@ -33,6 +35,7 @@ FAILED_DIR = "failed"
 RUNS_DIR = "runs"
 SCENES_DIR = "scenes"
 PLANS_DIR = "plans"
+FRAMES_DIR = "frames"
 
 
 def run_path(out_dir, run: Run, ext):
@@ -130,6 +133,8 @@ class RunContext:
     scene_seed: int
     time_limit: float
     vehicle: str = "omni"    # how the robot drives the planned trajectories
+    camera: dict = None      # camera perspective: the flight profile's fields (None: orthophoto crops)
+    planes: tuple = (None, None)  # the camera front end's canopy_height and canopy_relief (None: defaults)
 
 
 def scene_dir(out_dir, pair):
@@ -146,7 +151,9 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
     from canopy_mcl.perception.imagery import read_top_view
     from canopy_mcl.experiments.runner import INSTANCES, prepare_scene
     folder = scene_dir(ctx.out_dir, pair)
-    if os.path.exists(os.path.join(folder, "trajectories.pkl")):
+    unrendered = [t for t in trajectory_names if ctx.camera and not os.path.exists(frames_path(ctx.out_dir, pair, t))]
+    prepared = os.path.exists(os.path.join(folder, "trajectories.pkl"))
+    if prepared and not unrendered:
         return folder, None
     try:
         map_image, tracking_image, res = ctx.images
@@ -154,6 +161,10 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
         scene = prepare_scene(map_view.bgr, tracking_view.bgr, res, seed=ctx.scene_seed,
                               map_valid=map_view.valid, tracking_valid=tracking_view.valid)
         trajectories = _planned(ctx, scene, trajectory_names)
+        for name in unrendered:   # each trajectory's frames kept as rendered: a resume renders the rest
+            _render_frames(ctx, scene, frames_path(ctx.out_dir, pair, name), trajectories[name])
+        if prepared:
+            return folder, None
         with atomic.folder(folder) as work:
             arrays = {f"map_{i}": scene.maps[i] for i in INSTANCES}
             arrays.update({f"scan_mask_{i}": scene.scan_masks[i] for i in INSTANCES})
@@ -166,6 +177,40 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
     except Exception as e:
         return None, f"preparing the scene or trajectory: {type(e).__name__}: {e}"
     return folder, None
+
+
+def frames_path(out_dir, pair, trajectory):
+    return os.path.join(out_dir, FRAMES_DIR, pair, trajectory + ".npz")
+
+
+def _render_frames(ctx: RunContext, scene, path, trajectory):
+    """The camera's scans along `trajectory` (camera_flight.frame_scans, as run_experiment
+    --camera perspective), into `path`: per step the ranges, and whether a frame arrived."""
+    import numpy as np
+    from canopy_mcl.experiments.camera_flight import FlightProfile, frame_scans
+    scans = frame_scans(scene.tracking_aligned, scene.scan_masks["canopies"], scene.resolution, trajectory.poses,
+                        trajectory.rate, FlightProfile(**ctx.camera), *ctx.planes)
+    beams = next(len(s) for s in scans if s is not None)
+    ranges = np.full((len(scans), beams), np.nan, np.float32)
+    arrived = np.array([s is not None for s in scans])
+    for k, s in enumerate(scans):
+        if s is not None:
+            ranges[k] = s
+
+    def writer(tmp):
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, ranges=ranges, arrived=arrived)
+    atomic.write(path, writer)
+
+
+def _load_frames(path, steps):
+    """The scans _render_frames kept, as simulate's frames (None where no frame arrived)."""
+    import numpy as np
+    with np.load(path, allow_pickle=False) as z:
+        ranges, arrived = z["ranges"], z["arrived"]
+    if len(arrived) != steps:
+        raise ValueError(f"{path}: frames for {len(arrived)} steps, the trajectory has {steps}")
+    return [ranges[k] if arrived[k] else None for k in range(steps)]
 
 
 def _planned(ctx: RunContext, scene, trajectory_names):
@@ -222,7 +267,9 @@ def _execute(run: Run, ctx: RunContext, scene, trajectory):
     from canopy_mcl.experiments import metrics
     from canopy_mcl.experiments.runner import run_repetition
     from canopy_mcl.experiments.noise import NoiseModel
-    r = run_repetition(scene, run.instance, trajectory, NoiseModel(**ctx.noise), run.seed, ctx.params)
+    frames = (_load_frames(frames_path(ctx.out_dir, run.pair, run.trajectory), len(trajectory.poses))
+              if ctx.camera else None)
+    r = run_repetition(scene, run.instance, trajectory, NoiseModel(**ctx.noise), run.seed, ctx.params, frames)
     r.repetition = run.repetition
     atomic.write(run_path(ctx.out_dir, run, "csv"), r.write_csv)
     m = metrics.compute([r.as_metrics_input()])
@@ -332,7 +379,9 @@ class CampaignReport:
 def contexts(c: Campaign, out_dir, pair_images):
     noise = {n.name: n.model for n in c.noise}
     return {(p.name, n): RunContext(os.path.abspath(out_dir), tuple(pair_images[p.name]), asdict(noise[n]),
-                                    dict(c.params), c.seed, c.time_limit, c.vehicle)
+                                    dict(c.params), c.seed, c.time_limit, c.vehicle,
+                                    c.flight if c.camera == "perspective" else None,
+                                    (c.canopy_height, c.canopy_relief))
             for p in c.pairs for n in noise}
 
 

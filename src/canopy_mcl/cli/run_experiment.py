@@ -75,6 +75,12 @@ def main(argv=None):
     for name, value in (("--canopy-height", args.canopy_height), ("--canopy-relief", args.canopy_relief)):
         if value is not None and (profile is None or not value >= 0):
             raise ToolError(f"{name}: metres >= 0, with --camera perspective")
+    if profile is not None:
+        from canopy_mcl.experiments.camera_flight import relief_planes
+        try:
+            relief_planes(args.canopy_height, args.canopy_relief)
+        except ValueError as e:
+            raise ToolError("--" + str(e).replace("_", "-", 1)) from None
     scene = scene_from(args)
     trajectory = trajectory_from(args, scene)
     print(f"noise: {noise.describe()}")

@@ -228,6 +228,19 @@ def _recorded(view, frame):
     return view
 
 
+def relief_planes(canopy_height=None, canopy_relief=None):
+    """(canopy_height, canopy_relief) of the camera front end, the core's defaults for None;
+    ValueError naming the one at fault when the near sides' plane would be below the ground."""
+    height = _core.DEFAULT_CANOPY_HEIGHT if canopy_height is None else float(canopy_height)
+    relief = _core.DEFAULT_CANOPY_RELIEF if canopy_relief is None else float(canopy_relief)
+    for name, value in (("canopy_height", height), ("canopy_relief", relief)):
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError(f"{name}: metres >= 0, got {value:g}")
+    if relief > height:
+        raise ValueError(f"canopy_relief: at most canopy_height ({height:g} m), got {relief:g} m")
+    return height, relief
+
+
 def frame_scans(tracking_bgr, canopy_mask, resolution, poses, rate, profile, canopy_height=None, canopy_relief=None,
                 progress=None):
     """The scans a camera flying `profile` gives the filter along `poses` ((N, 3) at `rate` Hz):
@@ -236,8 +249,7 @@ def frame_scans(tracking_bgr, canopy_mask, resolution, poses, rate, profile, can
     its crowns raised (top_view_world), the robot's heading its true yaw (its compass).
     canopy_height, canopy_relief: the front end's planes (defaults _core.DEFAULT_CANOPY_HEIGHT and
     _core.DEFAULT_CANOPY_RELIEF, as the nodelet's)."""
-    height = _core.DEFAULT_CANOPY_HEIGHT if canopy_height is None else float(canopy_height)
-    relief = _core.DEFAULT_CANOPY_RELIEF if canopy_relief is None else float(canopy_relief)
+    height, relief = relief_planes(canopy_height, canopy_relief)
     camera = profile.camera()
     renderer = _core.ViewRenderer(camera)
     world = top_view_world(tracking_bgr, canopy_mask, resolution, profile)
