@@ -1,0 +1,169 @@
+#!/usr/bin/env python3
+"""What each effect of a camera that flies costs the filter, and what the relief handling buys.
+
+On the demo orchard's plots (synthetic, generated into OUT, or --orchards from a campaign's
+DIR/orchards), each experiment (a pair, a trajectory, a differential-drive robot, a full-heading
+start) runs N repetitions with orthophoto crops, with the default flight profile
+(config/flight_default.yaml), with the default profile less one effect at a time (altitude
+drift, tilt, yaw drift and turns, relief: flat crowns, blur, lens distortion, the vehicle off
+the frame's centre), with every effect off, and with the default profile scanned on one plane
+only (the ground, or canopy_height with no relief). The flights are rendered as the campaigns
+render them (camera_flight.frame_scans), once per experiment and variant.
+
+    python3 bench/camera_effects.py OUT [--pairs plot_a:0-1,plot_b:0-2] [--trajectories narrow_passage,fork_patrol]
+                                        [--repetitions 3]
+
+Prints a Markdown table (means over the experiments; the error's spread over their repetitions)
+and writes it, with camera_effects.png (the error after settling of each variant), under OUT.
+"""
+import argparse
+import dataclasses
+import os
+import sys
+import time
+
+import numpy as np
+
+EFFECTS = [   # (name, profile changes, front end planes (canopy_height, canopy_relief) or None)
+    ("default profile", {}, None),
+    ("no altitude drift", {"altitude_drift_m": 0.0}, None),
+    ("no tilt", {"tilt_max_deg": 0.0}, None),
+    ("no yaw drift or turns", {"yaw_drift_deg_per_min": 0.0, "turn_with_robot": False}, None),
+    ("no relief (flat crowns)", {"crown_height_m": 0.0, "crown_base_m": 0.0}, None),
+    ("no motion blur", {"motion_blur_px": 0.0}, None),
+    ("no lens distortion", {"distortion": (0.0, 0.0, 0.0, 0.0, 0.0)}, None),
+    ("vehicle at the centre, no lag", {"lag_s": 0.0, "frame_middle": 0.01}, None),
+    ("every effect off", {"altitude_drift_m": 0.0, "tilt_max_deg": 0.0, "yaw_drift_deg_per_min": 0.0,
+                          "turn_with_robot": False, "crown_height_m": 0.0, "crown_base_m": 0.0,
+                          "motion_blur_px": 0.0, "distortion": (0.0, 0.0, 0.0, 0.0, 0.0), "lag_s": 0.0,
+                          "frame_middle": 0.01}, (0.0, 0.0)),
+    ("relief handling off: the ground plane", {}, (0.0, 0.0)),
+    ("relief handling off: one plane at 1.5 m", {}, (1.5, 0.0)),
+]
+
+
+def parse_args(argv):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("out")
+    p.add_argument("--pairs", default="plot_a:0-1,plot_b:0-2",
+                   help="ORCHARD:MAP-TRACKING, comma-separated (plot_a: seed 1, plot_b: the campaigns' second plot)")
+    p.add_argument("--trajectories", default="narrow_passage,fork_patrol")
+    p.add_argument("--repetitions", type=int, default=3)
+    p.add_argument("--orchards", help="a folder holding plot_a/ and plot_b/ (a campaign's DIR/orchards)")
+    return p.parse_args(argv)
+
+
+PLOTS = {"plot_a": dict(seed=1, spec={}), "plot_b": dict(seed=2, spec={"canopy_radius": 2.0, "missing_rate": 0.08})}
+
+
+def orchard(args, name):
+    import yaml
+    from canopy_mcl.synthetic import DatasetRequest, OrchardSpec, write_dataset
+    folder = os.path.join(args.orchards or os.path.join(args.out, "orchards"), name)
+    if not os.path.exists(os.path.join(folder, "ground_truth.yaml")):
+        write_dataset(DatasetRequest(out_dir=folder, seed=PLOTS[name]["seed"], snapshots=5,
+                                     spec=OrchardSpec(**PLOTS[name]["spec"])), progress=lambda _: None)
+    with open(os.path.join(folder, "ground_truth.yaml")) as f:
+        return folder, yaml.safe_load(f)
+
+
+def experiments(args):
+    """(label, Scene, Trajectory) of each pair and trajectory, planned as the campaigns plan them."""
+    import cv2
+    from canopy_mcl.experiments.runner import prepare_scene
+    from canopy_mcl.experiments.trajectories import plan
+    from canopy_mcl.experiments.vehicles import drive
+    for pair in args.pairs.split(","):
+        name, snaps = pair.split(":")
+        m, t = (int(k) for k in snaps.split("-"))
+        folder, gt = orchard(args, name)
+        images = [cv2.imread(os.path.join(folder, gt["snapshots"][k]["image"])) for k in (m, t)]
+        scene = prepare_scene(images[0], images[1], float(gt["resolution"]), seed=1)
+        for trajectory in args.trajectories.split(","):
+            planned = plan(trajectory, scene.geometry, scene.cost, scene.resolution, seed=1,
+                           under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error)
+            yield f"{name} {m}-{t} / {trajectory}", scene, drive(planned, "diff")
+
+
+def measure(scene, trajectory, frames, repetitions):
+    from canopy_mcl.experiments import metrics
+    from canopy_mcl.experiments.noise import NoiseModel
+    from canopy_mcl.experiments.runner import run_repetition
+    from canopy_mcl.localization import parameters
+    params = parameters.with_vehicle(parameters.with_heading({}, "full"), "diff")
+    reps = [run_repetition(scene, "canopies", trajectory, NoiseModel(), 1 + k, params, frames)
+            for k in range(repetitions)]
+    per_rep = [metrics.compute([r.as_metrics_input()]) for r in reps]
+    together = metrics.compute([r.as_metrics_input() for r in reps])
+    errors = [m.error_after_settling for m in per_rep if m.error_after_settling is not None]
+    return together, errors
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    os.makedirs(args.out, exist_ok=True)
+    from canopy_mcl.experiments.camera_flight import FlightProfile, frame_scans
+    default = FlightProfile.load(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "config",
+                                              "flight_default.yaml"))
+    variants = [("orthophoto crops", None, None)] + [(n, default.with_(**c), p) for n, c, p in EFFECTS]
+    results = {name: [] for name, _, _ in variants}
+    t0 = time.perf_counter()
+    for label, scene, trajectory in experiments(args):
+        for name, profile, planes in variants:
+            frames = None
+            if profile is not None:
+                frames = frame_scans(scene.tracking_aligned, scene.scan_masks["canopies"], scene.resolution,
+                                     trajectory.poses, trajectory.rate, profile, *(planes or (None, None)))
+            m, errors = measure(scene, trajectory, frames, args.repetitions)
+            results[name].append((m, errors))
+            e = m.error_after_settling
+            print(f"  {label:34s} {name:40s} converged {m.convergence_rate:.2f}, in-band {m.in_band_rate:.2f}, "
+                  f"error {'-' if e is None else f'{e:.3f} m'} ({time.perf_counter() - t0:.0f} s)", flush=True)
+    table = format_table(results, args)
+    print(table)
+    with open(os.path.join(args.out, "camera_effects.md"), "w") as f:
+        f.write(table + "\n")
+    plot(results, os.path.join(args.out, "camera_effects.png"))
+    print(f"written: {os.path.join(args.out, 'camera_effects.md')}, {os.path.join(args.out, 'camera_effects.png')}")
+    return 0
+
+
+def _mean_error(rows):
+    errors = [m.error_after_settling for m, _ in rows if m.error_after_settling is not None]
+    return float(np.mean(errors)) if errors else float("nan")
+
+
+def format_table(results, args):
+    camera = _mean_error(results["default profile"])
+    n = len(results["orthophoto crops"])
+    lines = [f"{n} experiments ({args.pairs.replace(',', ', ')} x {args.trajectories.replace(',', ', ')}), "
+             f"{args.repetitions} repetitions each; means over the experiments:", "",
+             "| stream | convergence rate | in-band rate | error after settling (m) | spread over repetitions (m) "
+             "| error / default profile's |", "| --- | --- | --- | --- | --- | --- |"]
+    for name, rows in results.items():
+        error = _mean_error(rows)
+        spread = [max(e) - min(e) for _, e in rows if len(e) > 1]
+        lines.append(f"| {name} | {np.mean([m.convergence_rate for m, _ in rows]):.2f} | "
+                     f"{np.mean([m.in_band_rate for m, _ in rows]):.3f} | {error:.3f} | "
+                     f"{np.mean(spread) if spread else float('nan'):.3f} | {error / camera:.2f} |")
+    return "\n".join(lines)
+
+
+def plot(results, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    names = list(results)
+    errors = [_mean_error(results[n]) for n in names]
+    fig, ax = plt.subplots(figsize=(8, 0.4 * len(names) + 1.2))
+    ax.barh(range(len(names)), errors, color=["grey"] + ["tab:blue"] * (len(names) - 1))
+    ax.set_yticks(range(len(names)), names)
+    ax.invert_yaxis()
+    ax.set_xlabel("error after settling (m), mean over the experiments")
+    ax.set_title("a camera that flies: each effect off in turn")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
