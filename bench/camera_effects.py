@@ -14,10 +14,12 @@ render them (camera_flight.frame_scans), once per experiment and variant.
                                         [--repetitions 3]
 
 Prints a Markdown table (means over the experiments; the error's spread over their repetitions)
-and writes it, with camera_effects.png (the error after settling of each variant), under OUT.
+and writes it, with camera_effects.png (the error after settling of each variant), under OUT;
+each experiment's figures under a variant are kept in OUT/rows/, so that a rerun resumes.
 """
 import argparse
 import dataclasses
+import json
 import os
 import sys
 import time
@@ -29,12 +31,12 @@ EFFECTS = [   # (name, profile changes, front end planes (canopy_height, canopy_
     ("no altitude drift", {"altitude_drift_m": 0.0}, None),
     ("no tilt", {"tilt_max_deg": 0.0}, None),
     ("no yaw drift or turns", {"yaw_drift_deg_per_min": 0.0, "turn_with_robot": False}, None),
-    ("no relief (flat crowns)", {"crown_height_m": 0.0, "crown_base_m": 0.0}, None),
+    ("no relief (flat crowns)", {"crown_height_m": 0.0, "crown_base_m": 0.0, "crown_bottom_m": 0.0}, None),
     ("no motion blur", {"motion_blur_px": 0.0}, None),
     ("no lens distortion", {"distortion": (0.0, 0.0, 0.0, 0.0, 0.0)}, None),
     ("vehicle at the centre, no lag", {"lag_s": 0.0, "frame_middle": 0.01}, None),
     ("every effect off", {"altitude_drift_m": 0.0, "tilt_max_deg": 0.0, "yaw_drift_deg_per_min": 0.0,
-                          "turn_with_robot": False, "crown_height_m": 0.0, "crown_base_m": 0.0,
+                          "turn_with_robot": False, "crown_height_m": 0.0, "crown_base_m": 0.0, "crown_bottom_m": 0.0,
                           "motion_blur_px": 0.0, "distortion": (0.0, 0.0, 0.0, 0.0, 0.0), "lag_s": 0.0,
                           "frame_middle": 0.01}, (0.0, 0.0)),
     ("relief handling off: the ground plane", {}, (0.0, 0.0)),
@@ -85,6 +87,14 @@ def experiments(args):
             yield f"{name} {m}-{t} / {trajectory}", scene, drive(planned, "diff")
 
 
+@dataclasses.dataclass
+class Row:   # an experiment's figures under one variant (kept in OUT/rows/: a rerun resumes)
+    convergence_rate: float
+    in_band_rate: float
+    error_after_settling: float   # nan when no repetition converged
+    errors: list                  # per converged repetition
+
+
 def measure(scene, trajectory, frames, repetitions):
     from canopy_mcl.experiments import metrics
     from canopy_mcl.experiments.noise import NoiseModel
@@ -96,7 +106,8 @@ def measure(scene, trajectory, frames, repetitions):
     per_rep = [metrics.compute([r.as_metrics_input()]) for r in reps]
     together = metrics.compute([r.as_metrics_input() for r in reps])
     errors = [m.error_after_settling for m in per_rep if m.error_after_settling is not None]
-    return together, errors
+    e = together.error_after_settling
+    return Row(together.convergence_rate, together.in_band_rate, float("nan") if e is None else e, errors)
 
 
 def main(argv=None):
@@ -108,17 +119,26 @@ def main(argv=None):
     variants = [("orthophoto crops", None, None)] + [(n, default.with_(**c), p) for n, c, p in EFFECTS]
     results = {name: [] for name, _, _ in variants}
     t0 = time.perf_counter()
+    rows_dir = os.path.join(args.out, "rows")
+    os.makedirs(rows_dir, exist_ok=True)
     for label, scene, trajectory in experiments(args):
         for name, profile, planes in variants:
-            frames = None
-            if profile is not None:
-                frames = frame_scans(scene.tracking_aligned, scene.scan_masks["canopies"], scene.resolution,
-                                     trajectory.poses, trajectory.rate, profile, *(planes or (None, None)))
-            m, errors = measure(scene, trajectory, frames, args.repetitions)
-            results[name].append((m, errors))
-            e = m.error_after_settling
-            print(f"  {label:34s} {name:40s} converged {m.convergence_rate:.2f}, in-band {m.in_band_rate:.2f}, "
-                  f"error {'-' if e is None else f'{e:.3f} m'} ({time.perf_counter() - t0:.0f} s)", flush=True)
+            kept = os.path.join(rows_dir, f"{label}__{name}__{args.repetitions}.json".replace("/", "_").replace(" ", "_"))
+            if os.path.exists(kept):
+                with open(kept) as f:
+                    row = Row(**json.load(f))
+            else:
+                frames = None
+                if profile is not None:
+                    frames = frame_scans(scene.tracking_aligned, scene.scan_masks["canopies"], scene.resolution,
+                                         trajectory.poses, trajectory.rate, profile, *(planes or (None, None)))
+                row = measure(scene, trajectory, frames, args.repetitions)
+                with open(kept + ".part", "w") as f:
+                    json.dump(dataclasses.asdict(row), f)
+                os.replace(kept + ".part", kept)
+            results[name].append(row)
+            print(f"  {label:34s} {name:40s} converged {row.convergence_rate:.2f}, in-band {row.in_band_rate:.2f}, "
+                  f"error {row.error_after_settling:.3f} m ({time.perf_counter() - t0:.0f} s)", flush=True)
     table = format_table(results, args)
     print(table)
     with open(os.path.join(args.out, "camera_effects.md"), "w") as f:
@@ -129,7 +149,7 @@ def main(argv=None):
 
 
 def _mean_error(rows):
-    errors = [m.error_after_settling for m, _ in rows if m.error_after_settling is not None]
+    errors = [r.error_after_settling for r in rows if np.isfinite(r.error_after_settling)]
     return float(np.mean(errors)) if errors else float("nan")
 
 
@@ -142,9 +162,9 @@ def format_table(results, args):
              "| error / default profile's |", "| --- | --- | --- | --- | --- | --- |"]
     for name, rows in results.items():
         error = _mean_error(rows)
-        spread = [max(e) - min(e) for _, e in rows if len(e) > 1]
-        lines.append(f"| {name} | {np.mean([m.convergence_rate for m, _ in rows]):.2f} | "
-                     f"{np.mean([m.in_band_rate for m, _ in rows]):.3f} | {error:.3f} | "
+        spread = [max(r.errors) - min(r.errors) for r in rows if len(r.errors) > 1]
+        lines.append(f"| {name} | {np.mean([r.convergence_rate for r in rows]):.2f} | "
+                     f"{np.mean([r.in_band_rate for r in rows]):.3f} | {error:.3f} | "
                      f"{np.mean(spread) if spread else float('nan'):.3f} | {error / camera:.2f} |")
     return "\n".join(lines)
 

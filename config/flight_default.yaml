@@ -19,5 +19,6 @@ dropped_frames: 0.02           # this share of frames never arrives
 motion_blur_px: 1.5            # blur along the frame's vertical (the UAV flies with its frame's top forward)
 exposure_drift: 0.15           # the exposure wanders within +- this fraction
 crown_height_m: 4.0            # crowns' tops above the ground: each canopy of the tracking mask a dome...
-crown_base_m: 1.2              # ... from this height at its edge
+crown_base_m: 1.5              # ... from this height at its edge (the crown's widest part)
+crown_bottom_m: 0.5            # crowns' undersides fall from their edge to this under their centres
 seed: 1                        # the wanderings' and the dropped frames' draws

@@ -44,13 +44,13 @@ tf_wait: 0.2                         # s (wall clock) an image waits for the com
 # A camera that flies: "camera: true" takes the stream as a camera's (image + camera_info beside it,
 # the camera's pose from tf camera_compass_frame -> the image's frame, that compass frame on the
 # ground). Each frame is resampled around the vehicle onto planes above the ground, north-up at the
-# stream's scale (stream_resolution, else the map's), and scanned there: each beam from the plane
-# of the crown side it meets (towards the camera's nadir a crown's far side, seen over its top,
-# canopy_height + canopy_relief; away from it a near side, seen down to its foot, canopy_height -
-# canopy_relief; across, canopy_height).
+# stream's scale (stream_resolution, else the map's), onto the plane of the crowns' widest part,
+# and scanned there. A beam towards the camera's nadir meets a crown's far side, which the camera
+# sees over the crown's top, leaning out: its plane is raised by canopy_relief times the view's
+# slope at the vehicle (its distance from the nadir over the camera's height, up to 1).
 camera: false
 canopy_height: 1.5                   # m: the crowns' widest part (their outline in the map)
-canopy_relief: 1.0                   # m
+canopy_relief: 1.0                   # m: the far sides' plane above canopy_height at a 45-degree view
 
 # Scan origin: "detect" the vehicle's marker in each frame (unless a vehicle_pixel message with
 # the frame's stamp arrives), or the image "centre" (simulated streams centred on the vehicle).

@@ -105,6 +105,11 @@ struct TopViewWorld {
   double metres_per_pixel = 0;
   cv::Mat clearance;            // CV_32FC1: pixels to the nearest pixel above the ground, which a
                                 // ray may cross in one step (prepareWorld; the renderer's)
+  // Optional: crowns with an underside. bottom (CV_32FC1, m) is the lowest point of what stands
+  // over each pixel (a ray passing below it goes on), and ground (CV_8UC3) what the ground
+  // under the crowns looks like there. Empty: what stands reaches down to the ground.
+  cv::Mat bottom;
+  cv::Mat ground;
 };
 
 // The world's clearance, once: a ray over open ground then crosses it in a few steps.

@@ -35,6 +35,15 @@ struct VirtualScan {
   bool origin_in_canopy = false;   // the vehicle is hidden under a canopy: all NaN
 };
 
+// Each beam measured on a plane of its own while the mask shows one plane (a camera's frame
+// resampled onto one plane, camera_scan.h): through the camera's centre, beam b's plane appears
+// on the mask's scaled by scale[b] about the camera's nadir, so the beam starts at
+// nadir + (origin - nadir) * scale[b] and walks scale[b] mask pixels per pixel of range.
+struct BeamPlanes {
+  cv::Point2d nadir_px;        // the camera's nadir in the mask's pixels
+  std::vector<double> scale;   // per beam, > 0: (height - mask plane) / (height - beam's plane)
+};
+
 class VirtualScanner {
  public:
   // Throws std::invalid_argument on beams < 1, non-finite or inconsistent ranges.
@@ -49,6 +58,11 @@ class VirtualScanner {
   VirtualScan scan(const cv::Mat& mask, cv::Point2d origin_px, double metres_per_pixel,
                    const cv::Mat& valid = cv::Mat(), double heading = 0) const;
 
+  // The same with each beam on its own plane. A beam whose start lies in a canopy or off the
+  // mask is NaN. Throws as scan does, and on a scale per beam that is missing or not positive.
+  VirtualScan scan(const cv::Mat& mask, cv::Point2d origin_px, double metres_per_pixel, const cv::Mat& valid,
+                   double heading, const BeamPlanes& planes) const;
+
   // The scan of a vehicle that is not visible (hidden, not detected): every beam NaN.
   VirtualScan invalidScan() const;
 
@@ -57,6 +71,9 @@ class VirtualScanner {
   double angle(int i) const { return angle_min_ + i * increment_; }
 
  private:
+  VirtualScan cast(const cv::Mat& mask, cv::Point2d origin_px, double metres_per_pixel, const cv::Mat& valid,
+                   double heading, const BeamPlanes* planes) const;
+
   VirtualScanParams params_;
   double angle_min_, increment_;
   std::vector<double> cos_, sin_;

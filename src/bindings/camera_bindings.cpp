@@ -39,6 +39,14 @@ FloatArray fromMatx(const cv::Matx33d& m) {
   return a;
 }
 
+using FloatField = py::array_t<float, py::array::c_style | py::array::forcecast>;
+
+cv::Mat floatMat(const FloatField& a, const char* what) {
+  const auto info = a.request();
+  if (info.ndim != 2) throw std::invalid_argument(std::string("TopViewWorld: ") + what + " must be (H, W) float32");
+  return cv::Mat(static_cast<int>(info.shape[0]), static_cast<int>(info.shape[1]), CV_32FC1, info.ptr).clone();
+}
+
 py::object optionalPoint(const std::optional<cv::Point2d>& p) {
   return p ? py::object(py::make_tuple(p->x, p->y)) : py::object(py::none());
 }
@@ -149,27 +157,30 @@ void bindCamera(py::module_& m) {
       py::arg("canopy_relief") = kDefaultCanopyRelief,
       "A camera frame's virtual scan (the VirtualScanNodelet's camera front end, its defaults): the frame "
       "resampled around the vehicle's ground point, at metres_per_pixel, onto the planes canopy_height and "
-      "+- canopy_relief (each beam from the plane of the crown side it meets: camera_scan.h), its canopies "
+      "beams towards the nadir on planes raised by canopy_relief (camera_scan.h), its canopies "
       "extracted and scanned from the vehicle heading `heading` (rad, ENU). The ranges (float32; all NaN when "
       "the pixel's ray misses the ground).");
   py::class_<TopViewWorld>(m, "TopViewWorld",
                            "A top-view world to render: an orthophoto, north-up, and the height above the ground of "
                            "what each pixel shows.")
-      .def(py::init([](const ImageArray& bgr, const py::array_t<float, py::array::c_style | py::array::forcecast>& height,
-                       std::pair<double, double> corner, double metres_per_pixel) {
+      .def(py::init([](const ImageArray& bgr, const FloatField& height, std::pair<double, double> corner,
+                       double metres_per_pixel, const std::optional<FloatField>& bottom,
+                       const std::optional<ImageArray>& ground) {
              TopViewWorld w;
              w.bgr = matView(bgr, "TopViewWorld bgr").clone();
-             const auto info = height.request();
-             if (info.ndim != 2) throw std::invalid_argument("TopViewWorld: height must be (H, W) float32");
-             w.height = cv::Mat(static_cast<int>(info.shape[0]), static_cast<int>(info.shape[1]), CV_32FC1, info.ptr).clone();
+             w.height = floatMat(height, "height");
+             if (bottom) w.bottom = floatMat(*bottom, "bottom");
+             if (ground) w.ground = matView(*ground, "TopViewWorld ground").clone();
              w.corner = {corner.first, corner.second};
              w.metres_per_pixel = metres_per_pixel;
              prepareWorld(w);
              return w;
            }),
            py::arg("bgr"), py::arg("height"), py::arg("corner"), py::arg("metres_per_pixel"),
+           py::arg("bottom") = py::none(), py::arg("ground") = py::none(),
            "bgr (H, W, 3) uint8 at metres_per_pixel, its top-left pixel's centre at corner (world x, y); height "
-           "(H, W) float32, m above the ground.")
+           "(H, W) float32, m above the ground; bottom (optional, like height): the crowns' undersides, which a ray "
+           "may pass below; ground (optional, like bgr): the ground under the crowns.")
       .def_property_readonly("height", [](const TopViewWorld& w) {
         py::array_t<float> a({w.height.rows, w.height.cols});
         for (int r = 0; r < w.height.rows; ++r)

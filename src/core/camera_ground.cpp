@@ -223,6 +223,10 @@ ViewRenderer::ViewRenderer(const PinholeCamera& camera) : camera_(camera) {
   for (size_t i = 0; i < normal.size(); ++i) rays_[i] = cv::Vec3f(normal[i].x, normal[i].y, 1.0f);
 }
 
+namespace {
+constexpr double kMaxDropM = 0.05;  // m a ray may descend per step
+}  // namespace
+
 cv::Mat ViewRenderer::render(const TopViewWorld& world, const CameraPose& pose, const cv::Scalar& fill,
                              const cv::Rect& window) const {
   checkPose(pose);
@@ -233,6 +237,12 @@ cv::Mat ViewRenderer::render(const TopViewWorld& world, const CameraPose& pose, 
   requirePositive(world.metres_per_pixel, "ViewRenderer: the world's scale");
   if (world.clearance.size() != world.height.size() || world.clearance.type() != CV_32FC1)
     throw std::invalid_argument("ViewRenderer: the world is not prepared (prepareWorld)");
+  if (!world.bottom.empty() && (world.bottom.type() != CV_32FC1 || world.bottom.size() != world.bgr.size()))
+    throw std::invalid_argument("ViewRenderer: the world's undersides must be CV_32FC1 of its image's size");
+  if (!world.ground.empty() && (world.ground.type() != CV_8UC3 || world.ground.size() != world.bgr.size()))
+    throw std::invalid_argument("ViewRenderer: the ground under the world's crowns must be BGR of its image's size");
+  const bool undersides = !world.bottom.empty();
+  const cv::Mat& ground = world.ground.empty() ? world.bgr : world.ground;
   double lowest, highest;
   cv::minMaxLoc(world.height, &lowest, &highest);
   highest = std::max(highest, 0.0);
@@ -256,8 +266,9 @@ cv::Mat ViewRenderer::render(const TopViewWorld& world, const CameraPose& pose, 
       if (!(d[2] < 0)) continue;
       const double t_top = (highest - c[2]) / d[2], t_ground = -c[2] / d[2];
       const double across = std::hypot(d[0], d[1]);
-      // one world pixel across per step (at the nadir: straight from the top to the ground)
-      const double dt = across > 0 ? std::min(mpp / across, t_ground - t_top) : t_ground - t_top;
+      // one world pixel across per step, and no more than kMaxDropM down (a steep ray must not
+      // step over a crown's top and its underside at once)
+      const double dt = std::min({across > 0 ? mpp / across : t_ground - t_top, kMaxDropM / -d[2], t_ground - t_top});
       for (double t = t_top, step = dt;; t += step) {
         const bool last = t >= t_ground;
         if (last) t = t_ground;
@@ -270,8 +281,12 @@ cv::Mat ViewRenderer::render(const TopViewWorld& world, const CameraPose& pose, 
           step = dt;
           continue;
         }
-        if (last || z <= world.height.at<float>(iy, ix)) {
+        if (z <= world.height.at<float>(iy, ix) && (!undersides || z >= world.bottom.at<float>(iy, ix))) {
           sampleBgr(world.bgr, px, py, row[u]);
+          break;
+        }
+        if (last) {  // under a crown's underside, down to the ground
+          sampleBgr(ground, px, py, row[u]);
           break;
         }
         // nothing stands within the clearance: cross it (less the cell's own half-diagonal)

@@ -41,6 +41,24 @@ VirtualScan VirtualScanner::invalidScan() const {
 
 VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double mpp,
                                  const cv::Mat& valid, double heading) const {
+  return cast(mask, origin, mpp, valid, heading, nullptr);
+}
+
+VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double mpp, const cv::Mat& valid,
+                                 double heading, const BeamPlanes& planes) const {
+  if (planes.scale.size() != static_cast<size_t>(params_.beams))
+    throw std::invalid_argument("VirtualScanner::scan: " + std::to_string(planes.scale.size()) +
+                                " plane scales for " + std::to_string(params_.beams) + " beams");
+  for (const double k : planes.scale)
+    if (!std::isfinite(k) || !(k > 0))
+      throw std::invalid_argument("VirtualScanner::scan: a beam's plane scale must be positive and finite");
+  if (!std::isfinite(planes.nadir_px.x) || !std::isfinite(planes.nadir_px.y))
+    throw std::invalid_argument("VirtualScanner::scan: the nadir is not finite");
+  return cast(mask, origin, mpp, valid, heading, &planes);
+}
+
+VirtualScan VirtualScanner::cast(const cv::Mat& mask, cv::Point2d origin, double mpp, const cv::Mat& valid,
+                                 double heading, const BeamPlanes* planes) const {
   if (mask.empty() || mask.type() != CV_8UC1)
     throw std::invalid_argument("VirtualScanner::scan: expected a non-empty 8-bit mask (CV_8UC1)");
   if (!valid.empty() && (valid.type() != CV_8UC1 || valid.size() != mask.size()))
@@ -90,12 +108,17 @@ VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double
   // the tables, x * 1 + y * 0).
   const double ch = std::cos(heading), sh = std::sin(heading);
   for (int b = 0; b < params_.beams; ++b) {
-    const double c = cos_[b] * ch + sin_[b] * sh, s = sin_[b] * ch - cos_[b] * sh;
-    double prev = -1;  // last coarse radius that was free
+    // The beam's own plane, shown on the mask's scaled by k about the nadir (1: the mask's plane).
+    const double k = planes ? planes->scale[b] : 1.0;
+    const cv::Point2d o = planes ? planes->nadir_px + (origin - planes->nadir_px) * k : origin;
+    const double c = (cos_[b] * ch + sin_[b] * sh) * k, s = (sin_[b] * ch - cos_[b] * sh) * k;
     float range = inf;
-    for (int k = 0; k < n; ++k) {
-      const double r = r0 + k * step;
-      const bool hit = at(origin.x + r * c, origin.y + r * s, inside);
+    // on its plane the vehicle stands under a crown's edge, or its start is off the mask
+    if (planes && (at(o.x, o.y, inside) || !inside)) continue;  // NaN
+    double prev = -1;  // last coarse radius that was free
+    for (int i = 0; i < n; ++i) {
+      const double r = r0 + i * step;
+      const bool hit = at(o.x + r * c, o.y + r * s, inside);
       if (!inside) {
         range = nan;
         break;
@@ -106,7 +129,7 @@ VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double
         double lo = prev < 0 ? r0 : prev, hi = r;
         if (prev >= 0) {
           for (double q = lo + 1.0; q < hi; q += 1.0) {
-            if (at(origin.x + q * c, origin.y + q * s, inside)) {
+            if (at(o.x + q * c, o.y + q * s, inside)) {
               hi = q;
               break;
             }
@@ -114,7 +137,7 @@ VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double
           }
           while (hi - lo > fine) {
             const double mid = 0.5 * (lo + hi);
-            if (at(origin.x + mid * c, origin.y + mid * s, inside)) hi = mid;
+            if (at(o.x + mid * c, o.y + mid * s, inside)) hi = mid;
             else lo = mid;
           }
         }

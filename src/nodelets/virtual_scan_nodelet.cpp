@@ -22,9 +22,9 @@
 //             ~camera_compass_frame -> the image's frame, both compass frames ENU (REP 103)
 //             ~camera: ~camera_compass_frame -> the image's frame is the camera's pose, the compass
 //             frame on the ground (its z the camera's height above it): each frame is resampled
-//             onto planes above the ground around the vehicle (~canopy_height, +- ~canopy_relief:
-//             camera_scan.h), north-up at the stream's scale (~resolution, else the map's), and
-//             scanned there
+//             onto the plane ~canopy_height around the vehicle, north-up at the stream's scale
+//             (~resolution, else the map's), and scanned there, beams towards the nadir on planes
+//             raised by ~canopy_relief (camera_scan.h)
 #include <geometry_msgs/PointStamped.h>
 #include <image_transport/image_transport.h>
 #include <nav_msgs/MapMetaData.h>
@@ -81,10 +81,9 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     pnh.param("camera", camera_mode_, false);
     pnh.param("canopy_height", planes_.height, planes_.height);
     pnh.param("canopy_relief", planes_.relief, planes_.relief);
-    if (!(planes_.relief >= 0) || !(planes_.height - planes_.relief >= 0) ||
-        !std::isfinite(planes_.height + planes_.relief)) {
-      NODELET_ERROR("~canopy_height and ~canopy_relief must be metres with canopy_height - canopy_relief >= 0; "
-                    "using %.1f and %.1f", kDefaultCanopyHeight, kDefaultCanopyRelief);
+    if (!(planes_.relief >= 0) || !(planes_.height >= 0) || !std::isfinite(planes_.height + planes_.relief)) {
+      NODELET_ERROR("~canopy_height and ~canopy_relief must be metres >= 0; using %.1f and %.1f",
+                    kDefaultCanopyHeight, kDefaultCanopyRelief);
       planes_ = ReliefPlanes{};
     }
     VirtualScanParams sp;
@@ -287,11 +286,11 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     }
     if (!pixel && origin_ == Origin::kCentre) pixel = cv::Point2d((bgr.cols - 1) / 2.0, (bgr.rows - 1) / 2.0);
     const double reach = scanner_->params().range_max + kScanWindowMarginM;
-    std::optional<CameraViews> views;
-    if (pixel) views = cameraViews(bgr, camera, pose, *pixel, reach, res, planes_);
+    std::optional<CameraView> view_on_plane;
+    if (pixel) view_on_plane = cameraView(bgr, camera, pose, *pixel, reach, res, planes_);
     HeadingInputs in;
-    if (views && (heading_->source() == HeadingSource::kMarker || heading_->source() == HeadingSource::kAuto)) {
-      const auto marker = detectVehicle(views->across.patch.image, vehicle_);
+    if (view_on_plane && (heading_->source() == HeadingSource::kMarker || heading_->source() == HeadingSource::kAuto)) {
+      const auto marker = detectVehicle(view_on_plane->plane.patch.image, vehicle_);
       if (marker) in.marker_heading = marker->heading, in.marker_axis = marker->axis;
     }
     if ((heading_->source() == HeadingSource::kAuto && !std::isfinite(in.marker_heading)) ||
@@ -300,16 +299,16 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     const auto heading = heading_->resolve(msg.header.stamp.toSec(), in);
     std_msgs::Header header = msg.header;
     header.frame_id = frame_id_;
-    if (!views || !heading) {
+    if (!view_on_plane || !heading) {
       if (!pixel) NODELET_WARN_THROTTLE(5.0, "no vehicle pixel for the frame (~origin %s)", origin_ == Origin::kDetect ? "detect" : "centre");
-      else if (!views) NODELET_WARN_THROTTLE(5.0, "the vehicle's pixel (%.1f, %.1f) does not look at the ground", pixel->x, pixel->y);
+      else if (!view_on_plane) NODELET_WARN_THROTTLE(5.0, "the vehicle's pixel (%.1f, %.1f) does not look at the ground", pixel->x, pixel->y);
       else NODELET_WARN_THROTTLE(5.0, "the robot's heading is unknown (~heading_source %s: %s); its scan is published "
                                  "without ranges", toString(heading_->source()), why(in).c_str());
       scan_pub_.publish(toLaserScan(scanner_->invalidScan(), header));
       return;
     }
-    const GroundViewScan scanned = scanCameraViews(*views, heading->heading, extractor_, *scanner_);
-    const VehicleGroundView& view = views->across;
+    const GroundViewScan scanned = scanCameraView(*view_on_plane, heading->heading, extractor_, *scanner_);
+    const VehicleGroundView& view = view_on_plane->plane;
     scan_pub_.publish(toLaserScan(scanned.scan, header));
     if (canopies_pub_.getNumSubscribers() > 0)
       publishCanopies(scanned.extraction, view.vehicle_px, heading->heading, header, res);

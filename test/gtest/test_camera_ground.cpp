@@ -148,23 +148,38 @@ TEST(CameraGround, BadInputIsRefusedByName) {
 }
 
 TEST(CameraScan, ABeamTowardsTheNadirMeetsACrownsFarSideWhereItStands) {
-  // A crown 2.5 m high, 2 m wide, between the camera's nadir (x = 0) and the vehicle (x = 11 m):
-  // its far side, which the camera sees over its top, is at x = 8 m. The beam towards the nadir
-  // measures 3 m when it is taken from the plane of that side (2.5 m: canopy_height 1.5 +
-  // canopy_relief 1); from one plane at 1.5 m the side leans out towards the vehicle.
+  // A round crown 5 m across, widest at 1.5 m, 4 m high, its underside down to 0.5 m, centred
+  // 10 m from the camera's nadir (x = 0); the vehicle 1.5 m beyond its far side (x = 14 m). The
+  // camera sees that side over the crown's top, leaning out towards the vehicle: the beam
+  // towards the nadir measures 1.5 m on the plane raised by canopy_relief, and less on one plane.
   const PinholeCamera camera = PinholeCamera::withFieldOfView(1280, 960, 80 * M_PI / 180);
-  const cv::Rect crown(static_cast<int>(std::lround(16 / 0.026)), static_cast<int>(std::lround(10 / 0.026)),
-                       static_cast<int>(std::lround(2 / 0.026)), static_cast<int>(std::lround(4 / 0.026)));
-  const TopViewWorld world = boxWorld({-10, 12}, {1154, 924}, crown, 2.5f);
-  const double far_edge = world.corner.x + (crown.x + crown.width - 0.5) * 0.026;
+  const double mpp = 0.026;
+  TopViewWorld world = boxWorld({-2, 8}, {1000, 616}, cv::Rect(), 0.0f);
+  cv::Mat crown = cv::Mat::zeros(world.bgr.size(), CV_8UC1);
+  const cv::Point centre_px(static_cast<int>(std::lround((10 - world.corner.x) / mpp)),
+                            static_cast<int>(std::lround((world.corner.y - 0) / mpp)));
+  const double radius_px = 2.5 / mpp;
+  cv::circle(crown, centre_px, static_cast<int>(std::lround(radius_px)), 255, -1);
+  world.bottom = cv::Mat::zeros(world.bgr.size(), CV_32FC1);
+  world.ground = world.bgr.clone();
+  for (int r = 0; r < crown.rows; ++r)
+    for (int c = 0; c < crown.cols; ++c) {
+      if (!crown.at<uint8_t>(r, c)) continue;
+      const double depth = 1.0 - std::hypot(c - centre_px.x, r - centre_px.y) / radius_px;  // 0 edge, 1 centre
+      const double dome = std::sqrt(std::max(0.0, 1.0 - (1.0 - depth) * (1.0 - depth)));
+      world.bgr.at<cv::Vec3b>(r, c) = cv::Vec3b(0, 200, 0);
+      world.ground.at<cv::Vec3b>(r, c) = cv::Vec3b(60, 60, 60);
+      world.height.at<float>(r, c) = static_cast<float>(1.5 + 2.5 * dome);
+      world.bottom.at<float>(r, c) = static_cast<float>(1.5 - 1.0 * dome);
+    }
+  prepareWorld(world);
   const CameraPose pose = nadirCamera(0, 0, 25, 0);
   const cv::Mat view = ViewRenderer(camera).render(world, pose);
-  const auto vehicle_px = imagePoint(camera, pose, {11.0, 0.0, 0.0});
+  const auto vehicle_px = imagePoint(camera, pose, {14.0, 0.0, 0.0});
   ASSERT_TRUE(vehicle_px);
   const VirtualScanner scanner;
-  const CanopyExtractorParams extractor;
   const auto towards_nadir = [&](const ReliefPlanes& planes) {
-    const VirtualScan s = cameraScan(view, camera, pose, *vehicle_px, 0.0, 0.026, planes, extractor, scanner);
+    const VirtualScan s = cameraScan(view, camera, pose, *vehicle_px, 0.0, mpp, planes, CanopyExtractorParams{}, scanner);
     float best = NAN;  // the beam nearest to west (the robot faces east)
     double nearest = 10;
     for (size_t i = 0; i < s.ranges.size(); ++i) {
@@ -173,8 +188,8 @@ TEST(CameraScan, ABeamTowardsTheNadirMeetsACrownsFarSideWhereItStands) {
     }
     return best;
   };
-  EXPECT_NEAR(towards_nadir(ReliefPlanes{1.5, 1.0}), 11.0 - far_edge, 0.06);
-  EXPECT_LT(towards_nadir(ReliefPlanes{1.5, 0.0}), 11.0 - far_edge - 0.25);  // one plane: leaning out
+  EXPECT_NEAR(towards_nadir(ReliefPlanes{1.5, 1.0}), 1.5, 0.08);
+  EXPECT_LT(towards_nadir(ReliefPlanes{1.5, 0.0}), 1.5 - 0.15);  // one plane: leaning out
 }
 
 TEST(CameraScan, AFrameRenderedOnlyInItsScanWindowScansAsTheWholeFrame) {

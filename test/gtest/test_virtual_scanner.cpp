@@ -3,6 +3,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -189,6 +190,41 @@ TEST(VirtualScanner, RejectsBadInput) {
 // Which heading turns the scan into the robot's frame: the marker's when it points forward; its
 // axis only with a recent heading to tell front from back; else the compasses (tf); with none of
 // them, no heading (no scan in a frame that may be wrong); image_axes: always 0.
+TEST(VirtualScanner, ABeamOnItsOwnPlaneMeasuresThatPlaneFromTheMasksScaledView) {
+  // Crowns on a beam's plane, and the mask of another plane that shows them scaled by k about
+  // the nadir (the camera's centre above it): scanning that mask with the beam's scale gives the
+  // ranges on the beam's plane, and its start moves along with the scaling.
+  const double mpp = 0.026, k = 1.15;
+  const cv::Point2d nadir(300, 450), origin(400, 350);  // the masks hold every beam's path
+  const std::vector<Disc> on_plane = {{500, 350, 40}, {400, 240, 35}, {300, 400, 30}};
+  std::vector<Disc> scaled;
+  for (const Disc& d : on_plane) scaled.push_back({nadir.x + (d.x - nadir.x) * k, nadir.y + (d.y - nadir.y) * k, d.r * k});
+  const VirtualScanner scanner;
+  const VirtualScan truth = scanner.scan(discMask(800, 700, on_plane), origin, mpp);
+  BeamPlanes planes{nadir, std::vector<double>(scanner.params().beams, k)};
+  const VirtualScan seen = scanner.scan(discMask(800, 700, scaled), origin, mpp, cv::Mat(), 0.0, planes);
+  // Beams grazing a crown may find its sliver at another radius, or not at all, on the other
+  // raster: a few; the rest within a pixel.
+  std::vector<double> off;
+  int missed = 0;
+  for (size_t i = 0; i < truth.ranges.size(); ++i) {
+    if (!std::isfinite(truth.ranges[i])) continue;
+    if (std::isfinite(seen.ranges[i])) off.push_back(std::abs(seen.ranges[i] - truth.ranges[i]));
+    else ++missed;
+  }
+  ASSERT_GT(off.size(), 60u);
+  EXPECT_LE(missed, 3);
+  const auto far = std::count_if(off.begin(), off.end(), [&](double d) { return d > 1.5 * mpp; });
+  EXPECT_LE(far, static_cast<long>(off.size() / 20));
+  std::nth_element(off.begin(), off.begin() + off.size() / 2, off.end());
+  EXPECT_LT(off[off.size() / 2], 0.5 * mpp);
+  // scale 1 everywhere is the plain scan; a scale per beam that is missing is refused
+  planes.scale.assign(scanner.params().beams, 1.0);
+  EXPECT_EQ(scanner.scan(discMask(800, 700, on_plane), origin, mpp, cv::Mat(), 0.0, planes).ranges, truth.ranges);
+  planes.scale.pop_back();
+  EXPECT_THROW(scanner.scan(discMask(800, 700, on_plane), origin, mpp, cv::Mat(), 0.0, planes), std::invalid_argument);
+}
+
 TEST(ScanHeading, EachSourceInItsTurnAndNothingWhenNoneIsAvailable) {
   ScanHeading automatic(HeadingSource::kAuto, 1.0);
   HeadingInputs in;

@@ -81,8 +81,6 @@ def test_a_camera_is_checked_as_run_experiment_checks_it(tmp_path):
         (dict(camera="perspective", instances=["canopies"], flight={"frame_rate_hz": 0}),
          "flight: flight profile: frame_rate_hz must be > 0"),
         (dict(camera="perspective", instances=["canopies"], canopy_height=-1), "config.canopy_height: must be >= 0"),
-        (dict(camera="perspective", instances=["canopies"], canopy_height=0.5),
-         "canopy_relief: at most canopy_height (0.5 m), got 1 m"),
     ]
     for change, message in refused:
         with pytest.raises(CampaignError) as e:

@@ -32,8 +32,8 @@ def parser():
                    help="--camera perspective: the crowns' widest part, as the VirtualScanNodelet's ~canopy_height "
                         "(default its default)")
     p.add_argument("--canopy-relief", type=float, default=None, metavar="M",
-                   help="--camera perspective: how much higher the crowns' far sides and lower their near sides are "
-                        "seen, as ~canopy_relief (default its default)")
+                   help="--camera perspective: how much higher the crowns' far sides are seen at a 45-degree view, "
+                        "as ~canopy_relief (default its default)")
     p.add_argument("--params", metavar="YAML",
                    help="localization parameters overriding the paper's (amcl names, as config/localization.yaml)")
     p.add_argument("--heading", choices=("narrow", "full"), default=None,
@@ -75,12 +75,6 @@ def main(argv=None):
     for name, value in (("--canopy-height", args.canopy_height), ("--canopy-relief", args.canopy_relief)):
         if value is not None and (profile is None or not value >= 0):
             raise ToolError(f"{name}: metres >= 0, with --camera perspective")
-    if profile is not None:
-        from canopy_mcl.experiments.camera_flight import relief_planes
-        try:
-            relief_planes(args.canopy_height, args.canopy_relief)
-        except ValueError as e:
-            raise ToolError("--" + str(e).replace("_", "-", 1)) from None
     scene = scene_from(args)
     trajectory = trajectory_from(args, scene)
     print(f"noise: {noise.describe()}")

@@ -6,7 +6,8 @@ documented there). Along a trajectory the UAV keeps the vehicle in the middle of
 heading drifts and turns after the robot's at headlands, and its camera tilts a few degrees: each
 frame's camera pose (the world is ENU, the ground z = 0) is solved so that the vehicle's ground
 point lies at that frame's chosen pixel. The frames are rendered over a top-view world (the
-tracking image, its crowns raised to domes of `crown_height_m`) through the profile's pinhole
+tracking image, its crowns raised to domes of `crown_height_m` over undersides the camera can
+see below) through the profile's pinhole
 camera with its distortion, then given the exposure drift and motion blur; `dropped_frames` of
 them never arrive.
 """
@@ -44,7 +45,8 @@ class FlightProfile:
     motion_blur_px: float = 1.5            # blur along the image's motion, pixels
     exposure_drift: float = 0.15           # the exposure wanders within +- this fraction
     crown_height_m: float = 4.0            # crowns' tops above the ground (domes over the canopy mask)
-    crown_base_m: float = 1.2              # crowns' edges above the ground
+    crown_base_m: float = 1.5              # crowns' edges above the ground (their widest part)
+    crown_bottom_m: float = 0.5            # crowns' lowest foliage, under their centres (no trunk drawn)
     seed: int = 1
 
     @classmethod
@@ -100,6 +102,9 @@ class FlightProfile:
         if not self.altitude_drift_m < self.altitude_m - self.crown_height_m:
             raise ValueError("flight profile: the camera must stay above the crowns "
                              f"(altitude_m - altitude_drift_m > crown_height_m)")
+        if not 0 <= self.crown_bottom_m <= self.crown_base_m <= self.crown_height_m:
+            raise ValueError("flight profile: a crown needs 0 <= crown_bottom_m <= crown_base_m <= crown_height_m, "
+                             f"got {self.crown_bottom_m}, {self.crown_base_m}, {self.crown_height_m}")
         if len(self.distortion) != 5:
             raise ValueError(f"flight profile: distortion is plumb_bob's 5 values, got {len(self.distortion)}")
 
@@ -184,8 +189,10 @@ def flight_frames(poses, rate, profile):
 
 def top_view_world(bgr, canopy_mask, resolution, profile):
     """The tracking image as a world to render (_core.TopViewWorld, the image's frame: world
-    x = column * resolution, y up from its bottom row): each canopy of the mask a dome rising
-    from crown_base_m at its edge to crown_height_m at the point farthest inside it."""
+    x = column * resolution, y up from its bottom row): each canopy of the mask a crown whose top
+    is a dome rising from crown_base_m at its edge to crown_height_m at the point farthest inside
+    it, and whose underside falls from crown_base_m at its edge to crown_bottom_m there. The
+    ground seen under a crown is the soil around it, shaded."""
     import cv2
     mask = (np.asarray(canopy_mask) > 0).astype(np.uint8)
     dist = cv2.distanceTransform(mask, cv2.DIST_L2, 5)
@@ -194,10 +201,33 @@ def top_view_world(bgr, canopy_mask, resolution, profile):
     np.maximum.at(deepest, labels.ravel(), dist.ravel())
     depth = np.where(mask > 0, dist / np.maximum(deepest[labels], 1.0), 0.0)
     dome = np.sqrt(np.clip(1.0 - (1.0 - depth) ** 2, 0.0, 1.0))
-    height = np.where(mask > 0, profile.crown_base_m + (profile.crown_height_m - profile.crown_base_m) * dome, 0.0)
+    p = profile
+    height = np.where(mask > 0, p.crown_base_m + (p.crown_height_m - p.crown_base_m) * dome, 0.0)
+    bottom = np.where(mask > 0, p.crown_base_m - (p.crown_base_m - p.crown_bottom_m) * dome, 0.0)
     h = mask.shape[0]
     corner = (0.5 * resolution, (h - 0.5) * resolution)
-    return _core.TopViewWorld(np.ascontiguousarray(bgr), height.astype(np.float32), corner, resolution)
+    return _core.TopViewWorld(np.ascontiguousarray(bgr), height.astype(np.float32), corner, resolution,
+                              bottom.astype(np.float32), _ground_under_crowns(bgr, mask, resolution))
+
+
+_SHADE = 0.55          # the ground under a crown, against the open ground around it
+_SOIL_REACH_M = 1.5    # how far around a crown its soil colour is taken from
+
+
+def _ground_under_crowns(bgr, mask, resolution):
+    """The open ground's colour carried under the crowns (a blur of the open ground normalized
+    by its own weight), shaded."""
+    import cv2
+    open_ground = (mask == 0).astype(np.float32)
+    sigma = max(1.0, _SOIL_REACH_M / resolution)
+    small = 4 if sigma > 8 else 1   # the blur on a quarter-size copy: the same colours, 16x less work
+    o = cv2.resize(open_ground, None, fx=1 / small, fy=1 / small, interpolation=cv2.INTER_AREA)
+    c = cv2.resize(bgr.astype(np.float32), None, fx=1 / small, fy=1 / small, interpolation=cv2.INTER_AREA)
+    weight = cv2.GaussianBlur(o, (0, 0), sigma / small)
+    soil = cv2.GaussianBlur(c * o[..., None], (0, 0), sigma / small) / np.maximum(weight, 1e-3)[..., None]
+    soil = cv2.resize(soil, (bgr.shape[1], bgr.shape[0]), interpolation=cv2.INTER_LINEAR)
+    under = np.where(mask[..., None] > 0, soil * _SHADE, bgr)
+    return np.clip(under, 0, 255).astype(np.uint8)
 
 
 def render_frame(renderer, world, frame, window=None):
@@ -230,14 +260,12 @@ def _recorded(view, frame):
 
 def relief_planes(canopy_height=None, canopy_relief=None):
     """(canopy_height, canopy_relief) of the camera front end, the core's defaults for None;
-    ValueError naming the one at fault when the near sides' plane would be below the ground."""
+    ValueError naming the one that is not metres >= 0."""
     height = _core.DEFAULT_CANOPY_HEIGHT if canopy_height is None else float(canopy_height)
     relief = _core.DEFAULT_CANOPY_RELIEF if canopy_relief is None else float(canopy_relief)
     for name, value in (("canopy_height", height), ("canopy_relief", relief)):
         if not (math.isfinite(value) and value >= 0):
             raise ValueError(f"{name}: metres >= 0, got {value:g}")
-    if relief > height:
-        raise ValueError(f"canopy_relief: at most canopy_height ({height:g} m), got {relief:g} m")
     return height, relief
 
 
