@@ -13,8 +13,11 @@ settling time) and writes it, with each experiment's results and pictures, under
 
     python3 bench/real_image_experiments.py OUT [--repetitions 10] [--trajectories wide_passage,...]
         [--images olive_puglia_229,...|all] [--heading narrow|full] [--vehicle omni|diff] [--jobs N]
+        [--camera ortho|perspective] [--flight PROFILE.yaml]
 
 --images all: every GeoTIFF in ../shared/data/real (the 35 Puglia parcels and geosam2).
+--camera perspective [--flight PROFILE.yaml]: the scans come from a camera flying the profile
+over the tracking image, its crowns raised (experiments.camera_flight), as run_experiment's.
 """
 import argparse
 import os
@@ -53,8 +56,14 @@ def image_condition(job):
             rows.append(f"| {name} | {condition} | {traj_name} | - | not supported: {e} | | | |")
             continue
         out = os.path.join(args.out, name, condition.replace(" ", "_"), traj_name)
+        frames = None
+        if args.camera == "perspective":   # the flight's frames over the tracking image, rendered once
+            from canopy_mcl.experiments.camera_flight import FlightProfile, frame_scans
+            profile = FlightProfile.load(args.flight) if args.flight else FlightProfile()
+            frames = frame_scans(scene.tracking_aligned, scene.scan_masks["canopies"], scene.resolution,
+                                 traj.poses, traj.rate, profile)
         m = run_experiment(scene, traj, out, ("canopies",), args.repetitions, overwrite=True,
-                           params=params, progress=None)["canopies"]
+                           params=params, progress=None, frames=frames)["canopies"]
         fmt = lambda v, f: "-" if v is None else f.format(v)
         rows.append(f"| {name} | {condition} | {traj_name} | {traj.length:.0f} | "
                     f"{round(m.convergence_rate * args.repetitions)}/{args.repetitions} | "
@@ -78,6 +87,9 @@ def main(argv=None):
     p.add_argument("--heading", choices=HEADINGS, default="narrow", help="the start's heading range")
     p.add_argument("--vehicle", choices=VEHICLES, default="omni", help="how the robot drives (and its motion model)")
     p.add_argument("--jobs", type=int, default=1, help="images (and lights) in parallel")
+    p.add_argument("--camera", choices=("ortho", "perspective"), default="ortho",
+                   help="perspective: the scans from a camera flying --flight over the tracking image")
+    p.add_argument("--flight", metavar="PROFILE.yaml", help="with --camera perspective (default: the default profile)")
     args = p.parse_args(argv)
     if not os.path.isdir(REAL):
         print(f"no real data at {REAL}", file=sys.stderr)
