@@ -31,6 +31,7 @@
 #include <nodelet/nodelet.h>
 #include <opencv2/imgproc.hpp>
 #include <pluginlib/class_list_macros.hpp>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <tf2/LinearMath/Matrix3x3.h>
 #include <tf2/LinearMath/Quaternion.h>
@@ -134,7 +135,13 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     canopies_pub_ = nh.advertise<canopy_mcl::CanopyArray>("canopies", 2);
     it_ = std::make_unique<image_transport::ImageTransport>(nh);
     debug_pub_ = it_->advertise("debug_image", 1);
-    pixel_sub_ = nh.subscribe("vehicle_pixel", 10, &VirtualScanNodelet::onPixel, this);
+    // On its own thread: an image waiting for its pixel must not wait for a message queued
+    // behind itself on the nodelet's queue (which runs one callback at a time).
+    ros::SubscribeOptions pixel_options = ros::SubscribeOptions::create<geometry_msgs::PointStamped>(
+        "vehicle_pixel", 10, [this](const geometry_msgs::PointStampedConstPtr& m) { onPixel(m); }, ros::VoidPtr(), &pixel_queue_);
+    pixel_sub_ = nh.subscribe(pixel_options);
+    pixel_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &pixel_queue_);
+    pixel_spinner_->start();
     if (camera_mode_)
       camera_sub_ = it_->subscribeCamera("image", 2, &VirtualScanNodelet::onCamera, this);
     else
@@ -461,6 +468,8 @@ class VirtualScanNodelet : public nodelet::Nodelet {
   image_transport::CameraSubscriber camera_sub_;
   bool camera_mode_ = false;   // ~camera: a camera's frames (camera_info, its pose in tf)
   ReliefPlanes planes_;        // ~canopy_height, ~canopy_relief: the planes a camera's frames are resampled onto
+  ros::CallbackQueue pixel_queue_;
+  std::unique_ptr<ros::AsyncSpinner> pixel_spinner_;  // before the subscriber: it is stopped after it
   ros::Subscriber pixel_sub_, map_metadata_sub_;
 };
 
