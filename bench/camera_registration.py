@@ -8,7 +8,7 @@ vehicle's place compared with the truth. Beside them, the filter's figures of th
 experiments from DIR's finished runs. A fix more than the paper's band (1 m) off, or none, is a
 failure.
 
-    python3 bench/camera_registration.py CONFIG DIR [--every 5] [--out FOLDER]
+    python3 bench/camera_registration.py CONFIG DIR [--every 5] [--pairs plot_a_0-1,...] [--out FOLDER]
 
 Prints Markdown tables per trajectory and per tracking flight (the light and season the map did
 not see), and writes them with camera_registration.png (each fix's error against the filter's
@@ -29,6 +29,7 @@ def parse_args(argv):
     p.add_argument("config")
     p.add_argument("dir")
     p.add_argument("--every", type=float, default=5.0, help="s between the frames registered")
+    p.add_argument("--pairs", help="comma-separated pair names (default: every pair of the config)")
     p.add_argument("--out")
     return p.parse_args(argv)
 
@@ -117,7 +118,10 @@ def main(argv=None):
     band = metrics.BAND
     per_experiment = {}
     t0 = time.perf_counter()
+    chosen = set(args.pairs.split(",")) if args.pairs else None
     for p in c.pairs:
+        if chosen is not None and p.name not in chosen:
+            continue
         ctx = ctxs[(p.name, c.noise[0].name)]
         map_view, tracking_view = read_top_view(images[p.name][0]), read_top_view(images[p.name][1])
         scene = prepare_scene(map_view.bgr, tracking_view.bgr, images[p.name][2], seed=ctx.scene_seed,

@@ -129,7 +129,7 @@ void MotionModel::sample(mrpt::math::TPose2D& p, Rng& rng) const {
 template <class It, class PoseOf, class Rng>
 void MotionModel::sampleChunk(It first, size_t count, PoseOf pose, Rng& rng) const {
   Draw d[kChunk];
-  float heading[kChunk], s[kChunk], c[kChunk];
+  float heading[kChunk] = {}, s[kChunk], c[kChunk];  // zeroed: only count of them are set
   It it = first;
   for (size_t j = 0; j < count; ++j, ++it) {
     d[j] = draw(rng);
