@@ -31,7 +31,10 @@ EFFECTS = [   # (name, profile changes, front end planes (canopy_height, canopy_
     ("no altitude drift", {"altitude_drift_m": 0.0}, None),
     ("no tilt", {"tilt_max_deg": 0.0}, None),
     ("no yaw drift or turns", {"yaw_drift_deg_per_min": 0.0, "turn_with_robot": False}, None),
-    ("no relief (flat crowns)", {"crown_height_m": 0.0, "crown_base_m": 0.0, "crown_bottom_m": 0.0}, None),
+    ("no relief (flat crowns), front end on the ground", {"crown_height_m": 0.0, "crown_base_m": 0.0,
+                                                         "crown_bottom_m": 0.0}, (0.0, 0.0)),
+    ("flat crowns, front end at 1.5 m (a wrong canopy_height)", {"crown_height_m": 0.0, "crown_base_m": 0.0,
+                                                                "crown_bottom_m": 0.0}, None),
     ("no motion blur", {"motion_blur_px": 0.0}, None),
     ("no lens distortion", {"distortion": (0.0, 0.0, 0.0, 0.0, 0.0)}, None),
     ("vehicle at the centre, no lag", {"lag_s": 0.0, "frame_middle": 0.01}, None),
@@ -41,6 +44,8 @@ EFFECTS = [   # (name, profile changes, front end planes (canopy_height, canopy_
                           "frame_middle": 0.01}, (0.0, 0.0)),
     ("relief handling off: the ground plane", {}, (0.0, 0.0)),
     ("relief handling off: one plane at 1.5 m", {}, (1.5, 0.0)),
+    ("canopy_height 0.5 m too low (1 m)", {}, (1.0, 1.0)),
+    ("canopy_height 0.5 m too high (2 m)", {}, (2.0, 1.0)),
 ]
 
 
