@@ -23,8 +23,8 @@ def images(default_orchard):
 def test_an_experiment_writes_its_results_and_canopies_localize(default_orchard, tmp_path):
     (map_img, trk, *_), res = images(default_orchard)
     out = tmp_path / "wide"
-    # Seeds 2-3: with seed 1 this repetition is one of the few (about 1 in 20 on a passage) that
-    # first lock onto the neighbouring row and do not correct within the 80 s (docs/campaigns.md).
+    # Seeds 2-3: at seed 1 this short run first locked onto the neighbouring row and did not
+    # correct within its 80 s.
     p = run_experiment("--map-image", map_img, "--tracking-image", trk, "--resolution", res,
                        "--trajectory", "wide_passage", "--repetitions", 2, "--odom-sigma-x", 0.01,
                        "--seed", 2, "--out", out)
