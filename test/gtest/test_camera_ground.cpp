@@ -128,6 +128,31 @@ TEST(CameraGround, ACrownsTopIsDisplacedOutwardUnlessProjectedAtItsHeight) {
   }
 }
 
+TEST(CameraGround, ARayPassesBelowACrownsUndersideToTheGroundUnderIt) {
+  // A crown 2 m high over a 4 m square, 20 m east of a camera 10 m up: the ray to the ground
+  // point 1 m inside its near edge crosses that edge 0.5 m up. A crown down to the ground stops
+  // it there; one whose underside is 1 m up lets it through to the ground under the crown.
+  const PinholeCamera camera = PinholeCamera::withFieldOfView(640, 480, 100 * M_PI / 180);
+  const double mpp = 0.05;
+  const cv::Rect crown(static_cast<int>(20 / mpp), static_cast<int>(8 / mpp), static_cast<int>(4 / mpp),
+                       static_cast<int>(4 / mpp));
+  TopViewWorld world = boxWorld({0, 20}, {600, 800}, crown, 2.0f);
+  world.metres_per_pixel = mpp;
+  prepareWorld(world);
+  const CameraPose pose = nadirCamera(0, 10, 10, -M_PI / 2, 0.6, 0);  // its image's top looks east, tilted that way
+  const cv::Point3d under(21.0, 10.0, 0.0);  // 1 m inside the crown's near (west) edge
+  const auto px = imagePoint(camera, pose, under);
+  ASSERT_TRUE(px);
+  const cv::Point pixel(static_cast<int>(std::lround(px->x)), static_cast<int>(std::lround(px->y)));
+  const ViewRenderer renderer(camera);
+  EXPECT_EQ(renderer.render(world, pose).at<cv::Vec3b>(pixel), cv::Vec3b(0, 200, 0));  // the crown's side
+  world.bottom = cv::Mat::zeros(world.bgr.size(), CV_32FC1);
+  world.bottom(crown).setTo(1.0f);
+  world.ground = world.bgr.clone();
+  world.ground(crown).setTo(cv::Scalar(40, 40, 40));
+  EXPECT_EQ(renderer.render(world, pose).at<cv::Vec3b>(pixel), cv::Vec3b(40, 40, 40));  // the shade under it
+}
+
 TEST(CameraGround, BadInputIsRefusedByName) {
   EXPECT_THROW(PinholeCamera::withFieldOfView(0, 10, 1.0), std::invalid_argument);
   PinholeCamera c = PinholeCamera::withFieldOfView(64, 48, 1.0);
