@@ -27,7 +27,7 @@ from canopy_mcl.experiments import map_drive
 SHARED = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data", "real")
 CEARLAB = os.path.join(SHARED, "cearlab_maps", "map_canopies.pgm")
 
-# ROS amcl (noetic source, Release) through the same harness, as issue 14 measured it: not
+# ROS amcl (noetic source, Release) through the same harness, as measured once: not
 # measured by this bench (no amcl in Debian), shown beside our figures.
 AMCL = {"narrow": dict(converged="10/10", settling=0.73, in_band=0.89, error=0.059, final=0.120, ms=43.9),
         "full": dict(converged="10/10", settling=1.52, in_band=0.79, error=0.054, final=0.113, ms=50.0)}
@@ -66,7 +66,7 @@ def main(argv=None):
               f"| {s['error_at_updates']:.3f} / {s['error_after_settling']:.3f} / {s['held_error_after_settling']:.3f} "
               f"| {s['final_error']:.3f} | {s['ms_per_update']:.2f} | {s['ms_per_update'] / base_ms:.2f} |")
     for name, a in AMCL.items():
-        print(f"| ROS amcl, {name} (issue 14's harness, not this run) | {a['converged']} | {a['settling']:.2f} | "
+        print(f"| ROS amcl, {name} (the separate harness, not this run) | {a['converged']} | {a['settling']:.2f} | "
               f"{a['in_band']:.2f} | {a['error']:.3f} | {a['final']:.3f} | {a['ms']:.1f} | |")
     os.makedirs(args.out, exist_ok=True)
     csv_path = os.path.join(args.out, "amcl_protocol.csv")

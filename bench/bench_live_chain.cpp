@@ -1,4 +1,4 @@
-// The live pipeline's cost per frame (issue 16 item 3), single thread, as the nodelets run it:
+// The live pipeline's cost per frame, single thread, as the nodelets run it:
 // a 1920 x 1080 bgr8 sensor_msgs/Image -> cv_bridge copy -> the vehicle's marker -> canopy
 // extraction (auto mode) where the scan reaches -> the virtual scan -> sensor_msgs/LaserScan ->
 // one Localizer::update

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""One global search, update by update (issue 14: why a search finds the robot or not): the
+"""One global search, update by update (why a search finds the robot or not): the
 weight held within 1 m and 0.2 rad of the truth, the heaviest cluster's weight, the estimate's
 error, the scan's valid beams, and the updates at which the search drew particles from the scan
 (its start and its reseeds, UpdateReport.seeded). Runs the canopies of one experiment of a

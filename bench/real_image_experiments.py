@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Experiments on the shared real orchard images (issue 12 item 5), offline.
+"""Experiments on the shared real orchard images, offline.
 
 For each image in ../shared/data/real (the seven labelled Puglia parcels and geosam2; the
 resolution read from the GeoTIFF), the map image is the image itself and the tracking image is

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The shared real parcels as other imagery would show them (issue 12: imagery users bring), end
+"""The shared real parcels as other imagery would show them (the imagery users bring), end
 to end through run_experiment as a user runs it (auto registration, defaults), canopies, N
 repetitions of one trajectory each:
 

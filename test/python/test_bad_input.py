@@ -1,4 +1,4 @@
-"""Bad input (issue 15): each case is a command, its exit status, a part of the one-line message
+"""Bad input: each case is a command, its exit status, a part of the one-line message
 and what must not have been written. The tools are run as a user runs them (scripts/)."""
 import os
 import subprocess

@@ -1,4 +1,4 @@
-"""The scoring rule of issue 12 and the label check, on made-up crowns (no real data needed)."""
+"""The tree-detection scoring rule and the label check, on made-up crowns (no real data needed)."""
 import cv2
 import numpy as np
 

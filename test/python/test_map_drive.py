@@ -1,5 +1,5 @@
 """The amcl comparison protocol (experiments.map_drive): its scans, and the filter's global start
-on the real CearLab canopy map with the paper's parameters (issue 14's protocol)."""
+on the real CearLab canopy map with the paper's parameters (docs/localization.md's amcl comparison protocol)."""
 import math
 import os
 
@@ -59,5 +59,5 @@ def test_the_paper_heading_settles_within_amcls_time(cearlab):
     s = map_drive.summary(map_drive.seeds(image, 0.05, drive, None, range(1, 11)))
     print("narrow heading:", s)
     assert s["converged"] == 10
-    assert s["settling_median"] <= 0.73        # ROS amcl's on this protocol (issue 14)
+    assert s["settling_median"] <= 0.73        # ROS amcl's on this protocol
     assert s["error_at_updates"] < 0.10

@@ -1,4 +1,4 @@
-"""Orchard geometry from canopy centroids: the planting lattice of any planting (issue 12 item 4)."""
+"""Orchard geometry from canopy centroids: the planting lattice of any planting."""
 import numpy as np
 import pytest
 

@@ -1,6 +1,6 @@
 """Canopy extraction on real orchard imagery (../shared/data/real; skipped when absent).
 
-Scored as issue 12 states: one detection per connected component of the extraction's tree mask,
+Scored by the rule docs/perception.md states: one detection per connected component of the extraction's tree mask,
 a true positive when its centroid is within 1.5 m of a labelled crown's centroid that no nearer
 detection took; precision, recall and F1 over all crowns of a set."""
 import functools
@@ -136,10 +136,8 @@ def test_auto_mode_detects_the_trees_of_a_grassed_orchard(real_data, record_prop
           f"onto the image's edges (label_offset): {auto_registered}")
     for name, s in (("auto", auto), ("paper", paper)):
         record_property(f"geosam_{name}_f1", round(s.f1, 3))
-    # issue 12 asks for 0.95. 0.857 at the image's own pixels, 0.903 segmented at the working
-    # resolution, 0.925 since grass without a shade of its own is not a tree, 0.957 since a tree
-    # ends one crown radius from its seed (crown_reach 1.3 -> 1.0: the grass strip and shadow
-    # beside a crown no longer pull its centroid away from the label's).
+    # grass strips: what holds it is the working resolution, the shade a tree needs, and a tree
+    # ending one crown radius from its seed (the strip beside a crown does not pull its centroid)
     assert auto.f1 >= 0.95, str(auto)
     assert auto_registered.f1 >= 0.95, str(auto_registered)
     # the paper's fixed band joins grass and trees into one region here

@@ -1,4 +1,4 @@
-"""Experiments on real orchard images, end to end through run_experiment (issue 12 item 5):
+"""Experiments on real orchard images, end to end through run_experiment:
 the resolution and the valid area read from the GeoTIFF, the orchard's lattice found, the
 paper's wide passage planned on the parcel, the canopies localized from global initialisation.
 Skipped without ../shared/data/real. The full table (eight images, every trajectory, the map

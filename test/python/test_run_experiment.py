@@ -103,7 +103,7 @@ def test_bad_input_fails_with_a_message_and_leaves_nothing_behind(default_orchar
 
 
 def test_a_hedgerow_orchard_maps_its_rows_whole_and_localizes(tmp_path):
-    # Crowns 3.2 m across, 2.2 m apart: each line is one long hedge (issue 12, item 4), made the
+    # Crowns 3.2 m across, 2.2 m apart: each line is one long hedge, made the
     # way a user makes one (synthesize_orchard --canopy-radius).
     import yaml
     from canopy_mcl.experiments.runner import prepare_scene, run_experiment as run_offline
