@@ -32,7 +32,7 @@ class DetectionScore:
 def match_detections(detected, truth, max_distance) -> DetectionScore:
     """One-to-one matching, nearest pairs first: of all (detection, truth) pairs within
     max_distance (same unit as the points), the closest is matched, both leave, and so on. A
-    matched detection is a true positive (the issue's scoring rule, so that figures compare)."""
+    matched detection is a true positive (the scoring rule docs/perception.md states, so that figures compare)."""
     detected = np.asarray(detected, float).reshape(-1, 2)
     truth = np.asarray(truth, float).reshape(-1, 2)
     if not len(detected) or not len(truth):
@@ -159,7 +159,7 @@ def polygon_bounds(polygons):
 
 
 def score_trees(trees_mask, polygons, metres_per_pixel, max_distance_m=1.5, inside=None):
-    """The issue's tree-detection score: each 8-connected component of `trees_mask` is one
+    """The tree-detection score: each 8-connected component of `trees_mask` is one
     detection, a true positive when its centroid lies within max_distance_m of a labelled
     crown's centroid that no nearer detection took. `inside` = (low, high) pixel box: only
     detections whose centroid falls inside it count (labels that cover part of an image)."""
