@@ -36,8 +36,8 @@ class ParticleClusterer {
 
  private:
   // Rem's union with splicing: every parent is at most its bin's index (a tree's root is its
-  // smallest bin), and it stops where the two paths meet instead of walking to the roots, which
-  // were 40 % of clustering a narrow-heading search's spread particles (BM_Clusters/2).
+  // smallest bin), and it stops where the two paths meet instead of walking to the roots (long
+  // walks over a search's spread particles, BM_Clusters/2).
   static void unite(int* parent, int a, int b) {
     while (parent[a] != parent[b]) {
       if (parent[a] < parent[b]) std::swap(a, b);

@@ -1,7 +1,7 @@
 // Standard normal draws by Marsaglia and Tsang's ziggurat (J. Stat. Softw. 5(8), 2000), 128
 // layers. The motion model draws three normals per particle and update: with 20000 particles
-// std::normal_distribution (the polar method: a log, a square root and a rejection loop) was
-// 18 % of a filter update; the ziggurat's common case is one 64-bit draw, a compare and a
+// std::normal_distribution (the polar method: a log, a square root and a rejection loop) is a
+// large share of a filter update; the ziggurat's common case is one 64-bit draw, a compare and a
 // multiply. The layer index and the value take separate bits of the draw (Doornik's remedy for
 // the original's correlation between them).
 #pragma once

@@ -10,8 +10,8 @@
 namespace canopy_mcl::beam_sum {
 namespace {
 
-// The lanes of the sum. The loads are plain ones: AVX2's gathers were slower (on AMD Zen 3,
-// 0.35 ms against 0.23 ms for 5000 poses of 31 beams).
+// The lanes of the sum. The loads are plain ones: AVX2's gathers are slower on the CPUs we
+// measured (bench_localizer).
 struct Lanes {
   // named, not an array: the compiler keeps them in registers
   float a0 = 0, a1 = 0, a2 = 0, a3 = 0, a4 = 0, a5 = 0, a6 = 0, a7 = 0;
@@ -74,8 +74,8 @@ __attribute__((target("avx2"))) inline void cells8Avx2(const Field& f, const Bea
                                        _mm256_cvttps_epi32(fc)));
 }
 
-// Each 8 cells summed as soon as they are computed (20 % faster than all cells first), taken out
-// of the vector through registers rather than memory.
+// Each 8 cells summed as soon as they are computed (faster than all cells first: the cells stay
+// in registers), taken out of the vector through registers rather than memory.
 __attribute__((target("avx2"))) float sumAvx2(const Field& f, const Beams& b, const Sensor& at, const float* t) {
   Lanes lanes;
   const __m256 c = _mm256_set1_ps(at.c), s = _mm256_set1_ps(at.s);

@@ -335,7 +335,7 @@ CrownSegmentation segmentAtWorkingScale(const cv::Mat& img, const cv::Mat& known
   // and all (the counted crown above stops at crown_reach, where the shadow or grass beside it
   // would pull its centroid; that cut is lopsided wherever the seed is off the crown's centre).
   // A centroid needs no fine outline: the crowns are grown over every other pixel of every
-  // other row, a quarter of the pixels (at all of them the bench image took 5-12 ms more).
+  // other row, a quarter of the pixels.
   std::vector<cv::Point3d> grown_sums;  // per seed label: sum x, sum y, pixels (working pixels)
   {
     const cv::Size half((relief.cols + 1) / 2, (relief.rows + 1) / 2);

@@ -97,7 +97,7 @@ double linearWeights(const Particles& ps, std::vector<double>& w, int threads = 
     auto it = ps.begin() + begin;
     double sum = 0;
     for (size_t i = begin; i < end; ++i, ++it) {
-      // expf: a weight needs no more than a float's 7 digits, and it is 2x faster than exp; below
+      // expf: a weight needs no more than a float's 7 digits, and it is faster than exp; below
       // e^-104 it is 0 (and its underflow path is slow)
       const double d = it->log_w - max_log;
       w[i] = d < -104 ? 0.0 : std::exp(static_cast<float>(d));
@@ -194,8 +194,8 @@ Localizer::Localizer(const CanopyMap& map, const LocalizerParams& params)
 }
 
 // rng_'s draws, with the free-cell bitmap's word that each draw kAhead draws later would test
-// prefetched: a lost filter's random poses each tested a cell anywhere on the map, a cache miss
-// that was 93 % of randomFreePose's time (perf, a trunks run). A copy of the engine runs kAhead
+// prefetched: a lost filter's random poses each test a cell anywhere on the map, a cache miss
+// that would otherwise be most of randomFreePose's time. A copy of the engine runs kAhead
 // draws ahead of it; every draw, whatever uses it (a random pose, a resampling draw, a coin
 // toss), steps both, so the draws themselves are rng_'s, unchanged.
 class Localizer::FreeCellDraws {
@@ -229,7 +229,7 @@ Localizer::~Localizer() = default;
 
 void Localizer::globalLocalization() {
   // Uniform over the free cells, as MRPT's resetUniformFreeSpace but from the free-cell bitmap
-  // kept for recovery particles (the same distribution, ~300x faster on a 4000 x 3500 map).
+  // kept for recovery particles (the same distribution, without MRPT's scan of every cell).
   auto& ps = filter_->m_particles;
   ps.resize(params_.max_particles);
   FreeCellDraws draws(*this);

@@ -17,8 +17,8 @@ ParticleClusterer::ParticleClusterer(double bin_xy, double bin_phi)
 
 namespace {
 
-// LSD radix sort by key (11 bits a pass, as many passes as max_key needs): stable, and at 20000
-// particles about 4x faster than std::sort.
+// LSD radix sort by key (11 bits a pass, as many passes as max_key needs): stable, and at a
+// filter's particle counts faster than std::sort (bench_localizer's BM_Clusters).
 void sortByKey(std::vector<std::pair<std::uint64_t, std::uint32_t>>& v,
                std::vector<std::pair<std::uint64_t, std::uint32_t>>& tmp, std::uint64_t max_key) {
   constexpr int kBits = 11;
