@@ -113,10 +113,10 @@ def main(argv=None):
         return 2
     out = args.out or os.path.join(args.dir, "report")
     os.makedirs(out, exist_ok=True)
-    images = prepare_orchards(c, args.dir, log=lambda s: None)
+    images = prepare_orchards(c, args.dir, progress=lambda s: None)
     ctxs = contexts(c, args.dir, images)
     band = metrics.BAND
-    per_experiment = {}
+    per_experiment, pairs = {}, {}
     t0 = time.perf_counter()
     chosen = set(args.pairs.split(",")) if args.pairs else None
     for p in c.pairs:
@@ -131,7 +131,8 @@ def main(argv=None):
         for name in c.trajectories:
             errors = registration_errors(c, ctx, scene, trajectories[name], args.every, band)
             filt = filter_figures(c, args.dir, p.name, name)
-            per_experiment[(p, name)] = (errors, filt)
+            per_experiment[(p.name, name)] = (errors, filt)
+            pairs[p.name] = p
             s = summary(errors, band)
             print(f"  {p.name} / {name}: {s['frames']} frames, failure {s['failure']:.2f}, median "
                   f"{s['median']:.3f} m; filter {filt['error'] if filt else float('nan'):.3f} m "
@@ -139,10 +140,10 @@ def main(argv=None):
 
     def grouped(key):
         groups = defaultdict(lambda: ([], []))
-        for (p, name), (errors, filt) in per_experiment.items():
-            groups[key(p, name)][0].extend(errors)
+        for (pair, name), (errors, filt) in per_experiment.items():
+            groups[key(pairs[pair], name)][0].extend(errors)
             if filt:
-                groups[key(p, name)][1].append(filt)
+                groups[key(pairs[pair], name)][1].append(filt)
         return {k: (e, _mean_filter(f)) for k, (e, f) in groups.items()}
 
     text = "\n\n".join([
@@ -171,14 +172,14 @@ def plot(per_experiment, path):
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(10, 4.5))
     labels = []
-    for i, ((p, name), (errors, filt)) in enumerate(per_experiment.items()):
+    for i, ((pair, name), (errors, filt)) in enumerate(per_experiment.items()):
         fixes = [e for e in errors if e is not None]
         ax.scatter(np.full(len(fixes), i), np.minimum(fixes, 10), s=8, color="tab:orange", alpha=0.6,
                    label="registration: a frame's fix" if i == 0 else None)
         if filt:
             ax.scatter([i], [filt["error"]], marker="_", s=200, color="tab:blue",
                        label="filter: error after settling" if i == 0 else None)
-        labels.append(f"{p.name}/{name}")
+        labels.append(f"{pair}/{name}")
     ax.set_yscale("log")
     ax.set_xticks(range(len(labels)), labels, rotation=90, fontsize=6)
     ax.axhline(1.0, color="grey", lw=0.5)
