@@ -161,8 +161,12 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
         scene = prepare_scene(map_view.bgr, tracking_view.bgr, res, seed=ctx.scene_seed,
                               map_valid=map_view.valid, tracking_valid=tracking_view.valid)
         trajectories = _planned(ctx, scene, trajectory_names)
-        for name in unrendered:   # each trajectory's frames kept as rendered: a resume renders the rest
-            _render_frames(ctx, scene, frames_path(ctx.out_dir, pair, name), trajectories[name])
+        if unrendered:   # each trajectory's frames kept as rendered: a resume renders the rest
+            from canopy_mcl.experiments.camera_flight import FlightCamera, FlightProfile
+            flight = FlightCamera(scene.tracking_aligned, scene.scan_masks["canopies"], scene.resolution,
+                                  FlightProfile(**ctx.camera))
+            for name in unrendered:
+                _render_frames(ctx, flight, frames_path(ctx.out_dir, pair, name), trajectories[name])
         if prepared:
             return folder, None
         with atomic.folder(folder) as work:
@@ -183,13 +187,12 @@ def frames_path(out_dir, pair, trajectory):
     return os.path.join(out_dir, FRAMES_DIR, pair, trajectory + ".npz")
 
 
-def _render_frames(ctx: RunContext, scene, path, trajectory):
-    """The camera's scans along `trajectory` (camera_flight.frame_scans, as run_experiment
-    --camera perspective), into `path`: per step the ranges, and whether a frame arrived."""
+def _render_frames(ctx: RunContext, flight, path, trajectory):
+    """The scans of `flight` (a camera_flight.FlightCamera over the pair's tracking image) along
+    `trajectory`, as run_experiment --camera perspective makes them, into `path`: per step the
+    ranges, and whether a frame arrived."""
     import numpy as np
-    from canopy_mcl.experiments.camera_flight import FlightProfile, frame_scans
-    scans = frame_scans(scene.tracking_aligned, scene.scan_masks["canopies"], scene.resolution, trajectory.poses,
-                        trajectory.rate, FlightProfile(**ctx.camera), *ctx.planes)
+    scans = flight.scans(trajectory.poses, trajectory.rate, *ctx.planes)
     beams = next(len(s) for s in scans if s is not None)
     ranges = np.full((len(scans), beams), np.nan, np.float32)
     arrived = np.array([s is not None for s in scans])

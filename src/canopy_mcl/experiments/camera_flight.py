@@ -269,34 +269,48 @@ def relief_planes(canopy_height=None, canopy_relief=None):
     return height, relief
 
 
+class FlightCamera:
+    """A profile's camera over one tracking image: the world (top_view_world) and the renderer
+    made once, for the flights of every trajectory over that image."""
+
+    def __init__(self, tracking_bgr, canopy_mask, resolution, profile):
+        self.profile, self.resolution = profile, float(resolution)
+        self.camera = profile.camera()
+        self.renderer = _core.ViewRenderer(self.camera)
+        self.world = top_view_world(tracking_bgr, canopy_mask, resolution, profile)
+
+    def scans(self, poses, rate, canopy_height=None, canopy_relief=None, progress=None):
+        """The scans along `poses` ((N, 3) at `rate` Hz): per step the ranges of the frame's scan
+        (_core.camera_scan: the VirtualScanNodelet's camera front end), or None where no frame
+        arrived; the robot's heading its true yaw (its compass). canopy_height, canopy_relief:
+        the front end's planes (defaults the nodelet's)."""
+        height, relief = relief_planes(canopy_height, canopy_relief)
+        camera = self.camera
+        frames = flight_frames(poses, rate, self.profile)
+        scans = [None] * len(poses)
+        for i, f in enumerate(frames):
+            heading = float(poses[f.step, 2])
+            window = _core.camera_scan_window(camera, f.pose, f.vehicle_px, height, relief)
+            if window is None:   # the vehicle's pixel sees no ground: nothing to scan
+                scans[f.step] = _core.camera_scan(np.zeros((camera.height, camera.width, 3), np.uint8), camera,
+                                                  f.pose, f.vehicle_px, heading, self.resolution, height, relief)
+                continue
+            # the scan reads a window of the frame: the rest is not rendered (the blur's kernel
+            # reaches past the window's edge by a pixel or two, within its margin)
+            view = render_frame(self.renderer, self.world, f, _grown(window, camera, 2))
+            scans[f.step] = _core.camera_scan(view, camera, f.pose, f.vehicle_px, heading, self.resolution,
+                                              height, relief)
+            if progress and (i + 1) % max(1, len(frames) // 10) == 0:
+                progress(f"  camera: {i + 1}/{len(frames)} frames")
+        return scans
+
+
 def frame_scans(tracking_bgr, canopy_mask, resolution, poses, rate, profile, canopy_height=None, canopy_relief=None,
                 progress=None):
-    """The scans a camera flying `profile` gives the filter along `poses` ((N, 3) at `rate` Hz):
-    per step the ranges of the frame's scan (_core.camera_scan: the VirtualScanNodelet's camera
-    front end), or None where no frame arrived. Each frame is rendered over the tracking image with
-    its crowns raised (top_view_world), the robot's heading its true yaw (its compass).
-    canopy_height, canopy_relief: the front end's planes (defaults _core.DEFAULT_CANOPY_HEIGHT and
-    _core.DEFAULT_CANOPY_RELIEF, as the nodelet's)."""
-    height, relief = relief_planes(canopy_height, canopy_relief)
-    camera = profile.camera()
-    renderer = _core.ViewRenderer(camera)
-    world = top_view_world(tracking_bgr, canopy_mask, resolution, profile)
-    frames = flight_frames(poses, rate, profile)
-    scans = [None] * len(poses)
-    for i, f in enumerate(frames):
-        window = _core.camera_scan_window(camera, f.pose, f.vehicle_px, height, relief)
-        if window is None:   # the vehicle's pixel sees no ground: nothing to scan
-            scans[f.step] = _core.camera_scan(np.zeros((camera.height, camera.width, 3), np.uint8), camera, f.pose,
-                                              f.vehicle_px, float(poses[f.step, 2]), resolution, height, relief)
-            continue
-        # the scan reads a window of the frame: the rest is not rendered (the blur's kernel
-        # reaches past the window's edge by a pixel or two, within its margin)
-        view = render_frame(renderer, world, f, _grown(window, camera, 2))
-        scans[f.step] = _core.camera_scan(view, camera, f.pose, f.vehicle_px, float(poses[f.step, 2]), resolution,
-                                          height, relief)
-        if progress and (i + 1) % max(1, len(frames) // 10) == 0:
-            progress(f"  camera: {i + 1}/{len(frames)} frames")
-    return scans
+    """The scans a camera flying `profile` over the tracking image gives the filter along `poses`
+    (FlightCamera.scans, for one trajectory)."""
+    return FlightCamera(tracking_bgr, canopy_mask, resolution, profile).scans(poses, rate, canopy_height,
+                                                                             canopy_relief, progress)
 
 
 def _grown(window, camera, px):
