@@ -48,6 +48,11 @@ def image_condition(job):
     except ExperimentError as e:
         return [f"| {name} | {condition} | - | - | scene refused: {e} | | | |"]
     params = with_vehicle(heading(args.heading), args.vehicle)
+    flight = None
+    if args.camera == "perspective":   # one camera over the tracking image for every trajectory
+        from canopy_mcl.experiments.camera_flight import FlightCamera, FlightProfile
+        flight = FlightCamera(scene.tracking_aligned, scene.scan_masks["canopies"], scene.resolution,
+                              FlightProfile.load(args.flight) if args.flight else FlightProfile())
     for traj_name in args.trajectories.split(","):
         try:
             traj = drive(plan(traj_name, scene.geometry, scene.cost, scene.resolution,
@@ -56,12 +61,7 @@ def image_condition(job):
             rows.append(f"| {name} | {condition} | {traj_name} | - | not supported: {e} | | | |")
             continue
         out = os.path.join(args.out, name, condition.replace(" ", "_"), traj_name)
-        frames = None
-        if args.camera == "perspective":   # the flight's frames over the tracking image, rendered once
-            from canopy_mcl.experiments.camera_flight import FlightProfile, frame_scans
-            profile = FlightProfile.load(args.flight) if args.flight else FlightProfile()
-            frames = frame_scans(scene.tracking_aligned, scene.scan_masks["canopies"], scene.resolution,
-                                 traj.poses, traj.rate, profile)
+        frames = flight.scans(traj.poses, traj.rate) if flight else None   # rendered once per trajectory
         m = run_experiment(scene, traj, out, ("canopies",), args.repetitions, overwrite=True,
                            params=params, progress=None, frames=frames)["canopies"]
         fmt = lambda v, f: "-" if v is None else f.format(v)
