@@ -26,7 +26,7 @@ from canopy_mcl.experiments.runner import run_repetition
 def experiment(job):
     campaign_dir, config, seed, pair, trajectory = job
     c = load(config)
-    scene, trajectories = runner._load_prepared(pair, os.path.join(campaign_dir, "scenes", pair))
+    scene, trajectories = runner.load_prepared(pair, os.path.join(campaign_dir, "scenes", pair))
     reps = []
     for k in range(c.repetitions):
         r = run_repetition(scene, "canopies", trajectories[trajectory], NoiseModel(), seed + k, dict(c.params))

@@ -54,7 +54,7 @@ def main(argv=None):
     if not os.path.isfile(os.path.join(folder, "scene.npz")):
         print(f"global_search_trace: no prepared scene at {folder} (run the campaign first)", file=sys.stderr)
         return 2
-    scene, trajectories = runner._load_prepared(args.pair, folder)
+    scene, trajectories = runner.load_prepared(args.pair, folder)
     if args.trajectory not in trajectories:
         print(f"global_search_trace: no trajectory '{args.trajectory}' in {folder}", file=sys.stderr)
         return 2

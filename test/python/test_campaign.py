@@ -81,7 +81,7 @@ def test_a_killed_campaign_resumes_and_loses_only_the_runs_in_flight(tmp_path):
     finished = {r.id: os.path.getmtime(run_path(str(out), r, "json")) for r in runs(c)
                 if os.path.exists(run_path(str(out), r, "json"))}
     assert 2 <= len(finished) < 6
-    prepared = out / "scenes" / "a_0-1" / "trajectories.pkl"   # the pair, prepared once for all runs
+    prepared = out / "scenes" / "a_0-1" / "scene.json"   # the pair, prepared once for all runs
     prepared_at = os.path.getmtime(prepared)
     p = tool("run_campaign", cfg, "--out", out, "--workers", 1, "--no-progress")
     assert p.returncode == 0, p.stdout + p.stderr
@@ -123,7 +123,7 @@ def test_a_camera_campaign_renders_each_flight_once_for_its_repetitions(tmp_path
 
 
 def test_pairs_that_share_a_map_share_its_planned_trajectories(tmp_path):
-    import pickle
+    from canopy_mcl.experiments.trajectories import load_trajectories
     orchard = dict(SMALL_ORCHARD, snapshots=3)
     cfg = config(tmp_path, orchards=[orchard], pairs=[{"orchard": "a", "map": 0, "tracking": 1},
                                                       {"orchard": "a", "map": 0, "tracking": 2}],
@@ -132,8 +132,7 @@ def test_pairs_that_share_a_map_share_its_planned_trajectories(tmp_path):
     p = tool("run_campaign", cfg, "--out", out, "--workers", 1, "--no-progress")
     assert p.returncode == 0, p.stdout + p.stderr
     assert len(os.listdir(out / "plans")) == 1   # planned once, on the map both pairs have
-    first, second = (pickle.load(open(out / "scenes" / pair / "trajectories.pkl", "rb"))["trajectories"]
-                     for pair in ("a_0-1", "a_0-2"))
+    first, second = (load_trajectories(out / "scenes" / pair / "trajectories.npz") for pair in ("a_0-1", "a_0-2"))
     assert np.array_equal(first["wide_passage"].poses, second["wide_passage"].poses)
 
 
@@ -175,3 +174,32 @@ def test_bad_configs_and_schedulers_are_refused_before_anything_runs(tmp_path):
     assert p.returncode == 2 and "cannot connect" in p.stderr
     p = tool("report", tmp_path)
     assert p.returncode == 2 and "not a campaign folder" in p.stderr
+
+
+class _Planted:   # what a crafted pickle holds: loading it would run a command
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.system, (f"touch {self.marker}",))
+
+
+def test_a_resumed_campaign_runs_no_code_from_its_folder(tmp_path):
+    import pickle
+    cfg, out = config(tmp_path, repetitions=1, instances=["canopies"]), tmp_path / "out"
+    p = tool("run_campaign", cfg, "--out", out, "--workers", 1, "--no-progress")
+    assert p.returncode == 0, p.stdout + p.stderr
+    marker = tmp_path / "code_ran"
+    scene = out / "scenes" / "a_0-1"
+    # pickles where earlier versions kept the trajectories, and a trajectories file that holds one
+    for path in (scene / "trajectories.pkl", *[(out / "plans" / n).with_suffix(".pkl") for n in os.listdir(out / "plans")]):
+        path.write_bytes(pickle.dumps(_Planted(marker)))
+    np.savez(scene / "trajectories.npz", index=np.array([_Planted(marker)], dtype=object))
+    for f in (out / "runs").rglob("*.json"):
+        f.unlink()   # the run to do again, from the tampered folder
+    p = tool("run_campaign", cfg, "--out", out, "--workers", 1, "--no-progress")
+    assert not marker.exists()
+    assert p.returncode != 0 and "0 runs done, 1 failed" in p.stdout, p.stdout + p.stderr
+    failure = json.loads(next((out / "failed").glob("*.json")).read_text())["error"]
+    assert "a_0-1: not a prepared pair" in failure and "delete the folder to prepare it again" in failure, failure
+    assert not marker.exists()

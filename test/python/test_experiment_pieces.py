@@ -10,7 +10,8 @@ from canopy_mcl import _core
 from canopy_mcl.experiments import metrics, noise as sensor_noise
 from canopy_mcl.frames import pixel_to_world, world_to_pixel
 from canopy_mcl.perception.geometry import GeometryError, find_rows
-from canopy_mcl.experiments.trajectories import TRAJECTORIES, TrajectoryError, plan, read_csv
+from canopy_mcl.experiments.trajectories import (TRAJECTORIES, TrajectoryError, load_trajectories, plan, read_csv,
+                                                 save_trajectories)
 from canopy_mcl.experiments.trunks import draw_trunks, trunk_masks
 
 
@@ -185,6 +186,24 @@ def test_trajectory_csv_round_trip_and_bad_rows(map_scene, tmp_path):
             read_csv(path)
     with pytest.raises(TrajectoryError, match="no such"):
         read_csv(tmp_path / "missing.csv")
+
+
+def test_planned_trajectories_kept_as_arrays_read_back_the_same(map_scene, tmp_path):
+    gt, _, g, cost, res = map_scene
+    planned = {name: plan(name, g, cost, res) for name in ("wide_passage", "s_patrol")}
+    path = tmp_path / "plans.npz"
+    save_trajectories(path, planned)
+    back = load_trajectories(path)
+    assert list(back) == list(planned)
+    for name, t in planned.items():
+        assert np.array_equal(back[name].poses, t.poses) and back[name].rate == t.rate
+        assert back[name].waypoints == t.waypoints and back[name].name == name
+    np.savez(path, index=np.array("{}"), poses_0=np.zeros((3, 3)))
+    with pytest.raises(TrajectoryError, match="names 0 trajectories, it holds 1"):
+        load_trajectories(path)
+    path.write_bytes(b"not an npz")
+    with pytest.raises(TrajectoryError, match="plans.npz: not a trajectories file"):
+        load_trajectories(path)
 
 
 def test_trunks_share_their_draw_between_map_and_tracking():

@@ -113,3 +113,19 @@ def test_a_few_trees_at_random_are_not_taken_for_hedges():
     pts = np.array([t * u + r * 6.0 * n + rng.normal(0, 0.15, 2)
                     for r in range(3) for t in np.cumsum(rng.uniform(2.5, 5.5, 5))])
     assert hedgerow_basis(pts) is not None, "15 pieces on three lines are hedges"
+
+
+def test_a_geometry_written_as_json_reads_back_the_same_and_a_bad_one_is_named():
+    import json
+    from canopy_mcl.perception.geometry import OrchardGeometry
+    g = find_rows(planting(9, 14, 6.0, 7.0, 25.0, offset=True))
+    back = OrchardGeometry.from_dict(json.loads(json.dumps(g.to_dict())))
+    for row, column in ((1, 1), (2.5, 3), (9, 14), (0, 15)):   # trees, aisles, headlands
+        assert np.allclose(back.point(row, column), g.point(row, column))
+        assert back.label(row, column) == g.label(row, column)
+    assert back.trees == g.trees and back.offset_rows and back.note == g.note
+    bad = dict(g.to_dict(), row_spacing="os.system")
+    with pytest.raises(GeometryError, match="'row_spacing' is not a positive number"):
+        OrchardGeometry.from_dict(bad)
+    with pytest.raises(GeometryError, match="'row_shift' is not a list of 9 finite numbers"):
+        OrchardGeometry.from_dict(dict(g.to_dict(), row_shift=[0.0]))

@@ -4,9 +4,10 @@ Layout of the output folder:
   campaign.yaml                    the config, as given (a re-run must give the same)
   orchards/NAME/                   the synthetic orchards (synthesize_orchard's layout)
   scenes/PAIR/                     each pair prepared once for every worker: the maps and scan
-                                   masks of both instances (scene.npz) and the planned
-                                   trajectories (trajectories.pkl)
-  plans/KEY.pkl                    the trajectories planned on one map image, shared by the pairs
+                                   masks of both instances (scene.npz), the planned trajectories
+                                   (trajectories.npz) and the geometry and registration
+                                   (scene.json, written last); arrays and JSON, never pickles
+  plans/KEY.npz                    the trajectories planned on one map image, shared by the pairs
                                    that have it as map (they depend on the map alone)
   frames/PAIR/TRAJECTORY.npz       camera: perspective: the scans of the flight's frames along the
                                    trajectory, rendered once for its repetitions
@@ -35,6 +36,7 @@ FAILED_DIR = "failed"
 RUNS_DIR = "runs"
 SCENES_DIR = "scenes"
 PLANS_DIR = "plans"
+SCENE_INDEX = "scene.json"   # a prepared pair's geometry and registration, written last
 FRAMES_DIR = "frames"
 
 
@@ -150,9 +152,10 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
     import numpy as np
     from canopy_mcl.perception.imagery import read_top_view
     from canopy_mcl.experiments.runner import INSTANCES, prepare_scene
+    from canopy_mcl.experiments.trajectories import save_trajectories
     folder = scene_dir(ctx.out_dir, pair)
     unrendered = [t for t in trajectory_names if ctx.camera and not os.path.exists(frames_path(ctx.out_dir, pair, t))]
-    prepared = os.path.exists(os.path.join(folder, "trajectories.pkl"))
+    prepared = os.path.exists(os.path.join(folder, SCENE_INDEX))
     if prepared and not unrendered:
         return folder, None
     try:
@@ -175,9 +178,10 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
             if scene.scan_valid is not None:
                 arrays["scan_valid"] = scene.scan_valid
             np.savez_compressed(os.path.join(work, "scene.npz"), resolution=scene.resolution, **arrays)
-            with open(os.path.join(work, "trajectories.pkl"), "wb") as f:
-                pickle.dump({"trajectories": trajectories, "geometry": scene.geometry,
-                             "registration": scene.registration}, f)
+            save_trajectories(os.path.join(work, "trajectories.npz"), trajectories)
+            with open(os.path.join(work, SCENE_INDEX), "w") as f:   # last: its presence says prepared
+                json.dump({"geometry": None if scene.geometry is None else scene.geometry.to_dict(),
+                           "registration": scene.registration}, f)
     except Exception as e:
         return None, f"preparing the scene or trajectory: {type(e).__name__}: {e}"
     return folder, None
@@ -221,47 +225,52 @@ def _planned(ctx: RunContext, scene, trajectory_names):
     canopies, rows and traversal cost), so the pairs that share a map image share them: planned
     once, kept in plans/ (planning is about 60 % of preparing a pair of the default campaign)."""
     import hashlib
-    import pickle
-    from canopy_mcl.experiments.trajectories import plan
+    from canopy_mcl.experiments.trajectories import load_trajectories, plan, save_trajectories
     from canopy_mcl.experiments.vehicles import drive
     planned = [os.path.abspath(ctx.images[0]), float(ctx.images[2]), ctx.scene_seed, sorted(trajectory_names)]
     if ctx.vehicle != "omni":   # the omni plans' keys as before: their folders resume
         planned.append(ctx.vehicle)
     key = hashlib.sha1(json.dumps(planned).encode()).hexdigest()[:16]
-    path = os.path.join(ctx.out_dir, PLANS_DIR, key + ".pkl")
+    path = os.path.join(ctx.out_dir, PLANS_DIR, key + ".npz")
     if os.path.exists(path):
-        with open(path, "rb") as f:
-            return pickle.load(f)
+        return load_trajectories(path)
     trajectories = {name: drive(plan(name, scene.geometry, scene.cost, scene.resolution, seed=ctx.scene_seed,
                                      under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error),
                                 ctx.vehicle)
                     for name in trajectory_names}
 
-    def writer(tmp):
-        with open(tmp, "wb") as f:
-            pickle.dump(trajectories, f)
-    atomic.write(path, writer)
+    atomic.write(path, lambda tmp: save_trajectories(tmp, trajectories))
     return trajectories
 
 
-def _load_prepared(pair, folder):
-    """The worker's copy of a prepared pair: (Scene for the runs, {trajectory name: Trajectory})."""
-    import pickle
+def load_prepared(pair, folder):
+    """A prepared pair (prepare_pair's folder): (Scene for the runs, {trajectory name:
+    Trajectory}); the Scene holds the maps, scan masks, geometry and registration, not the
+    images' planning products (cost, canopy_mask). Cached per worker. CampaignError names the
+    file that is not what prepare_pair wrote."""
     import numpy as np
     from canopy_mcl.experiments.runner import INSTANCES, Scene
+    from canopy_mcl.experiments.trajectories import load_trajectories
+    from canopy_mcl.perception.geometry import OrchardGeometry
     if pair not in _SCENES:
         while len(_SCENES) >= _CACHED_SCENES:
             _SCENES.pop(next(iter(_SCENES)))
-        with np.load(os.path.join(folder, "scene.npz")) as z:
-            maps = {i: z[f"map_{i}"] for i in INSTANCES}
-            masks = {i: z[f"scan_mask_{i}"] for i in INSTANCES}
-            scan_valid = z["scan_valid"] if "scan_valid" in z.files else None
-            res = float(z["resolution"])
-        with open(os.path.join(folder, "trajectories.pkl"), "rb") as f:
-            extra = pickle.load(f)
-        scene = Scene(resolution=res, shape=maps["canopies"].shape, geometry=extra["geometry"], cost=None,
-                      maps=maps, scan_masks=masks, registration=extra["registration"], scan_valid=scan_valid)
-        _SCENES[pair] = (scene, extra["trajectories"])
+        try:
+            with np.load(os.path.join(folder, "scene.npz"), allow_pickle=False) as z:
+                maps = {i: z[f"map_{i}"] for i in INSTANCES}
+                masks = {i: z[f"scan_mask_{i}"] for i in INSTANCES}
+                scan_valid = z["scan_valid"] if "scan_valid" in z.files else None
+                res = float(z["resolution"])
+            with open(os.path.join(folder, SCENE_INDEX)) as f:
+                index = json.load(f)
+            geometry = None if index.get("geometry") is None else OrchardGeometry.from_dict(index["geometry"])
+            trajectories = load_trajectories(os.path.join(folder, "trajectories.npz"))
+        except (OSError, ValueError, KeyError, AttributeError) as e:   # GeometryError, TrajectoryError: ValueErrors
+            raise CampaignError(f"{folder}: not a prepared pair ({type(e).__name__}: {e}); delete the folder to "
+                                f"prepare it again") from None
+        scene = Scene(resolution=res, shape=maps["canopies"].shape, geometry=geometry, cost=None,
+                      maps=maps, scan_masks=masks, registration=index.get("registration", {}), scan_valid=scan_valid)
+        _SCENES[pair] = (scene, trajectories)
     return _SCENES[pair]
 
 
@@ -332,7 +341,7 @@ def execute_run(run: Run, ctx: RunContext, prepared):
         atomic.write_json(failure, {"id": run.id, "error": error})
         return run.id, "failed", error
     try:
-        scene, trajectories = _load_prepared(run.pair, folder)
+        scene, trajectories = load_prepared(run.pair, folder)
         trajectory = trajectories[run.trajectory]
         from canopy_mcl.localization.simulation import localizer
         localizer(scene.maps[run.instance], scene.resolution, ctx.params, run.seed, scene.localizers)  # built once here

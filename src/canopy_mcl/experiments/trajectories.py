@@ -5,6 +5,7 @@ The vehicle never turns (heading 0), as in the original experiments; odometry is
 between consecutive poses.
 """
 import csv
+import json
 import math
 import os
 import re
@@ -58,6 +59,44 @@ class Trajectory:
             for t, (x, y, yaw) in zip(self.times, self.poses):
                 w.writerow([f"{t:.6f}", f"{x:.4f}", f"{y:.4f}", f"{yaw:.6f}"])
         os.replace(tmp, path)
+
+
+def save_trajectories(path, trajectories):
+    """{name: Trajectory} into one .npz (each one's poses, and a JSON index of names, rates and
+    waypoints): plain arrays, read back by load_trajectories without running any code."""
+    index = {name: {"rate": float(t.rate), "waypoints": [[str(w[0]), float(w[1]), float(w[2])] for w in t.waypoints]}
+             for name, t in trajectories.items()}
+    arrays = {f"poses_{k}": np.asarray(t.poses, float) for k, t in enumerate(trajectories.values())}
+    with open(path, "wb") as f:
+        np.savez_compressed(f, index=np.array(json.dumps(index)), **arrays)
+
+
+def load_trajectories(path):
+    """What save_trajectories wrote: {name: Trajectory}. TrajectoryError names the file and what
+    in it is not a trajectory."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            index = json.loads(str(z["index"]))
+            arrays = {k: z[k] for k in z.files if k != "index"}
+    except (OSError, ValueError, KeyError) as e:
+        raise TrajectoryError(f"{path}: not a trajectories file ({e})") from None
+    if not isinstance(index, dict) or len(arrays) != len(index):
+        raise TrajectoryError(f"{path}: its index names {len(index) if isinstance(index, dict) else 'no'} "
+                              f"trajectories, it holds {len(arrays)}")
+    out = {}
+    for k, (name, meta) in enumerate(index.items()):
+        poses = arrays.get(f"poses_{k}")
+        if poses is None or poses.ndim != 2 or poses.shape[1] != 3 or len(poses) < 1 or not np.all(np.isfinite(poses)):
+            raise TrajectoryError(f"{path}: trajectory '{name}' has no (N, 3) finite poses")
+        rate = meta.get("rate") if isinstance(meta, dict) else None
+        if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not rate > 0:
+            raise TrajectoryError(f"{path}: trajectory '{name}' has no positive rate")
+        waypoints = meta.get("waypoints", [])
+        if not isinstance(waypoints, list) or not all(isinstance(w, list) and len(w) == 3 for w in waypoints):
+            raise TrajectoryError(f"{path}: trajectory '{name}' has waypoints that are not (label, x, y)")
+        out[name] = Trajectory(name=str(name), poses=poses.astype(float), rate=float(rate),
+                               waypoints=[(str(w[0]), float(w[1]), float(w[2])) for w in waypoints])
+    return out
 
 
 def read_csv(path, name=None) -> Trajectory:

@@ -59,6 +59,51 @@ class OrchardGeometry:
         if self.row_shift is None:
             self.row_shift = np.zeros(len(self.row_offsets))
 
+    def to_dict(self):
+        """Plain lists and numbers (JSON): what from_dict reads back."""
+        return {"direction": [float(v) for v in self.direction], "normal": [float(v) for v in self.normal],
+                "row_offsets": [float(v) for v in self.row_offsets],
+                "column_positions": [float(v) for v in self.column_positions],
+                "trees": [{"label": str(t["label"]), "row": int(t["row"]), "column": int(t["column"]),
+                           "x": float(t["x"]), "y": float(t["y"])} for t in self.trees],
+                "tree_spacing": float(self.tree_spacing), "row_spacing": float(self.row_spacing),
+                "row_shift": [float(v) for v in self.row_shift],
+                "lattice": None if self.lattice is None else [[float(c) for c in v] for v in self.lattice],
+                "note": self.note}
+
+    @classmethod
+    def from_dict(cls, d):
+        """The geometry to_dict wrote; GeometryError names the first field that is not one."""
+        def vector(key, size=None):
+            v = np.asarray(d.get(key), float) if isinstance(d.get(key), list) else None
+            if v is None or v.ndim != 1 or (size is not None and len(v) != size) or not np.all(np.isfinite(v)):
+                raise GeometryError(f"geometry field '{key}' is not a list of {size or 'some'} finite numbers")
+            return v
+
+        def number(key):
+            v = d.get(key)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+                raise GeometryError(f"geometry field '{key}' is not a positive number")
+            return float(v)
+
+        if not isinstance(d, dict):
+            raise GeometryError("geometry is not a mapping")
+        rows, columns = vector("row_offsets"), vector("column_positions")
+        trees = d.get("trees")
+        if not isinstance(trees, list) or not all(isinstance(t, dict) and set(t) == {"label", "row", "column", "x", "y"}
+                                                  for t in trees):
+            raise GeometryError("geometry field 'trees' is not a list of trees (label, row, column, x, y)")
+        lattice = d.get("lattice")
+        if lattice is not None:
+            lattice = np.asarray(lattice, float)
+            if lattice.shape != (2, 2) or not np.all(np.isfinite(lattice)):
+                raise GeometryError("geometry field 'lattice' is not two 2-D vectors")
+            lattice = (lattice[0], lattice[1])
+        shift = vector("row_shift", len(rows))
+        return cls(direction=vector("direction", 2), normal=vector("normal", 2), row_offsets=rows,
+                   column_positions=columns, trees=[dict(t) for t in trees], tree_spacing=number("tree_spacing"),
+                   row_spacing=number("row_spacing"), row_shift=shift, lattice=lattice, note=str(d.get("note", "")))
+
     @property
     def rows(self):
         return len(self.row_offsets)
