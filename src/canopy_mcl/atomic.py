@@ -43,15 +43,43 @@ def write_json(path, data):
     write(path, writer)
 
 
+MARKER = ".canopy_mcl"   # in every folder folder() writes: only such a folder is ever replaced
+
+
+class NotOurs(OSError):
+    """A path the package would replace holds something it did not write."""
+
+
+def ours(path):
+    """Whether folder() may replace `path`: absent, an empty folder, or one it wrote (its marker)."""
+    if not os.path.lexists(path):
+        return True
+    return os.path.isdir(path) and not os.path.islink(path) and (
+        not os.listdir(path) or os.path.isfile(os.path.join(path, MARKER)))
+
+
+def require_ours(path):
+    """NotOurs, naming `path`, unless ours(path)."""
+    if not ours(path):
+        what = "a symlink" if os.path.islink(path) else "a folder" if os.path.isdir(path) else "a file"
+        raise NotOurs(f"{path} is {what} canopy_mcl did not write (no {MARKER} in it): nothing replaced; "
+                      "give another output path, or move it away")
+
+
 @contextmanager
 def folder(path):
-    """Yields a sibling temporary folder to fill; on success it replaces `path` (anything there
-    before goes), on failure it is removed."""
+    """Yields a sibling temporary folder to fill; on success it replaces `path`, on failure it is
+    removed. `path` must be absent or a folder this function wrote (its MARKER): anything else
+    raises NotOurs before anything is written."""
     path = os.path.abspath(path)
+    require_ours(path)
     os.makedirs(os.path.dirname(path), exist_ok=True)
     work = tempfile.mkdtemp(prefix=f".{os.path.basename(path)}.", dir=os.path.dirname(path))
     try:
         yield work
+        with open(os.path.join(work, MARKER), "w") as f:
+            f.write("written by canopy_mcl: the tools may replace this folder\n")
+        require_ours(path)   # checked again: it may have appeared meanwhile
         if os.path.exists(path):
             shutil.rmtree(path)
         os.replace(work, path)

@@ -199,6 +199,37 @@ def test_a_campaign_folder_is_claimed_once_and_resumes_by_the_parsed_config(tmp_
         runner.claim_folder(out, str(other))
 
 
+def test_no_tool_deletes_or_writes_through_what_it_did_not_write(inputs, tmp_path):
+    d, jpg = inputs
+    user = tmp_path / "U"   # a user's folder, with a file where the campaign would put an orchard
+    (user / "orchards" / "o").mkdir(parents=True)
+    (user / "orchards" / "o" / "photo.jpg").write_text("x")
+    p = tool("run_campaign", d / "campaign.yaml", "--out", user, env=NO_MASTER)
+    assert p.returncode == 2 and "is not empty and holds no campaign (no campaign.yaml)" in p.stderr, p.stderr
+    assert (user / "orchards" / "o" / "photo.jpg").read_text() == "x" and not (user / ".lock").exists()
+    (tmp_path / "root").symlink_to("/")
+    p = tool("run_campaign", d / "campaign.yaml", "--out", tmp_path / "root", env=NO_MASTER)
+    assert p.returncode == 2 and "holds no campaign" in p.stderr, p.stderr
+    results = tmp_path / "results"   # a folder of the user's, given to run_experiment with --overwrite
+    results.mkdir()
+    (results / "notes.txt").write_text("mine")
+    p = tool("run_experiment", "--map-image", jpg, "--tracking-image", jpg, "--resolution", "0.026",
+             "--trajectory", "wide_passage", "--repetitions", "1", "--out", results, "--overwrite", env=NO_MASTER)
+    assert p.returncode == 2 and "canopy_mcl did not write" in p.stderr and "Traceback" not in p.stderr, p.stderr
+    assert (results / "notes.txt").read_text() == "mine"
+
+
+def test_a_symlink_in_a_campaign_folder_is_not_followed_out_of_it(tmp_path):
+    out, elsewhere = tmp_path / "c", tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    out.mkdir()
+    (out / "campaign.yaml").write_text("name: t\n")
+    (out / "scenes").symlink_to(elsewhere)
+    with pytest.raises(CampaignError, match="leads out of the campaign's folder"):
+        runner.scene_dir(str(out), "o_0-1")
+    assert runner.scene_dir(str(tmp_path / "fresh"), "o_0-1").endswith("scenes/o_0-1")
+
+
 def test_a_scan_without_an_angle_increment_is_refused():
     m = np.zeros((200, 200), np.uint8)
     cv2.circle(m, (100, 100), 20, 255, -1)

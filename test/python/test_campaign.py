@@ -116,7 +116,7 @@ def test_a_camera_campaign_renders_each_flight_once_for_its_repetitions(tmp_path
     rendered_at = os.path.getmtime(frames)
     more = config(tmp_path, instances=["canopies"], camera="perspective", flight=small_flight, heading="full",
                   vehicle="diff", repetitions=3)
-    os.remove(out / "campaign.yaml")   # the same flights, one repetition more
+    (out / "campaign.yaml").write_text(more.read_text())   # the kept config edited: one repetition more
     p = tool("run_campaign", more, "--out", out, "--workers", 1, "--no-progress")
     assert p.returncode == 0 and "2 already done, 1 to run" in p.stdout, p.stdout + p.stderr
     assert os.path.getmtime(frames) == rendered_at   # not rendered again

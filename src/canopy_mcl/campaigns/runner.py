@@ -40,13 +40,22 @@ SCENE_INDEX = "scene.json"   # a prepared pair's geometry and registration, writ
 FRAMES_DIR = "frames"
 
 
+def inside(out_dir, *parts):
+    """out_dir/parts..., refused (CampaignError) where a symlink in the campaign's folder leads
+    out of it: the campaign reads and writes only in its own folder."""
+    path = os.path.join(out_dir, *parts)
+    root = os.path.realpath(out_dir)
+    if os.path.commonpath([root, os.path.realpath(path)]) != root:
+        raise CampaignError(f"{path} leads out of the campaign's folder {out_dir} (a symlink): nothing written there")
+    return path
+
+
 def run_path(out_dir, run: Run, ext):
-    return os.path.join(out_dir, RUNS_DIR, run.pair, run.trajectory, run.noise, run.instance,
-                        f"{run.repetition:02d}.{ext}")
+    return inside(out_dir, RUNS_DIR, run.pair, run.trajectory, run.noise, run.instance, f"{run.repetition:02d}.{ext}")
 
 
 def failure_path(out_dir, run: Run):
-    return os.path.join(out_dir, FAILED_DIR, run.id.replace("/", "__") + ".json")
+    return inside(out_dir, FAILED_DIR, run.id.replace("/", "__") + ".json")
 
 
 def is_done(out_dir, run: Run):
@@ -57,7 +66,14 @@ def claim_folder(out, config_path):
     """Claims `out` for the campaign of `config_path`: out/campaign.yaml keeps its config, and a
     folder holding another campaign (compared as parsed, so comments and layout do not count) is
     refused, as is one that another run_campaign is using. Returns the claim (an open, locked
-    file): keep it until the campaign ends."""
+    file): keep it until the campaign ends. A folder that is not empty and holds no campaign is
+    refused: the campaign writes only into folders it made."""
+    kept = os.path.join(out, "campaign.yaml")
+    if os.path.isdir(out) and os.listdir(out) and not os.path.isfile(kept):
+        raise CampaignError(f"{out} is not empty and holds no campaign (no campaign.yaml): give an empty or "
+                            "new --out")
+    if os.path.lexists(out) and not os.path.isdir(out):
+        raise CampaignError(f"{out} is not a folder: give an empty or new --out")
     os.makedirs(out, exist_ok=True)
     claim = open(os.path.join(out, ".lock"), "w")
     try:
@@ -66,7 +82,6 @@ def claim_folder(out, config_path):
         claim.close()
         raise CampaignError(f"{out}: another run_campaign is running on it; wait for it to end or give "
                             "another --out") from None
-    kept = os.path.join(out, "campaign.yaml")
     if os.path.exists(kept):
         info = os.path.join(out, "campaign.json")
         base = None
@@ -97,7 +112,7 @@ def prepare_orchards(c: Campaign, out_dir, progress=print):
     import yaml
     truth = {}
     for o in c.orchards:
-        folder = os.path.join(out_dir, "orchards", o.name)
+        folder = inside(out_dir, "orchards", o.name)
         if not os.path.exists(os.path.join(folder, "ground_truth.yaml")):
             t0 = time.perf_counter()
             with atomic.folder(folder) as work:
@@ -140,7 +155,7 @@ class RunContext:
 
 
 def scene_dir(out_dir, pair):
-    return os.path.join(out_dir, SCENES_DIR, pair)
+    return inside(out_dir, SCENES_DIR, pair)
 
 
 def prepare_pair(pair, ctx: RunContext, trajectory_names):
@@ -172,6 +187,7 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
                 _render_frames(ctx, flight, frames_path(ctx.out_dir, pair, name), trajectories[name])
         if prepared:
             return folder, None
+        _adopt_earlier_format(folder)
         with atomic.folder(folder) as work:
             arrays = {f"map_{i}": scene.maps[i] for i in INSTANCES}
             arrays.update({f"scan_mask_{i}": scene.scan_masks[i] for i in INSTANCES})
@@ -187,8 +203,17 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
     return folder, None
 
 
+def _adopt_earlier_format(folder):
+    """A pair prepared by an earlier version (its trajectories pickled, never read now) is the
+    campaign's own: marked so, it is prepared again in its place."""
+    if (not os.path.islink(folder) and os.path.isfile(os.path.join(folder, "scene.npz"))
+            and os.path.isfile(os.path.join(folder, "trajectories.pkl"))):
+        with open(os.path.join(folder, atomic.MARKER), "w") as f:
+            f.write("an earlier version's prepared pair\n")
+
+
 def frames_path(out_dir, pair, trajectory):
-    return os.path.join(out_dir, FRAMES_DIR, pair, trajectory + ".npz")
+    return inside(out_dir, FRAMES_DIR, pair, trajectory + ".npz")
 
 
 def _render_frames(ctx: RunContext, flight, path, trajectory):
@@ -231,7 +256,7 @@ def _planned(ctx: RunContext, scene, trajectory_names):
     if ctx.vehicle != "omni":   # the omni plans' keys as before: their folders resume
         planned.append(ctx.vehicle)
     key = hashlib.sha1(json.dumps(planned).encode()).hexdigest()[:16]
-    path = os.path.join(ctx.out_dir, PLANS_DIR, key + ".npz")
+    path = inside(ctx.out_dir, PLANS_DIR, key + ".npz")
     if os.path.exists(path):
         return load_trajectories(path)
     trajectories = {name: drive(plan(name, scene.geometry, scene.cost, scene.resolution, seed=ctx.scene_seed,

@@ -254,8 +254,9 @@ def run_experiment(scene: Scene, trajectory, out_dir, instances=INSTANCES, repet
 
 def _check_out(out_dir, overwrite):
     out_dir = os.path.abspath(out_dir)
-    if os.path.exists(out_dir) and os.listdir(out_dir) and not overwrite:
+    if os.path.isdir(out_dir) and os.listdir(out_dir) and not overwrite:
         raise ExperimentError(f"{out_dir} already holds results (use --overwrite to replace them)")
+    atomic.require_ours(out_dir)   # --overwrite replaces only what the tools wrote
 
 
 def write_experiment(scene: Scene, trajectory, out_dir, results, noise, seed, params=None,
