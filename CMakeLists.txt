@@ -81,6 +81,7 @@ add_library(canopy_mcl_core
   src/core/valid_area.cpp
   src/core/virtual_scanner.cpp
   src/core/canopy_map.cpp
+  src/core/whole_files.cpp
   src/core/likelihood_field.cpp
   src/core/beam_sum.cpp
   src/core/float_math.cpp

@@ -19,6 +19,17 @@ def write(path, writer):
             os.remove(tmp)
 
 
+def write_bytes(path, data):
+    """`data` into `path`, flushed to the disk before the rename (a full disk says so then, not
+    after the file is in place)."""
+    def writer(tmp):
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+    write(path, writer)
+
+
 def _finite(value):
     """JSON has no NaN or infinity: those (a metric of no data, an error of no estimate) are
     written as null."""

@@ -1,6 +1,7 @@
 #include "canopy_mcl/canopy_map.h"
 
 #include "canopy_mcl/errors.h"
+#include "canopy_mcl/whole_files.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -9,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 namespace canopy_mcl {
@@ -72,11 +74,11 @@ std::vector<int8_t> toOccupancyData(const CanopyMap& map) {
 
 void writeMapServerFiles(const CanopyMap& map, const std::string& prefix) {
   const std::string pgm = prefix + ".pgm", yaml = prefix + ".yaml";
-  if (!cv::imwrite(pgm, map.image))
-    throw FileError("cannot write " + pgm);
+  std::vector<uchar> image;
+  if (!cv::imencode(".pgm", map.image, image)) throw FileError("cannot encode the map image for " + pgm);
   const auto slash = pgm.find_last_of('/');
   const std::string image_name = slash == std::string::npos ? pgm : pgm.substr(slash + 1);
-  std::ofstream out(yaml);
+  std::ostringstream out;
   out.precision(10);
   out << "image: " << image_name << "\n"
       << "resolution: " << map.resolution << "\n"
@@ -89,7 +91,8 @@ void writeMapServerFiles(const CanopyMap& map, const std::string& prefix) {
         << "  crs: \"" << g.crs << "\"\n  easting: " << g.easting << "\n  northing: " << g.northing
         << "\n  yaw: " << g.yaw << "\n";
   }
-  if (!out) throw FileError("cannot write " + yaml);
+  // the YAML last: map_server reads it first, and it names the image
+  writeWholeFiles({{pgm, std::string(image.begin(), image.end())}, {yaml, out.str()}});
 }
 
 CanopyMap loadMapServerFiles(const std::string& yaml_path) {

@@ -4,6 +4,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cstdio>
 #include <fstream>
 #include <stdexcept>
@@ -75,6 +78,23 @@ TEST(CanopyMap, MapServerFilesRoundTrip) {
   EXPECT_NE(text.find("image: canopy_mcl_test_roundtrip.pgm"), std::string::npos);
   std::remove((prefix + ".yaml").c_str());
   std::remove((prefix + ".pgm").c_str());
+}
+
+TEST(CanopyMap, AMapThatCannotBeWrittenLeavesNoFileAndSaysWhy) {
+  const CanopyMap map = buildCanopyMap(twoCanopies(), 0.026);
+  try {
+    writeMapServerFiles(map, "/proc/canopy_mcl_no_such_folder/map");
+    FAIL() << "no error";
+  } catch (const FileError& e) {
+    EXPECT_STREQ(e.what(), "cannot write /proc/canopy_mcl_no_such_folder/map.pgm: No such file or directory");
+  }
+  // the YAML's folder refuses it: the image written aside is removed, nothing is renamed in
+  const std::string prefix = tmpPrefix("half");
+  ASSERT_EQ(::mkdir((prefix + ".yaml").c_str(), 0755), 0);  // a folder where the YAML goes
+  EXPECT_THROW(writeMapServerFiles(map, prefix), FileError);
+  std::ifstream pgm(prefix + ".pgm");
+  EXPECT_FALSE(pgm.good());
+  ::rmdir((prefix + ".yaml").c_str());
 }
 
 TEST(CanopyMap, LoadsAMapServerMapWithoutNegate) {

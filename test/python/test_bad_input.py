@@ -219,6 +219,37 @@ def test_no_tool_deletes_or_writes_through_what_it_did_not_write(inputs, tmp_pat
     assert (results / "notes.txt").read_text() == "mine"
 
 
+@pytest.fixture
+def small_disk(tmp_path):
+    """mount(size) -> a tmpfs folder of that many bytes (root only: skipped otherwise)."""
+    mounted = []
+
+    def mount(size):
+        folder = tmp_path / f"disk{len(mounted)}"
+        folder.mkdir()
+        if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
+                                               capture_output=True).returncode != 0:
+            pytest.skip("mounting a small tmpfs needs root")
+        mounted.append(folder)
+        return folder
+    yield mount
+    for folder in mounted:
+        subprocess.run(["umount", str(folder)], capture_output=True)
+
+
+def test_a_full_disk_leaves_no_map_and_names_the_reason(inputs, tmp_path, small_disk):
+    d, jpg = inputs
+    p = tool("build_canopy_map", jpg, "--resolution", "0.026", "--out", tmp_path / "full" / "map", env=NO_MASTER)
+    assert p.returncode == 0, p.stderr
+    pgm = os.path.getsize(tmp_path / "full" / "map.pgm")
+    for size, preview in ((pgm // 2, False), (pgm + 64 * 1024, True)):   # the map does not fit; the preview does not
+        disk = small_disk(size)
+        args = [] if preview else ["--no-preview"]
+        p = tool("build_canopy_map", jpg, "--resolution", "0.026", "--out", disk / "map", *args, env=NO_MASTER)
+        assert p.returncode == 2 and "No space left on device" in p.stderr and "Traceback" not in p.stderr, p.stderr
+        assert os.listdir(disk) == [], (size, os.listdir(disk))   # nothing partial, nothing aside
+
+
 def test_a_symlink_in_a_campaign_folder_is_not_followed_out_of_it(tmp_path):
     out, elsewhere = tmp_path / "c", tmp_path / "elsewhere"
     elsewhere.mkdir()

@@ -1,10 +1,11 @@
 """build_canopy_map: a map_server map (PREFIX.yaml + PREFIX.pgm) of a top-view orchard image."""
 import argparse
+import os
 import sys
 
 from canopy_mcl import _core
 from canopy_mcl.perception.imagery import read_top_view
-from canopy_mcl.cli.common import (DefaultsHelpFormatter, add_scale_args, add_soil_hue_arg, extract_trees, run, scale_from,
+from canopy_mcl.cli.common import (DefaultsHelpFormatter, ToolError, add_scale_args, add_soil_hue_arg, extract_trees, run, scale_from,
                                    soil_hue_note, write_image)
 from canopy_mcl.perception.drawing import draw_map_preview
 
@@ -35,6 +36,11 @@ def main(argv=None):
     resolution = scale_from(args, view)
     result = extract_trees(args, view, resolution, need_ground=True)
     geo = view.georeference
+    folder = os.path.dirname(os.path.abspath(args.out))
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError as e:
+        raise ToolError(f"{folder}: cannot make the output folder: {e.strerror or e}") from None
     built = _core.build_canopy_map(result["mask"], resolution, args.out, valid=result["valid"],
                                    georeference=geo.as_dict() if geo else None)
     img = view.bgr
@@ -49,7 +55,13 @@ def main(argv=None):
         print(f"{soil_hue_note(result)}: give the scans' extraction the same (VirtualScanNodelet "
               f"~soil_hue: {'on' if result['soil_hue_used'] else 'off'})")
     if not args.no_preview:
-        write_image(f"{args.out}_preview.png", draw_map_preview(img, built["image"]))
+        try:
+            write_image(f"{args.out}_preview.png", draw_map_preview(img, built["image"]))
+        except BaseException:   # the map and its preview come together or not at all
+            for written in (f"{args.out}.yaml", f"{args.out}.pgm"):
+                if os.path.exists(written):
+                    os.remove(written)
+            raise
         print(f"preview: {args.out}_preview.png")
     return 0
 

@@ -57,10 +57,15 @@ def check_output(path, inputs=(), extensions=(".png", ".pgm", ".tif", ".tiff", "
 
 
 def write_image(path, img):
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    if not cv2.imwrite(path, img):
-        raise ToolError(f"{path}: could not write (unknown extension or no permission?)")
+    """The image, whole or not at all (atomic.write_bytes); ToolError names the path and why."""
+    from canopy_mcl import atomic
+    ok, data = cv2.imencode(os.path.splitext(str(path))[1] or ".png", img)
+    if not ok:
+        raise ToolError(f"{path}: OpenCV cannot encode an image of this extension")
+    try:
+        atomic.write_bytes(path, data.tobytes())
+    except OSError as e:
+        raise ToolError(f"{path}: cannot write: {e.strerror or e}") from None
 
 
 def add_soil_hue_arg(p):
