@@ -105,6 +105,8 @@ struct TopViewWorld {
   double metres_per_pixel = 0;
   cv::Mat clearance;            // CV_32FC1: pixels to the nearest pixel above the ground, which a
                                 // ray may cross in one step (prepareWorld; the renderer's)
+  cv::Mat ceiling;              // CV_32FC1: the highest point within kCeilingRadiusPx pixels, m:
+                                // a ray above it may cross that radius in one step (prepareWorld)
   // Optional: crowns with an underside. bottom (CV_32FC1, m) is the lowest point of what stands
   // over each pixel (a ray passing below it goes on), and ground (CV_8UC3) what the ground
   // under the crowns looks like there. Empty: what stands reaches down to the ground.
@@ -112,15 +114,18 @@ struct TopViewWorld {
   cv::Mat ground;
 };
 
-// The world's clearance, once: a ray over open ground then crosses it in a few steps.
+// The world's clearance and ceiling, once: a ray over open ground, or above the crowns around
+// it, then crosses them in a few steps.
+constexpr int kCeilingRadiusPx = 8;
 void prepareWorld(TopViewWorld& world);
 
 // The camera's view of a top-view world, each pixel's ray marched down through the height field
-// (in steps of the world's pixels): it shows the first pixel of the world whose surface it passes
-// beneath, or the ground where it reaches it (over open ground a step crosses its clearance). A crown seen obliquely then stands out of the ground
-// as it does in a low flight's frame (its top shifted outward, the ground behind it hidden); its
-// sides take its top's colours. Rays that leave the world show `fill`. Rays are computed once per
-// camera.
+// a world pixel at a time: it shows the first pixel whose solid (from its underside to its top)
+// the ray passes through within that pixel, or the ground where it reaches it. Over open ground a
+// step crosses the clearance, and above the crowns around it the ceiling's radius. A crown seen
+// obliquely then stands out of the ground as it does in a low flight's frame (its top shifted
+// outward, the ground behind it hidden); its sides take its top's colours. Rays that leave the
+// world show `fill`. Rays are computed once per camera.
 class ViewRenderer {
  public:
   explicit ViewRenderer(const PinholeCamera& camera);  // throws as PinholeCamera::check

@@ -210,6 +210,8 @@ void prepareWorld(TopViewWorld& world) {
   if (world.height.empty() || world.height.type() != CV_32FC1)
     throw std::invalid_argument("prepareWorld: the world's heights must be CV_32FC1");
   cv::distanceTransform(world.height <= 0.0f, world.clearance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  const int side = 2 * kCeilingRadiusPx + 1;
+  cv::dilate(world.height, world.ceiling, cv::getStructuringElement(cv::MORPH_RECT, {side, side}));
 }
 
 ViewRenderer::ViewRenderer(const PinholeCamera& camera) : camera_(camera) {
@@ -223,10 +225,6 @@ ViewRenderer::ViewRenderer(const PinholeCamera& camera) : camera_(camera) {
   for (size_t i = 0; i < normal.size(); ++i) rays_[i] = cv::Vec3f(normal[i].x, normal[i].y, 1.0f);
 }
 
-namespace {
-constexpr double kMaxDropM = 0.05;  // m a ray may descend per step
-}  // namespace
-
 cv::Mat ViewRenderer::render(const TopViewWorld& world, const CameraPose& pose, const cv::Scalar& fill,
                              const cv::Rect& window) const {
   checkPose(pose);
@@ -235,7 +233,8 @@ cv::Mat ViewRenderer::render(const TopViewWorld& world, const CameraPose& pose, 
   if (world.height.type() != CV_32FC1 || world.height.size() != world.bgr.size())
     throw std::invalid_argument("ViewRenderer: the world's heights must be CV_32FC1 of its image's size");
   requirePositive(world.metres_per_pixel, "ViewRenderer: the world's scale");
-  if (world.clearance.size() != world.height.size() || world.clearance.type() != CV_32FC1)
+  if (world.clearance.size() != world.height.size() || world.clearance.type() != CV_32FC1 ||
+      world.ceiling.size() != world.height.size() || world.ceiling.type() != CV_32FC1)
     throw std::invalid_argument("ViewRenderer: the world is not prepared (prepareWorld)");
   if (!world.bottom.empty() && (world.bottom.type() != CV_32FC1 || world.bottom.size() != world.bgr.size()))
     throw std::invalid_argument("ViewRenderer: the world's undersides must be CV_32FC1 of its image's size");
@@ -254,7 +253,7 @@ cv::Mat ViewRenderer::render(const TopViewWorld& world, const CameraPose& pose, 
   cv::Mat out(camera_.height, camera_.width, CV_8UC3, cv::Scalar(background[0], background[1], background[2]));
   const cv::Rect all(0, 0, camera_.width, camera_.height);
   const cv::Rect drawn = window.empty() ? all : (window & all);
-  const double mpp = world.metres_per_pixel;
+  const double mpp = world.metres_per_pixel, per_metre = 1.0 / mpp;
   const cv::Vec3d c = pose.position;
   const cv::Matx33d r = pose.rotation;
 #pragma omp parallel for schedule(dynamic, 16)
@@ -265,32 +264,42 @@ cv::Mat ViewRenderer::render(const TopViewWorld& world, const CameraPose& pose, 
       const cv::Vec3d d = r * cv::Vec3d(ray[0], ray[1], ray[2]);
       if (!(d[2] < 0)) continue;
       const double t_top = (highest - c[2]) / d[2], t_ground = -c[2] / d[2];
-      const double across = std::hypot(d[0], d[1]);
-      // one world pixel across per step, and no more than kMaxDropM down (a steep ray must not
-      // step over a crown's top and its underside at once)
-      const double dt = std::min({across > 0 ? mpp / across : t_ground - t_top, kMaxDropM / -d[2], t_ground - t_top});
-      for (double t = t_top, step = dt;; t += step) {
-        const bool last = t >= t_ground;
-        if (last) t = t_ground;
-        const double x = c[0] + t * d[0], y = c[1] + t * d[1], z = c[2] + t * d[2];
-        const double px = (x - world.corner.x) / mpp, py = (world.corner.y - y) / mpp;
-        const int ix = static_cast<int>(std::lround(px)), iy = static_cast<int>(std::lround(py));
+      const double across = std::sqrt(d[0] * d[0] + d[1] * d[1]);  // a unit-scale ray: no overflow to guard
+      // one world pixel across per step: each step tests the solid of the pixel it starts in
+      // against the heights the ray passes through within it
+      const double dt = across > 0 ? std::min(mpp / across, t_ground - t_top) : t_ground - t_top;
+      const double cells_per_metre_down = dt > 0 ? 1.0 / (-d[2] * dt) : 0.0;
+      // the ray in the world image's pixels: p(t) = p0 + t * dp
+      const double px0 = (c[0] - world.corner.x) * per_metre, py0 = (world.corner.y - c[1]) * per_metre;
+      const double dpx = d[0] * per_metre, dpy = -d[1] * per_metre;
+      for (double t = t_top;;) {
+        const double px = px0 + t * dpx, py = py0 + t * dpy, z = c[2] + t * d[2];
+        const int ix = cvRound(px), iy = cvRound(py);  // one instruction, where lround is a call
         const bool inside = ix >= 0 && iy >= 0 && ix < world.bgr.cols && iy < world.bgr.rows;
-        if (!inside) {  // outside the world nothing stands: on to where the ray may enter it
-          if (last) break;
-          step = dt;
-          continue;
+        if (inside) {
+          const double top = world.height.at<float>(iy, ix);
+          const double bottom = undersides ? world.bottom.at<float>(iy, ix) : 0.0;
+          const double z_next = c[2] + std::min(t + dt, t_ground) * d[2];
+          if (top > 0 && z_next <= top && z >= bottom) {  // the ray passes through what stands here
+            const double t_hit = z > top ? (top - c[2]) / d[2] : t;  // through its top, or its side
+            sampleBgr(world.bgr, px0 + t_hit * dpx, py0 + t_hit * dpy, row[u]);
+            break;
+          }
         }
-        if (z <= world.height.at<float>(iy, ix) && (!undersides || z >= world.bottom.at<float>(iy, ix))) {
-          sampleBgr(world.bgr, px, py, row[u]);
+        if (t >= t_ground) {  // on the ground (under a crown's underside: the ground under crowns)
+          if (inside) sampleBgr(world.height.at<float>(iy, ix) > 0 ? ground : world.bgr, px, py, row[u]);
           break;
         }
-        if (last) {  // under a crown's underside, down to the ground
-          sampleBgr(ground, px, py, row[u]);
-          break;
+        // Further in one step where nothing can be met: across the open ground's clearance, or
+        // while the ray stays above the highest point around it (within the ceiling's radius).
+        double cells = 1;
+        if (inside) {
+          cells = std::max(cells, static_cast<double>(world.clearance.at<float>(iy, ix)) - 1.0);
+          const double above = z - world.ceiling.at<float>(iy, ix);
+          if (above > 0)
+            cells = std::max(cells, std::min<double>(kCeilingRadiusPx - 1, std::floor(above * cells_per_metre_down)));
         }
-        // nothing stands within the clearance: cross it (less the cell's own half-diagonal)
-        step = dt * std::max(1.0, static_cast<double>(world.clearance.at<float>(iy, ix)) - 1.0);
+        t = std::min(t + dt * cells, t_ground);
       }
     }
   }
