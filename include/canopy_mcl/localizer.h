@@ -117,8 +117,9 @@ class Localizer {
   void restart(uint64_t seed);
   // Particles drawn around a pose (initialpose, or a remembered one: StartPose). Throws
   // std::invalid_argument for a pose outside the map or a covariance that is not finite and
-  // positive semi-definite; the state is kept.
-  void setPose(const mrpt::math::TPose2D& mean, const Eigen::Matrix3d& covariance,
+  // positive semi-definite; the state is kept. A spread wider than the map (position std above
+  // its half-diagonal, heading std above pi) is narrowed to it: returns whether it was.
+  bool setPose(const mrpt::math::TPose2D& mean, const Eigen::Matrix3d& covariance,
                StartPose kind = StartPose::kGiven);
 
   // One odometry pose (odom frame) and the scan taken there. The filter updates when the

@@ -340,8 +340,8 @@ class PyLocalizer {
   }
   void global() { loc_->globalLocalization(); }
   void restart(uint64_t seed) { loc_->restart(seed); }
-  void setPose(double x, double y, double yaw, const Eigen::Matrix3d& cov) {
-    loc_->setPose({x, y, yaw}, cov);
+  bool setPose(double x, double y, double yaw, const Eigen::Matrix3d& cov) {
+    return loc_->setPose({x, y, yaw}, cov);
   }
   py::dict update(const std::tuple<double, double, double>& odom,
                   const py::array_t<float, py::array::c_style | py::array::forcecast>& ranges,
@@ -690,7 +690,7 @@ PYBIND11_MODULE(_core, m) {
            "A new run on the same map, as if constructed with this seed (global localization, "
            "no odometry reference), without rebuilding the likelihood field.")
       .def("set_pose", &PyLocalizer::setPose, py::arg("x"), py::arg("y"), py::arg("yaw"),
-           py::arg("covariance"))
+           py::arg("covariance"), "Particles around a pose; returns whether the covariance was narrowed to the map.")
       .def("update", &PyLocalizer::update, py::arg("odom"), py::arg("ranges"),
            py::arg("angle_min"), py::arg("angle_increment"), py::arg("range_max"),
            py::arg("force") = false)

@@ -121,6 +121,8 @@ CanopyMap loadMapServerFiles(const std::string& yaml_path) {
   }
   if (!(map.resolution > 0) || !std::isfinite(map.resolution))
     throw std::invalid_argument(yaml_path + ": resolution must be positive");
+  if (!std::isfinite(map.origin_x) || !std::isfinite(map.origin_y) || !std::isfinite(map.origin_yaw))
+    throw std::invalid_argument(yaml_path + ": origin must be three finite numbers [x, y, yaw]");
   const int negate = doc["negate"] ? doc["negate"].as<int>() : 0;
   const double occ = doc["occupied_thresh"] ? doc["occupied_thresh"].as<double>() : 0.65;
   const double free = doc["free_thresh"] ? doc["free_thresh"].as<double>() : 0.196;

@@ -137,6 +137,9 @@ mrpt::maps::COccupancyGridMap2D::Ptr toGrid(const CanopyMap& map) {
 
 Localizer::Localizer(const CanopyMap& map, const LocalizerParams& params)
     : params_(params), motion_((validate(params), params.odom)), rng_(params.seed) {
+  if (!std::isfinite(map.origin_x) || !std::isfinite(map.origin_y) || !std::isfinite(map.origin_yaw) ||
+      !(map.resolution > 0) || !std::isfinite(map.resolution))
+    throw std::invalid_argument("the map's origin and resolution must be finite (and the resolution positive)");
   field_ = std::make_unique<LikelihoodField>(map, params_.laser);  // throws without outlines
   estimate_ = std::make_unique<EstimateScratch>(params_);
   const size_t cells = static_cast<size_t>(map.width()) * map.height();
@@ -393,7 +396,7 @@ void Localizer::restart(uint64_t seed) {
   globalLocalization();
 }
 
-void Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& cov, StartPose kind) {
+bool Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& given, StartPose kind) {
   const double x0 = map_info_.origin_x, y0 = map_info_.origin_y;
   const double x1 = x0 + map_info_.width() * map_info_.resolution;
   const double y1 = y0 + map_info_.height() * map_info_.resolution;
@@ -401,8 +404,17 @@ void Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& cov, StartPo
       mean.x < x0 || mean.x >= x1 || mean.y < y0 || mean.y >= y1)
     throw std::invalid_argument("initial pose (" + std::to_string(mean.x) + ", " +
                                 std::to_string(mean.y) + ") is outside the map");
-  if (!cov.allFinite() || (cov - cov.transpose()).norm() > 1e-9 * (1 + cov.norm()))
+  if (!given.allFinite() || (given - given.transpose()).norm() > 1e-9 * (1 + given.norm()))
     throw std::invalid_argument("initial pose covariance must be finite and symmetric");
+  // No wider than the map: particles spread past it would all be off the map
+  const double widest = 0.5 * std::hypot(x1 - x0, y1 - y0);
+  const double a = given(0, 0), b = given(0, 1), c = given(1, 1);  // the position block's largest eigenvalue
+  const double position_std = std::sqrt(std::max(0.0, 0.5 * (a + c) + std::hypot(0.5 * (a - c), b)));
+  const double heading_std = std::sqrt(std::max(0.0, given(2, 2)));
+  const Eigen::Vector3d scale(position_std > widest ? widest / position_std : 1.0,
+                              position_std > widest ? widest / position_std : 1.0,
+                              heading_std > M_PI ? M_PI / heading_std : 1.0);
+  const Eigen::Matrix3d cov = scale.asDiagonal() * given * scale.asDiagonal();
   Eigen::LDLT<Eigen::Matrix3d> ldlt(cov);
   if (ldlt.info() != Eigen::Success || (ldlt.vectorD().array() < -1e-12).any())
     throw std::invalid_argument("initial pose covariance must be positive semi-definite");
@@ -422,6 +434,7 @@ void Localizer::setPose(const TPose2D& mean, const Eigen::Matrix3d& cov, StartPo
   check_start_pose_ = kind == StartPose::kRemembered;
   start_pose_checks_ = start_pose_contradictions_ = 0;
   publish_pending_ = true;
+  return scale.minCoeff() < 1.0;
 }
 
 template <class Rng>

@@ -285,7 +285,8 @@ class LocalizationNodelet : public nodelet::Nodelet {
     if (!loadMap(req.map)) return true;
     const mrpt::math::TPose2D pose = toPose2D(req.initial_pose.pose.pose);
     try {
-      localizer_->setPose(pose, toCovariance3(req.initial_pose.pose.covariance));
+      if (localizer_->setPose(pose, toCovariance3(req.initial_pose.pose.covariance)))
+        NODELET_WARN("set_map: the initial pose's covariance spreads wider than the map; narrowed to it");
       res.success = true;
       NODELET_INFO("set_map: a %u x %u map at %.4f m, pose (%.2f, %.2f, %.2f)", req.map.info.width,
                    req.map.info.height, req.map.info.resolution, pose.x, pose.y, pose.phi);
@@ -455,7 +456,12 @@ class LocalizationNodelet : public nodelet::Nodelet {
       NODELET_WARN("~initial_pose_x/y/a: the first scans fit a place elsewhere better than this pose (a saved pose "
                    "of a robot moved since, or parameters of an earlier launch?); global localization");
     if (r.publish) {  // amcl's rule: after resampling (and the first update after a start)
-      last_estimate_ = localizer_->estimate();  // clustering: once per publication
+      try {
+        last_estimate_ = localizer_->estimate();  // clustering: once per publication
+      } catch (const std::exception& e) {  // the filter holds what it had; the next update tries again
+        NODELET_ERROR_THROTTLE(5.0, "no estimate from this update (%s); the last one is kept", e.what());
+        return;
+      }
       logConfidence(last_estimate_);
       publishPose(msg->header.stamp, last_estimate_, *odom);
       publishCloud(msg->header.stamp, true);
@@ -566,7 +572,9 @@ class LocalizationNodelet : public nodelet::Nodelet {
     }
     const mrpt::math::TPose2D pose = toPose2D(msg->pose.pose);
     try {
-      localizer_->setPose(pose, toCovariance3(msg->pose.covariance));
+      if (localizer_->setPose(pose, toCovariance3(msg->pose.covariance)))
+        NODELET_WARN("initialpose: its covariance spreads wider than the map; narrowed to the map's half-diagonal "
+                     "(position) and pi (heading)");
       NODELET_INFO("initial pose set to (%.2f, %.2f, %.2f)", pose.x, pose.y, pose.phi);
       publishCloud(msg->header.stamp);
     } catch (const std::invalid_argument& e) {

@@ -79,6 +79,15 @@ inline bool imageToBgr(const sensor_msgs::Image& msg, cv::Mat& out, std::string&
             "' (expected bgr8, rgb8, bgra8 or rgba8)";
     return false;
   }
+  // cv_bridge multiplies height and step in 32 bits: a message whose sizes disagree is refused
+  // here, in 64 bits, before it can read past the data
+  const uint64_t channels = enc::numChannels(msg.encoding), row = uint64_t(msg.width) * channels;
+  if (msg.width == 0 || msg.height == 0 || msg.step < row || uint64_t(msg.height) * msg.step != msg.data.size()) {
+    error = "image sizes disagree: " + std::to_string(msg.width) + " x " + std::to_string(msg.height) + " px, step " +
+            std::to_string(msg.step) + " (at least " + std::to_string(row) + "), " + std::to_string(msg.data.size()) +
+            " bytes of data (height x step: " + std::to_string(uint64_t(msg.height) * msg.step) + ")";
+    return false;
+  }
   try {
     out = cv_bridge::toCvCopy(msg, enc::BGR8)->image;
   } catch (const cv_bridge::Exception& e) {

@@ -144,5 +144,13 @@ TEST(CanopyMap, RejectsUselessMapsAndBadFiles) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("free_thresh"), std::string::npos) << e.what();
   }
+  // a NaN origin would put every particle at NaN
+  std::ofstream(prefix + ".yaml") << "image: missing.pgm\nresolution: 0.1\norigin: [.nan, 0, 0]\n";
+  try {
+    loadMapServerFiles(prefix + ".yaml");
+    FAIL() << "a NaN origin must be rejected";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("origin must be three finite numbers"), std::string::npos) << e.what();
+  }
   std::remove((prefix + ".yaml").c_str());
 }

@@ -273,6 +273,28 @@ TEST(Localizer, AnEstimateIsDueAfterResamplingAndAfterAStart) {
   EXPECT_TRUE(r.publish);
 }
 
+TEST(Localizer, AMapWithoutAFiniteOriginIsRefused) {
+  cv::Mat mask;
+  CanopyMap map = syntheticMap(mask);
+  map.origin_x = NAN;  // a /map message's origin, as published
+  EXPECT_THROW(Localizer(map, {}), std::invalid_argument);
+}
+
+TEST(Localizer, AnInitialPoseSpreadWiderThanTheMapIsNarrowedToIt) {
+  cv::Mat mask;
+  const CanopyMap map = syntheticMap(mask);
+  Localizer loc(map, {});
+  const double half_diagonal = 0.5 * std::hypot(map.width() * map.resolution, map.height() * map.resolution);
+  // a covariance of 1e16 m^2 (a std of 1e8 m) once aborted the clustering of the estimate
+  EXPECT_TRUE(loc.setPose({10, 8.55, 0}, Eigen::Vector3d(1e16, 1e16, 1e30).asDiagonal()));
+  EXPECT_NO_THROW(loc.estimate());
+  double far = 0;
+  for (const TPose2D& q : loc.particles()) far = std::max(far, std::hypot(q.x - 10, q.y - 8.55));
+  EXPECT_LT(far, 6 * half_diagonal);  // drawn with a std of the half-diagonal
+  EXPECT_GT(far, 2 * half_diagonal);
+  EXPECT_FALSE(loc.setPose({10, 8.55, 0}, Eigen::Matrix3d::Identity() * 0.01));
+}
+
 TEST(Localizer, BadInputIsRejectedAndTheStateKept) {
   cv::Mat mask;
   const CanopyMap map = syntheticMap(mask);

@@ -126,6 +126,23 @@ TEST(RosConversions, ImagesOfOtherEncodingsAreRefused) {
   EXPECT_EQ(out.at<cv::Vec3b>(0, 0), cv::Vec3b(0, 0, 255));  // red, as BGR
 }
 
+TEST(RosConversions, AnImageWhoseSizesDisagreeIsRefusedBeforeItIsRead) {
+  sensor_msgs::Image msg;  // height x step overflows 32 bits to a size the data seems to have
+  msg.encoding = "bgr8";
+  msg.height = 65536, msg.width = 21845, msg.step = 65537;
+  msg.data.assign(65536, 0);
+  cv::Mat out;
+  std::string error;
+  EXPECT_FALSE(imageToBgr(msg, out, error));
+  EXPECT_NE(error.find("image sizes disagree: 21845 x 65536 px, step 65537 (at least 65535), 65536 bytes"),
+            std::string::npos) << error;
+  msg.height = 2, msg.width = 2, msg.step = 5;  // a row shorter than its pixels
+  msg.data.assign(10, 0);
+  EXPECT_FALSE(imageToBgr(msg, out, error));
+  msg.width = 0, msg.step = 0, msg.data.clear();
+  EXPECT_FALSE(imageToBgr(msg, out, error));
+}
+
 TEST(RosConversions, CameraInfoAndTheCamerasTfGiveItsModelAndPose) {
   sensor_msgs::CameraInfo info;
   info.width = 640, info.height = 360;

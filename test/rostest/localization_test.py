@@ -264,6 +264,74 @@ class LocalizationPipelineTest(unittest.TestCase):
         # a refused scan reached the node: not a lost one
         self.assertFalse([m.msg for m in self.log[first:] if "scans lost" in m.msg])
 
+    def test_6_messages_that_once_killed_the_manager_are_survived(self):
+        # an image whose height x step overflows 32 bits, an initial pose spread over 1e8 m, a
+        # map with a NaN origin: each logged, and the next good scan updates
+        cls = type(self)
+        scan_pub = rospy.Publisher("scan", LaserScan, queue_size=10)
+        init_pub = rospy.Publisher("initialpose", PoseWithCovarianceStamped, queue_size=2)
+        map_pub = rospy.Publisher("map", OccupancyGrid, queue_size=1)
+        time.sleep(0.5)
+        rows = self.gt["orchard"]["rows"]
+        start, direction, _ = aisle(self.gt, rows // 2)
+        s = 0.0
+
+        def good_scan_updates():
+            nonlocal s
+            cls.now += 1.0 / RATE
+            s += 0.05
+            self.tick()
+            t = TransformStamped()
+            t.header.stamp = rospy.Time.from_sec(cls.now)
+            t.header.frame_id, t.child_frame_id = "odom", "base_link"
+            t.transform.translation.x, t.transform.translation.y = start + direction * s
+            t.transform.rotation.w = 1.0
+            cls.tf_pub.publish(TFMessage(transforms=[t]))
+            time.sleep(0.05)
+            updates = len(self.stats)
+            rospy.ServiceProxy("request_nomotion_update", Empty)()
+            msg = LaserScan(angle_min=-math.pi, angle_max=math.pi, angle_increment=2 * math.pi / 360,
+                            range_min=0.078, range_max=6.5, ranges=[2.0] * 360)
+            msg.header.stamp = t.header.stamp
+            msg.header.frame_id = "base_link"
+            scan_pub.publish(msg)
+            deadline = time.time() + 5.0
+            while len(self.stats) == updates and time.time() < deadline:
+                time.sleep(0.05)
+            return len(self.stats) > updates
+
+        def said(since):
+            return [m.msg for m in self.log[since:] if m.name == "/canopy_mcl_manager" and m.level >= Log.WARN]
+
+        logged = len(self.log)
+        huge = Image(height=65536, width=21845, encoding="bgr8", step=65537, data=bytes(65536))
+        huge.header.stamp = rospy.Time.from_sec(cls.now)
+        self.image_pub.publish(huge)
+        time.sleep(1.0)
+        self.assertTrue(any("image sizes disagree" in m for m in said(logged)), said(logged))
+        self.assertTrue(good_scan_updates(), "no update after the oversized image")
+        for variance in (1e16, 1e30):
+            logged = len(self.log)
+            wide = PoseWithCovarianceStamped()
+            wide.header.frame_id = "map"
+            wide.pose.pose.position.x, wide.pose.pose.position.y = start + direction * s
+            wide.pose.pose.orientation.w = 1.0
+            wide.pose.covariance = [variance if i in (0, 7, 35) else 0.0 for i in range(36)]
+            init_pub.publish(wide)
+            time.sleep(0.5)
+            self.assertTrue(any("spreads wider than the map" in m for m in said(logged)), said(logged))
+            self.assertTrue(good_scan_updates(), f"no update after an initial pose of covariance {variance:g}")
+        logged = len(self.log)
+        nan_origin = OccupancyGrid()
+        nan_origin.info.width, nan_origin.info.height, nan_origin.info.resolution = 50, 40, 0.1
+        nan_origin.info.origin.position.x = float("nan")
+        nan_origin.info.origin.orientation.w = 1.0
+        nan_origin.data = [0] * (50 * 40 - 10) + [100] * 10
+        map_pub.publish(nan_origin)
+        time.sleep(1.0)
+        self.assertTrue(any("origin and resolution must be finite" in m for m in said(logged)), said(logged))
+        self.assertTrue(good_scan_updates(), "no update after a map with a NaN origin")
+
 
 if __name__ == "__main__":
     rostest.rosrun("canopy_mcl", "localization_pipeline", LocalizationPipelineTest)
