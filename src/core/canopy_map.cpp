@@ -12,6 +12,7 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 namespace canopy_mcl {
 
@@ -123,9 +124,22 @@ CanopyMap loadMapServerFiles(const std::string& yaml_path) {
     throw std::invalid_argument(yaml_path + ": resolution must be positive");
   if (!std::isfinite(map.origin_x) || !std::isfinite(map.origin_y) || !std::isfinite(map.origin_yaw))
     throw std::invalid_argument(yaml_path + ": origin must be three finite numbers [x, y, yaw]");
-  const int negate = doc["negate"] ? doc["negate"].as<int>() : 0;
-  const double occ = doc["occupied_thresh"] ? doc["occupied_thresh"].as<double>() : 0.65;
-  const double free = doc["free_thresh"] ? doc["free_thresh"].as<double>() : 0.196;
+  // map_server's keys, each named when it cannot be read
+  auto read = [&](const char* key, auto fallback) {
+    try {
+      return doc[key] ? doc[key].as<decltype(fallback)>() : fallback;
+    } catch (const YAML::Exception&) {
+      throw std::invalid_argument(yaml_path + ": " + key + " is not a " +
+                                  (std::is_same_v<decltype(fallback), double> ? "number" : "0 or 1") + ": '" +
+                                  doc[key].as<std::string>("") + "'");
+    }
+  };
+  const bool negate = read("negate", 0) != 0;
+  const double occ = read("occupied_thresh", 0.65);
+  const double free = read("free_thresh", 0.196);
+  const std::string mode = doc["mode"] ? doc["mode"].as<std::string>("") : "trinary";
+  if (mode != "trinary" && mode != "scale" && mode != "raw")
+    throw std::invalid_argument(yaml_path + ": mode '" + mode + "' is not one of map_server's: trinary, scale, raw");
   // map_server's own check: swapped thresholds would make every unknown pixel occupied
   if (!(free >= 0 && free < occ && occ <= 1))
     throw std::invalid_argument(yaml_path + ": free_thresh (" + std::to_string(free) +
@@ -148,13 +162,20 @@ CanopyMap loadMapServerFiles(const std::string& yaml_path) {
   }
   const cv::Mat raw = cv::imread(image, cv::IMREAD_GRAYSCALE);
   if (raw.empty()) throw FileError(yaml_path + ": cannot read map image " + image);
-  // map_server trinary: p = occupancy probability from the pixel, as map_server computes it.
+  // As map_server reads the pixels, then as amcl takes its cells (0 free, 100 occupied, any other
+  // value unknown): trinary and scale alike (scale's values between are neither), raw the pixel
+  // itself as the cell's value.
   map.image = cv::Mat(raw.size(), CV_8UC1);
   for (int r = 0; r < raw.rows; ++r) {
     const uint8_t* in = raw.ptr<uint8_t>(r);
     uint8_t* o = map.image.ptr<uint8_t>(r);
     for (int c = 0; c < raw.cols; ++c) {
-      const double p = negate ? in[c] / 255.0 : (255 - in[c]) / 255.0;
+      const int value = negate ? 255 - in[c] : in[c];
+      if (mode == "raw") {
+        o[c] = value == 100 ? kMapOutline : value == 0 ? kMapFree : kMapInterior;
+        continue;
+      }
+      const double p = (255 - value) / 255.0;  // the occupancy probability map_server computes
       o[c] = p > occ ? kMapOutline : p < free ? kMapFree : kMapInterior;
     }
   }

@@ -116,6 +116,37 @@ TEST(CanopyMap, LoadsAMapServerMapWithoutNegate) {
   std::remove((prefix + ".pgm").c_str());
 }
 
+TEST(CanopyMap, AMapYamlsModeIsReadAsMapServerReadsIt) {
+  const std::string prefix = tmpPrefix("modes");
+  cv::Mat pgm(1, 3, CV_8UC1);
+  pgm.at<uint8_t>(0, 0) = 0, pgm.at<uint8_t>(0, 1) = 100, pgm.at<uint8_t>(0, 2) = 254;
+  ASSERT_TRUE(cv::imwrite(prefix + ".pgm", pgm));
+  const std::string head = "image: " + prefix + ".pgm\nresolution: 0.1\norigin: [0, 0, 0]\n";
+  auto cells = [&](const std::string& extra) {
+    std::ofstream(prefix + ".yaml") << head << extra;
+    const cv::Mat m = loadMapServerFiles(prefix + ".yaml").image;
+    return std::vector<int>{m.at<uint8_t>(0, 0), m.at<uint8_t>(0, 1), m.at<uint8_t>(0, 2)};
+  };
+  // raw: the pixel is the cell (0 free, 100 occupied, others unknown); trinary and scale: by thresholds
+  EXPECT_EQ(cells("mode: raw\n"), (std::vector<int>{kMapFree, kMapOutline, kMapInterior}));
+  EXPECT_EQ(cells("mode: trinary\n"), (std::vector<int>{kMapOutline, kMapInterior, kMapFree}));
+  EXPECT_EQ(cells("mode: scale\n"), cells(""));
+  EXPECT_EQ(cells("mode: raw\nnegate: 1\n"), (std::vector<int>{kMapInterior, kMapInterior, kMapInterior}));
+  for (const auto& [extra, message] : std::vector<std::pair<std::string, std::string>>{
+           {"mode: Trinary\n", "mode 'Trinary' is not one of map_server's: trinary, scale, raw"},
+           {"negate: yes\n", "negate is not a 0 or 1: 'yes'"},
+           {"free_thresh: low\n", "free_thresh is not a number: 'low'"}}) {
+    try {
+      cells(extra);
+      FAIL() << extra;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+    }
+  }
+  std::remove((prefix + ".yaml").c_str());
+  std::remove((prefix + ".pgm").c_str());
+}
+
 TEST(CanopyMap, RejectsUselessMapsAndBadFiles) {
   EXPECT_THROW(buildCanopyMap(cv::Mat::zeros(50, 50, CV_8UC1), 0.05), std::invalid_argument);
   EXPECT_THROW(buildCanopyMap(cv::Mat(50, 50, CV_8UC1, cv::Scalar(255)), 0.05),
