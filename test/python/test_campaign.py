@@ -58,6 +58,18 @@ def test_a_campaign_on_a_local_dask_cluster_and_its_report(tmp_path):
     rows = [line for line in rep.stdout.splitlines() if line.startswith("| a_0-1 / wide_passage |")]
     assert len(rows) == 2 and all(row.count("|") - 1 <= 13 for row in rows), rows
     assert "error after settling (m) canopies" in rep.stdout
+    # a run's CSV cut by hand is named, not averaged; a summary cut short makes its run one to redo
+    csv_path = run_path(str(out), runs(c)[0], "csv")
+    lines = open(csv_path).read().splitlines(keepends=True)
+    open(csv_path, "w").write("".join(lines[: len(lines) // 2]))
+    rep = tool("report", out)
+    assert rep.returncode == 2 and "1 finished run(s) do not hold the steps they ran" in rep.stderr, rep.stderr
+    assert csv_path in rep.stderr and "Traceback" not in rep.stderr
+    json_path = run_path(str(out), runs(c)[0], "json")
+    open(json_path, "w").write(open(json_path).read()[:20])
+    again = tool("run_campaign", cfg, "--out", out, "--workers", 1)
+    assert again.returncode == 0 and "1 runs done, 0 failed, 3 done before" in again.stdout, again.stdout
+    assert tool("report", out).returncode == 0
     assert (out / "report" / "tables.md").exists() and (out / "report" / "experiments.csv").exists()
     assert cv2.imread(str(out / "report" / "figures" / "a_0-1__wide_passage__none.png")) is not None
     other = config(tmp_path, "other.yaml", repetitions=3)

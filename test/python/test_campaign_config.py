@@ -117,6 +117,16 @@ def test_a_heading_and_parameters_that_disagree_are_refused():
     (dict(params={"max_particles": 2.9}), "params.max_particles: must be an integer, got 2.9"),
     (dict(params={"laser_model_type": "beam"}), "params.laser_model_type: must be one of likelihood_field, "),
     (dict(params={"threads": 2}), "params.threads: a campaign runs one filter thread per Dask worker, got 2"),
+    # a list given twice would count its runs twice and keep one result
+    (dict(trajectories=["wide_passage", "wide_passage"]), "trajectories: 'wide_passage' is given twice"),
+    (dict(instances=["canopies", "canopies"]), "instances: 'canopies' is given twice"),
+    (dict(trajectories=[["wide_passage"]]), "trajectories[0]: expected a name, got a list"),
+    # budgets, checked before anything is built
+    (dict(repetitions=1e9), "2000000000 runs (1 pairs x 1 trajectories x 1 noise x 2 instances x 1000000000 "),
+    (dict(orchards=[{"name": "a", "spec": {"rows": 100000, "trees_per_row": 100000}}]),
+     "rows x trees_per_row = 100000 x 100000 planting positions, over the limit of 100000"),
+    (dict(seed=-5), "config.seed: must be >= 0, got -5"),
+    (dict(seed=2**64 + 4), "config.seed: must be <= "),
 ])
 def test_mistakes_are_named(change, message):
     with pytest.raises(CampaignError) as e:

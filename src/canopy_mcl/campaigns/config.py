@@ -95,6 +95,18 @@ def _list(value, where, nonempty=True):
     return value
 
 
+def _names(value, where):
+    """A non-empty list of plain names, each once (a list or mapping in it is refused before it is
+    turned into text: YAML aliases can nest one into gigabytes)."""
+    names = _list(value, where)
+    for i, n in enumerate(names):
+        if not isinstance(n, str):
+            raise CampaignError(f"{where}[{i}]: expected a name, got a {type(n).__name__}")
+        if n in names[:i]:
+            raise CampaignError(f"{where}: '{n}' is given twice")
+    return names
+
+
 def _keys(d, allowed, where, required=()):
     unknown = sorted(set(d) - allowed)
     if unknown:
@@ -125,6 +137,9 @@ def _number(d, key, where, kind=float, minimum=None, default=None):
     return value
 
 
+MAX_RUNS = 1_000_000        # a campaign's runs: each is a file pair under --out
+MAX_SEED = 2**32 - 1        # the seeds numpy's and the filter's generators both take
+
 # Orchard and pair names become folder names under --out: one plain path component.
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
@@ -150,7 +165,7 @@ def parse(data, base_dir=".") -> Campaign:
         spec = _mapping(o.get("spec", {}), f"{where}.spec")
         _keys(spec, SPEC_KEYS, f"{where}.spec")
         try:
-            OrchardSpec(**spec)
+            OrchardSpec(**spec).validate()
         except (TypeError, ValueError) as e:
             raise CampaignError(f"{where}.spec: {e}") from None
         orchards.append(Orchard(str(o["name"]), _number(o, "seed", where, int, default=1),
@@ -195,7 +210,7 @@ def parse(data, base_dir=".") -> Campaign:
             name = p.get("name", os.path.splitext(os.path.basename(images["tracking_image"]))[0])
             pairs.append(Pair(str(name), resolution=res, **images))
     _unique([p.name for p in pairs], "pairs")
-    trajectories = [str(t) for t in _list(d["trajectories"], "trajectories")]
+    trajectories = _names(d["trajectories"], "trajectories")
     for i, t in enumerate(trajectories):
         if t not in TRAJECTORIES:
             raise CampaignError(f"trajectories[{i}]: unknown trajectory '{t}' (known: {', '.join(TRAJECTORIES)})")
@@ -209,7 +224,7 @@ def parse(data, base_dir=".") -> Campaign:
         except ValueError as e:
             raise CampaignError(f"{where}: {e}") from None
     _unique([n.name for n in noise], "noise")
-    instances = [str(s) for s in _list(d.get("instances", list(INSTANCES)), "instances")]
+    instances = _names(d.get("instances", list(INSTANCES)), "instances")
     for i, s in enumerate(instances):
         if s not in INSTANCES:
             raise CampaignError(f"instances[{i}]: unknown instance '{s}' (known: {', '.join(INSTANCES)})")
@@ -229,10 +244,18 @@ def parse(data, base_dir=".") -> Campaign:
         raise CampaignError(f"vehicle: unknown vehicle '{vehicle}' (known: {', '.join(parameters.VEHICLE_MODELS)})")
     params = parameters.with_vehicle(params, vehicle) if "vehicle" in d else params
     camera, flight, planes = _camera(d, instances, base_dir)
+    repetitions = _number(d, "repetitions", "config", int, 1, 10)
+    total = len(pairs) * len(trajectories) * len(noise) * len(instances) * repetitions
+    if total > MAX_RUNS:   # checked before the list of runs is made
+        raise CampaignError(f"{total} runs ({len(pairs)} pairs x {len(trajectories)} trajectories x {len(noise)} "
+                            f"noise x {len(instances)} instances x {repetitions} repetitions): over the limit of "
+                            f"{MAX_RUNS}; split it into campaigns")
+    seed = _number(d, "seed", "config", int, 0, 1)
+    if seed > MAX_SEED - repetitions:
+        raise CampaignError(f"config.seed: must be <= {MAX_SEED - repetitions} (each repetition adds one), got {seed}")
     return Campaign(name=str(d.get("name", "campaign")), orchards=orchards, pairs=pairs,
                     trajectories=trajectories, noise=noise, instances=instances,
-                    repetitions=_number(d, "repetitions", "config", int, 1, 10),
-                    seed=_number(d, "seed", "config", int, default=1),
+                    repetitions=repetitions, seed=seed,
                     time_limit=_number(d, "time_limit", "config", float, 1.0, 600.0),
                     params=dict(params), heading=str(heading), vehicle=str(vehicle),
                     camera=camera, flight=flight, canopy_height=planes[0], canopy_relief=planes[1],

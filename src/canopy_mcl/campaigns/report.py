@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from canopy_mcl.experiments import metrics
-from canopy_mcl.campaigns.runner import FAILED_DIR, run_path
-from canopy_mcl.campaigns.config import Campaign, runs
+from canopy_mcl.campaigns.runner import FAILED_DIR, run_path, run_summary
+from canopy_mcl.campaigns.config import Campaign, CampaignError, runs
 from canopy_mcl.experiments.runner import read_repetition_csv
 
 # The experiment tables' metrics (final error only in the CSV: the paper's tables have none).
@@ -39,17 +39,33 @@ class Experiment:
 
 
 def collect(c: Campaign, out_dir):
-    """The campaign's experiments, in config order, from the runs finished so far."""
-    by_key = {}
+    """The campaign's experiments, in config order, from the runs finished so far. A finished
+    run whose CSV does not hold the steps its summary counts (cut, edited) is not used:
+    CampaignError names such runs."""
+    by_key, damaged = {}, []
     for r in runs(c):
         key = (r.pair, r.trajectory, r.noise)
         e = by_key.setdefault(key, Experiment(*key, metrics={}, repetitions={}, results={}))
         done, planned = e.repetitions.get(r.instance, (0, 0))
         path = run_path(out_dir, r, "csv")
-        finished = os.path.exists(run_path(out_dir, r, "json")) and os.path.exists(path)
-        e.repetitions[r.instance] = (done + finished, planned + 1)
-        if finished:
-            e.results.setdefault(r.instance, []).append(read_repetition_csv(path, r.instance, r.repetition, r.seed))
+        summary = run_summary(out_dir, r)
+        result = None
+        if summary is not None and os.path.exists(path):
+            try:
+                result = read_repetition_csv(path, r.instance, r.repetition, r.seed)
+            except (ValueError, KeyError, AttributeError):   # pandas: cut mid-row, or columns missing
+                pass
+            if result is None or len(result.run.times) != summary["steps"]:
+                damaged.append(f"{path} ({'unreadable' if result is None else len(result.run.times)} rows, "
+                               f"its summary counts {summary['steps']})")
+                result = None
+        e.repetitions[r.instance] = (done + (result is not None), planned + 1)
+        if result is not None:
+            e.results.setdefault(r.instance, []).append(result)
+    if damaged:
+        raise CampaignError(f"{len(damaged)} finished run(s) do not hold the steps they ran: "
+                            f"{'; '.join(damaged[:5])}{' ...' if len(damaged) > 5 else ''}. Delete a damaged "
+                            "run's .csv and .json and run run_campaign again to redo it")
     for e in by_key.values():
         for instance in c.instances:
             reps = e.results.get(instance, [])

@@ -58,8 +58,20 @@ def failure_path(out_dir, run: Run):
     return inside(out_dir, FAILED_DIR, run.id.replace("/", "__") + ".json")
 
 
+def run_summary(out_dir, run: Run):
+    """The run's summary JSON (written last: the run is done) or None: absent, or not a summary
+    (cut short, hand-edited), which makes the run one to do again."""
+    try:
+        with open(run_path(out_dir, run, "json")) as f:
+            summary = json.load(f)
+    except (OSError, ValueError):
+        return None
+    steps = summary.get("steps") if isinstance(summary, dict) else None
+    return summary if isinstance(steps, int) and not isinstance(steps, bool) and steps > 0 else None
+
+
 def is_done(out_dir, run: Run):
-    return os.path.exists(run_path(out_dir, run, "json"))
+    return run_summary(out_dir, run) is not None
 
 
 def claim_folder(out, config_path):

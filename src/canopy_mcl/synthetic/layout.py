@@ -33,10 +33,15 @@ class OrchardSpec:
     planting_jitter: float = 0.12     # m, std of a trunk around its nominal grid position
     ground_cover: str = "soil"        # "soil" (bare soil between rows) or "grass"
 
+    MAX_TREES = 100_000   # planting positions: each is drawn, kept and rendered
+
     def validate(self):
         if self.rows < 1 or self.trees_per_row < 1:
             raise ValueError("an orchard needs at least one row of one tree "
                              f"(got rows={self.rows}, trees_per_row={self.trees_per_row})")
+        if self.rows * self.trees_per_row > self.MAX_TREES:
+            raise ValueError(f"rows x trees_per_row = {self.rows} x {self.trees_per_row} planting positions, over the "
+                             f"limit of {self.MAX_TREES}")
         for name in ("row_spacing", "tree_spacing", "canopy_radius"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive (got {getattr(self, name)})")
