@@ -43,6 +43,26 @@ def inputs(default_orchard, tmp_path_factory):
     for key, value in (("fractional", {"repetitions": 2.9}), ("nan_limit", {"time_limit": float("nan")})):
         (d / f"{key}.yaml").write_text(yaml.safe_dump(dict(campaign, **value)))
     (d / "empty.jpg").write_bytes(b"")
+    os.mkfifo(d / "fifo.png")
+    (d / "folder.jpg").mkdir()
+    (d / "loop.jpg").symlink_to(d / "loop.jpg")
+    # small files that claim 100000 x 100000 px: a PNG header, and a sparse GeoTIFF
+    import struct
+    import zlib
+    ok, png = cv2.imencode(".png", np.zeros((2, 2, 3), np.uint8))
+    png = bytearray(png.tobytes())
+    ihdr = struct.pack(">II", 100000, 100000) + bytes(png[24:29])
+    png[16:29] = ihdr
+    png[29:33] = struct.pack(">I", zlib.crc32(b"IHDR" + ihdr) & 0xFFFFFFFF)
+    (d / "huge.png").write_bytes(bytes(png))
+    from osgeo import gdal, osr
+    gt = gdal.GetDriverByName("GTiff").Create(str(d / "huge.tif"), 100000, 100000, 3, gdal.GDT_Byte,
+                                              options=["SPARSE_OK=TRUE", "TILED=YES"])
+    srs = osr.SpatialReference()
+    srs.ImportFromEPSG(32633)
+    gt.SetProjection(srs.ExportToWkt())
+    gt.SetGeoTransform((600000, 0.2, 0, 4500000, 0, -0.2))
+    gt = None
     (d / "text.jpg").write_text("not an image\n")
     cv2.imwrite(str(d / "one_pixel.png"), np.full((1, 1, 3), 90, np.uint8))
     cv2.imwrite(str(d / "bare_soil.png"), np.full((600, 800, 3), (60, 110, 150), np.uint8))
@@ -112,6 +132,19 @@ CASES = [
     ("bag with a corrupted chunk", ["bag_metrics", "{d}/corrupt.bag", "--out", "{d}/m1"], 2, "corrupt.bag", ["m1"]),
     ("bag without the topics", ["bag_metrics", "{d}/no_topics.bag", "--out", "{d}/m2"],
      2, "no messages on /amcl_pose", ["m2"]),
+    ("PNG claiming 100000 x 100000 px", ["extract_canopies", "{d}/huge.png", "--resolution", "0.026", "--out",
+                                         "{d}/h1.png"], 2, "100000 x 100000 px (10000 Mpx) is over the 400 Mpx limit",
+     ["h1.png"]),
+    ("sparse GeoTIFF claiming 100000 x 100000 px", ["build_canopy_map", "{d}/huge.tif", "--out", "{d}/h2"], 2,
+     "(set CANOPY_MCL_MAX_PIXELS to read larger images)", ["h2.yaml", "h2.pgm"]),
+    ("FIFO as the output", ["extract_canopies", "{jpg}", "--resolution", "0.026", "--out", "{d}/fifo.png"], 2,
+     "fifo.png: exists and is not a regular file", []),
+    ("FIFO as the input", ["extract_canopies", "{d}/fifo.png", "--resolution", "0.026", "--out", "{d}/f1.png"], 2,
+     "fifo.png: is not a regular file (a FIFO, socket or device)", ["f1.png"]),
+    ("folder as the input", ["build_canopy_map", "{d}/folder.jpg", "--resolution", "0.026", "--out", "{d}/f2"], 2,
+     "folder.jpg: is a folder, not an image file", ["f2.yaml"]),
+    ("symlink loop as the input", ["extract_canopies", "{d}/loop.jpg", "--resolution", "0.026", "--out",
+                                   "{d}/f3.png"], 2, "loop.jpg: a symlink that leads nowhere", ["f3.png"]),
     # the cases that already worked, kept so
     ("missing image", ["extract_canopies", "{d}/missing.jpg", "--resolution", "0.026", "--out", "{d}/o1.png"],
      2, "missing.jpg: no such file", ["o1.png"]),

@@ -48,6 +48,8 @@ def scale_from(args, view: TopView, log=print):
 
 def check_output(path, inputs=(), extensions=(".png", ".pgm", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp")):
     """Refuses an output that would replace an input or that OpenCV cannot write, before any work."""
+    if os.path.lexists(path) and not os.path.isfile(path):   # a FIFO would block the write
+        raise ToolError(f"{path}: exists and is not a regular file; give another --out")
     out = os.path.realpath(path)
     for i in inputs:
         if os.path.exists(i) and os.path.realpath(i) == out:

@@ -120,6 +120,27 @@ def _to_uint8(bands, valid):
 
 GEOREFERENCED_SUFFIXES = (".tif", ".tiff", ".vrt", ".jp2", ".img")   # read with GDAL, for their georeference
 
+# Images larger than this are refused from their header, before any pixel is decoded (a small
+# file can claim gigapixels). CANOPY_MCL_MAX_PIXELS raises it.
+DEFAULT_MAX_PIXELS = 400_000_000
+
+
+def max_pixels():
+    raw = os.environ.get("CANOPY_MCL_MAX_PIXELS", "")
+    try:
+        value = int(float(raw)) if raw else DEFAULT_MAX_PIXELS
+    except ValueError:
+        raise ImageError(f"CANOPY_MCL_MAX_PIXELS must be a number of pixels, got '{raw}'") from None
+    return value if value > 0 else DEFAULT_MAX_PIXELS
+
+
+def check_pixel_budget(path, width, height):
+    """ImageError when width x height is over max_pixels(), naming both and how to raise it."""
+    budget = max_pixels()
+    if width * height > budget:
+        raise ImageError(f"{path}: {width} x {height} px ({width * height / 1e6:.0f} Mpx) is over the "
+                         f"{budget / 1e6:.0f} Mpx limit (set CANOPY_MCL_MAX_PIXELS to read larger images)")
+
 
 def _open_with_gdal(path):
     """The GDAL dataset of `path`, or None when it carries no georeference GDAL can read: only
@@ -141,6 +162,7 @@ def _read_with_gdal(path):
         return None
     if ds.GetGeoTransform(can_return_null=True) is None and not ds.GetProjection():
         return None   # a plain image: OpenCV reads it the same way
+    check_pixel_budget(path, ds.RasterXSize, ds.RasterYSize)
     valid = np.ones((ds.RasterYSize, ds.RasterXSize), bool)
     first, pixels = ds.GetRasterBand(1), ds
     try:
@@ -192,14 +214,30 @@ def _read_with_gdal(path):
                    resolution=resolution, scale_source=source, georeference=georeference, georeference_note=note)
 
 
+def not_a_file(path):
+    """Why `path` is not a regular file to read, in words."""
+    if not os.path.lexists(path):
+        return "no such file"
+    if os.path.islink(path) and not os.path.exists(path):
+        try:
+            os.stat(path)
+        except OSError as e:
+            return f"a symlink that leads nowhere ({e.strerror})"
+    if os.path.isdir(path):
+        return "is a folder, not an image file"
+    return "is not a regular file (a FIFO, socket or device): give an image file"
+
+
 def _check_complete(path):
     """ImageError when the file is cut short or corrupt. OpenCV decodes what is there of a
     truncated JPEG (libjpeg only warns, "Premature end of JPEG file") and leaves the rest of the
     image uniform, which would become free space in a map; Pillow's full decode refuses it. A
     format Pillow does not know is left to OpenCV."""
     from PIL import Image, UnidentifiedImageError
+    Image.MAX_IMAGE_PIXELS = None   # the budget below, from the header, instead of Pillow's warning
     try:
         with Image.open(path) as im:
+            check_pixel_budget(path, *im.size)
             im.load()
     except UnidentifiedImageError:
         return
@@ -210,7 +248,7 @@ def _check_complete(path):
 def read_top_view(path) -> TopView:
     """The image at `path` (any format OpenCV or GDAL reads); ImageError names the problem."""
     if not os.path.isfile(path):
-        raise ImageError(f"{path}: no such file")
+        raise ImageError(f"{path}: {not_a_file(path)}")
     view = _read_with_gdal(path)
     if view is None:
         _check_complete(path)
