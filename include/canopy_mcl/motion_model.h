@@ -46,6 +46,12 @@ void validate(const MotionParams& p);
 // Smallest signed difference a - b, in (-pi, pi].
 double angleDiff(double a, double b);
 
+// Whether odometry moved farther between two readings `seconds` apart than a robot driving at
+// `max_speed` m/s could (with a metre's slack): an encoder reset, a simulator restarted, a
+// transform from another source. The filter would carry every particle along with it.
+bool odometryJumped(const mrpt::math::TPose2D& before, const mrpt::math::TPose2D& now, double seconds,
+                    double max_speed);
+
 class MotionModel {
  public:
   explicit MotionModel(const MotionParams& params = {});

@@ -29,6 +29,8 @@ const std::vector<NodeParamInfo> kNodeTable = {
     {"initial_cov_yy", 0.25, "m^2", true, "The start pose's variance in y."},
     {"initial_cov_aa", 0.0076, "rad^2", false, "The start pose's variance in heading (amcl: (pi/12)^2)."},
     {"use_odom_topic", false, "", false, "Odometry from nav_msgs/Odometry on odom instead of tf."},
+    {"odom_max_speed", 10.0, "m/s", false,
+     "Odometry moving faster than this between scans (plus 1 m) is a jump: warned, and a global search; 0: off."},
     {"expected_beams", int64_t{0}, "", false, "Refuse scans with another beam count; 0: any count."},
     {"scan_queue_size", int64_t{100}, "", false, "Scans queued while the filter is busy (amcl: 100, fixed)."},
 };

@@ -7,6 +7,12 @@ namespace canopy_mcl {
 
 // validate(MotionParams): localizer_params.cpp, from the parameter table.
 
+bool odometryJumped(const mrpt::math::TPose2D& before, const mrpt::math::TPose2D& now, double seconds,
+                    double max_speed) {
+  if (!(max_speed > 0)) return false;  // the check off
+  return std::hypot(now.x - before.x, now.y - before.y) > max_speed * std::max(0.0, seconds) + 1.0;
+}
+
 double angleDiff(double a, double b) {
   double d = a - b;
   if (std::abs(d) <= 3 * M_PI) {  // the usual case (angles already wrapped): no division

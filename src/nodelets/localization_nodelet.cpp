@@ -161,6 +161,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     save_pose_rate_ = readNodeParam<double>(pnh, "save_pose_rate");
     gui_publish_rate_ = readNodeParam<double>(pnh, "gui_publish_rate");
     expected_beams_ = readNodeParam<int>(pnh, "expected_beams");  // 0: any count
+    odom_max_speed_ = readNodeParam<double>(pnh, "odom_max_speed");
     scan_queue_size_ = readNodeParam<int>(pnh, "scan_queue_size");
     if (scan_queue_size_ < 1) {
       NODELET_ERROR("~scan_queue_size must be >= 1, got %d; using 100", scan_queue_size_);
@@ -245,6 +246,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     have_map_ = true;
     last_map_ = boost::make_shared<nav_msgs::OccupancyGrid>(map);  // for a reconfigure
     last_stamp_ = ros::Time(0);
+    last_odom_seen_.reset();
     return true;
   }
 
@@ -398,6 +400,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
       force_update_ = false;  // the next scan is the new filter's odometry reference
     }
     last_stamp_ = ros::Time(0);
+    last_odom_seen_.reset();
     last_seq_ = 0;  // a replay numbers its messages afresh: not lost scans
     NODELET_WARN("time went backwards (%.3f -> %.3f): filter restarted (%s)", last_arrival_.toSec(),
                  stamp.toSec(), from_pose ? "~initial_pose_x/y/a" : "global localization");
@@ -438,6 +441,14 @@ class LocalizationNodelet : public nodelet::Nodelet {
       return;
     }
     scan.mounting = *mounting;
+    if (last_odom_seen_ && odometryJumped(last_odom_seen_->second, *odom,
+                                          (msg->header.stamp - last_odom_seen_->first).toSec(), odom_max_speed_)) {
+      NODELET_WARN("odometry jumped %.1f m in %.2f s (faster than ~odom_max_speed %.1f m/s): global localization",
+                   std::hypot(odom->x - last_odom_seen_->second.x, odom->y - last_odom_seen_->second.y),
+                   (msg->header.stamp - last_odom_seen_->first).toSec(), odom_max_speed_);
+      localizer_->globalLocalization();
+    }
+    last_odom_seen_ = std::make_pair(msg->header.stamp, *odom);
     UpdateReport r;
     try {
       r = localizer_->update(*odom, scan, force_update_);
@@ -634,6 +645,8 @@ class LocalizationNodelet : public nodelet::Nodelet {
   PoseEstimate last_estimate_;  // the last published one: FilterStats between publications
   int scan_queue_size_ = 100;
   int expected_beams_ = 0;
+  double odom_max_speed_ = 10.0;
+  std::optional<std::pair<ros::Time, mrpt::math::TPose2D>> last_odom_seen_;  // the last scan's odometry
   std::string last_refusal_;  // the core's last reason to ignore a scan, and when it was said
   ros::WallTime last_refusal_time_;
   ros::Time last_stamp_, last_arrival_;  // of the last scan updated on, and of the last arrived

@@ -396,3 +396,12 @@ TEST(LikelihoodField, SelectBeamsSkipsInvalidAndKeepsAtMostMaxBeams) {
   EXPECT_THROW(LikelihoodField(buildCanopyMap(cv::Mat(10, 10, CV_8UC1, cv::Scalar(0)), 0.1)),
                std::invalid_argument);
 }
+
+TEST(MotionModel, AnOdometryJumpIsFartherThanTheRobotCanDrive) {
+  const TPose2D at(10, 5, 0);
+  EXPECT_FALSE(odometryJumped(at, TPose2D(10.5, 5, 0), 0.1, 10.0));    // 5 m/s
+  EXPECT_FALSE(odometryJumped(at, TPose2D(12.5, 5, 0), 0.2, 10.0));    // within the metre's slack
+  EXPECT_TRUE(odometryJumped(at, TPose2D(1010, 5, 0), 0.1, 10.0));     // 1 km in a tenth of a second
+  EXPECT_TRUE(odometryJumped(at, TPose2D(10, 7, 0), -1.0, 10.0));      // time going back: no distance allowed
+  EXPECT_FALSE(odometryJumped(at, TPose2D(1010, 5, 0), 0.1, 0.0));     // the check off
+}

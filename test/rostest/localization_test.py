@@ -331,6 +331,11 @@ class LocalizationPipelineTest(unittest.TestCase):
         time.sleep(1.0)
         self.assertTrue(any("origin and resolution must be finite" in m for m in said(logged)), said(logged))
         self.assertTrue(good_scan_updates(), "no update after a map with a NaN origin")
+        # odometry jumping 1 km (a reset encoder): said, and the filter searches again
+        logged = len(self.log)
+        start = start + np.array([1000.0, 0.0])
+        self.assertTrue(good_scan_updates(), "no update after an odometry jump")
+        self.assertTrue(any("odometry jumped" in m and "global localization" in m for m in said(logged)), said(logged))
 
 
 if __name__ == "__main__":
