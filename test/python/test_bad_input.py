@@ -214,6 +214,21 @@ def test_a_node_prints_its_help_without_a_master():
     assert p.returncode == 0 and "usage: play_experiment" in p.stdout, p.stderr[-500:]
 
 
+def test_ctrl_c_ends_a_tool_in_one_line_and_leaves_no_partial_output(inputs, tmp_path):
+    import signal
+    import time
+    d, jpg = inputs
+    out = tmp_path / "e"
+    proc = subprocess.Popen(["/usr/bin/python3", os.path.join(SCRIPTS, "run_experiment"), "--map-image", jpg,
+                             "--tracking-image", jpg, "--resolution", "0.026", "--trajectory", "wide_passage",
+                             "--out", out], stderr=subprocess.PIPE, text=True, env={**os.environ, **NO_MASTER})
+    time.sleep(8)   # into the experiment's work
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "run_experiment: interrupted" in err and "Traceback" not in err, err[-500:]
+    assert not out.exists()
+
+
 def test_a_campaign_folder_is_claimed_once_and_resumes_by_the_parsed_config(tmp_path):
     config = tmp_path / "campaign.yaml"
     config.write_text("name: t\npairs: [{orchard: o}]\norchards: [{name: o}]\ntrajectories: [wide_passage]\n")

@@ -103,3 +103,6 @@ def run(tool, main, argv=None):
     except (ValueError, OSError, RuntimeError) as e:  # bad input, files, requests the core cannot meet
         print(f"{tool}: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:   # Ctrl-C: what is complete stays (outputs are written whole or not at all)
+        print(f"{tool}: interrupted", file=sys.stderr)
+        return 130
