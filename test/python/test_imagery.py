@@ -57,6 +57,18 @@ def test_a_crs_without_ground_scale_asks_for_the_resolution(tmp_path, write_geot
         resolution_of(view)
 
 
+@pytest.mark.parametrize("epsg, geotransform, reason", [
+    (32633, (600000.0, 0.2, 0.05, 4500000.0, 0, -0.2), "the geotransform is sheared"),
+    (32633, (600000.0, 0.2, 0, 4500000.0, 0, -0.25), "its pixels are not square (0.2 x 0.25 CRS units)"),
+    (4326, (600000.0, 0.2, 0, 4500000.0, 0, -0.2), "is geographic, but its pixels would be 0.2 degrees wide"),
+])
+def test_a_geotransform_without_one_ground_scale_is_named(tmp_path, write_geotiff, epsg, geotransform, reason):
+    view = read_top_view(write_geotiff(tmp_path / "odd.tif", orchard_rgb(), epsg, geotransform))
+    assert view.resolution is None and reason in view.scale_source
+    with pytest.raises(ImageError, match="carries no ground scale"):
+        resolution_of(view)
+
+
 def test_sixteen_bit_bands_keep_their_ratios_and_nodata_does_not_stretch_them(tmp_path, write_geotiff):
     # A 12-bit camera's values in 16-bit samples, the parcel's outside at 65535: one factor for
     # all bands, so green against red (the vegetation index) is what the 8-bit image shows.

@@ -55,6 +55,10 @@ def _centre_latitude(dataset, srs):
     return lat
 
 
+SQUARE_TOLERANCE = 0.02        # pixels this close to square (and axes to perpendicular) are square
+MAX_DEGREES_PER_PIXEL = 0.01   # about a kilometre: no top view of an orchard is that coarse
+
+
 def ground_resolution(dataset):
     """(metres per pixel, description) of a GDAL dataset, or ImageError saying why there is no
     usable scale. Projected CRSs in linear units (metres, feet, ...) are taken as ground metres,
@@ -70,8 +74,19 @@ def ground_resolution(dataset):
     px_x, px_y = math.hypot(gt[1], gt[4]), math.hypot(gt[2], gt[5])
     if not (px_x > 0 and px_y > 0):
         raise ImageError(f"{name}: the geotransform has a zero pixel size")
+    # the maps are of square pixels: a sheared or stretched grid has no one scale
+    if abs(gt[1] * gt[2] + gt[4] * gt[5]) > SQUARE_TOLERANCE * px_x * px_y:
+        raise ImageError(f"{name}: the geotransform is sheared (its pixel axes are not perpendicular): resample it "
+                         "onto a north-up grid first (gdalwarp)")
+    if abs(px_x / px_y - 1) > SQUARE_TOLERANCE:
+        raise ImageError(f"{name}: its pixels are not square ({px_x:.4g} x {px_y:.4g} CRS units): resample it "
+                         f"first (gdalwarp -tr {min(px_x, px_y):.4g} {min(px_x, px_y):.4g})")
     crs = srs.GetName() or "unnamed CRS"
     if srs.IsGeographic():
+        degrees = max(px_x, px_y) * srs.GetAngularUnits() * 180.0 / math.pi
+        if degrees > MAX_DEGREES_PER_PIXEL:
+            raise ImageError(f"{name}: its CRS ({crs}) is geographic, but its pixels would be {degrees:.3g} degrees "
+                             "wide (kilometres): are the geotransform's numbers metres of another CRS?")
         lat = _centre_latitude(dataset, srs)
         m_lat, m_lon = metres_per_degree(lat)
         unit = srs.GetAngularUnits() * 180.0 / math.pi     # degrees per CRS unit
