@@ -150,3 +150,19 @@ def test_a_colour_tables_mask_band_marks_the_valid_area(tmp_path, write_geotiff)
     ds = None
     view = read_top_view(path)
     assert (view.valid[:, :8] == 0).all() and (view.valid[:, 8:] == 255).all()
+
+
+def test_bands_that_are_not_named_colours_are_refused_unless_they_are_three(tmp_path, write_geotiff):
+    gt = (600000.0, 0.2, 0, 4500000.0, 0, -0.2)
+    rgb = orchard_rgb()
+    nir_first = np.concatenate([rgb[1:2], rgb])   # four bands without colours (PHOTOMETRIC=MINISBLACK): NIR, R, G, B
+    untagged = [gdal.GCI_GrayIndex] + [gdal.GCI_Undefined] * 3
+    with pytest.raises(ImageError, match=r"4 band\(s\) \(gray, undefined, undefined, undefined\) without red"):
+        read_top_view(write_geotiff(tmp_path / "nir.tif", nir_first, 32633, gt, interp=untagged))
+    with pytest.raises(ImageError, match="1 band"):
+        read_top_view(write_geotiff(tmp_path / "grey.tif", rgb[:1], 32633, gt))
+    tagged = write_geotiff(tmp_path / "tagged.tif", nir_first, 32633, gt,
+                           interp=[gdal.GCI_Undefined, gdal.GCI_RedBand, gdal.GCI_GreenBand, gdal.GCI_BlueBand])
+    np.testing.assert_array_equal(read_top_view(tagged).bgr[..., ::-1], np.moveaxis(rgb, 0, -1))
+    three = read_top_view(write_geotiff(tmp_path / "three.tif", rgb, 32633, gt, interp=untagged[:3]))
+    np.testing.assert_array_equal(three.bgr[..., ::-1], np.moveaxis(rgb, 0, -1))   # untagged three: R, G, B

@@ -195,10 +195,12 @@ def _read_with_gdal(path):
     colour = {k: i for i, k in enumerate(interp) if k in ("red", "green", "blue")}
     if len(colour) == 3:
         order = [colour["blue"], colour["green"], colour["red"]]
-    elif len(data) >= 3:
-        order = [2, 1, 0]
-    else:
-        order = [0, 0, 0]
+    elif len(data) == 3 or (len(data) == 4 and interp[3] == "alpha"):
+        order = [2, 1, 0]   # untagged bands in the usual order: red, green, blue
+    else:   # a grey band, or more bands than colours (near-infrared first?): which are the colours?
+        raise ImageError(f"{path}: {len(data)} band(s) ({', '.join(interp)}) without red, green and blue among them: "
+                         "the canopy extraction weighs colours; tag the bands' colour interpretation "
+                         "(gdal_edit.py -colorinterp_N red|green|blue) or export an RGB image")
     if "alpha" in interp:
         valid &= data[interp.index("alpha")] > 0
     nodata = [b.GetNoDataValue() for b in bands]
