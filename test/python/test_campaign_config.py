@@ -126,6 +126,9 @@ def test_a_heading_and_parameters_that_disagree_are_refused():
     (dict(orchards=[{"name": "a", "spec": {"rows": 100000, "trees_per_row": 100000}}]),
      "rows x trees_per_row = 100000 x 100000 planting positions, over the limit of 100000"),
     (dict(seed=-5), "config.seed: must be >= 0, got -5"),
+    (dict(name=[["a"] * 3] * 3), "config.name: expected a name, got a list"),
+    (dict(heading=["full"]), "heading: expected a name, got a list"),
+    (dict(noise=[{"name": {"a": 1}}]), "noise[0].name: expected a name, got a dict"),
     (dict(seed=2**64 + 4), "config.seed: must be <= "),
 ])
 def test_mistakes_are_named(change, message):

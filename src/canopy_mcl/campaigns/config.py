@@ -95,6 +95,14 @@ def _list(value, where, nonempty=True):
     return value
 
 
+def _text(value, where):
+    """A name or path given as text (numbers are taken as text); a list or mapping is refused
+    before it is turned into text, since YAML aliases can nest one into gigabytes."""
+    if isinstance(value, (dict, list)) or value is None:
+        raise CampaignError(f"{where}: expected a name, got {'nothing' if value is None else 'a ' + type(value).__name__}")
+    return str(value)
+
+
 def _names(value, where):
     """A non-empty list of plain names, each once (a list or mapping in it is refused before it is
     turned into text: YAML aliases can nest one into gigabytes)."""
@@ -168,7 +176,7 @@ def parse(data, base_dir=".") -> Campaign:
             OrchardSpec(**spec).validate()
         except (TypeError, ValueError) as e:
             raise CampaignError(f"{where}.spec: {e}") from None
-        orchards.append(Orchard(str(o["name"]), _number(o, "seed", where, int, default=1),
+        orchards.append(Orchard(_text(o["name"], f"{where}.name"), _number(o, "seed", where, int, default=1),
                                 _number(o, "snapshots", where, int, 2, default=4), dict(spec)))
     _unique([o.name for o in orchards], "orchards")
     by_name = {o.name: o for o in orchards}
@@ -189,12 +197,12 @@ def parse(data, base_dir=".") -> Campaign:
                 if k >= o.snapshots:
                     raise CampaignError(f"{where}.{key}: snapshot {k}, but orchard '{o.name}' has "
                                         f"{o.snapshots} (0-{o.snapshots - 1})")
-            pairs.append(Pair(str(p.get("name", f"{o.name}_{m}-{t}")), orchard=o.name, map=m, tracking=t))
+            pairs.append(Pair(_text(p.get("name", f"{o.name}_{m}-{t}"), f"{where}.name"), orchard=o.name, map=m, tracking=t))
         else:
             _keys(p, PAIR_KEYS, where, required=("map_image", "tracking_image"))
             images = {}
             for key in ("map_image", "tracking_image"):
-                path = os.path.join(base_dir, os.path.expanduser(str(p[key])))
+                path = os.path.join(base_dir, os.path.expanduser(_text(p[key], f"{where}.{key}")))
                 if not os.path.isfile(path):
                     raise CampaignError(f"{where}.{key}: {path}: no such file")
                 images[key] = os.path.abspath(path)
@@ -208,7 +216,7 @@ def parse(data, base_dir=".") -> Campaign:
                 except ImageError as e:
                     raise CampaignError(f"{where}.resolution: not given, and the map image gives none: {e}") from None
             name = p.get("name", os.path.splitext(os.path.basename(images["tracking_image"]))[0])
-            pairs.append(Pair(str(name), resolution=res, **images))
+            pairs.append(Pair(_text(name, f"{where}.name"), resolution=res, **images))
     _unique([p.name for p in pairs], "pairs")
     trajectories = _names(d["trajectories"], "trajectories")
     for i, t in enumerate(trajectories):
@@ -220,7 +228,7 @@ def parse(data, base_dir=".") -> Campaign:
         _keys(_mapping(n, where), NOISE_KEYS, where, required=("name",))
         values = {k: _number(n, k, where) for k in n if k != "name"}
         try:
-            noise.append(Noise(str(n["name"]), NoiseModel(**values)))
+            noise.append(Noise(_text(n["name"], f"{where}.name"), NoiseModel(**values)))
         except ValueError as e:
             raise CampaignError(f"{where}: {e}") from None
     _unique([n.name for n in noise], "noise")
@@ -231,7 +239,7 @@ def parse(data, base_dir=".") -> Campaign:
     params = _mapping(d.get("params", {}), "params")
     if params:
         _check_params(params)
-    heading = d.get("heading", "narrow")
+    heading = _text(d.get("heading", "narrow"), "heading")
     from canopy_mcl.localization import parameters
     if heading not in parameters.HEADINGS:
         raise CampaignError(f"heading: unknown heading range '{heading}' (known: {', '.join(parameters.HEADINGS)})")
@@ -239,7 +247,7 @@ def parse(data, base_dir=".") -> Campaign:
         params = parameters.with_heading(params, heading) if "heading" in d else params
     except ValueError as e:
         raise CampaignError(f"heading: {e}") from None
-    vehicle = d.get("vehicle", "omni")
+    vehicle = _text(d.get("vehicle", "omni"), "vehicle")
     if vehicle not in parameters.VEHICLE_MODELS:
         raise CampaignError(f"vehicle: unknown vehicle '{vehicle}' (known: {', '.join(parameters.VEHICLE_MODELS)})")
     params = parameters.with_vehicle(params, vehicle) if "vehicle" in d else params
@@ -253,7 +261,7 @@ def parse(data, base_dir=".") -> Campaign:
     seed = _number(d, "seed", "config", int, 0, 1)
     if seed > MAX_SEED - repetitions:
         raise CampaignError(f"config.seed: must be <= {MAX_SEED - repetitions} (each repetition adds one), got {seed}")
-    return Campaign(name=str(d.get("name", "campaign")), orchards=orchards, pairs=pairs,
+    return Campaign(name=_text(d.get("name", "campaign"), "config.name"), orchards=orchards, pairs=pairs,
                     trajectories=trajectories, noise=noise, instances=instances,
                     repetitions=repetitions, seed=seed,
                     time_limit=_number(d, "time_limit", "config", float, 1.0, 600.0),
@@ -266,7 +274,7 @@ def _camera(d, instances, base_dir):
     """camera, the flight profile's fields (None for ortho) and the front end's planes, as
     run_experiment's --camera, --flight, --canopy-height and --canopy-relief take them."""
     from canopy_mcl.experiments.camera_flight import FlightProfile, relief_planes
-    camera = d.get("camera", "ortho")
+    camera = _text(d.get("camera", "ortho"), "camera")
     if camera not in CAMERAS:
         raise CampaignError(f"camera: unknown camera '{camera}' (known: {', '.join(CAMERAS)})")
     given = [k for k in ("flight", "canopy_height", "canopy_relief") if k in d]
