@@ -103,7 +103,7 @@ def main(argv=None):
     args = parse_args(argv)
     import cv2
     from canopy_mcl.campaigns.config import load
-    from canopy_mcl.campaigns.runner import _planned, contexts, prepare_orchards
+    from canopy_mcl.campaigns.runner import contexts, planned_trajectories, prepare_orchards
     from canopy_mcl.experiments import metrics
     from canopy_mcl.experiments.runner import prepare_scene
     from canopy_mcl.perception.imagery import read_top_view
@@ -127,7 +127,7 @@ def main(argv=None):
         scene = prepare_scene(map_view.bgr, tracking_view.bgr, images[p.name][2], seed=ctx.scene_seed,
                               map_valid=map_view.valid, tracking_valid=tracking_view.valid)
         scene.map_bgr = map_view.bgr
-        trajectories = _planned(ctx, scene, list(c.trajectories))
+        trajectories = planned_trajectories(ctx, scene, list(c.trajectories))
         for name in c.trajectories:
             errors = registration_errors(c, ctx, scene, trajectories[name], args.every, band)
             filt = filter_figures(c, args.dir, p.name, name)

@@ -190,7 +190,7 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
         map_view, tracking_view = read_top_view(map_image), read_top_view(tracking_image)
         scene = prepare_scene(map_view.bgr, tracking_view.bgr, res, seed=ctx.scene_seed,
                               map_valid=map_view.valid, tracking_valid=tracking_view.valid)
-        trajectories = _planned(ctx, scene, trajectory_names)
+        trajectories = planned_trajectories(ctx, scene, trajectory_names)
         if unrendered:   # each trajectory's frames kept as rendered: a resume renders the rest
             from canopy_mcl.experiments.camera_flight import FlightCamera, FlightProfile
             flight = FlightCamera(scene.tracking_aligned, scene.scan_masks["canopies"], scene.resolution,
@@ -257,7 +257,7 @@ def _load_frames(path, steps):
     return [ranges[k] if arrived[k] else None for k in range(steps)]
 
 
-def _planned(ctx: RunContext, scene, trajectory_names):
+def planned_trajectories(ctx: RunContext, scene, trajectory_names):
     """{name: Trajectory} on the scene's map. The plans depend on the map image alone (its
     canopies, rows and traversal cost), so the pairs that share a map image share them: planned
     once, kept in plans/ (planning is about 60 % of preparing a pair of the default campaign)."""
