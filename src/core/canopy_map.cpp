@@ -96,6 +96,31 @@ void writeMapServerFiles(const CanopyMap& map, const std::string& prefix) {
   writeWholeFiles({{pgm, std::string(image.begin(), image.end())}, {yaml, out.str()}});
 }
 
+namespace {
+
+// As map_server reads the pixels, then as amcl takes its cells (0 free, 100 occupied, any other
+// value unknown): trinary and scale alike (scale's values between are neither), raw the pixel
+// itself as the cell's value.
+cv::Mat cellsOfPixels(const cv::Mat& raw, bool raw_mode, bool negate, double occ, double free) {
+  cv::Mat cells(raw.size(), CV_8UC1);
+  for (int r = 0; r < raw.rows; ++r) {
+    const uint8_t* in = raw.ptr<uint8_t>(r);
+    uint8_t* o = cells.ptr<uint8_t>(r);
+    for (int c = 0; c < raw.cols; ++c) {
+      const int value = negate ? 255 - in[c] : in[c];
+      if (raw_mode) {
+        o[c] = value == 100 ? kMapOutline : value == 0 ? kMapFree : kMapInterior;
+        continue;
+      }
+      const double p = (255 - value) / 255.0;  // the occupancy probability map_server computes
+      o[c] = p > occ ? kMapOutline : p < free ? kMapFree : kMapInterior;
+    }
+  }
+  return cells;
+}
+
+}  // namespace
+
 CanopyMap loadMapServerFiles(const std::string& yaml_path) {
   YAML::Node doc;
   try {
@@ -162,23 +187,7 @@ CanopyMap loadMapServerFiles(const std::string& yaml_path) {
   }
   const cv::Mat raw = cv::imread(image, cv::IMREAD_GRAYSCALE);
   if (raw.empty()) throw FileError(yaml_path + ": cannot read map image " + image);
-  // As map_server reads the pixels, then as amcl takes its cells (0 free, 100 occupied, any other
-  // value unknown): trinary and scale alike (scale's values between are neither), raw the pixel
-  // itself as the cell's value.
-  map.image = cv::Mat(raw.size(), CV_8UC1);
-  for (int r = 0; r < raw.rows; ++r) {
-    const uint8_t* in = raw.ptr<uint8_t>(r);
-    uint8_t* o = map.image.ptr<uint8_t>(r);
-    for (int c = 0; c < raw.cols; ++c) {
-      const int value = negate ? 255 - in[c] : in[c];
-      if (mode == "raw") {
-        o[c] = value == 100 ? kMapOutline : value == 0 ? kMapFree : kMapInterior;
-        continue;
-      }
-      const double p = (255 - value) / 255.0;  // the occupancy probability map_server computes
-      o[c] = p > occ ? kMapOutline : p < free ? kMapFree : kMapInterior;
-    }
-  }
+  map.image = cellsOfPixels(raw, mode == "raw", negate, occ, free);
   return map;
 }
 

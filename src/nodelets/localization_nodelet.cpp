@@ -441,14 +441,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
       return;
     }
     scan.mounting = *mounting;
-    if (last_odom_seen_ && odometryJumped(last_odom_seen_->second, *odom,
-                                          (msg->header.stamp - last_odom_seen_->first).toSec(), odom_max_speed_)) {
-      NODELET_WARN("odometry jumped %.1f m in %.2f s (faster than ~odom_max_speed %.1f m/s): global localization",
-                   std::hypot(odom->x - last_odom_seen_->second.x, odom->y - last_odom_seen_->second.y),
-                   (msg->header.stamp - last_odom_seen_->first).toSec(), odom_max_speed_);
-      localizer_->globalLocalization();
-    }
-    last_odom_seen_ = std::make_pair(msg->header.stamp, *odom);
+    searchAgainIfOdometryJumped(msg->header.stamp, *odom);
     UpdateReport r;
     try {
       r = localizer_->update(*odom, scan, force_update_);
@@ -486,6 +479,20 @@ class LocalizationNodelet : public nodelet::Nodelet {
       snapshot_published_ = have_map_to_odom_;
     }
     if (r.updated) publishStats(msg->header.stamp, last_estimate_, r);  // every update: the held estimate's flag
+  }
+
+  // Odometry that moved farther since the last scan than the robot can drive: a global search.
+  void searchAgainIfOdometryJumped(const ros::Time& stamp, const mrpt::math::TPose2D& odom) {
+    if (last_odom_seen_) {
+      const auto& [then, before] = *last_odom_seen_;
+      const double seconds = (stamp - then).toSec();
+      if (odometryJumped(before, odom, seconds, odom_max_speed_)) {
+        NODELET_WARN("odometry jumped %.1f m in %.2f s (faster than ~odom_max_speed %.1f m/s): global localization",
+                     std::hypot(odom.x - before.x, odom.y - before.y), seconds, odom_max_speed_);
+        localizer_->globalLocalization();
+      }
+    }
+    last_odom_seen_ = std::make_pair(stamp, odom);
   }
 
   // A line when the estimate becomes trusted (converged) or stops being trusted.
