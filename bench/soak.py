@@ -3,7 +3,9 @@
 virtual scan, localization), on a flight bag played with `rosbag play --loop` for a given time.
 Every --every seconds the manager's resident memory (VmRSS) and CPU time (utime + stime) are
 sampled from /proc, with the filter updates, lost and dropped scans of the interval (from
-~filter_stats). Written: soak.csv (one row per sample), soak.png (RSS and CPU over time) and
+~filter_stats). Every --fuzz-every seconds one of the messages that once killed the manager
+goes in (FUZZ, in turn): the manager must live, and the filter must report itself converged
+again within --recover seconds. Written: soak.csv (one row per sample), soak.png (RSS and CPU over time) and
 soak.json (the summary: the RSS growth in MB/h from the first sample to the last, the least-
 squares slope over the second half of the samples, where a leak shows without the allocators'
 early steps, and the median CPU share of one core).
@@ -26,6 +28,32 @@ import numpy as np
 from canopy_mcl.ros.flight import record_narrow_passage
 
 SIM_SECONDS = 30      # of the narrow passage per loop
+
+
+def fuzz_messages():
+    """(name, topic, message type, message) of each bad message the soak mixes in."""
+    import math
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    from nav_msgs.msg import OccupancyGrid
+    from sensor_msgs.msg import Image, LaserScan
+    huge = Image(height=65536, width=21845, encoding="bgr8", step=65537, data=bytes(65536))
+    wide = PoseWithCovarianceStamped()
+    wide.header.frame_id = "map"
+    wide.pose.pose.position.x = wide.pose.pose.position.y = 20.0
+    wide.pose.pose.orientation.w = 1.0
+    wide.pose.covariance = [1e16 if i in (0, 7, 35) else 0.0 for i in range(36)]
+    nan_map = OccupancyGrid()
+    nan_map.info.width, nan_map.info.height, nan_map.info.resolution = 50, 40, 0.1
+    nan_map.info.origin.position.x = float("nan")
+    nan_map.info.origin.orientation.w = 1.0
+    nan_map.data = [0] * 1990 + [100] * 10
+    flat = LaserScan(angle_min=-math.pi, angle_max=math.pi, angle_increment=0.0, range_min=0.1, range_max=6.5,
+                     ranges=[2.0] * 360)
+    flat.header.frame_id = "base_link"
+    return [("an image whose height x step overflows 32 bits", "/uav/image", Image, huge),
+            ("an initial pose of covariance 1e16", "/initialpose", PoseWithCovarianceStamped, wide),
+            ("a map with a NaN origin", "/map", OccupancyGrid, nan_map),
+            ("a scan with angle_increment 0", "/scan", LaserScan, flat)]
 
 
 def free_port():
@@ -86,6 +114,8 @@ def main(argv=None):
     p.add_argument("--every", type=float, default=30.0, help="s between samples")
     p.add_argument("--frame-rate", type=float, default=10.0, help="image frames per second of the flight")
     p.add_argument("--play-rate", type=float, default=1.0, help="rosbag play -r (1: real time, as on a robot)")
+    p.add_argument("--fuzz-every", type=float, default=30.0, help="s between bad messages (0: none)")
+    p.add_argument("--recover", type=float, default=25.0, help="s the filter has to report itself converged again")
     p.add_argument("--out", required=True, help="folder for soak.csv, soak.png, soak.json")
     args = p.parse_args(argv)
     if not (args.minutes > 0 and args.every > 0 and args.minutes * 60 >= 2 * args.every):
@@ -118,12 +148,16 @@ def main(argv=None):
             import rospy
             from canopy_mcl.msg import FilterStats
             rospy.init_node("soak", anonymous=True, disable_signals=True)
-            window = {"updates": 0, "lost": 0, "dropped": 0}
+            window = {"updates": 0, "lost": 0, "dropped": 0, "converged_at": None}
 
             def on_stats(s):
                 window["updates"] += 1
                 window["lost"], window["dropped"] = s.lost_scans, getattr(s, "dropped_scans", 0)
+                if s.converged:
+                    window["converged_at"] = time.perf_counter()
             rospy.Subscriber("/localization/filter_stats", FilterStats, on_stats, queue_size=100)
+            fuzz = [(name, rospy.Publisher(topic, kind, queue_size=1), msg) for name, topic, kind, msg in fuzz_messages()]
+            fuzzed = []   # (name, s after which the filter said converged again, or None)
 
             play = subprocess.Popen(["rosbag", "play", "--clock", "--loop", "-q", "-r", str(args.play_rate), flight],
                                     env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
@@ -135,11 +169,26 @@ def main(argv=None):
             last_t, last_cpu = 0.0, cpu0
             print(f"soak: {args.minutes:g} min, a sample every {args.every:g} s (manager pid {pid}, "
                   f"RSS {rss0:.1f} MB at start)", flush=True)
+            pending = None   # the last bad message: (name, when sent)
+            next_fuzz = args.fuzz_every if args.fuzz_every > 0 else float("inf")
             while True:
                 next_t = (len(rows) + 1) * args.every
                 if next_t > args.minutes * 60 + 1e-6:
                     break
-                time.sleep(max(0.0, t0 + next_t - time.perf_counter()))
+                while time.perf_counter() - t0 < next_t:   # bad messages between the samples
+                    now = time.perf_counter()
+                    if pending and (window["converged_at"] or 0) > pending[1]:
+                        fuzzed.append((pending[0], round(window["converged_at"] - pending[1], 1)))
+                        pending = None
+                    elif pending and now - pending[1] > args.recover:
+                        fuzzed.append((pending[0], None))
+                        pending = None
+                    if pending is None and now - t0 >= next_fuzz:
+                        name, pub, msg = fuzz[len(fuzzed) % len(fuzz)]
+                        pub.publish(msg)
+                        pending = (name, time.perf_counter())
+                        next_fuzz += args.fuzz_every
+                    time.sleep(min(0.2, max(0.0, t0 + next_t - time.perf_counter())))
                 if launch.poll() is not None or play.poll() is not None:
                     raise RuntimeError(f"the pipeline or rosbag play ended early; see {log.name}")
                 t = time.perf_counter() - t0
@@ -180,15 +229,20 @@ def main(argv=None):
                "rss_slope_after_first_mb_per_h": round(slope(later), 3),
                "cpu_share_median": float(np.median([r["cpu_share"] for r in later])),
                "filter_updates": sum(r["updates"] for r in rows), "lost_scans": rows[-1]["lost_scans"],
-               "dropped_scans": rows[-1]["dropped_scans"]}
+               "dropped_scans": rows[-1]["dropped_scans"],
+               "fuzz": [{"message": n, "converged_again_after_s": t} for n, t in fuzzed],
+               "fuzz_recovered": sum(t is not None for _, t in fuzzed), "fuzz_sent": len(fuzzed)}
     with open(os.path.join(args.out, "soak.json"), "w") as f:
         json.dump(summary, f, indent=1)
     print(f"soak: RSS {rss0:.1f} MB at start, {rows[0]['rss_mb']:.1f} at the first sample, {rows[-1]['rss_mb']:.1f} at "
           f"the end: {growth:+.2f} MB/h from the first sample, {summary['rss_slope_second_half_mb_per_h']:+.2f} MB/h "
           f"over the second half; "
           f"CPU {100 * summary['cpu_share_median']:.1f} % of one core (median); {summary['filter_updates']} filter "
-          f"updates, {summary['lost_scans']} scans lost, {summary['dropped_scans']} dropped; "
-          f"{os.path.join(args.out, 'soak.png')}")
+          f"updates, {summary['lost_scans']} scans lost, {summary['dropped_scans']} dropped; bad messages: "
+          f"{summary['fuzz_recovered']} of {summary['fuzz_sent']} followed by a converged filter within "
+          f"{args.recover:g} s; {os.path.join(args.out, 'soak.png')}")
+    for n, t in fuzzed:
+        print(f"  {n}: {'converged again after %.1f s' % t if t is not None else 'not converged within %g s' % args.recover}")
     return 0
 
 

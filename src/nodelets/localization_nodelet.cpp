@@ -287,8 +287,10 @@ class LocalizationNodelet : public nodelet::Nodelet {
     if (!loadMap(req.map)) return true;
     const mrpt::math::TPose2D pose = toPose2D(req.initial_pose.pose.pose);
     try {
-      if (localizer_->setPose(pose, toCovariance3(req.initial_pose.pose.covariance)))
-        NODELET_WARN("set_map: the initial pose's covariance spreads wider than the map; narrowed to it");
+      if (localizer_->setPose(pose, toCovariance3(req.initial_pose.pose.covariance))) {
+        NODELET_WARN("set_map: the initial pose's covariance spreads wider than the map; global localization instead");
+        localizer_->globalLocalization();
+      }
       res.success = true;
       NODELET_INFO("set_map: a %u x %u map at %.4f m, pose (%.2f, %.2f, %.2f)", req.map.info.width,
                    req.map.info.height, req.map.info.resolution, pose.x, pose.y, pose.phi);
@@ -590,10 +592,13 @@ class LocalizationNodelet : public nodelet::Nodelet {
     }
     const mrpt::math::TPose2D pose = toPose2D(msg->pose.pose);
     try {
-      if (localizer_->setPose(pose, toCovariance3(msg->pose.covariance)))
-        NODELET_WARN("initialpose: its covariance spreads wider than the map; narrowed to the map's half-diagonal "
-                     "(position) and pi (heading)");
-      NODELET_INFO("initial pose set to (%.2f, %.2f, %.2f)", pose.x, pose.y, pose.phi);
+      if (localizer_->setPose(pose, toCovariance3(msg->pose.covariance))) {
+        // a pose anywhere on the map is no pose: the scan-seeded search finds it faster
+        NODELET_WARN("initialpose: its covariance spreads wider than the map; global localization instead");
+        localizer_->globalLocalization();
+      } else {
+        NODELET_INFO("initial pose set to (%.2f, %.2f, %.2f)", pose.x, pose.y, pose.phi);
+      }
       publishCloud(msg->header.stamp);
     } catch (const std::invalid_argument& e) {
       NODELET_WARN("initialpose ignored: %s", e.what());
