@@ -609,6 +609,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!localizer_) return false;
     localizer_->globalLocalization();
+    last_odom_seen_.reset();  // already searching: a jump now would only search again
     NODELET_INFO("global localization: particles spread over the free space");
     publishCloud(ros::Time::now());
     return true;
@@ -619,6 +620,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     if (!localizer_) return false;
     localizer_->restart(req.seed);
     force_update_ = false;  // the next scan is the new filter's odometry reference
+    last_odom_seen_.reset();  // a new run: its odometry may start anywhere
     NODELET_INFO("restarted with seed %llu: particles spread over the free space",
                  static_cast<unsigned long long>(req.seed));
     publishCloud(ros::Time::now());

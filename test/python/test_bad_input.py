@@ -221,7 +221,9 @@ def test_ctrl_c_ends_a_tool_in_one_line_and_leaves_no_partial_output(inputs, tmp
     out = tmp_path / "e"
     proc = subprocess.Popen(["/usr/bin/python3", os.path.join(SCRIPTS, "run_experiment"), "--map-image", jpg,
                              "--tracking-image", jpg, "--resolution", "0.026", "--trajectory", "wide_passage",
-                             "--out", out], stderr=subprocess.PIPE, text=True, env={**os.environ, **NO_MASTER})
+                             "--out", out], stderr=subprocess.PIPE, text=True, env={**os.environ, **NO_MASTER},
+                            # as from a terminal: a harness started in the background ignores SIGINT
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(8)   # into the experiment's work
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
