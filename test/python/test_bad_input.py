@@ -332,3 +332,18 @@ def test_a_map_that_cannot_be_loaded_ends_the_launch(inputs, roscore, yaml_name,
                        env=roscore, capture_output=True, text=True, timeout=90)
     assert message.format(d=d) in p.stdout + p.stderr, (p.stdout + p.stderr)[-2000:]
     assert "REQUIRED process [canopy_map" in p.stdout + p.stderr
+
+
+def test_results_of_an_earlier_version_are_replaced_and_a_user_file_among_them_is_not(tmp_path):
+    from canopy_mcl import atomic
+    from canopy_mcl.experiments.runner import check_out_dir
+    old = tmp_path / "old"   # what write_results writes, without the marker earlier versions did not write
+    (old / "canopies").mkdir(parents=True)
+    for name in ("metrics.json", "error.png", "trajectory.csv", "canopies/metrics.json", "canopies/repetition_00.csv"):
+        (old / name).write_text("{}")
+    check_out_dir(old, overwrite=True)
+    assert atomic.ours(old)
+    (old / atomic.MARKER).unlink()
+    (old / "canopies" / "notes.txt").write_text("mine")
+    with pytest.raises(atomic.NotOurs, match="canopy_mcl did not write"):
+        check_out_dir(old, overwrite=True)

@@ -38,7 +38,7 @@ from canopy_mcl.experiments import metrics, noise as sensor_noise
 from canopy_mcl.ros import messages as ros_messages
 from canopy_mcl.perception.imagery import read_top_view
 from canopy_mcl.experiments.metrics import format_table
-from canopy_mcl.experiments.runner import INSTANCES, RepetitionResult, prepare_scene, write_experiment
+from canopy_mcl.experiments.runner import INSTANCES, RepetitionResult, check_out_dir, prepare_scene, write_experiment
 from canopy_mcl.ros.flight import run_from_poses
 from canopy_mcl.frames import world_to_pixel
 from canopy_mcl.msg import FilterStats
@@ -115,6 +115,7 @@ def main(argv=None):
         if g(required) in (None, ""):
             rospy.logfatal(f"play_experiment: the parameter ~{required} is required")
             return 2
+    check_out_dir(g("out"), overwrite=True)   # before the experiment, not after it
     res = float(g("resolution"))
     instances = [s.strip() for s in str(g("instances", ",".join(INSTANCES))).split(",") if s.strip()]
     bad = [s for s in instances if s not in INSTANCES]

@@ -6,6 +6,7 @@ A Scene is what is derived once from the image pair (registration, masks, maps, 
 orchard geometry, traversal cost); repetitions and trajectories reuse it.
 """
 import os
+import re
 import time
 from dataclasses import asdict, dataclass, field
 
@@ -232,7 +233,7 @@ def run_experiment(scene: Scene, trajectory, out_dir, instances=INSTANCES, repet
     tracks.geojson when the map image's georeference is given). frames: the canopies' scans from
     a camera that flies (camera_flight.frame_scans; the trunks instance is the paper's reference
     and keeps its cast scans). Returns {instance: Metrics}."""
-    _check_out(out_dir, overwrite)
+    check_out_dir(out_dir, overwrite)
     results = {}
     for instance in instances:
         reps = []
@@ -252,10 +253,34 @@ def run_experiment(scene: Scene, trajectory, out_dir, instances=INSTANCES, repet
                             georeference)
 
 
-def _check_out(out_dir, overwrite):
+_RESULT_FILES = {"metrics.json", "error.png", "trajectory.csv", "trajectory.png", "experiment.json", "tracks.geojson"}
+_REPETITION = re.compile(r"repetition_\d+\.csv")
+
+
+def _earlier_results(out_dir):
+    """Whether out_dir holds exactly what write_results writes (and nothing else): results of an
+    earlier version, which wrote no marker."""
+    for name in os.listdir(out_dir):
+        path = os.path.join(out_dir, name)
+        if os.path.islink(path):
+            return False
+        if name in INSTANCES and os.path.isdir(path):
+            if not all(n == "metrics.json" or _REPETITION.fullmatch(n) for n in os.listdir(path)):
+                return False
+        elif name not in _RESULT_FILES or not os.path.isfile(path):
+            return False
+    return os.path.isfile(os.path.join(out_dir, "metrics.json"))
+
+
+def check_out_dir(out_dir, overwrite):
+    """ExperimentError or atomic.NotOurs when out_dir cannot take an experiment's results: it
+    holds results and overwrite is off, or it holds what the tools did not write."""
     out_dir = os.path.abspath(out_dir)
     if os.path.isdir(out_dir) and os.listdir(out_dir) and not overwrite:
         raise ExperimentError(f"{out_dir} already holds results (use --overwrite to replace them)")
+    if not atomic.ours(out_dir) and os.path.isdir(out_dir) and not os.path.islink(out_dir) and _earlier_results(out_dir):
+        with open(os.path.join(out_dir, atomic.MARKER), "w") as f:   # an earlier version's results: ours
+            f.write("results of an earlier version\n")
     atomic.require_ours(out_dir)   # --overwrite replaces only what the tools wrote
 
 
@@ -283,7 +308,7 @@ def write_results(out_dir, results, title="", overwrite=False, extra=None, geore
     georeference (perception.georeference), tracks.geojson into out_dir, atomically: built in a
     sibling temporary folder (`extra(folder)` adds more), then renamed. Returns {instance: Metrics}."""
     out_dir = os.path.abspath(out_dir)
-    _check_out(out_dir, overwrite)
+    check_out_dir(out_dir, overwrite)
     with atomic.folder(out_dir) as work:
         all_metrics = {}
         for instance, reps in results.items():
