@@ -94,6 +94,20 @@ class LocalizationPipelineTest(unittest.TestCase):
         time.sleep(0.03)
 
     @classmethod
+    def odometry_step(cls, xy):
+        """The clock a step on, and the odometry at xy then (no image: the test sends the scans)."""
+        cls.now += 1.0 / RATE
+        cls.tick()
+        t = TransformStamped()
+        t.header.stamp = rospy.Time.from_sec(cls.now)
+        t.header.frame_id, t.child_frame_id = "odom", "base_link"
+        t.transform.translation.x, t.transform.translation.y = xy
+        t.transform.rotation.w = 1.0
+        cls.tf_pub.publish(TFMessage(transforms=[t]))
+        time.sleep(0.05)
+        return t.header.stamp
+
+    @classmethod
     def drive(cls):
         rows = cls.gt["orchard"]["rows"]
         start_a, dir_a, length = aisle(cls.gt, rows // 2 - 1)
@@ -227,16 +241,8 @@ class LocalizationPipelineTest(unittest.TestCase):
 
         def step():
             nonlocal s
-            cls.now += 1.0 / RATE
             s += 0.05
-            self.tick()
-            t = TransformStamped()
-            t.header.stamp = rospy.Time.from_sec(cls.now)
-            t.header.frame_id, t.child_frame_id = "odom", "base_link"
-            t.transform.translation.x, t.transform.translation.y = start + direction * s
-            t.transform.rotation.w = 1.0
-            cls.tf_pub.publish(TFMessage(transforms=[t]))
-            time.sleep(0.05)
+            self.odometry_step(start + direction * s)
 
         def scan(beams=360, increment=2 * math.pi / 360, ahead=0.0, value=2.0):
             msg = LaserScan(angle_min=-math.pi, angle_max=math.pi, angle_increment=increment, range_min=0.078,
@@ -278,21 +284,13 @@ class LocalizationPipelineTest(unittest.TestCase):
 
         def good_scan_updates():
             nonlocal s
-            cls.now += 1.0 / RATE
             s += 0.05
-            self.tick()
-            t = TransformStamped()
-            t.header.stamp = rospy.Time.from_sec(cls.now)
-            t.header.frame_id, t.child_frame_id = "odom", "base_link"
-            t.transform.translation.x, t.transform.translation.y = start + direction * s
-            t.transform.rotation.w = 1.0
-            cls.tf_pub.publish(TFMessage(transforms=[t]))
-            time.sleep(0.05)
+            stamp = self.odometry_step(start + direction * s)
             updates = len(self.stats)
             rospy.ServiceProxy("request_nomotion_update", Empty)()
             msg = LaserScan(angle_min=-math.pi, angle_max=math.pi, angle_increment=2 * math.pi / 360,
                             range_min=0.078, range_max=6.5, ranges=[2.0] * 360)
-            msg.header.stamp = t.header.stamp
+            msg.header.stamp = stamp
             msg.header.frame_id = "base_link"
             scan_pub.publish(msg)
             deadline = time.time() + 5.0
