@@ -30,7 +30,7 @@
   <arg name="use_sim_time" default="false"/>
   <arg name="rviz" default="false"/>
   <arg name="manager" default="canopy_mcl_manager"/>
-  <arg name="map_nodelet" default="true" doc="false: no CanopyMapNodelet, another node publishes map"/>
+  <arg name="map_nodelet" default="true" doc="false: no map node (canopy_map_server): another node publishes map"/>
 
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
 

@@ -24,26 +24,22 @@
   <arg name="camera_compass_frame" default="" doc="an ENU frame with the camera's under it (empty: robot_compass_frame)"/>
   <arg name="manager" default="canopy_mcl_manager"/>
   <arg name="start_manager" default="true"/>
-  <arg name="map_nodelet" default="true" doc="false: no CanopyMapNodelet, another node publishes map"/>
+  <arg name="map_nodelet" default="true" doc="false: no map node (canopy_map_server): another node publishes map"/>
 
   <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)"
         args="manager" output="screen"/>
 
   <!-- required: a map that cannot be loaded ends the launch with the error, as map_server's does.
-       A map YAML is served by the nodelet; an image by canopy_map_server, which reads it as
-       build_canopy_map does (a GeoTIFF's scale and no-data). -->
-  <node if="$(eval map_nodelet and map_yaml != '')" pkg="nodelet" type="nodelet" name="canopy_map" required="true"
-        args="load canopy_mcl/CanopyMapNodelet $(arg manager)" output="screen">
-    <param name="map_yaml" value="$(arg map_yaml)"/>
-    <param name="frame_id" value="map"/>
-    <remap from="map" to="$(arg map_topic)"/>
-    <remap from="map_metadata" to="$(arg map_topic)_metadata"/>
-  </node>
-  <node if="$(eval map_nodelet and map_yaml == '')" pkg="canopy_mcl" type="canopy_map_server" name="canopy_map"
+       A process of its own (canopy_map_server), not a nodelet in the manager: a nodelet whose
+       load fails leaves the manager to abort at shutdown. It serves a map YAML as
+       CanopyMapNodelet does, and an image as build_canopy_map reads it (a GeoTIFF's scale and
+       no-data). -->
+  <node if="$(arg map_nodelet)" pkg="canopy_mcl" type="canopy_map_server" name="canopy_map"
         required="true" output="screen">
-    <rosparam command="load" file="$(arg params)"/>
+    <rosparam if="$(eval map_yaml == '')" command="load" file="$(arg params)"/>
     <param name="image" value="$(arg map_image)"/>
-    <param if="$(eval map_resolution != '')" name="resolution" value="$(arg map_resolution)"/>
+    <param name="map_yaml" value="$(arg map_yaml)"/>
+    <param if="$(eval map_resolution != '' and map_yaml == '')" name="resolution" value="$(arg map_resolution)"/>
     <param name="frame_id" value="map"/>
     <remap from="map" to="$(arg map_topic)"/>
     <remap from="map_metadata" to="$(arg map_topic)_metadata"/>

@@ -17,6 +17,7 @@
 #include <ros/ros.h>
 #include <tf2_ros/static_transform_broadcaster.h>
 
+#include <memory>
 #include <string>
 
 #include "canopy_mcl/canopy_map.h"
@@ -66,7 +67,8 @@ class CanopyMapNodelet : public nodelet::Nodelet {
     pnh.setParam("georeference/easting", g.easting);
     pnh.setParam("georeference/northing", g.northing);
     pnh.setParam("georeference/yaw", g.yaw);
-    static_tf_.sendTransform(toTransform(g, utm_frame, frame_id_, ros::Time::now()));
+    static_tf_ = std::make_unique<tf2_ros::StaticTransformBroadcaster>();
+    static_tf_->sendTransform(toTransform(g, utm_frame, frame_id_, ros::Time::now()));
     NODELET_INFO("georeferenced: %s -> %s, the map's origin at easting %.2f, northing %.2f in %s, yaw %.4f rad",
                  utm_frame.c_str(), frame_id_.c_str(), g.easting, g.northing, g.crs.c_str(), g.yaw);
   }
@@ -80,7 +82,7 @@ class CanopyMapNodelet : public nodelet::Nodelet {
   nav_msgs::OccupancyGrid grid_;
   ros::Publisher map_pub_, meta_pub_;
   ros::ServiceServer service_;
-  tf2_ros::StaticTransformBroadcaster static_tf_;
+  std::unique_ptr<tf2_ros::StaticTransformBroadcaster> static_tf_;  // only for a georeferenced map
 };
 
 }  // namespace canopy_mcl

@@ -217,3 +217,22 @@ def test_bag_metrics_scores_a_navsatfix_ground_truth_through_the_maps_georeferen
     assert m["error_after_settling"] == pytest.approx(0.3, abs=0.01)
     tracks = json.loads((tmp_path / "m" / "tracks.geojson").read_text())
     assert {f["properties"]["track"] for f in tracks["features"]} == {"truth", "estimate"}
+
+
+def test_the_map_node_serves_a_map_yaml_with_its_origin_and_georeference(tmp_path):
+    from canopy_mcl.ros.canopy_map_server import load_grid
+    g = Georeference("EPSG:32633", 601594.8, 4568241.2, 0.0)
+    mask = np.zeros((100, 120), np.uint8)
+    mask[40:60, 50:70] = 255
+    prefix = str(tmp_path / "map")
+    built = _core.build_canopy_map(mask, 0.2, prefix, georeference=g.as_dict())
+    text = open(prefix + ".yaml").read().replace("origin: [0, 0, 0]", "origin: [1.5, -2, 0.25]")
+    open(prefix + ".yaml", "w").write(text)
+    grid, georeference, line = load_grid(prefix + ".yaml", "map")
+    assert (grid.info.width, grid.info.height) == (120, 100) and grid.info.resolution == pytest.approx(0.2)
+    o = grid.info.origin
+    assert (o.position.x, o.position.y) == (1.5, -2.0)
+    assert 2 * np.arctan2(o.orientation.z, o.orientation.w) == pytest.approx(0.25)
+    assert list(grid.data) == _core.occupancy_data(built["image"]).tolist()
+    assert georeference.crs == "EPSG:32633" and georeference.easting == pytest.approx(601594.8)
+    assert "120 x 100 cells" in line

@@ -36,9 +36,12 @@ def test_scan_and_map_topics_are_renamed_by_argument():
     assert defaults["localization"]["scan"] == "scan" and defaults["localization"]["map"] == "map"
 
 
-def test_a_map_yaml_is_served_by_the_nodelet_and_an_image_needs_no_resolution():
-    nodes = nodes_of("localization.launch", "map_yaml:=/data/map.yaml")
-    assert nodes["canopy_map"].type == "nodelet"
+def test_a_map_yaml_is_served_by_the_map_node_and_an_image_needs_no_resolution():
+    # a process of its own: a map that cannot be loaded ends it, not the nodelet manager
+    config = config_of("localization.launch", "map_yaml:=/data/map.yaml")
+    assert {n.name: n for n in config.nodes}["canopy_map"].type == "canopy_map_server"
+    assert config.params["/canopy_map/map_yaml"].value == "/data/map.yaml"
+    assert "/canopy_map/image" not in config.params
     params = config_of("localization.launch", "map_image:=/data/MAP.tif").params
     assert "/canopy_map/resolution" not in params       # a GeoTIFF's own scale, not a default
     assert "/virtual_scan/resolution" not in params     # the map's, for an orthophoto stream

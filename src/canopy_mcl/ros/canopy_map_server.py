@@ -1,10 +1,13 @@
-"""canopy_map_server: the canopy map of a top-view image, served as map_server serves a map.
+"""canopy_map_server: the canopy map of a top-view image, or a map_server YAML, served as
+map_server serves a map.
 
 The image is read as build_canopy_map reads it (perception.imagery): a GeoTIFF's ground scale and
 no-data area (no-data cells are unknown in the map), any other image with its scale given. The
 extraction is the core's, with the perception parameters (config/perception.yaml).
 
-Parameters  ~image        the top-view image (GeoTIFF, or any format OpenCV reads)
+Parameters  ~image        the top-view image (GeoTIFF, or any format OpenCV reads), or
+            ~map_yaml     a map_server YAML (ours from build_canopy_map, or map_saver's), read
+                          by the core as CanopyMapNodelet reads it
             ~resolution   its metres per pixel; unset: the GeoTIFF's georeference, or
             ~row_spacing, ~tree_spacing  the orchard's spacings (m) to calibrate it from the trees
             ~frame_id     default "map"
@@ -15,7 +18,7 @@ Parameters  ~image        the top-view image (GeoTIFF, or any format OpenCV read
 Publishes   map           nav_msgs/OccupancyGrid, latched
             map_metadata  nav_msgs/MapMetaData, latched
 Services    static_map    nav_msgs/GetMap
-An image that cannot be read or has no scale ends the node with the reason (exit status 1),
+A map that cannot be read, or an image without a scale, ends the node with the reason (exit status 1),
 as map_server does with a bad map: the launch files mark it required.
 """
 import sys
@@ -27,6 +30,7 @@ from tf2_msgs.msg import TFMessage
 
 from canopy_mcl import _core
 from canopy_mcl.experiments.runner import check_extraction
+from canopy_mcl.perception.georeference import Georeference
 from canopy_mcl.perception.imagery import ImageError, read_top_view, scale_of
 from canopy_mcl.ros.messages import georeference_tf, occupancy_grid
 
@@ -65,6 +69,16 @@ def build_grid(image, resolution=None, row_spacing=None, tree_spacing=None, fram
     return grid, view.georeference, line
 
 
+def load_grid(yaml, frame_id="map", stamp=None):
+    """(OccupancyGrid, its Georeference or None, a line saying what was served) for a map_server
+    YAML; ValueError or RuntimeError names the problem (the core's reading, as the nodelet's)."""
+    loaded = _core.load_canopy_map(yaml)
+    grid = occupancy_grid(loaded["image"], loaded["resolution"], frame_id, stamp, loaded["origin"])
+    georeference = loaded["georeference"] and Georeference.from_dict(loaded["georeference"])
+    h, w = loaded["image"].shape
+    return grid, georeference, f"canopy map: {w} x {h} cells at {loaded['resolution']:.4g} m from {yaml}"
+
+
 def publish_georeference(georeference, utm_frame, map_frame):
     """The static utm -> map transform (latched on /tf_static, as tf2_ros's static broadcaster
     does), and the georeference as ~georeference/{crs,easting,northing,yaw} for pose_to_fix."""
@@ -82,13 +96,18 @@ def main():
     for key, arg in EXTRACTION_KEYS.items():
         if rospy.has_param("~" + key):
             extraction[arg] = rospy.get_param("~" + key)
+    frame_id = rospy.get_param("~frame_id", "map")
     try:
-        image = rospy.get_param("~image", "")
-        if not image:
-            raise ImageError("~image (the top-view image to build the map from) is not set")
-        frame_id = rospy.get_param("~frame_id", "map")
-        grid, georeference, line = build_grid(image, _optional_float("~resolution"), _optional_float("~row_spacing"),
-                                              _optional_float("~tree_spacing"), frame_id, extraction)
+        image, yaml = rospy.get_param("~image", ""), rospy.get_param("~map_yaml", "")
+        if image and yaml:
+            raise ImageError(f"both ~image ({image}) and ~map_yaml ({yaml}) are set: serve one map")
+        if yaml:
+            grid, georeference, line = load_grid(yaml, frame_id, rospy.Time.now())
+        elif image:
+            grid, georeference, line = build_grid(image, _optional_float("~resolution"), _optional_float("~row_spacing"),
+                                                  _optional_float("~tree_spacing"), frame_id, extraction)
+        else:
+            raise ImageError("neither ~image (a top-view image to build the map from) nor ~map_yaml is set")
     except (ValueError, OSError, RuntimeError) as e:  # ImageError, ExperimentError: the input's
         rospy.logfatal(f"no canopy map: {e}")
         return 1

@@ -1,6 +1,8 @@
 """ROS messages of the experiment tools (play_experiment, record_flight, bag_metrics): odometry
 tf, ground truth, virtual scans, maps and image frames out; amcl_pose records back in.
 Only these tools import rospy's message modules; the rest of the package stays ROS-free."""
+import math
+
 import numpy as np
 from geometry_msgs.msg import PointStamped, PoseStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid
@@ -104,15 +106,17 @@ def laser_scan(stamp, scan, ranges, frame="base_link"):
                      ranges=np.asarray(ranges, np.float32).tolist())
 
 
-def occupancy_grid(map_image, resolution, frame, stamp=None):
-    """The map image (paper encoding) as map_server would publish it: origin at the bottom-left."""
+def occupancy_grid(map_image, resolution, frame, stamp=None, origin=(0.0, 0.0, 0.0)):
+    """The map image (paper encoding) as map_server would publish it; origin (x, y, yaw): its
+    bottom-left cell's pose in `frame`."""
     h, w = map_image.shape
     msg = OccupancyGrid()
     msg.header.frame_id = frame
     if stamp is not None:
-        msg.header.stamp = stamp
+        msg.header.stamp = msg.info.map_load_time = stamp
     msg.info.resolution, msg.info.width, msg.info.height = resolution, w, h
-    msg.info.origin.orientation.w = 1.0
+    msg.info.origin.position.x, msg.info.origin.position.y = float(origin[0]), float(origin[1])
+    msg.info.origin.orientation.z, msg.info.origin.orientation.w = math.sin(origin[2] / 2), math.cos(origin[2] / 2)
     msg.data = _core.occupancy_data(map_image).tolist()
     return msg
 
