@@ -48,6 +48,7 @@
 #include "ros_conversions.h"
 #include "reconfigure_server.h"
 #include "ros_params.h"
+#include "scan_loss.h"
 #include "tf_feed.h"
 
 namespace canopy_mcl {
@@ -363,7 +364,8 @@ class LocalizationNodelet : public nodelet::Nodelet {
     }
   }
 
-  void onScanArrival(const sensor_msgs::LaserScanConstPtr& msg) {
+  void onScanArrival(const ros::MessageEvent<sensor_msgs::LaserScan const>& event) {
+    const sensor_msgs::LaserScanConstPtr msg = event.getMessage();
     {
       std::lock_guard<std::mutex> lock(mutex_);
       const ros::Time now = ros::Time::now();
@@ -373,7 +375,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
       // order (two publishers), not a new run: onScan drops it (the filter cannot move back).
       if (!ahead && !last_arrival_.isZero() && msg->header.stamp + ros::Duration(1.0) < last_arrival_)
         restartTime(msg->header.stamp);
-      countLostScans(msg->header.seq);
+      countLostScans(event.getPublisherName(), msg->header.seq);
       if (ahead) {
         ++dropped_scans_;
         NODELET_WARN_THROTTLE(5.0, "scan at %.3f dropped: stamped %.1f s ahead of the clock (%.3f, %s); "
@@ -403,7 +405,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
     }
     last_stamp_ = ros::Time(0);
     last_odom_seen_.reset();
-    last_seq_ = 0;  // a replay numbers its messages afresh: not lost scans
+    scan_loss_.restart();  // a replay numbers its messages afresh: not lost scans
     NODELET_WARN("time went backwards (%.3f -> %.3f): filter restarted (%s)", last_arrival_.toSec(),
                  stamp.toSec(), from_pose ? "~initial_pose_x/y/a" : "global localization");
   }
@@ -546,15 +548,13 @@ class LocalizationNodelet : public nodelet::Nodelet {
     cloud_pub_.publish(cloud);
   }
 
-  // Publishers that number their messages (rospy, rosbag play of them) leave gaps in header.seq
-  // where scans were lost, usually to a full subscriber queue when the stream outruns the filter.
-  void countLostScans(uint32_t seq) {
-    if (last_seq_ != 0 && seq > last_seq_ + 1) {
-      lost_scans_ += seq - last_seq_ - 1;
-      NODELET_WARN_THROTTLE(5.0, "%u scans lost so far (gaps in header.seq): the stream outruns the "
-                            "filter; raise ~scan_queue_size or slow the stream", lost_scans_.load());
-    }
-    last_seq_ = seq;
+  void countLostScans(const std::string& publisher, uint32_t seq) {
+    const uint32_t lost = scan_loss_.lostBefore(publisher, seq);
+    if (lost == 0) return;
+    lost_scans_ += lost;
+    NODELET_WARN_THROTTLE(5.0, "%u scans lost so far (gaps in header.seq of %s's scans): the stream outruns "
+                          "the filter; raise ~scan_queue_size or slow the stream", lost_scans_.load(),
+                          publisher.c_str());
   }
 
   void publishStats(const ros::Time& stamp, const PoseEstimate& e, const UpdateReport& r) {
@@ -664,7 +664,7 @@ class LocalizationNodelet : public nodelet::Nodelet {
   std::string last_refusal_;  // the core's last reason to ignore a scan, and when it was said
   ros::WallTime last_refusal_time_;
   ros::Time last_stamp_, last_arrival_;  // of the last scan updated on, and of the last arrived
-  uint32_t last_seq_ = 0;
+  ScanLossCounter scan_loss_;
   std::atomic<uint32_t> lost_scans_{0};
   std::atomic<uint32_t> dropped_scans_{0};  // also counted by the tf filter's failure callback
   tf2::Transform map_to_odom_;
