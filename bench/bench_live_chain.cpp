@@ -10,8 +10,8 @@
 // the frame's centre; the filter tracks it on the canopy map of the whole benchmark image with
 // the default parameters. Reported: ms per frame, each stage's share of it, and the share of
 // one core at 30 frames per second. Baselines in the same run: the BGR -> HSV conversion of one
-// frame, and the chain with the whole frame extracted (arg 0; the nodelet up to commit bc40dee,
-// whose vehicle search was also at full resolution: 10 ms more per frame).
+// frame, and the chain with the whole frame extracted (arg 0: what extracting only the scan's
+// window saves).
 //
 //   bench_live_chain --image IMAGE.png [--resolution 0.026] [benchmark flags]
 #include <benchmark/benchmark.h>
@@ -89,7 +89,7 @@ static void BM_Baseline_BgrToHsv_1920x1080(benchmark::State& state) {
 BENCHMARK(BM_Baseline_BgrToHsv_1920x1080)->Unit(benchmark::kMillisecond);
 
 static void BM_LiveChain_1920x1080(benchmark::State& state) {
-  const bool whole_frame = state.range(0) == 0;  // the baseline: the nodelet up to commit bc40dee
+  const bool whole_frame = state.range(0) == 0;  // the baseline: the whole frame extracted
   LocalizerParams lp;
   Localizer loc(g_map, lp);
   loc.setPose(g_start, Eigen::Vector3d(0.01, 0.01, 0.001).asDiagonal());

@@ -132,9 +132,9 @@ class LikelihoodField {
   static constexpr int kPad = 256;
   int stride_ = 0, padded_rows_ = 0;
   // Per cell, rows from the bottom (y up): the distance to the canopies' edge in steps of
-  // max_dist / 255 (7.8 mm at the paper's 2 m, well below a map cell), one byte a cell: a
-  // 4000 x 3500 map's field is 14 MB, which stays in the CPU's cache where floats (56 MB) did
-  // not; with 20000 particles spread over the map that made the weight update 3x slower.
+  // max_dist / 255 (well below a map cell), one byte a cell: a quarter of floats' size, so a
+  // large map's field stays in the CPU's cache while a global search's particles read it all
+  // over.
   // In 2 MiB pages where the kernel allows it (madvise): a global search's particles look up
   // cells all over the field, and with 4 KiB pages most lookups also missed the TLB.
   struct FreeBytes {

@@ -446,8 +446,8 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
   // Work at about working_resolution_m whatever the image's scale. Finer pixels add cost, not
   // trees: whole blocks are averaged. Coarser pixels (0.2-0.3 m orthophotos) leave the blurs, the
   // opening and the seeds' spacing one to three pixels wide, rounded: the image is brought up
-  // to the working resolution (bilinear) and the trees taken back down to its pixels. On the
-  // shared Puglia parcels at 0.2, 0.25 and 0.3 m/px the trees then score alike (docs/perception.md).
+  // to the working resolution (bilinear) and the trees taken back down to its pixels, so that a
+  // parcel scores alike at any of the orthophotos' scales.
   if (!(metres_per_pixel > p.working_resolution_m)) {
     const int factor = workingFactor(metres_per_pixel, p.working_resolution_m);
     cv::Mat img, known;
@@ -456,9 +456,8 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
     out.scale = 1.0 / factor;
     return out;
   }
-  // At most 2.5 times finer (0.13 m reached up to 0.325 m/px; 6.25 times the pixels): a coarser
-  // image shows a crown a few pixels wide, which finer pixels do not sharpen, and a wrong
-  // --resolution (3 m/px on a 0.2 m image) asked for gigabytes.
+  // Bounded: a coarser image shows a crown a few pixels wide, which finer pixels do not sharpen,
+  // and a wrong --resolution would otherwise ask for gigabytes.
   constexpr double kMaxUpsampling = 2.5;
   const double up = std::min(metres_per_pixel / p.working_resolution_m, kMaxUpsampling);
   const cv::Size fine(static_cast<int>(std::lround(bgr.cols * up)), static_cast<int>(std::lround(bgr.rows * up)));

@@ -28,10 +28,8 @@
 
 namespace canopy_mcl::global_search {
 
-// Particles per climbed candidate: max_particles / kParticlesPerPlace candidates are climbed
-// (5000 at amcl's 20000). On 40 full-heading runs of the synthetic campaign's scenes (the first
-// scan only), 2000, 5000 and 10000 climbed candidates gave 0.88, 0.97 and 0.93 of the runs an
-// in-band rate >= 0.9 (docs/localization.md).
+// Particles per climbed candidate: max_particles / kParticlesPerPlace candidates are climbed.
+// Fewer candidates miss the truth's basin; more leave each too few particles to hold it.
 constexpr size_t kParticlesPerPlace = 4;
 // The climb's steps: half a KLD bin, halved kLevels - 1 times (to 1/32 of a bin: 16 mm, 0.3 deg
 // at amcl's bins), at most kStepsPerLevel moves at each.
@@ -43,10 +41,7 @@ constexpr int kStepsPerLevel = 8;
 // that crown, every beam a few centimetres long: a search seeded from either may never hold the
 // truth. Counting beams missed the second (all of laser_max_beams hit, so no later scan had 1.3
 // times as many). Reach misses the opposite start, a few beams that reach far before many
-// short ones; seeding again on either gain cost a quarter more CPU in the default campaign and
-// raised its error after settling (docs/localization.md). Each new seed also dilutes what the
-// search has gathered; gains of 1.3 and 2 (and keeping 3/4) measured alike within the seeds'
-// spread.
+// short ones; seeding again on either gain costs CPU and dilutes what the search has gathered.
 constexpr double kReseedGain = 1.3;
 
 // A thinned search's first settle is checked against a fresh search of the scan (at most

@@ -441,10 +441,9 @@ template <class Rng>
 TPose2D Localizer::randomFreePose(Rng& rng) const {
   // A cell uniform over the map by a multiply-shift of one 64-bit draw (uniform to 1e-12), kept
   // when the free-cell bitmap says free (uniform over the free cells; 1 / free fraction draws on
-  // average, ~1.5 on an orchard). The bitmap is 1/32 of a list of free cells: at 4000 x 3500 it
-  // stays in cache, where a 56 MB list cost a memory miss per pose. A lost filter draws ~20000
-  // poses per resampling. The position in the cell and the heading: 21-bit fields of a second
-  // draw.
+  // average). The bitmap is 1/32 of a list of free cells, so it stays in cache where a list
+  // would cost a memory miss per pose, and a lost filter draws a full set of poses per
+  // resampling. The position in the cell and the heading: 21-bit fields of a second draw.
   const uint64_t cells = static_cast<uint64_t>(map_info_.width()) * map_info_.height();
   uint64_t k;
   do k = static_cast<uint64_t>((static_cast<unsigned __int128>(rng()) * cells) >> 64);
@@ -608,8 +607,8 @@ int Localizer::skipBeams(ScanBeams& beams) const {
   if (n == 0) return 0;
   const auto& ps = filter_->m_particles;
   const std::vector<double>& w = resample_.prior;  // update() computed them
-  // The agreement is a share of the weight: every k-th particle estimates it to about 2 % at
-  // 512 of them, at a tenth of the cost of all 5000.
+  // The agreement is a share of the weight: a systematic sample of kSample particles estimates
+  // it well enough, at a fraction of the cost of all of them.
   constexpr size_t kSample = 512;
   const size_t step = std::max<size_t>(1, ps.size() / kSample);
   std::vector<double> agree(n, 0.0);
