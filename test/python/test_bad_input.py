@@ -73,6 +73,10 @@ def inputs(default_orchard, tmp_path_factory):
     thresholds = d / "thresholds.yaml"
     thresholds.write_text(f"image: {jpg}\nresolution: 0.026\norigin: [0, 0, 0]\nnegate: 0\n"
                           "occupied_thresh: 0.1\nfree_thresh: 0.9\n")
+    (d / "nan_origin.yaml").write_text(f"image: {jpg}\nresolution: 0.026\norigin: [.nan, 0, 0]\nnegate: 0\n"
+                                       "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    (d / "negate_yes.yaml").write_text(f"image: {jpg}\nresolution: 0.026\norigin: [0, 0, 0]\nnegate: yes\n"
+                                       "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
     import rosbag
     from std_msgs.msg import String
     with rosbag.Bag(str(d / "no_topics.bag"), "w") as bag:
@@ -324,9 +328,12 @@ def test_a_scan_without_an_angle_increment_is_refused():
 @pytest.mark.parametrize("yaml_name, message", [
     ("missing.yaml", "no canopy map: cannot read map YAML {d}/missing.yaml"),
     ("thresholds.yaml", "{d}/thresholds.yaml: free_thresh (0.900000) and occupied_thresh (0.100000)"),
-], ids=["missing", "free above occupied"])
+    ("nan_origin.yaml", "{d}/nan_origin.yaml: origin must be three finite numbers [x, y, yaw]"),
+    ("negate_yes.yaml", "{d}/negate_yes.yaml: negate is not a 0 or 1: 'yes'"),
+], ids=["missing", "free above occupied", "NaN origin", "negate yes"])
 def test_a_map_that_cannot_be_loaded_ends_the_launch(inputs, roscore, yaml_name, message):
     # As map_server's: the launch ends with the error instead of a pipeline waiting for a map.
+    # (roslaunch itself exits 0 when a required node dies: its behaviour, not ours to change.)
     d, _ = inputs
     p = subprocess.run(["roslaunch", "canopy_mcl", "localization.launch", f"map_yaml:={d}/{yaml_name}"],
                        env=roscore, capture_output=True, text=True, timeout=90)

@@ -161,3 +161,57 @@ def test_a_geotiff_pair_takes_its_scale_from_the_file_and_a_plain_image_must_giv
     with pytest.raises(CampaignError, match=r"pairs\[0\]\.resolution: not given, and the map image gives none"):
         parse(minimal(orchards=[], pairs=[{"map_image": "plain.jpg", "tracking_image": "map.tif"}]),
               base_dir=str(tmp_path))
+
+
+BOMB = """\
+a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]
+b: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a, *a]
+c: &c [*b, *b, *b, *b, *b, *b, *b, *b, *b, *b]
+d: &d [*c, *c, *c, *c, *c, *c, *c, *c, *c, *c]
+e: &e [*d, *d, *d, *d, *d, *d, *d, *d, *d, *d]
+f: &f [*e, *e, *e, *e, *e, *e, *e, *e, *e, *e]
+g: &g [*f, *f, *f, *f, *f, *f, *f, *f, *f, *f]
+h: &h [*g, *g, *g, *g, *g, *g, *g, *g, *g, *g]
+"""
+
+
+@pytest.mark.parametrize("line, message", [
+    ("repetitions: *h", "more than 100000 values once its YAML aliases are expanded"),
+    ("trajectories: *h", "more than 100000 values once its YAML aliases are expanded"),
+])
+def test_a_yaml_alias_nest_is_refused_before_it_is_expanded(tmp_path, line, message):
+    path = tmp_path / "bomb.yaml"
+    path.write_text(BOMB + line + "\n")
+    with pytest.raises(CampaignError) as e:
+        load(str(path))
+    assert message in str(e.value) and len(str(e.value)) < 300
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(repetitions=[[1] * 100] * 100), "config.repetitions: expected a number, got a list"),
+    (dict(seed={"a": [1] * 1000}), "config.seed: expected a number, got a dict"),
+    (dict(orchards=[{"name": "a", "spec": {"rows": [8] * 1000}}]), "orchards[0].spec.rows: expected a number or a name, got a list"),
+])
+def test_a_list_where_a_number_goes_is_named_in_one_short_line(change, message):
+    with pytest.raises(CampaignError) as e:
+        parse(minimal(**change))
+    assert message in str(e.value) and len(str(e.value)) < 200, str(e.value)[:300]
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(trajectories=["wide_passage", "wide_passage"]), "'wide_passage' is given twice"),
+    (dict(seed=-5), "config.seed: must be >= 0, got -5"),
+    (dict(seed=2**64 + 4), "config.seed: must be <= "),
+    (dict(repetitions=1e9), "2000000000 runs"),
+], ids=["trajectory twice", "seed -5", "seed 2^64+4", "1e9 repetitions"])
+def test_run_campaign_refuses_a_config_in_one_line_and_writes_nothing(tmp_path, change, message):
+    import subprocess
+    config = tmp_path / "c.yaml"
+    config.write_text(yaml.safe_dump(minimal(**change)))
+    out = tmp_path / "out"
+    p = subprocess.run(["rosrun", "canopy_mcl", "run_campaign", str(config), "--out", str(out)],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2, p.stderr
+    lines = [line for line in p.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in p.stderr, p.stderr
+    assert not out.exists(), "nothing written for a config that is refused"

@@ -308,7 +308,7 @@ class LocalizationPipelineTest(unittest.TestCase):
         time.sleep(1.0)
         self.assertTrue(any("image sizes disagree" in m for m in said(logged)), said(logged))
         self.assertTrue(good_scan_updates(), "no update after the oversized image")
-        for variance in (1e16, 1e30):
+        for variance in (1e4, 1e8, 1e12, 1e16, 1e30):
             logged = len(self.log)
             wide = PoseWithCovarianceStamped()
             wide.header.frame_id = "map"
@@ -334,6 +334,10 @@ class LocalizationPipelineTest(unittest.TestCase):
         start = start + np.array([1000.0, 0.0])
         self.assertTrue(good_scan_updates(), "no update after an odometry jump")
         self.assertTrue(any("odometry jumped" in m and "global localization" in m for m in said(logged)), said(logged))
+        logged = len(self.log)   # and back
+        start = start - np.array([1000.0, 0.0])
+        self.assertTrue(good_scan_updates(), "no update after the odometry jumped back")
+        self.assertTrue(any("odometry jumped" in m for m in said(logged)), said(logged))
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@ from typing import Dict, List, Optional
 
 import yaml
 
-from canopy_mcl.experiments.runner import INSTANCES
+from canopy_mcl.experiments.scene import INSTANCES
 from canopy_mcl.experiments.noise import NoiseModel
 from canopy_mcl.synthetic.layout import OrchardSpec
 from canopy_mcl.experiments.trajectories import TRAJECTORIES
@@ -125,20 +125,29 @@ def _keys(d, allowed, where, required=()):
             raise CampaignError(f"{where}: '{key}' is required")
 
 
+def _shown(value):
+    """A value for a message: a list or mapping by its kind only (YAML aliases can nest one into
+    gigabytes of text), anything else cut to a line."""
+    if isinstance(value, (dict, list)):
+        return f"a {type(value).__name__}"
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _number(d, key, where, kind=float, minimum=None, default=None):
     value = d.get(key, default)
     raw = value
     try:
-        if isinstance(value, bool):
+        if isinstance(value, (bool, dict, list)):
             raise TypeError
         value = float(value)
     except (TypeError, ValueError):
-        raise CampaignError(f"{where}.{key}: expected a number, got {raw!r}") from None
+        raise CampaignError(f"{where}.{key}: expected a number, got {_shown(raw)}") from None
     if not math.isfinite(value):
-        raise CampaignError(f"{where}.{key}: must be finite, got {raw!r}")
+        raise CampaignError(f"{where}.{key}: must be finite, got {_shown(raw)}")
     if kind is int:
         if value != round(value):
-            raise CampaignError(f"{where}.{key}: expected a whole number, got {raw!r}")
+            raise CampaignError(f"{where}.{key}: expected a whole number, got {_shown(raw)}")
         value = int(round(value))
     if minimum is not None and value < minimum:
         raise CampaignError(f"{where}.{key}: must be >= {minimum}, got {value}")
@@ -172,6 +181,9 @@ def parse(data, base_dir=".") -> Campaign:
         _keys(_mapping(o, where), ORCHARD_KEYS, where, required=("name",))
         spec = _mapping(o.get("spec", {}), f"{where}.spec")
         _keys(spec, SPEC_KEYS, f"{where}.spec")
+        for key, value in spec.items():
+            if isinstance(value, (dict, list)):
+                raise CampaignError(f"{where}.spec.{key}: expected a number or a name, got {_shown(value)}")
         try:
             OrchardSpec(**spec).validate()
         except (TypeError, ValueError) as e:
@@ -327,6 +339,25 @@ def _check_params(params):
                             f"{params['threads']}; use --workers for more cores")
 
 
+MAX_CONFIG_VALUES = 100_000   # a config's values with its YAML aliases expanded
+
+
+def _check_size(data):
+    """Refuses a config whose aliases expand to more than MAX_CONFIG_VALUES values (a "billion
+    laughs" nest), counting each alias as often as it is used and stopping at the limit."""
+    count, stack = 0, [data]
+    while stack:
+        value = stack.pop()
+        count += 1
+        if count > MAX_CONFIG_VALUES:
+            raise CampaignError(f"more than {MAX_CONFIG_VALUES} values once its YAML aliases are expanded: "
+                                "not a campaign config")
+        if isinstance(value, dict):
+            stack.extend(value.values())
+        elif isinstance(value, list):
+            stack.extend(value)
+
+
 def load(path, base_dir=None) -> Campaign:
     """The campaign of the YAML at `path`; relative image paths are from base_dir (default:
     the YAML's folder)."""
@@ -338,6 +369,7 @@ def load(path, base_dir=None) -> Campaign:
         except yaml.YAMLError as e:
             raise CampaignError(f"{path}: not valid YAML ({e})") from None
     try:
+        _check_size(data)
         return parse(data, base_dir or os.path.dirname(os.path.abspath(path)))
     except CampaignError as e:
         raise CampaignError(f"{path}: {e}") from None
