@@ -63,6 +63,20 @@ def inputs(default_orchard, tmp_path_factory):
     gt.SetProjection(srs.ExportToWkt())
     gt.SetGeoTransform((600000, 0.2, 0, 4500000, 0, -0.2))
     gt = None
+    # GeoTIFFs whose georeference or bands are not what they claim
+    for name, epsg, geotransform, interps in [
+            ("utm_as_4326", 4326, (601594.8, 0.2, 0, 4568495.6, 0, -0.2), None),
+            ("sheared", 32633, (601594.8, 0.2, 0.05, 4568495.6, 0, -0.2), None),
+            ("grey", 32633, (601594.8, 0.2, 0, 4568495.6, 0, -0.2), [gdal.GCI_GrayIndex]),
+            ("nir_first", 32633, (601594.8, 0.2, 0, 4568495.6, 0, -0.2), [gdal.GCI_Undefined] * 4)]:
+        ds = gdal.GetDriverByName("GTiff").Create(str(d / f"{name}.tif"), 60, 40, len(interps or [0] * 3), gdal.GDT_Byte)
+        ds.SetGeoTransform(geotransform)
+        srs = osr.SpatialReference()
+        srs.ImportFromEPSG(epsg)
+        ds.SetProjection(srs.ExportToWkt())
+        for i, interp in enumerate(interps or []):
+            ds.GetRasterBand(i + 1).SetColorInterpretation(interp)
+        ds = None
     (d / "text.jpg").write_text("not an image\n")
     cv2.imwrite(str(d / "one_pixel.png"), np.full((1, 1, 3), 90, np.uint8))
     cv2.imwrite(str(d / "bare_soil.png"), np.full((600, 800, 3), (60, 110, 150), np.uint8))
@@ -141,6 +155,15 @@ CASES = [
      ["h1.png"]),
     ("sparse GeoTIFF claiming 100000 x 100000 px", ["build_canopy_map", "{d}/huge.tif", "--out", "{d}/h2"], 2,
      "(set CANOPY_MCL_MAX_PIXELS to read larger images)", ["h2.yaml", "h2.pgm"]),
+    ("GeoTIFF in EPSG:4326 carrying UTM numbers", ["build_canopy_map", "{d}/utm_as_4326.tif", "--out", "{d}/g1"], 2,
+     "is geographic, but its pixels would be 0.2 degrees wide", ["g1.yaml", "g1.pgm"]),
+    ("sheared geotransform", ["build_canopy_map", "{d}/sheared.tif", "--out", "{d}/g2"], 2,
+     "the geotransform is sheared", ["g2.yaml", "g2.pgm"]),
+    ("GeoTIFF of one grey band", ["extract_canopies", "{d}/grey.tif", "--out", "{d}/g3.png"], 2,
+     "1 band(s) (gray) without red, green and blue among them", ["g3.png"]),
+    ("GeoTIFF of four untagged bands (near-infrared first)", ["build_canopy_map", "{d}/nir_first.tif", "--out",
+                                                              "{d}/g4"], 2,
+     "4 band(s) (gray, undefined, undefined, undefined) without red, green and blue", ["g4.yaml", "g4.pgm"]),
     ("FIFO as the output", ["extract_canopies", "{jpg}", "--resolution", "0.026", "--out", "{d}/fifo.png"], 2,
      "fifo.png: exists and is not a regular file", []),
     ("FIFO as the input", ["extract_canopies", "{d}/fifo.png", "--resolution", "0.026", "--out", "{d}/f1.png"], 2,
@@ -192,6 +215,9 @@ def test_bad_input_is_refused_in_one_line(inputs, case, command, status, message
     assert p.returncode == status, (case, p.returncode, p.stderr[-500:])
     assert message in p.stderr, (case, p.stderr[-500:])
     assert "Traceback" not in p.stderr, case
+    if status == 2:   # one line naming the problem (after argparse's usage, for a bad option)
+        said = [line for line in p.stderr.splitlines() if line.strip() and not line.startswith(("usage:", " "))]
+        assert len(said) == 1, (case, p.stderr[-1000:])
     for a in absent:
         assert not os.path.exists(os.path.join(d, a)), (case, a)
 
