@@ -15,11 +15,11 @@ import time
 import cv2
 
 from canopy_mcl import _core
-from canopy_mcl.experiments.runner import prepare_scene, run_repetition
+from canopy_mcl.experiments.runner import run_repetition
+from canopy_mcl.experiments.scene import prepare_scene
 from canopy_mcl.frames import world_to_pixel
 from canopy_mcl.experiments.noise import NoiseModel
 from canopy_mcl.synthetic import DatasetRequest, write_dataset
-from canopy_mcl.experiments.trajectories import plan
 
 REPETITIONS = 7
 
@@ -33,7 +33,7 @@ def main():
     scene = prepare_scene(m, t, res)
     prep = time.perf_counter() - t0
     t0 = time.perf_counter()
-    traj = plan("wide_passage", scene.geometry, scene.cost, res)
+    traj = scene.trajectory("wide_passage")
     planning = time.perf_counter() - t0
     print(f"default orchard, wide passage: {traj.length:.0f} m, {traj.duration:.1f} s at 30 Hz; "
           f"scene (registration, masks, maps) {prep:.1f} s, planning {planning:.2f} s, once per experiment")

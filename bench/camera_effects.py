@@ -77,9 +77,7 @@ def orchard(args, name):
 def experiments(args):
     """(label, Scene, Trajectory) of each pair and trajectory, planned as the campaigns plan them."""
     import cv2
-    from canopy_mcl.experiments.runner import prepare_scene
-    from canopy_mcl.experiments.trajectories import plan
-    from canopy_mcl.experiments.vehicles import drive
+    from canopy_mcl.experiments.scene import prepare_scene
     for pair in args.pairs.split(","):
         name, snaps = pair.split(":")
         m, t = (int(k) for k in snaps.split("-"))
@@ -87,9 +85,7 @@ def experiments(args):
         images = [cv2.imread(os.path.join(folder, gt["snapshots"][k]["image"])) for k in (m, t)]
         scene = prepare_scene(images[0], images[1], float(gt["resolution"]), seed=1)
         for trajectory in args.trajectories.split(","):
-            planned = plan(trajectory, scene.geometry, scene.cost, scene.resolution, seed=1,
-                           under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error)
-            yield f"{name} {m}-{t} / {trajectory}", scene, drive(planned, "diff")
+            yield f"{name} {m}-{t} / {trajectory}", scene, scene.trajectory(trajectory, "diff", seed=1)
 
 
 @dataclasses.dataclass

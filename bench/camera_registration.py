@@ -105,7 +105,7 @@ def main(argv=None):
     from canopy_mcl.campaigns.config import load
     from canopy_mcl.campaigns.runner import contexts, planned_trajectories, prepare_orchards
     from canopy_mcl.experiments import metrics
-    from canopy_mcl.experiments.runner import prepare_scene
+    from canopy_mcl.experiments.scene import prepare_scene
     from canopy_mcl.perception.imagery import read_top_view
     c = load(args.config)
     if c.camera != "perspective":

@@ -33,10 +33,10 @@ def image_condition(job):
     """The rows of one image under one light: every trajectory's experiment."""
     name, condition, args = job
     from canopy_mcl.perception.evaluation import other_light
-    from canopy_mcl.experiments.runner import ExperimentError, prepare_scene, run_experiment
+    from canopy_mcl.experiments.runner import run_experiment
+    from canopy_mcl.experiments.scene import ExperimentError, prepare_scene
     from canopy_mcl.perception.imagery import read_top_view
-    from canopy_mcl.experiments.trajectories import TrajectoryError, plan
-    from canopy_mcl.experiments.vehicles import drive
+    from canopy_mcl.experiments.trajectories import TrajectoryError
     from canopy_mcl.localization.parameters import heading, with_vehicle
     view = read_top_view(os.path.join(REAL, name + ".tif"))
     tracking = view.bgr if condition == "same" else other_light(view.bgr, view.valid)
@@ -55,8 +55,7 @@ def image_condition(job):
                               FlightProfile.load(args.flight) if args.flight else FlightProfile())
     for traj_name in args.trajectories.split(","):
         try:
-            traj = drive(plan(traj_name, scene.geometry, scene.cost, scene.resolution,
-                              under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error), args.vehicle)
+            traj = scene.trajectory(traj_name, args.vehicle)
         except TrajectoryError as e:
             rows.append(f"| {name} | {condition} | {traj_name} | - | not supported: {e} | | | |")
             continue

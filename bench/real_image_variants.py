@@ -74,7 +74,8 @@ def strip(view, white):
     from canopy_mcl.perception.evaluation import other_light, rotated_in_fill as rotated
     from canopy_mcl.perception.geometry import find_rows
     from canopy_mcl import _core
-    from canopy_mcl.experiments.runner import pixel_to_world, tree_positions
+    from canopy_mcl.frames import pixel_to_world
+    from canopy_mcl.experiments.scene import tree_positions
     ex = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)
     g = find_rows(pixel_to_world(tree_positions(ex), view.resolution, view.bgr.shape[0]))
     level = rotated(white, -np.degrees(np.arctan2(g.direction[1], g.direction[0])))

@@ -25,7 +25,8 @@ import time
 
 import numpy as np
 
-from canopy_mcl.ros.flight import record_narrow_passage
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "test", "rostest"))
+from flights import record_narrow_passage  # noqa: E402  (the ROS tests' flight bag)
 
 SIM_SECONDS = 30      # of the narrow passage per loop
 

@@ -41,8 +41,9 @@ def main(argv=None):
     import numpy as np
     from canopy_mcl.experiments import metrics
     from canopy_mcl.experiments.noise import NoiseModel
-    from canopy_mcl.experiments.runner import prepare_scene, run_repetition
-    from canopy_mcl.experiments.trajectories import TrajectoryError, plan
+    from canopy_mcl.experiments.runner import run_repetition
+    from canopy_mcl.experiments.scene import prepare_scene
+    from canopy_mcl.experiments.trajectories import TrajectoryError
     from canopy_mcl.localization.parameters import heading
     from canopy_mcl.perception.evaluation import other_light
     from canopy_mcl.perception.imagery import read_top_view
@@ -52,8 +53,7 @@ def main(argv=None):
     scene = prepare_scene(view.bgr, tracking, view.resolution, "none", map_valid=view.valid,
                           tracking_valid=view.valid)
     try:
-        traj = plan(args.trajectory, scene.geometry, scene.cost, scene.resolution,
-                    under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error)
+        traj = scene.trajectory(args.trajectory)
     except TrajectoryError as e:
         sys.exit(f"start_heading: {e}")
     traj.poses = traj.poses[:max(2, int(args.seconds * traj.rate))].copy()

@@ -22,7 +22,9 @@ import subprocess
 import numpy as np
 import pandas as pd
 
-from canopy_mcl.experiments.runner import prepare_scene, run_experiment
+from canopy_mcl.experiments.runner import run_experiment
+
+from canopy_mcl.experiments.scene import prepare_scene
 from canopy_mcl.experiments.trajectories import plan
 import cv2
 

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 import rosbag
 
-from canopy_mcl.experiments.runner import prepare_scene
+from canopy_mcl.experiments.scene import prepare_scene
 from canopy_mcl.experiments.trajectories import Trajectory, plan
 
 SCRIPTS = os.path.join(os.path.dirname(__file__), "..", "..", "scripts")

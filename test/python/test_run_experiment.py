@@ -106,7 +106,8 @@ def test_a_hedgerow_orchard_maps_its_rows_whole_and_localizes(tmp_path):
     # Crowns 3.2 m across, 2.2 m apart: each line is one long hedge, made the
     # way a user makes one (synthesize_orchard --canopy-radius).
     import yaml
-    from canopy_mcl.experiments.runner import prepare_scene, run_experiment as run_offline
+    from canopy_mcl.experiments.runner import run_experiment as run_offline
+    from canopy_mcl.experiments.scene import prepare_scene
     from canopy_mcl.experiments.trajectories import plan
     folder = tmp_path / "hedgerow"
     args = ["--out", folder, "--seed", 3, "--snapshots", 2, "--resolution", 0.2, "--rows", 6, "--trees", 24,

@@ -17,7 +17,7 @@ from rosgraph_msgs.msg import Log
 
 from canopy_mcl.msg import FilterStats
 from pipeline_setup import load_map
-from canopy_mcl.ros.flight import record_narrow_passage
+from flights import record_narrow_passage
 
 LOOPS = 3
 SECONDS = 20         # of the narrow passage per loop; the first loop settles in 2-4

@@ -20,7 +20,7 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from rosgraph_msgs.msg import Log
 
 from canopy_mcl.msg import FilterStats
-from canopy_mcl.ros.flight import record_narrow_passage
+from flights import record_narrow_passage
 from pipeline_setup import start_map_server
 
 SECONDS = 40             # of the narrow passage: three parts of it, one per run of the nodelet

@@ -23,7 +23,7 @@ from tf2_msgs.msg import TFMessage
 
 from canopy_mcl.msg import FilterStats
 from pipeline_setup import load_map
-from canopy_mcl.cli.bag_metrics import odometry_at, read_bag, scan_validity
+from canopy_mcl.ros.bags import odometry_at, read_bag, scan_validity
 from canopy_mcl.ros.flight import run_from_poses
 
 REAL = os.path.abspath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..", "..", "shared",
@@ -35,7 +35,7 @@ def record(folder, case, flight_profile):
     """(flight bag, map image, resolution): the narrow passage as a diff-drive robot drives it
     (through a flying camera with a flight profile)."""
     if case == "synthetic":
-        from canopy_mcl.ros.flight import record_narrow_passage
+        from flights import record_narrow_passage
         return record_narrow_passage(folder, 1e9, frame_rate=5, vehicle="diff", flight_profile=flight_profile)
     image = os.path.join(REAL, f"{case}.tif")
     flight = os.path.join(folder, "flight.bag")

@@ -175,94 +175,12 @@ def _unique(names, where):
 def parse(data, base_dir=".") -> Campaign:
     d = _mapping(data, "config")
     _keys(d, TOP_KEYS, "config", required=("pairs", "trajectories"))
-    orchards = []
-    for i, o in enumerate(_list(d.get("orchards", []), "orchards", nonempty=False)):
-        where = f"orchards[{i}]"
-        _keys(_mapping(o, where), ORCHARD_KEYS, where, required=("name",))
-        spec = _mapping(o.get("spec", {}), f"{where}.spec")
-        _keys(spec, SPEC_KEYS, f"{where}.spec")
-        for key, value in spec.items():
-            if isinstance(value, (dict, list)):
-                raise CampaignError(f"{where}.spec.{key}: expected a number or a name, got {_shown(value)}")
-        try:
-            OrchardSpec(**spec).validate()
-        except (TypeError, ValueError) as e:
-            raise CampaignError(f"{where}.spec: {e}") from None
-        orchards.append(Orchard(_text(o["name"], f"{where}.name"), _number(o, "seed", where, int, default=1),
-                                _number(o, "snapshots", where, int, 2, default=4), dict(spec)))
-    _unique([o.name for o in orchards], "orchards")
-    by_name = {o.name: o for o in orchards}
-    pairs = []
-    for i, p in enumerate(_list(d["pairs"], "pairs")):
-        where = f"pairs[{i}]"
-        _keys(_mapping(p, where), PAIR_KEYS, where)
-        if "orchard" in p:
-            if "map_image" in p or "tracking_image" in p:
-                raise CampaignError(f"{where}: give either 'orchard' (synthetic) or 'map_image' + "
-                                    "'tracking_image', not both")
-            o = by_name.get(p["orchard"])
-            if o is None:
-                raise CampaignError(f"{where}.orchard: no orchard named '{p['orchard']}' "
-                                    f"(orchards: {', '.join(by_name) or 'none'})")
-            m, t = _number(p, "map", where, int, 0, 0), _number(p, "tracking", where, int, 0, 1)
-            for key, k in (("map", m), ("tracking", t)):
-                if k >= o.snapshots:
-                    raise CampaignError(f"{where}.{key}: snapshot {k}, but orchard '{o.name}' has "
-                                        f"{o.snapshots} (0-{o.snapshots - 1})")
-            pairs.append(Pair(_text(p.get("name", f"{o.name}_{m}-{t}"), f"{where}.name"), orchard=o.name, map=m, tracking=t))
-        else:
-            _keys(p, PAIR_KEYS, where, required=("map_image", "tracking_image"))
-            images = {}
-            for key in ("map_image", "tracking_image"):
-                path = os.path.join(base_dir, os.path.expanduser(_text(p[key], f"{where}.{key}")))
-                if not os.path.isfile(path):
-                    raise CampaignError(f"{where}.{key}: {path}: no such file")
-                images[key] = os.path.abspath(path)
-            if "resolution" in p:
-                res = _number(p, "resolution", where)
-                if not res > 0:
-                    raise CampaignError(f"{where}.resolution: must be > 0 m/px, got {res}")
-            else:   # as run_experiment: a GeoTIFF's own scale
-                try:
-                    res = file_resolution(images["map_image"])[0]
-                except ImageError as e:
-                    raise CampaignError(f"{where}.resolution: not given, and the map image gives none: {e}") from None
-            name = p.get("name", os.path.splitext(os.path.basename(images["tracking_image"]))[0])
-            pairs.append(Pair(_text(name, f"{where}.name"), resolution=res, **images))
-    _unique([p.name for p in pairs], "pairs")
-    trajectories = _names(d["trajectories"], "trajectories")
-    for i, t in enumerate(trajectories):
-        if t not in TRAJECTORIES:
-            raise CampaignError(f"trajectories[{i}]: unknown trajectory '{t}' (known: {', '.join(TRAJECTORIES)})")
-    noise = []
-    for i, n in enumerate(_list(d.get("noise", [{"name": "none"}]), "noise")):
-        where = f"noise[{i}]"
-        _keys(_mapping(n, where), NOISE_KEYS, where, required=("name",))
-        values = {k: _number(n, k, where) for k in n if k != "name"}
-        try:
-            noise.append(Noise(_text(n["name"], f"{where}.name"), NoiseModel(**values)))
-        except ValueError as e:
-            raise CampaignError(f"{where}: {e}") from None
-    _unique([n.name for n in noise], "noise")
-    instances = _names(d.get("instances", list(INSTANCES)), "instances")
-    for i, s in enumerate(instances):
-        if s not in INSTANCES:
-            raise CampaignError(f"instances[{i}]: unknown instance '{s}' (known: {', '.join(INSTANCES)})")
-    params = _mapping(d.get("params", {}), "params")
-    if params:
-        _check_params(params)
-    heading = _text(d.get("heading", "narrow"), "heading")
-    from canopy_mcl.localization import parameters
-    if heading not in parameters.HEADINGS:
-        raise CampaignError(f"heading: unknown heading range '{heading}' (known: {', '.join(parameters.HEADINGS)})")
-    try:
-        params = parameters.with_heading(params, heading) if "heading" in d else params
-    except ValueError as e:
-        raise CampaignError(f"heading: {e}") from None
-    vehicle = _text(d.get("vehicle", "omni"), "vehicle")
-    if vehicle not in parameters.VEHICLE_MODELS:
-        raise CampaignError(f"vehicle: unknown vehicle '{vehicle}' (known: {', '.join(parameters.VEHICLE_MODELS)})")
-    params = parameters.with_vehicle(params, vehicle) if "vehicle" in d else params
+    orchards = _orchards(d)
+    pairs = _pairs(d, {o.name: o for o in orchards}, base_dir)
+    trajectories = _choices(d["trajectories"], "trajectories", TRAJECTORIES, "trajectory")
+    noise = _noise(d)
+    instances = _choices(d.get("instances", list(INSTANCES)), "instances", INSTANCES, "instance")
+    params, heading, vehicle = _filter(d)
     camera, flight, planes = _camera(d, instances, base_dir)
     repetitions = _number(d, "repetitions", "config", int, 1, 10)
     total = len(pairs) * len(trajectories) * len(noise) * len(instances) * repetitions
@@ -280,6 +198,116 @@ def parse(data, base_dir=".") -> Campaign:
                     params=dict(params), heading=str(heading), vehicle=str(vehicle),
                     camera=camera, flight=flight, canopy_height=planes[0], canopy_relief=planes[1],
                     base_dir=os.path.abspath(base_dir))
+
+
+def _orchards(d):
+    orchards = []
+    for i, o in enumerate(_list(d.get("orchards", []), "orchards", nonempty=False)):
+        where = f"orchards[{i}]"
+        _keys(_mapping(o, where), ORCHARD_KEYS, where, required=("name",))
+        spec = _mapping(o.get("spec", {}), f"{where}.spec")
+        _keys(spec, SPEC_KEYS, f"{where}.spec")
+        for key, value in spec.items():
+            if isinstance(value, (dict, list)):
+                raise CampaignError(f"{where}.spec.{key}: expected a number or a name, got {_shown(value)}")
+        try:
+            OrchardSpec(**spec).validate()
+        except (TypeError, ValueError) as e:
+            raise CampaignError(f"{where}.spec: {e}") from None
+        orchards.append(Orchard(_text(o["name"], f"{where}.name"), _number(o, "seed", where, int, default=1),
+                                _number(o, "snapshots", where, int, 2, default=4), dict(spec)))
+    _unique([o.name for o in orchards], "orchards")
+    return orchards
+
+
+def _pairs(d, by_name, base_dir):
+    pairs = []
+    for i, p in enumerate(_list(d["pairs"], "pairs")):
+        where = f"pairs[{i}]"
+        _keys(_mapping(p, where), PAIR_KEYS, where)
+        pairs.append(_synthetic_pair(p, where, by_name) if "orchard" in p else _image_pair(p, where, base_dir))
+    _unique([p.name for p in pairs], "pairs")
+    return pairs
+
+
+def _synthetic_pair(p, where, by_name):
+    if "map_image" in p or "tracking_image" in p:
+        raise CampaignError(f"{where}: give either 'orchard' (synthetic) or 'map_image' + "
+                            "'tracking_image', not both")
+    o = by_name.get(p["orchard"])
+    if o is None:
+        raise CampaignError(f"{where}.orchard: no orchard named '{p['orchard']}' "
+                            f"(orchards: {', '.join(by_name) or 'none'})")
+    m, t = _number(p, "map", where, int, 0, 0), _number(p, "tracking", where, int, 0, 1)
+    for key, k in (("map", m), ("tracking", t)):
+        if k >= o.snapshots:
+            raise CampaignError(f"{where}.{key}: snapshot {k}, but orchard '{o.name}' has "
+                                f"{o.snapshots} (0-{o.snapshots - 1})")
+    return Pair(_text(p.get("name", f"{o.name}_{m}-{t}"), f"{where}.name"), orchard=o.name, map=m, tracking=t)
+
+
+def _image_pair(p, where, base_dir):
+    _keys(p, PAIR_KEYS, where, required=("map_image", "tracking_image"))
+    images = {}
+    for key in ("map_image", "tracking_image"):
+        path = os.path.join(base_dir, os.path.expanduser(_text(p[key], f"{where}.{key}")))
+        if not os.path.isfile(path):
+            raise CampaignError(f"{where}.{key}: {path}: no such file")
+        images[key] = os.path.abspath(path)
+    if "resolution" in p:
+        res = _number(p, "resolution", where)
+        if not res > 0:
+            raise CampaignError(f"{where}.resolution: must be > 0 m/px, got {res}")
+    else:   # as run_experiment: a GeoTIFF's own scale
+        try:
+            res = file_resolution(images["map_image"])[0]
+        except ImageError as e:
+            raise CampaignError(f"{where}.resolution: not given, and the map image gives none: {e}") from None
+    name = p.get("name", os.path.splitext(os.path.basename(images["tracking_image"]))[0])
+    return Pair(_text(name, f"{where}.name"), resolution=res, **images)
+
+
+def _choices(value, where, known, what):
+    """A list of names, each once and each one of `known`."""
+    names = _names(value, where)
+    for i, n in enumerate(names):
+        if n not in known:
+            raise CampaignError(f"{where}[{i}]: unknown {what} '{n}' (known: {', '.join(known)})")
+    return names
+
+
+def _noise(d):
+    noise = []
+    for i, n in enumerate(_list(d.get("noise", [{"name": "none"}]), "noise")):
+        where = f"noise[{i}]"
+        _keys(_mapping(n, where), NOISE_KEYS, where, required=("name",))
+        values = {k: _number(n, k, where) for k in n if k != "name"}
+        try:
+            noise.append(Noise(_text(n["name"], f"{where}.name"), NoiseModel(**values)))
+        except ValueError as e:
+            raise CampaignError(f"{where}: {e}") from None
+    _unique([n.name for n in noise], "noise")
+    return noise
+
+
+def _filter(d):
+    """The filter's parameters with the heading range and the vehicle's motion model applied."""
+    from canopy_mcl.localization import parameters
+    params = _mapping(d.get("params", {}), "params")
+    if params:
+        _check_params(params)
+    heading = _text(d.get("heading", "narrow"), "heading")
+    if heading not in parameters.HEADINGS:
+        raise CampaignError(f"heading: unknown heading range '{heading}' (known: {', '.join(parameters.HEADINGS)})")
+    try:
+        params = parameters.with_heading(params, heading) if "heading" in d else params
+    except ValueError as e:
+        raise CampaignError(f"heading: {e}") from None
+    vehicle = _text(d.get("vehicle", "omni"), "vehicle")
+    if vehicle not in parameters.VEHICLE_MODELS:
+        raise CampaignError(f"vehicle: unknown vehicle '{vehicle}' (known: {', '.join(parameters.VEHICLE_MODELS)})")
+    params = parameters.with_vehicle(params, vehicle) if "vehicle" in d else params
+    return params, heading, vehicle
 
 
 def _camera(d, instances, base_dir):

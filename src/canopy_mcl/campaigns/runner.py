@@ -36,7 +36,6 @@ FAILED_DIR = "failed"
 RUNS_DIR = "runs"
 SCENES_DIR = "scenes"
 PLANS_DIR = "plans"
-SCENE_INDEX = "scene.json"   # a prepared pair's geometry and registration, written last
 FRAMES_DIR = "frames"
 
 
@@ -175,10 +174,8 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
     saved for every worker to load (a worker used to redo ~20 s of this per pair). Returns
     (folder, None), or (None, message) when the pair cannot be prepared: its runs then fail with
     that message. Kept between invocations: a resumed campaign does not prepare again."""
-    import pickle
-    import numpy as np
     from canopy_mcl.perception.imagery import read_top_view
-    from canopy_mcl.experiments.runner import INSTANCES, prepare_scene
+    from canopy_mcl.experiments.scene import SCENE_INDEX, prepare_scene
     from canopy_mcl.experiments.trajectories import save_trajectories
     folder = scene_dir(ctx.out_dir, pair)
     unrendered = [t for t in trajectory_names if ctx.camera and not os.path.exists(frames_path(ctx.out_dir, pair, t))]
@@ -201,15 +198,8 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
             return folder, None
         _adopt_earlier_format(folder)
         with atomic.folder(folder) as work:
-            arrays = {f"map_{i}": scene.maps[i] for i in INSTANCES}
-            arrays.update({f"scan_mask_{i}": scene.scan_masks[i] for i in INSTANCES})
-            if scene.scan_valid is not None:
-                arrays["scan_valid"] = scene.scan_valid
-            np.savez_compressed(os.path.join(work, "scene.npz"), resolution=scene.resolution, **arrays)
             save_trajectories(os.path.join(work, "trajectories.npz"), trajectories)
-            with open(os.path.join(work, SCENE_INDEX), "w") as f:   # last: its presence says prepared
-                json.dump({"geometry": None if scene.geometry is None else scene.geometry.to_dict(),
-                           "registration": scene.registration}, f)
+            scene.save(work)   # its index last: its presence says prepared
     except Exception as e:
         return None, f"preparing the scene or trajectory: {type(e).__name__}: {e}"
     return folder, None
@@ -262,8 +252,7 @@ def planned_trajectories(ctx: RunContext, scene, trajectory_names):
     canopies, rows and traversal cost), so the pairs that share a map image share them: planned
     once, kept in plans/ (planning is about 60 % of preparing a pair of the default campaign)."""
     import hashlib
-    from canopy_mcl.experiments.trajectories import load_trajectories, plan, save_trajectories
-    from canopy_mcl.experiments.vehicles import drive
+    from canopy_mcl.experiments.trajectories import load_trajectories, save_trajectories
     planned = [os.path.abspath(ctx.images[0]), float(ctx.images[2]), ctx.scene_seed, sorted(trajectory_names)]
     if ctx.vehicle != "omni":   # the omni plans' keys as before: their folders resume
         planned.append(ctx.vehicle)
@@ -271,42 +260,26 @@ def planned_trajectories(ctx: RunContext, scene, trajectory_names):
     path = inside(ctx.out_dir, PLANS_DIR, key + ".npz")
     if os.path.exists(path):
         return load_trajectories(path)
-    trajectories = {name: drive(plan(name, scene.geometry, scene.cost, scene.resolution, seed=ctx.scene_seed,
-                                     under_canopy=scene.under_canopy_cost, no_rows_reason=scene.geometry_error),
-                                ctx.vehicle)
-                    for name in trajectory_names}
+    trajectories = {name: scene.trajectory(name, ctx.vehicle, seed=ctx.scene_seed) for name in trajectory_names}
 
     atomic.write(path, lambda tmp: save_trajectories(tmp, trajectories))
     return trajectories
 
 
 def load_prepared(pair, folder):
-    """A prepared pair (prepare_pair's folder): (Scene for the runs, {trajectory name:
-    Trajectory}); the Scene holds the maps, scan masks, geometry and registration, not the
-    images' planning products (cost, canopy_mask). Cached per worker. CampaignError names the
-    file that is not what prepare_pair wrote."""
-    import numpy as np
-    from canopy_mcl.experiments.runner import INSTANCES, Scene
+    """A prepared pair (prepare_pair's folder): (its Scene, {trajectory name: Trajectory}).
+    Cached per worker. CampaignError names the folder that is not what prepare_pair wrote."""
+    from canopy_mcl.experiments.scene import Scene
     from canopy_mcl.experiments.trajectories import load_trajectories
-    from canopy_mcl.perception.geometry import OrchardGeometry
     if pair not in _SCENES:
         while len(_SCENES) >= _CACHED_SCENES:
             _SCENES.pop(next(iter(_SCENES)))
         try:
-            with np.load(os.path.join(folder, "scene.npz"), allow_pickle=False) as z:
-                maps = {i: z[f"map_{i}"] for i in INSTANCES}
-                masks = {i: z[f"scan_mask_{i}"] for i in INSTANCES}
-                scan_valid = z["scan_valid"] if "scan_valid" in z.files else None
-                res = float(z["resolution"])
-            with open(os.path.join(folder, SCENE_INDEX)) as f:
-                index = json.load(f)
-            geometry = None if index.get("geometry") is None else OrchardGeometry.from_dict(index["geometry"])
+            scene = Scene.load(folder)
             trajectories = load_trajectories(os.path.join(folder, "trajectories.npz"))
         except (OSError, ValueError, KeyError, AttributeError) as e:   # GeometryError, TrajectoryError: ValueErrors
             raise CampaignError(f"{folder}: not a prepared pair ({type(e).__name__}: {e}); delete the folder to "
                                 f"prepare it again") from None
-        scene = Scene(resolution=res, shape=maps["canopies"].shape, geometry=geometry, cost=None,
-                      maps=maps, scan_masks=masks, registration=index.get("registration", {}), scan_valid=scan_valid)
         _SCENES[pair] = (scene, trajectories)
     return _SCENES[pair]
 

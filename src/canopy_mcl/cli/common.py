@@ -85,7 +85,7 @@ def extract_trees(args, view: TopView, resolution, need_ground=False):
     """The core's extraction of `view` with the tools' mode options; an image without canopies
     (or, with need_ground, all canopy) refused, naming it, its valid area and the count."""
     from canopy_mcl import _core
-    from canopy_mcl.experiments.runner import check_extraction
+    from canopy_mcl.experiments.scene import check_extraction
     result = _core.extract_canopies(view.bgr, resolution, mode=args.mode,
                                     separate_touching=args.separate_crowns, valid=view.valid,
                                     soil_hue=getattr(args, "soil_hue", "auto"))

@@ -9,11 +9,11 @@ import numpy as np
 from canopy_mcl.perception.georeference import GeoreferenceError
 from canopy_mcl.perception.imagery import read_top_view
 from canopy_mcl.cli.common import ToolError, scale_from
-from canopy_mcl.experiments.runner import ExperimentError, prepare_scene
+from canopy_mcl.experiments.scene import ExperimentError, prepare_scene
 from canopy_mcl.experiments.noise import NoiseModel
-from canopy_mcl.experiments.trajectories import DEFAULT_RATE, DEFAULT_SPEED, TRAJECTORIES, TrajectoryError, plan, read_csv
+from canopy_mcl.experiments.trajectories import DEFAULT_RATE, DEFAULT_SPEED, TRAJECTORIES, TrajectoryError, read_csv
 from canopy_mcl.experiments.trunks import PLOT_A_RADIUS
-from canopy_mcl.experiments.vehicles import DEFAULT_VEHICLE, VEHICLES, drive
+from canopy_mcl.experiments.vehicles import DEFAULT_VEHICLE, VEHICLES
 
 
 def add_scene_args(p):
@@ -131,9 +131,8 @@ def trajectory_from(args, scene, log=print):
         if waypoints is not None and len(waypoints) < 2:
             raise TrajectoryError(f"--waypoints '{args.waypoints}': {len(waypoints)} waypoint(s), at least 2 needed "
                                   "(a start and a goal)")
-        trajectory = drive(plan(args.trajectory or "waypoints", scene.geometry, scene.cost, args.resolution,
-                                args.speed, args.rate, args.seed, waypoints, under_canopy=scene.under_canopy_cost,
-                                no_rows_reason=scene.geometry_error), args.vehicle)
+        trajectory = scene.trajectory(args.trajectory or "waypoints", args.vehicle, args.seed, args.speed, args.rate,
+                                      waypoints)
     log(f"trajectory {trajectory.name}: {trajectory.length:.0f} m, {trajectory.duration:.0f} s at "
         f"{trajectory.rate:g} Hz{', ' + args.vehicle + ' drive' if not args.trajectory_csv else ''}")
     return trajectory

@@ -29,7 +29,7 @@ def localization_demo(gt, orchard_dir, res, out):
     """Step 4: the experiments' scene preparation (registration, masks, maps) on the first two
     snapshots, and one offline run along the middle aisle from a global start."""
     from canopy_mcl.experiments.metrics import first_in_band
-    from canopy_mcl.experiments.runner import prepare_scene
+    from canopy_mcl.experiments.scene import prepare_scene
     from canopy_mcl.localization.simulation import run
     from canopy_mcl.perception.evaluation import transform_offsets
     snap1 = gt["snapshots"][1]

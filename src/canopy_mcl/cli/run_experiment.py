@@ -16,7 +16,8 @@ from canopy_mcl.cli.experiment_args import (add_camera_args, add_noise_args, add
                                             camera_from, noise_from, scene_from, scene_inputs, trajectory_from)
 from canopy_mcl.experiments import metrics
 from canopy_mcl.localization import parameters
-from canopy_mcl.experiments.runner import INSTANCES, run_experiment
+from canopy_mcl.experiments.runner import run_experiment
+from canopy_mcl.experiments.scene import INSTANCES
 
 
 def parser():

@@ -2,140 +2,21 @@
 instances (canopies, trunks), N seeded repetitions, the metrics. Offline, as fast as the machine
 allows; the per-step work (scans, filter) is the C++ core.
 
-A Scene is what is derived once from the image pair (registration, masks, maps, trunk images,
-orchard geometry, traversal cost); repetitions and trajectories reuse it.
+The Scene (experiments.scene) is what is derived once from the image pair; repetitions and
+trajectories reuse it.
 """
 import os
 import re
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
-import cv2
 import numpy as np
 
-from canopy_mcl import _core, atomic
+from canopy_mcl import atomic
 
 from canopy_mcl.experiments import metrics, noise as sensor_noise
-from canopy_mcl.frames import pixel_to_world
-from canopy_mcl.perception.geometry import OrchardGeometry, find_rows
-from canopy_mcl.perception.registration import register
+from canopy_mcl.experiments.scene import INSTANCES, ExperimentError, Scene
 from canopy_mcl.localization.simulation import RunResult, run
-from canopy_mcl.experiments.trunks import PLOT_A_RADIUS, trunk_masks
-
-INSTANCES = ("canopies", "trunks")
-
-
-class ExperimentError(ValueError):
-    """An experiment cannot run: the message names the input and the problem."""
-
-
-@dataclass
-class Scene:
-    resolution: float
-    shape: tuple
-    geometry: OrchardGeometry        # None when the canopies form no rows (geometry_error says why)
-    cost: np.ndarray                 # traversal cost of the map image (for planning)
-    maps: dict                       # instance -> map image (paper encoding)
-    scan_masks: dict                 # instance -> mask the scans are cast on (tracking, aligned)
-    registration: dict = field(default_factory=dict)
-    scan_valid: np.ndarray = None    # the aligned tracking image's valid area (rays end at no-data)
-    tracking_aligned: np.ndarray = None  # the tracking image (BGR) in the map's pixel frame
-    preview: np.ndarray = None       # the map image, at most 1600 px wide (for pictures)
-    preview_scale: float = 1.0       # preview px per map px
-    localizers: dict = field(default_factory=dict, repr=False)  # simulation.localizer's cache
-    canopy_mask: np.ndarray = field(default=None, repr=False)    # the map image's canopy area
-    map_valid: np.ndarray = field(default=None, repr=False)      # the map image's valid area
-    crown_radius_m: float = 0.0                                  # the map's typical crown radius
-    geometry_error: str = ""                                     # why there are no rows
-
-    # Where crowns close an aisle, a robot passes under them (hidden from the UAV, as the
-    # paper's vehicle under a canopy) but keeps this far from the trunks.
-    TRUNK_CLEARANCE_M = 1.0
-
-    def under_canopy_cost(self):
-        """Traversal cost on which the robot may pass under a crown except within
-        TRUNK_CLEARANCE_M of its middle (trajectories.plan's fallback)."""
-        depth = max(0.6, self.crown_radius_m - self.TRUNK_CLEARANCE_M)
-        return _core.traversal_cost(self.canopy_mask, self.resolution, max_depth_m=depth,
-                                    canopy_cost=5.0, valid=self.map_valid)
-
-
-def check_extraction(result, what, resolution=None, need_ground=True):
-    """Refuses (ExperimentError naming `what`, its valid area and the count) an extraction
-    without canopies, or, with need_ground, one whose canopy covers 90 % of the valid area
-    (no ground for a robot)."""
-    area = f"its valid area of {result['valid_area_m2']:.0f} m^2"
-    if not result["canopies"]:
-        scale = f" at {resolution:.4g} m/px (is it a top view of an orchard, at this scale?)" if resolution else ""
-        raise ExperimentError(f"{what}: no canopies found in {area}{scale}")
-    canopy, valid = cv2.countNonZero(result["mask"]), max(1, cv2.countNonZero(result["valid"]))
-    if need_ground and canopy >= 0.9 * valid:
-        raise ExperimentError(f"{what}: canopy over {canopy / valid:.0%} of {area} ({len(result['canopies'])} "
-                              "trees): no ground for a robot")
-
-
-def tree_positions(extraction):
-    """Where the trees stand, in image pixels: their whole crowns' centroids (position_px). A
-    counted crown stops one radius from its seed, so its centroid moves with each flight's light;
-    the rows and the trunk reference's trunks are placed at these instead."""
-    return np.array([c["position_px"] for c in extraction["canopies"]], float).reshape(-1, 2)
-
-
-def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_radius=PLOT_A_RADIUS,
-                  seed=1, map_valid=None, tracking_valid=None) -> Scene:
-    """registration: 'auto' (features + RANSAC, canopy_mcl.perception.registration) or 'none' (the
-    tracking image is already aligned to the map image, same size). map_valid, tracking_valid:
-    the images' valid areas when known (imagery.TopView.valid); the no-data fill in them is found
-    in any case. Outside the map's valid area the map is unknown and no path goes; outside the
-    tracking image's (aligned) valid area the scans see nothing."""
-    if not resolution > 0:
-        raise ExperimentError(f"resolution must be > 0 m/px, got {resolution}")
-    h, w = map_bgr.shape[:2]
-    th, tw = tracking_bgr.shape[:2]
-    covered = np.full((th, tw), 255, np.uint8) if tracking_valid is None else tracking_valid
-    if registration == "auto":
-        reg = register(map_bgr, tracking_bgr)   # RegistrationError names inliers and residual
-        aligned = cv2.warpAffine(tracking_bgr, reg.transform, (w, h), flags=cv2.INTER_LINEAR)
-        # where the tracking image does not reach, after the warp, it has no data
-        aligned_valid = cv2.warpAffine(covered, reg.transform, (w, h), flags=cv2.INTER_NEAREST,
-                                       borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        reg_info = {"method": "auto", "inliers": int(reg.inliers), "residual_px": float(reg.residual_px),
-                    "transform": np.asarray(reg.transform).tolist()}
-    elif registration == "none":
-        if tracking_bgr.shape[:2] != (h, w):
-            raise ExperimentError(f"registration 'none' needs images of the same size: map {w}x{h}, "
-                                  f"tracking {tracking_bgr.shape[1]}x{tracking_bgr.shape[0]}")
-        aligned, reg_info = tracking_bgr, {"method": "none"}
-        aligned_valid = covered
-    else:
-        raise ExperimentError(f"registration must be 'auto' or 'none', got '{registration}'")
-    map_ex = _core.extract_canopies(map_bgr, resolution, valid=map_valid)
-    # The map's soil-hue decision holds for the tracking image: the soil's colour is the
-    # orchard's, and another flight's light alone can move the image across the rule's threshold
-    # (a warmer light over grey crowns then split them into twice the trees).
-    trk_ex = _core.extract_canopies(aligned, resolution, valid=aligned_valid,
-                                    soil_hue="on" if map_ex["soil_hue_used"] else "off")
-    map_c = tree_positions(map_ex)
-    check_extraction(map_ex, "map image")
-    geometry, geometry_error = None, ""
-    try:
-        geometry = find_rows(pixel_to_world(map_c, resolution, h))
-    except ValueError as e:
-        # Named trajectories that follow rows are refused later, with this reason; 'coverage'
-        # and waypoints in metres still work.
-        geometry_error = (f"{len(map_c)} canopies in the map image's valid area of {map_ex['valid_area_m2']:.0f} m^2: {e}")
-    trunk_map_mask, trunk_trk_mask = trunk_masks(map_c, tree_positions(trk_ex), (h, w), resolution,
-                                                 trunk_radius, seed)
-    maps = {"canopies": _core.build_canopy_map(map_ex["mask"], resolution, valid=map_ex["valid"])["image"],
-            "trunks": _core.build_canopy_map(trunk_map_mask, resolution, valid=map_ex["valid"])["image"]}
-    scale = min(1.0, 1600.0 / w)
-    preview = cv2.resize(map_bgr, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
-    return Scene(resolution=resolution, shape=(h, w), geometry=geometry, preview=preview, preview_scale=scale,
-                 cost=_core.traversal_cost(map_ex["mask"], resolution, valid=map_ex["valid"]), maps=maps,
-                 scan_masks={"canopies": trk_ex["mask"], "trunks": trunk_trk_mask},
-                 scan_valid=None if trk_ex["valid"].all() else trk_ex["valid"],
-                 registration=reg_info, tracking_aligned=aligned, canopy_mask=map_ex["mask"],
-                 map_valid=map_ex["valid"], crown_radius_m=map_ex["crown_radius_m"], geometry_error=geometry_error)
 
 
 @dataclass

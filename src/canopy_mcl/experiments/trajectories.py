@@ -343,8 +343,32 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
     and waypoints in map metres ('X:Y') can be planned."""
     if not (speed > 0 and rate > 0):
         raise TrajectoryError(f"speed and rate must be > 0 (got {speed} m/s, {rate} Hz)")
-    h, w = cost.shape
+    h = cost.shape[0]
     passable = np.isfinite(cost)
+    points, snap_m = _labelled_points(name, geometry, cost, resolution, seed, waypoints, snap_m, no_rows_reason)
+    pixels, named, skipped = _points_on_passable_ground(points, passable, resolution, snap_m, bool(waypoints))
+    relaxed = None
+    if len(pixels) < 2:
+        raise TrajectoryError(f"trajectory '{name}': {len(pixels)} of its {len(points)} waypoints lie on passable "
+                              f"ground in the image ({'; '.join(skipped[:2])})")
+    if not waypoints:
+        pixels, named, relaxed = _in_one_open_area(pixels, named, passable, under_canopy, skipped)
+        if len(pixels) < 2:
+            raise TrajectoryError(f"trajectory '{name}': no two of its waypoints can be reached from one another "
+                                  f"({'; '.join(skipped[:2])})")
+    path, kept = _segments(pixels, named, cost, resolution, under_canopy, relaxed, bool(waypoints))
+    if len(path) < 2:
+        raise TrajectoryError(f"trajectory '{name}': no passable way between its waypoints: canopies close them off")
+    pixels = [pixels[k] for k in kept]
+    named = [named[k] for k in kept]
+    xy = _smooth(pixel_to_world(np.vstack(path), resolution, h), max(1, int(round(smooth_m / resolution))))
+    world_wp = pixel_to_world(pixels, resolution, h)
+    return Trajectory(name=name, poses=_sampled(xy, speed, rate), rate=rate,
+                      waypoints=[(lab, float(x), float(y)) for lab, (x, y) in zip(named, world_wp)])
+
+
+def _labelled_points(name, geometry, cost, resolution, seed, waypoints, snap_m, no_rows_reason):
+    """[(label, (x, y))] the trajectory visits, and how far a point may move to passable ground."""
     if waypoints:
         points = []
         for label in waypoints:
@@ -356,38 +380,41 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
                 points.append((f"{xy[0]:g}:{xy[1]:g}", np.array(xy)))
         if len(points) < 2:
             raise TrajectoryError(f"waypoints: {len(points)} given, at least 2 needed (a start and a goal)")
-    elif name == "coverage":
-        points = coverage_waypoints(cost, resolution, None if geometry is None else geometry.direction)
-    else:
-        if geometry is None:
-            raise TrajectoryError(f"trajectory '{name}' follows the orchard's rows, and this map has none "
-                                  f"({no_rows_reason or 'no planting lattice'}); 'coverage' and "
-                                  "--waypoints in map metres (X:Y) work on any map")
-        points = [(geometry.label(r, c), geometry.point(r, c)) for r, c in lattice_waypoints(name, geometry, seed)]
-        # A lattice point stands for an aisle (or a gap) at a tree: one under a crown that leans
-        # into the aisle moves to the aisle's open ground, up to a quarter of the row spacing (it
-        # stays in its own aisle). Points given by the user move snap_m at most.
-        snap_m = max(snap_m, geometry.row_spacing / 4)
+        return points, snap_m
+    if name == "coverage":
+        return coverage_waypoints(cost, resolution, None if geometry is None else geometry.direction), snap_m
+    if geometry is None:
+        raise TrajectoryError(f"trajectory '{name}' follows the orchard's rows, and this map has none "
+                              f"({no_rows_reason or 'no planting lattice'}); 'coverage' and "
+                              "--waypoints in map metres (X:Y) work on any map")
+    points = [(geometry.label(r, c), geometry.point(r, c)) for r, c in lattice_waypoints(name, geometry, seed)]
+    # A lattice point stands for an aisle (or a gap) at a tree: one under a crown that leans
+    # into the aisle moves to the aisle's open ground, up to a quarter of the row spacing (it
+    # stays in its own aisle). Points given by the user move snap_m at most.
+    return points, max(snap_m, geometry.row_spacing / 4)
+
+
+def _points_on_passable_ground(points, passable, resolution, snap_m, given):
+    """(pixels, labels, reasons for the points left out). A named trajectory follows the parcel:
+    its points beyond the parcel's edge (no headland in the image, no-data, an irregular
+    outline) are left out; given waypoints are not."""
     pixels, named, skipped = [], [], []
     for label, xy in points:
         try:
             pixels.append(_waypoint_pixel(xy, label, passable, resolution, snap_m))
             named.append(label)
         except TrajectoryError as e:
-            # A named trajectory follows the parcel: its points beyond the parcel's edge (no
-            # headland in the image, no-data, an irregular outline) are left out. Yours are not.
-            if waypoints:
+            if given:
                 raise
             skipped.append(str(e))
-    relaxed = None
-    if len(pixels) < 2:
-        raise TrajectoryError(f"trajectory '{name}': {len(pixels)} of its {len(points)} waypoints lie on passable "
-                              f"ground in the image ({'; '.join(skipped[:2])})")
-    if not waypoints:
-        pixels, named, relaxed = _in_one_open_area(pixels, named, passable, under_canopy, skipped)
-        if len(pixels) < 2:
-            raise TrajectoryError(f"trajectory '{name}': no two of its waypoints can be reached from one another "
-                                  f"({'; '.join(skipped[:2])})")
+    return pixels, named, skipped
+
+
+def _segments(pixels, named, cost, resolution, under_canopy, relaxed, given):
+    """The planned pixel path between consecutive points ([segments], indices of the points it
+    reaches). A segment that detours far around crowns closing an aisle is planned under them
+    instead; a point that cannot be reached is an error for given waypoints, and skipped for a
+    named trajectory."""
     path = [np.array([pixels[0]])]
     kept = [0]
     a, la = pixels[0], named[0]
@@ -407,22 +434,19 @@ def plan(name, geometry: OrchardGeometry, cost, resolution, speed=DEFAULT_SPEED,
             except (RuntimeError, ValueError):   # unreachable, or an end impassable there too
                 pass
         if segment is None:
-            if waypoints:
+            if given:
                 raise TrajectoryError(f"no passable way from {la} to {lb}: canopies close it off")
             continue   # a named trajectory goes on to its next point that can be reached
         path.append(segment[1:])
         kept.append(k)
         a, la = b, lb
-    if len(path) < 2:
-        raise TrajectoryError(f"trajectory '{name}': no passable way between its waypoints: canopies close them off")
-    pixels = [pixels[k] for k in kept]
-    named = [named[k] for k in kept]
-    xy = _smooth(pixel_to_world(np.vstack(path), resolution, h), max(1, int(round(smooth_m / resolution))))
-    # One pose per 1/rate s at `speed`, by arc length along the planned pixels.
+    return path, kept
+
+
+def _sampled(xy, speed, rate):
+    """One pose per 1/rate s at `speed`, by arc length along the path (heading 0: vehicles.drive
+    gives a robot's)."""
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
     samples = np.arange(0.0, s[-1] + 1e-9, speed / rate)
-    poses = np.column_stack([np.interp(samples, s, xy[:, 0]), np.interp(samples, s, xy[:, 1]),
-                             np.zeros(len(samples))])
-    world_wp = pixel_to_world(pixels, resolution, h)
-    return Trajectory(name=name, poses=poses, rate=rate,
-                      waypoints=[(lab, float(x), float(y)) for lab, (x, y) in zip(named, world_wp)])
+    return np.column_stack([np.interp(samples, s, xy[:, 0]), np.interp(samples, s, xy[:, 1]),
+                            np.zeros(len(samples))])

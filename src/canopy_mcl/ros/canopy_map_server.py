@@ -29,7 +29,7 @@ from nav_msgs.srv import GetMap, GetMapResponse
 from tf2_msgs.msg import TFMessage
 
 from canopy_mcl import _core
-from canopy_mcl.experiments.runner import check_extraction
+from canopy_mcl.experiments.scene import check_extraction
 from canopy_mcl.perception.georeference import Georeference
 from canopy_mcl.perception.imagery import ImageError, read_top_view, scale_of
 from canopy_mcl.ros.messages import georeference_tf, occupancy_grid
