@@ -270,17 +270,36 @@ def find_rows(centroids, min_trees_per_row=3, min_fit=0.5) -> OrchardGeometry:
     if len(pts) < 2 * min_trees_per_row:
         raise GeometryError(f"{len(pts)} canopies: too few to find rows "
                             f"(at least {2 * min_trees_per_row} needed)")
+    b1, b2, hedges = _planting_basis(pts, min_fit)
+    direction, tree_spacing, row_spacing, note = _row_direction(pts, b1, b2, hedges)
+    groups, direction, row_spacing = _rows(pts, direction, row_spacing, min_trees_per_row)
+    normal = np.array([-direction[1], direction[0]])
+    row_offsets = np.array([float(np.median(pts[g] @ normal)) for g in groups])
+    if len(row_offsets) > 1:
+        row_spacing = float(np.median(np.diff(row_offsets)))
+    trees, columns, tree_spacing, shift = _columns(pts, groups, direction, tree_spacing)
+    return OrchardGeometry(direction=direction, normal=normal, row_offsets=row_offsets,
+                           column_positions=columns, trees=trees, tree_spacing=tree_spacing,
+                           row_spacing=row_spacing, row_shift=shift, lattice=(b1, b2), note=note)
+
+
+def _planting_basis(pts, min_fit):
+    """The planting lattice's basis (b1, b2) and, where there is no lattice of trees but the
+    pieces of hedges lie on equally spaced lines, the hedgerows' basis (else None)."""
     b1, b2, fit = lattice_basis(pts)
-    hedges = None
-    if fit < min_fit:
-        # No lattice of trees; the pieces of hedges may still lie on equally spaced lines.
-        hedges = hedgerow_basis(pts)
-        if hedges is None:
-            raise GeometryError(f"no planting lattice, so no rows: only {fit:.0%} of the {len(pts)} canopies have a neighbour "
-                                f"where the best lattice ({np.linalg.norm(b1):.1f} m x {np.linalg.norm(b2):.1f} m) "
-                                f"puts one (at least {min_fit:.0%} in a planted orchard), and they do not line up "
-                                "in hedgerows either; an irregular grove")
-        b1, b2 = hedges
+    if fit >= min_fit:
+        return b1, b2, None
+    hedges = hedgerow_basis(pts)
+    if hedges is None:
+        raise GeometryError(f"no planting lattice, so no rows: only {fit:.0%} of the {len(pts)} canopies have a neighbour "
+                            f"where the best lattice ({np.linalg.norm(b1):.1f} m x {np.linalg.norm(b2):.1f} m) "
+                            f"puts one (at least {min_fit:.0%} in a planted orchard), and they do not line up "
+                            "in hedgerows either; an irregular grove")
+    return hedges[0], hedges[1], hedges
+
+
+def _row_direction(pts, b1, b2, hedges):
+    """(direction, tree spacing, row spacing, a note on a square or triangular grid)."""
     cell = abs(b1[0] * b2[1] - b1[1] * b2[0])
 
     def lines_of(v):
@@ -297,7 +316,6 @@ def find_rows(centroids, min_trees_per_row=3, min_fit=0.5) -> OrchardGeometry:
         candidates = [v for v in candidates if np.linalg.norm(v) <= 1.1 * np.linalg.norm(b1)]
     candidates.sort(key=lambda v: (lines_of(v), -abs(v[0]) / np.linalg.norm(v)))
     along = candidates[0]
-    square = len(candidates) > 1
     tree_spacing = float(np.linalg.norm(along))
     row_spacing = cell / tree_spacing
     # The direction to a fraction of a degree: where the canopies' offsets across the rows
@@ -315,15 +333,20 @@ def find_rows(centroids, min_trees_per_row=3, min_fit=0.5) -> OrchardGeometry:
         direction = -direction    # rows run left to right (columns A, B, ... eastwards)
     note = (f"{'square' if len(candidates) == 2 else 'triangular'} grid ({np.linalg.norm(b1):.2f} m x "
             f"{np.linalg.norm(b2):.2f} m): rows taken along {np.degrees(np.arctan2(direction[1], direction[0])):.0f} "
-            "deg, the direction whose lines hold more trees" if square else "")
+            "deg, the direction whose lines hold more trees" if len(candidates) > 1 else "")
+    return direction, tree_spacing, row_spacing, note
 
-    for _ in range(2):   # rows, then the direction refined on them, then rows again
+
+def _rows(pts, direction, row_spacing, min_trees_per_row):
+    """(each row's canopies, the direction refined on them, row spacing): rows, then the
+    direction refined on them, then rows again; strays off every row left out."""
+    for _ in range(2):
         normal = np.array([-direction[1], direction[0]])
         across = pts @ normal
         phase = _circular_phase(across, row_spacing)
         row_of = np.round((across - phase) / row_spacing).astype(int)
         residual = np.abs(across - phase - row_of * row_spacing)
-        on_row = residual < 0.3 * row_spacing               # strays off every row left out
+        on_row = residual < 0.3 * row_spacing
         rows_found = [r for r in np.unique(row_of[on_row]) if np.sum(on_row & (row_of == r)) >= min_trees_per_row]
         if len(rows_found) < 2:
             raise GeometryError(f"found {len(rows_found)} row(s) of at least {min_trees_per_row} trees among "
@@ -332,35 +355,34 @@ def find_rows(centroids, min_trees_per_row=3, min_fit=0.5) -> OrchardGeometry:
         centred = np.vstack([pts[g] - pts[g].mean(0) for g in groups])
         _, _, vt = np.linalg.svd(centred, full_matrices=False)
         direction = vt[0] if vt[0] @ direction >= 0 else -vt[0]
-    normal = np.array([-direction[1], direction[0]])
-    row_offsets = np.array([float(np.median(pts[g] @ normal)) for g in groups])
-    if len(row_offsets) > 1:
-        row_spacing = float(np.median(np.diff(row_offsets)))
+    return groups, direction, row_spacing
 
-    # Columns: one phase for the block, each row's shift from it (quincunx: every other row +-0.5).
+
+def _row_shifts(t, groups, tree_spacing):
+    """(each row's shift in tree spacings, the block's column phase): one phase for a
+    rectangular grid, or each row in phase with the block or half a spacing off it (quincunx)."""
+    members = np.concatenate(groups)
+    row_phase = np.array([_circular_phase(t[g], tree_spacing) for g in groups])
+    base = row_phase[int(np.argmax([len(g) for g in groups]))]        # the longest row's phase
+    shift = ((row_phase - base) / tree_spacing + 0.5) % 1.0 - 0.5      # in [-0.5, 0.5)
+    offset = np.abs(shift) > 0.25
+    if offset.mean() < 0.25:   # short rows' phases are noisy: one phase for all
+        return np.zeros(len(groups)), _circular_phase(t[members], tree_spacing)
+    aligned = np.concatenate([g for g, o in zip(groups, offset) if not o])
+    return np.where(offset, 0.5, 0.0), _circular_phase(t[aligned], tree_spacing)
+
+
+def _columns(pts, groups, direction, tree_spacing):
+    """(trees with their labels, column positions, tree spacing, each row's shift)."""
     t = pts @ direction
     steps = np.concatenate([np.diff(np.sort(t[g])) for g in groups])
     steps = steps[(steps > 0.6 * tree_spacing) & (steps < 1.4 * tree_spacing)]
     if len(steps):
         tree_spacing = float(np.median(steps))
     members = np.concatenate(groups)
-    row_phase = np.array([_circular_phase(t[g], tree_spacing) for g in groups])
-    base = row_phase[int(np.argmax([len(g) for g in groups]))]        # the longest row's phase
-    shift = ((row_phase - base) / tree_spacing + 0.5) % 1.0 - 0.5      # in [-0.5, 0.5)
-    offset = np.abs(shift) > 0.25
-    if offset.mean() < 0.25:
-        # A rectangular grid (short rows' phases are noisy): one phase for all.
-        shift = np.zeros(len(groups))
-        base = _circular_phase(t[members], tree_spacing)
-    else:
-        # Offset rows: each row is in phase with the block or half a spacing off it.
-        shift = np.where(offset, 0.5, 0.0)
-        aligned = np.concatenate([g for g, o in zip(groups, offset) if not o])
-        base = _circular_phase(t[aligned], tree_spacing)
-    row_index = np.empty(len(pts), int)
+    shift, base = _row_shifts(t, groups, tree_spacing)
     shift_of = np.zeros(len(pts))
     for r, g in enumerate(groups):
-        row_index[g] = r
         shift_of[g] = shift[r]
     index = np.round((t - base - shift_of * tree_spacing) / tree_spacing).astype(int)
     first, last = index[members].min(), index[members].max()
@@ -374,6 +396,4 @@ def find_rows(centroids, min_trees_per_row=3, min_fit=0.5) -> OrchardGeometry:
             c = int(index[k] - first) + 1
             trees.append({"label": f"{r}/{column_label(c - 1)}", "row": r, "column": c,
                           "x": float(pts[k, 0]), "y": float(pts[k, 1])})
-    return OrchardGeometry(direction=direction, normal=normal, row_offsets=row_offsets,
-                           column_positions=columns, trees=trees, tree_spacing=tree_spacing,
-                           row_spacing=row_spacing, row_shift=shift, lattice=(b1, b2), note=note)
+    return trees, columns, tree_spacing, shift
