@@ -16,7 +16,6 @@ import argparse
 import csv
 import json
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -26,7 +25,8 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "test", "rostest"))
-from flights import record_narrow_passage  # noqa: E402  (the ROS tests' flight bag)
+from flights import record_narrow_passage  # noqa: E402  (the ROS tests' flight bag and their helpers)
+from pipeline_setup import stop  # noqa: E402
 
 SIM_SECONDS = 30      # of the narrow passage per loop
 
@@ -204,12 +204,7 @@ def main(argv=None):
                       f"dropped {row['dropped_scans']}", flush=True)
         finally:
             for proc in reversed(procs):
-                if proc.poll() is None:
-                    os.killpg(proc.pid, signal.SIGINT)
-                    try:
-                        proc.wait(20)
-                    except subprocess.TimeoutExpired:
-                        os.killpg(proc.pid, signal.SIGKILL)
+                stop(proc, 20)
             log.close()
 
     with open(os.path.join(args.out, "soak.csv"), "w", newline="") as f:

@@ -9,11 +9,12 @@ import rospy
 from std_srvs.srv import Empty
 
 
-def _stop(process):
+def stop(process, timeout=10):
+    """A process started in its own group, ended as roslaunch ends one: SIGINT, then SIGKILL."""
     if process.poll() is None:
         os.killpg(process.pid, signal.SIGINT)
         try:
-            process.wait(10)
+            process.wait(timeout)
         except subprocess.TimeoutExpired:
             os.killpg(process.pid, signal.SIGKILL)
 
@@ -28,7 +29,7 @@ def start_map_server(name, image, resolution=None, remaps=(), **params):
         rospy.set_param(f"/{name}/{key}", value)
     process = subprocess.Popen(["rosrun", "canopy_mcl", "canopy_map_server", f"__name:={name}", *remaps],
                                start_new_session=True)
-    atexit.register(_stop, process)
+    atexit.register(stop, process)
     return process
 
 

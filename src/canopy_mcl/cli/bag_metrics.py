@@ -44,7 +44,7 @@ def georeference_of(path):
     """The Georeference of a map YAML or a GeoTIFF; ToolError when there is none."""
     from canopy_mcl import _core
     from canopy_mcl.perception.georeference import Georeference
-    from canopy_mcl.perception.imagery import ImageError, read_top_view
+    from canopy_mcl.perception.imagery import read_top_view
     try:
         if path.lower().endswith((".yaml", ".yml")):
             g = _core.load_canopy_map(path)["georeference"]

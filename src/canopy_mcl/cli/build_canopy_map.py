@@ -5,7 +5,7 @@ import sys
 
 from canopy_mcl import _core
 from canopy_mcl.perception.imagery import read_top_view
-from canopy_mcl.cli.common import (DefaultsHelpFormatter, ToolError, add_scale_args, add_soil_hue_arg, extract_trees, run, scale_from,
+from canopy_mcl.cli.common import (DefaultsHelpFormatter, ToolError, add_extraction_args, add_scale_args, extract_trees, run, scale_from,
                                    soil_hue_note, write_image)
 from canopy_mcl.perception.drawing import draw_map_preview
 
@@ -21,10 +21,7 @@ def parser():
     p.add_argument("image", help="top-view image (GeoTIFF, or any format OpenCV reads)")
     add_scale_args(p)
     p.add_argument("--out", required=True, help="output prefix: writes PREFIX.yaml and PREFIX.pgm")
-    p.add_argument("--mode", choices=("auto", "paper"), default="auto", help="canopy extraction mode")
-    p.add_argument("--separate-crowns", action="store_true",
-                   help="paper mode: split touching crowns (dense groves): one canopy per crown")
-    add_soil_hue_arg(p)
+    add_extraction_args(p)
     p.add_argument("--no-preview", action="store_true",
                    help="do not write PREFIX_preview.png (the map's outlines over the image)")
     return p

@@ -23,9 +23,9 @@ class ToolError(Exception):
     """A problem with the user's input: printed as 'TOOL: error: ...', exit status 2."""
 
 
-def add_scale_args(p, what="the image"):
+def add_scale_args(p, what="the image", georeferenced="a GeoTIFF's"):
     p.add_argument("--resolution", type=float, default=None, metavar="M_PER_PX",
-                   help=f"metres per pixel of {what} (default: read from a GeoTIFF's georeference)")
+                   help=f"metres per pixel of {what} (default: read from {georeferenced} georeference)")
     p.add_argument("--row-spacing", type=float, default=None, metavar="M",
                    help="instead of --resolution for an image without georeference: the orchard's row "
                         "spacing measured on the ground (with --tree-spacing); the scale is calibrated "
@@ -68,6 +68,17 @@ def write_image(path, img):
         atomic.write_bytes(path, data.tobytes())
     except OSError as e:
         raise ToolError(f"{path}: cannot write: {e.strerror or e}") from None
+
+
+def add_extraction_args(p):
+    """The canopy extraction's options, as build_canopy_map and extract_canopies take them."""
+    p.add_argument("--mode", choices=("auto", "paper"), default="auto",
+                   help="auto adapts to the image (soil, grass, shadows, dense groves) and splits touching "
+                        "crowns into trees; paper is the published fixed HSV band")
+    p.add_argument("--separate-crowns", action="store_true",
+                   help="paper mode: split touching crowns (dense groves): one canopy per crown (auto mode "
+                        "always does)")
+    add_soil_hue_arg(p)
 
 
 def add_soil_hue_arg(p):

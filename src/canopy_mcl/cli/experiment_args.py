@@ -8,7 +8,7 @@ import numpy as np
 
 from canopy_mcl.perception.georeference import GeoreferenceError
 from canopy_mcl.perception.imagery import read_top_view
-from canopy_mcl.cli.common import ToolError, scale_from
+from canopy_mcl.cli.common import ToolError, add_scale_args, scale_from
 from canopy_mcl.experiments.scene import ExperimentError, prepare_scene
 from canopy_mcl.experiments.noise import NoiseModel
 from canopy_mcl.experiments.trajectories import DEFAULT_RATE, DEFAULT_SPEED, TRAJECTORIES, TrajectoryError, read_csv
@@ -20,14 +20,7 @@ def add_scene_args(p):
     p.add_argument("--map-image", required=True, help="the high-altitude image the map is built from")
     p.add_argument("--tracking-image", required=True,
                    help="another image of the same orchard; the scans are cast on it")
-    p.add_argument("--resolution", type=float, default=None, metavar="M_PER_PX",
-                   help="metres per pixel of both images (default: read from the map image's GeoTIFF "
-                        "georeference)")
-    p.add_argument("--row-spacing", type=float, default=None, metavar="M",
-                   help="instead of --resolution for images without georeference: the orchard's row "
-                        "spacing measured on the ground (with --tree-spacing)")
-    p.add_argument("--tree-spacing", type=float, default=None, metavar="M",
-                   help="the distance between trees in a row, measured on the ground (with --row-spacing)")
+    add_scale_args(p, "both images", "the map image's GeoTIFF")
     p.add_argument("--registration", choices=("auto", "none"), default="auto",
                    help="'none' when the tracking image is already aligned to the map image")
     p.add_argument("--trunk-radius", type=float, nargs=2, default=PLOT_A_RADIUS, metavar=("MEAN", "STD"),

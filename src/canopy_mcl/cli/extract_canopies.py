@@ -3,7 +3,7 @@ import argparse
 import sys
 
 from canopy_mcl.perception.imagery import read_top_view
-from canopy_mcl.cli.common import (DefaultsHelpFormatter, add_scale_args, add_soil_hue_arg, check_output, extract_trees,
+from canopy_mcl.cli.common import (DefaultsHelpFormatter, add_extraction_args, add_scale_args, check_output, extract_trees,
                                    run, scale_from, soil_hue_note, write_image)
 
 
@@ -17,12 +17,7 @@ def parser():
     p.add_argument("image", help="top-view image (GeoTIFF, or any format OpenCV reads: JPEG, PNG...)")
     p.add_argument("--out", required=True, help="mask file to write (PNG)")
     add_scale_args(p)
-    p.add_argument("--mode", choices=("auto", "paper"), default="auto",
-                   help="auto adapts to the image (soil, grass, shadows, dense groves) and splits touching "
-                        "crowns into trees; paper is the published fixed HSV band")
-    p.add_argument("--separate-crowns", action="store_true",
-                   help="paper mode: split touching crowns (auto mode always does)")
-    add_soil_hue_arg(p)
+    add_extraction_args(p)
     p.add_argument("--canopy-area", action="store_true",
                    help="write the canopy area (merged crowns, as in the map) instead of one blob per tree")
     return p
