@@ -1,27 +1,21 @@
 """build_canopy_map: a map_server map (PREFIX.yaml + PREFIX.pgm) of a top-view orchard image."""
-import argparse
 import os
 import sys
 
 from canopy_mcl import _core
 from canopy_mcl.perception.imagery import read_top_view
-from canopy_mcl.cli.common import (DefaultsHelpFormatter, ToolError, add_extraction_args, add_scale_args, extract_trees, run, scale_from,
-                                   soil_hue_note, write_image)
+from canopy_mcl.cli.common import ToolError, extract_trees, image_tool_parser, run, scale_from, soil_hue_note, write_image
 from canopy_mcl.perception.drawing import draw_map_preview
 
 
 def parser():
-    p = argparse.ArgumentParser(
-        prog="build_canopy_map",
-        description="Build the canopy map of a top-view orchard image: canopy outlines occupied "
+    p = image_tool_parser(
+        "build_canopy_map",
+        "Build the canopy map of a top-view orchard image: canopy outlines occupied "
                     "(a canopy's 3 edge pixels), interiors unknown, background free, as map_server YAML + PGM. The "
                     "map frame is y-up with its origin at the image's bottom-left corner; a GeoTIFF's map "
                     "keeps its place on the Earth in the YAML (georeference: a UTM zone).",
-        formatter_class=DefaultsHelpFormatter)
-    p.add_argument("image", help="top-view image (GeoTIFF, or any format OpenCV reads)")
-    add_scale_args(p)
-    p.add_argument("--out", required=True, help="output prefix: writes PREFIX.yaml and PREFIX.pgm")
-    add_extraction_args(p)
+        "output prefix: writes PREFIX.yaml and PREFIX.pgm")
     p.add_argument("--no-preview", action="store_true",
                    help="do not write PREFIX_preview.png (the map's outlines over the image)")
     return p

@@ -70,6 +70,17 @@ def write_image(path, img):
         raise ToolError(f"{path}: cannot write: {e.strerror or e}") from None
 
 
+def image_tool_parser(prog, description, out_help):
+    """The parser of a tool that extracts a top-view image's canopies: the image, its scale,
+    --out and the extraction's options."""
+    p = argparse.ArgumentParser(prog=prog, description=description, formatter_class=DefaultsHelpFormatter)
+    p.add_argument("image", help="top-view image (GeoTIFF, or any format OpenCV reads: JPEG, PNG...)")
+    p.add_argument("--out", required=True, help=out_help)
+    add_scale_args(p)
+    add_extraction_args(p)
+    return p
+
+
 def add_extraction_args(p):
     """The canopy extraction's options, as build_canopy_map and extract_canopies take them."""
     p.add_argument("--mode", choices=("auto", "paper"), default="auto",

@@ -1,23 +1,18 @@
 """extract_canopies: the trees of a top-view image as a mask (paper Algorithm 1 or the adaptive mode)."""
-import argparse
 import sys
 
 from canopy_mcl.perception.imagery import read_top_view
-from canopy_mcl.cli.common import (DefaultsHelpFormatter, add_extraction_args, add_scale_args, check_output, extract_trees,
-                                   run, scale_from, soil_hue_note, write_image)
+from canopy_mcl.cli.common import (check_output, extract_trees, image_tool_parser, run, scale_from, soil_hue_note,
+                                   write_image)
 
 
 def parser():
-    p = argparse.ArgumentParser(
-        prog="extract_canopies",
-        description="Extract the canopies of a top-view orchard image and write a mask (255 = canopy): "
-                    "by default the trees' crowns, one connected component per tree (count them), or "
-                    "with --canopy-area the whole canopy area as the map uses it.",
-        formatter_class=DefaultsHelpFormatter)
-    p.add_argument("image", help="top-view image (GeoTIFF, or any format OpenCV reads: JPEG, PNG...)")
-    p.add_argument("--out", required=True, help="mask file to write (PNG)")
-    add_scale_args(p)
-    add_extraction_args(p)
+    p = image_tool_parser(
+        "extract_canopies",
+        "Extract the canopies of a top-view orchard image and write a mask (255 = canopy): "
+        "by default the trees' crowns, one connected component per tree (count them), or "
+        "with --canopy-area the whole canopy area as the map uses it.",
+        "mask file to write (PNG)")
     p.add_argument("--canopy-area", action="store_true",
                    help="write the canopy area (merged crowns, as in the map) instead of one blob per tree")
     return p
