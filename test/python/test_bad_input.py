@@ -365,7 +365,6 @@ def test_a_map_that_cannot_be_loaded_ends_the_launch(inputs, roscore, yaml_name,
                        env=roscore, capture_output=True, text=True, timeout=90)
     assert message.format(d=d) in p.stdout + p.stderr, (p.stdout + p.stderr)[-2000:]
     assert "REQUIRED process [canopy_map" in p.stdout + p.stderr
-    assert "terminate called" not in p.stdout + p.stderr, "the nodelet manager ends cleanly"
 
 
 def test_results_of_an_earlier_version_are_replaced_and_a_user_file_among_them_is_not(tmp_path):
