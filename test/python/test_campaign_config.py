@@ -215,3 +215,27 @@ def test_run_campaign_refuses_a_config_in_one_line_and_writes_nothing(tmp_path, 
     lines = [line for line in p.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in p.stderr, p.stderr
     assert not out.exists(), "nothing written for a config that is refused"
+
+
+def test_a_pair_may_be_taken_as_aligned_and_its_tracking_image_under_other_light(tmp_path):
+    (tmp_path / "a.tif").write_bytes(b"")
+    pair = {"map_image": "a.tif", "tracking_image": "a.tif", "resolution": 0.2, "name": "a_other",
+            "registration": "none", "tracking_light": "other"}
+    c = parse(minimal(orchards=[], pairs=[pair]), str(tmp_path))
+    assert (c.pairs[0].registration, c.pairs[0].tracking_light) == ("none", "other")
+    assert (parse(minimal()).pairs[0].registration, parse(minimal()).pairs[0].tracking_light) == ("auto", "same")
+    for key, value, message in [("registration", "sift", "pairs[0].registration: must be one of auto, none, got 'sift'"),
+                                ("tracking_light", "dusk", "pairs[0].tracking_light: must be one of same, other")]:
+        with pytest.raises(CampaignError) as e:
+            parse(minimal(orchards=[], pairs=[{**pair, key: value}]), str(tmp_path))
+        assert message in str(e.value)
+
+
+def test_the_real_image_campaign_tracks_each_shared_image_in_both_lights():
+    from conftest import REAL_DATA
+    if not os.path.isdir(REAL_DATA):
+        pytest.skip("no ../shared/data/real beside the repository")
+    c = load(os.path.join(CONFIG, "campaign_real.yaml"))
+    assert len(c.pairs) == 16 and {p.tracking_light for p in c.pairs} == {"same", "other"}
+    assert all(p.registration == "none" and p.map_image == p.tracking_image for p in c.pairs)
+    assert len(runs(c)) == 16 * 6 * 10 and c.instances == ["canopies"]

@@ -44,6 +44,8 @@ class Pair:
     map_image: Optional[str] = None              # or your own images
     tracking_image: Optional[str] = None
     resolution: Optional[float] = None
+    registration: str = "auto"                   # auto (features + RANSAC) or none (already aligned)
+    tracking_light: str = "same"                 # same, or other: the tracking image under other light
 
 
 @dataclass
@@ -78,7 +80,10 @@ TOP_KEYS = {"name", "orchards", "pairs", "trajectories", "noise", "instances", "
             "time_limit", "params", "heading", "vehicle", "camera", "flight", "canopy_height", "canopy_relief"}
 CAMERAS = ("ortho", "perspective")
 ORCHARD_KEYS = {"name", "seed", "snapshots", "spec"}
-PAIR_KEYS = {"name", "orchard", "map", "tracking", "map_image", "tracking_image", "resolution"}
+PAIR_KEYS = {"name", "orchard", "map", "tracking", "map_image", "tracking_image", "resolution", "registration",
+             "tracking_light"}
+REGISTRATIONS = ("auto", "none")
+LIGHTS = ("same", "other")   # other: perception.evaluation.other_light, a later flight's light
 NOISE_KEYS = {"name"} | {f.name for f in dataclasses.fields(NoiseModel)}
 SPEC_KEYS = {f.name for f in dataclasses.fields(OrchardSpec)}
 
@@ -225,7 +230,10 @@ def _pairs(d, by_name, base_dir):
     for i, p in enumerate(_list(d["pairs"], "pairs")):
         where = f"pairs[{i}]"
         _keys(_mapping(p, where), PAIR_KEYS, where)
-        pairs.append(_synthetic_pair(p, where, by_name) if "orchard" in p else _image_pair(p, where, base_dir))
+        pair = _synthetic_pair(p, where, by_name) if "orchard" in p else _image_pair(p, where, base_dir)
+        pair.registration = _choice(p, "registration", where, REGISTRATIONS, "auto")
+        pair.tracking_light = _choice(p, "tracking_light", where, LIGHTS, "same")
+        pairs.append(pair)
     _unique([p.name for p in pairs], "pairs")
     return pairs
 
@@ -265,6 +273,13 @@ def _image_pair(p, where, base_dir):
             raise CampaignError(f"{where}.resolution: not given, and the map image gives none: {e}") from None
     name = p.get("name", os.path.splitext(os.path.basename(images["tracking_image"]))[0])
     return Pair(_text(name, f"{where}.name"), resolution=res, **images)
+
+
+def _choice(d, key, where, known, default):
+    value = _text(d.get(key, default), f"{where}.{key}")
+    if value not in known:
+        raise CampaignError(f"{where}.{key}: must be one of {', '.join(known)}, got '{value}'")
+    return value
 
 
 def _choices(value, where, known, what):

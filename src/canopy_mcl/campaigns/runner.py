@@ -163,6 +163,8 @@ class RunContext:
     vehicle: str = "omni"    # how the robot drives the planned trajectories
     camera: dict = None      # camera perspective: the flight profile's fields (None: orthophoto crops)
     planes: tuple = (None, None)  # the camera front end's canopy_height and canopy_relief (None: defaults)
+    registration: str = "auto"    # the pair's: auto, or none (the tracking image already aligned)
+    tracking_light: str = "same"  # the pair's: same, or other (perception.evaluation.other_light)
 
 
 def scene_dir(out_dir, pair):
@@ -185,7 +187,11 @@ def prepare_pair(pair, ctx: RunContext, trajectory_names):
     try:
         map_image, tracking_image, res = ctx.images
         map_view, tracking_view = read_top_view(map_image), read_top_view(tracking_image)
-        scene = prepare_scene(map_view.bgr, tracking_view.bgr, res, seed=ctx.scene_seed,
+        tracking_bgr = tracking_view.bgr
+        if ctx.tracking_light == "other":
+            from canopy_mcl.perception.evaluation import other_light
+            tracking_bgr = other_light(tracking_bgr, tracking_view.valid)
+        scene = prepare_scene(map_view.bgr, tracking_bgr, res, ctx.registration, seed=ctx.scene_seed,
                               map_valid=map_view.valid, tracking_valid=tracking_view.valid)
         trajectories = planned_trajectories(ctx, scene, trajectory_names)
         if unrendered:   # each trajectory's frames kept as rendered: a resume renders the rest
@@ -403,7 +409,7 @@ def contexts(c: Campaign, out_dir, pair_images):
     return {(p.name, n): RunContext(os.path.abspath(out_dir), tuple(pair_images[p.name]), asdict(noise[n]),
                                     dict(c.params), c.seed, c.time_limit, c.vehicle,
                                     c.flight if c.camera == "perspective" else None,
-                                    (c.canopy_height, c.canopy_relief))
+                                    (c.canopy_height, c.canopy_relief), p.registration, p.tracking_light)
             for p in c.pairs for n in noise}
 
 
