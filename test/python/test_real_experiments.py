@@ -2,7 +2,7 @@
 the resolution and the valid area read from the GeoTIFF, the orchard's lattice found, the
 paper's wide passage planned on the parcel, the canopies localized from global initialisation.
 Skipped without ../shared/data/real. The full table (eight images, every trajectory, the map
-image and the map image under other light) is bench/real_image_experiments.py's."""
+image and the map image under other light) is bench/accuracy/real_image_experiments.py's."""
 import json
 import os
 import subprocess

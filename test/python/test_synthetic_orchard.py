@@ -95,7 +95,7 @@ def test_to_first_maps_trunks_between_snapshots(default_orchard):
 
 
 def test_crown_shift_is_how_far_a_flights_crowns_lean_from_the_trunks(default_orchard):
-    # bench/crown_frame_error.py reads it: the scene's share of a canopy map's error
+    # bench/investigations/crown_frame_error.py reads it: the scene's share of a canopy map's error
     folder, gt = default_orchard
     snaps = gt["snapshots"]
     assert snaps[0]["crown_shift_m"] == [0.0, 0.0]

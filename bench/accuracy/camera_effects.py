@@ -10,7 +10,7 @@ the frame's centre), with every effect off, and with the default profile scanned
 only (the ground, or canopy_height with no relief). The flights are rendered as the campaigns
 render them (camera_flight.frame_scans), once per experiment and variant.
 
-    python3 bench/camera_effects.py OUT [--pairs plot_a:0-1,plot_b:0-2] [--trajectories narrow_passage,fork_patrol]
+    python3 bench/accuracy/camera_effects.py OUT [--pairs plot_a:0-1,plot_b:0-2] [--trajectories narrow_passage,fork_patrol]
                                         [--repetitions 3]
 
 Prints a Markdown table (means over the experiments; the error's spread over their repetitions)
@@ -115,7 +115,7 @@ def main(argv=None):
     args = parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     from canopy_mcl.experiments.camera_flight import FlightProfile, frame_scans
-    default = FlightProfile.load(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "config",
+    default = FlightProfile.load(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config",
                                               "flight_default.yaml"))
     variants = [("orthophoto crops", None, None)] + [(n, default.with_(**c), p) for n, c, p in EFFECTS]
     results = {name: [] for name, _, _ in variants}

@@ -4,7 +4,7 @@ seed S + k), from the scenes the campaign prepared, through the campaign's own r
 metrics per experiment as the report computes them. It measures how much of a campaign's
 canopy figures is the filter's chance (docs/campaigns.md) at a fifth of the campaign's cost.
 
-    bench/canopies_seed_rerun.py CAMPAIGN_DIR --config config/campaign_table6.yaml --seed 2
+    bench/investigations/canopies_seed_rerun.py CAMPAIGN_DIR --config config/campaign_table6.yaml --seed 2
 
 With the campaign's own seed it reproduces the campaign's canopy figures exactly. Writes
 CAMPAIGN_DIR/canopies_seed_S.json and prints the summary.

@@ -8,7 +8,7 @@ vehicle's place compared with the truth. Beside them, the filter's figures of th
 experiments from DIR's finished runs. A fix more than the paper's band (1 m) off, or none, is a
 failure.
 
-    python3 bench/camera_registration.py CONFIG DIR [--every 5] [--pairs plot_a_0-1,...] [--out FOLDER]
+    python3 bench/accuracy/camera_registration.py CONFIG DIR [--every 5] [--pairs plot_a_0-1,...] [--out FOLDER]
 
 Prints Markdown tables per trajectory and per tracking flight (the light and season the map did
 not see), and writes them with camera_registration.png (each fix's error against the filter's

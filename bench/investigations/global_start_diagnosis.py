@@ -6,7 +6,7 @@ poses) and with the default. Per filter update: the weight held within 1 m and 0
 truth, the weight of the heaviest cluster elsewhere, and the particle count. Writes the plot
 (default docs/images/global_start.png) and prints the counts at the first update.
 
-    bench/global_start_diagnosis.py [--seed 15] [--out PNG]
+    bench/investigations/global_start_diagnosis.py [--seed 15] [--out PNG]
 """
 import argparse
 import math
@@ -20,7 +20,7 @@ from canopy_mcl.experiments import map_drive
 from canopy_mcl.localization import parameters, simulation
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-CEARLAB = os.path.join(HERE, "..", "..", "shared", "data", "real", "cearlab_maps", "map_canopies.pgm")
+CEARLAB = os.path.join(HERE, "..", "..", "..", "shared", "data", "real", "cearlab_maps", "map_canopies.pgm")
 
 
 def trace(image, drive, params, seed):
@@ -41,7 +41,7 @@ def trace(image, drive, params, seed):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--seed", type=int, default=15, help="a seed whose amcl-style start fails (15, 17, 20)")
-    p.add_argument("--out", default=os.path.join(HERE, "..", "docs", "images", "global_start.png"))
+    p.add_argument("--out", default=os.path.join(HERE, "..", "..", "docs", "images", "global_start.png"))
     args = p.parse_args(argv)
     if not os.path.isfile(CEARLAB):
         print(f"skipped: no CearLab map at {CEARLAB}")

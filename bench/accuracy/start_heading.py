@@ -9,14 +9,14 @@ along the rows). Each heading runs SEEDS seeded repetitions of the canopies inst
 (evaluation.other_light). Prints a Markdown table: heading, repetitions never found (in-band
 rate below 0.5 over those seconds), mean in-band rate.
 
-    python3 bench/start_heading.py NAME [--trajectory wide_passage] [--light same|other]
+    python3 bench/accuracy/start_heading.py NAME [--trajectory wide_passage] [--light same|other]
         [--headings 0,1.18,1.57,3.14] [--seeds 30] [--seconds 60]
 """
 import argparse
 import os
 import sys
 
-REAL = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data", "real")
+REAL = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared", "data", "real")
 
 
 def main(argv=None):

@@ -17,7 +17,7 @@ repetitions of one trajectory each:
 Prints a Markdown table (variant, image, trajectory, convergence, in-band rate, error after
 settling) and writes it with each experiment's results under OUT.
 
-    python3 bench/real_image_variants.py OUT [--repetitions 3] [--trajectory narrow_passage|all]
+    python3 bench/accuracy/real_image_variants.py OUT [--repetitions 3] [--trajectory narrow_passage|all]
         [--variants rotated,strip,...] [--images olive_puglia_229,...|all]
 """
 import argparse
@@ -31,8 +31,8 @@ import cv2
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-REAL = os.path.join(HERE, "..", "..", "shared", "data", "real")
-RUN_EXPERIMENT = os.path.join(HERE, "..", "scripts", "run_experiment")
+REAL = os.path.join(HERE, "..", "..", "..", "shared", "data", "real")
+RUN_EXPERIMENT = os.path.join(HERE, "..", "..", "scripts", "run_experiment")
 
 
 VARIANTS = ("rotated", "strip", "coarse", "cool", "dark", "rgba", "left", "bottom")

@@ -11,7 +11,7 @@ localization, the paper's parameters (with --heading full, an unknown heading: +
 Markdown table (image, tracking, trajectory, convergence, in-band rate, error after settling,
 settling time) and writes it, with each experiment's results and pictures, under OUT.
 
-    python3 bench/real_image_experiments.py OUT [--repetitions 10] [--trajectories wide_passage,...]
+    python3 bench/accuracy/real_image_experiments.py OUT [--repetitions 10] [--trajectories wide_passage,...]
         [--images olive_puglia_229,...|all] [--heading narrow|full] [--vehicle omni|diff] [--jobs N]
         [--camera ortho|perspective] [--flight PROFILE.yaml]
 
@@ -24,7 +24,7 @@ import os
 import sys
 import time
 
-REAL = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data", "real")
+REAL = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared", "data", "real")
 IMAGES = ["olive_puglia_229", "olive_puglia_6", "olive_puglia_27", "olive_puglia_59", "olive_puglia_156",
           "olive_puglia_501", "olive_puglia_611", "geosam2_google_small_orchard"]
 

@@ -5,7 +5,7 @@ error, the scan's valid beams, and the updates at which the search drew particle
 (its start and its reseeds, UpdateReport.seeded). Runs the canopies of one experiment of a
 finished campaign (its prepared scene) and writes a PNG.
 
-    bench/global_search_trace.py CAMPAIGN_DIR [--pair plot_a_0-2] [--trajectory narrow_passage]
+    bench/investigations/global_search_trace.py CAMPAIGN_DIR [--pair plot_a_0-2] [--trajectory narrow_passage]
                                  [--seed 5] [--heading full] [--out PNG]
 
 The default is the start of docs/localization.md's diagnosis: its first scan sees 5 beams.
@@ -48,7 +48,7 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=5)
     p.add_argument("--heading", choices=["narrow", "full"], default="full")
     p.add_argument("--seconds", type=float, default=25.0, help="how much of the run to plot")
-    p.add_argument("--out", default=os.path.join(HERE, "..", "docs", "images", "global_search_climbed.png"))
+    p.add_argument("--out", default=os.path.join(HERE, "..", "..", "docs", "images", "global_search_climbed.png"))
     args = p.parse_args(argv)
     folder = runner.scene_dir(args.campaign_dir, args.pair)
     if not os.path.isfile(os.path.join(folder, "scene.npz")):

@@ -9,7 +9,7 @@ campaign (canopies, every noise model), the error after settling of the pose at 
 the report computes it (trunks' frame), the same against the truth moved by d (the crowns'
 frame), and |d|.
 
-    bench/crown_frame_error.py CAMPAIGN_DIR [--config config/campaign_table6.yaml] [--plot PNG]
+    bench/investigations/crown_frame_error.py CAMPAIGN_DIR [--config config/campaign_table6.yaml] [--plot PNG]
 
 The mean |crown shift| is the floor of the campaign's mean error after settling: what a filter
 that matched the crowns exactly would score. --plot draws each experiment's two errors against

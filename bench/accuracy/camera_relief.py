@@ -13,7 +13,7 @@ orthophoto stream sees). The robot's points are free, their windows wholly insid
 valid area and at least 5 % canopy. Images: the demo orchard (synthetic, generated into OUT), and with
 --real the shared real GeoTIFFs named (the map and the tracking image the same image).
 
-    python3 bench/camera_relief.py OUT [--frames 25] [--planes 0,1,1.5,2,3] [--real olive_puglia_6,...]
+    python3 bench/accuracy/camera_relief.py OUT [--frames 25] [--planes 0,1,1.5,2,3] [--real olive_puglia_6,...]
 
 Prints a Markdown table (image, plane, IoU mean and spread over the frames) and writes it, with
 camera_relief.png (IoU against the plane's height), under OUT.
@@ -24,7 +24,7 @@ import sys
 
 import numpy as np
 
-REAL = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data", "real")
+REAL = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared", "data", "real")
 
 
 def iou(a, b, where):
