@@ -86,6 +86,13 @@ add_library(canopy_mcl_core
   src/core/beam_sum.cpp
   src/core/float_math.cpp
   src/core/localizer.cpp
+  src/core/particle_weights.cpp
+  src/core/free_space.cpp
+  src/core/mrpt_filter.cpp
+  src/core/sensor_model.cpp
+  src/core/resampler.cpp
+  src/core/global_start.cpp
+  src/core/pose_estimator.cpp
   src/core/localizer_params.cpp
   src/core/amcl_interface.cpp
   src/core/recovery.cpp
@@ -184,6 +191,24 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_simulated_run canopy_mcl_core gtest_main)
   catkin_add_gtest(test_recovery test/gtest/test_recovery.cpp)
   target_link_libraries(test_recovery canopy_mcl_core gtest_main)
+  catkin_add_gtest(test_sensor_model test/gtest/test_sensor_model.cpp)
+  target_link_libraries(test_sensor_model canopy_mcl_core gtest_main)
+  target_include_directories(test_sensor_model PRIVATE src/core)
+  catkin_add_gtest(test_resampler test/gtest/test_resampler.cpp)
+  target_link_libraries(test_resampler canopy_mcl_core gtest_main)
+  target_include_directories(test_resampler PRIVATE src/core)
+  catkin_add_gtest(test_global_start test/gtest/test_global_start.cpp)
+  target_link_libraries(test_global_start canopy_mcl_core gtest_main)
+  target_include_directories(test_global_start PRIVATE src/core)
+  catkin_add_gtest(test_free_space test/gtest/test_free_space.cpp)
+  target_link_libraries(test_free_space canopy_mcl_core gtest_main)
+  target_include_directories(test_free_space PRIVATE src/core)
+  catkin_add_gtest(test_particle_weights test/gtest/test_particle_weights.cpp)
+  target_link_libraries(test_particle_weights canopy_mcl_core gtest_main)
+  target_include_directories(test_particle_weights PRIVATE src/core)
+  catkin_add_gtest(test_pose_estimator test/gtest/test_pose_estimator.cpp)
+  target_link_libraries(test_pose_estimator canopy_mcl_core gtest_main)
+  target_include_directories(test_pose_estimator PRIVATE src/core)
   catkin_add_gtest(test_localizer test/gtest/test_localizer.cpp)
   target_link_libraries(test_localizer canopy_mcl_core gtest_main)
   catkin_add_gtest(test_kld_sampling test/gtest/test_kld_sampling.cpp)

@@ -1,10 +1,13 @@
-// Monte Carlo localization on a canopy map: MRPT's particle filter (CMonteCarloLocalization2D
-// with CParticleFilter, KLD adaptive sample size) driven the way ROS amcl drives its own.
+// Monte Carlo localization on a canopy map, driven the way ROS amcl drives its filter.
 //
-// Per update: one of amcl's motion models moves the particles (ours: MRPT 2.5.8's mmThrun is
-// broken), then MRPT's filter weights them with the selected laser model and, every
-// resample_interval updates, resamples with KLD sampling (pfStandardProposal, multinomial, with a
-// zero-noise action so that MRPT adds nothing to our motion). amcl's recovery (random particles
+// Per update, as composed steps (src/core), the alternatives chosen once at construction: one of
+// amcl's motion models moves the particles (ours: MRPT 2.5.8's mmThrun is broken); the sensor
+// model (laser_model_type: amcl's likelihood field, or MRPT's as the reference) weighs them; the
+// weights are normalised; and every resample_interval updates the resampler (kld_resampler:
+// amcl's KLD resampling after the weighting, or MRPT's KLD step before it, the reference) draws
+// a new set. The particles live in MRPT's filter (CMonteCarloLocalization2D), whose own update
+// step (CParticleFilter::executeOn, pfStandardProposal, with a zero-noise action so that MRPT adds
+// nothing to our motion) runs the reference paths. amcl's recovery (random particles
 // while the weights' fast average falls below the slow one) is mixed into the resampling, with
 // four changes from amcl, each because amcl's rule failed a test here (see LocalizerParams):
 // the averages are of the per-beam likelihood (independent of the particle count and of how
@@ -14,7 +17,7 @@
 // Global localization draws particles uniformly over free cells with a bounded heading (the
 // paper's change to amcl: +-0.087 rad); the first scan then seeds them from more candidates
 // (global_candidates_per_bin), each climbed to the place it stands for, and until the filter
-// first settles a scan that sees more canopy seeds half of them again (global_search.h).
+// first settles a scan that sees more canopy seeds half of them again (global_start.h).
 //
 // MRPT's filter draws from MRPT's global random generator: one Localizer per process (or
 // thread-confined use) for reproducible runs; `seed` seeds it and ours (the motion model's PCG
@@ -42,9 +45,13 @@
 
 namespace canopy_mcl {
 
-namespace global_search {
-class LevelBeams;
-}
+class FreeSpace;
+class GlobalStart;
+class MrptFilter;
+class PoseEstimator;
+class Resampler;
+class SensorModel;
+struct PriorWeights;
 
 struct Scan {
   std::vector<float> ranges;         // m; NaN/inf/>= range_max are no return
@@ -149,94 +156,48 @@ class Localizer {
   const LocalizerParams& params() const { return params_; }
 
  private:
-  struct Filter;
-  // The update's steps. move: amcl's motion model (the first odometry only sets the reference).
+  // The update's steps, in order. checkInputs: throws on bad odometry or a bad scan, before any change.
+  static void checkInputs(const mrpt::math::TPose2D& odom, const Scan& scan);
+  // move: amcl's motion model (the first odometry only sets the reference).
   void move(const mrpt::math::TPose2D& odom);
-  // weigh: MRPT's filter weights the particles with our laser model (with MRPT's KLD step it
-  // resamples first); returns the fit for recovery.
-  double weigh(const Scan& scan, const ScanBeams& beams, bool mrpt_kld);
-  // The scan-seeded global start (global_candidates_per_bin): candidates weighed with the scan,
-  // the `places` heaviest climbed to the place each stands for; their mean per-beam fit into
-  // `fit` when given.
-  std::vector<mrpt::math::TPose2D> climbedPlaces(const ScanBeams& beams, size_t places, double* fit);
-  // global_search::climb in free space with the KLD bins' steps; returns the weight reached.
-  double climb(const global_search::LevelBeams& levels, mrpt::math::TPose2D& pose, double weight) const;
-  // `count` poses around the climbed places (into `out`); returns the candidates' fit.
-  double seededPoses(const ScanBeams& beams, size_t count, std::vector<mrpt::math::TPose2D>& out);
-  // Recovery's start once the filter settles; a seeded search that settled where a fresh search
-  // of the scan finds a better place (betterPlaceElsewhere) is seeded again instead.
-  void endSearchIfSettled(const ScanBeams& beams, UpdateReport& report);
-  bool betterPlaceElsewhere(const ScanBeams& beams);
-  // A remembered start pose's check at one of its first scans (StartPose::kRemembered,
-  // global_search::kStartPoseChecks); returns whether it was refused, the global search then
-  // waiting for this scan.
-  bool refuseStartPose(const ScanBeams& beams);
-  // The search's particles: `kept` drawn by weight from the current set (0 at the start; half
-  // when a scan sees more canopy), the rest seeded poses.
+  // usedBeams: the scan's beams the laser model uses (laser_max_beams, the ranges), after a remembered start pose's
+  // check, with the prior weights taken and beam skipping applied.
+  ScanBeams usedBeams(const Scan& scan, UpdateReport& report);
+  // seed: the global start's step, when this scan seeds it, keeping `kept` particles (GlobalStart).
+  void seed(const ScanBeams& beams, size_t kept, UpdateReport& report);
+  // measure: weighting, normalisation, the search's end, recovery's averages, resampling (Resampler).
+  void measure(const Scan& scan, const ScanBeams& beams, UpdateReport& report);
+
+  // The search's particles: `kept` drawn by weight from the current set (0 at the start; half when a scan sees
+  // more canopy), the rest seeded poses; returns the candidates' fit.
   double seedFromScan(const ScanBeams& beams, size_t kept);
-  bool isFree(double x, double y) const;  // a map point on a free cell
-  bool freeCell(uint64_t k) const { return free_bits_[k / 64] >> (k % 64) & 1; }  // row-major index
-  double globalCandidatesWanted() const;  // global_candidates_per_bin's count, before the caps
-  size_t globalCandidates() const;
-  double thinning() const;  // wanted / drawn candidates: > 1 when capped
-  // amcl's beam skipping (LikelihoodFieldParams::do_beamskip): removes from `beams` those that
-  // too little of the particles' weight agrees with; returns how many.
-  int skipBeams(ScanBeams& beams) const;
-  // Recovery's random particles (MRPT's KLD step) or draws (ours), w_diff of them.
-  int addRecoveryParticles(double w_diff);
-  int resampleKld(double w_diff);
-  // amcl's test for selective resampling: the effective sample size below half the particles.
-  bool weightsDegenerate() const;
+  // Recovery's start once the filter settles; a seeded search that settled where a fresh search of the scan finds a
+  // better place (GlobalStart::betterPlaceElsewhere) is seeded again instead.
+  void endSearchIfSettled(const ScanBeams& beams, UpdateReport& report);
+  // A remembered start pose's check at this scan: whether it was refused, a global search then waiting for it.
+  bool refuseStartPose(const ScanBeams& beams);
+  // The resampling's share of random draws: recovery's, and until the filter first settles at least
+  // search_random_share.
+  double randomShare() const;
   // The spread that says the filter has settled (recovery's start rule), m.
   double settledSpread() const;
-  // The whole set's position standard deviation, sqrt(var x + var y), m.
-  double positionSpread() const;
-  // Weighted mean and covariance of the given particles (all when `members` is null); `w` the
-  // linear weights (largest 1).
-  PoseEstimate moments(const std::vector<double>& w, const std::vector<size_t>* members) const;
-  // Their weighted mean alone (moments' own), and their summed weight into `total`.
-  mrpt::math::TPose2D weightedMean(const std::vector<double>& w, const std::vector<size_t>* members,
-                                   double& total) const;
-  // A pose uniform over the free cells, heading within the initial heading's range, from `rng`
-  // (rng_ or a FreeCellDraws over it: the same draws).
-  template <class Rng>
-  mrpt::math::TPose2D randomFreePose(Rng& rng) const;
-  mrpt::math::TPose2D randomFreePose() { return randomFreePose(rng_); }
-  class FreeCellDraws;
 
   LocalizerParams params_;
-  std::unique_ptr<Filter> filter_;
   std::unique_ptr<LikelihoodField> field_;
+  std::unique_ptr<FreeSpace> free_space_;
+  // The update's units, the alternatives chosen here once (laser_model, resampler).
+  std::unique_ptr<MrptFilter> filter_;         // the particles, in MRPT's filter (its update step: the reference)
+  std::unique_ptr<SensorModel> sensor_;
+  std::unique_ptr<Resampler> resampler_;       // with recovery's random particles
+  std::unique_ptr<GlobalStart> global_start_;  // the scan-seeded global search
+  std::unique_ptr<PoseEstimator> estimator_;
   MotionModel motion_;
-  std::vector<uint64_t> free_bits_;  // one bit per cell, row-major (y up): 1 = free
-  size_t free_cells_ = 0;
-  bool seed_pending_ = false;        // global localization waits for its first scan
+  Recovery recovery_{params_};
+  std::unique_ptr<PriorWeights> prior_;  // the weights this scan updates (linear, the largest 1)
   bool publish_pending_ = true;      // the first update after a start publishes (UpdateReport::publish)
-  bool searching_ = false;           // a seeded global search, until the filter first settles
-  bool check_start_pose_ = false;    // a remembered start pose, until its scans have checked it
-  int start_pose_checks_ = 0, start_pose_contradictions_ = 0;  // its checks, and those that refused it
-  double seeded_reach_ = 0;          // reach (m) of the scan the search was last seeded from
-  int settle_checks_ = 0;            // betterPlaceElsewhere's checks in this search
-  CanopyMap map_info_;               // size, resolution, origin (image dropped)
   bool have_odom_ = false;
   mrpt::math::TPose2D last_odom_;
   int updates_ = 0, skipped_scans_ = 0;
-  Recovery recovery_{params_};
-  struct ResampleScratch {  // kept between updates: no allocation per update
-    std::vector<double> weights, prior;
-    double prior_total = 0;  // the sum of `prior`
-    AliasSampler sampler;
-    KldBins bins;
-    std::vector<mrpt::math::TPose2D> drawn;
-  } resample_;
-  struct EstimateScratch {  // estimate()'s and positionSpread()'s, kept to avoid allocations
-    explicit EstimateScratch(const LocalizerParams& p) : clusterer(p.kld_bin_xy, p.kld_bin_phi) {}
-    ParticleClusterer clusterer;
-    std::vector<mrpt::math::TPose2D> poses;
-    std::vector<double> weights;
-    std::vector<size_t> members, core_members;  // of the estimate's cluster and core
-  };
-  mutable std::unique_ptr<EstimateScratch> estimate_;
   // Draws made in order: resampling, random poses. PCG: a lost filter draws ~40000 numbers per
   // resampling, and a Mersenne Twister's state refills were a tenth of its random poses' cost.
   pcg64 rng_;
