@@ -142,7 +142,9 @@ TEST(VirtualScanner, BeamsAreInTheRobotsFrameTurnedByItsHeading) {
   EXPECT_NEAR(meanAngleNear(facing_west, 1.0), -M_PI / 2, 0.01);
   const VirtualScan axes = scanner.scan(mask, {300, 300}, 0.01), zero = scanner.scan(mask, {300, 300}, 0.01, cv::Mat(), 0.0);
   for (int i = 0; i < 360; ++i) {
-    if (!std::isnan(axes.ranges[i])) EXPECT_EQ(axes.ranges[i], zero.ranges[i]);
+    if (!std::isnan(axes.ranges[i])) {
+      EXPECT_EQ(axes.ranges[i], zero.ranges[i]);
+    }
   }
   EXPECT_NEAR(meanAngleNear(axes, 1.5), 0.0, 0.01);
   EXPECT_THROW(scanner.scan(mask, {300, 300}, 0.01, cv::Mat(), NAN), std::invalid_argument);
