@@ -288,12 +288,14 @@ class FlightCamera:
         camera = self.camera
         frames = flight_frames(poses, rate, self.profile)
         scans = [None] * len(poses)
+        blank = None   # a frame for the vehicle's pixel that sees no ground, made once
         for i, f in enumerate(frames):
             heading = float(poses[f.step, 2])
             window = _core.camera_scan_window(camera, f.pose, f.vehicle_px, height, relief)
-            if window is None:   # the vehicle's pixel sees no ground: nothing to scan
-                scans[f.step] = _core.camera_scan(np.zeros((camera.height, camera.width, 3), np.uint8), camera,
-                                                  f.pose, f.vehicle_px, heading, self.resolution, height, relief)
+            if window is None:   # nothing to scan: the front end says so as it does on a frame
+                blank = np.zeros((camera.height, camera.width, 3), np.uint8) if blank is None else blank
+                scans[f.step] = _core.camera_scan(blank, camera, f.pose, f.vehicle_px, heading, self.resolution,
+                                                  height, relief)
                 continue
             # the scan reads a window of the frame: the rest is not rendered (the blur's kernel
             # reaches past the window's edge by a pixel or two, within its margin)
