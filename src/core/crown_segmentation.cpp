@@ -178,6 +178,296 @@ void smooth(const cv::Mat& src, cv::Mat& dst, double sigma) {
 
 namespace {
 
+// The valid area at the working scale, and what the blurs need of it.
+struct ValidArea {
+  cv::Mat mask;     // CV_8UC1, 255 = valid
+  bool all;         // every pixel valid: the blurs need no normalising
+  cv::Mat weights;  // CV_32F, the mask as 0 or 1
+};
+
+// A blur over the valid pixels only (normalised convolution): the no-data outside a parcel
+// neither darkens nor brightens the crowns along its edge.
+cv::Mat blurWithin(const cv::Mat& v, double sigma, const ValidArea& valid) {
+  cv::Mat num, den;
+  if (valid.all) {
+    smooth(v, num, sigma);
+    return num;
+  }
+  smooth(v.mul(valid.weights), num, sigma);
+  smooth(valid.weights, den, sigma);
+  return cv::Mat(num / cv::max(den, 1e-6f));
+}
+
+// Vegetation index: chlorophyll absorbs red, so green - k * red is high on crowns, lit or in
+// their own shade, and low on soil of any colour. Blurred a little (leaf texture, JPEG noise),
+// inside the valid area only.
+cv::Mat vegetationIndex(const cv::Mat& img, double red_weight, double blur_px, const ValidArea& valid) {
+  cv::Mat vegetation(img.size(), CV_32FC1);
+  const float k = static_cast<float>(red_weight);
+  for (int y = 0; y < img.rows; ++y) {
+    const uint8_t* c = img.ptr<uint8_t>(y);
+    float* v = vegetation.ptr<float>(y);
+    for (int x = 0; x < img.cols; ++x) v[x] = static_cast<float>(c[3 * x + 1]) - k * static_cast<float>(c[3 * x + 2]);
+  }
+  return blurWithin(vegetation, blur_px, valid);
+}
+
+// The median saturation of the valid area (every other pixel of every other row): whether the
+// image is colourful enough for hue to say anything.
+double medianSaturation(const cv::Mat& hsv, const cv::Mat& valid) {
+  std::vector<float> sat;
+  for (int y = 0; y < hsv.rows; y += 2) {
+    const uint8_t* h = hsv.ptr<uint8_t>(y);
+    const uint8_t* m = valid.ptr<uint8_t>(y);
+    for (int x = 0; x < hsv.cols; x += 2)
+      if (m[x]) sat.push_back(h[3 * x + 1]);
+  }
+  return percentile(sat, 0.5);
+}
+
+// Where the hue says "not vegetation" with confidence (saturated, outside the paper's green
+// band): a shadow on soil keeps the soil's hue, while the index, being darker there, ranks it
+// nearer vegetation. Hue says something only in a colourful image: where the ground itself is
+// grey or beige (most orthophotos), a crown's hue moves with the white balance and the rule is
+// off (nothing set). Records the median saturation and the rule's use in out.
+cv::Mat notVegetationHue(const cv::Mat& img, const cv::Mat& valid, const CanopyExtractorParams& p,
+                         CrownSegmentation& out) {
+  cv::Mat hsv, green_hue, other_hue;
+  cv::cvtColor(img, hsv, cv::COLOR_BGR2HSV);
+  cv::inRange(hsv, cv::Scalar(p.soil_hue_max, 0, 0), cv::Scalar(p.band.upper[0], 255, 255), green_hue);
+  cv::inRange(hsv, cv::Scalar(0, p.hue_min_saturation, p.hue_min_value), cv::Scalar(255, 255, 255), other_hue);
+  other_hue &= ~green_hue;
+  out.median_saturation = medianSaturation(hsv, valid);
+  out.soil_hue_used = p.soil_hue == SoilHueRule::kAuto ? out.median_saturation >= p.hue_colourful_saturation
+                                                       : p.soil_hue == SoilHueRule::kOn;
+  if (!out.soil_hue_used) other_hue.setTo(0);
+  return other_hue;
+}
+
+// Foreground: the index above the threshold in the valid area, except where the hue rules it
+// out; opened, so that specks and threads narrower than a crown's twigs are not trees.
+cv::Mat foreground(const cv::Mat& vegetation, double threshold, const cv::Mat& valid, const cv::Mat& other_hue,
+                   int opening_px) {
+  cv::Mat fg = (vegetation > threshold) & valid & ~other_hue;
+  openInPlace(fg, opening_px);
+  return fg;
+}
+
+// A difference of Gaussians of the negated index (sigma and 1.6 sigma): lowest at the centres
+// of blobs of vegetation about sigma wide.
+cv::Mat vegetationDog(const cv::Mat& vegetation, double sigma, const ValidArea& valid) {
+  if (sigma < 8.0) return blurWithin(-vegetation, sigma, valid) - blurWithin(-vegetation, 1.6 * sigma, valid);
+  // Both blurs are wider than a pixel pair: computed at half resolution (pyrDown's own
+  // blur, sigma ~1 px, taken off), a quarter of the pixels, then brought back.
+  cv::Mat half, half_valid, a, b, na, nb, dog;
+  cv::pyrDown(-vegetation.mul(valid.weights), half);
+  const double s1 = std::sqrt(sigma * sigma - 1.0) / 2, s2 = std::sqrt(2.56 * sigma * sigma - 1.0) / 2;
+  smooth(half, a, s1);
+  smooth(half, b, s2);
+  if (!valid.all) {
+    cv::pyrDown(valid.weights, half_valid);
+    smooth(half_valid, na, s1);
+    smooth(half_valid, nb, s2);
+    a /= cv::max(na, 1e-6f);
+    b /= cv::max(nb, 1e-6f);
+  }
+  cv::resize(a - b, dog, vegetation.size(), 0, 0, cv::INTER_LINEAR);
+  return dog;
+}
+
+// Relief: a difference of Gaussians at the crown scale, lowest at the centres of crown-sized
+// blobs of vegetation (a crown is one blob even when its texture has several minima, and two
+// touching crowns are two), minus the distance to the background (a neck between touching
+// crowns, where the index may have only a shoulder). dist (px) is smoothed in place.
+cv::Mat crownRelief(const cv::Mat& vegetation, const cv::Mat& fg, cv::Mat& dist, double radius,
+                    const CanopyExtractorParams& p, const ValidArea& valid) {
+  const cv::Mat relief = vegetationDog(vegetation, std::max(0.5, p.seed_blur * radius), valid);
+  cv::Scalar mean, sd;
+  cv::meanStdDev(relief, mean, sd, fg);
+  smooth(dist, dist, std::max(0.5, 0.25 * radius));
+  return relief / std::max(sd[0], 1e-6) - p.shape_weight / radius * dist;
+}
+
+// Seeds: the relief's minima in the foreground, at most one within separation_px, labelled
+// (8-connected).
+cv::Mat seedLabels(const cv::Mat& relief, const cv::Mat& fg, double separation_px) {
+  cv::Mat lowest, seed_labels;
+  const int k = 2 * static_cast<int>(std::lround(separation_px)) + 1;
+  cv::erode(relief, lowest, cv::getStructuringElement(cv::MORPH_RECT, {k, k}));
+  const cv::Mat seeds = (relief <= lowest) & fg;
+  cv::connectedComponents(seeds, seed_labels, 8, CV_32S);
+  return seed_labels;
+}
+
+// Weak minima (a wisp of grass, a bump on a crown's edge) are not trees: a seed must reach
+// depth_fraction of the median seed's depth below the relief's median over the foreground.
+// The seeds kept are renumbered 1.. in place.
+void dropShallowSeeds(const cv::Mat& relief, const cv::Mat& fg, double depth_fraction, cv::Mat& seed_labels) {
+  std::vector<float> depth_at;
+  double max_seed;
+  cv::minMaxLoc(seed_labels, nullptr, &max_seed);
+  std::vector<float> lowest_of(static_cast<size_t>(max_seed) + 1, std::numeric_limits<float>::max());
+  for (int y = 0; y < relief.rows; ++y) {
+    const int32_t* l = seed_labels.ptr<int32_t>(y);
+    const float* r = relief.ptr<float>(y);
+    for (int x = 0; x < relief.cols; ++x)
+      if (l[x]) lowest_of[l[x]] = std::min(lowest_of[l[x]], r[x]);
+  }
+  std::vector<float> fg_relief;
+  for (int y = 0; y < relief.rows; y += 2) {
+    const uint8_t* f = fg.ptr<uint8_t>(y);
+    const float* r = relief.ptr<float>(y);
+    for (int x = 0; x < relief.cols; x += 2)
+      if (f[x]) fg_relief.push_back(r[x]);
+  }
+  const double level = percentile(fg_relief, 0.5);
+  for (size_t i = 1; i < lowest_of.size(); ++i) depth_at.push_back(static_cast<float>(level - lowest_of[i]));
+  std::vector<float> sorted = depth_at;
+  const double median_depth = percentile(sorted, 0.5);
+  std::vector<int32_t> keep(lowest_of.size(), 0);
+  int next = 0;
+  for (size_t i = 1; i < lowest_of.size(); ++i)
+    if (depth_at[i - 1] >= depth_fraction * median_depth) keep[i] = ++next;
+  for (int y = 0; y < seed_labels.rows; ++y) {
+    int32_t* l = seed_labels.ptr<int32_t>(y);
+    for (int x = 0; x < seed_labels.cols; ++x) l[x] = keep[l[x]];
+  }
+}
+
+// Where each tree stands: the centroid of its crown grown as far as reach_px, lobes and all
+// (the counted crown stops at crown_reach, where the shadow or grass beside it would pull its
+// centroid; that cut is lopsided wherever the seed is off the crown's centre). A centroid needs
+// no fine outline: the crowns are grown over every other pixel of every other row, a quarter of
+// the pixels. Per seed label: sum x, sum y, pixels (working pixels).
+std::vector<cv::Point3d> grownSums(const cv::Mat& relief, const cv::Mat& fg, const cv::Mat& seed_labels,
+                                   double reach_px) {
+  const cv::Size half((relief.cols + 1) / 2, (relief.rows + 1) / 2);
+  cv::Mat relief_half(half, CV_32FC1), fg_half(half, CV_8UC1), seeds_half = cv::Mat::zeros(half, CV_32SC1);
+  for (int y = 0; y < half.height; ++y) {
+    const float* r = relief.ptr<float>(2 * y);
+    const uint8_t* f = fg.ptr<uint8_t>(2 * y);
+    float* rh = relief_half.ptr<float>(y);
+    uint8_t* fh = fg_half.ptr<uint8_t>(y);
+    for (int x = 0; x < half.width; ++x) rh[x] = r[2 * x], fh[x] = f[2 * x];
+  }
+  double max_seed;
+  cv::minMaxLoc(seed_labels, nullptr, &max_seed);
+  for (int y = 0; y < seed_labels.rows; ++y) {
+    const int32_t* sd = seed_labels.ptr<int32_t>(y);
+    for (int x = 0; x < seed_labels.cols; ++x)
+      if (sd[x] && fg_half.at<uint8_t>(y / 2, x / 2)) seeds_half.at<int32_t>(y / 2, x / 2) = sd[x];
+  }
+  const cv::Mat grown = seededWatershed(relief_half, seeds_half, fg_half, reach_px);
+  std::vector<cv::Point3d> sums(static_cast<size_t>(max_seed) + 1, cv::Point3d(0, 0, 0));
+  for (int y = 0; y < grown.rows; ++y) {
+    const int32_t* g = grown.ptr<int32_t>(y);
+    for (int x = 0; x < grown.cols; ++x)
+      if (g[x]) sums[g[x]] += cv::Point3d(2 * x, 2 * y, 1);
+  }
+  return sums;
+}
+
+// Per label 1..n: its pixel count and whether it touches the valid area's edge.
+struct LabelAreas {
+  std::vector<int> area;
+  std::vector<uint8_t> at_edge;
+};
+
+LabelAreas labelAreas(const cv::Mat& labels, const cv::Mat& valid, int n) {
+  LabelAreas out{std::vector<int>(n + 1, 0), std::vector<uint8_t>(n + 1, 0)};
+  cv::Mat edge;
+  cv::dilate(valid == 0, edge, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  for (int y = 0; y < labels.rows; ++y) {
+    const int32_t* l = labels.ptr<int32_t>(y);
+    const uint8_t* e = edge.ptr<uint8_t>(y);
+    for (int x = 0; x < labels.cols; ++x)
+      if (l[x]) ++out.area[l[x]], out.at_edge[l[x]] |= e[x];
+  }
+  return out;
+}
+
+// Per watershed label: its number among the counted trees (0 = not counted) and whether it is
+// canopy.
+struct CrownSelection {
+  std::vector<int32_t> renumber;
+  std::vector<uint8_t> canopy_of;
+};
+
+// Fragments under min_area_fraction of the median crown (and under noise_area_m2) are noise.
+// A crown that the valid area's edge cuts to under border_fraction of the median is the next
+// parcel's tree: not counted, but canopy the robot sees, so it stays in the canopy area (a
+// hedge along a parcel's edge is what the map has there). Sets out's crowns, positions and
+// min_area_m2.
+CrownSelection selectCrowns(const cv::Mat& img, const cv::Mat& labels, const cv::Mat& valid,
+                            const std::vector<cv::Point3d>& grown_sums, double mpp, const CanopyExtractorParams& p,
+                            CrownSegmentation& out) {
+  double max_label;
+  cv::minMaxLoc(labels, nullptr, &max_label);
+  const int n = static_cast<int>(max_label);
+  const LabelAreas stats = labelAreas(labels, valid, n);
+  const std::vector<int>& area = stats.area;
+  std::vector<float> areas;
+  for (int i = 1; i <= n; ++i)
+    if (area[i]) areas.push_back(static_cast<float>(area[i]));
+  const double median = percentile(areas, 0.5);
+  const double min_area = std::max(p.noise_area_m2 / (mpp * mpp), p.min_area_fraction * median);
+  out.min_area_m2 = min_area * mpp * mpp;
+  const std::vector<uint8_t> shaded = ownShade(img, labels, valid, area, p.shade_fraction);
+  CrownSelection sel{std::vector<int32_t>(n + 1, 0), std::vector<uint8_t>(n + 1, 0)};
+  out.positions.assign(1, cv::Point2d(0, 0));
+  for (int i = 1; i <= n; ++i) {
+    if (!area[i] || area[i] < min_area || !shaded[i]) continue;
+    sel.canopy_of[i] = 1;
+    if (!(stats.at_edge[i] && area[i] < p.border_fraction * median)) {
+      sel.renumber[i] = ++out.crowns;
+      const cv::Point3d g = static_cast<size_t>(i) < grown_sums.size() ? grown_sums[i] : cv::Point3d(0, 0, 0);
+      out.positions.push_back(g.z > 0 ? cv::Point2d(g.x / g.z, g.y / g.z) : cv::Point2d(-1, -1));
+    }
+  }
+  return sel;
+}
+
+// Canopy area: the foreground's regions that hold a crown, whole, into canopy (255); labels
+// renumbered in place to the counted trees.
+void canopyRegions(const cv::Mat& fg, const CrownSelection& sel, cv::Mat& labels, cv::Mat& canopy) {
+  cv::Mat regions;
+  const int m = cv::connectedComponents(fg, regions, 8, CV_32S);
+  std::vector<uint8_t> holds(m, 0);
+  for (int y = 0; y < labels.rows; ++y) {
+    int32_t* l = labels.ptr<int32_t>(y);
+    const int32_t* r = regions.ptr<int32_t>(y);
+    for (int x = 0; x < labels.cols; ++x) {
+      if (sel.canopy_of[l[x]]) holds[r[x]] = 255;
+      l[x] = sel.renumber[l[x]];
+    }
+  }
+  holds[0] = 0;
+  for (int y = 0; y < labels.rows; ++y) {
+    const int32_t* r = regions.ptr<int32_t>(y);
+    uint8_t* c = canopy.ptr<uint8_t>(y);
+    for (int x = 0; x < labels.cols; ++x) c[x] = holds[r[x]];
+  }
+}
+
+// Gaps in the foliage filled: holes (4-connected) smaller than max_hole_px that do not touch
+// the image's border; the ground between crowns, larger, is kept.
+void fillHoles(cv::Mat& canopy, double max_hole_px) {
+  cv::Mat holes, hole_stats, hole_centroids;
+  const int nh = cv::connectedComponentsWithStats(~canopy, holes, hole_stats, hole_centroids, 4, CV_32S);
+  std::vector<uint8_t> fill(nh, 0);
+  for (int i = 1; i < nh; ++i) {
+    const int x = hole_stats.at<int>(i, cv::CC_STAT_LEFT), y = hole_stats.at<int>(i, cv::CC_STAT_TOP);
+    const int w = hole_stats.at<int>(i, cv::CC_STAT_WIDTH), h = hole_stats.at<int>(i, cv::CC_STAT_HEIGHT);
+    const bool border = x == 0 || y == 0 || x + w == holes.cols || y + h == holes.rows;
+    fill[i] = !border && hole_stats.at<int>(i, cv::CC_STAT_AREA) < max_hole_px ? 255 : 0;
+  }
+  for (int y = 0; y < holes.rows; ++y) {
+    const int32_t* hl = holes.ptr<int32_t>(y);
+    uint8_t* c = canopy.ptr<uint8_t>(y);
+    for (int x = 0; x < holes.cols; ++x) c[x] |= fill[hl[x]];
+  }
+}
+
 // The segmentation itself, on an image at (about) the working resolution, mpp metres a pixel.
 CrownSegmentation segmentAtWorkingScale(const cv::Mat& img, const cv::Mat& known, double mpp,
                                         const CanopyExtractorParams& p) {
@@ -189,252 +479,37 @@ CrownSegmentation segmentAtWorkingScale(const cv::Mat& img, const cv::Mat& known
   out.canopy = cv::Mat::zeros(img.size(), CV_8UC1);
   const int valid_px = cv::countNonZero(valid);
   if (valid_px == 0) return out;
+  ValidArea area{valid, valid_px == static_cast<int>(valid.total()), cv::Mat()};
+  valid.convertTo(area.weights, CV_32F, 1.0 / 255.0);
 
-  // Vegetation index: chlorophyll absorbs red, so green - k * red is high on crowns, lit or in
-  // their own shade, and low on soil of any colour. Blurred a little (leaf texture, JPEG noise),
-  // inside the valid area only.
-  cv::Mat vegetation(img.size(), CV_32FC1);
-  {
-    const float k = static_cast<float>(p.vegetation_red_weight);
-    for (int y = 0; y < img.rows; ++y) {
-      const uint8_t* c = img.ptr<uint8_t>(y);
-      float* v = vegetation.ptr<float>(y);
-      for (int x = 0; x < img.cols; ++x) v[x] = static_cast<float>(c[3 * x + 1]) - k * static_cast<float>(c[3 * x + 2]);
-    }
-  }
-  // Blurs use the valid pixels only (normalised convolution): the no-data outside a parcel
-  // neither darkens nor brightens the crowns along its edge.
-  const bool all_valid = valid_px == static_cast<int>(valid.total());
-  cv::Mat valid01;
-  valid.convertTo(valid01, CV_32F, 1.0 / 255.0);
-  auto blurred = [&](const cv::Mat& v, double sigma) {
-    cv::Mat num, den;
-    if (all_valid) {
-      smooth(v, num, sigma);
-      return num;
-    }
-    smooth(v.mul(valid01), num, sigma);
-    smooth(valid01, den, sigma);
-    return cv::Mat(num / cv::max(den, 1e-6f));
-  };
-  vegetation = blurred(vegetation, std::max(1.0, p.blur_m / mpp));
-
-  // Foreground: the index above Otsu's threshold over the valid area, except where the hue says
-  // "not vegetation" with confidence (saturated, outside the paper's green band): a shadow on
-  // soil keeps the soil's hue, while the index, being darker there, ranks it nearer vegetation.
-  cv::Mat hsv, green_hue, other_hue;
-  cv::cvtColor(img, hsv, cv::COLOR_BGR2HSV);
-  cv::inRange(hsv, cv::Scalar(p.soil_hue_max, 0, 0), cv::Scalar(p.band.upper[0], 255, 255), green_hue);
-  cv::inRange(hsv, cv::Scalar(0, p.hue_min_saturation, p.hue_min_value), cv::Scalar(255, 255, 255), other_hue);
-  other_hue &= ~green_hue;
-  {
-    // Hue says something only in a colourful image: where the ground itself is grey or beige
-    // (most orthophotos), a crown's hue moves with the white balance and the rule is off.
-    std::vector<float> sat;
-    for (int y = 0; y < hsv.rows; y += 2) {
-      const uint8_t* h = hsv.ptr<uint8_t>(y);
-      const uint8_t* m = valid.ptr<uint8_t>(y);
-      for (int x = 0; x < hsv.cols; x += 2)
-        if (m[x]) sat.push_back(h[3 * x + 1]);
-    }
-    out.median_saturation = percentile(sat, 0.5);
-    out.soil_hue_used = p.soil_hue == SoilHueRule::kAuto ? out.median_saturation >= p.hue_colourful_saturation
-                                                         : p.soil_hue == SoilHueRule::kOn;
-    if (!out.soil_hue_used) other_hue.setTo(0);
-  }
+  const cv::Mat vegetation = vegetationIndex(img, p.vegetation_red_weight, std::max(1.0, p.blur_m / mpp), area);
+  const cv::Mat other_hue = notVegetationHue(img, valid, p, out);
   out.threshold = otsuThreshold(vegetation, valid);
-  cv::Mat fg = (vegetation > out.threshold) & valid & ~other_hue;
-  openInPlace(fg, oddPixels(p.opening_m, mpp));
+  const cv::Mat fg = foreground(vegetation, out.threshold, valid, other_hue, oddPixels(p.opening_m, mpp));
   cv::Mat dist;  // to the background, px
   const double radius = typicalRadius(fg, p.radius_percentile, dist);
   out.crown_radius_m = radius * mpp;
   if (radius < 1.0) return out;
 
-  // Relief: a difference of Gaussians at the crown scale, lowest at the centres of crown-sized
-  // blobs of vegetation (a crown is one blob even when its texture has several minima, and two
-  // touching crowns are two), minus the distance to the background (a neck between touching
-  // crowns, where the index may have only a shoulder).
-  cv::Mat relief;
-  {
-    const double sigma = std::max(0.5, p.seed_blur * radius);
-    if (sigma < 8.0) {
-      relief = blurred(-vegetation, sigma) - blurred(-vegetation, 1.6 * sigma);
-    } else {
-      // Both blurs are wider than a pixel pair: computed at half resolution (pyrDown's own
-      // blur, sigma ~1 px, taken off), a quarter of the pixels, then brought back.
-      cv::Mat half, half_valid, a, b, na, nb;
-      cv::pyrDown(-vegetation.mul(valid01), half);
-      const double s1 = std::sqrt(sigma * sigma - 1.0) / 2, s2 = std::sqrt(2.56 * sigma * sigma - 1.0) / 2;
-      smooth(half, a, s1);
-      smooth(half, b, s2);
-      if (!all_valid) {
-        cv::pyrDown(valid01, half_valid);
-        smooth(half_valid, na, s1);
-        smooth(half_valid, nb, s2);
-        a /= cv::max(na, 1e-6f);
-        b /= cv::max(nb, 1e-6f);
-      }
-      cv::resize(a - b, relief, vegetation.size(), 0, 0, cv::INTER_LINEAR);
-    }
-    cv::Scalar mean, sd;
-    cv::meanStdDev(relief, mean, sd, fg);
-    smooth(dist, dist, std::max(0.5, 0.25 * radius));
-    relief = relief / std::max(sd[0], 1e-6) - p.shape_weight / radius * dist;
-  }
-  // Seeds: the relief's minima in the foreground, at most one within seed_separation radii.
+  cv::Mat relief = crownRelief(vegetation, fg, dist, radius, p, area);
   // Outside the valid area nothing is known, and the blurs' extrapolation there must not
   // outbid the minimum of a crown cut by the parcel's edge (it hid nearly every such crown, whatever
   // border_fraction said).
-  if (!all_valid) relief.setTo(std::numeric_limits<float>::max(), valid == 0);
-  cv::Mat lowest, seeds, seed_labels;
-  const int k = 2 * static_cast<int>(std::lround(p.seed_separation * radius)) + 1;
-  cv::erode(relief, lowest, cv::getStructuringElement(cv::MORPH_RECT, {k, k}));
-  seeds = (relief <= lowest) & fg;
-  cv::connectedComponents(seeds, seed_labels, 8, CV_32S);
-  if (p.seed_depth_fraction > 0) {
-    // Weak minima (a wisp of grass, a bump on a crown's edge) are not trees: a seed must reach
-    // this fraction of the median seed's depth below the relief's median over the foreground.
-    std::vector<float> depth_at;
-    double max_seed;
-    cv::minMaxLoc(seed_labels, nullptr, &max_seed);
-    std::vector<float> lowest_of(static_cast<size_t>(max_seed) + 1, std::numeric_limits<float>::max());
-    for (int y = 0; y < relief.rows; ++y) {
-      const int32_t* l = seed_labels.ptr<int32_t>(y);
-      const float* r = relief.ptr<float>(y);
-      for (int x = 0; x < relief.cols; ++x)
-        if (l[x]) lowest_of[l[x]] = std::min(lowest_of[l[x]], r[x]);
-    }
-    std::vector<float> fg_relief;
-    for (int y = 0; y < relief.rows; y += 2) {
-      const uint8_t* f = fg.ptr<uint8_t>(y);
-      const float* r = relief.ptr<float>(y);
-      for (int x = 0; x < relief.cols; x += 2)
-        if (f[x]) fg_relief.push_back(r[x]);
-    }
-    const double level = percentile(fg_relief, 0.5);
-    for (size_t i = 1; i < lowest_of.size(); ++i) depth_at.push_back(static_cast<float>(level - lowest_of[i]));
-    std::vector<float> sorted = depth_at;
-    const double median_depth = percentile(sorted, 0.5);
-    std::vector<int32_t> keep(lowest_of.size(), 0);
-    int next = 0;
-    for (size_t i = 1; i < lowest_of.size(); ++i)
-      if (depth_at[i - 1] >= p.seed_depth_fraction * median_depth) keep[i] = ++next;
-    for (int y = 0; y < seed_labels.rows; ++y) {
-      int32_t* l = seed_labels.ptr<int32_t>(y);
-      for (int x = 0; x < seed_labels.cols; ++x) l[x] = keep[l[x]];
-    }
-    seeds = seed_labels > 0;
-  }
+  if (!area.all) relief.setTo(std::numeric_limits<float>::max(), valid == 0);
+  cv::Mat seed_labels = seedLabels(relief, fg, p.seed_separation * radius);
+  if (p.seed_depth_fraction > 0) dropShallowSeeds(relief, fg, p.seed_depth_fraction, seed_labels);
 
   // Trees grow from the seeds over the relief, within crown_reach radii of a seed: farther
   // foreground is what the index cannot tell from crown (dark soil, shadows in the crowns'
   // colour), which would pull a tree's outline and centre away.
   cv::Mat labels = seededWatershed(relief, seed_labels, fg, p.crown_reach * radius);
   cutBetweenLabels(labels);
-  // Where each tree stands: the centroid of its crown grown as far as position_reach radii, lobes
-  // and all (the counted crown above stops at crown_reach, where the shadow or grass beside it
-  // would pull its centroid; that cut is lopsided wherever the seed is off the crown's centre).
-  // A centroid needs no fine outline: the crowns are grown over every other pixel of every
-  // other row, a quarter of the pixels.
-  std::vector<cv::Point3d> grown_sums;  // per seed label: sum x, sum y, pixels (working pixels)
-  {
-    const cv::Size half((relief.cols + 1) / 2, (relief.rows + 1) / 2);
-    cv::Mat relief_half(half, CV_32FC1), fg_half(half, CV_8UC1), seeds_half = cv::Mat::zeros(half, CV_32SC1);
-    for (int y = 0; y < half.height; ++y) {
-      const float* r = relief.ptr<float>(2 * y);
-      const uint8_t* f = fg.ptr<uint8_t>(2 * y);
-      float* rh = relief_half.ptr<float>(y);
-      uint8_t* fh = fg_half.ptr<uint8_t>(y);
-      for (int x = 0; x < half.width; ++x) rh[x] = r[2 * x], fh[x] = f[2 * x];
-    }
-    double max_seed;
-    cv::minMaxLoc(seed_labels, nullptr, &max_seed);
-    for (int y = 0; y < seed_labels.rows; ++y) {
-      const int32_t* sd = seed_labels.ptr<int32_t>(y);
-      for (int x = 0; x < seed_labels.cols; ++x)
-        if (sd[x] && fg_half.at<uint8_t>(y / 2, x / 2)) seeds_half.at<int32_t>(y / 2, x / 2) = sd[x];
-    }
-    cv::Mat grown = seededWatershed(relief_half, seeds_half, fg_half, 0.5 * p.position_reach * radius);
-    grown_sums.assign(static_cast<size_t>(max_seed) + 1, cv::Point3d(0, 0, 0));
-    for (int y = 0; y < grown.rows; ++y) {
-      const int32_t* g = grown.ptr<int32_t>(y);
-      for (int x = 0; x < grown.cols; ++x)
-        if (g[x]) grown_sums[g[x]] += cv::Point3d(2 * x, 2 * y, 1);
-    }
-  }
+  const std::vector<cv::Point3d> grown_sums = grownSums(relief, fg, seed_labels, 0.5 * p.position_reach * radius);
 
-  // Fragments under min_area_fraction of the median crown (and under noise_area_m2) are noise.
-  // A crown that the valid area's edge cuts to under border_fraction of the median is the next
-  // parcel's tree: not counted, but canopy the robot sees, so it stays in the canopy area (a
-  // hedge along a parcel's edge is what the map has there).
-  double max_label;
-  cv::minMaxLoc(labels, nullptr, &max_label);
-  const int n = static_cast<int>(max_label);
-  std::vector<int> area(n + 1, 0);
-  std::vector<uint8_t> at_edge(n + 1, 0);
-  cv::Mat edge;
-  cv::dilate(valid == 0, edge, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
-  for (int y = 0; y < labels.rows; ++y) {
-    const int32_t* l = labels.ptr<int32_t>(y);
-    const uint8_t* e = edge.ptr<uint8_t>(y);
-    for (int x = 0; x < labels.cols; ++x)
-      if (l[x]) ++area[l[x]], at_edge[l[x]] |= e[x];
-  }
-  std::vector<float> areas;
-  for (int i = 1; i <= n; ++i)
-    if (area[i]) areas.push_back(static_cast<float>(area[i]));
-  const double median = percentile(areas, 0.5);
-  const double min_area = std::max(p.noise_area_m2 / (mpp * mpp), p.min_area_fraction * median);
-  out.min_area_m2 = min_area * mpp * mpp;
-  const std::vector<uint8_t> shaded = ownShade(img, labels, valid, area, p.shade_fraction);
-  std::vector<int32_t> renumber(n + 1, 0);
-  std::vector<uint8_t> canopy_of(n + 1, 0);
-  out.positions.assign(1, cv::Point2d(0, 0));
-  for (int i = 1; i <= n; ++i) {
-    if (!area[i] || area[i] < min_area || !shaded[i]) continue;
-    canopy_of[i] = 1;
-    if (!(at_edge[i] && area[i] < p.border_fraction * median)) {
-      renumber[i] = ++out.crowns;
-      const cv::Point3d g = static_cast<size_t>(i) < grown_sums.size() ? grown_sums[i] : cv::Point3d(0, 0, 0);
-      out.positions.push_back(g.z > 0 ? cv::Point2d(g.x / g.z, g.y / g.z) : cv::Point2d(-1, -1));
-    }
-  }
-
-  // Canopy area: the foreground's regions that hold a crown, whole; gaps in the foliage (holes
-  // under a quarter of a typical crown) filled, the ground between crowns kept.
-  cv::Mat regions;
-  const int m = cv::connectedComponents(fg, regions, 8, CV_32S);
-  std::vector<uint8_t> holds(m, 0);
-  for (int y = 0; y < labels.rows; ++y) {
-    int32_t* l = labels.ptr<int32_t>(y);
-    const int32_t* r = regions.ptr<int32_t>(y);
-    for (int x = 0; x < labels.cols; ++x) {
-      if (canopy_of[l[x]]) holds[r[x]] = 255;
-      l[x] = renumber[l[x]];
-    }
-  }
+  const CrownSelection selection = selectCrowns(img, labels, valid, grown_sums, mpp, p, out);
+  canopyRegions(fg, selection, labels, out.canopy);
   out.labels = labels;
-  holds[0] = 0;
-  for (int y = 0; y < labels.rows; ++y) {
-    const int32_t* r = regions.ptr<int32_t>(y);
-    uint8_t* c = out.canopy.ptr<uint8_t>(y);
-    for (int x = 0; x < labels.cols; ++x) c[x] = holds[r[x]];
-  }
-  cv::Mat holes, hole_stats, hole_centroids;
-  const int nh = cv::connectedComponentsWithStats(~out.canopy, holes, hole_stats, hole_centroids, 4, CV_32S);
-  const double max_hole = 0.25 * M_PI * radius * radius;
-  std::vector<uint8_t> fill(nh, 0);
-  for (int i = 1; i < nh; ++i) {
-    const int x = hole_stats.at<int>(i, cv::CC_STAT_LEFT), y = hole_stats.at<int>(i, cv::CC_STAT_TOP);
-    const int w = hole_stats.at<int>(i, cv::CC_STAT_WIDTH), h = hole_stats.at<int>(i, cv::CC_STAT_HEIGHT);
-    const bool border = x == 0 || y == 0 || x + w == holes.cols || y + h == holes.rows;
-    fill[i] = !border && hole_stats.at<int>(i, cv::CC_STAT_AREA) < max_hole ? 255 : 0;
-  }
-  for (int y = 0; y < holes.rows; ++y) {
-    const int32_t* hl = holes.ptr<int32_t>(y);
-    uint8_t* c = out.canopy.ptr<uint8_t>(y);
-    for (int x = 0; x < holes.cols; ++x) c[x] |= fill[hl[x]];
-  }
+  fillHoles(out.canopy, 0.25 * M_PI * radius * radius);  // under a quarter of a typical crown
   out.canopy &= valid;
   return out;
 }

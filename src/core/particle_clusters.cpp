@@ -94,6 +94,144 @@ void ParticleClusterer::forEachAdjacentPair(int bins, F f) const {
       }
 }
 
+namespace {
+
+// The particles' bin range in x and y.
+struct BinBounds {
+  std::int64_t x0 = INT64_MAX, x1 = INT64_MIN, y0 = INT64_MAX, y1 = INT64_MIN;
+};
+
+// Each particle's bin coordinates (bx, by, bp), headings wrapped into [phi_lo, phi_lo + phi_bins);
+// throws on a pose that is not finite.
+BinBounds binCoordinates(const std::vector<mrpt::math::TPose2D>& poses, double bin_xy, double bin_phi,
+                         std::int64_t phi_lo, std::int64_t phi_bins, std::vector<std::int64_t>& bx,
+                         std::vector<std::int64_t>& by, std::vector<std::int64_t>& bp) {
+  const size_t n = poses.size();
+  bx.resize(n), by.resize(n), bp.resize(n);
+  BinBounds r;
+  for (size_t i = 0; i < n; ++i) {
+    const auto& p = poses[i];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.phi))
+      throw std::invalid_argument("ParticleClusterer: a particle pose is not finite");
+    bx[i] = floorToInt(p.x / bin_xy);
+    by[i] = floorToInt(p.y / bin_xy);
+    std::int64_t b = floorToInt(p.phi / bin_phi) - phi_lo;
+    b %= phi_bins;
+    bp[i] = b < 0 ? b + phi_bins : b;
+    r.x0 = std::min(r.x0, bx[i]), r.x1 = std::max(r.x1, bx[i]);
+    r.y0 = std::min(r.y0, by[i]), r.y1 = std::max(r.y1, by[i]);
+  }
+  return r;
+}
+
+// The bin keys' fields (x, y, heading), each padded by a bin on both sides so that key + offset
+// is exactly the neighbour's key (no carry into the next field).
+struct KeyLayout {
+  std::uint64_t nx, ny, np;
+};
+
+KeyLayout keyLayout(const BinBounds& bounds, std::int64_t phi_bins) {
+  const std::uint64_t np = phi_bins + 2, ny = static_cast<std::uint64_t>(bounds.y1 - bounds.y0) + 3;
+  const std::uint64_t nx = static_cast<std::uint64_t>(bounds.x1 - bounds.x0) + 3;
+  if (nx > (1ull << 62) / (ny * np))
+    throw std::invalid_argument("ParticleClusterer: the particles spread too far to bin");
+  return {nx, ny, np};
+}
+
+// (bin key, particle) of every particle, sorted by key: a bin's particles side by side.
+void sortedBinKeys(const std::vector<std::int64_t>& bx, const std::vector<std::int64_t>& by,
+                   const std::vector<std::int64_t>& bp, const BinBounds& bounds, const KeyLayout& layout,
+                   std::vector<std::pair<std::uint64_t, std::uint32_t>>& order,
+                   std::vector<std::pair<std::uint64_t, std::uint32_t>>& scratch) {
+  const size_t n = bx.size();
+  const std::uint64_t ny = layout.ny, np = layout.np;
+  order.resize(n);
+  for (size_t i = 0; i < n; ++i)
+    order[i] = {((static_cast<std::uint64_t>(bx[i] - bounds.x0) + 1) * ny +
+                 static_cast<std::uint64_t>(by[i] - bounds.y0) + 1) * np +
+                    static_cast<std::uint64_t>(bp[i]) + 1,
+                static_cast<std::uint32_t>(i)};
+  sortByKey(order, scratch, layout.nx * ny * np);
+}
+
+// The occupied bins, numbered in key order: their keys, each particle's bin, and the bins of the
+// first and of the last heading bin. Returns the number of bins.
+int occupiedBins(const std::vector<std::pair<std::uint64_t, std::uint32_t>>& order, const std::vector<std::int64_t>& bp,
+                 std::int64_t phi_bins, std::vector<std::uint64_t>& bin_key, std::vector<int>& first_heading_bins,
+                 std::vector<int>& last_heading_bins, std::vector<int>& bin_of) {
+  bin_key.clear();
+  first_heading_bins.clear();
+  last_heading_bins.clear();
+  bin_of.resize(order.size());
+  for (const auto& [key, i] : order) {
+    if (bin_key.empty() || bin_key.back() != key) {
+      bin_key.push_back(key);
+      const int b = static_cast<int>(bin_key.size()) - 1;
+      if (bp[i] == 0) first_heading_bins.push_back(b);
+      if (bp[i] == phi_bins - 1) last_heading_bins.push_back(b);
+    }
+    bin_of[i] = static_cast<int>(bin_key.size()) - 1;
+  }
+  return static_cast<int>(bin_key.size());
+}
+
+// Each bin's summed weight, and whether it is dense: at least the mean bin weight.
+void denseBins(const std::vector<int>& bin_of, const std::vector<double>& weights, int bins,
+               std::vector<double>& bin_weight, std::vector<char>& dense) {
+  bin_weight.assign(bins, 0.0);
+  double total = 0;
+  for (size_t i = 0; i < bin_of.size(); ++i) bin_weight[bin_of[i]] += weights[i], total += weights[i];
+  dense.resize(bins);
+  for (int b = 0; b < bins; ++b) dense[b] = bin_weight[b] * bins >= total;  // >= the mean bin weight
+}
+
+// Clusters numbered in bin order, one per union-find tree; a zero weight appended for each.
+// Every parent is at most its bin (unite's invariant), so in bin order a bin's parent already
+// points at its root: one step flattens each tree.
+void numberClusters(int bins, std::vector<int>& parent, std::vector<int>& cluster_of_bin,
+                    std::vector<double>& weight) {
+  cluster_of_bin.assign(bins, -1);
+  for (int b = 0; b < bins; ++b) {
+    const int r = parent[b] = parent[parent[b]];
+    if (cluster_of_bin[r] < 0) cluster_of_bin[r] = static_cast<int>(weight.size()), weight.push_back(0);
+    cluster_of_bin[b] = cluster_of_bin[r];
+  }
+}
+
+// Cores numbered in bin order, one per tree of dense bins (-1: not dense), each with its
+// cluster and a zero weight; flattened as the clusters.
+void numberCores(int bins, std::vector<int>& core_parent, const std::vector<char>& dense,
+                 const std::vector<int>& cluster_of_bin, std::vector<int>& core_of_bin, ParticleClusters& out) {
+  core_of_bin.assign(bins, -1);
+  for (int b = 0; b < bins; ++b) {
+    const int r = core_parent[b] = core_parent[core_parent[b]];
+    if (!dense[b]) continue;
+    if (core_of_bin[r] < 0) {
+      core_of_bin[r] = static_cast<int>(out.core_weight.size());
+      out.core_weight.push_back(0);
+      out.cluster_of_core.push_back(cluster_of_bin[b]);
+    }
+    core_of_bin[b] = core_of_bin[r];
+  }
+}
+
+// Each particle's cluster and core (-1: none), their weights summed in particle order.
+void assignParticles(const std::vector<double>& weights, const std::vector<int>& bin_of,
+                     const std::vector<int>& cluster_of_bin, const std::vector<int>& core_of_bin,
+                     ParticleClusters& out) {
+  const size_t n = weights.size();
+  out.core_of_particle.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const int c = cluster_of_bin[bin_of[i]], k = core_of_bin[bin_of[i]];
+    out.of_particle[i] = c;
+    out.weight[c] += weights[i];
+    out.core_of_particle[i] = k;
+    if (k >= 0) out.core_weight[k] += weights[i];
+  }
+}
+
+}  // namespace
+
 const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math::TPose2D>& poses,
                                                    const std::vector<double>& weights) {
   const size_t n = poses.size();
@@ -105,55 +243,15 @@ const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math:
   out_.cluster_of_core.clear();
   if (n == 0) return out_;
 
-  // Bin coordinates; headings wrapped into [phi_lo_, phi_lo_ + phi_bins_).
-  bx_.resize(n), by_.resize(n), bp_.resize(n);
-  std::int64_t x0 = INT64_MAX, x1 = INT64_MIN, y0 = INT64_MAX, y1 = INT64_MIN;
-  for (size_t i = 0; i < n; ++i) {
-    const auto& p = poses[i];
-    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.phi))
-      throw std::invalid_argument("ParticleClusterer: a particle pose is not finite");
-    bx_[i] = floorToInt(p.x / bin_xy_);
-    by_[i] = floorToInt(p.y / bin_xy_);
-    std::int64_t b = floorToInt(p.phi / bin_phi_) - phi_lo_;
-    b %= phi_bins_;
-    bp_[i] = b < 0 ? b + phi_bins_ : b;
-    x0 = std::min(x0, bx_[i]), x1 = std::max(x1, bx_[i]);
-    y0 = std::min(y0, by_[i]), y1 = std::max(y1, by_[i]);
-  }
-  // One key per bin, each field padded by a bin on both sides so that key + offset is exactly
-  // the neighbour's key (no carry into the next field).
-  const std::uint64_t np = phi_bins_ + 2, ny = static_cast<std::uint64_t>(y1 - y0) + 3;
-  const std::uint64_t nx = static_cast<std::uint64_t>(x1 - x0) + 3;
-  if (nx > (1ull << 62) / (ny * np))
-    throw std::invalid_argument("ParticleClusterer: the particles spread too far to bin");
-  order_.resize(n);
-  for (size_t i = 0; i < n; ++i)
-    order_[i] = {((static_cast<std::uint64_t>(bx_[i] - x0) + 1) * ny + static_cast<std::uint64_t>(by_[i] - y0) + 1) * np +
-                     static_cast<std::uint64_t>(bp_[i]) + 1,
-                 static_cast<std::uint32_t>(i)};
-  sortByKey(order_, scratch_, nx * ny * np);
-
-  bin_key_.clear();
-  first_heading_bins_.clear();
-  last_heading_bins_.clear();
-  bin_of_.resize(n);
-  for (const auto& [key, i] : order_) {
-    if (bin_key_.empty() || bin_key_.back() != key) {
-      bin_key_.push_back(key);
-      const int b = static_cast<int>(bin_key_.size()) - 1;
-      if (bp_[i] == 0) first_heading_bins_.push_back(b);
-      if (bp_[i] == phi_bins_ - 1) last_heading_bins_.push_back(b);
-    }
-    bin_of_[i] = static_cast<int>(bin_key_.size()) - 1;
-  }
-  const int bins = static_cast<int>(bin_key_.size());
+  const BinBounds bounds = binCoordinates(poses, bin_xy_, bin_phi_, phi_lo_, phi_bins_, bx_, by_, bp_);
+  const KeyLayout layout = keyLayout(bounds, phi_bins_);
+  sortedBinKeys(bx_, by_, bp_, bounds, layout, order_, scratch_);
+  const int bins = occupiedBins(order_, bp_, phi_bins_, bin_key_, first_heading_bins_, last_heading_bins_, bin_of_);
   bin_key_.insert(bin_key_.end(), 3, UINT64_MAX);  // forEachAdjacentPair's sentinels
-  ny_ = ny, np_ = np;
-  bin_weight_.assign(bins, 0.0);
-  double total = 0;
-  for (size_t i = 0; i < n; ++i) bin_weight_[bin_of_[i]] += weights[i], total += weights[i];
-  dense_.resize(bins);
-  for (int b = 0; b < bins; ++b) dense_[b] = bin_weight_[b] * bins >= total;  // >= the mean bin weight
+  ny_ = layout.ny, np_ = layout.np;
+  denseBins(bin_of_, weights, bins, bin_weight_, dense_);
+
+  // Clusters and cores: union-find over adjacent occupied bins, and over adjacent dense ones.
   parent_.resize(bins);
   core_parent_.resize(bins);
   for (int b = 0; b < bins; ++b) parent_[b] = core_parent_[b] = b;
@@ -165,33 +263,9 @@ const ParticleClusters& ParticleClusterer::cluster(const std::vector<mrpt::math:
     if (dense[a] && dense[b]) unite(core_parent, a, b);
   });
 
-  cluster_of_bin_.assign(bins, -1);
-  core_of_bin_.assign(bins, -1);
-  // Every parent is at most its bin (unite's invariant), so in bin order a bin's parent already
-  // points at its root: one step flattens each tree.
-  for (int b = 0; b < bins; ++b) {
-    const int r = parent_[b] = parent_[parent_[b]];
-    if (cluster_of_bin_[r] < 0) cluster_of_bin_[r] = static_cast<int>(out_.weight.size()), out_.weight.push_back(0);
-    cluster_of_bin_[b] = cluster_of_bin_[r];
-  }
-  for (int b = 0; b < bins; ++b) {
-    const int r = core_parent_[b] = core_parent_[core_parent_[b]];
-    if (!dense_[b]) continue;
-    if (core_of_bin_[r] < 0) {
-      core_of_bin_[r] = static_cast<int>(out_.core_weight.size());
-      out_.core_weight.push_back(0);
-      out_.cluster_of_core.push_back(cluster_of_bin_[b]);
-    }
-    core_of_bin_[b] = core_of_bin_[r];
-  }
-  out_.core_of_particle.resize(n);
-  for (size_t i = 0; i < n; ++i) {
-    const int c = cluster_of_bin_[bin_of_[i]], k = core_of_bin_[bin_of_[i]];
-    out_.of_particle[i] = c;
-    out_.weight[c] += weights[i];
-    out_.core_of_particle[i] = k;
-    if (k >= 0) out_.core_weight[k] += weights[i];
-  }
+  numberClusters(bins, parent_, cluster_of_bin_, out_.weight);
+  numberCores(bins, core_parent_, dense_, cluster_of_bin_, core_of_bin_, out_);
+  assignParticles(weights, bin_of_, cluster_of_bin_, core_of_bin_, out_);
   return out_;
 }
 

@@ -57,8 +57,10 @@ VirtualScan VirtualScanner::scan(const cv::Mat& mask, cv::Point2d origin, double
   return cast(mask, origin, mpp, valid, heading, &planes);
 }
 
-VirtualScan VirtualScanner::cast(const cv::Mat& mask, cv::Point2d origin, double mpp, const cv::Mat& valid,
-                                 double heading, const BeamPlanes* planes) const {
+namespace {
+
+// The arguments' checks, before anything is cast.
+void checkCastInputs(const cv::Mat& mask, cv::Point2d origin, double mpp, const cv::Mat& valid, double heading) {
   if (mask.empty() || mask.type() != CV_8UC1)
     throw std::invalid_argument("VirtualScanner::scan: expected a non-empty 8-bit mask (CV_8UC1)");
   if (!valid.empty() && (valid.type() != CV_8UC1 || valid.size() != mask.size()))
@@ -74,27 +76,93 @@ VirtualScan VirtualScanner::cast(const cv::Mat& mask, cv::Point2d origin, double
                                 std::to_string(w) + " x " + std::to_string(h) + " image");
   if (!std::isfinite(heading))
     throw std::invalid_argument("VirtualScanner::scan: the robot's heading is not finite");
+}
 
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  const float inf = std::numeric_limits<float>::infinity();
-  VirtualScan out = invalidScan();
+// The mask read at the nearest pixel, with the bounds checked on the coordinates (pixel centres
+// at integers). Outside the valid area (no-data) is as outside the image.
+class MaskProbe {
+ public:
+  MaskProbe(const cv::Mat& mask, const cv::Mat& valid)
+      : mask_(mask), valid_(valid), x_hi_(mask.cols - 0.5), y_hi_(mask.rows - 0.5), check_valid_(!valid.empty()) {}
 
-  // Nearest pixel, with the bounds checked on the coordinates (pixel centres at integers).
-  const double x_hi = w - 0.5, y_hi = h - 0.5;
-  // Outside the valid area (no-data) is as outside the image.
-  const bool check_valid = !valid.empty();
-  auto at = [&](double x, double y, bool& inside) -> bool {
-    inside = x >= -0.5 && y >= -0.5 && x < x_hi && y < y_hi;
+  // Whether (x, y) is canopy; inside: whether it is on the image's valid area.
+  bool at(double x, double y, bool& inside) const {
+    inside = x >= -0.5 && y >= -0.5 && x < x_hi_ && y < y_hi_;
     if (!inside) return false;
     const int row = static_cast<int>(y + 0.5), col = static_cast<int>(x + 0.5);
-    if (check_valid && !valid.ptr<uint8_t>(row)[col]) {
+    if (check_valid_ && !valid_.ptr<uint8_t>(row)[col]) {
       inside = false;
       return false;
     }
-    return mask.ptr<uint8_t>(row)[col] != 0;
-  };
+    return mask_.ptr<uint8_t>(row)[col] != 0;
+  }
+
+ private:
+  const cv::Mat& mask_;
+  const cv::Mat& valid_;
+  const double x_hi_, y_hi_;
+  const bool check_valid_;
+};
+
+// A beam on the image: from o, (c, s) px a pixel of range.
+struct BeamRay {
+  cv::Point2d o;
+  double c, s;
+};
+
+// How a beam is sampled (px): n coarse radii from r0, step apart; a hit refined to fine.
+struct BeamSampling {
+  double r0, step;
+  int n;
+  double fine;
+};
+
+// The first canopy pixel between the last free coarse radius lo and the hit hi: walk in 1 px
+// steps, then halve the last interval down to the fine step.
+double refineHit(const MaskProbe& probe, const BeamRay& ray, double lo, double hi, double fine) {
   bool inside;
-  if (at(origin.x, origin.y, inside)) {
+  for (double q = lo + 1.0; q < hi; q += 1.0) {
+    if (probe.at(ray.o.x + q * ray.c, ray.o.y + q * ray.s, inside)) {
+      hi = q;
+      break;
+    }
+    lo = q;
+  }
+  while (hi - lo > fine) {
+    const double mid = 0.5 * (lo + hi);
+    if (probe.at(ray.o.x + mid * ray.c, ray.o.y + mid * ray.s, inside)) hi = mid;
+    else lo = mid;
+  }
+  return hi;
+}
+
+// A beam's range (m): to its first canopy pixel, +inf when the coarse samples find none, NaN
+// when the beam leaves the image or the valid area first (what lies beyond is unknown).
+float beamRange(const MaskProbe& probe, const BeamRay& ray, const BeamSampling& sampling, double mpp) {
+  bool inside;
+  double prev = -1;  // last coarse radius that was free
+  for (int i = 0; i < sampling.n; ++i) {
+    const double r = sampling.r0 + i * sampling.step;
+    const bool hit = probe.at(ray.o.x + r * ray.c, ray.o.y + r * ray.s, inside);
+    if (!inside) return std::numeric_limits<float>::quiet_NaN();
+    if (hit) {
+      const double hi = prev < 0 ? r : refineHit(probe, ray, prev, r, sampling.fine);
+      return static_cast<float>(hi * mpp);
+    }
+    prev = r;
+  }
+  return std::numeric_limits<float>::infinity();
+}
+
+}  // namespace
+
+VirtualScan VirtualScanner::cast(const cv::Mat& mask, cv::Point2d origin, double mpp, const cv::Mat& valid,
+                                 double heading, const BeamPlanes* planes) const {
+  checkCastInputs(mask, origin, mpp, valid, heading);
+  VirtualScan out = invalidScan();
+  const MaskProbe probe(mask, valid);
+  bool inside;
+  if (probe.at(origin.x, origin.y, inside)) {
     out.origin_in_canopy = true;
     return out;
   }
@@ -102,8 +170,7 @@ VirtualScan VirtualScanner::cast(const cv::Mat& mask, cv::Point2d origin, double
 
   const double r0 = params_.range_min / mpp, r1 = params_.range_max / mpp;
   const int n = params_.coarse_samples;
-  const double step = (r1 - r0) / (n - 1);
-  const double fine = params_.fine_step_px;
+  const BeamSampling sampling{r0, (r1 - r0) / (n - 1), n, params_.fine_step_px};
   // The beams' image directions: the robot's frame turned by its heading (heading 0: exactly
   // the tables, x * 1 + y * 0).
   const double ch = std::cos(heading), sh = std::sin(heading);
@@ -111,41 +178,10 @@ VirtualScan VirtualScanner::cast(const cv::Mat& mask, cv::Point2d origin, double
     // The beam's own plane, shown on the mask's scaled by k about the nadir (1: the mask's plane).
     const double k = planes ? planes->scale[b] : 1.0;
     const cv::Point2d o = planes ? planes->nadir_px + (origin - planes->nadir_px) * k : origin;
-    const double c = (cos_[b] * ch + sin_[b] * sh) * k, s = (sin_[b] * ch - cos_[b] * sh) * k;
-    float range = inf;
+    const BeamRay ray{o, (cos_[b] * ch + sin_[b] * sh) * k, (sin_[b] * ch - cos_[b] * sh) * k};
     // on its plane the vehicle stands under a crown's edge, or its start is off the mask
-    if (planes && (at(o.x, o.y, inside) || !inside)) continue;  // NaN
-    double prev = -1;  // last coarse radius that was free
-    for (int i = 0; i < n; ++i) {
-      const double r = r0 + i * step;
-      const bool hit = at(o.x + r * c, o.y + r * s, inside);
-      if (!inside) {
-        range = nan;
-        break;
-      }
-      if (hit) {
-        // The first canopy pixel between the last free coarse radius and this hit: walk in
-        // 1 px steps, then halve the last interval down to the fine step.
-        double lo = prev < 0 ? r0 : prev, hi = r;
-        if (prev >= 0) {
-          for (double q = lo + 1.0; q < hi; q += 1.0) {
-            if (at(o.x + q * c, o.y + q * s, inside)) {
-              hi = q;
-              break;
-            }
-            lo = q;
-          }
-          while (hi - lo > fine) {
-            const double mid = 0.5 * (lo + hi);
-            if (at(o.x + mid * c, o.y + mid * s, inside)) hi = mid;
-            else lo = mid;
-          }
-        }
-        range = static_cast<float>(hi * mpp);
-        break;
-      }
-      prev = r;
-    }
+    if (planes && (probe.at(o.x, o.y, inside) || !inside)) continue;  // NaN
+    const float range = beamRange(probe, ray, sampling, mpp);
     out.ranges[b] = range;
     if (std::isfinite(range)) ++out.valid_beams;
   }

@@ -68,17 +68,36 @@ class VirtualScanNodelet : public nodelet::Nodelet {
   void onInit() override {
     ros::NodeHandle& nh = getNodeHandle();
     ros::NodeHandle& pnh = getPrivateNodeHandle();
+    if (!readStreamScale(nh, pnh)) return;
+    extractor_ = readExtractorParams(pnh);
+    readCameraPlanes(pnh);
+    readScanParams(pnh);
+    readVehicleOrigin(pnh);
+    const HeadingSource source = readHeadingSource(pnh);
+    readCompasses(nh, pnh, source);
+    advertiseOutputs(nh);
+    subscribeInputs(nh);
+    logSetup(source);
+  }
+
+  // The stream's metres per pixel: ~resolution, else the map's (map_metadata, subscribed here).
+  // False when ~resolution is set but no scale: nothing is set up.
+  bool readStreamScale(ros::NodeHandle& nh, ros::NodeHandle& pnh) {
     if (pnh.hasParam("resolution")) {
       double resolution = 0;
       if (!pnh.getParam("resolution", resolution) || !std::isfinite(resolution) || !(resolution > 0.0)) {
         NODELET_ERROR("~resolution must be the image stream's metres per pixel (> 0); no scans will be published");
-        return;
+        return false;
       }
       resolution_ = resolution;
     } else {  // an orthophoto stream at the map's own scale (record_flight's)
       map_metadata_sub_ = nh.subscribe("map_metadata", 1, &VirtualScanNodelet::onMapMetadata, this);
     }
-    extractor_ = readExtractorParams(pnh);
+    return true;
+  }
+
+  // ~camera, and the planes a camera's frames are resampled onto (the defaults on bad values).
+  void readCameraPlanes(ros::NodeHandle& pnh) {
     pnh.param("camera", camera_mode_, false);
     pnh.param("canopy_height", planes_.height, planes_.height);
     pnh.param("canopy_relief", planes_.relief, planes_.relief);
@@ -87,6 +106,10 @@ class VirtualScanNodelet : public nodelet::Nodelet {
                     kDefaultCanopyHeight, kDefaultCanopyRelief);
       planes_ = ReliefPlanes{};
     }
+  }
+
+  // The scanner's beams and ranges (the defaults when the scanner refuses them).
+  void readScanParams(ros::NodeHandle& pnh) {
     VirtualScanParams sp;
     pnh.param("beams", sp.beams, sp.beams);
     pnh.param("range_min", sp.range_min, sp.range_min);
@@ -97,6 +120,11 @@ class VirtualScanNodelet : public nodelet::Nodelet {
       NODELET_ERROR("bad scan parameters (%s); using the defaults", e.what());
       scanner_.emplace(VirtualScanParams{});
     }
+  }
+
+  // Where the scan starts: the vehicle's marker colours, ~origin, the scan's frame and how far in
+  // time a vehicle_pixel may be from its image.
+  void readVehicleOrigin(ros::NodeHandle& pnh) {
     vehicle_.hsv_lower = readHsv(pnh, "vehicle_hsv_lower", vehicle_.hsv_lower);
     vehicle_.hsv_upper = readHsv(pnh, "vehicle_hsv_upper", vehicle_.hsv_upper);
     std::string origin;
@@ -108,6 +136,10 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     }
     pnh.param<std::string>("frame_id", frame_id_, "base_link");
     pnh.param("vehicle_pixel_tolerance", pixel_tolerance_, 0.05);
+  }
+
+  // ~heading_source and ~heading_hold: how the robot's heading in the image is found.
+  HeadingSource readHeadingSource(ros::NodeHandle& pnh) {
     HeadingSource source = HeadingSource::kAuto;
     readChoice(pnh, "heading_source", parseHeadingSource, source);
     double hold = 1.0;
@@ -118,6 +150,12 @@ class VirtualScanNodelet : public nodelet::Nodelet {
       NODELET_ERROR("~heading_hold: %s; using 1 s", e.what());
       heading_.emplace(source, 1.0);
     }
+    return source;
+  }
+
+  // The compass frames and ~tf_wait; tf listened to only when a camera's pose or the compasses
+  // may be needed.
+  void readCompasses(ros::NodeHandle& nh, ros::NodeHandle& pnh, HeadingSource source) {
     pnh.param<std::string>("robot_compass_frame", robot_compass_, "enu");
     pnh.param<std::string>("camera_compass_frame", camera_compass_, "");
     if (camera_compass_.empty()) camera_compass_ = robot_compass_;
@@ -130,11 +168,18 @@ class VirtualScanNodelet : public nodelet::Nodelet {
       tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
       tf_feed_ = std::make_unique<TfFeed>(nh, *tf_buffer_, [](const geometry_msgs::TransformStamped&) { return true; });
     }
+  }
 
+  // scan, canopies and debug_image.
+  void advertiseOutputs(ros::NodeHandle& nh) {
     scan_pub_ = nh.advertise<sensor_msgs::LaserScan>("scan", 5);
     canopies_pub_ = nh.advertise<canopy_mcl::CanopyArray>("canopies", 2);
     it_ = std::make_unique<image_transport::ImageTransport>(nh);
     debug_pub_ = it_->advertise("debug_image", 1);
+  }
+
+  // vehicle_pixel, then the images: a camera's (with camera_info) or an orthophoto stream's.
+  void subscribeInputs(ros::NodeHandle& nh) {
     // On its own thread: an image waiting for its pixel must not wait for a message queued
     // behind itself on the nodelet's queue (which runs one callback at a time).
     ros::SubscribeOptions pixel_options = ros::SubscribeOptions::create<geometry_msgs::PointStamped>(
@@ -146,6 +191,10 @@ class VirtualScanNodelet : public nodelet::Nodelet {
       camera_sub_ = it_->subscribeCamera("image", 2, &VirtualScanNodelet::onCamera, this);
     else
       image_sub_ = it_->subscribe("image", 2, &VirtualScanNodelet::onImage, this);
+  }
+
+  // One line of what the nodelet was set up to do, for the launch's log.
+  void logSetup(HeadingSource source) {
     char scale[32] = "the map's m/px";
     if (resolution_ > 0) std::snprintf(scale, sizeof scale, "%.4g m/px", resolution_.load());
     NODELET_INFO("virtual scan: %s extraction, %s, %d beams %.2f-%.2f m, origin %s, in %s (heading: %s)%s",
