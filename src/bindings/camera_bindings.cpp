@@ -51,9 +51,8 @@ py::object optionalPoint(const std::optional<cv::Point2d>& p) {
   return p ? py::object(py::make_tuple(p->x, p->y)) : py::object(py::none());
 }
 
-}  // namespace
-
-void bindCamera(py::module_& m) {
+// The camera, its pose, and the rays between pixels and the world.
+void bindCameraModel(py::module_& m) {
   py::class_<PinholeCamera>(m, "PinholeCamera",
                             "A pinhole camera with plumb_bob distortion (sensor_msgs/CameraInfo's K and D).")
       .def(py::init([](int width, int height, const FloatArray& K, std::vector<double> D) {
@@ -101,6 +100,10 @@ void bindCamera(py::module_& m) {
         return optionalPoint(imagePoint(c, p, {std::get<0>(w), std::get<1>(w), std::get<2>(w)}));
       },
       py::arg("camera"), py::arg("pose"), py::arg("world"), "The pixel (u, v) that sees the world point, or None.");
+}
+
+// Frames onto the ground, and the virtual scans a camera front end casts on them.
+void bindGroundProjection(py::module_& m) {
   m.def(
       "project_to_ground",
       [](const ImageArray& image, const PinholeCamera& c, const CameraPose& p, std::pair<double, double> centre,
@@ -160,6 +163,10 @@ void bindCamera(py::module_& m) {
       "beams towards the nadir on planes raised by canopy_relief (camera_scan.h), its canopies "
       "extracted and scanned from the vehicle heading `heading` (rad, ENU). The ranges (float32; all NaN when "
       "the pixel's ray misses the ground).");
+}
+
+// Synthetic frames: a camera's view of a top-view world.
+void bindRendering(py::module_& m) {
   py::class_<TopViewWorld>(m, "TopViewWorld",
                            "A top-view world to render: an orthophoto, north-up, and the height above the ground of "
                            "what each pixel shows.")
@@ -211,6 +218,15 @@ void bindCamera(py::module_& m) {
           py::arg("window") = py::none(),
           "The camera's view (BGR uint8, its size) of the world; rays that leave it show fill. window "
           "(x, y, width, height): only those pixels are rendered, the others show fill.");
+}
+
+}  // namespace
+
+void bindCamera(py::module_& m) {
+  // In this order: later signatures name the classes bound before them.
+  bindCameraModel(m);
+  bindGroundProjection(m);
+  bindRendering(m);
 }
 
 }  // namespace canopy_mcl::bindings

@@ -326,6 +326,98 @@ py::list amclParameterList() {
   return out;
 }
 
+using PoseArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using MaskArray = py::array_t<uint8_t, py::array::c_style | py::array::forcecast>;
+
+// simulate's truth or odometry: (N, 3) rows of x, y, yaw.
+std::vector<mrpt::math::TPose2D> simulatedPoses(const PoseArray& a, const char* what) {
+  if (a.ndim() != 2 || a.shape(1) != 3)
+    throw std::invalid_argument(std::string("simulate: ") + what + " must be an (N, 3) array of x, y, yaw");
+  std::vector<mrpt::math::TPose2D> out(a.shape(0));
+  auto r = a.unchecked<2>();
+  for (py::ssize_t i = 0; i < a.shape(0); ++i) out[i] = {r(i, 0), r(i, 1), r(i, 2)};
+  return out;
+}
+
+// simulate's camera scans: per step the ranges, or None where no frame arrived (no scan then).
+std::vector<std::optional<VirtualScan>> simulatedFrames(const py::list& frames) {
+  const VirtualScanner scanner;
+  std::vector<std::optional<VirtualScan>> out;
+  for (const py::handle& f : frames) {
+    if (f.is_none()) {
+      out.emplace_back();
+      continue;
+    }
+    const auto ranges = py::cast<py::array_t<float, py::array::c_style | py::array::forcecast>>(f);
+    VirtualScan scan = scanner.invalidScan();
+    if (static_cast<size_t>(ranges.size()) != scan.ranges.size())
+      throw std::invalid_argument("simulate: a frame's scan has " + std::to_string(ranges.size()) +
+                                  " ranges, the scanner's " + std::to_string(scan.ranges.size()));
+    scan.ranges.assign(ranges.data(), ranges.data() + ranges.size());
+    scan.valid_beams = 0;
+    for (float r : scan.ranges) scan.valid_beams += std::isfinite(r);
+    out.push_back(std::move(scan));
+  }
+  return out;
+}
+
+// simulate's per-step arrays; a step without a held estimate gets NaN poses and no confidence.
+class SimulatedArrays {
+ public:
+  explicit SimulatedArrays(py::ssize_t n)
+      : updated_(n), valid_(n), have_(n), converged_(n), particles_(n), clusters_(n), cluster_weight_(n),
+        est_({n, py::ssize_t{3}}), pose_({n, py::ssize_t{3}}), cov_({n, py::ssize_t{3}, py::ssize_t{3}}) {}
+
+  void set(py::ssize_t i, const SimulatedStep& s) {
+    const bool h = s.have_estimate;
+    updated_.mutable_unchecked<1>()(i) = s.updated;
+    valid_.mutable_unchecked<1>()(i) = s.scan_valid;
+    have_.mutable_unchecked<1>()(i) = h;
+    particles_.mutable_unchecked<1>()(i) = s.estimate.particles;
+    clusters_.mutable_unchecked<1>()(i) = h ? s.estimate.clusters : 0;
+    cluster_weight_.mutable_unchecked<1>()(i) = h ? s.estimate.cluster_weight : 0.0;
+    converged_.mutable_unchecked<1>()(i) = h && s.estimate.converged;
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    auto e = est_.mutable_unchecked<2>();
+    auto po = pose_.mutable_unchecked<2>();
+    auto c = cov_.mutable_unchecked<3>();
+    e(i, 0) = h ? s.estimate.mean.x : nan;
+    e(i, 1) = h ? s.estimate.mean.y : nan;
+    e(i, 2) = h ? s.estimate.mean.phi : nan;
+    po(i, 0) = h ? s.pose.x : nan;
+    po(i, 1) = h ? s.pose.y : nan;
+    po(i, 2) = h ? s.pose.phi : nan;
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) c(i, a, b) = h ? s.estimate.covariance(a, b) : nan;
+  }
+
+  py::dict dict() const {
+    py::dict d;
+    d["updated"] = updated_;
+    d["scan_valid"] = valid_;
+    d["have_estimate"] = have_;
+    d["estimate"] = est_;
+    d["pose"] = pose_;
+    d["covariance"] = cov_;
+    d["particles"] = particles_;
+    d["clusters"] = clusters_;
+    d["cluster_weight"] = cluster_weight_;
+    d["converged"] = converged_;
+    return d;
+  }
+
+ private:
+  py::array_t<bool> updated_, valid_, have_, converged_;
+  py::array_t<int32_t> particles_, clusters_;
+  py::array_t<double> cluster_weight_, est_, pose_, cov_;
+};
+
+py::dict simulatedDict(const std::vector<SimulatedStep>& steps) {
+  SimulatedArrays arrays(static_cast<py::ssize_t>(steps.size()));
+  for (size_t i = 0; i < steps.size(); ++i) arrays.set(static_cast<py::ssize_t>(i), steps[i]);
+  return arrays.dict();
+}
+
 class PyLocalizer {
  public:
   PyLocalizer(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& map_image,
@@ -398,54 +490,28 @@ class PyLocalizer {
   }
   int skipped() const { return loc_->skippedScans(); }
 
-  py::dict simulate(const py::object& scan_mask_arg,
-                    const py::array_t<double, py::array::c_style | py::array::forcecast>& truth,
-                    const py::array_t<double, py::array::c_style | py::array::forcecast>& odometry,
+  py::dict simulate(const py::object& scan_mask_arg, const PoseArray& truth, const PoseArray& odometry,
                     double metres_per_pixel, double scan_sigma, uint64_t noise_seed,
                     const py::object& valid_arg, const py::object& frames_arg) {
-    auto poses = [](const py::array_t<double, py::array::c_style | py::array::forcecast>& a, const char* what) {
-      if (a.ndim() != 2 || a.shape(1) != 3)
-        throw std::invalid_argument(std::string("simulate: ") + what + " must be an (N, 3) array of x, y, yaw");
-      std::vector<mrpt::math::TPose2D> out(a.shape(0));
-      auto r = a.unchecked<2>();
-      for (py::ssize_t i = 0; i < a.shape(0); ++i) out[i] = {r(i, 0), r(i, 1), r(i, 2)};
-      return out;
-    };
     SimulatedRunInput in;
-    in.truth = poses(truth, "truth");
-    in.odometry = poses(odometry, "odometry");
+    in.truth = simulatedPoses(truth, "truth");
+    in.odometry = simulatedPoses(odometry, "odometry");
     in.metres_per_pixel = metres_per_pixel;
     in.scan_sigma = scan_sigma;
     in.noise_seed = noise_seed;
-    py::array_t<uint8_t, py::array::c_style | py::array::forcecast> mask_array;
+    // The arrays own the pixels the masks view until the run is done.
+    MaskArray mask_array, valid_array;
     cv::Mat mask;
     if (!scan_mask_arg.is_none()) {
-      mask_array = py::cast<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>>(scan_mask_arg);
+      mask_array = py::cast<MaskArray>(scan_mask_arg);
       mask = matView(mask_array, "simulate");
     }
-    if (!frames_arg.is_none()) {  // a camera's scans: ranges per step, None where no frame arrived
-      const VirtualScanner scanner;
-      for (const py::handle& f : py::cast<py::list>(frames_arg)) {
-        if (f.is_none()) {
-          in.frames.emplace_back();
-          continue;
-        }
-        const auto ranges = py::cast<py::array_t<float, py::array::c_style | py::array::forcecast>>(f);
-        VirtualScan scan = scanner.invalidScan();
-        if (static_cast<size_t>(ranges.size()) != scan.ranges.size())
-          throw std::invalid_argument("simulate: a frame's scan has " + std::to_string(ranges.size()) +
-                                      " ranges, the scanner's " + std::to_string(scan.ranges.size()));
-        scan.ranges.assign(ranges.data(), ranges.data() + ranges.size());
-        scan.valid_beams = 0;
-        for (float r : scan.ranges) scan.valid_beams += std::isfinite(r);
-        in.frames.push_back(std::move(scan));
-      }
-    } else if (mask.empty()) {
+    if (!frames_arg.is_none())
+      in.frames = simulatedFrames(py::cast<py::list>(frames_arg));
+    else if (mask.empty())
       throw std::invalid_argument("simulate: give scan_mask or frames");
-    }
-    py::array_t<uint8_t, py::array::c_style | py::array::forcecast> valid_array;
     if (!valid_arg.is_none()) {
-      valid_array = py::cast<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>>(valid_arg);
+      valid_array = py::cast<MaskArray>(valid_arg);
       in.valid = matView(valid_array, "simulate valid");
       if (in.valid.size() != mask.size() || in.valid.channels() != 1)
         throw std::invalid_argument("simulate: valid must be an (H, W) uint8 array like scan_mask");
@@ -455,48 +521,7 @@ class PyLocalizer {
       py::gil_scoped_release release;
       steps = simulateRun(*loc_, mask, in);
     }
-    const auto n = static_cast<py::ssize_t>(steps.size());
-    py::array_t<bool> updated(n), valid(n), have(n);
-    py::array_t<int32_t> particles(n), clusters(n);
-    py::array_t<double> cluster_weight(n);
-    py::array_t<bool> converged(n);
-    auto cl = clusters.mutable_unchecked<1>();
-    auto cw = cluster_weight.mutable_unchecked<1>();
-    auto cv = converged.mutable_unchecked<1>();
-    py::array_t<double> est({n, py::ssize_t{3}}), pose({n, py::ssize_t{3}}), cov({n, py::ssize_t{3}, py::ssize_t{3}});
-    auto u = updated.mutable_unchecked<1>(), va = valid.mutable_unchecked<1>(), h = have.mutable_unchecked<1>();
-    auto pa = particles.mutable_unchecked<1>();
-    auto e = est.mutable_unchecked<2>(), po = pose.mutable_unchecked<2>();
-    auto c = cov.mutable_unchecked<3>();
-    for (py::ssize_t i = 0; i < n; ++i) {
-      const SimulatedStep& s = steps[i];
-      u(i) = s.updated, va(i) = s.scan_valid, h(i) = s.have_estimate;
-      pa(i) = s.estimate.particles;
-      cl(i) = s.have_estimate ? s.estimate.clusters : 0;
-      cw(i) = s.have_estimate ? s.estimate.cluster_weight : 0.0;
-      cv(i) = s.have_estimate && s.estimate.converged;
-      const double nan = std::numeric_limits<double>::quiet_NaN();
-      e(i, 0) = s.have_estimate ? s.estimate.mean.x : nan;
-      e(i, 1) = s.have_estimate ? s.estimate.mean.y : nan;
-      e(i, 2) = s.have_estimate ? s.estimate.mean.phi : nan;
-      po(i, 0) = s.have_estimate ? s.pose.x : nan;
-      po(i, 1) = s.have_estimate ? s.pose.y : nan;
-      po(i, 2) = s.have_estimate ? s.pose.phi : nan;
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) c(i, a, b) = s.have_estimate ? s.estimate.covariance(a, b) : nan;
-    }
-    py::dict d;
-    d["updated"] = updated;
-    d["scan_valid"] = valid;
-    d["have_estimate"] = have;
-    d["estimate"] = est;
-    d["pose"] = pose;
-    d["covariance"] = cov;
-    d["particles"] = particles;
-    d["clusters"] = clusters;
-    d["cluster_weight"] = cluster_weight;
-    d["converged"] = converged;
-    return d;
+    return simulatedDict(steps);
   }
 
  private:
@@ -566,18 +591,12 @@ py::array_t<int32_t> path(const py::array_t<float, py::array::c_style | py::arra
   return out;
 }
 
-}  // namespace
-
-PYBIND11_MODULE(_core, m) {
-  bindings::bindCamera(m);
-  m.doc() = "canopy_mcl C++ core: perception, virtual scans, planning, localization";
+// Canopy extraction, virtual scans, scale and the vehicle marker on images.
+void bindPerception(py::module_& m) {
   const CanopyExtractorParams defaults;
   m.attr("PAPER_MIN_AREA_M2") = kPaperMinAreaM2;
   m.attr("PAPER_HEADING_RANGE") = kPaperHeadingRange;
   m.attr("scan_window_margin_m") = kScanWindowMarginM;
-  m.def("format_columns_csv", &formatColumnsCsv, py::arg("names"), py::arg("columns"),
-        "CSV text (bytes) of equal-length 1-D columns: floats as %.9g, NaN empty, integers and booleans as "
-        "integers (runner.write_columns_csv).");
   m.def("extract_canopies_around", &extractAround, py::arg("image"), py::arg("u"), py::arg("v"),
         py::arg("reach_px"), py::arg("metres_per_pixel"),
         "The live path's extraction (VirtualScanNodelet): extract_canopies' defaults on the window a scan "
@@ -616,6 +635,18 @@ PYBIND11_MODULE(_core, m) {
         "left the image or its valid area, or origin under a canopy or on no-data), "
         "angle_min/max/increment, range_min/max, valid_beams, origin_in_canopy. valid: optional "
         "(H, W) uint8 like mask, non-zero = valid area.");
+  m.def("estimate_scale", &scale, py::arg("centroids"), py::arg("row_spacing"),
+        py::arg("tree_spacing"),
+        "Metres per pixel from canopy centroids [(x, y) px] and the orchard's measured row and "
+        "tree spacing (m): the mean of the two ratios, as the paper. Returns a dict.");
+  m.def("detect_vehicle", &vehicle, py::arg("image"),
+        "The UGV's purple marker in a BGR image: (x, y, heading, axis) of the largest blob, or "
+        "None: its pixel, and the vehicle's heading and the marker's long axis (rad, "
+        "counter-clockwise from the image's x axis, y up; NaN where the shape shows none).");
+}
+
+// Canopy maps, their files and topics, and planning on them.
+void bindMaps(py::module_& m) {
   m.def("build_canopy_map", &buildMap, py::arg("mask"), py::arg("metres_per_pixel"),
         py::arg("prefix") = std::string(), py::arg("valid") = py::none(), py::arg("georeference") = py::none(),
         "Canopy map (paper encoding) from a uint8 mask; writes PREFIX.pgm + PREFIX.yaml when "
@@ -628,14 +659,6 @@ PYBIND11_MODULE(_core, m) {
   m.def("occupancy_data", &occupancy, py::arg("map_image"),
         "nav_msgs/OccupancyGrid data (int8, row 0 at the bottom: 0 free, 100 outline, -1 interior) "
         "of a canopy map image, as the CanopyMapNodelet publishes it.");
-  m.def("estimate_scale", &scale, py::arg("centroids"), py::arg("row_spacing"),
-        py::arg("tree_spacing"),
-        "Metres per pixel from canopy centroids [(x, y) px] and the orchard's measured row and "
-        "tree spacing (m): the mean of the two ratios, as the paper. Returns a dict.");
-  m.def("detect_vehicle", &vehicle, py::arg("image"),
-        "The UGV's purple marker in a BGR image: (x, y, heading, axis) of the largest blob, or "
-        "None: its pixel, and the vehicle's heading and the marker's long axis (rad, "
-        "counter-clockwise from the image's x axis, y up; NaN where the shape shows none).");
   const TraversalCostParams cost_defaults;
   m.def("traversal_cost", &cost, py::arg("mask"), py::arg("metres_per_pixel"),
         py::arg("clearance_m") = cost_defaults.clearance_m, py::arg("near_cost") = cost_defaults.near_cost,
@@ -649,10 +672,21 @@ PYBIND11_MODULE(_core, m) {
         "8-connected A* on a traversal cost map between pixels start and goal ((x, y), "
         "inclusive). Returns an (N, 2) int32 array of (x, y). ValueError for an end outside the "
         "image or impassable, RuntimeError when the goal cannot be reached.");
+}
+
+// Helpers of the offline experiments (runner.py).
+void bindExperiment(py::module_& m) {
+  m.def("format_columns_csv", &formatColumnsCsv, py::arg("names"), py::arg("columns"),
+        "CSV text (bytes) of equal-length 1-D columns: floats as %.9g, NaN empty, integers and booleans as "
+        "integers (runner.write_columns_csv).");
   m.def("poses_at_every_step", &posesAtEveryStep, py::arg("estimates"), py::arg("updated"), py::arg("odometry"),
         "The pose a robot would use at each step: the last estimate made at an `updated` step, "
         "composed with the odometry since that step (the same composition as simulate's 'pose'). "
         "estimates, odometry (N, 3) x, y, yaw; updated (N,) bool. NaN before the first estimate.");
+}
+
+// The localizer, its parameter tables and the nodelet's.
+void bindLocalizer(py::module_& m) {
   m.def("check_localizer_params", [](const py::dict& d) { validate(localizerParams(d)); }, py::arg("params"),
         "Raises ValueError naming the first unknown name or bad value of a Localizer parameter dict.");
   m.def("node_parameters", &nodeParameterList,
@@ -698,6 +732,17 @@ PYBIND11_MODULE(_core, m) {
       .def("particles", &PyLocalizer::particles, "The particles, (N, 3) map x, y, yaw.")
       .def("weights", &PyLocalizer::weights, "The particles' weights (N,), normalised to sum 1.")
       .def_property_readonly("skipped_scans", &PyLocalizer::skipped);
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_core, m) {
+  bindings::bindCamera(m);
+  m.doc() = "canopy_mcl C++ core: perception, virtual scans, planning, localization";
+  bindPerception(m);
+  bindMaps(m);
+  bindExperiment(m);
+  bindLocalizer(m);
   // The core's FileError is an OSError; std::invalid_argument is ValueError and
   // std::runtime_error RuntimeError by pybind11's own rules (errors.h).
   py::register_exception<FileError>(m, "FileError", PyExc_OSError);
