@@ -94,6 +94,7 @@ add_library(canopy_mcl_core
   src/core/global_start.cpp
   src/core/pose_estimator.cpp
   src/core/localizer_params.cpp
+  src/core/extractor_params.cpp
   src/core/amcl_interface.cpp
   src/core/recovery.cpp
   src/core/kld_sampling.cpp
@@ -165,8 +166,9 @@ endif()
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   # The core's unit tests; those of its private parts (src/core/*.h) see that folder too.
-  foreach(name canopy_extractor crown_segmentation camera_ground virtual_scanner canopy_map vehicle_and_scale
-          localizer_params simulated_run recovery localizer kld_sampling particle_clusters path_planner)
+  foreach(name canopy_extractor extractor_params crown_segmentation camera_ground virtual_scanner canopy_map
+          vehicle_and_scale localizer_params simulated_run recovery localizer kld_sampling particle_clusters
+          path_planner)
     catkin_add_gtest(test_${name} test/gtest/test_${name}.cpp)
     target_link_libraries(test_${name} canopy_mcl_core gtest_main)
   endforeach()

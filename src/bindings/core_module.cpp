@@ -8,6 +8,7 @@
 #include "canopy_mcl/canopy_extractor.h"
 #include "canopy_mcl/canopy_map.h"
 #include "canopy_mcl/errors.h"
+#include "canopy_mcl/extractor_params.h"
 #include "canopy_mcl/localizer.h"
 #include "canopy_mcl/path_planner.h"
 #include "canopy_mcl/scale_calibration.h"
@@ -34,36 +35,30 @@ cv::Scalar toScalar(const std::vector<double>& v, const char* name) {
 
 // The auto mode's settings by name, for research on the extraction (extract_canopies(options=)).
 void setAutoOptions(CanopyExtractorParams& p, const py::dict& options) {
-  const std::pair<const char*, double CanopyExtractorParams::*> fields[] = {
-      {"working_resolution_m", &CanopyExtractorParams::working_resolution_m},
-      {"opening_m", &CanopyExtractorParams::opening_m},
-      {"blur_m", &CanopyExtractorParams::blur_m},
-      {"vegetation_red_weight", &CanopyExtractorParams::vegetation_red_weight},
-      {"hue_min_saturation", &CanopyExtractorParams::hue_min_saturation},
-      {"hue_min_value", &CanopyExtractorParams::hue_min_value},
-      {"hue_colourful_saturation", &CanopyExtractorParams::hue_colourful_saturation},
-      {"soil_hue_max", &CanopyExtractorParams::soil_hue_max},
-      {"radius_percentile", &CanopyExtractorParams::radius_percentile},
-      {"seed_blur", &CanopyExtractorParams::seed_blur},
-      {"shape_weight", &CanopyExtractorParams::shape_weight},
-      {"seed_separation", &CanopyExtractorParams::seed_separation},
-      {"seed_depth_fraction", &CanopyExtractorParams::seed_depth_fraction},
-      {"crown_reach", &CanopyExtractorParams::crown_reach},
-      {"position_reach", &CanopyExtractorParams::position_reach},
-      {"noise_area_m2", &CanopyExtractorParams::noise_area_m2},
-      {"min_area_fraction", &CanopyExtractorParams::min_area_fraction},
-      {"shade_fraction", &CanopyExtractorParams::shade_fraction},
-      {"border_fraction", &CanopyExtractorParams::border_fraction}};
   for (const auto& item : options) {
     const std::string name = py::str(item.first);
-    bool found = false;
-    for (const auto& [field, member] : fields)
-      if (name == field) {
-        p.*member = py::cast<double>(item.second);
-        found = true;
-      }
-    if (!found) throw std::invalid_argument("extract_canopies: unknown option '" + name + "'");
+    const ExtractorParamInfo* e = findExtractorParam(name);
+    if (!e) throw std::invalid_argument("extract_canopies: unknown option '" + name + "'");
+    setExtractorParam(p, *e, py::cast<double>(item.second));
   }
+}
+
+// The extraction's parameter table, one dict per parameter (docs/parameters.md is generated from it).
+py::list extractorParameters() {
+  const CanopyExtractorParams defaults;
+  py::list out;
+  for (const auto& e : extractorParamTable()) {
+    py::dict d;
+    d["name"] = e.name;
+    d["kind"] = "float";
+    d["default"] = defaults.*e.field;
+    d["min"] = e.min, d["max"] = e.max;
+    d["min_open"] = e.min_open, d["max_open"] = e.max_open;
+    d["unit"] = e.unit;
+    d["description"] = e.description;
+    out.append(d);
+  }
+  return out;
 }
 
 py::dict extractionDict(const CanopyExtraction& result) {
@@ -602,6 +597,9 @@ void bindPerception(py::module_& m) {
         "The live path's extraction (VirtualScanNodelet): extract_canopies' defaults on the window a scan "
         "from pixel (u, v) reaching reach_px sees; the same dict, in the image's pixels (masks zero outside "
         "the window).");
+  m.def("extractor_parameters", &extractorParameters,
+        "The canopy extraction's auto-mode parameter table (extract_canopies' options, the nodelets' ROS "
+        "parameters): a list of dicts (name, kind float, default, min/max/min_open/max_open, unit, description).");
   m.def("extract_canopies", &extract, py::arg("image"), py::arg("metres_per_pixel"),
         py::arg("mode") = std::string(toString(defaults.mode)),
         py::arg("hsv_lower") = std::vector<double>{defaults.band.lower[0], defaults.band.lower[1],
@@ -620,7 +618,7 @@ void bindPerception(py::module_& m) {
         "min_area_used_m2. "
         "min_canopy_area_m2 and separate_touching apply to paper mode; valid (H x W uint8, "
         "non-zero = valid) is the area the image covers, besides the no-data fill found in it; "
-        "options sets auto mode's settings by name (CanopyExtractorParams); soil_hue ('auto', "
+        "options sets auto mode's settings by name (extractor_parameters(), range-checked); soil_hue ('auto', "
         "'on', 'off'): auto mode's soil-hue rule, decided by the image or set (e.g. to a map's "
         "soil_hue_used, for the images tracked on it).");
   const VirtualScanParams scan_defaults;

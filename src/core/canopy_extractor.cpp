@@ -1,6 +1,7 @@
 #include "canopy_mcl/canopy_extractor.h"
 
 #include "canopy_mcl/crown_segmentation.h"
+#include "canopy_mcl/extractor_params.h"
 #include "canopy_mcl/valid_area.h"
 
 #include <opencv2/imgproc.hpp>
@@ -51,28 +52,11 @@ void validate(const cv::Mat& bgr, double metres_per_pixel, const CanopyExtractor
         std::to_string(bgr.type()));
   requireFinite(metres_per_pixel, "metres per pixel", true);
   requireFinite(p.min_canopy_area_m2, "min_canopy_area_m2", false);
-  requireFinite(p.opening_m, "opening_m", false);
-  requireFinite(p.blur_m, "blur_m", false);
-  requireFinite(p.noise_area_m2, "noise_area_m2", false);
-  requireFinite(p.min_area_fraction, "min_area_fraction", false);
-  requireFinite(p.working_resolution_m, "working_resolution_m", true);
-  requireFinite(p.vegetation_red_weight, "vegetation_red_weight", false);
-  requireFinite(p.radius_percentile, "radius_percentile", true);
-  requireFinite(p.hue_min_saturation, "hue_min_saturation", false);
-  requireFinite(p.hue_min_value, "hue_min_value", false);
-  requireFinite(p.soil_hue_max, "soil_hue_max", false);
-  requireFinite(p.hue_colourful_saturation, "hue_colourful_saturation", false);
-  requireFinite(p.seed_blur, "seed_blur", true);
-  requireFinite(p.shape_weight, "shape_weight", false);
-  requireFinite(p.seed_separation, "seed_separation", true);
-  requireFinite(p.seed_depth_fraction, "seed_depth_fraction", false);
-  requireFinite(p.crown_reach, "crown_reach", true);
-  requireFinite(p.position_reach, "position_reach", true);
-  requireFinite(p.border_fraction, "border_fraction", false);
-  requireFinite(p.shade_fraction, "shade_fraction", false);
-  if (p.radius_percentile > 1.0)
-    throw std::invalid_argument("extractCanopies: radius_percentile must be in (0, 1], got " +
-                                std::to_string(p.radius_percentile));
+  try {
+    checkExtractorParams(p);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("extractCanopies: ") + e.what());
+  }
   for (int i = 0; i < 3; ++i)
     if (!std::isfinite(p.band.lower[i]) || !std::isfinite(p.band.upper[i]))
       throw std::invalid_argument("extractCanopies: HSV band bounds must be finite numbers");

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <type_traits>
 #include <variant>
@@ -13,6 +14,7 @@
 
 #include "canopy_mcl/amcl_interface.h"
 #include "canopy_mcl/canopy_extractor.h"
+#include "canopy_mcl/extractor_params.h"
 #include "canopy_mcl/localizer_params.h"
 
 namespace canopy_mcl {
@@ -42,10 +44,30 @@ void readChoice(const ros::NodeHandle& pnh, const char* name, Parse parse, T& va
   }
 }
 
+// The auto mode's numeric parameters, read through their table (extractor_params.h): a value it
+// refuses is logged with the reason and that parameter keeps its default.
+inline void readExtractorTable(const ros::NodeHandle& pnh, CanopyExtractorParams& p) {
+  for (const auto& e : extractorParamTable()) {
+    XmlRpc::XmlRpcValue v;
+    if (!pnh.getParam(e.name, v)) continue;
+    try {
+      if (v.getType() == XmlRpc::XmlRpcValue::TypeInt)
+        setExtractorParam(p, e, static_cast<int>(v));
+      else if (v.getType() == XmlRpc::XmlRpcValue::TypeDouble)
+        setExtractorParam(p, e, static_cast<double>(v));
+      else
+        throw std::invalid_argument(std::string(e.name) + ": must be a number");
+    } catch (const std::invalid_argument& err) {
+      ROS_ERROR("~%s; using %g", err.what(), p.*e.field);
+    }
+  }
+}
+
 // ~mode, ~soil_hue, ~hsv_lower, ~hsv_upper, ~min_canopy_area, ~separate_touching (see
-// config/*.yaml).
+// config/*.yaml) and the auto mode's table (~working_resolution_m, ...).
 inline CanopyExtractorParams readExtractorParams(const ros::NodeHandle& pnh) {
   CanopyExtractorParams p;
+  readExtractorTable(pnh, p);
   readChoice(pnh, "mode", parseExtractionMode, p.mode);
   readChoice(pnh, "soil_hue", parseSoilHueRule, p.soil_hue);
   p.band.lower = readHsv(pnh, "hsv_lower", p.band.lower);

@@ -35,3 +35,18 @@ def test_a_file_that_cannot_be_written_is_an_os_error(tmp_path):
 def test_pybind11_conversion_errors_are_left_alone():
     with pytest.raises(TypeError):
         _core.build_canopy_map("not an image", 0.05)
+
+
+def test_an_extraction_option_out_of_its_range_is_refused_by_name():
+    img = np.zeros((40, 40, 3), np.uint8)
+    with pytest.raises(ValueError, match=r"seed_separation: must be in \(0, inf\), got -1"):
+        _core.extract_canopies(img, 0.1, options={"seed_separation": -1})
+    with pytest.raises(ValueError, match="extract_canopies: unknown option 'seed_spacing'"):
+        _core.extract_canopies(img, 0.1, options={"seed_spacing": 1})
+
+
+def test_the_extractor_table_lists_the_auto_modes_parameters_with_their_defaults():
+    table = {p["name"]: p for p in _core.extractor_parameters()}
+    assert table["working_resolution_m"]["default"] == pytest.approx(0.13)
+    assert table["working_resolution_m"]["unit"] == "m"
+    assert "mode" not in table and len(table) == 19

@@ -251,6 +251,10 @@ class PerceptionNodeletsTest(unittest.TestCase):
     def test_bad_parameters_are_logged_and_the_manager_keeps_running(self):
         load("bad_scan", "canopy_mcl/VirtualScanNodelet", {"resolution": -1.0, "beams": 0},
              remaps=[("/image", "/bad/image"), ("/scan", "/bad/scan")])
+        # auto-mode values the extractor table refuses: logged, the defaults kept
+        load("bad_extraction", "canopy_mcl/VirtualScanNodelet",
+             {"resolution": RES, "seed_separation": -1.0, "opening_m": "wide"},
+             remaps=[("/image", "/bad_extraction/image"), ("/scan", "/bad_extraction/scan")])
         # a map that cannot be loaded fails the load (as map_server exits), the manager stays up
         load("bad_map", "canopy_mcl/CanopyMapNodelet", {"map_yaml": "/nonexistent/map.yaml"},
              remaps=[("/map", "/bad/map")], loads=False)

@@ -15,6 +15,7 @@ Parameters  ~image        the top-view image (GeoTIFF, or any format OpenCV read
                           transform (the map's place in a UTM zone) and ~georeference/{crs,
                           easting, northing, yaw}
             ~mode, ~soil_hue, ~hsv_lower, ~hsv_upper, ~min_canopy_area, ~separate_touching
+            ~working_resolution_m, ...  the auto mode's table (_core.extractor_parameters())
 Publishes   map           nav_msgs/OccupancyGrid, latched
             map_metadata  nav_msgs/MapMetaData, latched
 Services    static_map    nav_msgs/GetMap
@@ -37,6 +38,13 @@ from canopy_mcl.ros.messages import georeference_tf, occupancy_grid
 SCALE_NAMES = ("map_resolution:=", "~row_spacing", "~tree_spacing")  # the launch argument, the node's parameters
 EXTRACTION_KEYS = {"mode": "mode", "soil_hue": "soil_hue", "hsv_lower": "hsv_lower", "hsv_upper": "hsv_upper",
                    "min_canopy_area": "min_canopy_area_m2", "separate_touching": "separate_touching"}
+
+
+def _auto_options():
+    """The auto mode's table parameters (_core.extractor_parameters()) that are set: the core
+    checks each against its range, and one outside it ends the node naming it, as a bad map does."""
+    return {p["name"]: rospy.get_param("~" + p["name"]) for p in _core.extractor_parameters()
+            if rospy.has_param("~" + p["name"])}
 
 
 def _optional_float(name):
@@ -96,6 +104,9 @@ def main():
     for key, arg in EXTRACTION_KEYS.items():
         if rospy.has_param("~" + key):
             extraction[arg] = rospy.get_param("~" + key)
+    options = _auto_options()
+    if options:
+        extraction["options"] = options
     frame_id = rospy.get_param("~frame_id", "map")
     try:
         image, yaml = rospy.get_param("~image", ""), rospy.get_param("~map_yaml", "")
