@@ -41,7 +41,7 @@ def test_a_map_yaml_is_served_by_the_map_node_and_an_image_needs_no_resolution()
     config = config_of("localization.launch", "map_yaml:=/data/map.yaml")
     assert {n.name: n for n in config.nodes}["canopy_map"].type == "canopy_map_server"
     assert config.params["/canopy_map/map_yaml"].value == "/data/map.yaml"
-    assert "/canopy_map/image" not in config.params
+    assert config.params["/canopy_map/image"].value == ""   # set empty: no earlier launch's image is left
     params = config_of("localization.launch", "map_image:=/data/MAP.tif").params
     assert "/canopy_map/resolution" not in params       # a GeoTIFF's own scale, not a default
     assert "/virtual_scan/resolution" not in params     # the map's, for an orthophoto stream
