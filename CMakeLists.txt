@@ -12,7 +12,7 @@ find_package(catkin REQUIRED COMPONENTS
   roscpp nodelet pluginlib std_msgs std_srvs sensor_msgs nav_msgs geometry_msgs
   tf2 tf2_ros tf2_msgs tf2_geometry_msgs message_filters cv_bridge image_transport message_generation
   diagnostic_updater dynamic_reconfigure)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d ximgproc)
 find_package(Eigen3 REQUIRED)
 find_package(OpenMP REQUIRED)  # the filter's threads (LocalizerParams::threads)
 find_package(yaml-cpp REQUIRED)
@@ -74,6 +74,7 @@ catkin_package(
 # ---- Core library: no ROS ----------------------------------------------------------------
 add_library(canopy_mcl_core
   src/core/canopy_extractor.cpp
+  src/core/colour_calibration.cpp
   src/core/crown_segmentation.cpp
   src/core/camera_ground.cpp
   src/core/camera_scan.cpp
@@ -166,7 +167,7 @@ endif()
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   # The core's unit tests; those of its private parts (src/core/*.h) see that folder too.
-  foreach(name canopy_extractor extractor_params crown_segmentation camera_ground virtual_scanner canopy_map
+  foreach(name canopy_extractor extractor_params crown_segmentation colour_calibration camera_ground virtual_scanner canopy_map
           vehicle_and_scale localizer_params simulated_run recovery localizer kld_sampling particle_clusters
           path_planner)
     catkin_add_gtest(test_${name} test/gtest/test_${name}.cpp)

@@ -54,6 +54,11 @@ struct CanopyExtractorParams {
   double working_resolution_m = 0.13;  // every image is segmented at about this scale (crowns
                                        // are metres wide): finer ones averaged down by whole
                                        // blocks, coarser ones brought up; trees at their pixels
+  double chroma_guide_px = 3;          // where a working pixel spans at most two image pixels,
+  double chroma_guide_eps = 400;       // the colour is refitted to the luminance over this radius
+                                       // (a guided filter of this eps, (0-255)^2): JPEG keeps the
+                                       // luminance's edges but blurs and blocks the colour, which
+                                       // the index is made of; 0: off
   double vegetation_red_weight = 1.5;  // vegetation index: green - this * red
   double blur_m = 0.23;                // the index's blur (sigma) before Otsu's threshold
   double soil_hue_max = 20;            // not vegetation whatever the index: a red-orange-brown hue

@@ -6,6 +6,7 @@
 
 #include "canopy_mcl/amcl_interface.h"
 #include "canopy_mcl/canopy_extractor.h"
+#include "canopy_mcl/colour_calibration.h"
 #include "canopy_mcl/canopy_map.h"
 #include "canopy_mcl/errors.h"
 #include "canopy_mcl/extractor_params.h"
@@ -116,6 +117,28 @@ py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forc
     result = extractCanopies(bgr, metres_per_pixel, p, valid);
   }
   return extractionDict(result);
+}
+
+using U8Array = py::array_t<uint8_t, py::array::c_style | py::array::forcecast>;
+
+cv::Mat optionalMask(const py::object& arg, U8Array& keep, const char* what) {
+  if (arg.is_none()) return cv::Mat();
+  keep = py::cast<U8Array>(arg);
+  return matView(keep, what);
+}
+
+py::array_t<uint8_t> matchColours(const U8Array& image, const U8Array& reference, const py::object& valid_arg,
+                                  const py::object& reference_valid_arg) {
+  U8Array valid_array, reference_valid_array;
+  const cv::Mat bgr = matView(image, "match_colours"), ref = matView(reference, "match_colours reference");
+  const cv::Mat valid = optionalMask(valid_arg, valid_array, "match_colours valid");
+  const cv::Mat ref_valid = optionalMask(reference_valid_arg, reference_valid_array, "match_colours reference_valid");
+  cv::Mat out;
+  {
+    py::gil_scoped_release release;
+    out = applyColourCalibration(bgr, calibrateColours(bgr, valid, ref, ref_valid), valid);
+  }
+  return toArray(out);
 }
 
 py::dict extractAround(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image, double u,
@@ -597,6 +620,13 @@ void bindPerception(py::module_& m) {
         "The live path's extraction (VirtualScanNodelet): extract_canopies' defaults on the window a scan "
         "from pixel (u, v) reaching reach_px sees; the same dict, in the image's pixels (masks zero outside "
         "the window).");
+  m.def("match_colours", &matchColours, py::arg("image"), py::arg("reference"), py::arg("valid") = py::none(),
+        py::arg("reference_valid") = py::none(),
+        "A later flight's image (BGR uint8, registered onto the reference's pixels) in the reference image's "
+        "colours: each channel's distribution over the pixels both cover matched to the reference's "
+        "(colour_calibration.h). valid, reference_valid: the pixels each covers (no-data fill is found in any "
+        "case); outside valid the image is returned as it is. ValueError when the images differ in size or "
+        "cover under 10000 pixels in common.");
   m.def("extractor_parameters", &extractorParameters,
         "The canopy extraction's auto-mode parameter table (extract_canopies' options, the nodelets' ROS "
         "parameters): a list of dicts (name, kind float, default, min/max/min_open/max_open, unit, description).");

@@ -1,6 +1,7 @@
 #include "canopy_mcl/crown_segmentation.h"
 
 #include <opencv2/imgproc.hpp>
+#include <opencv2/ximgproc/edge_filter.hpp>
 
 #include <algorithm>
 #include <array>
@@ -514,6 +515,37 @@ CrownSegmentation segmentAtWorkingScale(const cv::Mat& img, const cv::Mat& known
   return out;
 }
 
+// JPEG stores colour at half the luminance's resolution, in blocks, quantized coarsest, and the
+// vegetation index is mostly colour: at coarse pixels those blocks would draw the crowns'
+// outlines. Each chroma channel is refitted to the luminance, whose edges JPEG keeps (a guided
+// filter); the luminance itself is left as it is.
+cv::Mat guideChromaByLuminance(const cv::Mat& bgr, int radius_px, double eps) {
+  cv::Mat ycrcb, channels[3];
+  cv::cvtColor(bgr, ycrcb, cv::COLOR_BGR2YCrCb);
+  ycrcb.convertTo(ycrcb, CV_32F);
+  cv::split(ycrcb, channels);
+  cv::Mat chroma, guided;
+  cv::merge(&channels[1], 2, chroma);
+  cv::ximgproc::guidedFilter(channels[0], chroma, guided, radius_px, eps);
+  cv::Mat parts[2];
+  cv::split(guided, parts);
+  channels[1] = parts[0], channels[2] = parts[1];
+  cv::merge(channels, 3, ycrcb);
+  cv::Mat out;
+  ycrcb.convertTo(out, CV_8U);
+  cv::cvtColor(out, out, cv::COLOR_YCrCb2BGR);
+  return out;
+}
+
+// Finer images average JPEG's blocks away on their way to the working resolution.
+constexpr int kChromaGuideMaxFactor = 2;
+
+cv::Mat withGuidedChroma(const cv::Mat& bgr, int factor, const CanopyExtractorParams& p) {
+  const int radius = static_cast<int>(std::lround(p.chroma_guide_px));
+  if (radius < 1 || factor > kChromaGuideMaxFactor) return bgr;
+  return guideChromaByLuminance(bgr, radius, p.chroma_guide_eps);
+}
+
 }  // namespace
 
 CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, double metres_per_pixel,
@@ -526,7 +558,7 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
   if (!(metres_per_pixel > p.working_resolution_m)) {
     const int factor = workingFactor(metres_per_pixel, p.working_resolution_m);
     cv::Mat img, known;
-    downsampleBlocks(bgr, known_valid, factor, cv::INTER_AREA, img, known);
+    downsampleBlocks(withGuidedChroma(bgr, factor, p), known_valid, factor, cv::INTER_AREA, img, known);
     CrownSegmentation out = segmentAtWorkingScale(img, known, metres_per_pixel * factor, p);
     out.scale = 1.0 / factor;
     return out;
@@ -537,7 +569,7 @@ CrownSegmentation segmentCrowns(const cv::Mat& bgr, const cv::Mat& known_valid, 
   const double up = std::min(metres_per_pixel / p.working_resolution_m, kMaxUpsampling);
   const cv::Size fine(static_cast<int>(std::lround(bgr.cols * up)), static_cast<int>(std::lround(bgr.rows * up)));
   cv::Mat img, known;
-  cv::resize(bgr, img, fine, 0, 0, cv::INTER_LINEAR);
+  cv::resize(withGuidedChroma(bgr, 1, p), img, fine, 0, 0, cv::INTER_LINEAR);
   if (!known_valid.empty()) cv::resize(known_valid, known, fine, 0, 0, cv::INTER_NEAREST);
   CrownSegmentation out = segmentAtWorkingScale(img, known, metres_per_pixel * bgr.cols / fine.width, p);
   // Back to the image's pixels, where trees that were a pixel apart may touch: cut again.

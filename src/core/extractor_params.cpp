@@ -16,6 +16,11 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 const std::vector<ExtractorParamInfo> kTable = {
     {"working_resolution_m", &P::working_resolution_m, 0, kInf, true, false, "m",
      "Every image is segmented at about this scale: finer ones averaged down, coarser ones brought up."},
+    {"chroma_guide_px", &P::chroma_guide_px, 0, 64, false, false, "px",
+     "Colour refitted to the luminance over this radius (a guided filter) where a working pixel spans at most "
+     "two image pixels: JPEG blurs and blocks the colour, not the luminance (0: off)."},
+    {"chroma_guide_eps", &P::chroma_guide_eps, 0, kInf, true, false, "(0-255)^2",
+     "The guided filter's eps: luminance variations under about its square root are smoothed over."},
     {"vegetation_red_weight", &P::vegetation_red_weight, 0, kInf, false, false, "",
      "Vegetation index: green - this * red."},
     {"blur_m", &P::blur_m, 0, kInf, false, false, "m", "The index's blur (sigma) before Otsu's threshold."},

@@ -14,6 +14,7 @@ from canopy_mcl import _core
 from canopy_mcl.perception.evaluation import (label_offset, label_studio_polygons, mask_iou, other_light, polygon_bounds,
                                               polygon_centroid, score_trees, total_score, yolo_polygons)
 from canopy_mcl.perception.imagery import read_top_view
+from canopy_mcl.perception.two_flights import align, extract_like_map
 
 PUGLIA = (229, 6, 27, 59, 156, 501, 611)
 
@@ -127,6 +128,18 @@ def test_another_flights_light_finds_the_same_trees_with_the_maps_soil_hue_decis
     assert not map_ex["soil_hue_used"] and own["soil_hue_used"]  # the light moved the decision
     assert scores["relit, the map's"].f1 >= 0.95, scores
     assert abs(len(carried["canopies"]) - len(map_ex["canopies"])) <= 0.05 * len(map_ex["canopies"])
+
+
+@pytest.mark.parametrize("image", [f"olive_puglia_{n}" for n in PUGLIA] + ["geosam2_google_small_orchard"])
+def test_another_flights_light_gives_the_maps_canopy_area(real_data, image):
+    # The real-image experiments' other-light twins, extracted as the map image was: canopy IoU
+    # with the map's over the whole image.
+    view = read_top_view(os.path.join(real_data, f"{image}.tif"))
+    map_ex = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)
+    relit = align(view.bgr, other_light(view.bgr, view.valid), view.valid, "none")
+    later, calibration = extract_like_map(map_ex, view.bgr, relit, view.resolution)
+    print(image, calibration)
+    assert mask_iou(map_ex["mask"], later["mask"]) >= 0.93, str(calibration)
 
 
 def test_auto_mode_detects_the_trees_of_a_grassed_orchard(real_data, record_property):

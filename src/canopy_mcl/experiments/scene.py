@@ -12,7 +12,8 @@ import numpy as np
 from canopy_mcl import _core
 from canopy_mcl.frames import pixel_to_world
 from canopy_mcl.perception.geometry import OrchardGeometry, find_rows
-from canopy_mcl.perception.registration import register
+from canopy_mcl.perception.registration import RegistrationError
+from canopy_mcl.perception.two_flights import align, extract_like_map
 from canopy_mcl.experiments.trajectories import DEFAULT_RATE, DEFAULT_SPEED, Trajectory, plan
 from canopy_mcl.experiments.trunks import PLOT_A_RADIUS, trunk_masks
 from canopy_mcl.experiments.vehicles import drive
@@ -128,39 +129,29 @@ def tree_positions(extraction):
 
 
 def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_radius=PLOT_A_RADIUS,
-                  seed=1, map_valid=None, tracking_valid=None) -> Scene:
+                  seed=1, map_valid=None, tracking_valid=None, colours="auto") -> Scene:
     """registration: 'auto' (features + RANSAC, canopy_mcl.perception.registration) or 'none' (the
     tracking image is already aligned to the map image, same size). map_valid, tracking_valid:
     the images' valid areas when known (imagery.TopView.valid); the no-data fill in them is found
     in any case. Outside the map's valid area the map is unknown and no path goes; outside the
-    tracking image's (aligned) valid area the scans see nothing."""
+    tracking image's (aligned) valid area the scans see nothing. colours: the tracking image's
+    colours matched to the map image's ('matched'), left ('own'), or matched where that agrees
+    better with the map's extraction ('auto'; canopy_mcl.perception.two_flights)."""
     if not resolution > 0:
         raise ExperimentError(f"resolution must be > 0 m/px, got {resolution}")
     h, w = map_bgr.shape[:2]
-    th, tw = tracking_bgr.shape[:2]
-    covered = np.full((th, tw), 255, np.uint8) if tracking_valid is None else tracking_valid
-    if registration == "auto":
-        reg = register(map_bgr, tracking_bgr)   # RegistrationError names inliers and residual
-        aligned = cv2.warpAffine(tracking_bgr, reg.transform, (w, h), flags=cv2.INTER_LINEAR)
-        # where the tracking image does not reach, after the warp, it has no data
-        aligned_valid = cv2.warpAffine(covered, reg.transform, (w, h), flags=cv2.INTER_NEAREST,
-                                       borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        reg_info = {"method": "auto", "inliers": int(reg.inliers), "residual_px": float(reg.residual_px),
-                    "transform": np.asarray(reg.transform).tolist()}
-    elif registration == "none":
-        if tracking_bgr.shape[:2] != (h, w):
-            raise ExperimentError(f"registration 'none' needs images of the same size: map {w}x{h}, "
-                                  f"tracking {tracking_bgr.shape[1]}x{tracking_bgr.shape[0]}")
-        aligned, reg_info = tracking_bgr, {"method": "none"}
-        aligned_valid = covered
-    else:
-        raise ExperimentError(f"registration must be 'auto' or 'none', got '{registration}'")
+    try:
+        aligned = align(map_bgr, tracking_bgr, tracking_valid, registration)
+    except RegistrationError:   # names its inliers and residual
+        raise
+    except ValueError as e:
+        raise ExperimentError(str(e)) from None
     map_ex = _core.extract_canopies(map_bgr, resolution, valid=map_valid)
-    # The map's soil-hue decision holds for the tracking image: the soil's colour is the
-    # orchard's, and another flight's light alone can move the image across the rule's threshold
-    # (a warmer light over grey crowns then split them into twice the trees).
-    trk_ex = _core.extract_canopies(aligned, resolution, valid=aligned_valid,
-                                    soil_hue="on" if map_ex["soil_hue_used"] else "off")
+    # The tracking image is read as the map image was: the map's soil-hue decision (the soil's
+    # colour is the orchard's, and another flight's light alone can move an image across the
+    # rule's threshold) and, where that agrees better with the map, the map image's colours.
+    trk_ex, calibration = extract_like_map(map_ex, map_bgr, aligned, resolution, colours)
+    reg_info = dict(aligned.info, calibration=calibration.as_dict())
     map_c = tree_positions(map_ex)
     check_extraction(map_ex, "map image")
     geometry, geometry_error = None, ""
@@ -180,5 +171,5 @@ def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_
                  cost=_core.traversal_cost(map_ex["mask"], resolution, valid=map_ex["valid"]), maps=maps,
                  scan_masks={"canopies": trk_ex["mask"], "trunks": trunk_trk_mask},
                  scan_valid=None if trk_ex["valid"].all() else trk_ex["valid"],
-                 registration=reg_info, tracking_aligned=aligned, canopy_mask=map_ex["mask"],
+                 registration=reg_info, tracking_aligned=aligned.image, canopy_mask=map_ex["mask"],
                  map_valid=map_ex["valid"], crown_radius_m=map_ex["crown_radius_m"], geometry_error=geometry_error)
