@@ -49,4 +49,5 @@ def test_the_extractor_table_lists_the_auto_modes_parameters_with_their_defaults
     table = {p["name"]: p for p in _core.extractor_parameters()}
     assert table["working_resolution_m"]["default"] == pytest.approx(0.13)
     assert table["working_resolution_m"]["unit"] == "m"
-    assert "mode" not in table and len(table) == 19
+    assert table["chroma_guide_px"]["default"] == 3 and table["chroma_guide_px"]["unit"] == "px"
+    assert "mode" not in table and len(table) == 21
