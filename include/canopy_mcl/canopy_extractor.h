@@ -81,7 +81,7 @@ struct CanopyExtractorParams {
   double position_reach = 1.3;         // where a tree stands: the centroid of its crown grown
                                        // this far, lobes and all (the trunk reference's trunks)
   double noise_area_m2 = 0.5;          // crowns under this are noise...
-  double min_area_fraction = 0.15;     // ... and under this fraction of the median crown
+  double min_area_fraction = 0.03;     // ... and under this fraction of the median crown
   double shade_fraction = 0.15;        // a tree shows its own shade: its darkest tenth below
                                        // this fraction of the way from the trees' median
                                        // luminance to the ground's (grass is evenly lit); 0: off

@@ -289,13 +289,37 @@ cv::Mat crownRelief(const cv::Mat& vegetation, const cv::Mat& fg, cv::Mat& dist,
   return relief / std::max(sd[0], 1e-6) - p.shape_weight / radius * dist;
 }
 
-// Seeds: the relief's minima in the foreground, at most one within separation_px, labelled
-// (8-connected).
+// A region of foreground on its own holds a tree, however small beside the typical crown (a
+// young tree planted among old ones, within one separation of an old one's deeper minimum):
+// where a region has no seed, its lowest relief is one.
+void seedEveryRegion(const cv::Mat& relief, const cv::Mat& fg, cv::Mat& seeds) {
+  cv::Mat regions;
+  const int n = cv::connectedComponents(fg, regions, 8, CV_32S);
+  std::vector<uint8_t> seeded(n, 0);
+  std::vector<float> lowest(n, std::numeric_limits<float>::max());
+  std::vector<cv::Point> at(n, cv::Point(-1, -1));
+  for (int y = 0; y < fg.rows; ++y) {
+    const int32_t* r = regions.ptr<int32_t>(y);
+    const uint8_t* s = seeds.ptr<uint8_t>(y);
+    const float* v = relief.ptr<float>(y);
+    for (int x = 0; x < fg.cols; ++x) {
+      if (!r[x]) continue;
+      seeded[r[x]] |= s[x] != 0;
+      if (v[x] < lowest[r[x]]) lowest[r[x]] = v[x], at[r[x]] = {x, y};
+    }
+  }
+  for (int i = 1; i < n; ++i)
+    if (!seeded[i] && at[i].x >= 0) seeds.at<uint8_t>(at[i]) = 255;
+}
+
+// Seeds: the relief's minima in the foreground, at most one within separation_px, and one in
+// every region without; labelled (8-connected).
 cv::Mat seedLabels(const cv::Mat& relief, const cv::Mat& fg, double separation_px) {
   cv::Mat lowest, seed_labels;
   const int k = 2 * static_cast<int>(std::lround(separation_px)) + 1;
   cv::erode(relief, lowest, cv::getStructuringElement(cv::MORPH_RECT, {k, k}));
-  const cv::Mat seeds = (relief <= lowest) & fg;
+  cv::Mat seeds = (relief <= lowest) & fg;
+  seedEveryRegion(relief, fg, seeds);
   cv::connectedComponents(seeds, seed_labels, 8, CV_32S);
   return seed_labels;
 }
@@ -368,7 +392,7 @@ std::vector<cv::Point3d> grownSums(const cv::Mat& relief, const cv::Mat& fg, con
   return sums;
 }
 
-// Per label 1..n: its pixel count and whether it touches the valid area's edge.
+// Per label 1..n: its pixel count and whether it touches the valid area's edge or the frame.
 struct LabelAreas {
   std::vector<int> area;
   std::vector<uint8_t> at_edge;
@@ -378,6 +402,9 @@ LabelAreas labelAreas(const cv::Mat& labels, const cv::Mat& valid, int n) {
   LabelAreas out{std::vector<int>(n + 1, 0), std::vector<uint8_t>(n + 1, 0)};
   cv::Mat edge;
   cv::dilate(valid == 0, edge, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  // the image's frame cuts crowns as the valid area's edge does
+  edge.row(0).setTo(255), edge.row(edge.rows - 1).setTo(255);
+  edge.col(0).setTo(255), edge.col(edge.cols - 1).setTo(255);
   for (int y = 0; y < labels.rows; ++y) {
     const int32_t* l = labels.ptr<int32_t>(y);
     const uint8_t* e = edge.ptr<uint8_t>(y);

@@ -141,6 +141,27 @@ TEST(CanopyExtractor, AutoModeCountsOnlyTreesWithAShadeOfTheirOwn) {
   EXPECT_EQ(extractCanopies(img, 0.1, off).canopies.size(), 4u);
 }
 
+// A young tree planted among old ones is a tree, and canopy, however small beside them.
+TEST(CanopyExtractor, AutoModeFindsAYoungTreeBesideOldOnes) {
+  cv::Mat img(300, 500, CV_8UC3, cv::Scalar(150, 165, 180));  // bare, bright soil
+  cv::RNG rng(7);
+  auto crown = [&](cv::Point c, int radius) {
+    cv::circle(img, c, radius, cv::Scalar(40, 70, 45), cv::FILLED);
+    for (int k = 0; k < radius * radius / 15; ++k)  // shaded leaves and gaps
+      cv::circle(img, c + cv::Point(rng.uniform(-radius + 3, radius - 2), rng.uniform(-radius + 3, radius - 2)), 2,
+                 cv::Scalar(20, 35, 22), cv::FILLED);
+  };
+  for (const cv::Point c : {cv::Point(70, 80), cv::Point(200, 80), cv::Point(330, 80), cv::Point(70, 220),
+                            cv::Point(330, 220)})
+    crown(c, 25);                      // 2.5 m crowns at 0.1 m/px
+  const cv::Point young(200, 80 + 25 + 12 + 6);
+  crown(young, 6);                     // 0.6 m, 1.2 m from an old crown's edge
+  const CanopyExtraction r = extractCanopies(img, 0.1);
+  EXPECT_EQ(r.canopies.size(), 6u);
+  EXPECT_EQ(r.trees.at<uint8_t>(young), 255) << "the young tree is counted";
+  EXPECT_EQ(r.mask.at<uint8_t>(young), 255) << "... and is canopy the robot sees";
+}
+
 TEST(CanopyExtractor, AutoModeDropsWeedsAndFindsTheCrownSize) {
   cv::Mat img = soil();
   cv::circle(img, {100, 150}, 60, kLeafBgr, cv::FILLED);

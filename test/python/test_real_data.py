@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from canopy_mcl import _core
-from canopy_mcl.perception.evaluation import (label_offset, label_studio_polygons, mask_iou, other_light, polygon_bounds,
-                                              polygon_centroid, score_trees, total_score, yolo_polygons)
+from canopy_mcl.perception.evaluation import (label_offset, label_studio_polygons, mask_components, mask_iou,
+                                              match_detections, other_light, polygon_bounds, polygon_centroid,
+                                              score_trees, total_score, yolo_polygons)
 from canopy_mcl.perception.imagery import read_top_view
 from canopy_mcl.perception.two_flights import align, extract_like_map
 
@@ -177,13 +178,20 @@ def test_auto_mode_is_at_least_as_good_as_the_paper_on_synthetic_orchards(cover,
         assert np.mean(scores["auto"]) > np.mean(scores["paper"]) + 0.05
 
 
-def test_the_synthetic_orchards_trees_are_counted(default_orchard):
+def test_the_synthetic_orchards_trees_are_found(default_orchard):
+    # every tree, the young ones among the old included, by the rule real parcels are scored with
     folder, gt = default_orchard
+    world = np.array([[t["x"], t["y"], 1.0] for t in gt["trees"]])
     for snap in gt["snapshots"]:
-        result = _core.extract_canopies(cv2.imread(os.path.join(folder, snap["image"])), gt["resolution"])
+        image = cv2.imread(os.path.join(folder, snap["image"]))
+        h, w = image.shape[:2]
+        truth = world @ np.array(snap["world_to_pixel"]).T
+        truth = truth[(truth[:, 0] >= 0) & (truth[:, 0] < w) & (truth[:, 1] >= 0) & (truth[:, 1] < h)]
+        result = _core.extract_canopies(image, gt["resolution"])
         n, _ = cv2.connectedComponents(result["trees"], connectivity=8)
         assert n - 1 == len(result["canopies"])
-        assert abs(len(result["canopies"]) - gt["orchard"]["trees"]) <= 0.05 * gt["orchard"]["trees"], snap["image"]
+        score = match_detections(mask_components(result["trees"]) * gt["resolution"], truth * gt["resolution"], 1.5)
+        assert score.recall >= 0.97 and score.f1 >= 0.95, (snap["image"], str(score))
 
 
 def test_scale_calibration_on_a_real_canopy_map(real_data):
