@@ -21,6 +21,8 @@
        marker, tf (the two compass frames) or image_axes (the paper's vehicle, which never turns)"/>
   <arg name="robot_compass_frame" default="enu" doc="an ENU frame with the robot's frame under it in tf"/>
   <arg name="camera_compass_frame" default="" doc="an ENU frame with the camera's under it (empty: robot_compass_frame)"/>
+  <arg name="colour_calibration" default="" doc="a later flight's colours put in the map image's: the file
+       extract_canopies LATER --reference MAP --calibration-out writes (empty: the frames' own colours)"/>
   <arg name="perception_params" default="$(find canopy_mcl)/config/perception.yaml"/>
   <arg name="localization_params" default="$(find canopy_mcl)/config/localization.yaml"/>
   <arg name="heading" default="" doc="narrow (the paper's +-0.087 rad: a robot that starts facing the image's
@@ -48,6 +50,7 @@
     <arg name="heading_source" value="$(arg heading_source)"/>
     <arg name="robot_compass_frame" value="$(arg robot_compass_frame)"/>
     <arg name="camera_compass_frame" value="$(arg camera_compass_frame)"/>
+    <arg name="colour_calibration" value="$(arg colour_calibration)"/>
     <arg name="params" value="$(arg perception_params)"/>
     <arg name="manager" value="$(arg manager)"/>
     <arg name="map_nodelet" value="$(arg map_nodelet)"/>

@@ -22,6 +22,8 @@
   <arg name="heading_source" default="auto" doc="auto, marker, tf or image_axes (config/perception.yaml)"/>
   <arg name="robot_compass_frame" default="enu" doc="an ENU frame with the robot's frame under it in tf"/>
   <arg name="camera_compass_frame" default="" doc="an ENU frame with the camera's under it (empty: robot_compass_frame)"/>
+  <arg name="colour_calibration" default="" doc="a later flight's colours put in the map image's: the file
+       extract_canopies LATER --reference MAP --calibration-out writes (empty: the frames' own colours)"/>
   <arg name="manager" default="canopy_mcl_manager"/>
   <arg name="start_manager" default="true"/>
   <arg name="map_nodelet" default="true" doc="false: no map node (canopy_map_server): another node publishes map"/>
@@ -54,6 +56,7 @@
     <param name="heading_source" value="$(arg heading_source)"/>
     <param name="robot_compass_frame" value="$(arg robot_compass_frame)"/>
     <param name="camera_compass_frame" value="$(arg camera_compass_frame)"/>
+    <param name="colour_calibration" value="$(arg colour_calibration)"/>
     <remap from="image" to="$(arg image)"/>
     <remap from="vehicle_pixel" to="$(arg vehicle_pixel)"/>
     <remap from="scan" to="$(arg scan_topic)"/>

@@ -82,6 +82,9 @@ struct CanopyExtractorParams {
                                        // this far, lobes and all (the trunk reference's trunks)
   double noise_area_m2 = 0.5;          // crowns under this are noise...
   double min_area_fraction = 0.03;     // ... and under this fraction of the median crown
+  double canopy_area_fraction = 0.15;  // the canopy area (maps, scans) holds the crowns of at
+                                       // least this fraction of the median: a smaller one is a
+                                       // tree, but each flight's light draws it differently
   double shade_fraction = 0.15;        // a tree shows its own shade: its darkest tenth below
                                        // this fraction of the way from the trees' median
                                        // luminance to the ground's (grass is evenly lit); 0: off

@@ -13,6 +13,7 @@
 
 #include <array>
 #include <cstdint>
+#include <string>
 
 namespace canopy_mcl {
 
@@ -31,6 +32,13 @@ inline constexpr int kMinCalibrationOverlapPx = 10000;
 // size, or an overlap under kMinCalibrationOverlapPx.
 ColourCalibration calibrateColours(const cv::Mat& bgr, const cv::Mat& valid, const cv::Mat& reference,
                                    const cv::Mat& reference_valid);
+
+// A calibration as the file a user makes once from a registered pair (extract_canopies --reference
+// --calibration-out) for the live path (VirtualScanNodelet ~colour_calibration): YAML with
+// `format: canopy_mcl/colour_calibration` and `curves: {blue, green, red}`, 256 levels each.
+// Throws FileError (unreadable) or std::invalid_argument (not such a file, a curve of another
+// length or outside 0-255, or not monotonic), the message naming the file and the problem.
+ColourCalibration loadColourCalibration(const std::string& path);
 
 // `bgr` through the curves; outside `valid` (when given) it is left as it is: fill, not imagery.
 cv::Mat applyColourCalibration(const cv::Mat& bgr, const ColourCalibration& calibration,

@@ -127,18 +127,41 @@ cv::Mat optionalMask(const py::object& arg, U8Array& keep, const char* what) {
   return matView(keep, what);
 }
 
-py::array_t<uint8_t> matchColours(const U8Array& image, const U8Array& reference, const py::object& valid_arg,
-                                  const py::object& reference_valid_arg) {
-  U8Array valid_array, reference_valid_array;
-  const cv::Mat bgr = matView(image, "match_colours"), ref = matView(reference, "match_colours reference");
-  const cv::Mat valid = optionalMask(valid_arg, valid_array, "match_colours valid");
-  const cv::Mat ref_valid = optionalMask(reference_valid_arg, reference_valid_array, "match_colours reference_valid");
+py::array_t<uint8_t> applyColourCurves(const U8Array& image, const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& curves,
+                                       const py::object& valid_arg) {
+  U8Array valid_array;
+  const cv::Mat bgr = matView(image, "apply_colour_curves");
+  const cv::Mat valid = optionalMask(valid_arg, valid_array, "apply_colour_curves valid");
+  if (curves.ndim() != 2 || curves.shape(0) != 3 || curves.shape(1) != 256)
+    throw std::invalid_argument("apply_colour_curves: curves must be a (3, 256) array");
+  ColourCalibration c;
+  const auto r = curves.unchecked<2>();
+  for (int k = 0; k < 3; ++k)
+    for (int v = 0; v < 256; ++v) c.curve[k][v] = r(k, v);
   cv::Mat out;
   {
     py::gil_scoped_release release;
-    out = applyColourCalibration(bgr, calibrateColours(bgr, valid, ref, ref_valid), valid);
+    out = applyColourCalibration(bgr, c, valid);
   }
   return toArray(out);
+}
+
+py::array_t<uint8_t> colourCurves(const U8Array& image, const U8Array& reference, const py::object& valid_arg,
+                                  const py::object& reference_valid_arg) {
+  U8Array valid_array, reference_valid_array;
+  const cv::Mat bgr = matView(image, "colour_curves"), ref = matView(reference, "colour_curves reference");
+  const cv::Mat valid = optionalMask(valid_arg, valid_array, "colour_curves valid");
+  const cv::Mat ref_valid = optionalMask(reference_valid_arg, reference_valid_array, "colour_curves reference_valid");
+  ColourCalibration c;
+  {
+    py::gil_scoped_release release;
+    c = calibrateColours(bgr, valid, ref, ref_valid);
+  }
+  py::array_t<uint8_t> out({3, 256});
+  auto r = out.mutable_unchecked<2>();
+  for (int k = 0; k < 3; ++k)
+    for (int v = 0; v < 256; ++v) r(k, v) = c.curve[k][v];
+  return out;
 }
 
 py::dict extractAround(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image, double u,
@@ -620,13 +643,15 @@ void bindPerception(py::module_& m) {
         "The live path's extraction (VirtualScanNodelet): extract_canopies' defaults on the window a scan "
         "from pixel (u, v) reaching reach_px sees; the same dict, in the image's pixels (masks zero outside "
         "the window).");
-  m.def("match_colours", &matchColours, py::arg("image"), py::arg("reference"), py::arg("valid") = py::none(),
+  m.def("apply_colour_curves", &applyColourCurves, py::arg("image"), py::arg("curves"), py::arg("valid") = py::none(),
+        "A BGR uint8 image through colour_curves' (3, 256) curves; outside valid (when given) it is left as it is.");
+  m.def("colour_curves", &colourCurves, py::arg("image"), py::arg("reference"), py::arg("valid") = py::none(),
         py::arg("reference_valid") = py::none(),
-        "A later flight's image (BGR uint8, registered onto the reference's pixels) in the reference image's "
-        "colours: each channel's distribution over the pixels both cover matched to the reference's "
-        "(colour_calibration.h). valid, reference_valid: the pixels each covers (no-data fill is found in any "
-        "case); outside valid the image is returned as it is. ValueError when the images differ in size or "
-        "cover under 10000 pixels in common.");
+        "The curves that put a later flight's image (BGR uint8, registered onto the reference's pixels) in the "
+        "reference image's colours: each channel's distribution over the pixels both cover matched to the "
+        "reference's (colour_calibration.h). A (3, 256) uint8 array, per channel (blue, green, red) the level "
+        "each level becomes. valid, reference_valid: the pixels each covers (no-data fill is found in any case). "
+        "ValueError when the images differ in size or cover under 10000 pixels in common.");
   m.def("extractor_parameters", &extractorParameters,
         "The canopy extraction's auto-mode parameter table (extract_canopies' options, the nodelets' ROS "
         "parameters): a list of dicts (name, kind float, default, min/max/min_open/max_open, unit, description).");

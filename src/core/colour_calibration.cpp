@@ -1,10 +1,12 @@
 #include "canopy_mcl/colour_calibration.h"
 
 #include <opencv2/core.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include <stdexcept>
 #include <string>
 
+#include "canopy_mcl/errors.h"
 #include "canopy_mcl/valid_area.h"
 
 namespace canopy_mcl {
@@ -72,6 +74,49 @@ ColourCalibration calibrateColours(const cv::Mat& bgr, const cv::Mat& valid, con
                                 " (is the image registered onto the reference?)");
   const auto source = histograms(bgr, both), target = histograms(reference, both);
   for (int k = 0; k < 3; ++k) out.curve[k] = matchingCurve(source[k], target[k], out.overlap_px);
+  return out;
+}
+
+namespace {
+
+std::array<uint8_t, 256> curveOf(const YAML::Node& node, const std::string& path, const char* name) {
+  if (!node || !node.IsSequence() || node.size() != 256)
+    throw std::invalid_argument(path + ": curves." + name + " must be a list of 256 levels");
+  std::array<uint8_t, 256> curve{};
+  for (size_t v = 0; v < 256; ++v) {
+    int level = -1;
+    try {
+      level = node[v].as<int>();
+    } catch (const YAML::Exception&) {
+    }
+    if (level < 0 || level > 255)
+      throw std::invalid_argument(path + ": curves." + name + "[" + std::to_string(v) + "] must be a level 0-255");
+    if (v > 0 && level < curve[v - 1])
+      throw std::invalid_argument(path + ": curves." + name + " must not decrease (at level " + std::to_string(v) +
+                                  ")");
+    curve[v] = static_cast<uint8_t>(level);
+  }
+  return curve;
+}
+
+}  // namespace
+
+ColourCalibration loadColourCalibration(const std::string& path) {
+  YAML::Node doc;
+  try {
+    doc = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw FileError("cannot read colour calibration " + path);
+  } catch (const YAML::Exception& e) {
+    throw std::invalid_argument(path + ": not YAML (" + e.msg + ")");
+  }
+  if (!doc.IsMap() || !doc["format"] || !doc["format"].IsScalar() ||
+      doc["format"].Scalar() != "canopy_mcl/colour_calibration")
+    throw std::invalid_argument(path + ": not a colour calibration (format: canopy_mcl/colour_calibration)");
+  const YAML::Node curves = doc["curves"];
+  ColourCalibration out;
+  const char* names[3] = {"blue", "green", "red"};
+  for (int k = 0; k < 3; ++k) out.curve[k] = curveOf(curves ? curves[names[k]] : YAML::Node(), path, names[k]);
   return out;
 }
 

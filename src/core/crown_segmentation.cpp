@@ -445,7 +445,7 @@ CrownSelection selectCrowns(const cv::Mat& img, const cv::Mat& labels, const cv:
   out.positions.assign(1, cv::Point2d(0, 0));
   for (int i = 1; i <= n; ++i) {
     if (!area[i] || area[i] < min_area || !shaded[i]) continue;
-    sel.canopy_of[i] = 1;
+    sel.canopy_of[i] = area[i] >= p.canopy_area_fraction * median;
     if (!(stats.at_edge[i] && area[i] < p.border_fraction * median)) {
       sel.renumber[i] = ++out.crowns;
       const cv::Point3d g = static_cast<size_t>(i) < grown_sums.size() ? grown_sums[i] : cv::Point3d(0, 0, 0);

@@ -51,6 +51,9 @@ const std::vector<ExtractorParamInfo> kTable = {
      "A crown is noise when under this area and under min_area_fraction of the median crown."},
     {"min_area_fraction", &P::min_area_fraction, 0, kInf, false, false, "fraction",
      "A crown is noise when under this fraction of the median crown and under noise_area_m2."},
+    {"canopy_area_fraction", &P::canopy_area_fraction, 0, kInf, false, false, "fraction",
+     "The canopy area (maps, scans) holds the crowns of at least this fraction of the median crown; smaller "
+     "ones are counted trees only."},
     {"shade_fraction", &P::shade_fraction, 0, kInf, false, false, "fraction",
      "A tree shows its own shade: its darkest tenth below this fraction of the way from the trees' median "
      "luminance to the ground's (0: off)."},

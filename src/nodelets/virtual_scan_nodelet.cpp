@@ -52,6 +52,7 @@
 #include "canopy_mcl/camera_ground.h"
 #include "canopy_mcl/camera_scan.h"
 #include "canopy_mcl/canopy_extractor.h"
+#include "canopy_mcl/colour_calibration.h"
 #include "canopy_mcl/scan_heading.h"
 #include "canopy_mcl/vehicle_detector.h"
 #include "canopy_mcl/virtual_scanner.h"
@@ -70,6 +71,7 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     ros::NodeHandle& pnh = getPrivateNodeHandle();
     if (!readStreamScale(nh, pnh)) return;
     extractor_ = readExtractorParams(pnh);
+    readColourCalibration(pnh);
     readCameraPlanes(pnh);
     readScanParams(pnh);
     readVehicleOrigin(pnh);
@@ -94,6 +96,26 @@ class VirtualScanNodelet : public nodelet::Nodelet {
       map_metadata_sub_ = nh.subscribe("map_metadata", 1, &VirtualScanNodelet::onMapMetadata, this);
     }
     return true;
+  }
+
+  // ~colour_calibration: a later flight's colours put in the map image's (extract_canopies
+  // --reference --calibration-out). A file that cannot be used is named and left out: the scans
+  // then read the frames in their own colours.
+  void readColourCalibration(ros::NodeHandle& pnh) {
+    std::string path;
+    pnh.param("colour_calibration", path, std::string());
+    if (path.empty()) return;
+    try {
+      calibration_ = loadColourCalibration(path);
+      NODELET_INFO("frames put in the map image's colours by %s", path.c_str());
+    } catch (const std::exception& e) {
+      NODELET_ERROR("~colour_calibration: %s; the frames are read in their own colours", e.what());
+    }
+  }
+
+  // The frame as the extraction reads it: through ~colour_calibration's curves when given.
+  void calibrate(cv::Mat& bgr) const {
+    if (calibration_) bgr = applyColourCalibration(bgr, *calibration_);
   }
 
   // ~camera, and the planes a camera's frames are resampled onto (the defaults on bad values).
@@ -254,6 +276,7 @@ class VirtualScanNodelet : public nodelet::Nodelet {
       return;
     }
     try {
+      calibrate(bgr);
       process(*msg, bgr, resolution);
     } catch (const std::exception& e) {
       NODELET_ERROR_THROTTLE(5.0, "virtual scan failed: %s; image dropped", e.what());
@@ -323,6 +346,7 @@ class VirtualScanNodelet : public nodelet::Nodelet {
       return;
     }
     try {
+      calibrate(bgr);
       processCamera(*msg, bgr, camera, toCameraPose(pose->transform), resolution);
     } catch (const std::exception& e) {
       NODELET_ERROR_THROTTLE(5.0, "virtual scan failed: %s; image dropped", e.what());
@@ -497,6 +521,7 @@ class VirtualScanNodelet : public nodelet::Nodelet {
 
   std::atomic<double> resolution_{0};  // m/px: ~resolution, or map_metadata's
   CanopyExtractorParams extractor_;
+  std::optional<ColourCalibration> calibration_;  // ~colour_calibration
   VehicleDetectorParams vehicle_;
   std::optional<VirtualScanner> scanner_;
   Origin origin_ = Origin::kDetect;

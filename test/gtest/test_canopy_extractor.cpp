@@ -141,7 +141,8 @@ TEST(CanopyExtractor, AutoModeCountsOnlyTreesWithAShadeOfTheirOwn) {
   EXPECT_EQ(extractCanopies(img, 0.1, off).canopies.size(), 4u);
 }
 
-// A young tree planted among old ones is a tree, and canopy, however small beside them.
+// A young tree planted among old ones is a tree, however small beside them; the canopy area holds
+// it from canopy_area_fraction of the median crown.
 TEST(CanopyExtractor, AutoModeFindsAYoungTreeBesideOldOnes) {
   cv::Mat img(300, 500, CV_8UC3, cv::Scalar(150, 165, 180));  // bare, bright soil
   cv::RNG rng(7);
@@ -159,7 +160,10 @@ TEST(CanopyExtractor, AutoModeFindsAYoungTreeBesideOldOnes) {
   const CanopyExtraction r = extractCanopies(img, 0.1);
   EXPECT_EQ(r.canopies.size(), 6u);
   EXPECT_EQ(r.trees.at<uint8_t>(young), 255) << "the young tree is counted";
-  EXPECT_EQ(r.mask.at<uint8_t>(young), 255) << "... and is canopy the robot sees";
+  EXPECT_EQ(r.mask.at<uint8_t>(young), 0) << "a twentieth of the median crown: not in the canopy area";
+  CanopyExtractorParams all;
+  all.canopy_area_fraction = 0.03;
+  EXPECT_EQ(extractCanopies(img, 0.1, all).mask.at<uint8_t>(young), 255) << "... unless asked";
 }
 
 TEST(CanopyExtractor, AutoModeDropsWeedsAndFindsTheCrownSize) {

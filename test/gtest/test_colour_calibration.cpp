@@ -3,9 +3,13 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
+#include <fstream>
 #include <stdexcept>
+#include <string>
 
 #include "canopy_mcl/colour_calibration.h"
+#include "canopy_mcl/errors.h"
 
 using namespace canopy_mcl;
 
@@ -87,4 +91,57 @@ TEST(ColourCalibration, ImagesThatCannotBeMatchedAreNamed) {
   }
   EXPECT_THROW(calibrateColours(cv::Mat(300, 400, CV_8UC1, cv::Scalar(9)), cv::Mat(), map, cv::Mat()),
                std::invalid_argument);
+}
+
+namespace {
+
+std::string writeFile(const std::string& name, const std::string& text) {
+  const std::string path = testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+std::string levels(int count, int start = 0, int step = 1) {
+  std::string s = "[";
+  for (int v = 0; v < count; ++v) s += (v ? ", " : "") + std::to_string(std::min(255, start + step * v));
+  return s + "]";
+}
+
+std::string messageOf(const std::string& path) {
+  try {
+    loadColourCalibration(path);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(ColourCalibration, TheFileAUserMakesIsRead) {
+  const std::string path = writeFile("calibration.yaml", "format: canopy_mcl/colour_calibration\nversion: 1\n"
+                                                         "curves: {blue: " + levels(256) + ", green: " +
+                                                         levels(256, 10) + ", red: " + levels(256, 0, 2) + "}\n");
+  const ColourCalibration c = loadColourCalibration(path);
+  EXPECT_EQ(c.curve[0][100], 100);
+  EXPECT_EQ(c.curve[1][100], 110);
+  EXPECT_EQ(c.curve[2][100], 200);
+  EXPECT_EQ(c.curve[2][200], 255);
+}
+
+TEST(ColourCalibration, AFileThatIsNotOneIsNamed) {
+  EXPECT_THROW(loadColourCalibration(testing::TempDir() + "missing.yaml"), FileError);
+  const std::string curves = ", green: " + levels(256) + ", red: " + levels(256) + "}\n";
+  const auto named = [&](const std::string& file, const std::string& text, const std::string& says) {
+    const std::string message = messageOf(writeFile(file, text));
+    EXPECT_NE(message.find(file), std::string::npos) << message;
+    EXPECT_NE(message.find(says), std::string::npos) << message;
+  };
+  named("map.yaml", "image: map.pgm\nresolution: 0.1\n", "not a colour calibration");
+  named("short.yaml", "format: canopy_mcl/colour_calibration\ncurves: {blue: " + levels(255) + curves,
+        "curves.blue must be a list of 256 levels");
+  named("falls.yaml", "format: canopy_mcl/colour_calibration\ncurves: {blue: " + levels(256, 255, -1) + curves,
+        "must not decrease");
+  named("words.yaml", "format: canopy_mcl/colour_calibration\ncurves: {blue: [a" + levels(255).replace(0, 1, ", ") +
+        curves, "must be a level 0-255");
 }

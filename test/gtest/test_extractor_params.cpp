@@ -34,7 +34,7 @@ TEST(ExtractorParams, TheTableHoldsExactlyTheAutoModesNumericFields) {
   using P = CanopyExtractorParams;
   const std::map<std::string, double P::*> expected = {
       {"working_resolution_m", &P::working_resolution_m}, {"chroma_guide_px", &P::chroma_guide_px},
-      {"chroma_guide_eps", &P::chroma_guide_eps}, {"opening_m", &P::opening_m}, {"blur_m", &P::blur_m},
+      {"chroma_guide_eps", &P::chroma_guide_eps}, {"canopy_area_fraction", &P::canopy_area_fraction}, {"opening_m", &P::opening_m}, {"blur_m", &P::blur_m},
       {"vegetation_red_weight", &P::vegetation_red_weight}, {"hue_min_saturation", &P::hue_min_saturation},
       {"hue_min_value", &P::hue_min_value}, {"hue_colourful_saturation", &P::hue_colourful_saturation},
       {"soil_hue_max", &P::soil_hue_max}, {"radius_percentile", &P::radius_percentile},

@@ -50,4 +50,4 @@ def test_the_extractor_table_lists_the_auto_modes_parameters_with_their_defaults
     assert table["working_resolution_m"]["default"] == pytest.approx(0.13)
     assert table["working_resolution_m"]["unit"] == "m"
     assert table["chroma_guide_px"]["default"] == 3 and table["chroma_guide_px"]["unit"] == "px"
-    assert "mode" not in table and len(table) == 21
+    assert "mode" not in table and len(table) == 22

@@ -91,3 +91,27 @@ def test_extract_canopies_refuses_what_it_cannot_calibrate(coarse_orchard, tmp_p
              "--out", tmp_path / "mask.png", *extra)
     assert p.returncode == 2 and says in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
     assert not (tmp_path / "mask.png").exists()
+
+
+def test_the_calibration_for_the_live_path_is_written_whole(coarse_orchard, tmp_path):
+    import yaml
+    cv2.imwrite(str(tmp_path / "map.png"), coarse_orchard)
+    later = other_light(coarse_orchard, exposure=0.7, warmth=0.12, blur_px=0, jpeg_quality=95)
+    cv2.imwrite(str(tmp_path / "later.png"), later)
+    p = tool(tmp_path / "later.png", "--reference", tmp_path / "map.png", "--resolution", COARSE,
+             "--registration", "none", "--out", tmp_path / "mask.png", "--calibration-out", tmp_path / "c.yaml")
+    assert p.returncode == 0, p.stderr
+    doc = yaml.safe_load((tmp_path / "c.yaml").read_text())
+    assert doc["format"] == "canopy_mcl/colour_calibration" and doc["colours_matched"]
+    curves = np.array([doc["curves"][c] for c in ("blue", "green", "red")], np.uint8)
+    assert curves.shape == (3, 256) and (np.diff(curves.astype(int), axis=1) >= 0).all()
+    restored = _core.apply_colour_curves(later, curves)
+    assert np.abs(restored.astype(int) - coarse_orchard).mean() < np.abs(later.astype(int) - coarse_orchard).mean() / 4
+
+
+def test_a_calibration_needs_a_reference(coarse_orchard, tmp_path):
+    cv2.imwrite(str(tmp_path / "later.png"), coarse_orchard)
+    p = tool(tmp_path / "later.png", "--resolution", COARSE, "--out", tmp_path / "mask.png",
+             "--calibration-out", tmp_path / "c.yaml")
+    assert p.returncode == 2 and "needs --reference" in p.stderr, p.stderr
+    assert not (tmp_path / "mask.png").exists() and not (tmp_path / "c.yaml").exists()

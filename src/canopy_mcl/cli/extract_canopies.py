@@ -25,12 +25,20 @@ def parser():
     p.add_argument("--colours", choices=COLOURS, default="auto",
                    help="with --reference: the image's colours matched to the map image's, its own, or "
                         "auto (matched where the canopies then agree better with the map's)")
+    p.add_argument("--calibration-out", metavar="FILE.yaml",
+                   help="with --reference: write the colour calibration chosen, for the live path "
+                        "(VirtualScanNodelet ~colour_calibration, localization.launch colour_calibration:=)")
     return p
 
 
 def main(argv=None):
     args = parser().parse_args(argv)
-    check_output(args.out, [args.image] + ([args.reference] if args.reference else []))
+    if args.calibration_out and not args.reference:
+        raise ToolError("--calibration-out needs --reference MAP_IMAGE (the image to calibrate to)")
+    inputs = [args.image] + ([args.reference] if args.reference else [])
+    check_output(args.out, inputs)
+    if args.calibration_out:
+        check_output(args.calibration_out, inputs + [args.out], extensions=(".yaml", ".yml"))
     view = read_top_view(args.image)
     if args.reference:
         result = extract_like_reference(args, view)
@@ -49,7 +57,7 @@ def extract_like_reference(args, view):
     reference's scale (--resolution, else its georeference)."""
     from canopy_mcl import _core
     from canopy_mcl.experiments.scene import check_extraction
-    from canopy_mcl.perception.two_flights import align, extract_like_map
+    from canopy_mcl.perception.two_flights import align, extract_like_map, write_calibration
     if args.mode != "auto":
         raise ToolError("--reference calibrates auto mode's extraction: drop --mode paper")
     reference = read_top_view(args.reference)
@@ -61,6 +69,9 @@ def extract_like_reference(args, view):
     check_extraction(result, view.path, resolution, need_ground=False)
     how = "registered" if args.registration == "auto" else "taken as aligned"
     print(f"on {args.reference}'s pixels ({how}): {calibration}")
+    if args.calibration_out:
+        write_calibration(args.calibration_out, calibration, args.reference)
+        print(f"colour calibration -> {args.calibration_out}")
     return result
 
 

@@ -7,7 +7,8 @@ map's. A change of light is one curve per channel; a change of season is not (ye
 over unchanged soil), and curves fitted to it move soil and crowns alike, so both extractions
 are made and the one that agrees better with the map's is kept.
 """
-from dataclasses import dataclass
+import os
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -26,11 +27,16 @@ class Alignment:
     info: dict             # method ('auto' or 'none'), and for 'auto' inliers, residual_px, transform
 
 
+IDENTITY = np.tile(np.arange(256, dtype=np.uint8), (3, 1))
+FORMAT = "canopy_mcl/colour_calibration"
+
+
 @dataclass
 class Calibration:
     colours_matched: bool
     iou_own: float         # canopy-area IoU with the map's over the overlap, the image's own colours
     iou_matched: float     # ... its colours matched to the map image's (nan when not tried)
+    curves: np.ndarray = field(default_factory=IDENTITY.copy)   # (3, 256) uint8: the curves applied
 
     def as_dict(self):
         return {"colours_matched": self.colours_matched, "iou_own": self.iou_own, "iou_matched": self.iou_matched}
@@ -78,8 +84,21 @@ def extract_like_map(map_extraction, map_bgr, aligned: Alignment, resolution, co
     own, iou_own = (None, float("nan")) if colours == "matched" else extract(aligned.image)
     if colours == "own":
         return own, Calibration(False, iou_own, float("nan"))
-    matched_image = _core.match_colours(aligned.image, map_bgr, aligned.valid, map_extraction["valid"])
-    matched, iou_matched = extract(matched_image)
+    curves = _core.colour_curves(aligned.image, map_bgr, aligned.valid, map_extraction["valid"])
+    matched, iou_matched = extract(_core.apply_colour_curves(aligned.image, curves, aligned.valid))
     if colours == "matched" or iou_matched > iou_own:
-        return matched, Calibration(True, iou_own, iou_matched)
+        return matched, Calibration(True, iou_own, iou_matched, curves)
     return own, Calibration(False, iou_own, iou_matched)
+
+
+def write_calibration(path, calibration: Calibration, reference=""):
+    """The calibration as the file the VirtualScanNodelet reads (~colour_calibration;
+    colour_calibration.h): written whole or not at all."""
+    import yaml
+    from canopy_mcl.atomic import write_bytes
+    doc = {"format": FORMAT, "version": 1, "reference": os.path.basename(reference),
+           "colours_matched": bool(calibration.colours_matched),
+           "curves": {name: [int(v) for v in calibration.curves[k]] for k, name in enumerate(("blue", "green", "red"))}}
+    text = ("# a later flight's colours put in the map image's (extract_canopies --reference)\n" +
+            yaml.safe_dump(doc, default_flow_style=None, sort_keys=False, width=100))
+    write_bytes(path, text.encode())
