@@ -29,7 +29,7 @@ struct VirtualScan {
   float range_min = 0, range_max = 0;                       // m
   // Per beam: metres to the first canopy pixel; +inf when nothing within range_max; NaN when
   // the ray leaves the image (or its valid area) first, or for every beam when the origin is
-  // inside a canopy or on no-data.
+  // inside or beside a canopy (4-neighbours: half under a crown) or on no-data.
   std::vector<float> ranges;
   int valid_beams = 0;             // finite ranges
   bool origin_in_canopy = false;   // the vehicle is hidden under a canopy: all NaN

@@ -685,7 +685,7 @@ void bindPerception(py::module_& m) {
         "Paper Algorithm 2: virtual canopy scan from origin (pixels, x right, y down) over a "
         "uint8 mask, in the robot's frame: heading is the robot's (rad, counter-clockwise from "
         "the image's x axis, y up; 0: the image's axes). Returns a dict with LaserScan fields: ranges (float32, m; inf no hit, NaN "
-        "left the image or its valid area, or origin under a canopy or on no-data), "
+        "left the image or its valid area, or origin in or beside a canopy or on no-data), "
         "angle_min/max/increment, range_min/max, valid_beams, origin_in_canopy. valid: optional "
         "(H, W) uint8 like mask, non-zero = valid area.");
   m.def("estimate_scale", &scale, py::arg("centroids"), py::arg("row_spacing"),

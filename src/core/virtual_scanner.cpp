@@ -154,6 +154,17 @@ float beamRange(const MaskProbe& probe, const BeamRay& ray, const BeamSampling& 
   return std::numeric_limits<float>::infinity();
 }
 
+// Whether the vehicle's pixel touches a canopy pixel (4-neighbours). A crown's edge in a mask is
+// uncertain by a pixel, and more so from another flight: a vehicle there is half under the crown,
+// and its scan would start inside it.
+bool besideCanopy(const cv::Mat& mask, cv::Point2d p) {
+  const int x = static_cast<int>(p.x + 0.5), y = static_cast<int>(p.y + 0.5);
+  const auto canopy = [&](int c, int r) {
+    return c >= 0 && r >= 0 && c < mask.cols && r < mask.rows && mask.ptr<uint8_t>(r)[c] != 0;
+  };
+  return canopy(x - 1, y) || canopy(x + 1, y) || canopy(x, y - 1) || canopy(x, y + 1);
+}
+
 }  // namespace
 
 VirtualScan VirtualScanner::cast(const cv::Mat& mask, cv::Point2d origin, double mpp, const cv::Mat& valid,
@@ -162,7 +173,7 @@ VirtualScan VirtualScanner::cast(const cv::Mat& mask, cv::Point2d origin, double
   VirtualScan out = invalidScan();
   const MaskProbe probe(mask, valid);
   bool inside;
-  if (probe.at(origin.x, origin.y, inside)) {
+  if (probe.at(origin.x, origin.y, inside) || besideCanopy(mask, origin)) {
     out.origin_in_canopy = true;
     return out;
   }

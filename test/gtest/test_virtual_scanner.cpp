@@ -170,6 +170,18 @@ TEST(VirtualScanner, OriginUnderACanopyGivesAnAllNaNScan) {
   EXPECT_EQ(s.valid_beams, 0);
 }
 
+// A vehicle in a one-pixel gap of a crown, or on a crown's edge, is half under it: hidden.
+TEST(VirtualScanner, AVehicleTouchingACrownIsHiddenOnePixelAwayItIsSeen) {
+  cv::Mat mask = discMask(200, 200, {{100, 100, 30}});
+  mask.at<uint8_t>(100, 100) = 0;  // a gap in the crown
+  EXPECT_TRUE(VirtualScanner().scan(mask, {100, 100}, 0.2).origin_in_canopy);
+  const cv::Mat crown = discMask(200, 200, {{100, 100, 30}});
+  EXPECT_TRUE(VirtualScanner().scan(crown, {131, 100}, 0.2).origin_in_canopy) << "beside the edge";
+  const VirtualScan seen = VirtualScanner().scan(crown, {132, 100}, 0.2);
+  EXPECT_FALSE(seen.origin_in_canopy) << "a free pixel between it and the edge";
+  EXPECT_GT(seen.valid_beams, 0);
+}
+
 TEST(VirtualScanner, RejectsBadInput) {
   const cv::Mat mask = cv::Mat::zeros(100, 100, CV_8UC1);
   const VirtualScanner scanner;
