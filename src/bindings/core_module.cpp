@@ -44,22 +44,24 @@ void setAutoOptions(CanopyExtractorParams& p, const py::dict& options) {
   }
 }
 
+// One dict per entry of a table, as row makes it.
+template <class Table, class Row>
+py::list dictsOf(const Table& table, Row row) {
+  py::list out;
+  for (const auto& e : table) out.append(row(e));
+  return out;
+}
+
 // The extraction's parameter table, one dict per parameter (docs/parameters.md is generated from it).
 py::list extractorParameters() {
   const CanopyExtractorParams defaults;
-  py::list out;
-  for (const auto& e : extractorParamTable()) {
+  return dictsOf(extractorParamTable(), [&](const auto& e) {
     py::dict d;
-    d["name"] = e.name;
-    d["kind"] = "float";
-    d["default"] = defaults.*e.field;
-    d["min"] = e.min, d["max"] = e.max;
-    d["min_open"] = e.min_open, d["max_open"] = e.max_open;
-    d["unit"] = e.unit;
-    d["description"] = e.description;
-    out.append(d);
-  }
-  return out;
+    d["name"] = e.name, d["kind"] = "float", d["default"] = defaults.*e.field;
+    d["min"] = e.min, d["max"] = e.max, d["min_open"] = e.min_open, d["max_open"] = e.max_open;
+    d["unit"] = e.unit, d["description"] = e.description;
+    return d;
+  });
 }
 
 py::dict extractionDict(const CanopyExtraction& result) {
@@ -321,8 +323,7 @@ py::object toPython(const ParamValue& v) {
 // The parameter table, one dict per parameter (docs/parameters.md is generated from it).
 py::list localizerParameters() {
   const LocalizerParams defaults;
-  py::list out;
-  for (const auto& e : localizerParamTable()) {
+  return dictsOf(localizerParamTable(), [&](const LocalizerParamInfo& e) {
     py::dict d;
     d["name"] = e.name;
     using Kind = LocalizerParamInfo::Kind;
@@ -337,34 +338,27 @@ py::list localizerParameters() {
       d["min"] = e.min, d["max"] = e.max;
       d["min_open"] = e.min_open, d["max_open"] = e.max_open;
     }
-    d["unit"] = e.unit;
-    d["amcl"] = e.amcl;
-    d["description"] = e.description;
-    out.append(d);
-  }
-  return out;
+    d["unit"] = e.unit, d["amcl"] = e.amcl, d["description"] = e.description;
+    return d;
+  });
 }
 
 // The LocalizationNodelet's own parameters and ROS amcl's (amcl_interface.h), for the docs.
 py::list nodeParameterList() {
-  py::list out;
-  for (const auto& e : nodeParameters()) {
+  return dictsOf(nodeParameters(), [](const auto& e) {
     py::dict d;
     d["name"] = e.name, d["default"] = toPython(e.default_value), d["unit"] = e.unit, d["amcl"] = e.amcl;
     d["description"] = e.description;
-    out.append(d);
-  }
-  return out;
+    return d;
+  });
 }
 
 py::list amclParameterList() {
-  py::list out;
-  for (const auto& e : amclParameters()) {
+  return dictsOf(amclParameters(), [](const auto& e) {
     py::dict d;
     d["name"] = e.name, d["amcl_default"] = e.amcl_default, d["status"] = toString(e.status), d["note"] = e.note;
-    out.append(d);
-  }
-  return out;
+    return d;
+  });
 }
 
 using PoseArray = py::array_t<double, py::array::c_style | py::array::forcecast>;

@@ -299,25 +299,19 @@ CanopyExtraction extractCanopiesAround(const cv::Mat& bgr, cv::Point2d origin_px
   // are the outlines drawn from them.
   const int grid = params.mode == ExtractionMode::kAuto ? workingFactor(metres_per_pixel, params.working_resolution_m) : 1;
   const cv::Rect w = scanWindow(bgr.size(), origin_px, reach_px, grid);
+  // The window's extraction, its images placed in the frame's and its outlines moved there.
+  const auto inFrame = [&](const cv::Mat& window_image) {
+    cv::Mat frame = cv::Mat::zeros(bgr.size(), CV_8UC1);
+    if (!window_image.empty()) window_image.copyTo(frame(w));
+    return frame;
+  };
   CanopyExtraction out;
-  out.mask = cv::Mat::zeros(bgr.size(), CV_8UC1);
-  out.trees = cv::Mat::zeros(bgr.size(), CV_8UC1);
-  out.valid = cv::Mat::zeros(bgr.size(), CV_8UC1);
-  if (w.empty()) return out;  // the origin is outside the frame: nothing the scan sees
-  CanopyExtraction in = extractCanopies(bgr(w), metres_per_pixel, params);
-  in.mask.copyTo(out.mask(w));
-  in.trees.copyTo(out.trees(w));
-  in.valid.copyTo(out.valid(w));
-  out.canopies = std::move(in.canopies);
+  if (!w.empty()) out = extractCanopies(bgr(w), metres_per_pixel, params);  // else: outside the frame
+  out.mask = inFrame(out.mask), out.trees = inFrame(out.trees), out.valid = inFrame(out.valid);
   for (DetectedCanopy& c : out.canopies) {
     for (cv::Point& p : c.contour) p += w.tl();
     c.centroid_px += cv::Point2d(w.tl());
   }
-  out.valid_area_m2 = in.valid_area_m2;
-  out.min_area_used_m2 = in.min_area_used_m2;
-  out.vegetation_threshold = in.vegetation_threshold;
-  out.crown_radius_m = in.crown_radius_m;
-  out.soil_hue_used = in.soil_hue_used;
   return out;
 }
 

@@ -2,6 +2,7 @@
 
 #include "canopy_mcl/errors.h"
 #include "canopy_mcl/whole_files.h"
+#include "yaml_file.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -122,14 +123,7 @@ cv::Mat cellsOfPixels(const cv::Mat& raw, bool raw_mode, bool negate, double occ
 }  // namespace
 
 CanopyMap loadMapServerFiles(const std::string& yaml_path) {
-  YAML::Node doc;
-  try {
-    doc = YAML::LoadFile(yaml_path);
-  } catch (const YAML::BadFile& e) {
-    throw FileError("cannot read map YAML " + yaml_path);
-  } catch (const std::exception& e) {
-    throw std::invalid_argument("map YAML " + yaml_path + " is not YAML: " + e.what());
-  }
+  const YAML::Node doc = loadYamlFile(yaml_path, "map YAML");
   auto need = [&](const char* key) {
     if (!doc[key]) throw std::invalid_argument(yaml_path + ": missing key '" + key + "'");
     return doc[key];

@@ -8,6 +8,7 @@
 
 #include "canopy_mcl/errors.h"
 #include "canopy_mcl/valid_area.h"
+#include "yaml_file.h"
 
 namespace canopy_mcl {
 namespace {
@@ -102,14 +103,7 @@ std::array<uint8_t, 256> curveOf(const YAML::Node& node, const std::string& path
 }  // namespace
 
 ColourCalibration loadColourCalibration(const std::string& path) {
-  YAML::Node doc;
-  try {
-    doc = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw FileError("cannot read colour calibration " + path);
-  } catch (const YAML::Exception& e) {
-    throw std::invalid_argument(path + ": not YAML (" + e.msg + ")");
-  }
+  const YAML::Node doc = loadYamlFile(path, "colour calibration");
   if (!doc.IsMap() || !doc["format"] || !doc["format"].IsScalar() ||
       doc["format"].Scalar() != "canopy_mcl/colour_calibration")
     throw std::invalid_argument(path + ": not a colour calibration (format: canopy_mcl/colour_calibration)");

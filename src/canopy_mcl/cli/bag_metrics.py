@@ -13,10 +13,9 @@ stamps, as record_flight writes it), the error after settling is of the pose a r
 the last pose composed with the odometry since. Writes what run_experiment writes for one repetition (repetition_00.csv,
 metrics.json, error.png) and prints the table.
 """
-import argparse
 import os
 
-from canopy_mcl.cli.common import ToolError
+from canopy_mcl.cli.common import ToolError, tool_parser
 from canopy_mcl.experiments.metrics import format_table
 from canopy_mcl.experiments.runner import RepetitionResult, write_results
 from canopy_mcl.ros.bags import odometry_at, read_bag, scan_validity
@@ -24,8 +23,7 @@ from canopy_mcl.ros.flight import run_from_poses
 
 
 def parser():
-    p = argparse.ArgumentParser(prog="bag_metrics", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = tool_parser("bag_metrics", __doc__)
     p.add_argument("bag", help="bag recorded during playback")
     p.add_argument("--pose-topic", default="/amcl_pose")
     p.add_argument("--truth-topic", default="/ground_truth")

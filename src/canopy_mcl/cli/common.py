@@ -70,6 +70,11 @@ def write_image(path, img):
         raise ToolError(f"{path}: cannot write: {e.strerror or e}") from None
 
 
+def tool_parser(prog, doc):
+    """A tool's parser, its help the module's docstring as written."""
+    return argparse.ArgumentParser(prog=prog, description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
 def image_tool_parser(prog, description, out_help):
     """The parser of a tool that extracts a top-view image's canopies: the image, its scale,
     --out and the extraction's options."""

@@ -10,14 +10,13 @@ vehicle (omni: the paper's; diff: a differential-drive robot that turns, its sca
 repetitions (3), seed (1), rate_factor (10), instances ("canopies,trunks"), registration
 (auto), scan_noise, odom_sigma_x/y, odom_mu_x/y, out.
 """
-import argparse
 import os
 import sys
 
 import rosgraph
 import rospy
 
-from canopy_mcl.cli.common import ToolError
+from canopy_mcl.cli.common import ToolError, tool_parser
 from canopy_mcl.experiments import metrics, noise as sensor_noise
 from canopy_mcl.experiments.metrics import format_table
 from canopy_mcl.experiments.runner import check_out_dir, write_experiment
@@ -70,8 +69,7 @@ def summary_line(results):
 def main(argv=None):
     # --help and the master check before init_node, which would wait for a master forever.
     args = rospy.myargv(sys.argv if argv is None else ["play_experiment"] + list(argv))[1:]
-    argparse.ArgumentParser(prog="play_experiment", description=__doc__,
-                            formatter_class=argparse.RawDescriptionHelpFormatter).parse_args(args)
+    tool_parser("play_experiment", __doc__).parse_args(args)
     if not rosgraph.is_master_online():
         raise ToolError(f"no ROS master at {rosgraph.get_master_uri()}: run it with roslaunch (launch/experiment.launch "
                         "starts one) or start roscore first")

@@ -21,7 +21,6 @@ map -> odom, without which bag_metrics scores the held estimate only.
 
 The bag appears only once complete (written as FLIGHT.bag.part, then renamed).
 """
-import argparse
 import os
 import posixpath
 
@@ -32,7 +31,7 @@ import rospy
 from canopy_mcl.ros import messages as ros_messages
 
 from canopy_mcl.experiments import noise as sensor_noise
-from canopy_mcl.cli.common import ToolError
+from canopy_mcl.cli.common import ToolError, tool_parser
 from canopy_mcl.cli.experiment_args import (add_camera_args, add_noise_args, add_scene_args, add_trajectory_args,
                                             camera_from, noise_from, scene_from, trajectory_from)
 from canopy_mcl.ros.flight import crop_around
@@ -40,8 +39,7 @@ from canopy_mcl.frames import world_to_pixel
 
 
 def parser():
-    p = argparse.ArgumentParser(prog="record_flight", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = tool_parser("record_flight", __doc__)
     add_scene_args(p)
     add_trajectory_args(p)
     add_noise_args(p)

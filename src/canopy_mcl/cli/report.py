@@ -6,18 +6,16 @@ metrics, then the pose error and the confidence flag),
 experiments.csv (the same, one row per experiment and instance) and figures/PAIR__TRAJECTORY__NOISE.png
 (each repetition's pose error and the mean +- std). Prints the tables.
 """
-import argparse
 import json
 import os
 
 from canopy_mcl.campaigns.config import CampaignError, load
-from canopy_mcl.cli.common import ToolError
+from canopy_mcl.cli.common import ToolError, tool_parser
 from canopy_mcl.campaigns.report import write_report
 
 
 def parser():
-    p = argparse.ArgumentParser(prog="report", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = tool_parser("report", __doc__)
     p.add_argument("campaign_dir", help="the folder given to run_campaign --out")
     p.add_argument("--out", help="report folder (default: CAMPAIGN_DIR/report)")
     p.add_argument("--no-figures", action="store_true")

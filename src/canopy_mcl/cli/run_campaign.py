@@ -14,12 +14,11 @@ import os
 
 from canopy_mcl.campaigns import runner as campaign
 from canopy_mcl.campaigns.config import CampaignError, load
-from canopy_mcl.cli.common import ToolError
+from canopy_mcl.cli.common import ToolError, tool_parser
 
 
 def parser():
-    p = argparse.ArgumentParser(prog="run_campaign", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = tool_parser("run_campaign", __doc__)
     p.add_argument("config", help="campaign YAML")
     p.add_argument("--out", required=True, help="campaign folder (created; an earlier run of the same config resumes)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://10.0.0.5:8786 "

@@ -7,7 +7,6 @@ the wide passage, 3 repetitions) through the live ROS path: experiment.launch on
 its own (a free port, so that a roscore already running is left alone), and ends with a small
 campaign (config/campaign_demo.yaml) on a local Dask cluster and its report.
 """
-import argparse
 import json
 import os
 import socket
@@ -20,6 +19,7 @@ import cv2
 import numpy as np
 
 from canopy_mcl import _core
+from canopy_mcl.cli.common import tool_parser
 from canopy_mcl.perception.drawing import draw_scan
 from canopy_mcl.perception.evaluation import mask_iou
 from canopy_mcl.synthetic import DatasetRequest, aisle_poses, write_dataset
@@ -151,8 +151,7 @@ def small_campaign(out):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="run_demo", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = tool_parser("run_demo", __doc__)
     p.add_argument("--out", default="output/demo", help="output folder")
     p.add_argument("--seed", type=int, default=1)
     args = p.parse_args(argv)

@@ -6,12 +6,11 @@ A map image and a tracking image of the same orchard (registered automatically),
 per-repetition CSVs, metrics.json, trajectory.png and error.png into --out; the folder appears
 only once every repetition has finished.
 """
-import argparse
 import os
 
 import yaml
 
-from canopy_mcl.cli.common import ToolError
+from canopy_mcl.cli.common import ToolError, tool_parser
 from canopy_mcl.cli.experiment_args import (add_camera_args, add_noise_args, add_scene_args, add_trajectory_args,
                                             camera_from, noise_from, scene_from, scene_inputs, trajectory_from)
 from canopy_mcl.experiments import metrics
@@ -21,8 +20,7 @@ from canopy_mcl.experiments.scene import INSTANCES
 
 
 def parser():
-    p = argparse.ArgumentParser(prog="run_experiment", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = tool_parser("run_experiment", __doc__)
     add_scene_args(p)
     add_trajectory_args(p)
     p.add_argument("--instance", choices=INSTANCES + ("both",), default="both")
