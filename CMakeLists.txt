@@ -181,13 +181,16 @@ if(CATKIN_ENABLE_TESTING)
   # real data lives beside the project, never in it (shared/data/README.md)
   target_compile_definitions(test_localizer PRIVATE
     CANOPY_MCL_SHARED_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
-  # The ROS layer's: message conversions, the tf feed, the lost-scan count.
+  # The ROS layer's: message conversions, the tf feed, the robot's frames, the lost-scan count.
   catkin_add_gtest(test_ros_conversions test/gtest/test_ros_conversions.cpp)
   target_include_directories(test_ros_conversions PRIVATE ${catkin_INCLUDE_DIRS})
   target_link_libraries(test_ros_conversions canopy_mcl_core ${catkin_LIBRARIES} gtest_main)
   catkin_add_gtest(test_tf_feed test/gtest/test_tf_feed.cpp)
   target_include_directories(test_tf_feed PRIVATE ${catkin_INCLUDE_DIRS} src/nodelets)
   target_link_libraries(test_tf_feed ${catkin_LIBRARIES} gtest_main)
+  catkin_add_gtest(test_robot_frames test/gtest/test_robot_frames.cpp)
+  target_include_directories(test_robot_frames PRIVATE ${catkin_INCLUDE_DIRS} src/nodelets)
+  target_link_libraries(test_robot_frames canopy_mcl_core ${catkin_LIBRARIES} gtest_main)
   catkin_add_gtest(test_scan_loss test/gtest/test_scan_loss.cpp)
   target_include_directories(test_scan_loss PRIVATE src/nodelets)
   target_link_libraries(test_scan_loss gtest_main)
