@@ -159,29 +159,23 @@ TEST(CanopyMap, RejectsUselessMapsAndBadFiles) {
   const std::string prefix = tmpPrefix("bad");
   std::ofstream(prefix + ".yaml") << "image: missing.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n";
   EXPECT_THROW(loadMapServerFiles(prefix + ".yaml"), FileError);
-  std::ofstream(prefix + ".yaml") << "image: missing.pgm\norigin: [0, 0, 0]\n";
-  try {
-    loadMapServerFiles(prefix + ".yaml");
-    FAIL() << "a YAML without resolution must be rejected";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("resolution"), std::string::npos) << e.what();
-  }
+  // a YAML the loader refuses, with a message that names the problem
+  const auto expectRefused = [&](const std::string& yaml, const std::string& named, const char* why) {
+    std::ofstream(prefix + ".yaml") << yaml;
+    try {
+      loadMapServerFiles(prefix + ".yaml");
+      ADD_FAILURE() << why;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(named), std::string::npos) << e.what();
+    }
+  };
+  expectRefused("image: missing.pgm\norigin: [0, 0, 0]\n", "resolution", "a YAML without resolution must be rejected");
   // swapped thresholds (map_server refuses them too): every unknown pixel would be occupied
-  std::ofstream(prefix + ".yaml") << "image: missing.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n"
-                                  << "occupied_thresh: 0.1\nfree_thresh: 0.9\n";
-  try {
-    loadMapServerFiles(prefix + ".yaml");
-    FAIL() << "free_thresh above occupied_thresh must be rejected";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("free_thresh"), std::string::npos) << e.what();
-  }
+  expectRefused("image: missing.pgm\nresolution: 0.1\norigin: [0, 0, 0]\noccupied_thresh: 0.1\nfree_thresh: 0.9\n",
+                "free_thresh", "free_thresh above occupied_thresh must be rejected");
   // a NaN origin would put every particle at NaN
-  std::ofstream(prefix + ".yaml") << "image: missing.pgm\nresolution: 0.1\norigin: [.nan, 0, 0]\n";
-  try {
-    loadMapServerFiles(prefix + ".yaml");
-    FAIL() << "a NaN origin must be rejected";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("origin must be three finite numbers"), std::string::npos) << e.what();
-  }
+  expectRefused("image: missing.pgm\nresolution: 0.1\norigin: [.nan, 0, 0]\n", "origin must be three finite numbers",
+                "a NaN origin must be rejected");
+  expectRefused("image: [unclosed\n", "not YAML", "a file that is not YAML must be rejected");
   std::remove((prefix + ".yaml").c_str());
 }
