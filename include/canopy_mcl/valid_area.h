@@ -5,6 +5,8 @@
 
 #include <opencv2/core.hpp>
 
+#include <string>
+
 namespace canopy_mcl {
 
 // No-data fill found in the image itself: regions that touch the image border and cover at
@@ -24,5 +26,9 @@ cv::Mat findValidArea(const cv::Mat& bgr);
 // a nodata mask read with the image). Throws std::invalid_argument when `known` is not an 8-bit
 // single-channel mask of the image's size.
 cv::Mat validArea(const cv::Mat& bgr, const cv::Mat& known);
+
+// The arguments of what takes a canopy mask: a non-empty CV_8UC1 mask, a valid-area mask empty
+// or like it, a positive finite scale (m/px). Throws std::invalid_argument naming `who`.
+void checkMaskArguments(const std::string& who, const cv::Mat& mask, const cv::Mat& valid, double metres_per_pixel);
 
 }  // namespace canopy_mcl

@@ -1,6 +1,7 @@
 #include "canopy_mcl/canopy_map.h"
 
 #include "canopy_mcl/errors.h"
+#include "canopy_mcl/valid_area.h"
 #include "canopy_mcl/whole_files.h"
 #include "yaml_file.h"
 
@@ -18,13 +19,7 @@
 namespace canopy_mcl {
 
 CanopyMap buildCanopyMap(const cv::Mat& mask, double mpp, int outline_px, const cv::Mat& valid) {
-  if (mask.empty() || mask.type() != CV_8UC1)
-    throw std::invalid_argument("buildCanopyMap: expected a non-empty 8-bit mask (CV_8UC1)");
-  if (!valid.empty() && (valid.type() != CV_8UC1 || valid.size() != mask.size()))
-    throw std::invalid_argument("buildCanopyMap: the valid-area mask must be CV_8UC1 and the mask's size");
-  if (!std::isfinite(mpp) || !(mpp > 0))
-    throw std::invalid_argument("buildCanopyMap: metres per pixel must be positive, got " +
-                                std::to_string(mpp));
+  checkMaskArguments("buildCanopyMap", mask, valid, mpp);
   if (outline_px < 1) throw std::invalid_argument("buildCanopyMap: outline_px must be >= 1");
   const int canopy_px = cv::countNonZero(mask);
   if (canopy_px == 0)

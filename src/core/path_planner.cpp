@@ -1,5 +1,7 @@
 #include "canopy_mcl/path_planner.h"
 
+#include "canopy_mcl/valid_area.h"
+
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -14,11 +16,8 @@ namespace canopy_mcl {
 
 cv::Mat traversalCost(const cv::Mat& mask, double metres_per_pixel, const TraversalCostParams& p,
                       const cv::Mat& valid) {
-  if (mask.empty() || mask.type() != CV_8UC1)
-    throw std::invalid_argument("traversalCost: the mask must be a non-empty 8-bit single-channel image");
-  if (!valid.empty() && (valid.type() != CV_8UC1 || valid.size() != mask.size()))
-    throw std::invalid_argument("traversalCost: the valid-area mask must be CV_8UC1 and the mask's size");
-  if (!(metres_per_pixel > 0) || !(p.clearance_m > 0) || !(p.near_cost >= 0) ||
+  checkMaskArguments("traversalCost", mask, valid, metres_per_pixel);
+  if (!(p.clearance_m > 0) || !(p.near_cost >= 0) ||
       !(p.canopy_cost >= 1) || !(p.max_depth_m >= 0))
     throw std::invalid_argument("traversalCost: resolution and clearance must be > 0, costs >= 0 "
                                 "(canopy_cost >= 1), max_depth_m >= 0");

@@ -3,8 +3,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace canopy_mcl {
@@ -200,6 +202,15 @@ cv::Mat validArea(const cv::Mat& bgr, const cv::Mat& known) {
                                 std::to_string(known.rows) + " of OpenCV type " + std::to_string(known.type()));
   valid.setTo(0, known == 0);
   return valid;
+}
+
+void checkMaskArguments(const std::string& who, const cv::Mat& mask, const cv::Mat& valid, double metres_per_pixel) {
+  if (mask.empty() || mask.type() != CV_8UC1)
+    throw std::invalid_argument(who + ": expected a non-empty 8-bit mask (CV_8UC1)");
+  if (!valid.empty() && (valid.type() != CV_8UC1 || valid.size() != mask.size()))
+    throw std::invalid_argument(who + ": the valid-area mask must be CV_8UC1 and the mask's size");
+  if (!std::isfinite(metres_per_pixel) || !(metres_per_pixel > 0))
+    throw std::invalid_argument(who + ": metres per pixel must be positive, got " + std::to_string(metres_per_pixel));
 }
 
 }  // namespace canopy_mcl

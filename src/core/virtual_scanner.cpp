@@ -1,5 +1,7 @@
 #include "canopy_mcl/virtual_scanner.h"
 
+#include "canopy_mcl/valid_area.h"
+
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -61,13 +63,7 @@ namespace {
 
 // The arguments' checks, before anything is cast.
 void checkCastInputs(const cv::Mat& mask, cv::Point2d origin, double mpp, const cv::Mat& valid, double heading) {
-  if (mask.empty() || mask.type() != CV_8UC1)
-    throw std::invalid_argument("VirtualScanner::scan: expected a non-empty 8-bit mask (CV_8UC1)");
-  if (!valid.empty() && (valid.type() != CV_8UC1 || valid.size() != mask.size()))
-    throw std::invalid_argument("VirtualScanner::scan: the valid-area mask must be CV_8UC1 and the mask's size");
-  if (!std::isfinite(mpp) || !(mpp > 0))
-    throw std::invalid_argument("VirtualScanner::scan: metres per pixel must be positive, got " +
-                                std::to_string(mpp));
+  checkMaskArguments("VirtualScanner::scan", mask, valid, mpp);
   const int w = mask.cols, h = mask.rows;
   if (!std::isfinite(origin.x) || !std::isfinite(origin.y) || origin.x < -0.5 ||
       origin.y < -0.5 || origin.x >= w - 0.5 || origin.y >= h - 0.5)

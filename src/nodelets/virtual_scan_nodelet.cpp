@@ -262,6 +262,15 @@ class VirtualScanNodelet : public nodelet::Nodelet {
     }
   }
 
+  // The stream's scale (m/px) now; false, logged, while neither ~resolution nor map_metadata set it.
+  bool scaleKnown(double& resolution, const char* of) {
+    resolution = resolution_;
+    if (resolution > 0) return true;
+    NODELET_WARN_THROTTLE(5.0, "no scale for %s yet (~resolution not set, no map_metadata received); image dropped",
+                          of);
+    return false;
+  }
+
   void onImage(const sensor_msgs::ImageConstPtr& msg) {
     cv::Mat bgr;
     std::string error;
@@ -269,12 +278,8 @@ class VirtualScanNodelet : public nodelet::Nodelet {
       NODELET_ERROR_THROTTLE(5.0, "%s; image dropped", error.c_str());
       return;
     }
-    const double resolution = resolution_;
-    if (!(resolution > 0)) {
-      NODELET_WARN_THROTTLE(5.0, "no scale for the stream yet (~resolution not set, no map_metadata received); "
-                            "image dropped");
-      return;
-    }
+    double resolution;
+    if (!scaleKnown(resolution, "the stream")) return;
     try {
       calibrate(bgr);
       process(*msg, bgr, resolution);
@@ -329,12 +334,8 @@ class VirtualScanNodelet : public nodelet::Nodelet {
                              camera.width, camera.height);
       return;
     }
-    const double resolution = resolution_;
-    if (!(resolution > 0)) {
-      NODELET_WARN_THROTTLE(5.0, "no scale for the ground patch yet (~resolution not set, no map_metadata "
-                            "received); image dropped");
-      return;
-    }
+    double resolution;
+    if (!scaleKnown(resolution, "the ground patch")) return;
     std_msgs::Header header = msg->header;
     header.frame_id = frame_id_;
     const auto pose = lookup(camera_compass_, msg->header.frame_id, msg->header.stamp);
