@@ -127,6 +127,18 @@ CanopyMap syntheticMap(cv::Mat& mask_out) {
   mask_out = mask;
   return buildCanopyMap(mask, res);
 }
+
+// The synthetic orchard's mask and map, and scans cast on it as a lidar at a pose would see them.
+struct SyntheticOrchard {
+  cv::Mat mask;
+  CanopyMap map = syntheticMap(mask);
+  VirtualScanner scanner;
+  Scan scan(const TPose2D& pose) const { return castScan(mask, map, scanner, pose); }
+};
+
+// A pose in the aisle between the first two rows, facing along it.
+const TPose2D kInAnAisle(16.0, 8.6, 0.0);
+
 }  // namespace
 
 TEST(Localizer, AKidnappedRobotRelocalizes) {
@@ -386,12 +398,11 @@ TEST(Localizer, TheGlobalStartIsSeededByTheFirstScan) {
   // climbs the heaviest to the place each stands for (global_search.h): the particles start where
   // the scan fits, and some stand at the truth even with a +-pi heading (the full-heading
   // start's convergence is measured on the real CearLab map, test/python/test_map_drive.py).
-  cv::Mat mask;
-  const CanopyMap map = syntheticMap(mask);
-  const VirtualScanner scanner;
+  const SyntheticOrchard orchard;
+  const CanopyMap& map = orchard.map;
   const LikelihoodField field(map);
-  const TPose2D truth(16.0, 8.6, 0.0);
-  const Scan scan = castScan(mask, map, scanner, truth);
+  const TPose2D truth = kInAnAisle;
+  const Scan scan = orchard.scan(truth);
   const ScanBeams beams = selectBeams(scan.ranges, scan.angle_min, scan.angle_increment, scan.range_max, 30);
   auto meanFit = [&](const Localizer& loc) {
     double sum = 0;
@@ -438,12 +449,11 @@ TEST(Localizer, TheGlobalStartFindsTheRobotWhicheverWayItFaces) {
   // the default's million on a 4 ha parcel. Weighed with sigma_hit alone, which were climbed
   // depended on how the scan's 30 beams fell on the rows; coarse to fine (global_search.h), the
   // first scan's search holds the truth at every heading.
-  cv::Mat mask;
-  const CanopyMap map = syntheticMap(mask);
-  const VirtualScanner scanner;
+  const SyntheticOrchard orchard;
+  const CanopyMap& map = orchard.map;
   for (const double heading : {0.0, 0.5, M_PI / 2, M_PI, -2.0}) {  // 0: down the aisle
     const TPose2D truth(16.0, 8.6, heading);
-    const Scan scan = castScan(mask, map, scanner, truth);
+    const Scan scan = orchard.scan(truth);
     int found = 0;
     for (uint64_t seed = 1; seed <= 8; ++seed) {
       LocalizerParams p;
@@ -465,11 +475,10 @@ TEST(Localizer, TheGlobalStartFindsTheRobotWhicheverWayItFaces) {
 TEST(Localizer, LaserMinAndMaxRangeLeaveOutReadingsAsAmclDoes) {
   // amcl's laser_min_range / laser_max_range: -1 takes the scan's own; set, readings below the
   // one or at or beyond the other are no return.
-  cv::Mat mask;
-  const CanopyMap map = syntheticMap(mask);
-  const VirtualScanner scanner;
-  const TPose2D truth(16.0, 8.6, 0.0);
-  const Scan scan = castScan(mask, map, scanner, truth);
+  const SyntheticOrchard orchard;
+  const CanopyMap& map = orchard.map;
+  const TPose2D truth = kInAnAisle;
+  const Scan scan = orchard.scan(truth);
   auto validBeams = [&](double min_range, double max_range) {
     LocalizerParams p;
     p.laser.max_beams = 360;
@@ -493,9 +502,8 @@ TEST(Localizer, LaserMinAndMaxRangeLeaveOutReadingsAsAmclDoes) {
 TEST(Localizer, SelectiveResamplingResamplesOnlyDegenerateWeights) {
   // amcl's selective_resampling: a filter tracking the robot with a wide laser sigma keeps its
   // weights even, so it resamples far less often than every resample_interval updates.
-  cv::Mat mask;
-  const CanopyMap map = syntheticMap(mask);
-  const VirtualScanner scanner;
+  const SyntheticOrchard orchard;
+  const CanopyMap& map = orchard.map;
   auto resamplings = [&](bool selective) {
     LocalizerParams p;
     p.selective_resampling = selective;
@@ -505,7 +513,7 @@ TEST(Localizer, SelectiveResamplingResamplesOnlyDegenerateWeights) {
     int n = 0, updates = 0;
     for (double x = 8.0; x < 30.0; x += 0.05) {
       const TPose2D truth(x, 8.55, 0.0);
-      const UpdateReport r = loc.update(truth, castScan(mask, map, scanner, truth));
+      const UpdateReport r = loc.update(truth, orchard.scan(truth));
       updates += r.updated, n += r.resampled;
     }
     EXPECT_GT(updates, 50);
@@ -519,9 +527,8 @@ TEST(Localizer, AThinnedSearchDoesNotEndWhereAnotherPlaceFitsBetter) {
   // 300 particles with every heading: the candidates are thinned some 70-fold, and the search can
   // settle on a place beside the robot's. When it first settles, a fresh search of the scan
   // finds the better place and the search goes on (without that check: 74 of 80 runs).
-  cv::Mat mask;
-  const CanopyMap map = syntheticMap(mask);
-  const VirtualScanner scanner;
+  const SyntheticOrchard orchard;
+  const CanopyMap& map = orchard.map;
   int found = 0, runs = 0;
   for (const double heading : {0.0, 0.5, M_PI / 2, M_PI, -2.0}) {
     for (uint64_t seed = 1; seed <= 16; ++seed, ++runs) {
@@ -533,7 +540,7 @@ TEST(Localizer, AThinnedSearchDoesNotEndWhereAnotherPlaceFitsBetter) {
       TPose2D truth;
       for (double t = 0; t < 10; t += 0.1) {  // east along the aisle y = 8.55 at 1 m/s, facing `heading`
         truth = TPose2D(6 + t, 8.55, heading);
-        loc.update(truth, castScan(mask, map, scanner, truth), true);
+        loc.update(truth, orchard.scan(truth), true);
       }
       const TPose2D e = loc.estimate().mean;
       found += std::hypot(e.x - truth.x, e.y - truth.y) < 0.5;
@@ -546,9 +553,8 @@ TEST(Localizer, AThinnedSearchDoesNotEndWhereAnotherPlaceFitsBetter) {
 // been carried elsewhere since: then the first scan fits another place better, and a global
 // search starts from it. A pose a person gives (initialpose) is kept, as amcl keeps it.
 TEST(Localizer, ARememberedStartPoseThatTheScanContradictsStartsAGlobalSearch) {
-  cv::Mat mask;
-  const CanopyMap map = syntheticMap(mask);
-  const VirtualScanner scanner;
+  const SyntheticOrchard orchard;
+  const CanopyMap& map = orchard.map;
   const Eigen::Matrix3d cov = Eigen::Vector3d(0.1, 0.1, 0.01).asDiagonal();
   struct Outcome {
     bool refused = false;
@@ -563,7 +569,7 @@ TEST(Localizer, ARememberedStartPoseThatTheScanContradictsStartsAGlobalSearch) {
     TPose2D truth;
     for (double t = 0; t < 15; t += 0.1) {  // east along the aisle y = 8.55 at 1 m/s
       truth = TPose2D(6 + t, 8.55, 0.0);
-      o.refused |= loc.update(truth, castScan(mask, map, scanner, truth), true).start_pose_refused;
+      o.refused |= loc.update(truth, orchard.scan(truth), true).start_pose_refused;
     }
     const TPose2D e = loc.estimate().mean;
     o.final_error = std::hypot(e.x - truth.x, e.y - truth.y);
@@ -587,11 +593,10 @@ TEST(Localizer, ARememberedStartPoseThatTheScanContradictsStartsAGlobalSearch) {
 TEST(Localizer, TheSearchSeedsAgainFromAScanThatSeesMoreCanopy) {
   // A start where the scan sees little (5 beams): the search seeds again from the first scan
   // with kReseedGain times its reach, until the filter settles; never after an initial pose.
-  cv::Mat mask;
-  const CanopyMap map = syntheticMap(mask);
-  const VirtualScanner scanner;
-  const TPose2D truth(16.0, 8.6, 0.0);
-  const Scan full = castScan(mask, map, scanner, truth);
+  const SyntheticOrchard orchard;
+  const CanopyMap& map = orchard.map;
+  const TPose2D truth = kInAnAisle;
+  const Scan full = orchard.scan(truth);
   // 5 of the beams the filter uses (laser_max_beams of them, evenly spaced) see a canopy
   const auto valid = [&](const Scan& s) {
     return selectBeams(s.ranges, s.angle_min, s.angle_increment, s.range_max, 30).size();
@@ -630,11 +635,10 @@ TEST(Localizer, TheSearchSeedsAgainAfterAStartInAGapUnderACrown) {
   // laser_max_beams of its beams are valid and no later scan has more. The search must seed
   // again from the first scan that reaches farther (counting beams, it never did: 501's wide
   // passage under other light held a place 168 m off in 5 of 10 repetitions).
-  cv::Mat mask;
-  const CanopyMap map = syntheticMap(mask);
-  const VirtualScanner scanner;
-  const TPose2D truth(16.0, 8.6, 0.0);
-  const Scan full = castScan(mask, map, scanner, truth);
+  const SyntheticOrchard orchard;
+  const CanopyMap& map = orchard.map;
+  const TPose2D truth = kInAnAisle;
+  const Scan full = orchard.scan(truth);
   Scan enclosed = full;
   for (float& r : enclosed.ranges) r = 0.1f;
   const auto beams = [&](const Scan& s) {
@@ -658,9 +662,8 @@ TEST(Localizer, TheSearchSeedsAgainAfterAStartInAGapUnderACrown) {
 // particle and weight the same, bit for bit, after a global start on 20000 particles (many
 // blocks of particle_blocks.h, the set shrinking through KLD resampling).
 TEST(Localizer, AnyThreadCountGivesTheSameRunBitForBit) {
-  cv::Mat mask;
-  const CanopyMap map = syntheticMap(mask);
-  const VirtualScanner scanner;
+  const SyntheticOrchard orchard;
+  const CanopyMap& map = orchard.map;
   auto run = [&](int threads) {
     LocalizerParams p;
     p.seed = 11;
@@ -670,7 +673,7 @@ TEST(Localizer, AnyThreadCountGivesTheSameRunBitForBit) {
     Localizer loc(map, p);
     for (int k = 0; k < 90; ++k) {  // 3 s east along the aisle y = 8.55 at 1 m/s
       const TPose2D truth(6 + k / 30.0, 8.55, 0.0);
-      loc.update({k / 30.0, 0, 0}, castScan(mask, map, scanner, truth));
+      loc.update({k / 30.0, 0, 0}, orchard.scan(truth));
     }
     return std::make_pair(loc.particles(), loc.weights());
   };
