@@ -86,11 +86,11 @@ def measure(name, bgr, mask, valid, res, args):
         view = render_frame(renderer, world, frame)
         for p in planes:
             g = _core.project_to_ground(view, camera, frame.pose, (x, y), args.half, res, p)
-            n = g["image"].shape[0]
-            c0, r0 = int(round(g["corner"][0] / res - 0.5)), int(round(h - g["corner"][1] / res - 0.5))
+            n = g.image.shape[0]
+            c0, r0 = int(round(g.corner[0] / res - 0.5)), int(round(h - g.corner[1] / res - 0.5))
             truth = mask[r0:r0 + n, c0:c0 + n] > 0
-            seen = (g["valid"] > 0)[:truth.shape[0], :truth.shape[1]]
-            got = _core.extract_canopies(g["image"], res, valid=g["valid"])["mask"][:truth.shape[0], :truth.shape[1]] > 0
+            seen = (g.valid > 0)[:truth.shape[0], :truth.shape[1]]
+            got = _core.extract_canopies(g.image, res, valid=g.valid)["mask"][:truth.shape[0], :truth.shape[1]] > 0
             found[p].append(iou(got, truth, seen))
         k = int(round(args.half / res))
         window = bgr[row - k:row + k + 1, col - k:col + k + 1]

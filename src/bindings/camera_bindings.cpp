@@ -14,6 +14,7 @@
 #include "canopy_mcl/camera_ground.h"
 #include "canopy_mcl/camera_scan.h"
 #include "ndarray_mat.h"
+#include "without_gil.h"
 
 namespace py = pybind11;
 
@@ -104,29 +105,27 @@ void bindCameraModel(py::module_& m) {
 
 // Frames onto the ground, and the virtual scans a camera front end casts on them.
 void bindGroundProjection(py::module_& m) {
+  py::class_<GroundPatch>(m, "GroundPatch", "A camera's image resampled onto a horizontal plane, north-up.")
+      .def_property_readonly("image", [](const GroundPatch& g) { return toArray(g.image); })
+      .def_property_readonly("valid", [](const GroundPatch& g) { return toArray(g.valid); },
+                             "uint8, 255 where the camera sees the cell")
+      .def_property_readonly("corner", [](const GroundPatch& g) { return py::make_tuple(g.corner.x, g.corner.y); },
+                             "world x, y of the top-left cell's centre")
+      .def_readonly("metres_per_pixel", &GroundPatch::metres_per_pixel);
   m.def(
       "project_to_ground",
       [](const ImageArray& image, const PinholeCamera& c, const CameraPose& p, std::pair<double, double> centre,
          double half_width_m, double metres_per_pixel, double plane_z, bool nearest) {
         const cv::Mat img = matView(image, "project_to_ground");
-        GroundPatch patch;
-        {
-          py::gil_scoped_release release;
-          patch = projectToGround(img, c, p, {centre.first, centre.second}, half_width_m, metres_per_pixel, plane_z,
-                                  nearest ? cv::INTER_NEAREST : cv::INTER_LINEAR);
-        }
-        py::dict d;
-        d["image"] = toArray(patch.image);
-        d["valid"] = toArray(patch.valid);
-        d["corner"] = py::make_tuple(patch.corner.x, patch.corner.y);
-        d["metres_per_pixel"] = patch.metres_per_pixel;
-        return d;
+        return withoutGil([&] {
+          return projectToGround(img, c, p, {centre.first, centre.second}, half_width_m, metres_per_pixel, plane_z,
+                                 nearest ? cv::INTER_NEAREST : cv::INTER_LINEAR);
+        });
       },
       py::arg("image"), py::arg("camera"), py::arg("pose"), py::arg("centre"), py::arg("half_width_m"),
       py::arg("metres_per_pixel"), py::arg("plane_z") = 0.0, py::arg("nearest") = false,
-      "The image resampled onto the plane z = plane_z: a north-up square around centre (world x, y). Returns a "
-      "dict: image, valid (uint8, 255 where the camera sees the cell), corner (world x, y of the top-left cell's "
-      "centre), metres_per_pixel. nearest: for masks.");
+      "The image resampled onto the plane z = plane_z: a north-up square around centre (world x, y), a "
+      "GroundPatch. nearest: for masks.");
   m.attr("DEFAULT_CANOPY_HEIGHT") = kDefaultCanopyHeight;
   m.attr("DEFAULT_CANOPY_RELIEF") = kDefaultCanopyRelief;
   m.def(
@@ -147,12 +146,10 @@ void bindGroundProjection(py::module_& m) {
       [](const ImageArray& image, const PinholeCamera& c, const CameraPose& p, std::pair<double, double> vehicle_px,
          double heading, double metres_per_pixel, double canopy_height, double canopy_relief) {
         const cv::Mat bgr = matView(image, "camera_scan");
-        VirtualScan scan;
-        {
-          py::gil_scoped_release release;
-          scan = cameraScan(bgr, c, p, {vehicle_px.first, vehicle_px.second}, heading, metres_per_pixel,
+        const VirtualScan scan = withoutGil([&] {
+          return cameraScan(bgr, c, p, {vehicle_px.first, vehicle_px.second}, heading, metres_per_pixel,
                             ReliefPlanes{canopy_height, canopy_relief}, CanopyExtractorParams{}, VirtualScanner{});
-        }
+        });
         return py::array_t<float>(static_cast<py::ssize_t>(scan.ranges.size()), scan.ranges.data());
       },
       py::arg("image"), py::arg("camera"), py::arg("pose"), py::arg("vehicle_px"), py::arg("heading"),
@@ -207,11 +204,8 @@ void bindRendering(py::module_& m) {
               if (w <= 0 || h <= 0) throw std::invalid_argument("render: the window's width and height must be > 0");
               drawn = cv::Rect(x, y, w, h);
             }
-            cv::Mat out;
-            {
-              py::gil_scoped_release release;
-              out = r.render(world, pose, cv::Scalar(fill[0], fill[1], fill[2]), drawn);
-            }
+            const cv::Mat out =
+                withoutGil([&] { return r.render(world, pose, cv::Scalar(fill[0], fill[1], fill[2]), drawn); });
             return toArray(out);
           },
           py::arg("world"), py::arg("pose"), py::arg("fill") = std::vector<double>{0, 0, 0},

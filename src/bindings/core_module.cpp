@@ -19,11 +19,13 @@
 #include "camera_bindings.h"
 #include "columns_csv.h"
 #include "ndarray_mat.h"
+#include "without_gil.h"
 
 namespace py = pybind11;
 using namespace canopy_mcl;
 using bindings::matView;
 using bindings::toArray;
+using bindings::withoutGil;
 
 namespace {
 
@@ -113,11 +115,7 @@ py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forc
   p.band.upper = toScalar(hsv_upper, "hsv_upper");
   p.min_canopy_area_m2 = min_canopy_area_m2;
   p.separate_touching = separate_touching;
-  CanopyExtraction result;
-  {
-    py::gil_scoped_release release;
-    result = extractCanopies(bgr, metres_per_pixel, p, valid);
-  }
+  const CanopyExtraction result = withoutGil([&] { return extractCanopies(bgr, metres_per_pixel, p, valid); });
   return extractionDict(result);
 }
 
@@ -140,11 +138,7 @@ py::array_t<uint8_t> applyColourCurves(const U8Array& image, const py::array_t<u
   const auto r = curves.unchecked<2>();
   for (int k = 0; k < 3; ++k)
     for (int v = 0; v < 256; ++v) c.curve[k][v] = r(k, v);
-  cv::Mat out;
-  {
-    py::gil_scoped_release release;
-    out = applyColourCalibration(bgr, c, valid);
-  }
+  const cv::Mat out = withoutGil([&] { return applyColourCalibration(bgr, c, valid); });
   return toArray(out);
 }
 
@@ -154,11 +148,7 @@ py::array_t<uint8_t> colourCurves(const U8Array& image, const U8Array& reference
   const cv::Mat bgr = matView(image, "colour_curves"), ref = matView(reference, "colour_curves reference");
   const cv::Mat valid = optionalMask(valid_arg, valid_array, "colour_curves valid");
   const cv::Mat ref_valid = optionalMask(reference_valid_arg, reference_valid_array, "colour_curves reference_valid");
-  ColourCalibration c;
-  {
-    py::gil_scoped_release release;
-    c = calibrateColours(bgr, valid, ref, ref_valid);
-  }
+  const ColourCalibration c = withoutGil([&] { return calibrateColours(bgr, valid, ref, ref_valid); });
   py::array_t<uint8_t> out({3, 256});
   auto r = out.mutable_unchecked<2>();
   for (int k = 0; k < 3; ++k)
@@ -169,11 +159,8 @@ py::array_t<uint8_t> colourCurves(const U8Array& image, const U8Array& reference
 py::dict extractAround(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image, double u,
                        double v, double reach_px, double metres_per_pixel) {
   const cv::Mat bgr = matView(image, "extract_canopies_around");
-  CanopyExtraction result;
-  {
-    py::gil_scoped_release release;
-    result = extractCanopiesAround(bgr, {u, v}, reach_px, metres_per_pixel);
-  }
+  const CanopyExtraction result =
+      withoutGil([&] { return extractCanopiesAround(bgr, {u, v}, reach_px, metres_per_pixel); });
   return extractionDict(result);
 }
 
@@ -192,11 +179,8 @@ py::dict scan(const py::array_t<uint8_t, py::array::c_style | py::array::forceca
   p.beams = beams;
   p.range_min = range_min;
   p.range_max = range_max;
-  VirtualScan s;
-  {
-    py::gil_scoped_release release;
-    s = VirtualScanner(p).scan(m, {origin_x, origin_y}, metres_per_pixel, valid, heading);
-  }
+  const VirtualScan s =
+      withoutGil([&] { return VirtualScanner(p).scan(m, {origin_x, origin_y}, metres_per_pixel, valid, heading); });
   py::dict out;
   out["ranges"] = py::array_t<float>(static_cast<py::ssize_t>(s.ranges.size()), s.ranges.data());
   out["angle_min"] = s.angle_min;
@@ -478,11 +462,8 @@ class PyLocalizer {
     s.angle_min = angle_min;
     s.angle_increment = angle_increment;
     s.range_max = range_max;
-    UpdateReport r;
-    {
-      py::gil_scoped_release release;
-      r = loc_->update({std::get<0>(odom), std::get<1>(odom), std::get<2>(odom)}, s, force);
-    }
+    const mrpt::math::TPose2D at(std::get<0>(odom), std::get<1>(odom), std::get<2>(odom));
+    const UpdateReport r = withoutGil([&] { return loc_->update(at, s, force); });
     py::dict d;
     d["updated"] = r.updated;
     d["resampled"] = r.resampled;
@@ -551,11 +532,7 @@ class PyLocalizer {
       if (in.valid.size() != mask.size() || in.valid.channels() != 1)
         throw std::invalid_argument("simulate: valid must be an (H, W) uint8 array like scan_mask");
     }
-    std::vector<SimulatedStep> steps;
-    {
-      py::gil_scoped_release release;
-      steps = simulateRun(*loc_, mask, in);
-    }
+    const std::vector<SimulatedStep> steps = withoutGil([&] { return simulateRun(*loc_, mask, in); });
     return simulatedDict(steps);
   }
 
@@ -596,17 +573,14 @@ py::array_t<float> cost(const py::array_t<uint8_t, py::array::c_style | py::arra
                         double metres_per_pixel, double clearance_m, double near_cost,
                         double canopy_cost, double max_depth_m, const py::object& valid_arg) {
   const TraversalCostParams p{clearance_m, near_cost, canopy_cost, max_depth_m};
-  cv::Mat c, valid;
+  cv::Mat valid;
   py::array_t<uint8_t, py::array::c_style | py::array::forcecast> valid_array;
   if (!valid_arg.is_none()) {
     valid_array = py::cast<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>>(valid_arg);
     valid = matView(valid_array, "traversal_cost valid");
   }
-  {
-    const cv::Mat m = matView(mask, "traversal_cost");
-    py::gil_scoped_release release;
-    c = traversalCost(m, metres_per_pixel, p, valid);
-  }
+  const cv::Mat m = matView(mask, "traversal_cost");
+  const cv::Mat c = withoutGil([&] { return traversalCost(m, metres_per_pixel, p, valid); });
   return py::array_t<float>({c.rows, c.cols}, c.ptr<float>(0));
 }
 
@@ -615,11 +589,8 @@ py::array_t<int32_t> path(const py::array_t<float, py::array::c_style | py::arra
   const auto info = cost.request();
   if (info.ndim != 2) throw std::invalid_argument("plan_path: the cost map must be a 2-D float32 array");
   const cv::Mat c(static_cast<int>(info.shape[0]), static_cast<int>(info.shape[1]), CV_32F, info.ptr);
-  std::vector<cv::Point> pts;
-  {
-    py::gil_scoped_release release;
-    pts = planPath(c, {start.first, start.second}, {goal.first, goal.second});
-  }
+  const std::vector<cv::Point> pts =
+      withoutGil([&] { return planPath(c, {start.first, start.second}, {goal.first, goal.second}); });
   py::array_t<int32_t> out({static_cast<py::ssize_t>(pts.size()), py::ssize_t{2}});
   auto r = out.mutable_unchecked<2>();
   for (size_t i = 0; i < pts.size(); ++i) r(i, 0) = pts[i].x, r(i, 1) = pts[i].y;

@@ -466,25 +466,10 @@ void LocalizationNodelet::countLostScans(const std::string& publisher, uint32_t 
 }
 
 void LocalizationNodelet::publishStats(const ros::Time& stamp, const PoseEstimate& e, const UpdateReport& r) {
-  canopy_mcl::FilterStats s;
-  s.header.stamp = stamp;
-  s.header.frame_id = global_frame_;
-  s.particles = e.particles;
-  s.effective_sample_size = e.effective_sample_size;
-  s.valid_beams = r.valid_beams;
-  s.skipped_beams = r.skipped_beams;
-  s.scan_skipped = r.scan_skipped;
-  s.skipped_scans = localizer_->skippedScans();
-  s.lost_scans = lost_scans_;
-  s.dropped_scans = dropped_scans_;
-  s.resampled = r.resampled;
-  s.seeded = r.seeded;
-  s.random_particles = r.random_particles;
-  s.update_time = r.seconds;
-  s.cluster_weight = e.cluster_weight;
-  s.clusters = e.clusters;
-  s.converged = e.converged;
-  stats_pub_.publish(s);
+  std_msgs::Header header;
+  header.stamp = stamp;
+  header.frame_id = global_frame_;
+  stats_pub_.publish(toFilterStats(r, e, localizer_->skippedScans(), {lost_scans_, dropped_scans_}, header));
 }
 
 void LocalizationNodelet::onInitialPose(const geometry_msgs::PoseWithCovarianceStampedConstPtr& msg) {

@@ -25,6 +25,7 @@
 #include <cmath>
 #include <string>
 
+#include "canopy_mcl/FilterStats.h"
 #include "canopy_mcl/camera_ground.h"
 #include "canopy_mcl/canopy_map.h"
 #include "canopy_mcl/localizer.h"
@@ -219,6 +220,35 @@ inline sensor_msgs::LaserScan toLaserScan(const VirtualScan& s, const std_msgs::
   msg.range_max = s.range_max;
   msg.ranges = s.ranges;
   return msg;
+}
+
+// The scans a node counted beside the filter: those that never arrived, and those without odometry.
+struct ScanLosses {
+  uint32_t lost = 0;
+  uint32_t dropped = 0;
+};
+
+// An update's report and the held estimate as canopy_mcl/FilterStats.
+inline canopy_mcl::FilterStats toFilterStats(const UpdateReport& r, const PoseEstimate& e, int skipped_scans,
+                                             const ScanLosses& losses, const std_msgs::Header& header) {
+  canopy_mcl::FilterStats s;
+  s.header = header;
+  s.particles = e.particles;
+  s.effective_sample_size = e.effective_sample_size;
+  s.cluster_weight = e.cluster_weight;
+  s.clusters = e.clusters;
+  s.converged = e.converged;
+  s.valid_beams = r.valid_beams;
+  s.skipped_beams = r.skipped_beams;
+  s.scan_skipped = r.scan_skipped;
+  s.resampled = r.resampled;
+  s.seeded = r.seeded;
+  s.random_particles = r.random_particles;
+  s.update_time = r.seconds;
+  s.skipped_scans = skipped_scans;
+  s.lost_scans = losses.lost;
+  s.dropped_scans = losses.dropped;
+  return s;
 }
 
 }  // namespace canopy_mcl

@@ -142,12 +142,10 @@ const TPose2D kInAnAisle(16.0, 8.6, 0.0);
 }  // namespace
 
 TEST(Localizer, AKidnappedRobotRelocalizes) {
-  cv::Mat mask;
-  const CanopyMap map = syntheticMap(mask);
+  const SyntheticOrchard orchard;
   LocalizerParams p;
   p.seed = 3;
-  Localizer loc(map, p);
-  const VirtualScanner scanner;
+  Localizer loc(orchard.map, p);
   const double dt = 1.0 / 30;
   // Drive east along the aisle y = 8.55 for 30 s, back and forth between x = 4 and 34.
   auto truth_at = [](double t, double y) {
@@ -162,7 +160,7 @@ TEST(Localizer, AKidnappedRobotRelocalizes) {
     const TPose2D step_truth = truth_at(t, 8.55);
     odom.x += step_truth.x - prev_truth.x;
     prev_truth = step_truth;
-    const UpdateReport r = loc.update(odom, castScan(mask, map, scanner, truth));
+    const UpdateReport r = loc.update(odom, orchard.scan(truth));
     if (!r.updated) continue;
     const PoseEstimate e = loc.estimate();
     const double err = std::hypot(e.mean.x - truth.x, e.mean.y - truth.y);
@@ -245,16 +243,14 @@ TEST(Localizer, AHiddenVehicleGetsTheMotionUpdateOnly) {
 // follows a start (force_publication); we also after a hidden vehicle's motion-only update. A
 // robot composes the held one with its odometry between.
 TEST(Localizer, AnEstimateIsDueAfterResamplingAndAfterAStart) {
-  cv::Mat mask;
-  const CanopyMap map = syntheticMap(mask);
+  const SyntheticOrchard orchard;
   LocalizerParams p;
   p.seed = 4;
-  Localizer loc(map, p);
-  const VirtualScanner scanner;
+  Localizer loc(orchard.map, p);
   auto drive = [&](double x0, int updates) {
     std::vector<UpdateReport> out;
     for (double x = x0; static_cast<int>(out.size()) < updates; x += 0.05) {
-      const UpdateReport r = loc.update({x - x0, 0, 0}, castScan(mask, map, scanner, TPose2D(x, 8.55, 0)));
+      const UpdateReport r = loc.update({x - x0, 0, 0}, orchard.scan(TPose2D(x, 8.55, 0)));
       if (r.updated) out.push_back(r);
     }
     return out;

@@ -174,3 +174,33 @@ TEST(RosConversions, CameraInfoAndTheCamerasTfGiveItsModelAndPose) {
   for (int i = 0; i < 9; ++i) EXPECT_NEAR(back.rotation.val[i], nadir.rotation.val[i], 1e-9);
   EXPECT_DOUBLE_EQ(back.position[2], 25);
 }
+
+TEST(RosConversions, FilterStatsCarryTheUpdateTheEstimateAndTheNodesCounts) {
+  UpdateReport r;
+  r.updated = r.resampled = true;
+  r.valid_beams = 28;
+  r.skipped_beams = 2;
+  r.random_particles = 7;
+  r.seconds = 0.002;
+  PoseEstimate e;
+  e.particles = 5000;
+  e.cluster_weight = 0.95;
+  e.clusters = 1;
+  e.converged = true;
+  std_msgs::Header h;
+  h.stamp = ros::Time(12.5);
+  h.frame_id = "map";
+  const canopy_mcl::FilterStats s = toFilterStats(r, e, 3, {4, 5}, h);
+  EXPECT_EQ(s.header.frame_id, "map");
+  EXPECT_EQ(s.header.stamp, ros::Time(12.5));
+  EXPECT_EQ(s.particles, 5000u);
+  EXPECT_EQ(s.valid_beams, 28u);
+  EXPECT_EQ(s.skipped_beams, 2u);
+  EXPECT_EQ(s.random_particles, 7u);
+  EXPECT_TRUE(s.resampled && s.converged);
+  EXPECT_FALSE(s.scan_skipped || s.seeded);
+  EXPECT_DOUBLE_EQ(s.cluster_weight, 0.95);
+  EXPECT_EQ(s.skipped_scans, 3u);
+  EXPECT_EQ(s.lost_scans, 4u);
+  EXPECT_EQ(s.dropped_scans, 5u);
+}

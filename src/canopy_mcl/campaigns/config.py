@@ -16,6 +16,7 @@ from typing import Dict, List, Optional
 
 import yaml
 
+from canopy_mcl.experiments.camera_flight import CAMERAS, DEFAULT_CAMERA
 from canopy_mcl.experiments.scene import INSTANCES
 from canopy_mcl.experiments.noise import NoiseModel
 from canopy_mcl.synthetic.layout import OrchardSpec
@@ -69,7 +70,7 @@ class Campaign:
                                                  # (with the heading range of `heading`)
     heading: str = "narrow"                      # global start's heading range (parameters.HEADINGS)
     vehicle: str = "omni"                        # how the robot drives (experiments.vehicles.VEHICLES)
-    camera: str = "ortho"                        # the low-altitude stream: orthophoto crops or a flying camera
+    camera: str = DEFAULT_CAMERA                    # the low-altitude stream: orthophoto crops or a flying camera
     flight: Optional[Dict] = None                # camera perspective: the flight profile's fields (all of them)
     canopy_height: Optional[float] = None        # camera perspective: the front end's planes (None: its defaults)
     canopy_relief: Optional[float] = None
@@ -78,7 +79,6 @@ class Campaign:
 
 TOP_KEYS = {"name", "orchards", "pairs", "trajectories", "noise", "instances", "repetitions", "seed",
             "time_limit", "params", "heading", "vehicle", "camera", "flight", "canopy_height", "canopy_relief"}
-CAMERAS = ("ortho", "perspective")
 ORCHARD_KEYS = {"name", "seed", "snapshots", "spec"}
 PAIR_KEYS = {"name", "orchard", "map", "tracking", "map_image", "tracking_image", "resolution", "registration",
              "tracking_light"}
@@ -329,7 +329,7 @@ def _camera(d, instances, base_dir):
     """camera, the flight profile's fields (None for ortho) and the front end's planes, as
     run_experiment's --camera, --flight, --canopy-height and --canopy-relief take them."""
     from canopy_mcl.experiments.camera_flight import FlightProfile, relief_planes
-    camera = _text(d.get("camera", "ortho"), "camera")
+    camera = _text(d.get("camera", DEFAULT_CAMERA), "camera")
     if camera not in CAMERAS:
         raise CampaignError(f"camera: unknown camera '{camera}' (known: {', '.join(CAMERAS)})")
     given = [k for k in ("flight", "canopy_height", "canopy_relief") if k in d]

@@ -9,6 +9,7 @@ import numpy as np
 from canopy_mcl.perception.georeference import GeoreferenceError
 from canopy_mcl.perception.imagery import read_top_view
 from canopy_mcl.cli.common import ToolError, add_scale_args, scale_from
+from canopy_mcl.experiments import camera_flight
 from canopy_mcl.experiments.scene import ExperimentError, prepare_scene
 from canopy_mcl.experiments.noise import NoiseModel
 from canopy_mcl.experiments.trajectories import DEFAULT_RATE, DEFAULT_SPEED, TRAJECTORIES, TrajectoryError, read_csv
@@ -51,19 +52,20 @@ def add_trajectory_args(p):
                         "diff-corrected unless --params names one")
 
 
+# The noise options in NoiseModel's field order, with their help.
+NOISE_OPTIONS = (("--scan-noise", "SIGMA, m on every range"), ("--odom-sigma-x", "m, slippage"),
+                 ("--odom-sigma-y", "m, slippage"), ("--odom-mu-x", "m, drift"), ("--odom-mu-y", "m, drift"))
+
+
 def add_noise_args(p):
     n = p.add_argument_group("noise, per step (paper section III)")
-    n.add_argument("--scan-noise", type=float, default=0.0, metavar="SIGMA", help="m on every range")
-    n.add_argument("--odom-sigma-x", type=float, default=0.0, help="m, slippage")
-    n.add_argument("--odom-sigma-y", type=float, default=0.0, help="m, slippage")
-    n.add_argument("--odom-mu-x", type=float, default=0.0, help="m, drift")
-    n.add_argument("--odom-mu-y", type=float, default=0.0, help="m, drift")
+    for flag, help_text in NOISE_OPTIONS:
+        n.add_argument(flag, type=float, default=0.0, help=help_text)
 
 
 def add_camera_args(p):
-    p.add_argument("--camera", choices=("ortho", "perspective"), default="ortho",
-                   help="ortho: north-up crops of the tracking image at its scale, the vehicle the centre pixel; "
-                        "perspective: frames through a pinhole camera on a UAV that follows the robot (--flight)")
+    p.add_argument("--camera", choices=tuple(camera_flight.CAMERAS), default=camera_flight.DEFAULT_CAMERA,
+                   help="; ".join(f"{name}: {what}" for name, what in camera_flight.CAMERAS.items()))
     p.add_argument("--flight", metavar="PROFILE.yaml",
                    help="the UAV's flight and camera (--camera perspective; default config/flight_default.yaml's "
                         "values: every key is documented there)")
@@ -71,7 +73,6 @@ def add_camera_args(p):
 
 def camera_from(args):
     """The flight profile of --camera perspective (None for ortho); ToolError on a bad one."""
-    from canopy_mcl.experiments import camera_flight
     if args.camera != "perspective":
         if args.flight:
             raise ToolError("--flight applies to --camera perspective")
@@ -83,7 +84,7 @@ def camera_from(args):
 
 
 def noise_from(args):
-    return NoiseModel(args.scan_noise, args.odom_sigma_x, args.odom_sigma_y, args.odom_mu_x, args.odom_mu_y)
+    return NoiseModel(*(getattr(args, flag[2:].replace("-", "_")) for flag, _ in NOISE_OPTIONS))
 
 
 def scene_from(args, log=print):

@@ -17,6 +17,7 @@ import rosgraph
 import rospy
 
 from canopy_mcl.cli.common import ToolError, tool_parser
+from canopy_mcl.cli.experiment_args import NOISE_OPTIONS
 from canopy_mcl.experiments import metrics, noise as sensor_noise
 from canopy_mcl.experiments.metrics import format_table
 from canopy_mcl.experiments.runner import check_out_dir, write_experiment
@@ -41,9 +42,7 @@ def instances_param():
 
 
 def noise_param():
-    return sensor_noise.NoiseModel(float(param("scan_noise", 0.0)), float(param("odom_sigma_x", 0.0)),
-                                   float(param("odom_sigma_y", 0.0)), float(param("odom_mu_x", 0.0)),
-                                   float(param("odom_mu_y", 0.0)))
+    return sensor_noise.NoiseModel(*(float(param(flag[2:].replace("-", "_"), 0.0)) for flag, _ in NOISE_OPTIONS))
 
 
 def scene_and_trajectory(seed):

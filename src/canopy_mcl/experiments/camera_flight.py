@@ -19,6 +19,14 @@ import numpy as np
 
 from canopy_mcl import _core
 
+# The low-altitude streams a run can take: each name (run_experiment's --camera, a campaign's
+# `camera`) and what it is.
+CAMERAS = {
+    "ortho": "north-up crops of the tracking image at its scale, the vehicle the centre pixel",
+    "perspective": "frames through a pinhole camera on a UAV that follows the robot (--flight)",
+}
+DEFAULT_CAMERA = "ortho"
+
 # Each wandering (height, tilt, exposure, the vehicle's place) is the sum of three sines whose
 # periods are these fractions of `drift_period_s` (incommensurate: no visible repeat), their
 # phases drawn from the seed: bounded, smooth, the same on every run of a seed.
