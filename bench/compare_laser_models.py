@@ -27,10 +27,10 @@ def main():
         res = gt["resolution"]
         s0, s1 = gt["snapshots"]
         map_image = _core.build_canopy_map(
-            _core.extract_canopies(cv2.imread(os.path.join(tmp, s0["image"])), res)["mask"], res)["image"]
+            _core.extract_canopies(cv2.imread(os.path.join(tmp, s0["image"])), res).mask, res)["image"]
         w, h = s0["size_px"]
         aligned = cv2.warpAffine(cv2.imread(os.path.join(tmp, s1["image"])), np.array(s1["to_first"]), (w, h))
-        scan_mask = _core.extract_canopies(aligned, res)["mask"]
+        scan_mask = _core.extract_canopies(aligned, res).mask
     poses = aisle_poses(gt)
     print(f"laser models on the synthetic orchard: {len(poses) / 30:.0f} s aisle drive, global start, "
           f"seeds {SEEDS.start}-{SEEDS.stop - 1}")

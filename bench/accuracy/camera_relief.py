@@ -41,7 +41,7 @@ def images(args):
                        progress=lambda s: None)
     trk = cv2.imread(os.path.join(args.out, "orchard", gt["snapshots"][1]["image"]))
     ex = _core.extract_canopies(trk, gt["resolution"])
-    yield "demo orchard (synthetic)", trk, ex["mask"], ex["valid"], gt["resolution"]
+    yield "demo orchard (synthetic)", trk, ex.mask, ex.valid, gt["resolution"]
     from canopy_mcl.perception.imagery import read_top_view
     for name in [n for n in args.real.split(",") if n]:
         path = os.path.join(REAL, name + ".tif")
@@ -50,7 +50,7 @@ def images(args):
             continue
         view = read_top_view(path)
         ex = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)
-        yield name, view.bgr, ex["mask"], ex["valid"], view.resolution
+        yield name, view.bgr, ex.mask, ex.valid, view.resolution
 
 
 def robot_points(mask, valid, res, args, rng):
@@ -90,11 +90,11 @@ def measure(name, bgr, mask, valid, res, args):
             c0, r0 = int(round(g.corner[0] / res - 0.5)), int(round(h - g.corner[1] / res - 0.5))
             truth = mask[r0:r0 + n, c0:c0 + n] > 0
             seen = (g.valid > 0)[:truth.shape[0], :truth.shape[1]]
-            got = _core.extract_canopies(g.image, res, valid=g.valid)["mask"][:truth.shape[0], :truth.shape[1]] > 0
+            got = _core.extract_canopies(g.image, res, valid=g.valid).mask[:truth.shape[0], :truth.shape[1]] > 0
             found[p].append(iou(got, truth, seen))
         k = int(round(args.half / res))
         window = bgr[row - k:row + k + 1, col - k:col + k + 1]
-        got = _core.extract_canopies(window, res)["mask"] > 0
+        got = _core.extract_canopies(window, res).mask > 0
         ortho.append(iou(got, mask[row - k:row + k + 1, col - k:col + k + 1] > 0, np.ones_like(got)))
     return found, ortho
 

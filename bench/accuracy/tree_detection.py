@@ -42,7 +42,7 @@ def score_parcel(job):
     view = read_top_view(os.path.join(REAL, f"olive_puglia_{parcel}.tif"))
     h, w = view.bgr.shape[:2]
     polygons = yolo_polygons(os.path.join(LABELS, f"olive_puglia_{parcel}.txt"), w, h)
-    trees = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid, options=options)["trees"]
+    trees = _core.extract_canopies(view.bgr, view.resolution, valid=view.valid, options=options).trees
     s = score_trees(trees, polygons, view.resolution)
     return parcel, index, s.true_positives, s.detections, s.truths
 

@@ -28,11 +28,11 @@ def ious(map_bgr, map_valid, later_bgr, later_valid, resolution, registration):
     aligned = align(map_bgr, later_bgr, later_valid, registration)
     old_map = _core.extract_canopies(map_bgr, resolution, valid=map_valid, options=BEFORE)
     old = _core.extract_canopies(aligned.image, resolution, valid=aligned.valid, options=BEFORE,
-                                 soil_hue="on" if old_map["soil_hue_used"] else "off")
+                                 soil_hue="on" if old_map.soil_hue_used else "off")
     new_map = _core.extract_canopies(map_bgr, resolution, valid=map_valid)
     new, calibration = extract_like_map(new_map, map_bgr, aligned, resolution)
-    both = (aligned.valid > 0) & (new_map["valid"] > 0)
-    return (mask_iou(old_map["mask"] * both, old["mask"] * both), mask_iou(new_map["mask"] * both, new["mask"] * both),
+    both = (aligned.valid > 0) & (new_map.valid > 0)
+    return (mask_iou(old_map.mask * both, old.mask * both), mask_iou(new_map.mask * both, new.mask * both),
             calibration)
 
 

@@ -66,36 +66,53 @@ py::list extractorParameters() {
   });
 }
 
-py::dict extractionDict(const CanopyExtraction& result) {
+// An extraction as Python sees it: its images as arrays, made once.
+struct PyExtraction {
+  py::array mask, trees, valid;
+  py::list canopies;  // of DetectedCanopy
+  double valid_area_m2, min_area_used_m2, vegetation_threshold, crown_radius_m;
+  bool soil_hue_used;
+};
+
+PyExtraction toPython(const CanopyExtraction& r) {
   py::list canopies;
-  for (const auto& c : result.canopies) {
-    py::array_t<int32_t> contour({static_cast<py::ssize_t>(c.contour.size()), py::ssize_t{2}});
-    auto r = contour.mutable_unchecked<2>();
-    for (size_t i = 0; i < c.contour.size(); ++i) {
-      r(i, 0) = c.contour[i].x;
-      r(i, 1) = c.contour[i].y;
-    }
-    py::dict d;
-    d["contour"] = contour;
-    d["area_m2"] = c.area_m2;
-    d["centroid_px"] = py::make_tuple(c.centroid_px.x, c.centroid_px.y);
-    d["position_px"] = py::make_tuple(c.position_px.x, c.position_px.y);
-    canopies.append(d);
-  }
-  py::dict out;
-  out["mask"] = toArray(result.mask);
-  out["canopies"] = canopies;
-  out["trees"] = toArray(result.trees);
-  out["valid"] = toArray(result.valid);
-  out["vegetation_threshold"] = result.vegetation_threshold;
-  out["crown_radius_m"] = result.crown_radius_m;
-  out["soil_hue_used"] = result.soil_hue_used;
-  out["valid_area_m2"] = result.valid_area_m2;
-  out["min_area_used_m2"] = result.min_area_used_m2;
+  for (const DetectedCanopy& c : r.canopies) canopies.append(py::cast(c));
+  return {toArray(r.mask),     toArray(r.trees),    toArray(r.valid),          canopies,
+          r.valid_area_m2,     r.min_area_used_m2, r.vegetation_threshold,     r.crown_radius_m,
+          r.soil_hue_used};
+}
+
+py::array_t<int32_t> contourArray(const std::vector<cv::Point>& contour) {
+  py::array_t<int32_t> out({static_cast<py::ssize_t>(contour.size()), py::ssize_t{2}});
+  auto r = out.mutable_unchecked<2>();
+  for (size_t i = 0; i < contour.size(); ++i) r(i, 0) = contour[i].x, r(i, 1) = contour[i].y;
   return out;
 }
 
-py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image,
+void bindExtractionResult(py::module_& m) {
+  py::class_<DetectedCanopy>(m, "DetectedCanopy", "One canopy of an extraction (auto mode: one tree's crown).")
+      .def_property_readonly("contour", [](const DetectedCanopy& c) { return contourArray(c.contour); },
+                             "(N, 2) int32 pixels (x, y) of its outline")
+      .def_readonly("area_m2", &DetectedCanopy::area_m2)
+      .def_property_readonly("centroid_px", [](const DetectedCanopy& c) {
+        return py::make_tuple(c.centroid_px.x, c.centroid_px.y);
+      })
+      .def_property_readonly(
+          "position_px", [](const DetectedCanopy& c) { return py::make_tuple(c.position_px.x, c.position_px.y); },
+          "the tree's place (where the trunk reference draws its trunk)");
+  py::class_<PyExtraction>(m, "CanopyExtraction", "What extract_canopies found in an image.")
+      .def_readonly("mask", &PyExtraction::mask, "uint8, 255 = canopy area (maps, scans)")
+      .def_readonly("trees", &PyExtraction::trees, "uint8, 255 = crowns, one 8-connected component per tree")
+      .def_readonly("valid", &PyExtraction::valid, "uint8, 255 = the image's valid area")
+      .def_readonly("canopies", &PyExtraction::canopies, "DetectedCanopy, one per tree (paper mode: per contour)")
+      .def_readonly("valid_area_m2", &PyExtraction::valid_area_m2)
+      .def_readonly("min_area_used_m2", &PyExtraction::min_area_used_m2)
+      .def_readonly("vegetation_threshold", &PyExtraction::vegetation_threshold, "auto mode's Otsu threshold")
+      .def_readonly("crown_radius_m", &PyExtraction::crown_radius_m)
+      .def_readonly("soil_hue_used", &PyExtraction::soil_hue_used);
+}
+
+PyExtraction extract(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image,
                  double metres_per_pixel, const std::string& mode,
                  const std::vector<double>& hsv_lower, const std::vector<double>& hsv_upper,
                  double min_canopy_area_m2, bool separate_touching, const py::object& valid_arg,
@@ -116,7 +133,7 @@ py::dict extract(const py::array_t<uint8_t, py::array::c_style | py::array::forc
   p.min_canopy_area_m2 = min_canopy_area_m2;
   p.separate_touching = separate_touching;
   const CanopyExtraction result = withoutGil([&] { return extractCanopies(bgr, metres_per_pixel, p, valid); });
-  return extractionDict(result);
+  return toPython(result);
 }
 
 using U8Array = py::array_t<uint8_t, py::array::c_style | py::array::forcecast>;
@@ -156,12 +173,12 @@ py::array_t<uint8_t> colourCurves(const U8Array& image, const U8Array& reference
   return out;
 }
 
-py::dict extractAround(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image, double u,
+PyExtraction extractAround(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image, double u,
                        double v, double reach_px, double metres_per_pixel) {
   const cv::Mat bgr = matView(image, "extract_canopies_around");
   const CanopyExtraction result =
       withoutGil([&] { return extractCanopiesAround(bgr, {u, v}, reach_px, metres_per_pixel); });
-  return extractionDict(result);
+  return toPython(result);
 }
 
 py::dict scan(const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& mask,
@@ -599,6 +616,7 @@ py::array_t<int32_t> path(const py::array_t<float, py::array::c_style | py::arra
 
 // Canopy extraction, virtual scans, scale and the vehicle marker on images.
 void bindPerception(py::module_& m) {
+  bindExtractionResult(m);
   const CanopyExtractorParams defaults;
   m.attr("PAPER_MIN_AREA_M2") = kPaperMinAreaM2;
   m.attr("PAPER_HEADING_RANGE") = kPaperHeadingRange;
@@ -606,8 +624,8 @@ void bindPerception(py::module_& m) {
   m.def("extract_canopies_around", &extractAround, py::arg("image"), py::arg("u"), py::arg("v"),
         py::arg("reach_px"), py::arg("metres_per_pixel"),
         "The live path's extraction (VirtualScanNodelet): extract_canopies' defaults on the window a scan "
-        "from pixel (u, v) reaching reach_px sees; the same dict, in the image's pixels (masks zero outside "
-        "the window).");
+        "from pixel (u, v) reaching reach_px sees; a CanopyExtraction in the image's pixels (masks zero "
+        "outside the window).");
   m.def("apply_colour_curves", &applyColourCurves, py::arg("image"), py::arg("curves"), py::arg("valid") = py::none(),
         "A BGR uint8 image through colour_curves' (3, 256) curves; outside valid (when given) it is left as it is.");
   m.def("colour_curves", &colourCurves, py::arg("image"), py::arg("reference"), py::arg("valid") = py::none(),
@@ -630,12 +648,7 @@ void bindPerception(py::module_& m) {
         py::arg("separate_touching") = defaults.separate_touching, py::arg("valid") = py::none(),
         py::arg("options") = py::dict(), py::arg("soil_hue") = std::string(toString(defaults.soil_hue)),
         "Canopy extraction (paper Algorithm 1 or the adaptive 'auto' mode) on a BGR uint8 image. "
-        "Returns a dict: mask (uint8, 255 = canopy area), canopies (list of dicts: contour N x 2 "
-        "px, area_m2, centroid_px, position_px (where the tree stands: auto mode, its whole crown's centroid; paper mode, centroid_px); in auto mode one per tree), trees (uint8, the canopies' crowns, "
-        "one 8-connected component each), valid (uint8, 255 = the image's valid area), "
-        "vegetation_threshold, crown_radius_m, soil_hue_used (whether auto mode's soil-hue rule was "
-        "applied), valid_area_m2, "
-        "min_area_used_m2. "
+        "Returns a CanopyExtraction (in auto mode one canopy per tree). "
         "min_canopy_area_m2 and separate_touching apply to paper mode; valid (H x W uint8, "
         "non-zero = valid) is the area the image covers, besides the no-data fill found in it; "
         "options sets auto mode's settings by name (extractor_parameters(), range-checked); soil_hue ('auto', "

@@ -21,8 +21,8 @@ def map_scene(default_orchard):
     img = cv2.imread(os.path.join(folder, gt["snapshots"][0]["image"]))
     res = gt["resolution"]
     ex = _core.extract_canopies(img, res)
-    centroids = pixel_to_world([c["centroid_px"] for c in ex["canopies"]], res, img.shape[0])
-    return gt, ex, find_rows(centroids), _core.traversal_cost(ex["mask"], res), res
+    centroids = pixel_to_world([c.centroid_px for c in ex.canopies], res, img.shape[0])
+    return gt, ex, find_rows(centroids), _core.traversal_cost(ex.mask, res), res
 
 
 def test_rows_and_tree_labels_are_found_from_the_canopies(map_scene):
@@ -62,7 +62,7 @@ def test_each_trajectory_is_planned_at_the_speed_and_around_the_trunks(map_scene
     assert np.all(t.poses[:, 2] == 0)                           # the vehicle never turns
     px = np.round(world_to_pixel(t.poses[:, :2], res, cost.shape[0])).astype(int)
     assert np.all(np.isfinite(cost[px[:, 1], px[:, 0]]))        # never through a trunk
-    under = np.mean(ex["mask"][px[:, 1], px[:, 0]] > 0)
+    under = np.mean(ex.mask[px[:, 1], px[:, 0]] > 0)
     assert under < (0.3 if name == "narrow_passage" else 0.05)
     if name != "coverage":
         assert t.waypoints[0][0].split("/")[0] in ("0", f"{g.rows // 2}-{g.rows // 2 + 1}", "3-4")
@@ -74,7 +74,7 @@ def test_coverage_sweeps_the_open_ground_of_any_map(map_scene):
         t = plan("coverage", geometry, cost, res)
         # every open pixel (sampled) lies within a scan's reach (6.5 m) of the path
         from scipy.spatial import cKDTree
-        ys, xs = np.nonzero(np.isfinite(cost[::50, ::50]) & (ex["mask"][::50, ::50] == 0))
+        ys, xs = np.nonzero(np.isfinite(cost[::50, ::50]) & (ex.mask[::50, ::50] == 0))
         open_xy = pixel_to_world(np.column_stack([xs * 50, ys * 50]), res, cost.shape[0])
         d, _ = cKDTree(t.poses[:, :2]).query(open_xy)
         assert np.mean(d < 6.5) > 0.9, np.mean(d < 6.5)

@@ -16,7 +16,7 @@ def test_a_frame_of_the_map_places_the_vehicle_and_a_blank_one_is_refused(defaul
     folder, gt = default_orchard
     res = float(gt["resolution"])
     bgr = cv2.imread(os.path.join(folder, gt["snapshots"][0]["image"]))
-    mask = _core.extract_canopies(bgr, res)["mask"]
+    mask = _core.extract_canopies(bgr, res).mask
     # flat crowns over the map image itself: what the homography models exactly
     profile = FlightProfile(crown_height_m=0.0, crown_base_m=0.0, crown_bottom_m=0.0, width_px=960, height_px=540, seed=3)
     camera = profile.camera()

@@ -23,10 +23,10 @@ def test_scans_from_the_window_are_the_whole_frames(default_orchard):
         v = int(rng.uniform(h / 2, img.shape[0] - h / 2))
         frame = np.ascontiguousarray(img[v - h // 2:v + h // 2, u - w // 2:u + w // 2])
         o = ((w - 1) / 2, (h - 1) / 2)
-        whole = _core.extract_canopies(frame, res)["mask"]
+        whole = _core.extract_canopies(frame, res).mask
         if whole[h // 2, w // 2]:
             continue   # under a canopy: no scan
-        window = _core.extract_canopies_around(frame, o[0], o[1], reach, res)["mask"]
+        window = _core.extract_canopies_around(frame, o[0], o[1], reach, res).mask
         a = _core.virtual_scan(whole, o[0], o[1], res)["ranges"]
         b = _core.virtual_scan(window, o[0], o[1], res)["ranges"]
         both = np.isfinite(a) & np.isfinite(b)

@@ -36,7 +36,7 @@ def puglia_parcels(real_data):
         view = read_top_view(os.path.join(real_data, f"olive_puglia_{n}.tif"))
         h, w = view.bgr.shape[:2]
         polygons = yolo_polygons(os.path.join(real_data, "olive_puglia_labels", f"olive_puglia_{n}.txt"), w, h)
-        parcels[n] = (view, polygons, _core.extract_canopies(view.bgr, view.resolution, valid=view.valid)["trees"])
+        parcels[n] = (view, polygons, _core.extract_canopies(view.bgr, view.resolution, valid=view.valid).trees)
     return parcels
 
 
@@ -55,7 +55,7 @@ def geosam_score(real_data, mode="auto", registered=False):
     view = read_top_view(os.path.join(real_data, "geosam2_google_small_orchard.tif"))
     h, w = view.bgr.shape[:2]
     polygons = label_studio_polygons(os.path.join(real_data, "geosam2_google_small_orchard_ground_truth.json"), w, h)
-    trees = _core.extract_canopies(view.bgr, view.resolution, mode=mode, valid=view.valid)["trees"]
+    trees = _core.extract_canopies(view.bgr, view.resolution, mode=mode, valid=view.valid).trees
 
     def score(labels):   # only the inner trees are annotated: inside the labelled crowns' box
         return score_trees(trees, labels, view.resolution, inside=polygon_bounds(labels))
@@ -87,7 +87,7 @@ def test_the_same_parcels_at_a_coarser_resolution_give_the_same_trees(real_data)
         bgr = cv2.resize(view.bgr, None, fx=f, fy=f, interpolation=cv2.INTER_AREA)
         valid = cv2.resize(view.valid, (bgr.shape[1], bgr.shape[0]), interpolation=cv2.INTER_NEAREST)
         res = view.resolution * view.bgr.shape[1] / bgr.shape[1]
-        found = _core.extract_canopies(bgr, res, valid=valid)["trees"]
+        found = _core.extract_canopies(bgr, res, valid=valid).trees
         coarse.append(score_trees(found, [p * bgr.shape[1] / view.bgr.shape[1] for p in polygons], res))
     native, coarse = total_score(native), total_score(coarse)
     print(f"Puglia at 0.2 m/px: {native}; averaged down to 0.3 m/px: {coarse}")
@@ -122,13 +122,13 @@ def test_another_flights_light_finds_the_same_trees_with_the_maps_soil_hue_decis
     relit = other_light(view.bgr, view.valid)
     own = _core.extract_canopies(relit, view.resolution, valid=view.valid)
     carried = _core.extract_canopies(relit, view.resolution, valid=view.valid,
-                                     soil_hue="on" if map_ex["soil_hue_used"] else "off")
-    scores = {name: score_trees(r["trees"], polygons, view.resolution) for name, r in
+                                     soil_hue="on" if map_ex.soil_hue_used else "off")
+    scores = {name: score_trees(r.trees, polygons, view.resolution) for name, r in
               (("map", map_ex), ("relit, own decision", own), ("relit, the map's", carried))}
     print({name: round(s.f1, 3) for name, s in scores.items()})
-    assert not map_ex["soil_hue_used"] and own["soil_hue_used"]  # the light moved the decision
+    assert not map_ex.soil_hue_used and own.soil_hue_used  # the light moved the decision
     assert scores["relit, the map's"].f1 >= 0.95, scores
-    assert abs(len(carried["canopies"]) - len(map_ex["canopies"])) <= 0.05 * len(map_ex["canopies"])
+    assert abs(len(carried.canopies) - len(map_ex.canopies)) <= 0.05 * len(map_ex.canopies)
 
 
 @pytest.mark.parametrize("image", [f"olive_puglia_{n}" for n in PUGLIA] + ["geosam2_google_small_orchard"])
@@ -140,7 +140,7 @@ def test_another_flights_light_gives_the_maps_canopy_area(real_data, image):
     relit = align(view.bgr, other_light(view.bgr, view.valid), view.valid, "none")
     later, calibration = extract_like_map(map_ex, view.bgr, relit, view.resolution)
     print(image, calibration)
-    assert mask_iou(map_ex["mask"], later["mask"]) >= 0.93, str(calibration)
+    assert mask_iou(map_ex.mask, later.mask) >= 0.93, str(calibration)
 
 
 def test_auto_mode_detects_the_trees_of_a_grassed_orchard(real_data, record_property):
@@ -168,7 +168,7 @@ def test_auto_mode_is_at_least_as_good_as_the_paper_on_synthetic_orchards(cover,
         img = cv2.imread(os.path.join(folder, snap["image"]))
         truth = cv2.imread(os.path.join(folder, snap["canopy_mask"]), cv2.IMREAD_GRAYSCALE)
         for mode in scores:
-            mask = _core.extract_canopies(img, gt["resolution"], mode=mode)["mask"]
+            mask = _core.extract_canopies(img, gt["resolution"], mode=mode).mask
             scores[mode].append(mask_iou(mask, truth))
     print(f"synthetic {cover}: IoU paper {np.round(scores['paper'], 3)}, auto {np.round(scores['auto'], 3)}")
     record_property(f"synthetic_{cover}_iou", {m: [round(x, 3) for x in v] for m, v in scores.items()})
@@ -188,9 +188,9 @@ def test_the_synthetic_orchards_trees_are_found(default_orchard):
         truth = world @ np.array(snap["world_to_pixel"]).T
         truth = truth[(truth[:, 0] >= 0) & (truth[:, 0] < w) & (truth[:, 1] >= 0) & (truth[:, 1] < h)]
         result = _core.extract_canopies(image, gt["resolution"])
-        n, _ = cv2.connectedComponents(result["trees"], connectivity=8)
-        assert n - 1 == len(result["canopies"])
-        score = match_detections(mask_components(result["trees"]) * gt["resolution"], truth * gt["resolution"], 1.5)
+        n, _ = cv2.connectedComponents(result.trees, connectivity=8)
+        assert n - 1 == len(result.canopies)
+        score = match_detections(mask_components(result.trees) * gt["resolution"], truth * gt["resolution"], 1.5)
         assert score.recall >= 0.97 and score.f1 >= 0.95, (snap["image"], str(score))
 
 
@@ -228,14 +228,14 @@ def test_olive_grove_map_counts_its_trees(real_data, tmp_path):
     img = cv2.imread(os.path.join(real_data, "olive_puglia_229.tif"))
     lattice, cell_m2, (v1, v2) = lattice_tree_count(img, 0.20)
     result = _core.extract_canopies(img, 0.20)
-    built = _core.build_canopy_map(result["mask"], 0.20, str(tmp_path / "olive"))
+    built = _core.build_canopy_map(result.mask, 0.20, str(tmp_path / "olive"))
     picture = os.path.join(os.environ.get("CANOPY_MCL_TEST_OUTPUT", str(tmp_path)), "olive_puglia_229_map.png")
     os.makedirs(os.path.dirname(picture), exist_ok=True)
     cv2.imwrite(picture, draw_map_preview(img, built["image"]))
-    print(f"olive grove: {len(result['canopies'])} trees, {built['canopies']} outlines in the map; lattice "
+    print(f"olive grove: {len(result.canopies)} trees, {built['canopies']} outlines in the map; lattice "
           f"count {lattice:.0f} (cell {cell_m2:.1f} m^2, vectors {np.round(v1, 2)} m, {np.round(v2, 2)} m); "
           f"picture {picture}")
-    assert abs(len(result["canopies"]) - lattice) <= 0.1 * lattice
+    assert abs(len(result.canopies) - lattice) <= 0.1 * lattice
 
 
 def test_the_soil_hue_rule_keeps_shadows_on_bare_soil_out_and_can_be_set(default_orchard):
@@ -247,10 +247,10 @@ def test_the_soil_hue_rule_keeps_shadows_on_bare_soil_out_and_can_be_set(default
     img = cv2.imread(os.path.join(folder, snap["image"]))
     truth = cv2.imread(os.path.join(folder, snap["canopy_mask"]), cv2.IMREAD_GRAYSCALE)
     runs = {rule: _core.extract_canopies(img, gt["resolution"], soil_hue=rule) for rule in ("auto", "on", "off")}
-    iou = {rule: mask_iou(r["mask"], truth) for rule, r in runs.items()}
+    iou = {rule: mask_iou(r.mask, truth) for rule, r in runs.items()}
     print(f"synthetic bare soil, soil-hue rule auto/on/off: IoU {iou}")
-    assert runs["auto"]["soil_hue_used"] and runs["on"]["soil_hue_used"] and not runs["off"]["soil_hue_used"]
-    assert np.array_equal(runs["auto"]["mask"], runs["on"]["mask"])
+    assert runs["auto"].soil_hue_used and runs["on"].soil_hue_used and not runs["off"].soil_hue_used
+    assert np.array_equal(runs["auto"].mask, runs["on"].mask)
     assert iou["auto"] >= 0.9 and iou["off"] < 0.8, iou
     with pytest.raises(ValueError, match="soil-hue rule 'sometimes'"):
         _core.extract_canopies(img, gt["resolution"], soil_hue="sometimes")

@@ -23,7 +23,7 @@ def _paper_iou(folder, snap, resolution):
     img = cv2.imread(os.path.join(folder, snap["image"]))
     truth = cv2.imread(os.path.join(folder, snap["canopy_mask"]), cv2.IMREAD_GRAYSCALE) > 0
     # the paper's HSV band and area threshold
-    mask = _core.extract_canopies(img, resolution, mode="paper")["mask"] > 0
+    mask = _core.extract_canopies(img, resolution, mode="paper").mask > 0
     return (mask & truth).sum() / float((mask | truth).sum())
 
 

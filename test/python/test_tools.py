@@ -40,9 +40,9 @@ def test_extract_canopies_writes_the_trees_or_the_canopy_area(default_orchard, t
         p = tool("extract_canopies", image, "--out", tmp_path / "mask.png", "--resolution", gt["resolution"], *flag)
         assert p.returncode == 0, p.stderr
         mask = cv2.imread(str(tmp_path / "mask.png"), cv2.IMREAD_GRAYSCALE)
-        np.testing.assert_array_equal(mask, same[key])
-    n, _ = cv2.connectedComponents(same["trees"], connectivity=8)
-    assert n - 1 == len(same["canopies"]) == int(p.stdout.split()[0]), "one component per tree"
+        np.testing.assert_array_equal(mask, getattr(same, key))
+    n, _ = cv2.connectedComponents(same.trees, connectivity=8)
+    assert n - 1 == len(same.canopies) == int(p.stdout.split()[0]), "one component per tree"
 
 
 def test_tools_fail_with_a_message_and_a_non_zero_status(tmp_path):

@@ -32,8 +32,8 @@ def jpeg(bgr, quality):
 
 def canopy_iou(bgr, other, **options):
     a = _core.extract_canopies(bgr, COARSE, options=options)
-    b = _core.extract_canopies(other, COARSE, options=options, soil_hue="on" if a["soil_hue_used"] else "off")
-    return mask_iou(a["mask"], b["mask"])
+    b = _core.extract_canopies(other, COARSE, options=options, soil_hue="on" if a.soil_hue_used else "off")
+    return mask_iou(a.mask, b.mask)
 
 
 def test_jpeg_blocks_do_not_draw_the_canopies_at_coarse_pixels(coarse_orchard):
@@ -79,7 +79,7 @@ def test_extract_canopies_with_a_reference_writes_on_the_maps_pixels(coarse_orch
     assert "registered" in p.stdout and "canopy IoU with the map" in p.stdout, p.stdout
     mask = cv2.imread(str(tmp_path / "mask.png"), cv2.IMREAD_GRAYSCALE)
     assert mask.shape == coarse_orchard.shape[:2]
-    assert mask_iou(mask, _core.extract_canopies(coarse_orchard, COARSE)["mask"]) > 0.8
+    assert mask_iou(mask, _core.extract_canopies(coarse_orchard, COARSE).mask) > 0.8
 
 
 @pytest.mark.parametrize("extra, says", [(["--registration", "none"], "same size"),

@@ -111,7 +111,7 @@ class PerceptionNodeletsTest(unittest.TestCase):
         self.assertAlmostEqual(grid.info.resolution, RES, places=6)
         self.assertEqual(grid.header.frame_id, "map")
         extraction = _core.extract_canopies(img, RES)
-        core = _core.build_canopy_map(extraction["mask"], RES, valid=extraction["valid"])["image"]
+        core = _core.build_canopy_map(extraction.mask, RES, valid=extraction.valid)["image"]
         expected = np.where(core == 255, 100, np.where(core == 0, 0, -1))[::-1].ravel()
         np.testing.assert_array_equal(np.array(grid.data, np.int8), expected.astype(np.int8))
         np.testing.assert_array_equal(np.array(served.data, np.int8), expected.astype(np.int8))
@@ -162,7 +162,7 @@ class PerceptionNodeletsTest(unittest.TestCase):
         view = np.array(self.gt["snapshots"][1]["to_first"])
         self.assertLess(abs(heading + math.atan2(view[1, 0], view[0, 0])), 0.25)
         # the nodelet extracts where its scan reaches: the default 6.5 m and the window's margin
-        mask = _core.extract_canopies_around(self.tracking, u, v, (6.5 + _core.scan_window_margin_m) / RES, RES)["mask"]
+        mask = _core.extract_canopies_around(self.tracking, u, v, (6.5 + _core.scan_window_margin_m) / RES, RES).mask
         core = _core.virtual_scan(mask, u, v, RES, heading=heading)
         np.testing.assert_array_equal(np.array(scan.ranges, np.float32), core["ranges"])
         self.assertGreater(core["valid_beams"], 100)
@@ -187,7 +187,7 @@ class PerceptionNodeletsTest(unittest.TestCase):
         self.assertIsNotNone(scan)
         u, v, heading, _ = _core.detect_vehicle(img)
         self.assertLess(abs(heading - 1.0), 0.06)
-        mask = _core.extract_canopies_around(img, u, v, (6.5 + _core.scan_window_margin_m) / RES, RES)["mask"]
+        mask = _core.extract_canopies_around(img, u, v, (6.5 + _core.scan_window_margin_m) / RES, RES).mask
         np.testing.assert_array_equal(np.array(scan.ranges, np.float32),
                                       _core.virtual_scan(mask, u, v, RES, heading=heading)["ranges"])
         # the image's axes would be another scan: the robot's frame is turned by 1 rad
@@ -230,7 +230,7 @@ class PerceptionNodeletsTest(unittest.TestCase):
         scan = scans.wait(2)
         self.assertIsNotNone(scan)
         u, v = _core.detect_vehicle(img)[:2]
-        mask = _core.extract_canopies_around(img, u, v, (6.5 + _core.scan_window_margin_m) / RES, RES)["mask"]
+        mask = _core.extract_canopies_around(img, u, v, (6.5 + _core.scan_window_margin_m) / RES, RES).mask
         expected = _core.virtual_scan(mask, u, v, RES, heading=0.5)["ranges"]
         self.assertEqual(scan.header.frame_id, "robot")
         np.testing.assert_allclose(np.array(scan.ranges, np.float32), expected, atol=0.02)
@@ -273,7 +273,7 @@ class PerceptionNodeletsTest(unittest.TestCase):
         # those the scan's window holds (the nodelet extracts there only)
         u, v = _core.detect_vehicle(self.tracking)[:2]
         around = _core.extract_canopies_around(self.tracking, u, v, (6.5 + _core.scan_window_margin_m) / RES, RES)
-        self.assertEqual(len(arr.canopies), len(around["canopies"]))
+        self.assertEqual(len(arr.canopies), len(around.canopies))
         self.assertGreaterEqual(len(arr.canopies), 4)
         # metres relative to the vehicle: the nearest canopy centre is a few metres away
         nearest = min(math.hypot(c.centroid.x, c.centroid.y) for c in arr.canopies)

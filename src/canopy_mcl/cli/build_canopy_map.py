@@ -32,10 +32,10 @@ def main(argv=None):
         os.makedirs(folder, exist_ok=True)
     except OSError as e:
         raise ToolError(f"{folder}: cannot make the output folder: {e.strerror or e}") from None
-    built = _core.build_canopy_map(result["mask"], resolution, args.out, valid=result["valid"],
+    built = _core.build_canopy_map(result.mask, resolution, args.out, valid=result.valid,
                                    georeference=geo.as_dict() if geo else None)
     img = view.bgr
-    print(f"{len(result['canopies'])} canopies (trees), {built['canopies']} outlines in the map, {img.shape[1]} x {img.shape[0]} px "
+    print(f"{len(result.canopies)} canopies (trees), {built['canopies']} outlines in the map, {img.shape[1]} x {img.shape[0]} px "
           f"at {resolution:.4g} m/px -> {args.out}.yaml, {args.out}.pgm")
     if geo:
         print(f"georeferenced: the map frame's origin at easting {geo.easting:.2f}, northing {geo.northing:.2f} "
@@ -44,7 +44,7 @@ def main(argv=None):
         print(f"not georeferenced: {view.georeference_note}")
     if args.mode == "auto":
         print(f"{soil_hue_note(result)}: give the scans' extraction the same (VirtualScanNodelet "
-              f"~soil_hue: {'on' if result['soil_hue_used'] else 'off'})")
+              f"~soil_hue: {'on' if result.soil_hue_used else 'off'})")
     if not args.no_preview:
         try:
             write_image(f"{args.out}_preview.png", draw_map_preview(img, built["image"]))

@@ -105,7 +105,7 @@ def add_soil_hue_arg(p):
 
 
 def soil_hue_note(result):
-    return f"soil-hue rule {'on' if result['soil_hue_used'] else 'off'}"
+    return f"soil-hue rule {'on' if result.soil_hue_used else 'off'}"
 
 
 def extract_trees(args, view: TopView, resolution, need_ground=False):

@@ -44,11 +44,11 @@ def main(argv=None):
         result = extract_like_reference(args, view)
     else:
         result = extract_trees(args, view, scale_from(args, view))
-    write_image(args.out, result["mask"] if args.canopy_area else result["trees"])
-    how = (f"vegetation index threshold {result['vegetation_threshold']:.0f}, crown radius "
-           f"{result['crown_radius_m']:.2f} m, {soil_hue_note(result)}" if args.mode == "auto" else "green band")
-    print(f"{len(result['canopies'])} canopies in a valid area of {result['valid_area_m2']:.0f} m^2 ({args.mode} "
-          f"mode: {how}; min area {result['min_area_used_m2']:.2f} m^2) -> {args.out}")
+    write_image(args.out, result.mask if args.canopy_area else result.trees)
+    how = (f"vegetation index threshold {result.vegetation_threshold:.0f}, crown radius "
+           f"{result.crown_radius_m:.2f} m, {soil_hue_note(result)}" if args.mode == "auto" else "green band")
+    print(f"{len(result.canopies)} canopies in a valid area of {result.valid_area_m2:.0f} m^2 ({args.mode} "
+          f"mode: {how}; min area {result.min_area_used_m2:.2f} m^2) -> {args.out}")
     return 0
 
 

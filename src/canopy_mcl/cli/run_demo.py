@@ -171,17 +171,17 @@ def main(argv=None):
     img0 = cv2.imread(os.path.join(orchard_dir, snap0["image"]))
     extraction = _core.extract_canopies(img0, res)
     truth = cv2.imread(os.path.join(orchard_dir, snap0["canopy_mask"]), cv2.IMREAD_GRAYSCALE) > 0
-    iou = mask_iou(extraction["mask"], truth)
+    iou = mask_iou(extraction.mask, truth)
     prefix = os.path.join(out, "map", "canopy_map")
     os.makedirs(os.path.dirname(prefix), exist_ok=True)
-    built = _core.build_canopy_map(extraction["mask"], res, prefix)
+    built = _core.build_canopy_map(extraction.mask, res, prefix)
     print(f"{built['canopies']} canopies (IoU {iou:.3f} with the ground-truth mask) -> "
           f"{prefix}.yaml, {prefix}.pgm")
 
     print("== 3/6 one virtual canopy scan on the tracking image (snapshot_01) ==")
     snap1 = gt["snapshots"][1]
     img1 = cv2.imread(os.path.join(orchard_dir, snap1["image"]))
-    mask1 = _core.extract_canopies(img1, res)["mask"]
+    mask1 = _core.extract_canopies(img1, res).mask
     # an aisle point: between the middle trees of the two middle rows
     rows, per_row = gt["orchard"]["rows"], gt["orchard"]["trees_per_row"]
     spots = []

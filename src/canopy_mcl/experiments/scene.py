@@ -111,13 +111,13 @@ def check_extraction(result, what, resolution=None, need_ground=True):
     """Refuses (ExperimentError naming `what`, its valid area and the count) an extraction
     without canopies, or, with need_ground, one whose canopy covers 90 % of the valid area
     (no ground for a robot)."""
-    area = f"its valid area of {result['valid_area_m2']:.0f} m^2"
-    if not result["canopies"]:
+    area = f"its valid area of {result.valid_area_m2:.0f} m^2"
+    if not result.canopies:
         scale = f" at {resolution:.4g} m/px (is it a top view of an orchard, at this scale?)" if resolution else ""
         raise ExperimentError(f"{what}: no canopies found in {area}{scale}")
-    canopy, valid = cv2.countNonZero(result["mask"]), max(1, cv2.countNonZero(result["valid"]))
+    canopy, valid = cv2.countNonZero(result.mask), max(1, cv2.countNonZero(result.valid))
     if need_ground and canopy >= 0.9 * valid:
-        raise ExperimentError(f"{what}: canopy over {canopy / valid:.0%} of {area} ({len(result['canopies'])} "
+        raise ExperimentError(f"{what}: canopy over {canopy / valid:.0%} of {area} ({len(result.canopies)} "
                               "trees): no ground for a robot")
 
 
@@ -125,7 +125,7 @@ def tree_positions(extraction):
     """Where the trees stand, in image pixels: their whole crowns' centroids (position_px). A
     counted crown stops one radius from its seed, so its centroid moves with each flight's light;
     the rows and the trunk reference's trunks are placed at these instead."""
-    return np.array([c["position_px"] for c in extraction["canopies"]], float).reshape(-1, 2)
+    return np.array([c.position_px for c in extraction.canopies], float).reshape(-1, 2)
 
 
 def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_radius=PLOT_A_RADIUS,
@@ -160,16 +160,16 @@ def prepare_scene(map_bgr, tracking_bgr, resolution, registration="auto", trunk_
     except ValueError as e:
         # Named trajectories that follow rows are refused later, with this reason; 'coverage'
         # and waypoints in metres still work.
-        geometry_error = (f"{len(map_c)} canopies in the map image's valid area of {map_ex['valid_area_m2']:.0f} m^2: {e}")
+        geometry_error = (f"{len(map_c)} canopies in the map image's valid area of {map_ex.valid_area_m2:.0f} m^2: {e}")
     trunk_map_mask, trunk_trk_mask = trunk_masks(map_c, tree_positions(trk_ex), (h, w), resolution,
                                                  trunk_radius, seed)
-    maps = {"canopies": _core.build_canopy_map(map_ex["mask"], resolution, valid=map_ex["valid"])["image"],
-            "trunks": _core.build_canopy_map(trunk_map_mask, resolution, valid=map_ex["valid"])["image"]}
+    maps = {"canopies": _core.build_canopy_map(map_ex.mask, resolution, valid=map_ex.valid)["image"],
+            "trunks": _core.build_canopy_map(trunk_map_mask, resolution, valid=map_ex.valid)["image"]}
     scale = min(1.0, 1600.0 / w)
     preview = cv2.resize(map_bgr, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
     return Scene(resolution=resolution, shape=(h, w), geometry=geometry, preview=preview, preview_scale=scale,
-                 cost=_core.traversal_cost(map_ex["mask"], resolution, valid=map_ex["valid"]), maps=maps,
-                 scan_masks={"canopies": trk_ex["mask"], "trunks": trunk_trk_mask},
-                 scan_valid=None if trk_ex["valid"].all() else trk_ex["valid"],
-                 registration=reg_info, tracking_aligned=aligned.image, canopy_mask=map_ex["mask"],
-                 map_valid=map_ex["valid"], crown_radius_m=map_ex["crown_radius_m"], geometry_error=geometry_error)
+                 cost=_core.traversal_cost(map_ex.mask, resolution, valid=map_ex.valid), maps=maps,
+                 scan_masks={"canopies": trk_ex.mask, "trunks": trunk_trk_mask},
+                 scan_valid=None if trk_ex.valid.all() else trk_ex.valid,
+                 registration=reg_info, tracking_aligned=aligned.image, canopy_mask=map_ex.mask,
+                 map_valid=map_ex.valid, crown_radius_m=map_ex.crown_radius_m, geometry_error=geometry_error)

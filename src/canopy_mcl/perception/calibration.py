@@ -17,7 +17,7 @@ def calibrate_scale(image, row_spacing=PAPER_ROW_SPACING, tree_spacing=PAPER_TRE
     estimate = None
     for _ in range(max(1, iterations)):
         result = _core.extract_canopies(image, scale, mode=mode)
-        centroids = [c["centroid_px"] for c in result["canopies"]]
+        centroids = [c.centroid_px for c in result.canopies]
         estimate = _core.estimate_scale(centroids, row_spacing, tree_spacing)
         scale = estimate["metres_per_pixel"]
     return estimate

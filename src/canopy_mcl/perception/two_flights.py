@@ -74,17 +74,17 @@ def extract_like_map(map_extraction, map_bgr, aligned: Alignment, resolution, co
     (map_extraction: extract_canopies of map_bgr). colours: 'auto', 'matched' or 'own'."""
     if colours not in COLOURS:
         raise ValueError(f"colours must be one of {', '.join(COLOURS)}, got '{colours}'")
-    hue = "on" if map_extraction["soil_hue_used"] else "off"
-    overlap = (map_extraction["valid"] > 0) & (aligned.valid > 0)
+    hue = "on" if map_extraction.soil_hue_used else "off"
+    overlap = (map_extraction.valid > 0) & (aligned.valid > 0)
 
     def extract(image):
         ex = _core.extract_canopies(image, resolution, valid=aligned.valid, soil_hue=hue)
-        return ex, mask_iou(map_extraction["mask"] * overlap, ex["mask"] * overlap)
+        return ex, mask_iou(map_extraction.mask * overlap, ex.mask * overlap)
 
     own, iou_own = (None, float("nan")) if colours == "matched" else extract(aligned.image)
     if colours == "own":
         return own, Calibration(False, iou_own, float("nan"))
-    curves = _core.colour_curves(aligned.image, map_bgr, aligned.valid, map_extraction["valid"])
+    curves = _core.colour_curves(aligned.image, map_bgr, aligned.valid, map_extraction.valid)
     matched, iou_matched = extract(_core.apply_colour_curves(aligned.image, curves, aligned.valid))
     if colours == "matched" or iou_matched > iou_own:
         return matched, Calibration(True, iou_own, iou_matched, curves)

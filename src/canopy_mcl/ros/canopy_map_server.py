@@ -66,11 +66,11 @@ def build_grid(image, resolution=None, row_spacing=None, tree_spacing=None, fram
     resolution, how = scale_of(view, resolution, row_spacing, tree_spacing, SCALE_NAMES)
     result = _core.extract_canopies(view.bgr, resolution, valid=view.valid, **(extraction or {}))
     check_extraction(result, image, resolution, need_ground=True)
-    built = _core.build_canopy_map(result["mask"], resolution, valid=result["valid"])
+    built = _core.build_canopy_map(result.mask, resolution, valid=result.valid)
     grid = occupancy_grid(built["image"], resolution, frame_id, rospy.Time.now())
     unknown_outside = 0 if view.valid is None else int((view.valid == 0).sum())
     h, w = built["image"].shape
-    line = (f"canopy map: {len(result['canopies'])} canopies, {w} x {h} cells at {resolution:.4g} m "
+    line = (f"canopy map: {len(result.canopies)} canopies, {w} x {h} cells at {resolution:.4g} m "
             f"({how}) from {image}" + (f"; {unknown_outside} no-data cells unknown" if unknown_outside else ""))
     if view.georeference_note:
         line += f"; not georeferenced: {view.georeference_note}"
