@@ -101,7 +101,6 @@ def table(title, groups, band):
 
 def main(argv=None):
     args = parse_args(argv)
-    import cv2
     from canopy_mcl.campaigns.config import load
     from canopy_mcl.campaigns.runner import contexts, planned_trajectories, prepare_orchards
     from canopy_mcl.experiments import metrics

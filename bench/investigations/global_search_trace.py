@@ -30,13 +30,13 @@ def trace(scene, trajectory, params, seed):
     for k, p in enumerate(trajectory.poses):
         s = _core.virtual_scan(mask, p[0] / res - 0.5, rows_px - p[1] / res - 0.5, res, valid=scene.scan_valid)
         r = loc.update(tuple(p), s["ranges"], s["angle_min"], s["angle_increment"], s["range_max"])
-        if not r["updated"]:
+        if not r.updated:
             continue
         P, W = loc.particles(), loc.weights()
         near = (np.hypot(P[:, 0] - p[0], P[:, 1] - p[1]) < 1.0) & (np.abs(np.angle(np.exp(1j * (P[:, 2] - p[2])))) < 0.2)
         e = loc.estimate()
-        out.append((k / trajectory.rate, W[near].sum(), e["cluster_weight"], np.hypot(e["x"] - p[0], e["y"] - p[1]),
-                    r["valid_beams"], r["seeded"]))
+        out.append((k / trajectory.rate, W[near].sum(), e.cluster_weight, np.hypot(e.x - p[0], e.y - p[1]),
+                    r.valid_beams, r.seeded))
     return np.array(out, float)
 
 

@@ -9,7 +9,6 @@ truth, the weight of the heaviest cluster elsewhere, and the particle count. Wri
     bench/investigations/global_start_diagnosis.py [--seed 15] [--out PNG]
 """
 import argparse
-import math
 import os
 import sys
 
@@ -28,13 +27,13 @@ def trace(image, drive, params, seed):
     rows = []
     for i, p in enumerate(drive.poses):
         r = loc.update(tuple(p), drive.ranges[i], drive.angle_min, drive.angle_increment, drive.range_max)
-        if not r["updated"]:
+        if not r.updated:
             continue
         P, W = loc.particles(), loc.weights()
         at = (np.hypot(P[:, 0] - p[0], P[:, 1] - p[1]) < 1.0) & (np.abs(np.angle(np.exp(1j * (P[:, 2] - p[2])))) < 0.2)
         e = loc.estimate()
-        wrong = np.hypot(e["x"] - p[0], e["y"] - p[1]) > 1.0
-        rows.append((drive.times[i], W[at].sum(), e["cluster_weight"] if wrong else 0.0, len(P), int(at.sum())))
+        wrong = np.hypot(e.x - p[0], e.y - p[1]) > 1.0
+        rows.append((drive.times[i], W[at].sum(), e.cluster_weight if wrong else 0.0, len(P), int(at.sum())))
     return np.array(rows)
 
 

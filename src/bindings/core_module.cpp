@@ -427,31 +427,53 @@ class SimulatedArrays {
       for (int b = 0; b < 3; ++b) c(i, a, b) = h ? s.estimate.covariance(a, b) : nan;
   }
 
-  py::dict dict() const {
-    py::dict d;
-    d["updated"] = updated_;
-    d["scan_valid"] = valid_;
-    d["have_estimate"] = have_;
-    d["estimate"] = est_;
-    d["pose"] = pose_;
-    d["covariance"] = cov_;
-    d["particles"] = particles_;
-    d["clusters"] = clusters_;
-    d["cluster_weight"] = cluster_weight_;
-    d["converged"] = converged_;
-    return d;
-  }
-
- private:
   py::array_t<bool> updated_, valid_, have_, converged_;
   py::array_t<int32_t> particles_, clusters_;
   py::array_t<double> cluster_weight_, est_, pose_, cov_;
 };
 
-py::dict simulatedDict(const std::vector<SimulatedStep>& steps) {
+SimulatedArrays simulatedArrays(const std::vector<SimulatedStep>& steps) {
   SimulatedArrays arrays(static_cast<py::ssize_t>(steps.size()));
   for (size_t i = 0; i < steps.size(); ++i) arrays.set(static_cast<py::ssize_t>(i), steps[i]);
-  return arrays.dict();
+  return arrays;
+}
+
+// A run's, an update's and an estimate's results as Python classes.
+void bindLocalizerResults(py::module_& m) {
+  py::class_<SimulatedArrays>(m, "SimulatedRun", "Localizer.simulate's steps, one row each.")
+      .def_readonly("updated", &SimulatedArrays::updated_)
+      .def_readonly("scan_valid", &SimulatedArrays::valid_)
+      .def_readonly("have_estimate", &SimulatedArrays::have_)
+      .def_readonly("estimate", &SimulatedArrays::est_, "(N, 3) the held estimate, NaN before the first")
+      .def_readonly("pose", &SimulatedArrays::pose_, "(N, 3) the pose a robot uses (held estimate + odometry)")
+      .def_readonly("covariance", &SimulatedArrays::cov_, "(N, 3, 3)")
+      .def_readonly("particles", &SimulatedArrays::particles_)
+      .def_readonly("clusters", &SimulatedArrays::clusters_)
+      .def_readonly("cluster_weight", &SimulatedArrays::cluster_weight_)
+      .def_readonly("converged", &SimulatedArrays::converged_);
+  py::class_<UpdateReport>(m, "UpdateReport", "What one Localizer.update did.")
+      .def_readonly("updated", &UpdateReport::updated)
+      .def_readonly("resampled", &UpdateReport::resampled)
+      .def_readonly("publish", &UpdateReport::publish, "a new estimate is due (amcl's rule)")
+      .def_readonly("seeded", &UpdateReport::seeded)
+      .def_readonly("scan_skipped", &UpdateReport::scan_skipped)
+      .def_readonly("valid_beams", &UpdateReport::valid_beams)
+      .def_readonly("skipped_beams", &UpdateReport::skipped_beams)
+      .def_readonly("random_particles", &UpdateReport::random_particles)
+      .def_readonly("fit", &UpdateReport::fit)
+      .def_readonly("w_slow", &UpdateReport::w_slow)
+      .def_readonly("w_fast", &UpdateReport::w_fast)
+      .def_readonly("seconds", &UpdateReport::seconds);
+  py::class_<PoseEstimate>(m, "PoseEstimate", "The filter's estimate: the heaviest cluster's mean and covariance.")
+      .def_property_readonly("x", [](const PoseEstimate& e) { return e.mean.x; })
+      .def_property_readonly("y", [](const PoseEstimate& e) { return e.mean.y; })
+      .def_property_readonly("yaw", [](const PoseEstimate& e) { return e.mean.phi; })
+      .def_readonly("covariance", &PoseEstimate::covariance, "(3, 3) x, y, yaw")
+      .def_readonly("particles", &PoseEstimate::particles)
+      .def_readonly("effective_sample_size", &PoseEstimate::effective_sample_size)
+      .def_readonly("cluster_weight", &PoseEstimate::cluster_weight)
+      .def_readonly("clusters", &PoseEstimate::clusters)
+      .def_readonly("converged", &PoseEstimate::converged);
 }
 
 class PyLocalizer {
@@ -471,45 +493,18 @@ class PyLocalizer {
   bool setPose(double x, double y, double yaw, const Eigen::Matrix3d& cov) {
     return loc_->setPose({x, y, yaw}, cov);
   }
-  py::dict update(const std::tuple<double, double, double>& odom,
-                  const py::array_t<float, py::array::c_style | py::array::forcecast>& ranges,
-                  float angle_min, float angle_increment, float range_max, bool force) {
+  UpdateReport update(const std::tuple<double, double, double>& odom,
+                      const py::array_t<float, py::array::c_style | py::array::forcecast>& ranges,
+                      float angle_min, float angle_increment, float range_max, bool force) {
     Scan s;
     s.ranges.assign(ranges.data(), ranges.data() + ranges.size());
     s.angle_min = angle_min;
     s.angle_increment = angle_increment;
     s.range_max = range_max;
     const mrpt::math::TPose2D at(std::get<0>(odom), std::get<1>(odom), std::get<2>(odom));
-    const UpdateReport r = withoutGil([&] { return loc_->update(at, s, force); });
-    py::dict d;
-    d["updated"] = r.updated;
-    d["resampled"] = r.resampled;
-    d["publish"] = r.publish;
-    d["seeded"] = r.seeded;
-    d["scan_skipped"] = r.scan_skipped;
-    d["valid_beams"] = r.valid_beams;
-    d["skipped_beams"] = r.skipped_beams;
-    d["random_particles"] = r.random_particles;
-    d["fit"] = r.fit;
-    d["w_slow"] = r.w_slow;
-    d["w_fast"] = r.w_fast;
-    d["seconds"] = r.seconds;
-    return d;
+    return withoutGil([&] { return loc_->update(at, s, force); });
   }
-  py::dict estimate() const {
-    const PoseEstimate e = loc_->estimate();
-    py::dict d;
-    d["x"] = e.mean.x;
-    d["y"] = e.mean.y;
-    d["yaw"] = e.mean.phi;
-    d["covariance"] = e.covariance;
-    d["particles"] = e.particles;
-    d["effective_sample_size"] = e.effective_sample_size;
-    d["cluster_weight"] = e.cluster_weight;
-    d["clusters"] = e.clusters;
-    d["converged"] = e.converged;
-    return d;
-  }
+  PoseEstimate estimate() const { return loc_->estimate(); }
   py::array_t<double> particles() const {
     const auto ps = loc_->particles();
     py::array_t<double> out({static_cast<py::ssize_t>(ps.size()), py::ssize_t{3}});
@@ -523,7 +518,7 @@ class PyLocalizer {
   }
   int skipped() const { return loc_->skippedScans(); }
 
-  py::dict simulate(const py::object& scan_mask_arg, const PoseArray& truth, const PoseArray& odometry,
+  SimulatedArrays simulate(const py::object& scan_mask_arg, const PoseArray& truth, const PoseArray& odometry,
                     double metres_per_pixel, double scan_sigma, uint64_t noise_seed,
                     const py::object& valid_arg, const py::object& frames_arg) {
     SimulatedRunInput in;
@@ -550,7 +545,7 @@ class PyLocalizer {
         throw std::invalid_argument("simulate: valid must be an (H, W) uint8 array like scan_mask");
     }
     const std::vector<SimulatedStep> steps = withoutGil([&] { return simulateRun(*loc_, mask, in); });
-    return simulatedDict(steps);
+    return simulatedArrays(steps);
   }
 
  private:
@@ -718,6 +713,7 @@ void bindExperiment(py::module_& m) {
 
 // The localizer, its parameter tables and the nodelet's.
 void bindLocalizer(py::module_& m) {
+  bindLocalizerResults(m);
   m.def("check_localizer_params", [](const py::dict& d) { validate(localizerParams(d)); }, py::arg("params"),
         "Raises ValueError naming the first unknown name or bad value of a Localizer parameter dict.");
   m.def("node_parameters", &nodeParameterList,
@@ -745,12 +741,9 @@ void bindLocalizer(py::module_& m) {
            "true heading), with odometry (N, 3) and Gaussian "
            "range noise; valid (H x W uint8, optional): the scan image's valid area (rays end at "
            "no-data); frames (optional, scan_mask then None): a camera's scans instead, per step the "
-           "ranges (camera_scan's) or None where no frame arrived. Returns a dict of per-step arrays: updated, scan_valid, have_estimate, "
-           "estimate (N, 3; NaN before the first update, then held), pose (N, 3: the estimate "
-           "composed with the odometry since its update, the pose a robot would use), covariance "
-           "(N, 3, 3), particles, and the confidence of the held estimate: cluster_weight (the "
-           "heaviest cluster's share), clusters (those of >= 5 % of the weight), converged (a "
-           "single hypothesis, localizer.h).")
+           "ranges (camera_scan's) or None where no frame arrived. Returns a SimulatedRun: per step whether "
+           "the filter updated, the held estimate, the pose a robot uses and the estimate's confidence "
+           "(cluster_weight, clusters of >= 5 % of the weight, converged: a single hypothesis).")
       .def("restart", &PyLocalizer::restart, py::arg("seed"),
            "A new run on the same map, as if constructed with this seed (global localization, "
            "no odometry reference), without rebuilding the likelihood field.")

@@ -348,7 +348,7 @@ def test_a_scan_without_an_angle_increment_is_refused():
     with pytest.raises(ValueError, match="angle_increment is 0 with 360 beams"):
         loc.update((1.0, 1.0, 0.0), np.ones(360, np.float32), -3.14, 0.0, 6.5)
     r = loc.update((1.0, 1.0, 0.0), np.ones(360, np.float32), -3.14, 2 * 3.14159 / 360, 6.5)
-    assert r["updated"], "the next good scan updates"
+    assert r.updated, "the next good scan updates"
 
 
 @pytest.mark.parametrize("yaml_name, message", [

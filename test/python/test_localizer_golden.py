@@ -43,7 +43,7 @@ def run(resampler, model):
     x = np.linspace(4.0, 4.0 + 0.05 * n, n)
     truth = np.column_stack([x, np.full(n, 15.0), np.zeros(n)])   # along the middle aisle
     out = loc.simulate(mask, truth, truth, RESOLUTION, scan_sigma=0.02, noise_seed=3)
-    return out["estimate"], out["particles"]
+    return out.estimate, out.particles
 
 
 def test_every_filter_path_finds_the_robot():
@@ -100,8 +100,8 @@ def test_the_search_keeps_sampling_the_map_when_asked():
             x = 4.0 + 0.25 * k
             s = _core.virtual_scan(mask, x / RESOLUTION - 0.5, mask.shape[0] - 15.0 / RESOLUTION - 0.5, RESOLUTION)
             r = loc.update((x, 15.0, 0.0), s["ranges"], s["angle_min"], s["angle_increment"], s["range_max"])
-            if r["resampled"] and not r["seeded"]:   # not the search's draws from a scan
-                random.append(r["random_particles"] / max(1, loc.estimate()["particles"]))
+            if r.resampled and not r.seeded:   # not the search's draws from a scan
+                random.append(r.random_particles / max(1, loc.estimate().particles))
         drawn[share] = random
     assert max(drawn[0.0]) == 0
     assert min(drawn[0.2]) > 0.1 and max(drawn[0.2]) < 0.3, drawn[0.2]

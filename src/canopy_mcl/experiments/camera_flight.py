@@ -109,7 +109,7 @@ class FlightProfile:
             raise ValueError(f"flight profile: dropped_frames must be in [0, 1), got {self.dropped_frames}")
         if not self.altitude_drift_m < self.altitude_m - self.crown_height_m:
             raise ValueError("flight profile: the camera must stay above the crowns "
-                             f"(altitude_m - altitude_drift_m > crown_height_m)")
+                             "(altitude_m - altitude_drift_m > crown_height_m)")
         if not 0 <= self.crown_bottom_m <= self.crown_base_m <= self.crown_height_m:
             raise ValueError("flight profile: a crown needs 0 <= crown_bottom_m <= crown_base_m <= crown_height_m, "
                              f"got {self.crown_bottom_m}, {self.crown_base_m}, {self.crown_height_m}")

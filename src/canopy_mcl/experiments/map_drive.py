@@ -102,13 +102,13 @@ def run(localizer, drive: Drive) -> DriveRun:
     for i, p in enumerate(drive.poses):
         r = localizer.update(tuple(p), drive.ranges[i], drive.angle_min, drive.angle_increment,
                              drive.range_max)
-        if r["updated"]:
-            seconds.append(r["seconds"])
-        if r["publish"]:   # amcl's rule (UpdateReport::publish): held and composed between
+        if r.updated:
+            seconds.append(r.seconds)
+        if r.publish:   # amcl's rule (UpdateReport::publish): held and composed between
             e = localizer.estimate()
-            est[i] = (e["x"], e["y"], e["yaw"])
+            est[i] = (e.x, e.y, e.yaw)
             updated[i] = True
-            flag = e["converged"]
+            flag = e.converged
         elif i:
             est[i] = est[i - 1]
         converged[i] = flag

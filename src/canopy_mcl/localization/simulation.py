@@ -79,7 +79,7 @@ def run(map_image, scan_mask, resolution, poses, rate=30.0, params=None, seed=1,
     loc = localizer(map_image, resolution, params, seed, cache)
     r = loc.simulate(None if frames is not None else scan_mask, poses, odometry, resolution, scan_sigma, seed,
                      valid=None if frames is not None else scan_valid, frames=frames)
-    return RunResult(times=np.arange(len(poses)) / rate, truth=poses, estimates=r["estimate"],
-                     covariances=r["covariance"], particles=r["particles"],
-                     scan_valid=r["scan_valid"], updated=r["updated"], poses=r["pose"],
-                     converged=r["converged"], cluster_weight=r["cluster_weight"])
+    return RunResult(times=np.arange(len(poses)) / rate, truth=poses, estimates=r.estimate,
+                     covariances=r.covariance, particles=r.particles,
+                     scan_valid=r.scan_valid, updated=r.updated, poses=r.pose,
+                     converged=r.converged, cluster_weight=r.cluster_weight)
