@@ -52,15 +52,15 @@ def add_trajectory_args(p):
                         "diff-corrected unless --params names one")
 
 
-# The noise options in NoiseModel's field order, with their help.
-NOISE_OPTIONS = (("--scan-noise", "SIGMA, m on every range"), ("--odom-sigma-x", "m, slippage"),
-                 ("--odom-sigma-y", "m, slippage"), ("--odom-mu-x", "m, drift"), ("--odom-mu-y", "m, drift"))
+# The noise options in NoiseModel's field order: flag, metavar, help.
+NOISE_OPTIONS = (("--scan-noise", "SIGMA", "on every range"), ("--odom-sigma-x", "M", "slippage"),
+                 ("--odom-sigma-y", "M", "slippage"), ("--odom-mu-x", "M", "drift"), ("--odom-mu-y", "M", "drift"))
 
 
 def add_noise_args(p):
-    n = p.add_argument_group("noise, per step (paper section III)")
-    for flag, help_text in NOISE_OPTIONS:
-        n.add_argument(flag, type=float, default=0.0, help=help_text)
+    n = p.add_argument_group("noise, per step (paper section III), m")
+    for flag, metavar, help_text in NOISE_OPTIONS:
+        n.add_argument(flag, type=float, default=0.0, metavar=metavar, help=help_text)
 
 
 def add_camera_args(p):
@@ -84,7 +84,7 @@ def camera_from(args):
 
 
 def noise_from(args):
-    return NoiseModel(*(getattr(args, flag[2:].replace("-", "_")) for flag, _ in NOISE_OPTIONS))
+    return NoiseModel(*(getattr(args, flag[2:].replace("-", "_")) for flag, _, _ in NOISE_OPTIONS))
 
 
 def scene_from(args, log=print):

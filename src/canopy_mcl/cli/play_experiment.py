@@ -42,7 +42,7 @@ def instances_param():
 
 
 def noise_param():
-    return sensor_noise.NoiseModel(*(float(param(flag[2:].replace("-", "_"), 0.0)) for flag, _ in NOISE_OPTIONS))
+    return sensor_noise.NoiseModel(*(float(param(flag[2:].replace("-", "_"), 0.0)) for flag, _, _ in NOISE_OPTIONS))
 
 
 def scene_and_trajectory(seed):
